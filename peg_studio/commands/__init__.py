@@ -1,0 +1,1 @@
+"""One module per `peg-studio` subcommand: each defines `add_parser` and `run`."""

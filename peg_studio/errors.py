@@ -1,0 +1,53 @@
+"""One exception hierarchy for everything PeG Studio reports to a user.
+
+Every message says what was wrong, what was expected and what to do; the CLI
+and the studio print `str(error)` as one line and never a traceback.
+"""
+
+from __future__ import annotations
+
+
+class PegError(Exception):
+    """Base of every error PeG Studio raises on purpose."""
+
+
+class SpecSyntaxError(PegError, ValueError):
+    """An STL formula that does not parse.
+
+    `position` is the 0-based character offset of the problem; the message
+    quotes the formula with a caret under that position.
+    """
+
+    def __init__(self, message: str, text: str, position: int) -> None:
+        self.text = text
+        self.position = position
+        self.reason = message
+        caret = " " * position + "^"
+        super().__init__(f"{message} at position {position}\n  {text}\n  {caret}")
+
+
+class SpecError(PegError, ValueError):
+    """A formula that parses but cannot be evaluated on the given signals or params."""
+
+
+class ConfigError(PegError, ValueError):
+    """A task, device or input configuration file (or value) that is invalid."""
+
+
+class SessionFormatError(PegError, ValueError):
+    """A session file that is damaged or not a session; names the file and line."""
+
+    def __init__(self, path: object, message: str, line: int | None = None) -> None:
+        self.path = str(path)
+        self.line = line
+        self.reason = message
+        where = f"{self.path}:{line}" if line is not None else self.path
+        super().__init__(f"{where}: {message}")
+
+
+class DeviceError(PegError):
+    """An input device that is missing, unplugged or cannot be read."""
+
+
+class Cancelled(PegError):
+    """A long job stopped because its progress callback asked it to."""

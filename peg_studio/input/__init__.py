@@ -1,0 +1,1 @@
+"""Input devices turned into one control model; pygame only in the event adapter."""

@@ -1,0 +1,1 @@
+"""Scoring and learning: STL robustness, performance graphs, rewards and policies; never pygame."""

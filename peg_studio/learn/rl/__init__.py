@@ -1,0 +1,1 @@
+"""Reinforcement learners, IRL baselines and policy evaluation."""

@@ -1,0 +1,1 @@
+"""STL: syntax, parser and robustness semantics."""

@@ -1,0 +1,1 @@
+"""Gymnasium environments people demonstrate in; numpy and pymunk only, never pygame."""

@@ -1,0 +1,1 @@
+"""The studio: the pygame application built on the other layers."""

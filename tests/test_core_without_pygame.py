@@ -1,0 +1,28 @@
+"""The core layers must import and work with pygame absent (DESIGN: layers)."""
+
+import subprocess
+import sys
+
+CORE_MODULES = ["peg_studio.sim", "peg_studio.learn", "peg_studio.learn.stl", "peg_studio.cli"]
+
+
+def test_core_imports_with_pygame_blocked():
+    code = (
+        "import sys, pkgutil, importlib\n"
+        "sys.modules['pygame'] = None\n"
+        "import peg_studio.sim, peg_studio.learn\n"
+        "for pkg in (peg_studio.sim, peg_studio.learn):\n"
+        "    for info in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + '.'):\n"
+        "        importlib.import_module(info.name)\n"
+        f"for name in {CORE_MODULES!r}:\n"
+        "    importlib.import_module(name)\n"
+        "assert 'pygame' not in {m for m in sys.modules if sys.modules[m] is not None}\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+
+
+def test_blocking_pygame_really_blocks():
+    code = "import sys\nsys.modules['pygame'] = None\nimport pygame\n"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode != 0 and "import of pygame halted" in result.stderr
