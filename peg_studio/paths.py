@@ -1,0 +1,31 @@
+"""Where PeG Studio's bundled files and the user's files live."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+ASSETS_DIR = REPO_ROOT / "assets"
+TASKS_DIR = ASSETS_DIR / "tasks"
+DEVICES_DIR = ASSETS_DIR / "devices"
+EXAMPLES_DIR = ASSETS_DIR / "examples"
+DEFAULT_SESSIONS_DIR = REPO_ROOT / "sessions"
+
+
+def user_config_dir() -> Path:
+    """Per-user settings (calibrated wheel mappings, ...): $PEG_STUDIO_CONFIG or XDG config."""
+    override = os.environ.get("PEG_STUDIO_CONFIG")
+    if override:
+        return Path(override)
+    base = os.environ.get("XDG_CONFIG_HOME") or str(Path.home() / ".config")
+    return Path(base) / "peg-studio"
+
+
+def user_log_dir() -> Path:
+    """Where the studio writes its log file (details of errors shown to the user)."""
+    override = os.environ.get("PEG_STUDIO_LOGS")
+    if override:
+        return Path(override)
+    base = os.environ.get("XDG_STATE_HOME") or str(Path.home() / ".local" / "state")
+    return Path(base) / "peg-studio"
