@@ -1,0 +1,405 @@
+"""Learned car reward: LfD-STL ramp rewards on demonstration states, spread by
+Gaussian sampling and regressed by a small MLP (ALGORITHMS §4, the car part).
+
+Each demonstration state gets its ramp reward `r_i * (t + 1) / L`; each state,
+in features normalized to [0, 1] by the workspace, is the mean of
+`N(s, sigma^2 I)` from which `k` samples are drawn with reward
+`r(s) * exp(-|s' - s|^2 / (2 sigma^2))`. An MLP (2 x 200 ReLU) regresses the
+reward from the features with MSE and Adam on standardized inputs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from peg_studio.errors import ConfigError, PegError
+from peg_studio.learn.rewards import ramp
+from peg_studio.progress import ProgressCallback, report
+
+__all__ = [
+    "DEFAULT_FEATURES",
+    "CarRewardModel",
+    "RewardFitConfig",
+    "demo_signals",
+    "feature_ranges",
+    "fit_car_reward",
+    "gaussian_reward_samples",
+]
+
+DEFAULT_FEATURES: tuple[str, ...] = ("x", "y")
+MODEL_FORMAT = "peg-studio-car-reward"
+MODEL_VERSION = 1
+
+
+@dataclass(frozen=True)
+class RewardFitConfig:
+    """How the reward targets are sampled and the regressor trained.
+
+    `sigma` is in normalized feature units (the workspace is [0, 1] per axis).
+    `background_samples` uniform points farther than `background_clearance *
+    sigma` from every demonstration state get reward 0, so that the regressor
+    predicts 0 away from the demonstrations as the grid rewards do (ours;
+    None = as many as there are demonstration states, 0 = none).
+    """
+
+    features: tuple[str, ...] = DEFAULT_FEATURES
+    sigma: float = 0.03
+    samples_per_state: int = 20
+    background_samples: int | None = None
+    background_clearance: float = 3.0
+    hidden: tuple[int, ...] = (200, 200)
+    epochs: int = 20
+    batch_size: int = 1024
+    learning_rate: float = 3e-3
+
+    def __post_init__(self) -> None:
+        if not self.features:
+            raise ConfigError("reward features are empty; give at least one signal name, e.g. x")
+        if not self.sigma > 0:
+            raise ConfigError(f"sigma must be > 0, got {self.sigma}")
+        for name in ("samples_per_state", "epochs", "batch_size"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if not self.hidden or min(self.hidden) < 1:
+            raise ConfigError(f"hidden layer sizes must be >= 1, got {self.hidden}")
+
+
+def demo_signals(demo: Any) -> Mapping[str, np.ndarray]:
+    """The per-step signals of a demonstration: a `Session` or a mapping of arrays."""
+    signals = getattr(demo, "signals", demo)
+    if not isinstance(signals, Mapping):
+        raise PegError(
+            f"a demonstration must be a session or a mapping of signal arrays, "
+            f"got {type(demo).__name__}"
+        )
+    return signals
+
+
+def feature_ranges(
+    task: Any, features: Sequence[str], demos: Sequence[Any] = ()
+) -> dict[str, tuple[float, float]]:
+    """[low, high] per feature for normalization to [0, 1].
+
+    x and y come from the workspace (`world_bounds` of the task's env), theta
+    is an angle in [-pi, pi]; any other feature uses the range seen in the
+    demonstrations (ours).
+    """
+    bounds = _world_bounds(task)
+    ranges: dict[str, tuple[float, float]] = {}
+    for name in features:
+        if name == "x":
+            ranges[name] = (bounds[0], bounds[2])
+        elif name == "y":
+            ranges[name] = (bounds[1], bounds[3])
+        elif name == "theta":
+            ranges[name] = (-math.pi, math.pi)
+        else:
+            values = np.concatenate([np.asarray(demo_signals(d)[name], dtype=float) for d in demos])
+            low, high = float(values.min()), float(values.max())
+            ranges[name] = (low, high if high > low else low + 1.0)
+    return ranges
+
+
+def _world_bounds(task: Any) -> tuple[float, float, float, float]:
+    env = task.make_env()
+    try:
+        return tuple(float(b) for b in env.unwrapped.world_bounds)
+    finally:
+        env.close()
+
+
+def gaussian_reward_samples(
+    states: np.ndarray,
+    rewards: np.ndarray,
+    *,
+    sigma: float,
+    samples_per_state: int,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """`k` samples of `N(s, sigma^2 I)` per state, each with `r(s) exp(-|s'-s|^2 / 2 sigma^2)`.
+
+    Returns inputs of shape (n * k, d) and targets of shape (n * k,).
+
+    >>> x, y = gaussian_reward_samples(np.zeros((2, 2)), np.array([1.0, -1.0]),
+    ...     sigma=0.1, samples_per_state=3, rng=np.random.default_rng(0))
+    >>> x.shape, y.shape, bool(np.all(y[:3] > 0) and np.all(y[3:] < 0))
+    ((6, 2), (6,), True)
+    """
+    offsets = rng.normal(0.0, sigma, size=(len(states), samples_per_state, states.shape[1]))
+    decay = np.exp(-np.sum(offsets**2, axis=2) / (2.0 * sigma**2))
+    inputs = (states[:, None, :] + offsets).reshape(-1, states.shape[1])
+    targets = (rewards[:, None] * decay).reshape(-1)
+    return inputs, targets
+
+
+def _background_points(
+    states: np.ndarray, count: int, clearance: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Uniform points in [0, 1]^d that lie farther than `clearance` from every state."""
+    candidates = rng.uniform(0.0, 1.0, size=(count, states.shape[1]))
+    keep = np.ones(count, dtype=bool)
+    for start in range(0, count, 512):
+        chunk = candidates[start : start + 512]
+        squared = np.sum((chunk[:, None, :] - states[None, :, :]) ** 2, axis=2)
+        keep[start : start + 512] = squared.min(axis=1) > clearance**2
+    return candidates[keep]
+
+
+def fit_car_reward(
+    demos: Sequence[Any],
+    scores: Sequence[float] | np.ndarray,
+    task: Any,
+    *,
+    seed: int,
+    progress: ProgressCallback | None = None,
+    config: RewardFitConfig | None = None,
+    ranges: Mapping[str, tuple[float, float]] | None = None,
+) -> CarRewardModel:
+    """Fit the car reward model to ranked demonstrations.
+
+    Parameters
+    ----------
+    demos : sessions or mappings from signal name to a 1-D array (one per step).
+    scores : one score per demonstration (`demo_scores` of the performance graph).
+    task : the `Task`; its workspace normalizes x and y.
+    seed : seeds the sampling, the network's initialization and the batch order.
+    progress : `progress(done, total, message)`, one call per epoch; False cancels.
+    config : sampling and training settings (`RewardFitConfig`).
+    ranges : overrides `feature_ranges` for normalization.
+
+    Raises
+    ------
+    PegError : no demonstrations, scores not one per demonstration, a missing feature.
+    Cancelled : the progress callback returned False.
+    """
+    import torch
+
+    config = config or RewardFitConfig()
+    scores = np.asarray(scores, dtype=float).reshape(-1)
+    if len(demos) == 0:
+        raise PegError("no demonstrations to fit a car reward to; record or pass at least one")
+    if len(scores) != len(demos):
+        raise PegError(f"got {len(scores)} scores for {len(demos)} demonstrations; give one each")
+    signal_sets = [demo_signals(d) for d in demos]
+    for index, signals in enumerate(signal_sets):
+        missing = [name for name in config.features if name not in signals]
+        if missing:
+            raise PegError(
+                f"demonstration {index} has no signal {missing[0]!r} (reward feature); "
+                f"its signals are {', '.join(sorted(signals))}"
+            )
+    started = time.perf_counter()
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(seed)
+    feature_range = dict(ranges) if ranges else feature_ranges(task, config.features, signal_sets)
+    low = np.array([feature_range[n][0] for n in config.features], dtype=float)
+    high = np.array([feature_range[n][1] for n in config.features], dtype=float)
+
+    raw_states = [
+        np.column_stack([np.asarray(s[n], dtype=float) for n in config.features])
+        for s in signal_sets
+    ]
+    states = (np.concatenate(raw_states) - low) / (high - low)
+    state_rewards = np.concatenate(
+        [ramp(float(score), len(raw)) for score, raw in zip(scores, raw_states, strict=True)]
+    )
+    inputs, targets = gaussian_reward_samples(
+        states,
+        state_rewards,
+        sigma=config.sigma,
+        samples_per_state=config.samples_per_state,
+        rng=rng,
+    )
+    background_count = (
+        len(states) if config.background_samples is None else config.background_samples
+    )
+    if background_count:
+        background = _background_points(
+            states, background_count, config.background_clearance * config.sigma, rng
+        )
+        inputs = np.concatenate([inputs, background])
+        targets = np.concatenate([targets, np.zeros(len(background))])
+
+    mean = inputs.mean(axis=0)
+    std = inputs.std(axis=0)
+    std[std < 1e-12] = 1.0
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        network = _build_network(len(config.features), config.hidden)
+    x = torch.as_tensor((inputs - mean) / std, dtype=torch.float32)
+    y = torch.as_tensor(targets, dtype=torch.float32).unsqueeze(1)
+    optimizer = torch.optim.Adam(network.parameters(), lr=config.learning_rate)
+    loss_fn = torch.nn.MSELoss()
+    loss_value = float("nan")
+    for epoch in range(config.epochs):
+        order = torch.as_tensor(rng.permutation(len(x)))
+        total = 0.0
+        for start in range(0, len(x), config.batch_size):
+            batch = order[start : start + config.batch_size]
+            optimizer.zero_grad()
+            loss = loss_fn(network(x[batch]), y[batch])
+            loss.backward()
+            optimizer.step()
+            total += float(loss.detach()) * len(batch)
+        loss_value = total / len(x)
+        report(progress, epoch + 1, config.epochs, f"reward fit, mse {loss_value:.2e}")
+    network.eval()
+    fit_info = {
+        "seed": int(seed),
+        "demos": len(demos),
+        "states": len(states),
+        "samples": len(inputs),
+        "scores": [float(s) for s in scores],
+        "sigma": config.sigma,
+        "samples_per_state": config.samples_per_state,
+        "background_samples": int(len(inputs) - len(states) * config.samples_per_state),
+        "epochs": config.epochs,
+        "batch_size": config.batch_size,
+        "learning_rate": config.learning_rate,
+        "final_mse": loss_value,
+        "seconds": time.perf_counter() - started,
+    }
+    return CarRewardModel(
+        features=tuple(config.features),
+        low=low,
+        high=high,
+        input_mean=mean,
+        input_std=std,
+        hidden=tuple(config.hidden),
+        network=network,
+        fit_info=fit_info,
+    )
+
+
+def _build_network(inputs: int, hidden: Sequence[int]) -> Any:
+    import torch
+
+    layers: list[Any] = []
+    width = inputs
+    for size in hidden:
+        layers += [torch.nn.Linear(width, size), torch.nn.ReLU()]
+        width = size
+    layers.append(torch.nn.Linear(width, 1))
+    return torch.nn.Sequential(*layers)
+
+
+@dataclass
+class CarRewardModel:
+    """A fitted reward over car features; `predict` takes raw (unnormalized) features.
+
+    `features` names the signals in column order; `low`/`high` normalize them
+    to [0, 1]; `input_mean`/`input_std` standardize before the network.
+    """
+
+    features: tuple[str, ...]
+    low: np.ndarray
+    high: np.ndarray
+    input_mean: np.ndarray
+    input_std: np.ndarray
+    hidden: tuple[int, ...]
+    network: Any
+    fit_info: dict[str, Any] = field(default_factory=dict)
+    _layers: list[tuple[np.ndarray, np.ndarray]] | None = field(default=None, repr=False)
+
+    def predict(self, features: np.ndarray | Sequence[float]) -> np.ndarray:
+        """Reward of each row of `features` (shape (n, d) or (d,)); float64 array of n."""
+        values = np.asarray(features, dtype=float)
+        single = values.ndim == 1
+        values = np.atleast_2d(values)
+        if values.shape[1] != len(self.features):
+            raise PegError(
+                f"reward model takes {len(self.features)} features "
+                f"({', '.join(self.features)}), got {values.shape[1]}"
+            )
+        hidden = ((values - self.low) / (self.high - self.low) - self.input_mean) / self.input_std
+        # A numpy forward pass: the env calls this once per step with one row,
+        # where torch's per-call overhead would dominate the step time.
+        layers = self._numpy_layers()
+        for weight, bias in layers[:-1]:
+            hidden = np.maximum(hidden @ weight + bias, 0.0)
+        weight, bias = layers[-1]
+        out = (hidden @ weight + bias)[:, 0]
+        return out[:1] if single else out
+
+    def predict_signals(self, signals: Mapping[str, float]) -> float:
+        """Reward of one step given its `info["signals"]`."""
+        return float(self.predict([signals[name] for name in self.features])[0])
+
+    def _numpy_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        if self._layers is None:
+            import torch
+
+            linear = [m for m in self.network if isinstance(m, torch.nn.Linear)]
+            self._layers = [
+                (
+                    m.weight.detach().numpy().astype(float).T.copy(),
+                    m.bias.detach().numpy().astype(float),
+                )
+                for m in linear
+            ]
+        return self._layers
+
+    def save(self, path: str | Path) -> Path:
+        """Write the model as a torch file of tensors and plain values (safe to load)."""
+        import torch
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        torch.save(
+            {
+                "format": MODEL_FORMAT,
+                "version": MODEL_VERSION,
+                "features": list(self.features),
+                "low": self.low.tolist(),
+                "high": self.high.tolist(),
+                "input_mean": self.input_mean.tolist(),
+                "input_std": self.input_std.tolist(),
+                "hidden": list(self.hidden),
+                "fit_info": json.dumps(self.fit_info),
+                "state_dict": self.network.state_dict(),
+            },
+            path,
+        )
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> CarRewardModel:
+        """Read a model written by `save`; only tensors and plain values are unpickled."""
+        import torch
+
+        path = Path(path)
+        try:
+            data = torch.load(path, map_location="cpu", weights_only=True)
+        except FileNotFoundError:
+            raise PegError(f"{path}: no such reward model file") from None
+        except Exception as error:
+            raise PegError(f"{path}: not a PeG Studio car reward model ({error})") from None
+        if not isinstance(data, dict) or data.get("format") != MODEL_FORMAT:
+            raise PegError(f"{path}: not a PeG Studio car reward model")
+        if data.get("version") != MODEL_VERSION:
+            raise PegError(
+                f"{path}: car reward model version {data.get('version')} is not supported "
+                f"(this PeG Studio reads version {MODEL_VERSION}); fit it again"
+            )
+        hidden = tuple(int(h) for h in data["hidden"])
+        network = _build_network(len(data["features"]), hidden)
+        network.load_state_dict(data["state_dict"])
+        network.eval()
+        return cls(
+            features=tuple(data["features"]),
+            low=np.array(data["low"], dtype=float),
+            high=np.array(data["high"], dtype=float),
+            input_mean=np.array(data["input_mean"], dtype=float),
+            input_std=np.array(data["input_std"], dtype=float),
+            hidden=hidden,
+            network=network,
+            fit_info=json.loads(data["fit_info"]),
+        )
