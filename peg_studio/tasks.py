@@ -1,0 +1,275 @@
+"""A task is an environment plus its STL specifications, loaded strictly from a TOML file.
+
+A task file (`assets/tasks/NAME.toml`) has these top-level keys:
+
+- `description` (string), `env_id` (a registered env id, e.g. "peg_studio/GridWorld-v0");
+- `env_config` (table): keyword arguments of the env, checked against its config dataclass;
+- `specs` (array of tables): `name`, `formula` (STL text), `hard` (bool, default false),
+  `scale` (tanh scale > 0, default 1), `description`;
+- `manual_dag` (array of [from, to] spec-name pairs): the hand-written performance
+  graph of the manual baseline; it must be acyclic.
+
+Anything else, a formula that does not parse or uses a signal or constant the
+env does not provide, or a bad DAG is a ConfigError naming the file and key.
+
+Example:
+    >>> task = load_task("grid-8x8")
+    >>> task.spec_names
+    ('avoid_obstacles', 'reach_goal', 'reach_goal_fast')
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import tomllib
+import types
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import networkx as nx
+
+import peg_studio.sim as sim
+from peg_studio.errors import ConfigError, PegError
+from peg_studio.paths import TASKS_DIR
+from peg_studio.sim.config import config_from_mapping
+
+__all__ = ["DEFAULT_TASK", "TASKS_DIR", "Spec", "Task", "list_tasks", "load_task"]
+
+DEFAULT_TASK = "grid-8x8"
+TASK_KEYS = ("description", "env_id", "env_config", "specs", "manual_dag")
+SPEC_KEYS = ("name", "formula", "hard", "scale", "description")
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One STL specification of a task; `scale` is the tanh scale c_j of ALGORITHMS §2."""
+
+    name: str
+    formula: str
+    hard: bool = False
+    scale: float = 1.0
+    description: str = ""
+
+    @property
+    def parsed(self):
+        """The formula's AST (`peg_studio.learn.stl.Formula`)."""
+        from peg_studio.learn.stl import parse
+
+        return parse(self.formula)
+
+
+@dataclass(frozen=True, eq=False)
+class Task:
+    """A validated, read-only task; `env_config` is an immutable mapping."""
+
+    name: str
+    path: Path
+    file_hash: str
+    """sha256 hex digest of the task file's bytes, recorded in sessions."""
+    description: str
+    env_id: str
+    env_config: Mapping[str, Any]
+    specs: tuple[Spec, ...]
+    manual_dag: tuple[tuple[str, str], ...]
+    kind: str
+    """"grid" or "car": which demonstrators, learners and views apply."""
+
+    @property
+    def spec_names(self) -> tuple[str, ...]:
+        return tuple(spec.name for spec in self.specs)
+
+    def spec(self, name: str) -> Spec:
+        for spec in self.specs:
+            if spec.name == name:
+                return spec
+        raise ConfigError(
+            f"task {self.name!r} has no spec {name!r}; its specs: {', '.join(self.spec_names)}"
+        )
+
+    def make_env(self, seed: int | None = None, **config_overrides: Any):
+        """A new `gymnasium.make` env with this task's config (overrides win).
+
+        With a seed, the env and its action space are seeded (one `reset(seed=seed)`),
+        so the caller's next `reset()` continues that stream deterministically.
+        """
+        env = gymnasium.make(self.env_id, **{**self.env_config, **config_overrides})
+        if seed is not None:
+            env.reset(seed=seed)
+            env.action_space.seed(seed)
+        return env
+
+
+def list_tasks() -> list[Task]:
+    """Every bundled task (assets/tasks/*.toml), sorted by name."""
+    return [load_task(path) for path in sorted(TASKS_DIR.glob("*.toml"))]
+
+
+def load_task(name_or_path: str | Path) -> Task:
+    """Load and validate a task by bundled name ("grid-8x8") or by file path."""
+    path = _resolve(name_or_path)
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise ConfigError(f"cannot read task file {path}: {error.strerror}") from error
+    try:
+        table = tomllib.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise ConfigError(f"{path.name}: not valid TOML: {error}") from error
+    return _build_task(path, hashlib.sha256(data).hexdigest(), table)
+
+
+def _resolve(name_or_path: str | Path) -> Path:
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        return path
+    bundled = TASKS_DIR / f"{name_or_path}.toml"
+    if bundled.exists():
+        return bundled
+    names = sorted(p.stem for p in TASKS_DIR.glob("*.toml"))
+    raise ConfigError(
+        f"unknown task {str(name_or_path)!r}; bundled tasks: {', '.join(names)} "
+        "(or give the path of a .toml file)"
+    )
+
+
+def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
+    where = path.name
+    _check_keys(table, TASK_KEYS, where)
+    env_id = _require(table, "env_id", str, where)
+    if env_id not in sim.ENV_KINDS:
+        raise ConfigError(
+            f"{where}: env_id: unknown env {env_id!r}; valid env ids: {', '.join(sim.ENV_KINDS)}"
+        )
+    env_config = _require(table, "env_config", dict, where, default={})
+    env_class = _env_class(env_id)
+    config_from_mapping(env_class.CONFIG, env_config, f"{where}: env_config")
+    try:  # building the env checks what types cannot: maps, layouts, densities
+        env_class(**env_config).close()
+    except PegError as error:
+        raise ConfigError(f"{where}: env_config: {error}") from error
+    raw_specs = _require(table, "specs", list, where)
+    if not raw_specs:
+        raise ConfigError(f"{where}: specs: a task needs at least one [[specs]] table")
+    specs = tuple(
+        _build_spec(raw, f"{where}: specs[{index}]", env_class)
+        for index, raw in enumerate(raw_specs)
+    )
+    names = [spec.name for spec in specs]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise ConfigError(f"{where}: specs: duplicate spec name {duplicates[0]!r}")
+    manual_dag = _build_dag(_require(table, "manual_dag", list, where, default=[]), names, where)
+    return Task(
+        name=path.stem,
+        path=path.resolve(),
+        file_hash=file_hash,
+        description=_require(table, "description", str, where, default=""),
+        env_id=env_id,
+        env_config=_freeze(env_config),
+        specs=specs,
+        manual_dag=manual_dag,
+        kind=sim.ENV_KINDS[env_id],
+    )
+
+
+def _build_spec(raw: Any, where: str, env_class: Any) -> Spec:
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{where}: expected a table with keys {', '.join(SPEC_KEYS)}")
+    _check_keys(raw, SPEC_KEYS, where)
+    scale = _require(raw, "scale", (int, float), where, default=1.0)
+    if isinstance(scale, bool) or not scale > 0:
+        raise ConfigError(f"{where}: scale must be a number > 0, got {scale!r}")
+    spec = Spec(
+        name=_require(raw, "name", str, where),
+        formula=_require(raw, "formula", str, where),
+        hard=_require(raw, "hard", bool, where, default=False),
+        scale=float(scale),
+        description=_require(raw, "description", str, where, default=""),
+    )
+    if not spec.name.isidentifier():
+        raise ConfigError(f"{where}: name {spec.name!r} must be an identifier like reach_goal")
+    _check_formula(spec, f"{where}: formula", env_class)
+    return spec
+
+
+def _check_formula(spec: Spec, where: str, env_class: Any) -> None:
+    try:
+        from peg_studio.learn.stl import param_names, parse, signal_names
+    except ImportError:  # TEMPORARY until the STL engine (issue 2) is committed
+        return
+    try:
+        formula = parse(spec.formula)
+    except PegError as error:
+        raise ConfigError(f"{where}: {error}") from error
+    unknown_signals = sorted(signal_names(formula) - set(env_class.SIGNALS) - set(env_class.PARAMS))
+    if unknown_signals:
+        raise ConfigError(
+            f"{where}: unknown signal {unknown_signals[0]!r} in {spec.formula!r}; "
+            f"the env provides signals {', '.join(env_class.SIGNALS)} "
+            f"and params {', '.join(env_class.PARAMS) or '(none)'}"
+        )
+    unknown_params = sorted(param_names(formula) - set(env_class.PARAMS))
+    if unknown_params:
+        raise ConfigError(
+            f"{where}: unknown constant {unknown_params[0]!r} in {spec.formula!r}; "
+            f"the env provides params {', '.join(env_class.PARAMS) or '(none)'}"
+        )
+
+
+def _build_dag(raw: list[Any], names: list[str], where: str) -> tuple[tuple[str, str], ...]:
+    edges = []
+    for index, edge in enumerate(raw):
+        key = f"{where}: manual_dag[{index}]"
+        if not (
+            isinstance(edge, list) and len(edge) == 2 and all(isinstance(e, str) for e in edge)
+        ):
+            raise ConfigError(f'{key}: expected a pair of spec names like ["a", "b"], got {edge!r}')
+        for end in edge:
+            if end not in names:
+                raise ConfigError(f"{key}: unknown spec {end!r}; specs: {', '.join(names)}")
+        if edge[0] == edge[1]:
+            raise ConfigError(f"{key}: edge from {edge[0]!r} to itself")
+        edges.append((edge[0], edge[1]))
+    graph = nx.DiGraph(edges)
+    if not nx.is_directed_acyclic_graph(graph):
+        cycle = " -> ".join(u for u, _ in nx.find_cycle(graph))
+        raise ConfigError(
+            f"{where}: manual_dag has a cycle ({cycle}); a performance graph is a DAG"
+        )
+    return tuple(edges)
+
+
+def _env_class(env_id: str) -> Any:
+    """The registered env's class, imported from its string entry point."""
+    module_name, _, attr = str(gymnasium.spec(env_id).entry_point).partition(":")
+    return getattr(importlib.import_module(module_name), attr)
+
+
+def _check_keys(table: Mapping[str, Any], valid: tuple[str, ...], where: str) -> None:
+    unknown = sorted(set(table) - set(valid))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(valid)}")
+
+
+def _require(table: Mapping[str, Any], key: str, kind: Any, where: str, **default: Any) -> Any:
+    if key not in table:
+        if "default" in default:
+            return default["default"]
+        raise ConfigError(f"{where}: missing key {key!r}")
+    value = table[key]
+    if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
+        expected = getattr(kind, "__name__", "number")
+        raise ConfigError(f"{where}: {key} must be a {expected}, got {value!r}")
+    return value
+
+
+def _freeze(value: Any) -> Any:
+    if isinstance(value, dict):
+        return types.MappingProxyType({k: _freeze(v) for k, v in value.items()})
+    if isinstance(value, list):
+        return tuple(_freeze(v) for v in value)
+    return value

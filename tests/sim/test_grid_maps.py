@@ -1,0 +1,59 @@
+"""Map validation and random generation: every generated map is valid and solvable."""
+
+import numpy as np
+import pytest
+
+from peg_studio.errors import ConfigError
+from peg_studio.sim.grid_maps import bfs_distances, generate_map, validate_desc
+
+
+@pytest.mark.parametrize("nrow,ncol", [(2, 2), (3, 7), (5, 5), (8, 8), (15, 15), (4, 12)])
+@pytest.mark.parametrize("density", [0.0, 0.1, 0.3])
+def test_generated_maps_are_valid_over_many_seeds(nrow, ncol, density):
+    for seed in range(25):
+        desc = generate_map(nrow, ncol, density, np.random.default_rng(seed))
+        assert validate_desc(desc) == desc
+        assert desc[0][0] == "S" and desc[-1][-1] == "G"
+        assert "".join(desc).count("H") == round(density * (nrow * ncol - 2))
+        assert bfs_distances(desc, (nrow - 1, ncol - 1))[0, 0] >= nrow + ncol - 2
+
+
+def test_generation_is_deterministic_per_seed():
+    first = generate_map(8, 8, 0.2, np.random.default_rng(3))
+    assert first == generate_map(8, 8, 0.2, np.random.default_rng(3))
+    assert first != generate_map(8, 8, 0.2, np.random.default_rng(4))
+
+
+def test_impossible_density_is_a_clear_error():
+    assert generate_map(1, 9, 0.0, np.random.default_rng(0)) == ("SFFFFFFFG",)
+    with pytest.raises(ConfigError, match="fewer free cells"):
+        generate_map(1, 9, 0.1, np.random.default_rng(0))  # a corridor has no way around
+    with pytest.raises(ConfigError, match="fewer free cells"):
+        generate_map(5, 5, 0.9, np.random.default_rng(0))
+    with pytest.raises(ConfigError, match="attempts; lower the density"):
+        generate_map(8, 8, 0.7, np.random.default_rng(0))
+    with pytest.raises(ConfigError, match=r"\[0, 1\)"):
+        generate_map(5, 5, 1.0, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(
+    "desc,message",
+    [
+        (["SF", "F"], "different lengths"),
+        (["SX", "FG"], "unknown letters"),
+        (["SS", "FG"], "exactly one start"),
+        (["SF", "FF"], "exactly one goal"),
+        (["SH", "HG"], "no obstacle-free path"),
+        ("SFG", "list of row strings"),
+    ],
+)
+def test_bad_maps_are_rejected(desc, message):
+    with pytest.raises(ConfigError, match=message):
+        validate_desc(desc)
+
+
+def test_bfs_distances_avoid_obstacles():
+    desc = ("SFF", "HHF", "GFF")
+    dist = bfs_distances(desc, (0, 0))
+    assert dist[2, 0] == 6  # around the wall, not the 2 steps through it
+    assert dist[1, 0] == -1 and dist[1, 1] == -1

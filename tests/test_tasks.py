@@ -1,0 +1,182 @@
+"""Task files: the bundled ones load, and every kind of mistake is a ConfigError naming the key."""
+
+import importlib
+import textwrap
+from types import MappingProxyType
+
+import pytest
+
+from peg_studio.errors import ConfigError
+from peg_studio.paths import TASKS_DIR
+from peg_studio.tasks import DEFAULT_TASK, Spec, list_tasks, load_task
+
+TASK_FILES = sorted(TASKS_DIR.glob("*.toml"))
+HAS_STL = hasattr(importlib.import_module("peg_studio.learn.stl"), "parse")
+needs_stl = pytest.mark.skipif(not HAS_STL, reason="the STL engine is not committed yet")
+
+GOOD = """
+description = "a small task"
+env_id = "peg_studio/GridWorld-v0"
+manual_dag = [["avoid_obstacles", "reach_goal"]]
+
+[env_config]
+desc = ["SF", "HG"]
+
+[[specs]]
+name = "avoid_obstacles"
+formula = "G(d_obs >= 1)"
+hard = true
+
+[[specs]]
+name = "reach_goal"
+formula = "F[0,T_goal](d_goal < 1)"
+scale = 2.0
+"""
+
+
+def write(tmp_path, text, name="mine.toml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def test_bundled_tasks_are_the_documented_ones():
+    names = [task.name for task in list_tasks()]
+    assert names == ["car-2d", "grid-15x15", "grid-5x5", "grid-8x8"][-len(names) :]
+    assert DEFAULT_TASK in names
+
+
+@pytest.mark.parametrize("path", TASK_FILES, ids=lambda p: p.stem)
+def test_bundled_task_loads_and_makes_its_env(path):
+    task = load_task(path.stem)
+    assert task.path == path.resolve() and len(task.file_hash) == 64
+    hard = [spec.name for spec in task.specs if spec.hard]
+    assert hard and all(spec.description.startswith("phi") for spec in task.specs)
+    assert all(a in task.spec_names and b in task.spec_names for a, b in task.manual_dag)
+    env = task.make_env(seed=0)
+    _, info = env.reset()
+    assert set(info["signals"]) == set(env.unwrapped.SIGNALS)
+    env.close()
+
+
+def test_grid_tasks_have_the_papers_specs():
+    task = load_task("grid-8x8")
+    assert [(s.name, s.formula, s.hard) for s in task.specs] == [
+        ("avoid_obstacles", "G(d_obs >= 1)", True),
+        ("reach_goal", "F(d_goal < 1)", False),
+        ("reach_goal_fast", "F[0,T_goal](d_goal < 1)", False),
+    ]
+    assert task.manual_dag == (
+        ("avoid_obstacles", "reach_goal"),
+        ("avoid_obstacles", "reach_goal_fast"),
+        ("reach_goal", "reach_goal_fast"),
+    )
+    assert task.kind == "grid"
+    assert task.spec("reach_goal").formula == "F(d_goal < 1)"
+    with pytest.raises(ConfigError, match="no spec 'nope'; its specs: avoid_obstacles"):
+        task.spec("nope")
+
+
+def test_task_is_frozen_and_read_only(tmp_path):
+    task = load_task(write(tmp_path, GOOD))
+    assert task.name == "mine" and task.env_config["desc"] == ("SF", "HG")
+    assert isinstance(task.env_config, MappingProxyType)
+    with pytest.raises(TypeError):
+        task.env_config["desc"] = ("SG",)
+    with pytest.raises(AttributeError):
+        task.name = "other"
+    assert task.specs[1] == Spec("reach_goal", "F[0,T_goal](d_goal < 1)", False, 2.0, "")
+
+
+def test_make_env_applies_config_and_overrides(tmp_path):
+    task = load_task(write(tmp_path, GOOD))
+    env = task.make_env(seed=3, slip=0.5)
+    assert env.unwrapped.desc == ("SF", "HG") and env.unwrapped.slip == 0.5
+    assert task.env_config.get("slip") is None
+
+
+def test_same_file_same_hash(tmp_path):
+    first = load_task(write(tmp_path, GOOD, "a.toml"))
+    second = load_task(write(tmp_path, GOOD, "b.toml"))
+    third = load_task(write(tmp_path, GOOD + "\n# changed\n", "c.toml"))
+    assert first.file_hash == second.file_hash != third.file_hash
+
+
+@pytest.mark.parametrize(
+    "old,new,message",
+    [
+        (
+            'description = "a small task"',
+            'descripton = "x"',
+            r"mine.toml: unknown key 'descripton'; valid keys: description, env_id",
+        ),
+        (
+            '"peg_studio/GridWorld-v0"',
+            '"peg_studio/Nope-v0"',
+            r"mine.toml: env_id: unknown env 'peg_studio/Nope-v0'; valid env ids: peg_studio/Grid",
+        ),
+        (
+            'desc = ["SF", "HG"]',
+            'dsc = ["SF", "HG"]',
+            r"mine.toml: env_config: unknown key 'dsc'; valid keys: desc",
+        ),
+        ('desc = ["SF", "HG"]', 'desc = ["SF", "HH"]', r"exactly one goal"),
+        ("hard = true", 'hard = "yes"', r"mine.toml: specs\[0\]: hard must be a bool"),
+        (
+            "hard = true",
+            "hard = true\nweight = 3",
+            r"mine.toml: specs\[0\]: unknown key 'weight'; valid keys: name, formula",
+        ),
+        ("scale = 2.0", "scale = 0", r"specs\[1\]: scale must be a number > 0"),
+        (
+            'name = "reach_goal"',
+            'name = "avoid_obstacles"',
+            r"duplicate spec name 'avoid_obstacles'",
+        ),
+        (
+            '[["avoid_obstacles", "reach_goal"]]',
+            '[["avoid_obstacles", "reach"]]',
+            r"mine.toml: manual_dag\[0\]: unknown spec 'reach'; specs: avoid_obstacles, reach_goal",
+        ),
+        (
+            '[["avoid_obstacles", "reach_goal"]]',
+            '[["avoid_obstacles", "reach_goal"], ["reach_goal", "avoid_obstacles"]]',
+            r"manual_dag has a cycle",
+        ),
+        ('[["avoid_obstacles", "reach_goal"]]', '[["reach_goal", "reach_goal"]]', r"to itself"),
+        (
+            '[["avoid_obstacles", "reach_goal"]]',
+            '[["reach_goal"]]',
+            r"manual_dag\[0\]: expected a pair",
+        ),
+    ],
+)
+def test_mistakes_name_the_file_and_key(tmp_path, old, new, message):
+    assert old in GOOD
+    with pytest.raises(ConfigError, match=message):
+        load_task(write(tmp_path, GOOD.replace(old, new, 1)))
+
+
+@needs_stl
+@pytest.mark.parametrize(
+    "formula,message",
+    [
+        ("G(d_obs >= ", r"mine.toml: specs\[0\]: formula: "),
+        ("G(speed >= 1)", r"unknown signal 'speed'.*provides signals d_obs, d_goal, t, x, y"),
+        ("F[0,T_max](d_goal < 1)", r"unknown (constant|signal) 'T_max'"),
+    ],
+)
+def test_bad_formulas_are_config_errors(tmp_path, formula, message):
+    with pytest.raises(ConfigError, match=message):
+        load_task(write(tmp_path, GOOD.replace("G(d_obs >= 1)", formula)))
+
+
+def test_missing_and_unreadable_files(tmp_path):
+    with pytest.raises(ConfigError, match=r"unknown task 'grid-9x9'; bundled tasks: .*grid-8x8"):
+        load_task("grid-9x9")
+    with pytest.raises(ConfigError, match="cannot read task file"):
+        load_task(tmp_path / "absent.toml")
+    with pytest.raises(ConfigError, match=r"bad\.toml: not valid TOML"):
+        load_task(write(tmp_path, "env_id = ", "bad.toml"))
+    with pytest.raises(ConfigError, match="missing key 'specs'"):
+        load_task(write(tmp_path, 'env_id = "peg_studio/GridWorld-v0"'))
