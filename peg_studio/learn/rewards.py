@@ -1,0 +1,80 @@
+"""LfD-STL rewards from ranked demonstrations: a ramp along each demonstration.
+
+A demonstration of length L with score r gives its t-th state the reward
+`r * (t + 1) / L`, so the reward grows along the demonstration and ends at its
+score (ALGORITHMS §4, read from the CoRL 2020 figure). The grid learners use
+`ramp_rewards` (one reward per state); the car reuses `ramp` per state sample.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from peg_studio.errors import ConfigError
+
+__all__ = ["ramp", "ramp_rewards"]
+
+
+def ramp(score: float, length: int) -> np.ndarray:
+    """The ramp `score * (t + 1) / length` for t = 0..length-1.
+
+    Examples
+    --------
+    >>> ramp(2.0, 4).tolist()
+    [0.5, 1.0, 1.5, 2.0]
+    """
+    if length < 1:
+        raise ConfigError(f"a demonstration needs at least one state, got length {length}")
+    if not np.isfinite(score):
+        raise ConfigError(f"a demonstration score must be finite, got {score}")
+    return float(score) * np.arange(1, length + 1, dtype=np.float64) / length
+
+
+def ramp_rewards(
+    demo_states: Sequence[Sequence[int]], scores: Sequence[float], n_states: int
+) -> np.ndarray:
+    """Per-state rewards: the mean over demonstrations through a state of their ramp there.
+
+    A demonstration that visits a state more than once contributes its ramp at
+    the last visit, i.e. how far along the demonstration the state was when it
+    was left for good *(ours)*. States no demonstration visits get 0.
+
+    Parameters
+    ----------
+    demo_states : sequence of sequences of int
+        The visited states of each demonstration, start state first.
+    scores : sequence of float
+        One score per demonstration (PeGLearn: `Z @ w`).
+    n_states : int
+
+    Returns
+    -------
+    ndarray, shape (n_states,)
+
+    Examples
+    --------
+    >>> ramp_rewards([[0, 1, 2], [0, 3]], [0.6, 1.0], 4).round(3).tolist()
+    [0.35, 0.4, 0.6, 1.0]
+    """
+    if len(demo_states) != len(scores):
+        raise ConfigError(
+            f"got {len(demo_states)} demonstrations but {len(scores)} scores; give one score each"
+        )
+    total = np.zeros(n_states)
+    count = np.zeros(n_states)
+    for index, (states, score) in enumerate(zip(demo_states, scores, strict=True)):
+        states = np.asarray(states, dtype=np.int64)
+        values = ramp(score, len(states))
+        if states.min() < 0 or states.max() >= n_states:
+            raise ConfigError(
+                f"demonstration {index} visits a state outside 0..{n_states - 1} "
+                f"({states.min()}..{states.max()}); was it recorded on another map?"
+            )
+        visited, index_in_reversed = np.unique(states[::-1], return_index=True)
+        total[visited] += values[len(states) - 1 - index_in_reversed]
+        count[visited] += 1
+    rewards = np.zeros(n_states)
+    np.divide(total, count, out=rewards, where=count > 0)
+    return rewards
