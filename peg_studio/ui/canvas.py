@@ -1,0 +1,195 @@
+"""The pygame side of the sim's `Canvas` protocol, and the camera from world units to pixels.
+
+An env describes its state with `env.draw(canvas)` in world units; `Camera`
+is the one place where world coordinates become window pixels (and back, for
+clicks). `capture(env)` records a frame's draw calls once per simulation step,
+`interpolate` blends the last two captures for smooth motion at the display's
+rate, and `PygameCanvas.replay` draws a capture onto a Surface.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import pygame
+
+from peg_studio.sim.canvas import DrawCall, Point, RecordingCanvas
+from peg_studio.ui import theme
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Maps the world rectangle `bounds` into the pixel rectangle `viewport`, keeping aspect.
+
+    `y_up=True` for worlds whose y axis points up (the screen's points down).
+    """
+
+    bounds: tuple[float, float, float, float]
+    viewport: pygame.Rect
+    y_up: bool = False
+    margin_px: int = 8
+
+    @property
+    def scale(self) -> float:
+        """Pixels per world unit."""
+        xmin, ymin, xmax, ymax = self.bounds
+        width = max(self.viewport.width - 2 * self.margin_px, 1)
+        height = max(self.viewport.height - 2 * self.margin_px, 1)
+        return min(width / max(xmax - xmin, 1e-9), height / max(ymax - ymin, 1e-9))
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """Pixel position of the world corner drawn top-left (centred in the viewport)."""
+        xmin, ymin, xmax, ymax = self.bounds
+        scale = self.scale
+        left = self.viewport.centerx - (xmax - xmin) * scale / 2
+        top = self.viewport.centery - (ymax - ymin) * scale / 2
+        return left, top
+
+    def to_screen(self, x: float, y: float) -> tuple[float, float]:
+        xmin, ymin, _, ymax = self.bounds
+        left, top = self.origin
+        scale = self.scale
+        row = (ymax - y) if self.y_up else (y - ymin)
+        return left + (x - xmin) * scale, top + row * scale
+
+    def to_world(self, px: float, py: float) -> tuple[float, float]:
+        xmin, ymin, _, ymax = self.bounds
+        left, top = self.origin
+        scale = self.scale
+        x = xmin + (px - left) / scale
+        row = (py - top) / scale
+        return x, (ymax - row) if self.y_up else (ymin + row)
+
+    def world_rect(self) -> pygame.Rect:
+        """The pixels the whole world covers."""
+        xmin, ymin, xmax, ymax = self.bounds
+        left, top = self.origin
+        return pygame.Rect(
+            round(left),
+            round(top),
+            round((xmax - xmin) * self.scale),
+            round((ymax - ymin) * self.scale),
+        )
+
+    def cell_at(self, px: float, py: float) -> tuple[int, int] | None:
+        """The grid cell (row, col) under a pixel, for worlds whose cells are unit squares."""
+        x, y = self.to_world(px, py)
+        xmin, ymin, xmax, ymax = self.bounds
+        if not (xmin <= x < xmax and ymin <= y < ymax):
+            return None
+        return math.floor(y), math.floor(x)
+
+    def cell_center(self, row: int, col: int) -> tuple[int, int]:
+        """Pixel centre of grid cell (row, col)."""
+        px, py = self.to_screen(col + 0.5, row + 0.5)
+        return round(px), round(py)
+
+
+def capture(drawable) -> tuple[DrawCall, ...]:
+    """Record what `drawable.draw(canvas)` asks for, once, to redraw it every frame."""
+    canvas = RecordingCanvas()
+    drawable.draw(canvas)
+    return tuple(canvas.calls)
+
+
+def _lerp(a: float, b: float, alpha: float) -> float:
+    return a + (b - a) * alpha
+
+
+def _lerp_points(a: tuple[Point, ...], b: tuple[Point, ...], alpha: float) -> tuple[Point, ...]:
+    if len(a) == len(b):
+        return tuple(
+            (_lerp(p[0], q[0], alpha), _lerp(p[1], q[1], alpha)) for p, q in zip(a, b, strict=True)
+        )
+    if len(b) == len(a) + 1 and a:
+        # a trail that grew by one point: draw its new end moving from the old end
+        head = (_lerp(a[-1][0], b[-1][0], alpha), _lerp(a[-1][1], b[-1][1], alpha))
+        return (*b[:-1], head)
+    return b
+
+
+def _lerp_call(a: DrawCall, b: DrawCall, alpha: float) -> DrawCall:
+    if a.kind != b.kind or a.role != b.role or a.args == b.args:
+        return b
+    if b.kind in ("polygon", "line"):
+        return DrawCall(b.kind, b.role, (_lerp_points(a.args[0], b.args[0], alpha),), b.options)
+    if b.kind == "text":
+        return b
+    return DrawCall(
+        b.kind,
+        b.role,
+        tuple(_lerp(p, q, alpha) for p, q in zip(a.args, b.args, strict=True)),
+        b.options,
+    )
+
+
+def interpolate(
+    previous: Sequence[DrawCall], current: Sequence[DrawCall], alpha: float
+) -> Sequence[DrawCall]:
+    """The frame `alpha` of the way from `previous` to `current` (same calls, blended coordinates).
+
+    When the two captures do not line up call for call, `current` is drawn as is.
+    """
+    if alpha >= 1.0 or len(previous) != len(current):
+        return current
+    return [_lerp_call(a, b, alpha) for a, b in zip(previous, current, strict=True)]
+
+
+class PygameCanvas:
+    """The sim's `Canvas` drawn on a pygame Surface through a `Camera`, colours from the theme."""
+
+    def __init__(self, surface: pygame.Surface, camera: Camera) -> None:
+        self.surface = surface
+        self.camera = camera
+
+    def _px(self, value: float) -> int:
+        return max(1, round(value * self.camera.scale))
+
+    def rect(
+        self, x: float, y: float, width: float, height: float, role: str, *, outline: bool = False
+    ) -> None:
+        x0, y0 = self.camera.to_screen(x, y)
+        x1, y1 = self.camera.to_screen(x + width, y + height)
+        left, top = round(min(x0, x1)), round(min(y0, y1))
+        shape = pygame.Rect(left, top, round(max(x0, x1)) - left, round(max(y0, y1)) - top)
+        pygame.draw.rect(self.surface, theme.world_colour(role), shape, width=1 if outline else 0)
+
+    def circle(
+        self, x: float, y: float, radius: float, role: str, *, outline: bool = False
+    ) -> None:
+        centre = self.camera.to_screen(x, y)
+        pygame.draw.circle(
+            self.surface,
+            theme.world_colour(role),
+            centre,
+            self._px(radius),
+            width=2 if outline else 0,
+        )
+
+    def polygon(self, points: Sequence[Point], role: str, *, outline: bool = False) -> None:
+        if len(points) < 3:
+            return
+        pixels = [self.camera.to_screen(x, y) for x, y in points]
+        pygame.draw.polygon(
+            self.surface, theme.world_colour(role), pixels, width=2 if outline else 0
+        )
+
+    def line(self, points: Sequence[Point], role: str, *, width: float = 0.05) -> None:
+        if len(points) < 2:
+            return
+        pixels = [self.camera.to_screen(x, y) for x, y in points]
+        pygame.draw.lines(self.surface, theme.world_colour(role), False, pixels, self._px(width))
+
+    def text(self, x: float, y: float, text: str, role: str = "text", *, size: float = 0.5) -> None:
+        pixel_size = min(max(self._px(size), 8), 96)
+        rendered = theme.text_surface(text, pixel_size, theme.world_colour(role))
+        position = self.camera.to_screen(x, y)
+        self.surface.blit(rendered, (round(position[0]), round(position[1])))
+
+    def replay(self, calls: Sequence[DrawCall]) -> None:
+        """Draw recorded calls (a `capture`, possibly `interpolate`d)."""
+        for call in calls:
+            getattr(self, call.kind)(*call.args, call.role, **dict(call.options))

@@ -1,0 +1,257 @@
+"""Long work off the UI thread, reported through the learn layer's progress callbacks.
+
+`JobRunner.start_thread` runs scoring and learning in a thread; `start_process`
+runs training in a spawned worker process (torch and stable-baselines3 stay out
+of the UI process and off its core). Either way the job function receives a
+`progress(done, total, message)` callable; it returns False once Cancel was
+pressed, so the learn layer raises `Cancelled` and the job ends cleanly. The
+scene reads `job.fraction`, `job.message`, `job.points` (a live curve) and
+`job.state` every frame; nothing ever blocks the loop.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import multiprocessing
+import os
+import queue
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+from peg_studio.errors import Cancelled, PegError
+from peg_studio.ui.failures import Failure, describe_failure
+
+_log = logging.getLogger(__name__)
+CANCEL_GRACE_S = 5.0
+
+
+class JobState(enum.Enum):
+    RUNNING = "running"
+    DONE = "done"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+
+
+class JobProgress:
+    """The progress callback handed to a job; `.point(x, y)` adds to its live curve."""
+
+    def __init__(self, send: Callable[[tuple], None], cancelled: Callable[[], bool]) -> None:
+        self._send = send
+        self._cancelled = cancelled
+
+    def __call__(self, done: int, total: int, message: str = "") -> bool:
+        self._send(("progress", int(done), int(total), str(message)))
+        return not self._cancelled()
+
+    def point(self, x: float, y: float) -> None:
+        """One point of the job's live curve (e.g. episode, mean return)."""
+        self._send(("point", float(x), float(y)))
+
+
+class Job:
+    """One long operation as the UI sees it."""
+
+    def __init__(self, name: str, doing: str) -> None:
+        self.name = name
+        self.doing = doing
+        self.state = JobState.RUNNING
+        self.done = 0
+        self.total = 0
+        self.message = "starting…"
+        self.points: list[tuple[float, float]] = []
+        self.result: Any = None
+        self.failure: Failure | None = None
+        self.started = time.monotonic()
+        self._cancel = threading.Event()
+        self._inbox: queue.SimpleQueue[tuple] = queue.SimpleQueue()
+
+    @property
+    def running(self) -> bool:
+        return self.state is JobState.RUNNING
+
+    @property
+    def fraction(self) -> float:
+        """Progress in [0, 1]; 0 while the total is not known yet."""
+        return min(max(self.done / self.total, 0.0), 1.0) if self.total > 0 else 0.0
+
+    @property
+    def cancel_requested(self) -> bool:
+        return self._cancel.is_set()
+
+    def cancel(self) -> None:
+        """Ask the job to stop at its next progress report."""
+        self._cancel.set()
+
+    def poll(self) -> None:
+        """Apply every message the job sent since the last poll (called once a frame)."""
+        while True:
+            try:
+                message = self._inbox.get_nowait()
+            except queue.Empty:
+                return
+            self._apply(message)
+
+    def _apply(self, message: tuple) -> None:
+        kind = message[0]
+        if kind == "progress":
+            _, self.done, self.total, text = message
+            self.message = text or self.message
+        elif kind == "point":
+            self.points.append((message[1], message[2]))
+        elif kind == "result":
+            self.result = message[1]
+            self.state = JobState.DONE
+            self.message = "done"
+        elif kind == "cancelled":
+            self.state = JobState.CANCELLED
+            self.message = "cancelled"
+        elif kind == "error":
+            _, error, details = message
+            self.failure = describe_failure(error, self.doing, details)
+            self.state = JobState.FAILED
+            self.message = "failed"
+
+    def wait(self, timeout_s: float = 60.0) -> None:
+        """Block until the job ends (tests and the headless runner only)."""
+        deadline = time.monotonic() + timeout_s
+        while self.running and time.monotonic() < deadline:
+            self.poll()
+            time.sleep(0.01)
+        self.poll()
+
+
+def _outcome(fn: Callable[..., Any], args: tuple, kwargs: dict, progress: JobProgress) -> tuple:
+    """Run the job function and turn how it ended into one message."""
+    try:
+        return ("result", fn(*args, progress=progress, **kwargs))
+    except Cancelled:
+        return ("cancelled",)
+    except Exception as error:  # every failure is reported to the user, never raised in the UI
+        details = "".join(traceback.format_exception(error))
+        if isinstance(error, PegError):
+            return ("error", PegError(str(error)), details)
+        return ("error", RuntimeError(f"{type(error).__name__}: {error}"), details)
+
+
+class _ThreadJob(Job):
+    def __init__(self, name: str, doing: str, fn: Callable[..., Any], args: tuple, kwargs: dict):
+        super().__init__(name, doing)
+        progress = JobProgress(self._inbox.put, self._cancel.is_set)
+        self._thread = threading.Thread(
+            target=lambda: self._inbox.put(_outcome(fn, args, kwargs, progress)),
+            name=f"job:{name}",
+            daemon=True,
+        )
+        self._thread.start()
+
+
+def _worker_main(fn, args, kwargs, outbox, cancel_event) -> None:
+    """Entry point of a worker process: one compute thread (the UI needs the other core)."""
+    for variable in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[variable] = "1"
+    progress = JobProgress(outbox.put, cancel_event.is_set)
+    outbox.put(_outcome(fn, args, kwargs, progress))
+
+
+class _ProcessJob(Job):
+    def __init__(self, name: str, doing: str, fn: Callable[..., Any], args: tuple, kwargs: dict):
+        super().__init__(name, doing)
+        context = multiprocessing.get_context("spawn")
+        self._outbox = context.Queue()
+        self._process_cancel = context.Event()
+        self._cancelled_at: float | None = None
+        self._process = context.Process(
+            target=_worker_main,
+            args=(fn, args, kwargs, self._outbox, self._process_cancel),
+            name=f"peg-studio-{name}",
+            daemon=True,
+        )
+        self._process.start()
+
+    def cancel(self) -> None:
+        super().cancel()
+        self._process_cancel.set()
+        self._cancelled_at = time.monotonic()
+
+    def poll(self) -> None:
+        while True:
+            try:
+                self._inbox.put(self._outbox.get_nowait())
+            except queue.Empty:
+                break
+        super().poll()
+        if self.running and not self._process.is_alive():
+            self._process.join(0.1)
+            try:  # a message may still be in the pipe after the process ended
+                self._inbox.put(self._outbox.get(timeout=0.5))
+                super().poll()
+            except queue.Empty:
+                self._apply(
+                    (
+                        "error",
+                        RuntimeError(
+                            f"the worker process stopped (exit code {self._process.exitcode})"
+                        ),
+                        "",
+                    )
+                )
+        elif (
+            self.running
+            and self._cancelled_at is not None
+            and time.monotonic() - self._cancelled_at > CANCEL_GRACE_S
+        ):
+            _log.warning(
+                "job %s ignored Cancel for %.0f s; terminating it", self.name, CANCEL_GRACE_S
+            )
+            self._process.terminate()
+            self._process.join(1.0)
+            self._apply(("cancelled",))
+
+    def stop(self) -> None:
+        """End the worker now (the studio is closing)."""
+        if self._process.is_alive():
+            self._process.terminate()
+            self._process.join(1.0)
+
+
+class JobRunner:
+    """Starts jobs and polls them; the app owns one and polls it every frame."""
+
+    def __init__(self) -> None:
+        self.jobs: list[Job] = []
+
+    def start_thread(self, name: str, doing: str, fn: Callable[..., Any], *args, **kwargs) -> Job:
+        """Run `fn(*args, progress=..., **kwargs)` in a daemon thread."""
+        return self._track(_ThreadJob(name, doing, fn, args, kwargs))
+
+    def start_process(self, name: str, doing: str, fn: Callable[..., Any], *args, **kwargs) -> Job:
+        """Run `fn(*args, progress=..., **kwargs)` in a spawned worker process.
+
+        `fn` and its arguments must be picklable (a module-level function, paths, numbers).
+        """
+        return self._track(_ProcessJob(name, doing, fn, args, kwargs))
+
+    def _track(self, job: Job) -> Job:
+        self.jobs.append(job)
+        return job
+
+    @property
+    def busy(self) -> bool:
+        return any(job.running for job in self.jobs)
+
+    def poll(self) -> None:
+        for job in self.jobs:
+            job.poll()
+        self.jobs = [job for job in self.jobs if job.running]
+
+    def shutdown(self) -> None:
+        """Cancel everything still running; stop worker processes."""
+        for job in self.jobs:
+            job.cancel()
+            if isinstance(job, _ProcessJob):
+                job.stop()
+        self.jobs.clear()

@@ -1,0 +1,150 @@
+"""The studio's look in one place: colours, fonts, spacing and the pygame_gui theme.
+
+Every scene takes its colours from here, so the whole application stays
+consistent; the sim layer names colours by *role* ("obstacle", "goal", ...) and
+`world_colour` maps a role to a colour of this palette.
+"""
+
+from __future__ import annotations
+
+import logging
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+import pygame
+
+from peg_studio.paths import ASSETS_DIR
+
+Colour = tuple[int, int, int]
+
+BACKGROUND: Colour = (22, 25, 31)
+PANEL: Colour = (33, 37, 45)
+PANEL_RAISED: Colour = (43, 48, 58)
+BORDER: Colour = (62, 68, 80)
+TEXT: Colour = (230, 233, 238)
+TEXT_DIM: Colour = (150, 157, 170)
+ACCENT: Colour = (86, 156, 245)
+GOOD: Colour = (84, 196, 122)
+BAD: Colour = (232, 92, 92)
+WARN: Colour = (238, 186, 74)
+SELECTION: Colour = (50, 72, 104)
+
+WORLD_ROLES: dict[str, Colour] = {
+    "background": (28, 32, 39),
+    "free": (214, 219, 226),
+    "obstacle": (58, 64, 76),
+    "goal": (84, 196, 122),
+    "start": (110, 160, 235),
+    "agent": (245, 166, 35),
+    "trail": (232, 128, 36),
+    "sensor": (150, 120, 220),
+    "grid": (168, 176, 188),
+    "text": (30, 33, 40),
+}
+UNKNOWN_ROLE: Colour = (200, 80, 200)
+
+PADDING = 12
+ROW_HEIGHT = 26
+HEADER_HEIGHT = 48
+
+FONT_SMALL = 14
+FONT_BODY = 16
+FONT_HEADING = 20
+FONT_TITLE = 28
+
+THEME_FILE: Path = ASSETS_DIR / "ui" / "theme.json"
+
+_log = logging.getLogger(__name__)
+
+
+def world_colour(role: str) -> Colour:
+    """Colour of a sim drawing role; an unknown role is drawn magenta and logged once."""
+    colour = WORLD_ROLES.get(role)
+    if colour is None:
+        _warn_unknown_role(role)
+        return UNKNOWN_ROLE
+    return colour
+
+
+@cache
+def _warn_unknown_role(role: str) -> None:
+    _log.warning("no theme colour for drawing role %r; add it to theme.WORLD_ROLES", role)
+
+
+def robustness_colour(value: float) -> Colour:
+    """Green for a satisfied specification (robustness >= 0), red otherwise."""
+    return GOOD if value >= 0 else BAD
+
+
+@cache
+def font(size: int = FONT_BODY, *, bold: bool = False, mono: bool = False) -> pygame.font.Font:
+    """The studio's font (pygame_gui's bundled Noto Sans), so text matches the widgets."""
+    name = (
+        "FiraCode-Regular.ttf"
+        if mono
+        else ("NotoSans-Bold.ttf" if bold else "NotoSans-Regular.ttf")
+    )
+    path = resources.files("pygame_gui.data").joinpath(name)
+    with resources.as_file(path) as file:
+        return pygame.font.Font(str(file), size)
+
+
+@cache
+def text_surface(text: str, size: int, colour: Colour, bold: bool = False) -> pygame.Surface:
+    """Rendered text, cached: labels that do not change cost one blit per frame."""
+    return font(size, bold=bold).render(text, True, colour)
+
+
+def draw_text(
+    surface: pygame.Surface,
+    text: str,
+    position: tuple[int, int],
+    *,
+    size: int = FONT_BODY,
+    colour: Colour = TEXT,
+    bold: bool = False,
+    anchor: str = "topleft",
+) -> pygame.Rect:
+    """Blit one line of text anchored at `position`; returns the rect it covers."""
+    rendered = text_surface(text, size, colour, bold)
+    rect = rendered.get_rect(**{anchor: position})
+    surface.blit(rendered, rect)
+    return rect
+
+
+def draw_panel(
+    surface: pygame.Surface, rect: pygame.Rect, *, title: str | None = None
+) -> pygame.Rect:
+    """A framed panel; returns the inner rect below its title."""
+    pygame.draw.rect(surface, PANEL, rect, border_radius=6)
+    pygame.draw.rect(surface, BORDER, rect, width=1, border_radius=6)
+    inner = rect.inflate(-2 * PADDING, -2 * PADDING)
+    if title:
+        draw_text(surface, title, inner.topleft, size=FONT_HEADING, bold=True)
+        inner = pygame.Rect(inner.x, inner.y + 32, inner.width, inner.height - 32)
+    return inner
+
+
+def draw_key_hints(surface: pygame.Surface, hints: list[tuple[str, str]]) -> None:
+    """The bar of keyboard shortcuts along the bottom of the window."""
+    width, height = surface.get_size()
+    bar = pygame.Rect(0, height - 30, width, 30)
+    pygame.draw.rect(surface, PANEL, bar)
+    pygame.draw.line(surface, BORDER, bar.topleft, bar.topright)
+    x = PADDING
+    for key, action in hints:
+        key_surface = text_surface(key, FONT_SMALL, BACKGROUND, True)
+        box = key_surface.get_rect(topleft=(x, bar.y + 6)).inflate(10, 4)
+        box.topleft = (x, bar.y + 5)
+        pygame.draw.rect(surface, TEXT_DIM, box, border_radius=4)
+        surface.blit(key_surface, key_surface.get_rect(center=box.center))
+        label = draw_text(
+            surface,
+            action,
+            (box.right + 6, bar.centery),
+            size=FONT_SMALL,
+            colour=TEXT,
+            anchor="midleft",
+        )
+        x = label.right + 18

@@ -1,0 +1,397 @@
+"""Widgets the studio shares: a scene with pygame_gui widgets, a sortable table, bars.
+
+`GuiScene` owns one pygame_gui manager, names its widgets (so scripts can
+click "home.record"), rebuilds its layout on resize, keeps shortcuts out of
+focused text fields and draws the bar of keyboard shortcuts.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import pygame
+import pygame_gui
+
+from peg_studio.ui import theme
+from peg_studio.ui.scenes import Scene, Transition
+
+
+class GuiScene(Scene):
+    """A scene whose widgets live in its own pygame_gui manager.
+
+    Subclasses implement `build(size)` (create widgets with `self.add`),
+    `on_widget(name, event)` for pygame_gui events, `on_key(key)` for
+    shortcuts, and `draw_content(surface, alpha)`.
+    """
+
+    hints: Sequence[tuple[str, str]] = ()
+
+    def enter(self, context: Any) -> None:
+        super().enter(context)
+        self.manager = pygame_gui.UIManager(context.window_size, str(theme.THEME_FILE))
+        self.named: dict[str, Any] = {}
+        self.extra_targets: dict[str, pygame.Rect] = {}
+        self.build(context.window_size)
+
+    def build(self, size: tuple[int, int]) -> None:
+        """Create the widgets for a window of `size` pixels."""
+
+    def add(self, name: str, element: Any) -> Any:
+        """Register a widget under `name` (scripts click it by this name)."""
+        self.named[name] = element
+        return element
+
+    def resize(self, size: tuple[int, int]) -> None:
+        self.manager.set_window_resolution(size)
+        self.manager.clear_and_reset()
+        self.named.clear()
+        self.build(size)
+
+    def widgets(self) -> dict[str, pygame.Rect]:
+        rects = {
+            name: element.get_abs_rect()
+            for name, element in self.named.items()
+            if element.visible and element.is_enabled
+        }
+        rects.update(self.extra_targets)
+        return rects
+
+    def name_of(self, element: Any) -> str | None:
+        for name, candidate in self.named.items():
+            if candidate is element:
+                return name
+        return None
+
+    def typing(self) -> bool:
+        """True while a text field has the keyboard focus (shortcuts are off then)."""
+        return any(
+            isinstance(element, pygame_gui.elements.UITextEntryLine) and element.is_focused
+            for element in self.named.values()
+        )
+
+    def handle_event(self, event: Any) -> Transition | None:
+        self.manager.process_events(event)
+        if event.type in (
+            pygame_gui.UI_BUTTON_PRESSED,
+            pygame_gui.UI_DROP_DOWN_MENU_CHANGED,
+            pygame_gui.UI_TEXT_ENTRY_CHANGED,
+            pygame_gui.UI_TEXT_ENTRY_FINISHED,
+            pygame_gui.UI_HORIZONTAL_SLIDER_MOVED,
+            pygame_gui.UI_SELECTION_LIST_NEW_SELECTION,
+        ):
+            name = self.name_of(event.ui_element)
+            if name is not None:
+                return self.on_widget(name, event)
+            return None
+        if event.type == pygame.KEYDOWN and not self.typing():
+            return self.on_key(event.key, event)
+        return self.on_event(event)
+
+    def on_widget(self, name: str, event: Any) -> Transition | None:
+        return None
+
+    def on_key(self, key: int, event: Any) -> Transition | None:
+        return None
+
+    def on_event(self, event: Any) -> Transition | None:
+        return None
+
+    def frame_update(self, elapsed: float) -> Transition | None:
+        self.manager.update(elapsed)
+        return None
+
+    def draw(self, surface: pygame.Surface, alpha: float) -> None:
+        self.draw_content(surface, alpha)
+        self.manager.draw_ui(surface)
+        if self.hints:
+            theme.draw_key_hints(surface, list(self.hints))
+
+    def draw_content(self, surface: pygame.Surface, alpha: float) -> None:
+        """Everything below the widgets."""
+
+
+def button(
+    manager: Any,
+    rect: pygame.Rect,
+    text: str,
+    *,
+    primary: bool = False,
+    danger: bool = False,
+    tooltip: str | None = None,
+) -> pygame_gui.elements.UIButton:
+    """A themed button."""
+    object_id = "#primary_button" if primary else ("#danger_button" if danger else None)
+    return pygame_gui.elements.UIButton(
+        rect, text, manager, object_id=object_id, tool_tip_text=tooltip
+    )
+
+
+def draw_header(surface: pygame.Surface, title: str, subtitle: str = "") -> pygame.Rect:
+    """The title bar every scene has; returns the area below it."""
+    width, height = surface.get_size()
+    bar = pygame.Rect(0, 0, width, theme.HEADER_HEIGHT)
+    pygame.draw.rect(surface, theme.PANEL, bar)
+    pygame.draw.line(surface, theme.BORDER, bar.bottomleft, bar.bottomright)
+    title_rect = theme.draw_text(
+        surface,
+        title,
+        (theme.PADDING, bar.centery),
+        size=theme.FONT_TITLE - 4,
+        bold=True,
+        anchor="midleft",
+    )
+    if subtitle:
+        theme.draw_text(
+            surface,
+            subtitle,
+            (title_rect.right + 16, bar.centery + 2),
+            size=theme.FONT_BODY,
+            colour=theme.TEXT_DIM,
+            anchor="midleft",
+        )
+    return pygame.Rect(0, bar.bottom, width, height - bar.bottom - 30)
+
+
+def draw_bar(
+    surface: pygame.Surface, rect: pygame.Rect, fraction: float, colour=theme.ACCENT
+) -> None:
+    """A horizontal fill bar (pedals, progress)."""
+    pygame.draw.rect(surface, theme.BACKGROUND, rect, border_radius=3)
+    filled = rect.copy()
+    filled.width = round(rect.width * min(max(fraction, 0.0), 1.0))
+    if filled.width:
+        pygame.draw.rect(surface, colour, filled, border_radius=3)
+    pygame.draw.rect(surface, theme.BORDER, rect, width=1, border_radius=3)
+
+
+def draw_centred_bar(
+    surface: pygame.Surface, rect: pygame.Rect, value: float, colour=theme.ACCENT
+) -> None:
+    """A bar filled from the centre to the left (value < 0) or right (value > 0): steering."""
+    pygame.draw.rect(surface, theme.BACKGROUND, rect, border_radius=3)
+    value = min(max(value, -1.0), 1.0)
+    half = rect.width / 2
+    left = rect.centerx + min(value, 0.0) * half
+    fill = pygame.Rect(round(left), rect.y, max(round(abs(value) * half), 1), rect.height)
+    pygame.draw.rect(surface, colour, fill)
+    pygame.draw.line(
+        surface, theme.TEXT_DIM, (rect.centerx, rect.top), (rect.centerx, rect.bottom - 1)
+    )
+    pygame.draw.rect(surface, theme.BORDER, rect, width=1, border_radius=3)
+
+
+@dataclass
+class Column:
+    """A table column: `key` into each row, `title`, relative `width`, and how to show a value."""
+
+    key: str
+    title: str
+    width: float = 1.0
+    fmt: Callable[[Any], str] = str
+    colour: Callable[[Any], tuple[int, int, int]] | None = None
+
+
+def format_number(value: Any) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, float):
+        if math.isinf(value):
+            return "+inf" if value > 0 else "-inf"
+        if math.isnan(value):
+            return "–"
+        return f"{value:+.3f}"
+    return str(value)
+
+
+@dataclass
+class Table:
+    """A sortable, scrollable, selectable table drawn with pygame (pygame_gui has none).
+
+    Click a header to sort by it (again to reverse); click a row to select it;
+    the wheel scrolls; `move_selection` follows arrow keys.
+    """
+
+    columns: list[Column]
+    rows: list[dict[str, Any]] = field(default_factory=list)
+    rect: pygame.Rect = field(default_factory=lambda: pygame.Rect(0, 0, 100, 100))
+    sort_key: str | None = None
+    descending: bool = False
+    selected: int | None = None
+    scroll: int = 0
+
+    def set_rows(self, rows: list[dict[str, Any]]) -> None:
+        keep = self.selected_row
+        self.rows = list(rows)
+        self._sort()
+        self.selected = next((i for i, row in enumerate(self.rows) if row is keep), None)
+
+    @property
+    def selected_row(self) -> dict[str, Any] | None:
+        if self.selected is None or not 0 <= self.selected < len(self.rows):
+            return None
+        return self.rows[self.selected]
+
+    def sort_by(self, key: str) -> None:
+        """Sort by `key`; choosing the current key again reverses the order."""
+        keep = self.selected_row
+        self.descending = not self.descending if key == self.sort_key else False
+        self.sort_key = key
+        self._sort()
+        self.selected = next((i for i, row in enumerate(self.rows) if row is keep), None)
+
+    def _sort(self) -> None:
+        if self.sort_key is None:
+            return
+        key = self.sort_key
+
+        def order(row: dict[str, Any]) -> tuple:
+            value = row.get(key)
+            if value is None or (isinstance(value, float) and math.isnan(value)):
+                return (1, 0)
+            return (0, value)
+
+        present = [row for row in self.rows if order(row)[0] == 0]
+        missing = [row for row in self.rows if order(row)[0] == 1]
+        present.sort(key=lambda row: row[key], reverse=self.descending)
+        self.rows = present + missing
+
+    def _widths(self) -> list[int]:
+        total = sum(column.width for column in self.columns)
+        widths = [int(self.rect.width * column.width / total) for column in self.columns]
+        widths[-1] += self.rect.width - sum(widths)
+        return widths
+
+    @property
+    def visible_rows(self) -> int:
+        return max((self.rect.height - theme.ROW_HEIGHT) // theme.ROW_HEIGHT, 1)
+
+    def header_rects(self) -> dict[str, pygame.Rect]:
+        x = self.rect.x
+        rects = {}
+        for column, width in zip(self.columns, self._widths(), strict=True):
+            rects[column.key] = pygame.Rect(x, self.rect.y, width, theme.ROW_HEIGHT)
+            x += width
+        return rects
+
+    def row_rect(self, index: int) -> pygame.Rect | None:
+        """Pixel rect of row `index`, or None when scrolled out of view."""
+        slot = index - self.scroll
+        if not 0 <= slot < self.visible_rows:
+            return None
+        top = self.rect.y + theme.ROW_HEIGHT * (slot + 1)
+        return pygame.Rect(self.rect.x, top, self.rect.width, theme.ROW_HEIGHT)
+
+    def targets(self, prefix: str) -> dict[str, pygame.Rect]:
+        """Named click targets: `<prefix>.sort.<key>` and `<prefix>.row.<index>`."""
+        named = {f"{prefix}.sort.{key}": rect for key, rect in self.header_rects().items()}
+        for index in range(self.scroll, min(len(self.rows), self.scroll + self.visible_rows)):
+            rect = self.row_rect(index)
+            if rect is not None:
+                named[f"{prefix}.row.{index}"] = rect
+        return named
+
+    def handle_event(self, event: Any) -> bool:
+        """Sorting, selection and scrolling; True when the selection changed."""
+        if event.type == pygame.MOUSEWHEEL and self.rect.collidepoint(pygame.mouse.get_pos()):
+            self.scroll_by(-event.y)
+        if event.type != pygame.MOUSEBUTTONDOWN or event.button != 1:
+            return False
+        if not self.rect.collidepoint(event.pos):
+            return False
+        for key, rect in self.header_rects().items():
+            if rect.collidepoint(event.pos):
+                self.sort_by(key)
+                return False
+        for index in range(self.scroll, min(len(self.rows), self.scroll + self.visible_rows)):
+            rect = self.row_rect(index)
+            if rect is not None and rect.collidepoint(event.pos):
+                changed = self.selected != index
+                self.selected = index
+                return changed
+        return False
+
+    def scroll_by(self, rows: int) -> None:
+        self.scroll = min(max(self.scroll + rows, 0), max(len(self.rows) - self.visible_rows, 0))
+
+    def move_selection(self, delta: int) -> bool:
+        if not self.rows:
+            return False
+        before = self.selected
+        self.selected = min(
+            max((self.selected if self.selected is not None else -1) + delta, 0), len(self.rows) - 1
+        )
+        if self.selected < self.scroll:
+            self.scroll = self.selected
+        elif self.selected >= self.scroll + self.visible_rows:
+            self.scroll = self.selected - self.visible_rows + 1
+        return before != self.selected
+
+    def draw(self, surface: pygame.Surface) -> None:
+        pygame.draw.rect(surface, theme.PANEL, self.rect)
+        widths = self._widths()
+        header = pygame.Rect(self.rect.x, self.rect.y, self.rect.width, theme.ROW_HEIGHT)
+        pygame.draw.rect(surface, theme.PANEL_RAISED, header)
+        x = self.rect.x
+        for column, width in zip(self.columns, widths, strict=True):
+            title = column.title
+            if column.key == self.sort_key:
+                title += " ▼" if self.descending else " ▲"
+            theme.draw_text(
+                surface,
+                _fit(title, width - 10, theme.FONT_SMALL, True),
+                (x + 6, header.centery),
+                size=theme.FONT_SMALL,
+                bold=True,
+                anchor="midleft",
+            )
+            x += width
+        for index in range(self.scroll, min(len(self.rows), self.scroll + self.visible_rows)):
+            rect = self.row_rect(index)
+            if rect is None:
+                continue
+            row = self.rows[index]
+            if index == self.selected:
+                pygame.draw.rect(surface, theme.SELECTION, rect)
+            elif index % 2:
+                pygame.draw.rect(surface, theme.BACKGROUND, rect)
+            x = rect.x
+            for column, width in zip(self.columns, widths, strict=True):
+                value = row.get(column.key)
+                text = _fit(column.fmt(value), width - 10, theme.FONT_SMALL, False)
+                colour = (
+                    column.colour(value)
+                    if column.colour is not None and value is not None
+                    else theme.TEXT
+                )
+                theme.draw_text(
+                    surface,
+                    text,
+                    (x + 6, rect.centery),
+                    size=theme.FONT_SMALL,
+                    colour=colour,
+                    anchor="midleft",
+                )
+                x += width
+        if not self.rows:
+            theme.draw_text(
+                surface,
+                "nothing here yet",
+                (self.rect.centerx, self.rect.y + 2 * theme.ROW_HEIGHT),
+                size=theme.FONT_BODY,
+                colour=theme.TEXT_DIM,
+                anchor="center",
+            )
+        pygame.draw.rect(surface, theme.BORDER, self.rect, width=1)
+
+
+def _fit(text: str, width: int, size: int, bold: bool) -> str:
+    """`text`, shortened with an ellipsis to fit `width` pixels."""
+    font = theme.font(size, bold=bold)
+    if font.size(text)[0] <= width:
+        return text
+    while text and font.size(text + "…")[0] > width:
+        text = text[:-1]
+    return text + "…"

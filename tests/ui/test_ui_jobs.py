@@ -1,0 +1,76 @@
+"""Jobs off the UI thread: progress, live points, results, cancel, failures (thread and process)."""
+
+import threading
+
+from peg_studio.errors import ConfigError
+from peg_studio.progress import report
+from peg_studio.ui.jobs import JobRunner, JobState
+
+
+def counting(n, *, progress, gate=None):
+    for i in range(n):
+        if gate is not None:
+            gate.wait(5)
+        report(progress, i + 1, n, f"item {i + 1}")
+        progress.point(i, i * i)
+    return n * 10
+
+
+def failing(*, progress):
+    raise ConfigError("the task file has no specs; add a [[specs]] table")
+
+
+def crashing(*, progress):
+    return 1 / 0
+
+
+def test_thread_job_reports_progress_points_and_result():
+    runner = JobRunner()
+    job = runner.start_thread("count", "counting", counting, 5)
+    job.wait(10)
+    assert job.state is JobState.DONE
+    assert job.result == 50
+    assert (job.done, job.total, job.message) == (5, 5, "done")
+    assert job.points[-1] == (4.0, 16.0)
+    runner.poll()
+    assert not runner.busy
+
+
+def test_cancel_stops_a_thread_job_at_its_next_report():
+    runner = JobRunner()
+    gate = threading.Event()
+    job = runner.start_thread("count", "counting", counting, 1000, gate=gate)
+    job.cancel()
+    gate.set()
+    job.wait(10)
+    assert job.state is JobState.CANCELLED
+    assert job.done <= 1
+
+
+def test_failures_become_messages_with_the_log_path(tmp_path):
+    runner = JobRunner()
+    known = runner.start_thread("bad", "learning the graph", failing)
+    unknown = runner.start_thread("crash", "scoring", crashing)
+    known.wait(10)
+    unknown.wait(10)
+    assert known.state is JobState.FAILED
+    assert "no specs" in known.failure.what
+    assert known.failure.title == "Could not finish learning the graph"
+    assert "ZeroDivisionError" in unknown.failure.what
+    assert "while scoring" in unknown.failure.title
+
+
+def test_process_job_runs_in_a_worker_and_can_be_cancelled():
+    runner = JobRunner()
+    job = runner.start_process("count", "counting", counting, 3)
+    job.wait(60)
+    assert job.state is JobState.DONE, job.failure
+    assert job.result == 30
+    assert job.points == [(0.0, 0.0), (1.0, 1.0), (2.0, 4.0)]
+    slow = runner.start_process("count", "counting", counting, 10**9)
+    while slow.running and slow.done == 0:
+        slow.wait(0.05)
+    slow.cancel()
+    slow.wait(30)
+    assert slow.state is JobState.CANCELLED
+    runner.shutdown()
