@@ -71,16 +71,22 @@ def neighbours(cell: Cell, nrow: int, ncol: int) -> list[Cell]:
     ]
 
 
-def bfs_distances(desc: Sequence[str], source: Cell) -> np.ndarray:
-    """Steps from `source` to every cell moving through non-obstacle cells; -1 if unreachable.
+def bfs_distances(desc: Sequence[str], sources: Cell | Iterable[Cell]) -> np.ndarray:
+    """Steps from the nearest of `sources` to every cell through non-obstacle cells; -1 if none.
 
-    The source itself may be any cell; obstacle cells are never entered.
-    O(rows * cols).
+    `sources` is one (row, col) cell or several; a source may itself be an
+    obstacle (to measure the way to the nearest obstacle), but the path never
+    passes through one. O(rows * cols).
     """
     nrow, ncol = len(desc), len(desc[0])
+    cells = [sources] if isinstance(sources, tuple) and isinstance(sources[0], int) else sources
     dist = np.full((nrow, ncol), -1, dtype=np.int64)
-    dist[source] = 0
-    queue = deque([source])
+    queue: deque[Cell] = deque()
+    for cell in cells:
+        cell = (int(cell[0]), int(cell[1]))
+        if dist[cell] < 0:
+            dist[cell] = 0
+            queue.append(cell)
     while queue:
         cell = queue.popleft()
         for nxt in neighbours(cell, nrow, ncol):

@@ -199,11 +199,15 @@ class GridWorldEnv(gym.Env):
 
     def signals(self) -> dict[str, float]:
         """The STL signals of the current state (see the module doc)."""
-        row, col = self.state_to_cell(self.state)
+        return self.signals_at(self.state, self.t)
+
+    def signals_at(self, state: int, t: int = 0) -> dict[str, float]:
+        """The STL signals the agent would report in `state` at step `t`."""
+        row, col = self.state_to_cell(state)
         return {
-            "d_obs": float(self._d_obs[self.state]),
-            "d_goal": float(self._d_goal[self.state]),
-            "t": float(self.t),
+            "d_obs": float(self._d_obs[state]),
+            "d_goal": float(self._d_goal[state]),
+            "t": float(t),
             "x": float(col),
             "y": float(row),
         }

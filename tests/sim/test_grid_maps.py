@@ -57,3 +57,10 @@ def test_bfs_distances_avoid_obstacles():
     dist = bfs_distances(desc, (0, 0))
     assert dist[2, 0] == 6  # around the wall, not the 2 steps through it
     assert dist[1, 0] == -1 and dist[1, 1] == -1
+
+
+def test_bfs_from_several_sources_takes_the_nearest():
+    desc = ("SFFF", "FFFF", "HFFG")
+    dist = bfs_distances(desc, [(2, 0), (2, 3)])
+    assert dist[2, 0] == 0 and dist[2, 3] == 0
+    assert dist[0, 0] == 2 and dist[0, 3] == 2 and dist[1, 1] == 2

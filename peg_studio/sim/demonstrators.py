@@ -1,0 +1,211 @@
+"""Synthetic demonstrators: scripted "people" for experiments, examples and tests.
+
+A demonstrator sees what a person sees (the observation and the step's info)
+and answers with an *intent*, the same thing a person's input produces: the
+neighbouring cell to click in the grid world, or `CarControls` for the car.
+`intent_to_action` turns an intent into the env action. All randomness comes
+from the seed given to `make_demonstrator`; same seed, same demonstration.
+
+Names (`DEMONSTRATORS[kind]`):
+- grid: `good` follows a shortest obstacle-free path from wherever it is
+  (so it replans after a slip), preferring cells far from obstacles;
+  `noisy` does the same but clicks a random safe neighbour with probability
+  0.25; `bad` walks to the nearest obstacle and steps on it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from peg_studio.errors import ConfigError
+from peg_studio.sim.grid_maps import Cell, bfs_distances, neighbours
+from peg_studio.sim.grid_world import GridWorldEnv
+
+__all__ = [
+    "DEMONSTRATORS",
+    "Demonstrator",
+    "GridClicker",
+    "Rollout",
+    "intent_to_action",
+    "make_demonstrator",
+    "run_demonstrator",
+]
+
+DEMONSTRATORS: Mapping[str, tuple[str, ...]] = {"grid": ("good", "noisy", "bad")}
+NOISY_CLICK_PROB = 0.25
+
+
+class Demonstrator(Protocol):
+    """What an input source needs from a scripted demonstrator."""
+
+    label: str
+    """Recorded as the session's operator, e.g. "synthetic:good"."""
+
+    def reset(self, observation: Any, info: Mapping[str, Any]) -> None: ...
+
+    def act(self, observation: Any, info: Mapping[str, Any]) -> Any: ...
+
+
+def make_demonstrator(
+    name: str, env: Any, seed: int, *, random_click_prob: float | None = None
+) -> Demonstrator:
+    """The demonstrator `name` for `env` (a gymnasium env, wrapped or not).
+
+    `random_click_prob` overrides the grid clicker's probability of clicking a
+    random safe neighbour instead of following its path.
+    """
+    base = env.unwrapped
+    kind = _kind(base)
+    if name not in DEMONSTRATORS[kind]:
+        raise ConfigError(
+            f"unknown {kind} demonstrator {name!r}; valid names: {', '.join(DEMONSTRATORS[kind])}"
+        )
+    rng = np.random.default_rng(seed)
+    if kind == "grid":
+        prob = NOISY_CLICK_PROB if name == "noisy" else 0.0
+        if random_click_prob is not None:
+            prob = random_click_prob
+        if not 0.0 <= prob <= 1.0:
+            raise ConfigError(f"random_click_prob must be in [0, 1], got {prob}")
+        target = "obstacle" if name == "bad" else "goal"
+        return GridClicker(base, rng, target=target, random_click_prob=prob, label=name)
+    raise ConfigError(f"no demonstrators for {kind} envs")
+
+
+def _kind(base: Any) -> str:
+    if isinstance(base, GridWorldEnv):
+        return "grid"
+    raise ConfigError(
+        f"no synthetic demonstrators for {type(base).__name__}; "
+        "they drive the grid world and the car"
+    )
+
+
+class GridClicker:
+    """Clicks, from its current cell, the neighbour one step closer to its target.
+
+    The target is the goal (`good`, `noisy`) or the nearest obstacle (`bad`).
+    Distances come from breadth-first search through obstacle-free cells, so
+    the path is a shortest safe one from wherever a slip left the agent; among
+    equally short moves it prefers the cell farthest from obstacles, then a
+    random one. With probability `random_click_prob` it clicks a uniformly
+    random non-obstacle neighbour instead.
+    """
+
+    def __init__(
+        self,
+        env: GridWorldEnv,
+        rng: np.random.Generator,
+        *,
+        target: str,
+        random_click_prob: float,
+        label: str,
+    ) -> None:
+        self.env = env
+        self.rng = rng
+        self.random_click_prob = random_click_prob
+        self.label = f"synthetic:{label}"
+        cells = [env.state_to_cell(s) for s in sorted(env.obstacle_states)]
+        if target == "goal":
+            cells = [env.state_to_cell(env.goal_state)]
+        elif not cells:
+            raise ConfigError("the bad grid demonstrator needs a map with at least one obstacle")
+        self._distance = bfs_distances(env.desc, cells)
+
+    def reset(self, observation: Any, info: Mapping[str, Any]) -> None:
+        """Nothing to forget: the clicker plans from the current cell at every step."""
+
+    def act(self, observation: Any, info: Mapping[str, Any]) -> Cell:
+        env = self.env
+        cell = env.state_to_cell(int(observation))
+        around = neighbours(cell, env.nrow, env.ncol)
+        safe = [c for c in around if env.desc[c[0]][c[1]] != "H"]
+        if self.random_click_prob > 0 and self.rng.random() < self.random_click_prob and safe:
+            return safe[int(self.rng.integers(len(safe)))]
+        reachable = [c for c in around if self._distance[c] >= 0]
+        if not reachable:
+            raise ConfigError(f"the grid demonstrator is stuck at {cell}: no neighbour leads on")
+        nearest = min(self._distance[c] for c in reachable)
+        closer = [c for c in reachable if self._distance[c] == nearest]
+        clearance = [env.signals_at(env.cell_to_state(*c))["d_obs"] for c in closer]
+        best = [c for c, d in zip(closer, clearance, strict=True) if d == max(clearance)]
+        return best[int(self.rng.integers(len(best)))]
+
+
+def intent_to_action(env: Any, intent: Any) -> Any:
+    """The env action for a demonstrator's intent (a clicked cell, or car controls).
+
+    Raises ConfigError for a clicked cell that is not a neighbour of the agent.
+    """
+    base = env.unwrapped
+    if isinstance(base, GridWorldEnv):
+        action = base.action_towards(intent)
+        if action is None:
+            cell = base.state_to_cell(base.state)
+            raise ConfigError(f"clicked cell {tuple(intent)} is not a neighbour of {cell}")
+        return action
+    return base.action_from_controls(*intent)
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """One synthetic demonstration: signals with one sample per state (reset included).
+
+    `signals[name]` has `steps + 1` float64 samples; `actions` has `steps`;
+    `observations` `steps + 1`; `outcome` is "terminated", "truncated" or "stopped"
+    (the step cap of `run_demonstrator` was reached first).
+    """
+
+    label: str
+    signals: Mapping[str, np.ndarray]
+    params: Mapping[str, float]
+    observations: tuple[Any, ...]
+    actions: tuple[Any, ...]
+    intents: tuple[Any, ...]
+    rewards: np.ndarray
+    final_info: Mapping[str, Any]
+    outcome: str
+
+    @property
+    def steps(self) -> int:
+        return len(self.actions)
+
+
+def run_demonstrator(
+    env: Any, demonstrator: Demonstrator, *, seed: int, max_steps: int | None = None
+) -> Rollout:
+    """Play one episode of `env` from `reset(seed=seed)` with `demonstrator`."""
+    observation, info = env.reset(seed=seed)
+    demonstrator.reset(observation, info)
+    params = dict(info.get("params", {}))
+    samples = [info["signals"]]
+    observations, actions, intents, rewards = [observation], [], [], []
+    outcome = "stopped"
+    while max_steps is None or len(actions) < max_steps:
+        intent = demonstrator.act(observation, info)
+        action = intent_to_action(env, intent)
+        observation, reward, terminated, truncated, info = env.step(action)
+        intents.append(intent)
+        actions.append(action)
+        observations.append(observation)
+        rewards.append(float(reward))
+        samples.append(info["signals"])
+        if terminated or truncated:
+            outcome = "terminated" if terminated else "truncated"
+            break
+    signals = {name: np.array([s[name] for s in samples], dtype=np.float64) for name in samples[0]}
+    return Rollout(
+        label=demonstrator.label,
+        signals=signals,
+        params=params,
+        observations=tuple(observations),
+        actions=tuple(actions),
+        intents=tuple(intents),
+        rewards=np.array(rewards, dtype=np.float64),
+        final_info=info,
+        outcome=outcome,
+    )
