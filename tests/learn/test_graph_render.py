@@ -1,0 +1,102 @@
+"""Drawing performance graphs: PNG files and RGBA buffers, headless through matplotlib Agg."""
+
+import subprocess
+import sys
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from peg_studio.errors import ConfigError
+from peg_studio.learn.graph import learn_graph, manual_graph
+from peg_studio.learn.graph_render import (
+    HARD_COLOUR,
+    layered_layout,
+    render_graph,
+    render_graph_rgba,
+)
+
+GRID_DAG = [("phi1", "phi2"), ("phi1", "phi3"), ("phi2", "phi3")]
+
+
+def pixels(image):
+    width, height = image.size
+    return np.frombuffer(image.data, dtype=np.uint8).reshape(height, width, 4)
+
+
+def count_colour(image, hex_colour, tolerance=30):
+    target = np.array([int(hex_colour[i : i + 2], 16) for i in (1, 3, 5)])
+    distance = np.abs(pixels(image)[:, :, :3].astype(int) - target).sum(axis=2)
+    return int((distance < tolerance).sum())
+
+
+def test_layers_follow_topological_generations():
+    graph = manual_graph(["phi1", "phi2", "phi3", "phi4"], [*GRID_DAG, ("phi1", "phi4")])
+    positions = layered_layout(graph)
+    assert positions["phi1"][1] == 0.0
+    assert positions["phi2"][1] == positions["phi4"][1] == -1.0
+    assert positions["phi3"][1] == -2.0
+    assert sorted(positions[n][0] for n in ("phi2", "phi4")) == [-0.5, 0.5]
+
+
+def test_rows_are_ordered_to_avoid_crossings():
+    # b sits under x and c under y; their children must keep that order.
+    graph = manual_graph(["x", "y", "c_child", "b_child"], [("x", "b_child"), ("y", "c_child")])
+    positions = layered_layout(graph)
+    assert positions["x"][0] < positions["y"][0]
+    assert positions["b_child"][0] < positions["c_child"][0]
+
+
+def test_png_is_written(tmp_path):
+    path = tmp_path / "out" / "graph.png"
+    render_graph(manual_graph(["phi1", "phi2", "phi3"], GRID_DAG), path, size_px=(400, 300))
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    width = int.from_bytes(data[16:20], "big")
+    height = int.from_bytes(data[20:24], "big")
+    assert (width, height) == (400, 300)
+
+
+def test_rgba_buffer_size_and_hard_ring():
+    soft = render_graph_rgba(manual_graph(["phi1", "phi2", "phi3"], GRID_DAG), size_px=(320, 240))
+    assert soft.size == (320, 240)
+    assert len(soft.data) == 320 * 240 * 4
+    hard = render_graph_rgba(
+        manual_graph(["phi1", "phi2", "phi3"], GRID_DAG, hard=[True, False, False]),
+        size_px=(320, 240),
+    )
+    assert count_colour(soft, HARD_COLOUR) == 0
+    assert count_colour(hard, HARD_COLOUR) > 100
+
+
+def test_rendering_is_deterministic_and_shows_dropped_edges():
+    Z = [[1.0, 0.5, 0.0]] * 3 + [[0.0, 1.0, 0.5]] * 2 + [[0.5, 0.0, 1.0]] * 2
+    voted = learn_graph(Z, ["a", "b", "c"], aggregate="votes").graph
+    first = render_graph_rgba(voted, size_px=(320, 240))
+    assert first == render_graph_rgba(voted, size_px=(320, 240))
+    # the dropped-edge footer is drawn in the hard colour although no spec is hard
+    assert count_colour(first, HARD_COLOUR) > 0
+    summed = learn_graph(Z, ["a", "b", "c"]).graph
+    assert count_colour(render_graph_rgba(summed, size_px=(320, 240)), HARD_COLOUR) == 0
+
+
+def test_edgeless_and_single_node_graphs_render():
+    render_graph_rgba(manual_graph(["TR", "SNH", "TM", "FO", "P", "Q"], []))
+    render_graph_rgba(manual_graph(["only"], []))
+
+
+def test_graph_without_weights_is_rejected():
+    with pytest.raises(ConfigError, match="no weight"):
+        render_graph_rgba(nx.DiGraph([("a", "b")]))
+
+
+def test_rendering_never_imports_pyplot():
+    code = (
+        "import sys\n"
+        "from peg_studio.learn.graph import manual_graph\n"
+        "from peg_studio.learn.graph_render import render_graph_rgba\n"
+        "render_graph_rgba(manual_graph(['a', 'b'], [('a', 'b')]))\n"
+        "assert 'matplotlib.pyplot' not in sys.modules\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
