@@ -1,1 +1,28 @@
-"""STL: syntax, parser and robustness semantics."""
+"""STL: syntax (ast, parser, printer) apart from semantics (offline robustness, live monitor).
+
+>>> from peg_studio.learn.stl import parse, robustness
+>>> float(robustness(parse("G(x >= 1)"), {"x": [2.0, 1.5, 3.0]})[0])
+0.5
+"""
+
+from peg_studio.learn.stl.ast import Formula
+from peg_studio.learn.stl.offline import (
+    normalize,
+    param_names,
+    robustness,
+    robustness_at_start_batch,
+    robustness_batch,
+    signal_names,
+)
+from peg_studio.learn.stl.parser import parse
+
+__all__ = [
+    "Formula",
+    "normalize",
+    "param_names",
+    "parse",
+    "robustness",
+    "robustness_at_start_batch",
+    "robustness_batch",
+    "signal_names",
+]

@@ -1,0 +1,410 @@
+"""Offline robustness: the discrete-time quantitative semantics of rtamt 0.4.
+
+`robustness` returns the whole robustness signal of one trace (index 0 is
+the demonstration's score); `robustness_batch` scores many traces of
+different lengths for one formula in a few vectorized passes (traces are
+grouped by length and padded; every temporal operator sees its operands'
+neutral value past each trace's end, which is exactly end-of-trace
+clipping). See ALGORITHMS.md §1 and `kernels.py` for the operators.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from peg_studio.errors import SpecError
+from peg_studio.learn.stl import ast, kernels
+from peg_studio.learn.stl.parser import parse
+
+INF = math.inf
+_BUCKET_MAX_CELLS = 4_000_000  # cap on a padded batch (floats per signal)
+_BUCKET_MAX_WASTE = 1.5  # padded cells / real cells within one batch
+
+
+def as_formula(formula: str | ast.Formula) -> ast.Formula:
+    """`formula` parsed if it is text."""
+    if isinstance(formula, ast.Formula):
+        return formula
+    if isinstance(formula, str):
+        return parse(formula)
+    raise SpecError(f"expected STL formula text or a parsed Formula, got {type(formula).__name__}")
+
+
+def signal_names(formula: str | ast.Formula, params: Mapping[str, object] | None = None):
+    """The identifiers used as values in `formula`, minus the names given in `params`."""
+    given = set(params or ())
+    return frozenset(
+        node.name
+        for node in ast.walk(as_formula(formula))
+        if isinstance(node, ast.Name) and node.name not in given
+    )
+
+
+def _bounds(node: ast.Node):
+    interval = getattr(node, "interval", None)
+    return () if interval is None else (interval.lo, interval.hi)
+
+
+def param_names(formula: str | ast.Formula) -> frozenset[str]:
+    """The named constants used in time bounds: these must be given in `params`."""
+    return frozenset(
+        bound.amount
+        for node in ast.walk(as_formula(formula))
+        for bound in _bounds(node)
+        if isinstance(bound.amount, str)
+    )
+
+
+def normalize(rho, scale: float = 1.0):
+    """tanh(rho / scale), mapping +-inf to +-1 (ALGORITHMS.md §2); scalars stay scalars."""
+    if not (isinstance(scale, int | float) and math.isfinite(scale) and scale > 0):
+        raise SpecError(f"normalization scale must be a positive number, got {scale!r}")
+    result = np.tanh(np.asarray(rho, dtype=np.float64) / scale)
+    return float(result) if result.ndim == 0 else result
+
+
+# --------------------------------------------------------------------- input checks
+
+
+def _check_params(params: Mapping[str, object] | None) -> dict[str, float]:
+    checked = {}
+    for name, value in (params or {}).items():
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise SpecError(f"param {name!r} must be a number, got {value!r}") from None
+        if math.isnan(number):
+            raise SpecError(f"param {name!r} is NaN: give it a numeric value")
+        checked[str(name)] = number
+    return checked
+
+
+def _check_signals(signals: Mapping[str, object], used: frozenset[str]) -> dict[str, np.ndarray]:
+    """1-D float64 views of the signals, all the same non-zero length, no NaN in the used ones."""
+    if not isinstance(signals, Mapping):
+        raise SpecError(
+            f"signals must be a mapping of name -> 1-D array, got {type(signals).__name__}"
+        )
+    arrays: dict[str, np.ndarray] = {}
+    for name, values in signals.items():
+        try:
+            array = np.asarray(values, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise SpecError(f"signal {name!r} is not numeric") from None
+        if array.ndim != 1:
+            raise SpecError(f"signal {name!r} must be 1-D, got shape {array.shape}")
+        arrays[str(name)] = array
+    lengths = {name: array.shape[0] for name, array in arrays.items()}
+    if len(set(lengths.values())) > 1:
+        listed = ", ".join(f"{name}={length}" for name, length in lengths.items())
+        raise SpecError(f"signals have unequal lengths ({listed}): give one value per sample")
+    if not arrays or next(iter(lengths.values())) == 0:
+        raise SpecError("empty trace: robustness needs at least one sample")
+    for name in sorted(used & arrays.keys()):
+        nan = np.flatnonzero(np.isnan(arrays[name]))
+        if nan.size:
+            raise SpecError(
+                f"signal {name!r} is NaN at sample {int(nan[0])}: fill or drop missing samples"
+            )
+    return arrays
+
+
+def _check_names(formula: ast.Formula, arrays: Mapping[str, object], params: Mapping[str, float]):
+    for name in sorted(signal_names(formula)):
+        if name in params and name in arrays:
+            raise SpecError(f"{name!r} is both a signal and a param: rename one of them")
+        if name not in params and name not in arrays:
+            available = ", ".join(sorted(arrays)) or "none"
+            hint = f"; params: {', '.join(sorted(params))}" if params else ""
+            raise SpecError(f"unknown signal {name!r}: available signals are {available}{hint}")
+
+
+def _check_dt(dt: float | None) -> float | None:
+    if dt is None:
+        return None
+    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
+        raise SpecError(f"sampling period dt must be a positive number of seconds, got {dt!r}")
+    return float(dt)
+
+
+def _samples(bound: ast.Bound, params: Mapping[str, float], dt: float | None) -> int:
+    """A bound as a whole, non-negative number of samples."""
+    amount = bound.amount
+    if isinstance(amount, str):
+        if amount not in params:
+            raise SpecError(f"missing param {amount!r} used as a time bound: pass params={{...}}")
+        amount = params[amount]
+    shown = f"{bound.amount}{'' if bound.unit is None else ' ' + bound.unit}"
+    if bound.unit is not None:
+        if dt is None:
+            raise SpecError(
+                f"bound {shown} has a time unit but no sampling period was given: pass dt"
+            )
+        amount = amount * ast.UNITS[bound.unit] / dt
+        nearest = round(amount)
+        if abs(amount - nearest) > 1e-9 * max(1.0, abs(amount)):
+            raise SpecError(
+                f"bound {shown} is {amount:g} samples at dt={dt:g}s: it must land on a whole sample"
+            )
+        amount = nearest
+    if math.isinf(amount) or amount < 0 or not float(amount).is_integer():
+        raise SpecError(f"bound {shown} must be a whole number of samples >= 0, got {amount!r}")
+    return int(amount)
+
+
+# --------------------------------------------------------------------- evaluation
+
+
+@dataclass
+class _Batch:
+    """Traces of one padded batch: signals (M, L), per-trace lengths, and the padding mask."""
+
+    signals: Mapping[str, np.ndarray]
+    params: Mapping[str, float]
+    dt: float | None
+    shape: tuple[int, int]
+    padding: np.ndarray | None  # True past a trace's end; None when no trace is padded
+
+    def full(self, value) -> np.ndarray:
+        return np.broadcast_to(np.asarray(value, dtype=np.float64), self.shape)
+
+    def neutral_after_end(self, values, neutral: float) -> np.ndarray:
+        values = self.full(values)
+        return values if self.padding is None else np.where(self.padding, neutral, values)
+
+    def window(self, interval: ast.Interval | None) -> tuple[int, int] | None:
+        if interval is None:
+            return None
+        lo = _samples(interval.lo, self.params, self.dt)
+        hi = _samples(interval.hi, self.params, self.dt)
+        if lo > hi:
+            raise SpecError(
+                f"empty interval [{lo}, {hi}] (in samples): the lower bound is above the upper"
+            )
+        return lo, hi
+
+
+def _term(node: ast.Expr, batch: _Batch):
+    match node:
+        case ast.Number(value):
+            return value
+        case ast.Name(name):
+            return batch.params[name] if name in batch.params else batch.signals[name]
+        case ast.Neg(operand):
+            return np.negative(_term(operand, batch))
+        case ast.Abs(operand):
+            return np.abs(_term(operand, batch))
+        case ast.Arith(op, left, right):
+            a, b = _term(left, batch), _term(right, batch)
+            if op == "+":
+                return np.add(a, b)
+            if op == "-":
+                return np.subtract(a, b)
+            if op == "*":
+                return np.multiply(a, b)
+            return np.divide(a, b)
+    raise TypeError(f"not an STL term: {node!r}")
+
+
+def _compare(op: str, left, right):
+    if op in (">", ">="):
+        return np.subtract(left, right)
+    if op in ("<", "<="):
+        return np.subtract(right, left)
+    distance = np.abs(np.subtract(left, right))
+    return np.negative(distance) if op == "==" else distance
+
+
+def _reverse(values: np.ndarray) -> np.ndarray:
+    return values[..., ::-1]
+
+
+def _evaluate(node: ast.Formula, batch: _Batch):
+    """Robustness of `node`: an (M, L) array, or a scalar for a formula without signals."""
+    match node:
+        case ast.Compare(op, left, right):
+            return _compare(op, _term(left, batch), _term(right, batch))
+        case ast.Not(operand):
+            return np.negative(_evaluate(operand, batch))
+        case ast.And(left, right):
+            return np.minimum(_evaluate(left, batch), _evaluate(right, batch))
+        case ast.Or(left, right):
+            return np.maximum(_evaluate(left, batch), _evaluate(right, batch))
+        case ast.Implies(left, right):
+            return np.maximum(np.negative(_evaluate(left, batch)), _evaluate(right, batch))
+        case ast.Always(operand, interval) | ast.Eventually(operand, interval):
+            ufunc = np.minimum if isinstance(node, ast.Always) else np.maximum
+            neutral = INF if ufunc is np.minimum else -INF
+            values = batch.neutral_after_end(_evaluate(operand, batch), neutral)
+            window = batch.window(interval)
+            if window is None:
+                return kernels.suffix_extremum(values, ufunc)
+            return kernels.bounded_extremum(values, *window, ufunc)
+        case ast.Until(left, right, interval):
+            p = batch.neutral_after_end(_evaluate(left, batch), INF)
+            q = batch.neutral_after_end(_evaluate(right, batch), -INF)
+            window = batch.window(interval)
+            if window is None:
+                return kernels.unbounded_until(p, q)
+            return kernels.bounded_until(p, q, *window)
+        case ast.Historically(operand, interval) | ast.Once(operand, interval):
+            # the past operator is the future one on the reversed trace; padding past a
+            # trace's end lands before its first sample there, where no window reaches
+            ufunc = np.minimum if isinstance(node, ast.Historically) else np.maximum
+            values = _reverse(batch.full(_evaluate(operand, batch)))
+            window = batch.window(interval)
+            if window is None:
+                return _reverse(kernels.suffix_extremum(values, ufunc))
+            return _reverse(kernels.bounded_extremum(values, *window, ufunc))
+        case ast.Since(left, right, interval):
+            p = _reverse(batch.full(_evaluate(left, batch)))
+            q = _reverse(batch.full(_evaluate(right, batch)))
+            window = batch.window(interval)
+            if window is None:
+                return _reverse(kernels.unbounded_until(p, q))
+            return _reverse(kernels.bounded_until(p, q, *window))
+    raise TypeError(f"not an STL formula: {node!r}")
+
+
+def _run(formula: ast.Formula, batch: _Batch, lengths: Sequence[int]) -> list[np.ndarray]:
+    with np.errstate(all="ignore"):
+        values = np.ascontiguousarray(batch.full(_evaluate(formula, batch)), dtype=np.float64)
+    results = []
+    for row, length in zip(values, lengths, strict=True):
+        result = row[:length] if len(lengths) == 1 else row[:length].copy()
+        nan = np.flatnonzero(np.isnan(result))
+        if nan.size:
+            raise SpecError(
+                f"robustness is undefined (NaN) at sample {int(nan[0])}: an arithmetic term "
+                "divides by zero or subtracts infinities there"
+            )
+        results.append(result)
+    return results
+
+
+def robustness(
+    formula: str | ast.Formula,
+    signals: Mapping[str, object],
+    *,
+    params: Mapping[str, object] | None = None,
+    dt: float | None = None,
+) -> np.ndarray:
+    """The robustness signal of `formula` over one trace: float64, one value per sample.
+
+    Index 0 is the trace's robustness (>= 0 exactly when it satisfies the
+    formula). `signals` maps names to equal-length 1-D arrays (never
+    modified); `params` gives named constants used in comparisons and bounds;
+    `dt` (seconds per sample) converts bounds written with a unit.
+
+    >>> robustness("F[0, 2](x > 1)", {"x": [0.0, 3.0, 1.5, 0.5]}).tolist()
+    [2.0, 2.0, 0.5, -0.5]
+    """
+    formula = as_formula(formula)
+    params_checked = _check_params(params)
+    arrays = _check_signals(signals, signal_names(formula, params_checked))
+    _check_names(formula, arrays, params_checked)
+    length = next(iter(arrays.values())).shape[0]
+    batch = _Batch(
+        {name: array[None, :] for name, array in arrays.items()},
+        params_checked,
+        _check_dt(dt),
+        (1, length),
+        None,
+    )
+    return _run(formula, batch, [length])[0]
+
+
+def _buckets(lengths: Sequence[int]) -> list[list[int]]:
+    """Trace indices grouped by similar length, so that padding wastes little."""
+    order = sorted(range(len(lengths)), key=lambda index: lengths[index])
+    buckets: list[list[int]] = []
+    cells = 0
+    for index in order:
+        length = lengths[index]
+        if buckets:
+            count = len(buckets[-1]) + 1
+            padded = count * length
+            if padded <= _BUCKET_MAX_WASTE * (cells + length) and padded <= _BUCKET_MAX_CELLS:
+                buckets[-1].append(index)
+                cells += length
+                continue
+        buckets.append([index])
+        cells = length
+    return buckets
+
+
+def robustness_batch(
+    formula: str | ast.Formula,
+    traces: Sequence[Mapping[str, object]],
+    *,
+    params: Mapping[str, object] | Sequence[Mapping[str, object]] | None = None,
+    dt: float | None = None,
+) -> list[np.ndarray]:
+    """`robustness` of one formula over many traces (any lengths), in a few vectorized passes.
+
+    `params` is one mapping for all traces or a sequence with one per trace.
+    Returns one robustness signal per trace, in order.
+    """
+    formula = as_formula(formula)
+    if isinstance(params, Mapping) or params is None:
+        per_trace = [params] * len(traces)
+    else:
+        per_trace = list(params)
+        if len(per_trace) != len(traces):
+            raise SpecError(
+                f"got {len(per_trace)} params mappings for {len(traces)} traces: give one per trace"
+            )
+    dt = _check_dt(dt)
+    checked = []
+    groups: dict[tuple, list[int]] = {}
+    for index, (trace, trace_params) in enumerate(zip(traces, per_trace, strict=True)):
+        trace_params = _check_params(trace_params)
+        try:
+            arrays = _check_signals(trace, signal_names(formula, trace_params))
+            _check_names(formula, arrays, trace_params)
+        except SpecError as error:
+            raise SpecError(f"trace {index}: {error}") from None
+        checked.append((arrays, trace_params))
+        groups.setdefault(tuple(sorted(trace_params.items())), []).append(index)
+    used = sorted(signal_names(formula))
+    results: list[np.ndarray | None] = [None] * len(traces)
+    for members in groups.values():
+        group_params = checked[members[0]][1]
+        lengths_all = [next(iter(checked[i][0].values())).shape[0] for i in members]
+        for bucket in _buckets(lengths_all):
+            indices = [members[i] for i in bucket]
+            lengths = [lengths_all[i] for i in bucket]
+            width = max(lengths)
+            stacked = {}
+            for name in used:
+                if name in group_params:
+                    continue
+                rows = np.empty((len(indices), width))
+                for row, index in zip(rows, indices, strict=True):
+                    values = checked[index][0][name]
+                    row[: values.shape[0]] = values
+                    row[values.shape[0] :] = values[-1]
+                stacked[name] = rows
+            padding = None
+            if min(lengths) != width:
+                padding = np.arange(width)[None, :] >= np.asarray(lengths)[:, None]
+            batch = _Batch(stacked, group_params, dt, (len(indices), width), padding)
+            for index, result in zip(indices, _run(formula, batch, lengths), strict=True):
+                results[index] = result
+    return results
+
+
+def robustness_at_start_batch(
+    formula: str | ast.Formula,
+    traces: Sequence[Mapping[str, object]],
+    *,
+    params: Mapping[str, object] | Sequence[Mapping[str, object]] | None = None,
+    dt: float | None = None,
+) -> np.ndarray:
+    """Each trace's robustness at t = 0 (its score), one float64 per trace."""
+    signals = robustness_batch(formula, traces, params=params, dt=dt)
+    return np.array([float(signal[0]) for signal in signals], dtype=np.float64)
