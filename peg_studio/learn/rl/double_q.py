@@ -1,0 +1,265 @@
+"""Modified Double Q-learning (van Hasselt 2010) on per-state rewards, as LfD-STL uses it.
+
+Two changes to the textbook learner ([S], ALGORITHMS §4): an episode ends on a
+hard-spec violation (entering an obstacle), on the goal, or at a step cap; and
+the reward is reshaped so that a learner cannot farm demonstration rewards —
+either each state's reward is paid only on its first visit in an episode
+(`"first_visit"`), or the rewards act as a potential, `gamma * R(s') - R(s)`
+(`"shaping"`, Ng et al. 1999). A violation always costs `-penalty`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from peg_studio.errors import ConfigError, PegError
+from peg_studio.learn.rl.model import TabularModel
+from peg_studio.progress import ProgressCallback, report
+
+__all__ = ["REWARD_MODES", "DoubleQConfig", "QPolicy", "default_max_steps", "train_double_q"]
+
+REWARD_MODES = ("first_visit", "every_visit", "shaping")
+RewardMode = Literal["first_visit", "every_visit", "shaping"]
+
+
+def default_max_steps(n_states: int) -> int:
+    """The step cap when none is given: eight times the side of a square grid, at least 50."""
+    return max(50, 8 * math.isqrt(n_states))
+
+
+@dataclass(frozen=True)
+class DoubleQConfig:
+    """Hyperparameters; the defaults are the paper's (gamma, alpha, epsilon) and ours.
+
+    `episodes` and `max_steps` (None: `default_max_steps`) were tuned on the
+    8x8 grid at slip 0.2 (see docs/results/grid.md). `reward_scale` rescales
+    the state rewards so that the largest magnitude is that value (None: as
+    given): demonstration scores lie in [-1, 1], and against a penalty of 50
+    such small rewards make hovering far from every obstacle the best policy
+    *(ours, measured)*. It also puts every reward source (ramp, IRL) on one scale.
+    """
+
+    episodes: int = 3000
+    max_steps: int | None = None
+    gamma: float = 0.8
+    alpha: float = 0.1
+    epsilon_start: float = 1.0
+    epsilon_end: float = 0.05
+    epsilon_decay_fraction: float = 0.8
+    penalty: float = 50.0
+    reward_scale: float | None = 20.0
+    reward_mode: RewardMode = "first_visit"
+
+    def __post_init__(self) -> None:
+        if self.reward_mode not in REWARD_MODES:
+            raise ConfigError(
+                f"unknown reward mode {self.reward_mode!r}; choose one of {', '.join(REWARD_MODES)}"
+            )
+        if self.episodes < 1:
+            raise ConfigError(f"episodes must be at least 1, got {self.episodes}")
+        if self.max_steps is not None and self.max_steps < 1:
+            raise ConfigError(f"max_steps must be at least 1, got {self.max_steps}")
+        for name in ("gamma", "alpha", "epsilon_start", "epsilon_end", "epsilon_decay_fraction"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ConfigError(f"{name} must lie in [0, 1], got {value}")
+        if self.reward_scale is not None and self.reward_scale <= 0:
+            raise ConfigError(f"reward_scale must be positive or None, got {self.reward_scale}")
+        if self.penalty < 0:
+            raise ConfigError(
+                f"penalty is subtracted, give it as a positive number, got {self.penalty}"
+            )
+
+    def epsilon(self, episode: int) -> float:
+        """Linear decay from `epsilon_start` to `epsilon_end` over the decay fraction."""
+        decay_episodes = max(1, round(self.epsilon_decay_fraction * self.episodes))
+        progress = min(1.0, episode / decay_episodes)
+        return self.epsilon_start + (self.epsilon_end - self.epsilon_start) * progress
+
+
+@dataclass(frozen=True, eq=False)
+class QPolicy:
+    """A trained tabular policy: both Q tables, the greedy actions and what it was trained on."""
+
+    q_a: np.ndarray
+    q_b: np.ndarray
+    config: DoubleQConfig
+    episode_returns: np.ndarray
+    episode_lengths: np.ndarray
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.q_a + self.q_b
+
+    @property
+    def actions(self) -> np.ndarray:
+        """The greedy action of every state (lowest index on ties)."""
+        return np.argmax(self.q, axis=1)
+
+    def act(self, state: int) -> int:
+        return int(self.actions[state])
+
+    def save(self, path: str | Path) -> Path:
+        """Write `<path>.npz` (tables) and `<path>.json` (config and metadata); return the npz."""
+        npz = Path(path).with_suffix(".npz")
+        npz.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(
+            npz,
+            q_a=self.q_a,
+            q_b=self.q_b,
+            episode_returns=self.episode_returns,
+            episode_lengths=self.episode_lengths,
+        )
+        about = {"kind": "double_q", "config": asdict(self.config), "metadata": self.metadata}
+        npz.with_suffix(".json").write_text(json.dumps(about, indent=2, sort_keys=True) + "\n")
+        return npz
+
+    @classmethod
+    def load(cls, path: str | Path) -> QPolicy:
+        npz = Path(path).with_suffix(".npz")
+        about_path = npz.with_suffix(".json")
+        if not npz.is_file() or not about_path.is_file():
+            raise PegError(
+                f"{npz} or {about_path.name} beside it not found; train one with peg-studio train"
+            )
+        try:
+            about = json.loads(about_path.read_text())
+            with np.load(npz) as tables:
+                arrays = {k: tables[k] for k in tables.files}
+            return cls(
+                q_a=arrays["q_a"],
+                q_b=arrays["q_b"],
+                config=DoubleQConfig(**about["config"]),
+                episode_returns=arrays["episode_returns"],
+                episode_lengths=arrays["episode_lengths"],
+                metadata=dict(about.get("metadata", {})),
+            )
+        except (KeyError, TypeError, ValueError, OSError) as error:
+            raise PegError(f"{npz} is not a Double-Q policy file: {error}") from error
+
+
+def train_double_q(
+    model: TabularModel,
+    state_rewards: np.ndarray,
+    *,
+    rng: np.random.Generator,
+    config: DoubleQConfig | None = None,
+    progress: ProgressCallback | None = None,
+) -> QPolicy:
+    """Learn a policy for `model` from per-state rewards with modified Double Q-learning.
+
+    Parameters
+    ----------
+    model : TabularModel
+        Sampled for transitions only (the learner is model-free).
+    state_rewards : ndarray, shape (n_states,)
+        The reward of entering a state, e.g. `ramp_rewards(...)` or an IRL reward.
+    rng : numpy.random.Generator
+        All randomness (exploration, slips, which table to update).
+    config : DoubleQConfig, optional
+    progress : callable, optional
+        `progress(done, total, message)`; returning False cancels (raises Cancelled).
+
+    Notes
+    -----
+    O(episodes * max_steps) time, O(n_states * n_actions) memory. Rewards are
+    paid on entering a state; the start state's own reward is never paid. With
+    `"first_visit"` a violation costs `-penalty` instead of the obstacle's reward;
+    with `"shaping"` it costs `-penalty` on top of the shaping term.
+
+    References
+    ----------
+    H. van Hasselt, "Double Q-learning", NeurIPS 2010; A. G. Puranic et al.,
+    "Learning from demonstrations using signal temporal logic", CoRL 2020.
+    """
+    config = config or DoubleQConfig()
+    state_rewards = np.asarray(state_rewards, dtype=np.float64)
+    if state_rewards.shape != (model.n_states,):
+        raise ConfigError(
+            f"state_rewards has shape {state_rewards.shape}, expected ({model.n_states},)"
+        )
+    if not np.all(np.isfinite(state_rewards)):
+        raise ConfigError("state_rewards contains NaN or infinite values")
+    largest = float(np.max(np.abs(state_rewards)))
+    if config.reward_scale is not None and largest > 0:
+        state_rewards = state_rewards * (config.reward_scale / largest)
+    max_steps = config.max_steps or default_max_steps(model.n_states)
+    n_actions = model.n_actions
+    outcomes = model.outcomes()
+    rewards = state_rewards.tolist()
+    obstacles = model.obstacle_states
+    goal = model.goal_state
+    gamma, alpha, penalty = config.gamma, config.alpha, config.penalty
+    mode = config.reward_mode
+    q_a = [[0.0] * n_actions for _ in range(model.n_states)]
+    q_b = [[0.0] * n_actions for _ in range(model.n_states)]
+    returns = np.zeros(config.episodes)
+    lengths = np.zeros(config.episodes, dtype=np.int64)
+    report_every = max(1, config.episodes // 100)
+
+    for episode in range(config.episodes):
+        epsilon = config.epsilon(episode)
+        # Four uniforms per step: explore?, which action/tie, slip outcome, which table.
+        uniforms = rng.random((max_steps, 4)).tolist()
+        state = model.start_state
+        visited = {state}
+        total = 0.0
+        steps = 0
+        for u_explore, u_action, u_next, u_table in uniforms:
+            qa, qb = q_a[state], q_b[state]
+            if u_explore < epsilon:
+                action = int(u_action * n_actions)
+            else:
+                summed = [x + y for x, y in zip(qa, qb, strict=True)]
+                best = max(summed)
+                ties = [a for a in range(n_actions) if summed[a] == best]
+                action = ties[int(u_action * len(ties))]
+            next_states, cumulative = outcomes[state][action]
+            nxt = next_states[-1]
+            for candidate, bound in zip(next_states, cumulative, strict=True):
+                if u_next < bound:
+                    nxt = candidate
+                    break
+            steps += 1
+            violated = nxt in obstacles
+            done = violated or nxt == goal
+            if mode == "first_visit":
+                reward = -penalty if violated else (0.0 if nxt in visited else rewards[nxt])
+            elif mode == "every_visit":
+                reward = -penalty if violated else rewards[nxt]
+            else:
+                reward = gamma * rewards[nxt] - rewards[state] - (penalty if violated else 0.0)
+            visited.add(nxt)
+            total += reward
+            if u_table < 0.5:
+                update, select, evaluate = qa, q_a[nxt], q_b[nxt]
+            else:
+                update, select, evaluate = qb, q_b[nxt], q_a[nxt]
+            if done:
+                target = reward
+            else:
+                best_next = max(range(n_actions), key=select.__getitem__)
+                target = reward + gamma * evaluate[best_next]
+            update[action] += alpha * (target - update[action])
+            state = nxt
+            if done:
+                break
+        returns[episode] = total
+        lengths[episode] = steps
+        if episode % report_every == 0 or episode == config.episodes - 1:
+            report(progress, episode + 1, config.episodes, "Double-Q episodes")
+
+    return QPolicy(
+        q_a=np.array(q_a),
+        q_b=np.array(q_b),
+        config=config,
+        episode_returns=returns,
+        episode_lengths=lengths,
+    )

@@ -1,0 +1,145 @@
+"""Modified Double Q-learning: termination, penalty, first-visit payment, determinism, files."""
+
+import numpy as np
+import pytest
+
+from peg_studio.errors import Cancelled, ConfigError, PegError
+from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy, train_double_q
+from peg_studio.learn.rl.model import TabularModel
+
+LEFT, RIGHT = 0, 1
+
+
+def corridor(length=5, slip=0.0, obstacle=None):
+    """States 0..length-1 in a row, start 0, goal at the right end; moves left/right."""
+    t = np.zeros((length, 2, length))
+    for s in range(length):
+        for a, target in ((LEFT, max(s - 1, 0)), (RIGHT, min(s + 1, length - 1))):
+            other = max(s - 1, 0) if a == RIGHT else min(s + 1, length - 1)
+            t[s, a, target] += 1.0 - slip
+            t[s, a, other] += slip
+    obstacles = frozenset() if obstacle is None else frozenset({obstacle})
+    for s in {length - 1} | obstacles:
+        t[s] = 0.0
+        t[s, :, s] = 1.0
+    return TabularModel(t, 0, length - 1, obstacles)
+
+
+def test_learns_to_walk_to_the_rewarded_goal():
+    model = corridor()
+    rewards = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+    policy = train_double_q(
+        model, rewards, rng=np.random.default_rng(0), config=DoubleQConfig(episodes=300)
+    )
+    assert policy.actions[:4].tolist() == [RIGHT] * 4
+
+
+def test_first_visit_payment_stops_farming_a_rewarded_pair():
+    """States 1 and 2 pay 1 each; the goal (4) pays 1 and is two steps further. Paid on every
+    visit, bouncing between 1 and 2 is worth more; paid once, the goal wins."""
+    model = corridor()
+    rewards = np.array([0.0, 1.0, 1.0, 0.0, 1.0])
+    config = {"episodes": 2000, "max_steps": 30, "reward_scale": None}
+    every = train_double_q(
+        model,
+        rewards,
+        rng=np.random.default_rng(1),
+        config=DoubleQConfig(reward_mode="every_visit", **config),
+    )
+    first = train_double_q(
+        model,
+        rewards,
+        rng=np.random.default_rng(1),
+        config=DoubleQConfig(reward_mode="first_visit", **config),
+    )
+    assert every.actions[2] == LEFT  # back to 1, forever
+    assert first.actions[1:4].tolist() == [RIGHT] * 3
+
+
+def test_the_penalty_teaches_to_avoid_an_obstacle_and_ends_episodes():
+    # Start in the middle of 0..6: the obstacle 1 on the left, the goal 6 on the right; the
+    # reward next to the obstacle (0.9) outweighs the goal's unless violations cost.
+    t = corridor(7, obstacle=1).transitions
+    model = TabularModel(t, 3, 6, frozenset({1}))
+    rewards = np.array([0.0, 0.0, 0.9, 0.0, 0.0, 0.0, 0.5])
+    config = DoubleQConfig(episodes=1500, max_steps=20, reward_scale=None, penalty=50.0)
+    policy = train_double_q(model, rewards, rng=np.random.default_rng(2), config=config)
+    assert policy.actions[2] == RIGHT  # never step onto the obstacle at 1
+    assert policy.q[2, LEFT] < -10
+    assert policy.episode_lengths.max() <= 20
+
+
+def test_same_seed_same_tables_and_another_seed_differs():
+    model = corridor(slip=0.2)
+    rewards = np.linspace(0, 1, 5)
+    config = DoubleQConfig(episodes=200)
+    a = train_double_q(model, rewards, rng=np.random.default_rng(7), config=config)
+    b = train_double_q(model, rewards, rng=np.random.default_rng(7), config=config)
+    c = train_double_q(model, rewards, rng=np.random.default_rng(8), config=config)
+    np.testing.assert_array_equal(a.q_a, b.q_a)
+    np.testing.assert_array_equal(a.q_b, b.q_b)
+    assert not np.array_equal(a.q_a, c.q_a)
+
+
+def test_epsilon_decays_linearly_to_its_floor():
+    config = DoubleQConfig(episodes=100, epsilon_decay_fraction=0.5)
+    assert config.epsilon(0) == 1.0
+    assert config.epsilon(25) == pytest.approx(0.525)
+    assert config.epsilon(50) == pytest.approx(0.05)
+    assert config.epsilon(99) == pytest.approx(0.05)
+
+
+def test_save_and_load_round_trip(tmp_path):
+    model = corridor()
+    policy = train_double_q(
+        model,
+        np.linspace(0, 1, 5),
+        rng=np.random.default_rng(0),
+        config=DoubleQConfig(episodes=50),
+    )
+    policy = QPolicy(
+        policy.q_a,
+        policy.q_b,
+        policy.config,
+        policy.episode_returns,
+        policy.episode_lengths,
+        {"task": "corridor"},
+    )
+    path = policy.save(tmp_path / "policy")
+    loaded = QPolicy.load(path)
+    np.testing.assert_array_equal(loaded.q, policy.q)
+    assert loaded.config == policy.config
+    assert loaded.metadata == {"task": "corridor"}
+    with pytest.raises(PegError, match="peg-studio train"):
+        QPolicy.load(tmp_path / "missing.npz")
+
+
+def test_progress_can_cancel():
+    with pytest.raises(Cancelled):
+        train_double_q(
+            corridor(),
+            np.zeros(5),
+            rng=np.random.default_rng(0),
+            config=DoubleQConfig(episodes=500),
+            progress=lambda done, total, message: done < 10,
+        )
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"reward_mode": "sometimes"}, "first_visit, every_visit, shaping"),
+        ({"episodes": 0}, "episodes"),
+        ({"gamma": 1.5}, "gamma"),
+        ({"penalty": -5}, "positive"),
+        ({"reward_scale": 0.0}, "reward_scale"),
+    ],
+)
+def test_bad_config_is_a_clear_error(settings, message):
+    with pytest.raises(ConfigError, match=message):
+        DoubleQConfig(**settings)
+
+
+def test_rewards_of_the_wrong_shape_are_rejected():
+    with pytest.raises(ConfigError, match=r"expected \(5,\)"):
+        train_double_q(corridor(), np.zeros(3), rng=np.random.default_rng(0))
