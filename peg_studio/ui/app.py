@@ -90,22 +90,22 @@ class App:
     # --- running ----------------------------------------------------------------------------
 
     def run(self, max_frames: int | None = None) -> int:
-        """Run until the last scene is left (or `max_frames` frames); return an exit status."""
+        """Run until the last scene is left (or `max_frames` frames); return an exit status.
+
+        The window stays open afterwards (for a screenshot); call `close`.
+        """
         last = self._clock()
         frames = 0
-        try:
-            while len(self.stack) and (max_frames is None or frames < max_frames):
-                if self.headless:
-                    elapsed = 1.0 / self.fps
-                else:
-                    now = self._clock()
-                    elapsed, last = now - last, now
-                self.frame(elapsed)
-                frames += 1
-                if not self.headless:
-                    self._ticker.tick(self.fps)
-        finally:
-            self.close()
+        while len(self.stack) and (max_frames is None or frames < max_frames):
+            if self.headless:
+                elapsed = 1.0 / self.fps
+            else:
+                now = self._clock()
+                elapsed, last = now - last, now
+            self.frame(elapsed)
+            frames += 1
+            if not self.headless:
+                self._ticker.tick(self.fps)
         return 0
 
     def frame(self, elapsed: float) -> None:

@@ -14,23 +14,6 @@ from peg_studio.ui.widgets import GuiScene, button
 DIALOG_SIZE = (640, 260)
 
 
-def _wrap(text: str, width: int, size: int) -> list[str]:
-    font = theme.font(size)
-    lines: list[str] = []
-    for paragraph in text.splitlines() or [""]:
-        words = paragraph.split(" ")
-        line = ""
-        for word in words:
-            candidate = f"{line} {word}".strip()
-            if font.size(candidate)[0] <= width or not line:
-                line = candidate
-            else:
-                lines.append(line)
-                line = word
-        lines.append(line)
-    return lines
-
-
 class Dialog(GuiScene):
     """A centred box over a dimmed copy of the scene below."""
 
@@ -53,7 +36,7 @@ class Dialog(GuiScene):
         inner = theme.draw_panel(surface, box, title=self.title)
         y = inner.y
         for line in self.body():
-            for wrapped in _wrap(line, inner.width, theme.FONT_BODY):
+            for wrapped in theme.wrap_text(line, inner.width, theme.FONT_BODY):
                 theme.draw_text(
                     surface, wrapped, (inner.x, y), size=theme.FONT_BODY, colour=theme.TEXT
                 )

@@ -113,6 +113,23 @@ def draw_text(
     return rect
 
 
+def wrap_text(text: str, width: int, size: int = FONT_BODY) -> list[str]:
+    """`text` broken into lines of at most `width` pixels (a word longer than that stays whole)."""
+    measure = font(size)
+    lines: list[str] = []
+    for paragraph in text.splitlines() or [""]:
+        line = ""
+        for word in paragraph.split(" "):
+            candidate = f"{line} {word}".strip()
+            if measure.size(candidate)[0] <= width or not line:
+                line = candidate
+            else:
+                lines.append(line)
+                line = word
+        lines.append(line)
+    return lines
+
+
 def draw_panel(
     surface: pygame.Surface, rect: pygame.Rect, *, title: str | None = None
 ) -> pygame.Rect:

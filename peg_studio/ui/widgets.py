@@ -336,17 +336,16 @@ class Table:
         pygame.draw.rect(surface, theme.PANEL_RAISED, header)
         x = self.rect.x
         for column, width in zip(self.columns, widths, strict=True):
-            title = column.title
-            if column.key == self.sort_key:
-                title += " ▼" if self.descending else " ▲"
-            theme.draw_text(
+            label = theme.draw_text(
                 surface,
-                _fit(title, width - 10, theme.FONT_SMALL, True),
+                _fit(column.title, width - 24, theme.FONT_SMALL, True),
                 (x + 6, header.centery),
                 size=theme.FONT_SMALL,
                 bold=True,
                 anchor="midleft",
             )
+            if column.key == self.sort_key:
+                _draw_sort_arrow(surface, (label.right + 8, header.centery), self.descending)
             x += width
         for index in range(self.scroll, min(len(self.rows), self.scroll + self.visible_rows)):
             rect = self.row_rect(index)
@@ -385,6 +384,16 @@ class Table:
                 anchor="center",
             )
         pygame.draw.rect(surface, theme.BORDER, self.rect, width=1)
+
+
+def _draw_sort_arrow(surface: pygame.Surface, centre: tuple[int, int], descending: bool) -> None:
+    x, y = centre
+    points = (
+        [(x - 4, y - 2), (x + 4, y - 2), (x, y + 3)]
+        if descending
+        else [(x - 4, y + 2), (x + 4, y + 2), (x, y - 3)]
+    )
+    pygame.draw.polygon(surface, theme.ACCENT, points)
 
 
 def _fit(text: str, width: int, size: int, bold: bool) -> str:

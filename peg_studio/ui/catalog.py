@@ -1,0 +1,142 @@
+"""The sessions of one task, found in the user's folders and the bundled examples, with scores.
+
+Pure data (no pygame): `load_catalog` runs in a background job and the scenes
+show its `CatalogEntry` rows. A damaged file becomes an entry with its error,
+never a failure of the whole listing.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from peg_studio.errors import PegError
+from peg_studio.progress import ProgressCallback, report
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass
+class CatalogEntry:
+    """One session file as the studio lists it."""
+
+    path: Path
+    example: bool
+    session: Any = None
+    """The `peg_studio.session.Session`, or None when the file could not be read."""
+    error: str = ""
+    robustness: dict[str, float] = field(default_factory=dict)
+    score: float | None = None
+    rank: int | None = None
+
+    @property
+    def name(self) -> str:
+        return self.path.stem
+
+    def row(self) -> dict[str, Any]:
+        """The table row: file, operator, input, steps, outcome, robustness per spec, score."""
+        session = self.session
+        row: dict[str, Any] = {
+            "entry": self,
+            "name": ("example: " if self.example else "") + self.name,
+            "operator": session.operator if session is not None else "",
+            "input": session.input_device if session is not None else "",
+            "steps": session.steps if session is not None else None,
+            "outcome": (session.outcome if session is not None else f"unreadable: {self.error}"),
+            "score": self.score,
+            "rank": self.rank,
+        }
+        row.update({f"rho:{name}": value for name, value in self.robustness.items()})
+        return row
+
+
+@dataclass
+class Catalog:
+    """Every entry found for a task, scored ones first by rank."""
+
+    task_name: str
+    entries: list[CatalogEntry]
+    folders: tuple[Path, ...]
+
+    @property
+    def usable(self) -> list[CatalogEntry]:
+        """Sessions that count as demonstrations (readable, not discarded)."""
+        return [
+            entry
+            for entry in self.entries
+            if entry.session is not None
+            and entry.session.outcome != "discarded"
+            and entry.session.steps > 0
+        ]
+
+
+def load_catalog(
+    task: Any,
+    folders: Sequence[Path],
+    *,
+    example_folders: Sequence[Path] = (),
+    progress: ProgressCallback | None = None,
+) -> Catalog:
+    """Read every session of `task` in `folders` (and examples) and score the usable ones."""
+    from peg_studio.session import iter_session_paths, read_session
+
+    sources = [(Path(folder), False) for folder in folders] + [
+        (Path(folder), True) for folder in example_folders
+    ]
+    paths: list[tuple[Path, bool]] = []
+    seen: set[Path] = set()
+    for folder, example in sources:
+        if not folder.is_dir():
+            continue
+        for path in iter_session_paths([folder]):
+            resolved = path.resolve()
+            if resolved not in seen:
+                seen.add(resolved)
+                paths.append((path, example))
+    entries: list[CatalogEntry] = []
+    for done, (path, example) in enumerate(paths):
+        report(progress, done, len(paths) + 1, f"reading {path.name}")
+        try:
+            session = read_session(path)
+        except PegError as error:
+            _log.warning("skipping %s: %s", path, error)
+            entries.append(CatalogEntry(path, example, error=str(error)))
+            continue
+        if session.task_name == task.name:
+            entries.append(CatalogEntry(path, example, session=session))
+    catalog = Catalog(task.name, entries, tuple(folder for folder, _ in sources))
+    report(progress, len(paths), len(paths) + 1, "scoring")
+    score_catalog(catalog, task)
+    report(progress, len(paths) + 1, len(paths) + 1, f"{len(catalog.usable)} sessions")
+    return catalog
+
+
+def score_catalog(catalog: Catalog, task: Any, weights: Any = None) -> None:
+    """Fill robustness, score and rank of every usable entry (the session layer's scoring)."""
+    usable = catalog.usable
+    if not usable:
+        return
+    from peg_studio.learn.scoring import score_sessions
+
+    table = score_sessions([entry.session for entry in usable], task, weights=weights)
+    for entry, row in zip(usable, table_rows(table, task), strict=True):
+        entry.robustness = row["robustness"]
+        entry.score = row["score"]
+        entry.rank = row["rank"]
+
+
+def table_rows(table: Any, task: Any) -> list[dict[str, Any]]:
+    """Adapt the scoring table to rows of {robustness: {spec: rho}, score, rank}."""
+    rows = []
+    for item in table:
+        rows.append(
+            {
+                "robustness": dict(item.robustness),
+                "score": float(item.score),
+                "rank": int(item.rank),
+            }
+        )
+    return rows

@@ -1,0 +1,65 @@
+"""Starting the studio from the command line, in a window or headless."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from peg_studio.errors import ConfigError
+
+HEADLESS_TAIL_FRAMES = 2
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise ConfigError(f"--size must look like 1280x800, not {text!r}") from None
+    if width < 640 or height < 480:
+        raise ConfigError(f"--size {text} is too small; use at least 640x480")
+    return width, height
+
+
+def run_studio(args: argparse.Namespace) -> int:
+    """Open Home on the chosen task; headless runs play a script and may save a screenshot."""
+    if args.headless:
+        os.environ["SDL_VIDEODRIVER"] = "dummy"
+        os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    from peg_studio.tasks import DEFAULT_TASK, load_task
+    from peg_studio.ui.app import App, StudioContext
+    from peg_studio.ui.failures import setup_logging
+    from peg_studio.ui.headless import ScriptPlayer, load_script
+    from peg_studio.ui.home import HomeScene
+
+    task = load_task(args.task or DEFAULT_TASK)
+    steps = load_script(args.script) if args.script is not None else []
+    size = parse_size(args.size)
+    context = StudioContext(
+        task_name=task.name,
+        sessions_dir=args.sessions,
+        input_spec=args.input,
+        operator=args.operator,
+        seed=args.seed,
+        window_size=size,
+        log_path=setup_logging(),
+    )
+    app = App(context, HomeScene(), headless=args.headless)
+    try:
+        frames = args.frames
+        if steps:
+            player = ScriptPlayer(steps)
+            app.frame_before.append(player)
+            if frames is None and args.headless:
+                frames = None
+                while len(app.stack) and not player.finished:
+                    app.frame(1.0 / app.fps)
+                frames = HEADLESS_TAIL_FRAMES
+        elif frames is None and args.headless:
+            frames = HEADLESS_TAIL_FRAMES
+        app.run(frames)
+        if args.screenshot is not None and len(app.stack):
+            app.draw(0.0)
+            app.screenshot(args.screenshot)
+    finally:
+        app.close()
+    return 0
