@@ -30,6 +30,7 @@ import networkx as nx
 import numpy as np
 
 from peg_studio.errors import ConfigError, PegError
+from peg_studio.learn.stl import normalize
 
 __all__ = [
     "AGGREGATES",
@@ -599,8 +600,6 @@ def z_matrix(rho: object, scales: Sequence[float] | None = None) -> np.ndarray:
     -----
     ``O(m n)``, through :func:`peg_studio.learn.stl.normalize`.
     """
-    from peg_studio.learn.stl import normalize
-
     values = np.asarray(rho, dtype=np.float64)
     if values.ndim != 2:
         raise ConfigError(f"rho must be a demonstrations x specs matrix, got shape {values.shape}")

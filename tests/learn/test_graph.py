@@ -26,6 +26,7 @@ from peg_studio.learn.graph import (
     node_weights,
     rank,
     save_graph,
+    z_matrix,
 )
 
 E1, E2, E3 = math.e, math.e**2, math.e**3
@@ -119,6 +120,18 @@ def test_manual_grid_dag_through_the_same_weights():
     assert node_weights(graph, ["phi1", "phi2", "phi3"]) == pytest.approx(SOFTMAX_321)
     assert graph.nodes["phi1"]["hard"] is True
     assert all(w == 1.0 for _, _, w in graph.edges(data="weight"))
+
+
+def test_z_matrix_bounds_robustness_per_spec_scale():
+    rho = [[0.0, float("inf"), -float("inf")], [2.0, -1.0, 3.0]]
+    Z = z_matrix(rho, [1.0, 2.0, 3.0])
+    expected = [[0.0, 1.0, -1.0], [math.tanh(2.0), math.tanh(-0.5), math.tanh(1.0)]]
+    np.testing.assert_allclose(Z, expected)
+    np.testing.assert_allclose(z_matrix([[4.0]]), [[math.tanh(4.0)]])
+    with pytest.raises(ConfigError, match="positive"):
+        z_matrix(rho, [1.0, 0.0, 1.0])
+    with pytest.raises(ConfigError, match="NaN"):
+        z_matrix([[float("nan")]])
 
 
 def test_rank_ties_share_the_best_rank():
@@ -349,8 +362,6 @@ def test_node_weights_rejects_other_specs():
 
 
 def test_docstring_examples_run():
-    if not hasattr(pytest.importorskip("peg_studio.learn.stl"), "normalize"):
-        pytest.skip("the z_matrix example needs the STL engine's normalize")
     result = doctest.testmod(graph_module, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted >= 10 and result.failed == 0
 
