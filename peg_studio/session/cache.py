@@ -1,0 +1,139 @@
+"""The columnar cache beside a session file (``NAME.pegs`` -> ``NAME.pegc``): reads without parsing.
+
+Layout: the magic ``PEGC``, a little-endian u32 cache version, a u64 length, a
+JSON block (the source's identity, the session's metadata, and each array's
+dtype, shape and offset), then the arrays' bytes, each 8-byte aligned. A read
+is one ``read()`` and zero-copy ``numpy.frombuffer`` views.
+
+The cache is valid only for the file it was made from: same size, same
+modification time in ns, and the same last 256 bytes (the footer, which holds
+the end time to the microsecond). Anything else (a stale, damaged or foreign
+cache) is ignored and the text is read instead; the cache never causes an error.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from peg_studio.session.format import SESSION_SUFFIX
+from peg_studio.session.model import Pause, Session, freeze, thaw
+
+CACHE_SUFFIX = ".pegc"
+MAGIC = b"PEGC"
+CACHE_VERSION = 1
+TAIL_BYTES = 256
+_PREFIX = struct.Struct("<4sIQ")
+_ARRAYS = ("observations", "actions", "rewards", "sim_time", "host_time")
+
+
+def cache_path(path: Path) -> Path:
+    """``NAME.pegs`` -> ``NAME.pegc``; a file with another suffix keeps it: ``NAME.txt.pegc``."""
+    if path.suffix == SESSION_SUFFIX:
+        return path.with_suffix(CACHE_SUFFIX)
+    return path.with_name(path.name + CACHE_SUFFIX)
+
+
+def _identity(stat: os.stat_result, tail: bytes) -> dict[str, Any]:
+    return {"size": stat.st_size, "mtime_ns": stat.st_mtime_ns, "tail": tail.hex()}
+
+
+def write(session: Session, data_tail: bytes, stat: os.stat_result) -> None:
+    """Write the cache of a complete session whose file ends with `data_tail` and has `stat`.
+
+    Best effort and atomic (a temporary file renamed into place): a folder that
+    cannot be written simply keeps no cache.
+    """
+    blocks: list[bytes] = []
+    arrays: dict[str, Any] = {}
+    offset = 0
+
+    def add(name: str, array: np.ndarray) -> None:
+        nonlocal offset
+        array = np.ascontiguousarray(array)
+        arrays[name] = {"dtype": array.dtype.str, "shape": list(array.shape), "offset": offset}
+        block = array.tobytes()
+        block += b"\0" * (-len(block) % 8)
+        blocks.append(block)
+        offset += len(block)
+
+    for name in _ARRAYS:
+        add(name, getattr(session, name))
+    names = list(session.signals)
+    signal_matrix = np.array([session.signals[name] for name in names], dtype=np.float64)
+    add("signals", signal_matrix.reshape(len(names), len(session.sim_time)))
+    raw_json = json.dumps(thaw(session.raw), separators=(",", ":")).encode()
+    meta = {
+        "source": _identity(stat, data_tail[-TAIL_BYTES:]),
+        "header": thaw(session.header),
+        "format_version": session.format_version,
+        "outcome": session.outcome,
+        "truncated": session.truncated,
+        "duration_s": session.duration_s,
+        "pauses": [list(pause) for pause in session.pauses],
+        "signal_names": names,
+        "arrays": arrays,
+        "raw": {"offset": offset, "length": len(raw_json)},
+    }
+    meta_json = json.dumps(meta, separators=(",", ":")).encode()
+    meta_json += b" " * (-(len(meta_json) + _PREFIX.size) % 8)
+    target = cache_path(session.path)
+    temporary = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    try:
+        with open(temporary, "wb") as out:
+            out.write(_PREFIX.pack(MAGIC, CACHE_VERSION, len(meta_json)))
+            out.write(meta_json)
+            out.writelines(blocks)
+            out.write(raw_json)
+        os.replace(temporary, target)
+    except OSError:
+        temporary.unlink(missing_ok=True)
+
+
+def load(path: Path, stat: os.stat_result) -> Session | None:
+    """The cached session of `path` (with `stat`), or None when there is no valid cache."""
+    try:
+        with open(cache_path(path), "rb") as cached:
+            buffer = cached.read()
+        with open(path, "rb") as source:
+            source.seek(max(0, stat.st_size - TAIL_BYTES))
+            tail = source.read(TAIL_BYTES)
+        magic, version, meta_length = _PREFIX.unpack_from(buffer)
+        if magic != MAGIC or version != CACHE_VERSION:
+            return None
+        start = _PREFIX.size + meta_length
+        meta = json.loads(buffer[_PREFIX.size : start])
+        if meta["source"] != _identity(stat, tail):
+            return None
+
+        def view(spec: dict[str, Any]) -> np.ndarray:
+            dtype = np.dtype(spec["dtype"])
+            count = int(np.prod(spec["shape"], dtype=np.int64))
+            return np.frombuffer(buffer, dtype, count, start + spec["offset"]).reshape(
+                spec["shape"]
+            )
+
+        arrays = {name: view(spec) for name, spec in meta["arrays"].items()}
+        signal_matrix = arrays.pop("signals")
+        raw = meta["raw"]
+        raw_start = start + raw["offset"]
+        return Session(
+            path=path,
+            header=freeze(meta["header"]),
+            format_version=meta["format_version"],
+            signals=MappingProxyType(dict(zip(meta["signal_names"], signal_matrix, strict=True))),
+            pauses=tuple(Pause(*pause) for pause in meta["pauses"]),
+            outcome=meta["outcome"],
+            truncated=meta["truncated"],
+            duration_s=meta["duration_s"],
+            raw_source=buffer[raw_start : raw_start + raw["length"]],
+            **arrays,
+        )
+    except (OSError, ValueError, KeyError, TypeError, struct.error):
+        return None

@@ -1,0 +1,231 @@
+"""The session file format (``.pegs``): record layout, validation and the upgrader.
+
+A session file is UTF-8 JSON Lines: one record per line, each ended by a newline.
+A record is committed when its newline is written; a final line without one is a
+torn record (the recorder was killed mid-write) and is dropped by the reader.
+
+Records, in order:
+
+1. ``header``: ``format`` (``"peg-studio-session"``), ``version``, ``app_version``,
+   ``task`` (``name``, ``file_hash``), ``env`` (``id``, ``config``), ``seed``, ``map``,
+   ``params`` (the env's ``info["params"]`` at reset), ``operator``, ``input_device``,
+   ``start_time`` (ISO 8601 UTC), ``action_space`` and ``observation_space``
+   (``dtype`` ``"int64"`` or ``"float64"``, ``shape``), ``signal_names``, ``dt``
+   (seconds of simulated time per env step, or null for turn-based worlds).
+2. ``reset``: sample 0, the state after ``env.reset``: ``sim_time``, ``host_time``
+   (``time.monotonic()`` seconds), ``obs``, ``signals``.
+3. ``step`` records ``i`` = 1, 2, ...: ``sim_time``, ``host_time``, ``action`` (the
+   normalized env action), ``raw`` (the input device's raw values, a JSON object),
+   ``reward``, ``obs``, ``signals`` (a JSON object with exactly ``signal_names``).
+   ``pause`` / ``resume`` records (``i`` = the next step's index, ``host_time``)
+   may sit between steps.
+4. ``footer`` (absent when the recorder was killed): ``outcome`` (one of
+   `OUTCOMES`), ``steps``, ``duration_s`` (host seconds from start to close, pauses
+   included), ``end_time``.
+
+A session of N steps therefore has N + 1 samples of every signal, observation,
+``sim_time`` and ``host_time`` (sample 0 is the initial state; STL sees it), and
+N actions, raw values and rewards.
+
+Versions: 2 is current. Version 1 had no ``raw`` field in steps (the person's raw
+device values were not kept) and stored ``signals`` as a JSON array in the order
+of the header's ``signal_names``. `upgrade` turns every older version into the
+current one, a step at a time; one fixture per version lives in ``tests/fixtures/``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from peg_studio.errors import SessionFormatError
+
+FORMAT_NAME = "peg-studio-session"
+FORMAT_VERSION = 2
+SESSION_SUFFIX = ".pegs"
+OUTCOMES = ("goal_reached", "hard_violation", "stopped", "discarded", "recovered")
+"""How a session ended; "recovered" is a session read back without its footer."""
+
+INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
+SPACE_DTYPES = ("int64", "float64")
+
+Line = tuple[int, dict[str, Any]]
+"""A decoded record with its 1-based line number, for error messages."""
+
+
+JSON_TYPE_NAMES = {
+    int: "a number",
+    float: "a number",
+    str: "a string",
+    dict: "an object",
+    list: "a list",
+    bool: "a boolean",
+    type(None): "null",
+}
+
+
+def _json_type(value: Any) -> str:
+    """The JSON name of a decoded value's type, for messages: "string", "object", ..."""
+    return JSON_TYPE_NAMES.get(type(value), type(value).__name__).split()[-1]
+
+
+def _fail(path: Path, line: int | None, message: str) -> SessionFormatError:
+    return SessionFormatError(path, message, line)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def check_float(path: Path, line: int, field: str, value: Any) -> float:
+    """A JSON number as float64 (NaN and +-inf allowed: they are faithful recordings)."""
+    if not _is_number(value):
+        raise _fail(path, line, f"{field} must be a number, got {_json_type(value)} {value!r:.60}")
+    try:
+        return float(value)
+    except OverflowError:
+        raise _fail(path, line, f"{field} is out of the float64 range: {value!r:.60}") from None
+
+
+def check_int(path: Path, line: int, field: str, value: Any) -> int:
+    if not isinstance(value, int) or isinstance(value, bool):
+        raise _fail(
+            path, line, f"{field} must be an integer, got {_json_type(value)} {value!r:.60}"
+        )
+    if not INT64_MIN <= value <= INT64_MAX:
+        raise _fail(path, line, f"{field} is out of the int64 range: {value!r:.60}")
+    return value
+
+
+def check_value(path: Path, line: int, field: str, value: Any, space: dict[str, Any]) -> Any:
+    """Check an action or observation against its declared dtype and shape; return it as is."""
+    check = check_int if space["dtype"] == "int64" else check_float
+
+    def walk(item: Any, shape: list[int], where: str) -> None:
+        if not shape:
+            check(path, line, where, item)
+            return
+        if not isinstance(item, list) or len(item) != shape[0]:
+            got = f"a list of {len(item)}" if isinstance(item, list) else _json_type(item)
+            raise _fail(path, line, f"{where} must be a list of {shape[0]} values, got {got}")
+        for index, element in enumerate(item):
+            walk(element, shape[1:], f"{where}[{index}]")
+
+    walk(value, space["shape"], field)
+    return value
+
+
+def require(path: Path, line: int, record: dict[str, Any], field: str, kind: type | tuple) -> Any:
+    """A field of a record that must exist and have one of the JSON types `kind`."""
+    if field not in record:
+        raise _fail(path, line, f"{record.get('type', 'record')} record lacks the field {field!r}")
+    value = record[field]
+    kinds = (kind,) if isinstance(kind, type) else kind
+    if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
+        names = " or ".join(dict.fromkeys(JSON_TYPE_NAMES[k] for k in kinds))
+        raise _fail(path, line, f"{field} must be {names}, got {_json_type(value)} {value!r:.60}")
+    return value
+
+
+def check_header(path: Path, header: dict[str, Any]) -> None:
+    """Validate a current-version header (line 1) in place."""
+    for field in ("app_version", "operator", "input_device", "start_time"):
+        require(path, 1, header, field, str)
+    task = require(path, 1, header, "task", dict)
+    require(path, 1, task, "name", str)
+    require(path, 1, task, "file_hash", str)
+    env = require(path, 1, header, "env", dict)
+    require(path, 1, env, "id", str)
+    require(path, 1, env, "config", dict)
+    seed = require(path, 1, header, "seed", (int, type(None)))
+    if seed is not None:
+        check_int(path, 1, "seed", seed)
+    require(path, 1, header, "params", dict)
+    for name, value in header["params"].items():
+        check_float(path, 1, f"params.{name}", value)
+    if "map" not in header:
+        raise _fail(path, 1, "header record lacks the field 'map'")
+    dt = require(path, 1, header, "dt", (int, float, type(None)))
+    if dt is not None and not (math.isfinite(dt) and dt > 0):
+        raise _fail(path, 1, f"dt must be a positive number of seconds or null, got {dt!r}")
+    for field in ("action_space", "observation_space"):
+        space = require(path, 1, header, field, dict)
+        if space.get("dtype") not in SPACE_DTYPES:
+            raise _fail(
+                path, 1, f"{field}.dtype must be one of {SPACE_DTYPES}, got {space.get('dtype')!r}"
+            )
+        shape = require(path, 1, space, "shape", list)
+        if not all(
+            isinstance(n, int) and not isinstance(n, bool) and 0 <= n < 2**31 for n in shape
+        ):
+            raise _fail(
+                path, 1, f"{field}.shape must be a list of non-negative integers, got {shape!r:.60}"
+            )
+    names = require(path, 1, header, "signal_names", list)
+    if not all(isinstance(name, str) and name for name in names) or len(set(names)) != len(names):
+        raise _fail(path, 1, f"signal_names must be distinct non-empty strings, got {names!r:.80}")
+
+
+def check_signals(path: Path, line: int, signals: Any, names: list[str]) -> dict[str, float]:
+    if not isinstance(signals, dict):
+        raise _fail(path, line, f"signals must be an object, got {type(signals).__name__}")
+    if list(signals) != names and set(signals) != set(names):
+        missing = sorted(set(names) - set(signals))
+        extra = sorted(set(signals) - set(names))
+        raise _fail(
+            path,
+            line,
+            f"signals differ from the header's signal_names: missing {missing}, unexpected {extra}",
+        )
+    return {name: check_float(path, line, f"signals.{name}", signals[name]) for name in names}
+
+
+# --- upgrader --------------------------------------------------------------------------------
+
+
+def _upgrade_1_to_2(path: Path, header: dict[str, Any], records: list[Line]) -> None:
+    """Version 1 stored signals as an array in signal_names order and had no raw values."""
+    names = header.get("signal_names")
+    if not isinstance(names, list):
+        raise _fail(path, 1, "version 1 header lacks the list signal_names")
+    for line, record in records:
+        if record.get("type") not in ("reset", "step"):
+            continue
+        values = record.get("signals")
+        if not isinstance(values, list) or len(values) != len(names):
+            raise _fail(
+                path,
+                line,
+                f"version 1 signals must be a list of {len(names)} numbers in signal_names order",
+            )
+        record["signals"] = dict(zip(names, values, strict=True))
+        if record["type"] == "step":
+            record["raw"] = {}
+    header["version"] = 2
+
+
+UPGRADERS: dict[int, Callable[[Path, dict[str, Any], list[Line]], None]] = {1: _upgrade_1_to_2}
+"""UPGRADERS[v] rewrites a version-v header and records (in place) as version v + 1."""
+
+
+def upgrade(path: Path, header: dict[str, Any], records: list[Line]) -> int:
+    """Bring a decoded file of any known version up to `FORMAT_VERSION`; return its version."""
+    version = header.get("version")
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise _fail(path, 1, f"header version must be an integer, got {version!r:.40}")
+    if version > FORMAT_VERSION:
+        raise _fail(
+            path,
+            1,
+            f"format version {version} is newer than this PeG Studio reads (up to "
+            f"{FORMAT_VERSION}); upgrade PeG Studio to read it",
+        )
+    if version < 1:
+        raise _fail(path, 1, f"unknown format version {version} (known: 1..{FORMAT_VERSION})")
+    original = version
+    while version < FORMAT_VERSION:
+        UPGRADERS[version](path, header, records)
+        version = header["version"]
+    return original

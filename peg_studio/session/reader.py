@@ -1,0 +1,208 @@
+"""Reading session files: the validating text parser, the cached fast path, and folder walking."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+from peg_studio.errors import SessionFormatError
+from peg_studio.session import cache
+from peg_studio.session.format import (
+    FORMAT_NAME,
+    OUTCOMES,
+    SESSION_SUFFIX,
+    Line,
+    check_float,
+    check_header,
+    check_int,
+    check_signals,
+    check_value,
+    require,
+    upgrade,
+)
+from peg_studio.session.model import Session, SessionBuilder
+
+
+def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Session:
+    """Read and validate one session file.
+
+    The columnar cache beside the file (written when a recording closes) is used
+    when it matches the file; otherwise the text is parsed and validated, and the
+    cache is refreshed for a complete session (best effort: a read-only folder is fine).
+
+    Raises:
+        SessionFormatError: the file is missing, not a session, or damaged anywhere
+            but a torn final record; the message names the file, line and problem.
+    """
+    path = Path(path)
+    try:
+        stat = path.stat()
+    except FileNotFoundError:
+        raise SessionFormatError(path, "no such file") from None
+    except OSError as error:
+        raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
+    if path.is_dir():
+        raise SessionFormatError(
+            path,
+            f"is a folder, not a session file; pass it to read the {SESSION_SUFFIX} files inside",
+        )
+    if use_cache:
+        cached = cache.load(path, stat)
+        if cached is not None:
+            return cached
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
+    session = parse_session(path, data)
+    if use_cache and not session.truncated:
+        cache.write(session, data, stat)
+    return session
+
+
+def _decode_lines(path: Path, data: bytes) -> tuple[list[Line], bool]:
+    if not data:
+        raise SessionFormatError(
+            path, "empty file, not a session (a session starts with a header line)"
+        )
+    chunks = data.split(b"\n")
+    torn = chunks.pop() != b""
+    if not chunks:
+        if data.lstrip().startswith(b'{"type":"header"'):
+            raise SessionFormatError(
+                path, "the header is incomplete: the file was cut off while it was being created", 1
+            )
+        raise SessionFormatError(
+            path, "not a PeG Studio session: line 1 is not a session header", 1
+        )
+    records: list[Line] = []
+    for number, chunk in enumerate(chunks, 1):
+        try:
+            record = json.loads(chunk.decode("utf-8"))
+        except UnicodeDecodeError as error:
+            problem = f"not UTF-8 text (byte {error.start} of the line)"
+        except ValueError as error:
+            problem = f"not a JSON record ({getattr(error, 'msg', error)})"
+        else:
+            if isinstance(record, dict):
+                records.append((number, record))
+                continue
+            problem = f"a record must be a JSON object, got {type(record).__name__}"
+        if number == 1:
+            problem = f"not a PeG Studio session: line 1 is not a session header ({problem})"
+        raise SessionFormatError(path, problem, number)
+    return records, torn
+
+
+def parse_session(path: Path, data: bytes) -> Session:
+    """Validate and decode the text of a session file (any known format version)."""
+    records, torn = _decode_lines(path, data)
+    _, header = records[0]
+    if header.get("type") != "header" or header.get("format") != FORMAT_NAME:
+        raise SessionFormatError(
+            path, "not a PeG Studio session: line 1 is not a session header", 1
+        )
+    version = upgrade(path, header, records[1:])
+    check_header(path, header)
+    builder = SessionBuilder(header, version)
+    names = builder.signal_names
+    obs_space, action_space = header["observation_space"], header["action_space"]
+
+    def sample(line: int, record: dict[str, Any]) -> tuple[float, float, Any, dict[str, float]]:
+        return (
+            check_float(
+                path, line, "sim_time", require(path, line, record, "sim_time", (int, float))
+            ),
+            check_float(
+                path, line, "host_time", require(path, line, record, "host_time", (int, float))
+            ),
+            check_value(
+                path, line, "obs", require(path, line, record, "obs", (int, float, list)), obs_space
+            ),
+            check_signals(path, line, require(path, line, record, "signals", (dict, list)), names),
+        )
+
+    if len(records) < 2 or records[1][1].get("type") != "reset":
+        line = records[1][0] if len(records) > 1 else 2
+        raise SessionFormatError(path, "the reset record (sample 0) must follow the header", line)
+    builder.add_sample(*sample(*records[1]))
+    footer: dict[str, Any] | None = None
+    for line, record in records[2:]:
+        kind = record.get("type")
+        if footer is not None:
+            raise SessionFormatError(path, f"a {kind!r} record after the footer", line)
+        if kind == "step":
+            index = check_int(path, line, "i", require(path, line, record, "i", int))
+            if index != builder.steps + 1:
+                raise SessionFormatError(
+                    path,
+                    f"step {index} where step {builder.steps + 1} was due (lost or repeated step)",
+                    line,
+                )
+            if builder.paused:
+                raise SessionFormatError(path, f"step {index} recorded while paused", line)
+            sim_time, host_time, observation, signals = sample(line, record)
+            action = check_value(
+                path,
+                line,
+                "action",
+                require(path, line, record, "action", (int, float, list)),
+                action_space,
+            )
+            raw = require(path, line, record, "raw", dict)
+            reward = check_float(
+                path, line, "reward", require(path, line, record, "reward", (int, float))
+            )
+            builder.add_step(sim_time, host_time, action, raw, reward, observation, signals)
+        elif kind in ("pause", "resume"):
+            index = check_int(path, line, "i", require(path, line, record, "i", int))
+            host_time = check_float(
+                path, line, "host_time", require(path, line, record, "host_time", (int, float))
+            )
+            if index != builder.steps + 1 or builder.paused == (kind == "pause"):
+                raise SessionFormatError(path, f"unexpected {kind} before step {index}", line)
+            (builder.pause if kind == "pause" else builder.resume)(host_time)
+        elif kind == "footer":
+            footer = record
+            outcome = require(path, line, record, "outcome", str)
+            if outcome not in OUTCOMES:
+                raise SessionFormatError(
+                    path, f"unknown outcome {outcome!r} (known: {', '.join(OUTCOMES)})", line
+                )
+            steps = check_int(path, line, "steps", require(path, line, record, "steps", int))
+            if steps != builder.steps:
+                raise SessionFormatError(
+                    path, f"the footer says {steps} steps but the file holds {builder.steps}", line
+                )
+            duration = check_float(
+                path, line, "duration_s", require(path, line, record, "duration_s", (int, float))
+            )
+            require(path, line, record, "end_time", str)
+        else:
+            raise SessionFormatError(path, f"unknown record type {kind!r}", line)
+    if footer is not None and torn:
+        raise SessionFormatError(path, "data after the footer", len(records) + 1)
+    if footer is None:
+        return builder.build(path, outcome="recovered", truncated=True, duration_s=None)
+    return builder.build(path, outcome=footer["outcome"], truncated=False, duration_s=duration)
+
+
+def iter_session_paths(paths: Iterable[str | os.PathLike[str]]) -> Iterator[Path]:
+    """Every session file named or inside the named folders (recursively, sorted), in order.
+
+    A named file is yielded whatever its suffix (the reader judges its content; a
+    missing one fails there with a clear error); inside folders only ``*.pegs`` files count.
+    """
+    for given in paths:
+        path = Path(given)
+        if not path.is_dir():
+            yield path
+            continue
+        for folder, subfolders, files in os.walk(path):
+            subfolders.sort()
+            for name in sorted(files):
+                if name.endswith(SESSION_SUFFIX):
+                    yield Path(folder) / name

@@ -1,0 +1,527 @@
+"""Recording sessions so that nothing is lost: the append-only writer and the env-wrapping recorder.
+
+The file is created exclusively under a generated name (never overwriting; user
+text in the name is sanitized), each record is one ``os.write`` of a whole line
+(flushed: a killed process loses at most the record being written), a
+background thread fsyncs at least once a second while there is unsynced data,
+and pause and close fsync at once. The same `SessionRecorder` serves the studio
+and ``peg-studio record``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import re
+import threading
+import time
+from collections.abc import Callable, Mapping
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+import peg_studio
+from peg_studio.errors import ConfigError, PegError
+from peg_studio.session import cache
+from peg_studio.session.format import FORMAT_NAME, FORMAT_VERSION, OUTCOMES, SESSION_SUFFIX
+from peg_studio.session.model import Session, SessionBuilder
+
+log = logging.getLogger(__name__)
+
+NAME_PART_MAX = 40
+SYNC_INTERVAL_S = 1.0
+
+
+def safe_name_part(text: str, fallback: str) -> str:
+    """A file-name fragment from user text: letters, digits, ``._-`` only, at most 40 long."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("._-")[:NAME_PART_MAX].strip("._-")
+    return cleaned or fallback
+
+
+def iso_utc(moment: datetime) -> str:
+    return moment.astimezone(UTC).isoformat(timespec="microseconds").replace("+00:00", "Z")
+
+
+def jsonable(value: Any) -> Any:
+    """Plain JSON types (numpy scalars and arrays, tuples, non-string keys converted)."""
+    if isinstance(value, bool | str) or value is None:
+        return value
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return float(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, Mapping):
+        return {str(key): jsonable(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(item) for item in value]
+    raise PegError(
+        f"cannot record a value of type {type(value).__name__} ({value!r:.60}): use JSON types"
+    )
+
+
+class SessionWriter:
+    """Appends one session's records to its file; see the module doc for the guarantees.
+
+    Use `create`; then `write_step`, `pause`, `resume` and finally `close`, which
+    returns the recorded `Session` and writes its columnar cache.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        fd: int,
+        header: dict[str, Any],
+        *,
+        clock: Callable[[], float],
+        sync_interval_s: float,
+    ) -> None:
+        self.path = path
+        self._fd: int | None = fd
+        self._clock = clock
+        self._started = clock()
+        self._tail = b""
+        self._dirty = False
+        self._fd_lock = threading.Lock()
+        self._stop_syncing = threading.Event()
+        self.builder = SessionBuilder(header, FORMAT_VERSION)
+        self._syncer = threading.Thread(
+            target=self._sync_loop, args=(sync_interval_s,), name=f"fsync {path.name}", daemon=True
+        )
+
+    @classmethod
+    def create(
+        cls,
+        out_dir: str | os.PathLike[str],
+        *,
+        task_name: str,
+        task_file_hash: str,
+        env_id: str,
+        env_config: Mapping[str, Any],
+        seed: int | None,
+        map: Any,
+        params: Mapping[str, float],
+        operator: str,
+        input_device: str,
+        action_space: Mapping[str, Any],
+        observation_space: Mapping[str, Any],
+        dt: float | None,
+        observation: Any,
+        signals: Mapping[str, float],
+        sim_time: float = 0.0,
+        clock: Callable[[], float] = time.monotonic,
+        sync_interval_s: float = SYNC_INTERVAL_S,
+    ) -> SessionWriter:
+        """Create the file exclusively in `out_dir` and write the header and sample 0."""
+        started = datetime.now(UTC)
+        header = {
+            "type": "header",
+            "format": FORMAT_NAME,
+            "version": FORMAT_VERSION,
+            "app_version": peg_studio.__version__,
+            "task": {"name": task_name, "file_hash": task_file_hash},
+            "env": {"id": env_id, "config": jsonable(env_config)},
+            "seed": seed,
+            "map": jsonable(map),
+            "params": jsonable(params),
+            "operator": operator,
+            "input_device": input_device,
+            "start_time": iso_utc(started),
+            "action_space": jsonable(action_space),
+            "observation_space": jsonable(observation_space),
+            "signal_names": list(signals),
+            "dt": dt,
+        }
+        folder = Path(out_dir)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise PegError(f"cannot create the session folder {folder}: {error.strerror}") from None
+        stem = "-".join(
+            [
+                safe_name_part(task_name, "task"),
+                safe_name_part(operator, "anonymous"),
+                started.strftime("%Y%m%dT%H%M%SZ"),
+            ]
+        )
+        flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_APPEND | getattr(os, "O_CLOEXEC", 0)
+        for number in range(1, 10_000):
+            path = folder / f"{stem}-{number}{SESSION_SUFFIX}"
+            try:
+                fd = os.open(path, flags, 0o644)
+                break
+            except FileExistsError:
+                continue
+            except OSError as error:
+                raise PegError(
+                    f"cannot create a session file in {folder}: {error.strerror}"
+                ) from None
+        else:
+            raise PegError(f"too many sessions named {stem}-N{SESSION_SUFFIX} in {folder}")
+        writer = cls(path, fd, header, clock=clock, sync_interval_s=sync_interval_s)
+        reset = {
+            "type": "reset",
+            "sim_time": float(sim_time),
+            "host_time": writer._started,
+            "obs": jsonable(observation),
+            "signals": jsonable(signals),
+        }
+        writer._write(header, reset)
+        writer.builder.add_sample(
+            reset["sim_time"], reset["host_time"], reset["obs"], reset["signals"]
+        )
+        writer._sync()
+        _sync_folder(folder)
+        writer._syncer.start()
+        return writer
+
+    @property
+    def steps(self) -> int:
+        return self.builder.steps
+
+    @property
+    def paused(self) -> bool:
+        return self.builder.paused
+
+    @property
+    def closed(self) -> bool:
+        return self._fd is None
+
+    def write_step(
+        self,
+        *,
+        sim_time: float,
+        action: Any,
+        raw: Mapping[str, Any] | None,
+        reward: float,
+        observation: Any,
+        signals: Mapping[str, float],
+    ) -> None:
+        """Append one step (the action taken and the state it led to)."""
+        self._check_open()
+        if self.paused:
+            raise PegError("the session is paused: resume() it before recording a step")
+        record = {
+            "type": "step",
+            "i": self.steps + 1,
+            "sim_time": float(sim_time),
+            "host_time": self._clock(),
+            "action": jsonable(action),
+            "raw": jsonable(raw or {}),
+            "reward": float(reward),
+            "obs": jsonable(observation),
+            "signals": {name: float(signals[name]) for name in self.builder.signal_names},
+        }
+        self._write(record)
+        self.builder.add_step(
+            record["sim_time"],
+            record["host_time"],
+            record["action"],
+            record["raw"],
+            record["reward"],
+            record["obs"],
+            record["signals"],
+        )
+
+    def pause(self) -> None:
+        """Stop accepting steps until `resume`; the file is synced to disk now."""
+        self._check_open()
+        if not self.paused:
+            now = self._clock()
+            self._write({"type": "pause", "i": self.steps + 1, "host_time": now})
+            self.builder.pause(now)
+            self._sync()
+
+    def resume(self) -> None:
+        self._check_open()
+        if self.paused:
+            now = self._clock()
+            self._write({"type": "resume", "i": self.steps + 1, "host_time": now})
+            self.builder.resume(now)
+
+    def close(self, outcome: str) -> Session:
+        """Write the footer, sync and close the file, write the cache; return the session."""
+        self._check_open()
+        if outcome not in OUTCOMES:
+            raise PegError(
+                f"unknown session outcome {outcome!r}; choose one of {', '.join(OUTCOMES)}"
+            )
+        duration = self._clock() - self._started
+        footer = {
+            "type": "footer",
+            "outcome": outcome,
+            "steps": self.steps,
+            "duration_s": duration,
+            "end_time": iso_utc(datetime.now(UTC)),
+        }
+        self._write(footer)
+        self._stop_syncing.set()
+        with self._fd_lock:
+            fd, self._fd = self._fd, None
+            os.fsync(fd)
+            os.close(fd)
+        if self._syncer.is_alive():
+            self._syncer.join()
+        session = self.builder.build(
+            self.path, outcome=outcome, truncated=False, duration_s=duration
+        )
+        try:
+            cache.write(session, self._tail, os.stat(self.path))
+        except OSError as error:
+            log.warning("no cache for %s: %s", self.path, error)
+        return session
+
+    def _check_open(self) -> None:
+        if self._fd is None:
+            raise PegError(f"the session {self.path.name} is already closed; start a new one")
+
+    def _write(self, *records: Mapping[str, Any]) -> None:
+        data = "".join(
+            json.dumps(record, separators=(",", ":"), ensure_ascii=False) + "\n"
+            for record in records
+        ).encode("utf-8")
+        view = memoryview(data)
+        while view:
+            view = view[os.write(self._fd, view) :]
+        self._tail = (self._tail + data)[-cache.TAIL_BYTES :]
+        self._dirty = True
+
+    def _sync(self) -> None:
+        self._dirty = False
+        os.fsync(self._fd)
+
+    def _sync_loop(self, interval_s: float) -> None:
+        while not self._stop_syncing.wait(interval_s):
+            with self._fd_lock:
+                if self._fd is None:
+                    return
+                if self._dirty:
+                    self._sync()
+
+
+def _sync_folder(folder: Path) -> None:
+    """Make the new file's directory entry durable too (a no-op where folders cannot be opened)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def space_spec(space: gymnasium.Space, role: str) -> dict[str, Any]:
+    """The dtype and shape a session records for an action or observation space."""
+    if isinstance(space, spaces.Discrete):
+        return {"dtype": "int64", "shape": []}
+    if isinstance(space, spaces.MultiDiscrete | spaces.MultiBinary | spaces.Box):
+        floating = isinstance(space, spaces.Box) and np.issubdtype(space.dtype, np.floating)
+        return {"dtype": "float64" if floating else "int64", "shape": list(space.shape)}
+    raise ConfigError(
+        f"cannot record a {type(space).__name__} {role} space; sessions support Discrete, "
+        "MultiDiscrete, MultiBinary and Box"
+    )
+
+
+def _signals_of(info: Mapping[str, Any], when: str) -> Mapping[str, float]:
+    signals = info.get("signals")
+    if not isinstance(signals, Mapping) or not signals:
+        raise ConfigError(f"the env reported no info['signals'] at {when}; a session needs them")
+    return signals
+
+
+class SessionRecorder(gymnasium.Wrapper):
+    """Records one episode of `env` to a session file while it is stepped.
+
+    `create` resets the env with the seed and writes the header and sample 0;
+    then `step(action, raw=...)` (or `record_step` when the caller steps the env
+    itself), `pause`/`resume`, and `close(outcome)` or `discard()`. One
+    recorder records one episode; `reset` is refused. Closing the session
+    leaves the wrapped env open: it belongs to the caller.
+
+    The outcome, when `close` is not told one: "hard_violation" if any hard spec
+    of the task has negative robustness on the recording, else "goal_reached" if
+    the env terminated the episode (its terminal states are the goal and hard
+    failures), else "stopped".
+    """
+
+    def __init__(
+        self, env: gymnasium.Env, writer: SessionWriter, task: Any, info: Mapping[str, Any]
+    ) -> None:
+        super().__init__(env)
+        self.writer = writer
+        self.task = task
+        self.last_info = info
+        self.episode_over = False
+        self._terminated = False
+
+    @classmethod
+    def create(
+        cls,
+        out_dir: str | os.PathLike[str],
+        *,
+        task: Any,
+        env: gymnasium.Env,
+        seed: int | None,
+        operator: str,
+        input_device: str,
+        sync_interval_s: float = SYNC_INTERVAL_S,
+    ) -> SessionRecorder:
+        observation, info = env.reset(seed=seed)
+        signals = _signals_of(info, "reset")
+        unwrapped = env.unwrapped
+        dt = getattr(unwrapped, "dt", None)
+        writer = SessionWriter.create(
+            out_dir,
+            task_name=task.name,
+            task_file_hash=task.file_hash,
+            env_id=env.spec.id if env.spec is not None else task.env_id,
+            env_config=task.env_config,
+            seed=seed,
+            map=_map_of(unwrapped),
+            params=info.get("params", {}),
+            operator=operator,
+            input_device=input_device,
+            action_space=space_spec(env.action_space, "action"),
+            observation_space=space_spec(env.observation_space, "observation"),
+            dt=float(dt) if dt is not None else None,
+            observation=observation,
+            signals=signals,
+            sim_time=_sim_time(signals, 0, dt),
+            sync_interval_s=sync_interval_s,
+        )
+        recorder = cls(env, writer, task, info)
+        recorder.last_observation = observation
+        return recorder
+
+    @property
+    def path(self) -> Path:
+        return self.writer.path
+
+    @property
+    def steps(self) -> int:
+        return self.writer.steps
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        raise PegError("a session records one episode: close it and create a new SessionRecorder")
+
+    def step(
+        self, action: Any, raw: Mapping[str, Any] | None = None
+    ) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        """Step the env with `action` and record it with the device's `raw` values."""
+        self._check_can_step()
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        self.record_step(action, observation, reward, terminated, truncated, info, raw=raw)
+        return observation, reward, terminated, truncated, info
+
+    def record_step(
+        self,
+        action: Any,
+        observation: Any,
+        reward: float,
+        terminated: bool,
+        truncated: bool,
+        info: Mapping[str, Any],
+        *,
+        raw: Mapping[str, Any] | None = None,
+    ) -> None:
+        """Record a step the caller took on the env itself."""
+        self._check_can_step()
+        signals = _signals_of(info, "a step")
+        dt = self.writer.builder.header["dt"]
+        self.writer.write_step(
+            sim_time=_sim_time(signals, self.steps + 1, dt),
+            action=action,
+            raw=raw,
+            reward=reward,
+            observation=observation,
+            signals=signals,
+        )
+        self.last_observation, self.last_info = observation, info
+        self._terminated = bool(terminated)
+        self.episode_over = bool(terminated or truncated)
+
+    def pause(self) -> None:
+        self.writer.pause()
+
+    def resume(self) -> None:
+        self.writer.resume()
+
+    @property
+    def paused(self) -> bool:
+        return self.writer.paused
+
+    def discard(self) -> Session:
+        """Close the session marked "discarded": the file stays, scoring and learning skip it."""
+        return self.writer.close("discarded")
+
+    def close(self, outcome: str | None = None) -> Session:  # type: ignore[override]
+        """Finish the session (outcome derived when None, see the class doc) and return it."""
+        if self.writer.closed:
+            raise PegError(f"the session {self.path.name} is already closed; start a new one")
+        return self.writer.close(outcome if outcome is not None else self.derived_outcome())
+
+    def derived_outcome(self) -> str:
+        if self._hard_spec_violated():
+            return "hard_violation"
+        return "goal_reached" if self._terminated else "stopped"
+
+    def _hard_spec_violated(self) -> bool:
+        from peg_studio.learn import stl
+
+        builder = self.writer.builder
+        signals = {name: np.asarray(values) for name, values in builder.signal_columns.items()}
+        for spec in self.task.specs:
+            if not spec.hard:
+                continue
+            try:
+                rho = stl.robustness(spec.parsed, signals, params=builder.header["params"])[0]
+            except PegError as error:
+                log.warning("cannot check hard spec %s on %s: %s", spec.name, self.path, error)
+                continue
+            if rho < 0:
+                return True
+        return False
+
+    def _check_can_step(self) -> None:
+        if self.writer.closed:
+            raise PegError(f"the session {self.path.name} is closed; start a new one")
+        if self.writer.paused:
+            raise PegError("the session is paused: resume() it before stepping")
+        if self.episode_over:
+            raise PegError("the episode is over: close() this session and create a new one")
+
+
+def _sim_time(signals: Mapping[str, float], step: int, dt: float | None) -> float:
+    """The env's own clock: its `t` signal when it has one, else steps times dt (or steps)."""
+    if "t" in signals and math.isfinite(float(signals["t"])):
+        return float(signals["t"])
+    return step * (dt if dt is not None else 1.0)
+
+
+def _map_of(unwrapped: gymnasium.Env) -> Any:
+    """The map a session records: a grid's `desc` rows, or an env's own `map_description()`."""
+    describe = getattr(unwrapped, "map_description", None)
+    if callable(describe):
+        return describe()
+    desc = getattr(unwrapped, "desc", None)
+    if desc is None:
+        return None
+    return [
+        row
+        if isinstance(row, str)
+        else "".join(c.decode() if isinstance(c, bytes) else str(c) for c in row)
+        for row in desc
+    ]

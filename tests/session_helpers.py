@@ -1,0 +1,50 @@
+"""Shared helpers of the session tests: a quick grid recording and a deep session comparison."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from peg_studio.session import Session, SessionRecorder
+from peg_studio.session.model import thaw
+from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
+from peg_studio.tasks import load_task
+
+
+def record_grid_session(
+    out_dir: Path, *, seed: int = 0, bot: str = "good", outcome: str | None = "stopped"
+) -> Session:
+    """Record one real grid-5x5 episode driven by a synthetic demonstrator."""
+    task = load_task("grid-5x5")
+    env = task.make_env()
+    recorder = SessionRecorder.create(
+        out_dir,
+        task=task,
+        env=env,
+        seed=seed,
+        operator=f"synthetic:{bot}",
+        input_device=f"bot:{bot}",
+    )
+    demonstrator = make_demonstrator(bot, env, seed)
+    demonstrator.reset(recorder.last_observation, recorder.last_info)
+    while not recorder.episode_over:
+        intent = demonstrator.act(recorder.last_observation, recorder.last_info)
+        recorder.step(intent_to_action(env, intent), raw={"clicked_cell": list(intent)})
+    return recorder.close(outcome)
+
+
+def assert_same_session(a: Session, b: Session) -> None:
+    """Every field equal (arrays exactly, NaN equal to NaN)."""
+    assert thaw(a.header) == thaw(b.header)
+    assert a.format_version == b.format_version
+    for name in ("observations", "actions", "rewards", "sim_time", "host_time"):
+        left, right = getattr(a, name), getattr(b, name)
+        assert left.dtype == right.dtype and left.shape == right.shape, name
+        assert np.array_equal(left, right, equal_nan=True), name
+    assert list(a.signals) == list(b.signals)
+    for name in a.signals:
+        assert np.array_equal(a.signals[name], b.signals[name], equal_nan=True), name
+    assert thaw(a.raw) == thaw(b.raw)
+    assert a.pauses == b.pauses
+    assert (a.outcome, a.truncated, a.duration_s) == (b.outcome, b.truncated, b.duration_s)

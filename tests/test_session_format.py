@@ -1,0 +1,210 @@
+"""The session format: recording a real env, reading back, cache, versions, pause, discard."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from session_helpers import assert_same_session, record_grid_session
+
+import peg_studio
+from peg_studio.errors import PegError, SessionFormatError
+from peg_studio.session import (
+    FORMAT_VERSION,
+    SessionRecorder,
+    SessionWriter,
+    iter_session_paths,
+    read_session,
+    safe_name_part,
+)
+from peg_studio.session.cache import cache_path
+from peg_studio.tasks import load_task
+
+FIXTURES = Path(__file__).parent / "fixtures"
+
+
+def test_recording_a_real_env_reads_back_everything(tmp_path):
+    recorded = record_grid_session(tmp_path, seed=3)
+    text_read = read_session(recorded.path, use_cache=False)
+    cached_read = read_session(recorded.path)
+    assert_same_session(recorded, text_read)
+    assert_same_session(recorded, cached_read)
+    header = text_read.header
+    task = load_task("grid-5x5")
+    assert header["version"] == FORMAT_VERSION and header["app_version"] == peg_studio.__version__
+    assert header["task"]["name"] == "grid-5x5" and header["task"]["file_hash"] == task.file_hash
+    assert header["env"]["id"] == "peg_studio/GridWorld-v0"
+    assert header["env"]["config"]["nrow"] == 5 and header["seed"] == 3
+    assert len(header["map"]) == 5 and header["params"]["T_goal"] > 0
+    assert header["operator"] == "synthetic:good" and header["input_device"] == "bot:good"
+    assert header["start_time"].endswith("Z")
+    n = text_read.steps
+    assert n > 0 and text_read.observations.shape == (n + 1,) and text_read.actions.shape == (n,)
+    assert set(text_read.signals) == {"d_obs", "d_goal", "t", "x", "y"}
+    assert text_read.signals["d_goal"].shape == (n + 1,)
+    assert np.array_equal(text_read.sim_time, np.arange(n + 1))
+    assert np.all(np.diff(text_read.host_time) >= 0)
+    assert text_read.raw[0]["clicked_cell"] is not None
+    assert not text_read.truncated and text_read.duration_s >= 0
+
+
+def test_session_arrays_and_header_are_read_only(tmp_path):
+    session = read_session(record_grid_session(tmp_path).path)
+    with pytest.raises(ValueError):
+        session.signals["d_obs"][0] = 5.0
+    with pytest.raises(TypeError):
+        session.header["seed"] = 1
+    with pytest.raises(AttributeError):
+        session.outcome = "stopped"
+
+
+def test_every_older_version_upgrades_to_the_current_one():
+    current = read_session(FIXTURES / "session-v2.pegs", use_cache=False)
+    old = read_session(FIXTURES / "session-v1.pegs", use_cache=False)
+    assert FORMAT_VERSION == 2 and current.format_version == 2 and old.format_version == 1
+    assert old.header["version"] == 2 and old.header["app_version"] == "0.0.9"
+    for name in current.signals:
+        assert np.array_equal(old.signals[name], current.signals[name])
+    assert np.array_equal(old.actions, current.actions)
+    assert np.array_equal(old.observations, current.observations)
+    assert all(raw == {} for raw in old.raw) and len(old.raw) == old.steps
+    assert all("clicked_cell" in raw for raw in current.raw)
+    assert (old.outcome, old.pauses) == (current.outcome, current.pauses)
+
+
+def test_a_newer_version_asks_for_an_upgrade(tmp_path):
+    lines = (FIXTURES / "session-v2.pegs").read_text().splitlines(keepends=True)
+    header = json.loads(lines[0])
+    header["version"] = FORMAT_VERSION + 1
+    path = tmp_path / "future.pegs"
+    path.write_text(json.dumps(header) + "\n" + "".join(lines[1:]))
+    with pytest.raises(SessionFormatError, match=r"future.pegs:1: format version 3 is newer"):
+        read_session(path)
+
+
+def test_pause_and_resume_lose_and_repeat_no_step(tmp_path):
+    task = load_task("grid-5x5")
+    env = task.make_env()
+    recorder = SessionRecorder.create(
+        tmp_path, task=task, env=env, seed=1, operator="tester", input_device="keyboard"
+    )
+    actions = [2, 1, 2, 1, 2, 1]
+    for index, action in enumerate(actions):
+        if recorder.episode_over:
+            break
+        if index in (2, 4):
+            recorder.pause()
+            with pytest.raises(PegError, match="paused"):
+                recorder.step(action)
+            recorder.resume()
+        recorder.step(action)
+    session = recorder.close("stopped")
+    read = read_session(session.path, use_cache=False)
+    assert read.steps == session.steps and list(read.actions) == actions[: read.steps]
+    assert [pause.step for pause in read.pauses] == [3, 5][: len(read.pauses)]
+    assert all(p.resumed_at >= p.paused_at for p in read.pauses)
+
+
+def test_discard_keeps_the_file_marked_discarded(tmp_path):
+    task = load_task("grid-5x5")
+    env = task.make_env()
+    recorder = SessionRecorder.create(
+        tmp_path, task=task, env=env, seed=0, operator="tester", input_device="keyboard"
+    )
+    recorder.step(2)
+    recorder.discard()
+    assert read_session(recorder.path, use_cache=False).outcome == "discarded"
+    with pytest.raises(PegError, match="closed"):
+        recorder.step(2)
+    with pytest.raises(PegError, match="one episode"):
+        recorder.reset()
+
+
+def _writer(tmp_path: Path, operator: str = "tester") -> SessionWriter:
+    return SessionWriter.create(
+        tmp_path,
+        task_name="grid-5x5",
+        task_file_hash="0" * 64,
+        env_id="peg_studio/GridWorld-v0",
+        env_config={},
+        seed=0,
+        map=None,
+        params={},
+        operator=operator,
+        input_device="keyboard",
+        action_space={"dtype": "int64", "shape": []},
+        observation_space={"dtype": "int64", "shape": []},
+        dt=None,
+        observation=0,
+        signals={"x": 0.0},
+    )
+
+
+def test_files_are_created_exclusively_under_safe_names(tmp_path):
+    first, second = _writer(tmp_path, "../../etc/pass wd"), _writer(tmp_path, "../../etc/pass wd")
+    assert first.path != second.path
+    for writer in (first, second):
+        assert writer.path.parent == tmp_path
+        assert writer.path.name.startswith("grid-5x5-etc_pass_wd-")
+        writer.close("stopped")
+    assert safe_name_part("", "anonymous") == "anonymous"
+    assert safe_name_part("Ünïcødé name", "x") == "n_c_d_name"
+    assert len(safe_name_part("a" * 500, "x")) == 40
+
+
+def test_a_stale_cache_is_ignored(tmp_path):
+    session = record_grid_session(tmp_path)
+    assert cache_path(session.path).exists()
+    lines = session.path.read_text().splitlines(keepends=True)
+    step = json.loads(lines[2])
+    step["signals"]["d_goal"] = 123.0
+    lines[2] = json.dumps(step, separators=(",", ":")) + "\n"
+    session.path.write_text("".join(lines))
+    assert read_session(session.path).signals["d_goal"][1] == 123.0
+    cache_path(session.path).write_bytes(b"PEGC garbage")
+    assert read_session(session.path).signals["d_goal"][1] == 123.0
+
+
+def test_unsynced_data_is_synced_within_the_interval(tmp_path, monkeypatch):
+    synced = []
+    real_fsync = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (synced.append(time.monotonic()), real_fsync(fd)))
+    writer = SessionWriter.create(
+        tmp_path,
+        task_name="t",
+        task_file_hash="",
+        env_id="e",
+        env_config={},
+        seed=None,
+        map=None,
+        params={},
+        operator="o",
+        input_device="d",
+        action_space={"dtype": "int64", "shape": []},
+        observation_space={"dtype": "int64", "shape": []},
+        dt=None,
+        observation=0,
+        signals={"x": 0.0},
+        sync_interval_s=0.05,
+    )
+    before = len(synced)
+    writer.write_step(sim_time=1, action=1, raw=None, reward=0, observation=1, signals={"x": 1})
+    deadline = time.monotonic() + 2
+    while len(synced) == before and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert len(synced) > before
+    writer.close("stopped")
+
+
+def test_iter_session_paths_walks_folders_and_keeps_named_files(tmp_path):
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    for name in ("a/2.pegs", "a/b/1.pegs", "a/notes.txt", "a/2.pegc"):
+        (tmp_path / name).write_text("")
+    (tmp_path / "dir.pegs").mkdir()
+    named = tmp_path / "named.txt"
+    found = list(iter_session_paths([tmp_path / "a", named, tmp_path / "dir.pegs"]))
+    assert found == [tmp_path / "a/2.pegs", tmp_path / "a/b/1.pegs", named]
