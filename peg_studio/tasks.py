@@ -197,10 +197,8 @@ def _build_spec(raw: Any, where: str, env_class: Any) -> Spec:
 
 
 def _check_formula(spec: Spec, where: str, env_class: Any) -> None:
-    try:
-        from peg_studio.learn.stl import param_names, parse, signal_names
-    except ImportError:  # TEMPORARY until the STL engine (issue 2) is committed
-        return
+    from peg_studio.learn.stl import param_names, parse, signal_names
+
     try:
         formula = parse(spec.formula)
     except PegError as error:

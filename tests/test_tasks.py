@@ -1,18 +1,17 @@
 """Task files: the bundled ones load, and every kind of mistake is a ConfigError naming the key."""
 
-import importlib
 import textwrap
 from types import MappingProxyType
 
+import numpy as np
 import pytest
 
 from peg_studio.errors import ConfigError
+from peg_studio.learn.stl import robustness
 from peg_studio.paths import TASKS_DIR
 from peg_studio.tasks import DEFAULT_TASK, Spec, list_tasks, load_task
 
 TASK_FILES = sorted(TASKS_DIR.glob("*.toml"))
-HAS_STL = hasattr(importlib.import_module("peg_studio.learn.stl"), "parse")
-needs_stl = pytest.mark.skipif(not HAS_STL, reason="the STL engine is not committed yet")
 
 GOOD = """
 description = "a small task"
@@ -157,7 +156,6 @@ def test_mistakes_name_the_file_and_key(tmp_path, old, new, message):
         load_task(write(tmp_path, GOOD.replace(old, new, 1)))
 
 
-@needs_stl
 @pytest.mark.parametrize(
     "formula,message",
     [
@@ -180,3 +178,32 @@ def test_missing_and_unreadable_files(tmp_path):
         load_task(write(tmp_path, "env_id = ", "bad.toml"))
     with pytest.raises(ConfigError, match="missing key 'specs'"):
         load_task(write(tmp_path, 'env_id = "peg_studio/GridWorld-v0"'))
+
+
+@pytest.mark.parametrize("path", TASK_FILES, ids=lambda p: p.stem)
+def test_every_spec_evaluates_on_a_real_rollout(path):
+    task = load_task(path)
+    env = task.make_env()
+    env.action_space.seed(0)
+    _, info = env.reset(seed=0)
+    samples, params = [info["signals"]], info["params"]
+    for _ in range(200):
+        *_, terminated, truncated, info = env.step(env.action_space.sample())
+        samples.append(info["signals"])
+        if terminated or truncated:
+            break
+    signals = {name: np.array([s[name] for s in samples]) for name in samples[0]}
+    for spec in task.specs:
+        rho = robustness(spec.formula, signals, params=params)
+        assert rho.shape == (len(samples),) and np.isfinite(rho[0]), spec.name
+    hard = min(robustness(s.formula, signals, params=params)[0] for s in task.specs if s.hard)
+    violated = (
+        (task.kind == "grid"
+        and signals["d_obs"][-1] == 0)
+        or info.get("event")
+        in (
+            "collision",
+            "left_workspace",
+        )
+    )
+    assert (hard < 0) >= violated  # a physical violation always violates a hard spec

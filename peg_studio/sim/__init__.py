@@ -16,8 +16,9 @@ CAR_ENV_ID = "peg_studio/Car2D-v0"
 
 _ENTRY_POINTS = {
     GRID_ENV_ID: "peg_studio.sim.grid_world:GridWorldEnv",
+    CAR_ENV_ID: "peg_studio.sim.car:CarEnv",
 }
-ENV_KINDS = {GRID_ENV_ID: "grid"}
+ENV_KINDS = {GRID_ENV_ID: "grid", CAR_ENV_ID: "car"}
 """The kind of each registered env: which demonstrators, learners and views apply."""
 
 for _env_id, _entry_point in _ENTRY_POINTS.items():

@@ -1,0 +1,96 @@
+"""Workspaces of the 2D car: where it starts, where the goal is, and the obstacles between.
+
+Units are metres (the paper's "units"); x to the right, y up; the workspace
+is the rectangle [0, width] x [0, height]. `paper` is the PeGLearn layout
+(start near one corner, goal near the opposite one, an obstacle between).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from peg_studio.errors import ConfigError
+
+__all__ = ["LAYOUTS", "BoxObstacle", "CarLayout", "CircleObstacle", "get_layout"]
+
+
+@dataclass(frozen=True)
+class BoxObstacle:
+    """An axis-aligned rectangle centred at (x, y) with the given width and height (m)."""
+
+    x: float
+    y: float
+    width: float
+    height: float
+
+    @property
+    def vertices(self) -> tuple[tuple[float, float], ...]:
+        hw, hh = self.width / 2, self.height / 2
+        return (
+            (self.x - hw, self.y - hh),
+            (self.x + hw, self.y - hh),
+            (self.x + hw, self.y + hh),
+            (self.x - hw, self.y + hh),
+        )
+
+
+@dataclass(frozen=True)
+class CircleObstacle:
+    """A disc centred at (x, y) with radius (m)."""
+
+    x: float
+    y: float
+    radius: float
+
+
+Obstacle = BoxObstacle | CircleObstacle
+
+
+@dataclass(frozen=True)
+class CarLayout:
+    """Start pose (x, y in m, heading in rad from +x), goal centre, and obstacles."""
+
+    name: str
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    obstacles: tuple[Obstacle, ...]
+    width: float = 30.0
+    height: float = 25.0
+
+
+def _towards(start: tuple[float, float], goal: tuple[float, float]) -> float:
+    return math.atan2(goal[1] - start[1], goal[0] - start[0])
+
+
+LAYOUTS: dict[str, CarLayout] = {
+    layout.name: layout
+    for layout in (
+        CarLayout(
+            name="paper",
+            start=(3.0, 3.0, _towards((3.0, 3.0), (27.0, 22.0))),
+            goal=(27.0, 22.0),
+            obstacles=(BoxObstacle(15.0, 12.5, 6.0, 6.0),),
+        ),
+        CarLayout(
+            name="two-blocks",
+            start=(3.0, 3.0, 0.0),
+            goal=(27.0, 22.0),
+            obstacles=(BoxObstacle(10.0, 9.0, 4.0, 10.0), BoxObstacle(20.0, 16.0, 4.0, 10.0)),
+        ),
+        CarLayout(
+            name="roundabout",
+            start=(3.0, 12.5, 0.0),
+            goal=(27.0, 12.5),
+            obstacles=(CircleObstacle(15.0, 12.5, 4.0),),
+        ),
+        CarLayout(name="open", start=(3.0, 3.0, 0.0), goal=(27.0, 22.0), obstacles=()),
+    )
+}
+
+
+def get_layout(name: str) -> CarLayout:
+    """The layout called `name`; ConfigError listing the valid names otherwise."""
+    if name not in LAYOUTS:
+        raise ConfigError(f"unknown car layout {name!r}; valid layouts: {', '.join(LAYOUTS)}")
+    return LAYOUTS[name]
