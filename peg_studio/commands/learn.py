@@ -1,0 +1,207 @@
+"""`peg-studio learn`: the performance graph (PeGLearn) from sessions or human ratings.
+
+Writes ``graph.json`` (networkx node-link), ``graph.png``, ``scores.csv`` (one
+row per demonstration, best first) into ``--out`` and prints the weights and
+the ranking. With ``--ratings`` it also writes ``graph-GROUP.json``/``.png``
+for every group of the file (JIGSAWS: the skill letters N, I, E).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+HELP = "learn the performance graph (PeGLearn) from sessions or ratings; write graph, scores"
+EXIT_BAD_INPUT, EXIT_USAGE = 1, 2
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "paths", nargs="*", metavar="PATH", help="session files or folders (searched recursively)"
+    )
+    parser.add_argument(
+        "--task", metavar="T", help="task name or .toml file (default: the sessions' own task)"
+    )
+    parser.add_argument(
+        "--ratings",
+        metavar="FILE",
+        type=Path,
+        help="learn from human ratings instead: a JIGSAWS meta file or a CSV (one row per demo)",
+    )
+    parser.add_argument(
+        "--aggregate",
+        choices=("sum", "votes"),
+        default="sum",
+        help="sum the local edge weights (default) or count one vote per demonstration",
+    )
+    parser.add_argument(
+        "--hard-above-soft",
+        action="store_true",
+        help="put every hard specification above every soft one",
+    )
+    parser.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    if bool(args.paths) == bool(args.ratings):
+        return _usage("give session PATHs or --ratings FILE (exactly one of them)")
+    if args.ratings and (args.task or args.hard_above_soft):
+        return _usage("--task and --hard-above-soft apply to sessions, not to --ratings")
+    if args.ratings:
+        return _learn_from_ratings(args)
+    return _learn_from_sessions(args)
+
+
+def _usage(message: str) -> int:
+    print(f"peg-studio learn: error: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def _learn_from_ratings(args: argparse.Namespace) -> int:
+    from peg_studio.learn.ratings import learn_rating_graphs, ratings_z, read_ratings
+    from peg_studio.session import safe_name_part
+
+    ratings = read_ratings(args.ratings)
+    graphs = learn_rating_graphs(ratings, aggregate=args.aggregate)
+    extra = {}
+    for group, learned in graphs.groups.items():
+        stem = f"graph-{safe_name_part(group, 'group')}"
+        if stem in extra:
+            raise _name_clash(group, extra[stem][0])
+        extra[stem] = (group, learned)
+    _write_graph(args.out / "graph", graphs.overall.graph, f"{ratings.path.name}: all")
+    for stem, (group, learned) in extra.items():
+        _write_graph(args.out / stem, learned.graph, f"{ratings.path.name}: group {group}")
+        print(f"group {group}: {_weights_line(learned.graph)}")
+    _report(
+        args.out,
+        graphs.overall,
+        ratings_z(ratings.values, ratings.scale),
+        list(ratings.demos),
+        ratings.groups,
+    )
+    return 0
+
+
+def _name_clash(group: str, other: str):
+    from peg_studio.errors import ConfigError
+
+    return ConfigError(
+        f"groups {other!r} and {group!r} give the same file name; rename one of them"
+    )
+
+
+def _learn_from_sessions(args: argparse.Namespace) -> int:
+    from peg_studio.errors import PegError
+    from peg_studio.learn.graph import learn_graph, z_matrix
+    from peg_studio.session import iter_session_paths, read_session
+    from peg_studio.tasks import load_task
+
+    task = load_task(args.task) if args.task else None
+    demos, rho, bad = [], [], 0
+    for path in iter_session_paths(args.paths):
+        try:
+            session = read_session(path)
+            if session.outcome == "discarded":
+                print(f"peg-studio learn: skipped {path}: discarded", file=sys.stderr)
+                continue
+            if task is None:
+                task = load_task(session.task_name)
+            if session.task_name != task.name:
+                raise PegError(
+                    f"{path}: recorded for task {session.task_name!r}, not {task.name!r}; "
+                    "learn each task's sessions separately"
+                )
+            rho.append(_robustness_row(session, task))
+        except PegError as error:
+            print(f"peg-studio learn: error: {error}", file=sys.stderr)
+            bad += 1
+            continue
+        demos.append(str(path))
+    if not demos:
+        raise PegError("no session could be read; nothing to learn from")
+    Z = z_matrix(rho, [spec.scale for spec in task.specs])
+    learned = learn_graph(
+        Z,
+        task.spec_names,
+        hard=[spec.hard for spec in task.specs],
+        aggregate=args.aggregate,
+        hard_above_soft=args.hard_above_soft,
+    )
+    _write_graph(args.out / "graph", learned.graph, f"{task.name}: {len(demos)} sessions")
+    _report(args.out, learned, Z, demos, None)
+    return EXIT_BAD_INPUT if bad else 0
+
+
+def _robustness_row(session, task) -> list[float]:
+    """The session's robustness at t = 0 for each of the task's specs."""
+    from peg_studio.errors import PegError
+    from peg_studio.learn.stl import robustness
+
+    row = []
+    for spec in task.specs:
+        try:
+            row.append(
+                float(
+                    robustness(spec.parsed, session.signals, params=session.params, dt=session.dt)[
+                        0
+                    ]
+                )
+            )
+        except PegError as error:
+            raise PegError(f"{session.path}: spec {spec.name}: {error}") from None
+    return row
+
+
+def _write_graph(stem: Path, graph, title: str) -> None:
+    from peg_studio.learn.graph import save_graph
+    from peg_studio.learn.graph_render import render_graph
+
+    save_graph(graph, stem.with_suffix(".json"))
+    render_graph(graph, stem.with_suffix(".png"), title=title)
+
+
+def _weights_line(graph) -> str:
+    return ", ".join(f"{name} {data['weight']:.3f}" for name, data in graph.nodes(data=True))
+
+
+def _report(out: Path, learned, Z, demos: Sequence[str], groups: Sequence[str] | None) -> None:
+    """Write scores.csv (best first) and print the weights, dropped edges and ranking."""
+    from peg_studio.learn.graph import demo_scores, node_weights, rank
+
+    names = list(learned.graph.nodes)
+    scores = demo_scores(Z, node_weights(learned.graph, names))
+    ranks = rank(scores)
+    order = sorted(range(len(demos)), key=lambda i: (ranks[i], i))
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "scores.csv", "w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["rank", "demo", *(["group"] if groups else []), "score", *names])
+        for i in order:
+            writer.writerow(
+                [
+                    int(ranks[i]),
+                    demos[i],
+                    *([groups[i]] if groups else []),
+                    f"{scores[i]:.6g}",
+                    *(f"{z:.6g}" for z in Z[i]),
+                ]
+            )
+    print(f"weights: {_weights_line(learned.graph)}")
+    edges = ", ".join(
+        f"{u} -> {v} ({'hard>soft' if data.get('imposed') else format(data['weight'], '.3g')})"
+        for u, v, data in learned.graph.edges(data=True)
+    )
+    print(f"edges: {edges or 'none (all specifications tie)'}")
+    if learned.dropped_edges:
+        dropped = ", ".join(f"{u} -> {v} ({w:.3g})" for u, v, w in learned.dropped_edges)
+        print(f"dropped edges: {dropped}")
+    width = max(len(str(len(demos))), 4)
+    print(f"{'rank':>{width}}  {'score':>8}  demo")
+    for i in order:
+        group = f"  [{groups[i]}]" if groups else ""
+        print(f"{ranks[i]:>{width}}  {scores[i]:>8.4f}  {demos[i]}{group}")
+    print(f"wrote {out / 'graph.json'}, {out / 'graph.png'}, {out / 'scores.csv'}")
