@@ -81,6 +81,7 @@ class CanConfig:
     staleness_s: float
     fields: Mapping[str, ByteField | DbcField]
     reverse_values: tuple[float, ...] = (REVERSE,)
+    finish_after_s: float | None = None
     dbc_path: Path | None = None
     path: Path | None = None
     database: Any = field(default=None, compare=False, repr=False)
@@ -89,7 +90,7 @@ class CanConfig:
         return replace(self, interface=interface or self.interface, channel=channel or self.channel)
 
 
-_TOP_KEYS = ("kind", "name", "staleness_ms", "bus", "dbc", "signals")
+_TOP_KEYS = ("kind", "name", "staleness_ms", "finish_after_ms", "bus", "dbc", "signals")
 _BYTE_KEYS = ("id", "start", "length", "signed", "byte_order", "scale", "offset", "reverse")
 _DBC_KEYS = ("message", "signal", "scale", "offset", "reverse")
 
@@ -166,6 +167,9 @@ def parse_can_config(data: Mapping[str, Any], where: str, base_dir: Path) -> Can
     staleness_ms = get_number(
         data, "staleness_ms", DEFAULT_STALENESS_S * 1000, where, low=1, high=60_000
     )
+    finish_after_ms = data.get("finish_after_ms")
+    if finish_after_ms is not None:
+        finish_after_ms = get_number(data, "finish_after_ms", 0, where, low=1, high=3_600_000)
     dbc_table = data.get("dbc")
     database = dbc_path = None
     if dbc_table is not None:
@@ -194,6 +198,7 @@ def parse_can_config(data: Mapping[str, Any], where: str, base_dir: Path) -> Can
         staleness_s=staleness_ms / 1000.0,
         fields=fields,
         reverse_values=tuple(float(v) for v in reverse),
+        finish_after_s=finish_after_ms / 1000.0 if finish_after_ms is not None else None,
         dbc_path=dbc_path,
         database=database,
     )
@@ -272,6 +277,8 @@ class CanSnapshot:
     undecodable: int
     ignored: int
     last_error: str
+    last_frame_ns: int | None
+    """Host monotonic time of the newest decoded frame (None before the first)."""
 
     def to_raw(self) -> dict[str, Any]:
         return {
@@ -369,6 +376,7 @@ class CanReceiver:
                 undecodable=self.undecodable,
                 ignored=self.ignored,
                 last_error=self.last_error,
+                last_frame_ns=max(self._seen_ns.values()) if self._seen_ns else None,
             )
 
 

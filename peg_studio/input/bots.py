@@ -1,0 +1,36 @@
+"""`bot:NAME`: engineer W's synthetic demonstrators as an input source like any other."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from peg_studio.input.base import InputSource
+from peg_studio.input.control import ControlFrame, ControlState
+from peg_studio.input.controllers import Controller
+
+
+class BotSource(InputSource):
+    """Asks a demonstrator for its intent each tick; the intent goes through the controller."""
+
+    def __init__(self, demonstrator: Any, controller: Controller) -> None:
+        super().__init__(demonstrator.label, controller)
+        self.demonstrator = demonstrator
+
+    def reset(self, observation: Any, info: Mapping[str, Any]) -> None:
+        self.demonstrator.reset(observation, info)
+
+    def next_frame(self, observation: Any, info: Mapping[str, Any]) -> ControlFrame | None:
+        intent = self.demonstrator.act(observation, info)
+        if self.controller.kind == "grid":
+            control = ControlState(clicked_cell=tuple(intent))
+        else:
+            steering, throttle, brake, gear = intent
+            control = ControlState(steering, throttle, brake, int(gear))
+        return self.frame(control, control.to_raw())
+
+
+def make_bot(name: str, env: Any, controller: Controller, seed: int) -> BotSource:
+    from peg_studio.sim.demonstrators import make_demonstrator
+
+    return BotSource(make_demonstrator(name, env, seed), controller)
