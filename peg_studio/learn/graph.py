@@ -199,7 +199,7 @@ def _ordering_exact(weights: np.ndarray) -> list[int]:
 
 
 def _ordering_greedy(weights: np.ndarray) -> list[int]:
-    """Eades-Lin-Smyth: sinks to the back, sources to the front, else the largest out-in surplus."""
+    """Eades-Lin-Smyth (sinks back, sources front, else the largest surplus), then local moves."""
     remaining = list(range(len(weights)))
     front: list[int] = []
     back: list[int] = []
@@ -221,7 +221,27 @@ def _ordering_greedy(weights: np.ndarray) -> list[int]:
             chosen = remaining[int(np.argmax(surplus))]
             front.append(chosen)
             remaining.remove(chosen)
-    return front + back
+    return _improved_by_moves(weights, front + back)
+
+
+def _backward_weight(weights: np.ndarray, order: list[int]) -> float:
+    return float(np.tril(weights[np.ix_(order, order)], -1).sum())
+
+
+def _improved_by_moves(weights: np.ndarray, order: list[int]) -> list[int]:
+    """Local search: move single nodes to their best position while that lowers the cost."""
+    best = _backward_weight(weights, order)
+    improved = True
+    while improved:
+        improved = False
+        for v in list(order):
+            rest = [u for u in order if u != v]
+            candidates = [[*rest[:p], v, *rest[p:]] for p in range(len(order))]
+            costs = [_backward_weight(weights, candidate) for candidate in candidates]
+            chosen = int(np.argmin(costs))
+            if costs[chosen] < best - 1e-12:
+                order, best, improved = candidates[chosen], costs[chosen], True
+    return order
 
 
 def minimum_feedback_arc_set(
@@ -237,7 +257,8 @@ def minimum_feedback_arc_set(
         Edge attribute holding the weight (missing means 1).
     exact_limit : int
         Up to this many nodes the answer is a true minimum; beyond, the greedy
-        ordering of Eades, Lin and Smyth [2]_ (an upper bound).
+        ordering of Eades, Lin and Smyth [2]_ improved by moving single nodes
+        to their best position while that helps (an upper bound).
 
     Returns
     -------
@@ -261,7 +282,8 @@ def minimum_feedback_arc_set(
     The problem is NP-hard. Every acyclic subgraph is the set of forward edges
     of some node ordering, so the exact search is over orderings, by dynamic
     programming over subsets: ``O(2^n n)`` time. The greedy ordering costs
-    ``O(n^3)`` here (dense matrices; n is the number of specifications).
+    ``O(n^3)`` here (dense matrices; n is the number of specifications), and
+    each pass of the local search ``O(n^4)``.
     """
     if any(u == v for u, v in graph.edges):
         loops = [u for u, v in graph.edges if u == v]
