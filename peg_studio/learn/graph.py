@@ -403,8 +403,8 @@ def learn_graph(
     Raises
     ------
     ConfigError
-        For a malformed ``Z``, repeated names, a wrong number of hard flags or
-        an unknown ``aggregate``.
+        For a malformed ``Z``, repeated names, a wrong number of hard flags,
+        an unknown ``aggregate`` or a negative ``eps``.
 
     Examples
     --------
@@ -427,6 +427,8 @@ def learn_graph(
     """
     if aggregate not in AGGREGATES:
         raise ConfigError(f"unknown aggregate {aggregate!r}; choose one of {', '.join(AGGREGATES)}")
+    if not eps >= 0:
+        raise ConfigError(f"eps must be a non-negative tolerance, got {eps!r}")
     names = _spec_names(spec_names)
     flags = _hard_flags(hard, names)
     matrix = _z_array(Z, len(names))

@@ -253,7 +253,10 @@ def test_dominance_is_preserved(Z, aggregate, data):
     dominating = np.minimum(Z[i] + gain, 1.0)
     augmented = np.vstack([Z, dominating])
     names = [f"phi{j}" for j in range(Z.shape[1])]
-    learned = learn_graph(augmented, names, aggregate=aggregate)
+    hard = data.draw(st.lists(st.booleans(), min_size=Z.shape[1], max_size=Z.shape[1]))
+    learned = learn_graph(
+        augmented, names, hard=hard, aggregate=aggregate, hard_above_soft=data.draw(st.booleans())
+    )
     scores = demo_scores(augmented, node_weights(learned.graph, names))
     assert scores[-1] >= scores[i]
     ranks = rank(scores)
@@ -340,6 +343,7 @@ def test_load_missing_file(tmp_path):
         ({"Z": [[0.1, float("nan")]], "spec_names": ["a", "b"]}, "NaN"),
         ({"Z": [[0.1, 0.2]], "spec_names": ["a", "a"]}, "repeated: a"),
         ({"Z": [[0.1, 0.2]], "spec_names": ["a", "b"], "hard": [True]}, "1 flags for 2 specs"),
+        ({"Z": [[0.1, 0.2]], "spec_names": ["a", "b"], "eps": -1.0}, "non-negative"),
     ],
 )
 def test_learn_graph_rejects_bad_input(kwargs, message):
@@ -366,7 +370,7 @@ def test_docstring_examples_run():
     assert result.attempted >= 10 and result.failed == 0
 
 
-def test_learning_costs_well_under_a_millisecond_budget():
+def test_learning_stays_far_inside_the_10_ms_budget():
     # PeGLearn may add at most 10 ms over the manual DAG in the grid pipeline (3 specs, 5 demos).
     rng = np.random.default_rng(0)
     Z = np.tanh(rng.normal(size=(5, 3)))
