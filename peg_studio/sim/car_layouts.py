@@ -74,9 +74,9 @@ LAYOUTS: dict[str, CarLayout] = {
         ),
         CarLayout(
             name="two-blocks",
-            start=(3.0, 3.0, 0.0),
+            start=(3.0, 3.0, math.pi / 2),
             goal=(27.0, 22.0),
-            obstacles=(BoxObstacle(10.0, 9.0, 4.0, 10.0), BoxObstacle(20.0, 16.0, 4.0, 10.0)),
+            obstacles=(BoxObstacle(9.0, 8.0, 3.0, 6.0), BoxObstacle(21.0, 17.0, 3.0, 6.0)),
         ),
         CarLayout(
             name="roundabout",
