@@ -197,13 +197,17 @@ def test_every_spec_evaluates_on_a_real_rollout(path):
         rho = robustness(spec.formula, signals, params=params)
         assert rho.shape == (len(samples),) and np.isfinite(rho[0]), spec.name
     hard = min(robustness(s.formula, signals, params=params)[0] for s in task.specs if s.hard)
-    violated = (
-        (task.kind == "grid"
-        and signals["d_obs"][-1] == 0)
-        or info.get("event")
-        in (
-            "collision",
-            "left_workspace",
-        )
+    violated = (task.kind == "grid" and signals["d_obs"][-1] == 0) or info.get("event") in (
+        "collision",
+        "left_workspace",
     )
     assert (hard < 0) >= violated  # a physical violation always violates a hard spec
+
+
+def test_make_env_with_a_seed_is_reproducible():
+    task = load_task("car-2d")
+    first, second, other = (task.make_env(seed=s) for s in (5, 5, 6))
+    observations = [env.reset()[0] for env in (first, second, other)]
+    assert np.array_equal(observations[0], observations[1])
+    assert not np.array_equal(observations[0], observations[2])
+    assert first.action_space.sample().tolist() == second.action_space.sample().tolist()

@@ -10,19 +10,22 @@ from gymnasium.utils.env_checker import check_env
 import peg_studio.sim as sim
 
 ENV_IDS = sorted(sim.ENV_KINDS)
+# Every registered env with its defaults, plus the configurations that change its spaces.
+ENV_CASES = [(env_id, {}) for env_id in ENV_IDS] + [(sim.CAR_ENV_ID, {"sensors": True})]
+CASE_IDS = [f"{env_id}{'-' + '-'.join(config) if config else ''}" for env_id, config in ENV_CASES]
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_check_env_passes_without_warnings(env_id):
+@pytest.mark.parametrize("env_id,config", ENV_CASES, ids=CASE_IDS)
+def test_check_env_passes_without_warnings(env_id, config):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        env = gymnasium.make(env_id)
+        env = gymnasium.make(env_id, **config)
         check_env(env.unwrapped)
         env.close()
 
 
-def _rollout(env_id, seed, actions):
-    env = gymnasium.make(env_id)
+def _rollout(env_id, config, seed, actions):
+    env = gymnasium.make(env_id, **config)
     records = [env.reset(seed=seed)]
     for action in actions:
         records.append(env.step(action))
@@ -42,14 +45,15 @@ def _same(a, b):
     return type(a) is type(b) and a == b
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_two_instances_in_lock_step_are_identical(env_id):
-    space = gymnasium.make(env_id).action_space
+@pytest.mark.parametrize("env_id,config", ENV_CASES, ids=CASE_IDS)
+def test_two_instances_in_lock_step_are_identical(env_id, config):
+    space = gymnasium.make(env_id, **config).action_space
     space.seed(7)
     actions = [space.sample() for _ in range(300)]
-    first, second = _rollout(env_id, 42, actions), _rollout(env_id, 42, actions)
+    first = _rollout(env_id, config, 42, actions)
+    second = _rollout(env_id, config, 42, actions)
     assert _same(first, second)
-    other = _rollout(env_id, 43, actions)
+    other = _rollout(env_id, config, 43, actions)
     assert not _same(first, other)
 
 
