@@ -12,6 +12,7 @@ Records, in order:
    ``start_time`` (ISO 8601 UTC), ``action_space`` and ``observation_space``
    (``dtype`` ``"int64"`` or ``"float64"``, ``shape``), ``signal_names``, ``dt``
    (seconds of simulated time per env step, or null for turn-based worlds).
+   ``map`` is a grid's rows of cells, a car's layout as an object, or null.
 2. ``reset``: sample 0, the state after ``env.reset``: ``sim_time``, ``host_time``
    (``time.monotonic()`` seconds), ``obs``, ``signals``.
 3. ``step`` records ``i`` = 1, 2, ...: ``sim_time``, ``host_time``, ``action`` (the

@@ -10,6 +10,7 @@ and ``peg-studio record``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -382,7 +383,7 @@ class SessionRecorder(gymnasium.Wrapper):
         observation, info = env.reset(seed=seed)
         signals = _signals_of(info, "reset")
         unwrapped = env.unwrapped
-        dt = getattr(unwrapped, "dt", None)
+        dt = _step_seconds(unwrapped)
         writer = SessionWriter.create(
             out_dir,
             task_name=task.name,
@@ -396,7 +397,7 @@ class SessionRecorder(gymnasium.Wrapper):
             input_device=input_device,
             action_space=space_spec(env.action_space, "action"),
             observation_space=space_spec(env.observation_space, "observation"),
-            dt=float(dt) if dt is not None else None,
+            dt=dt,
             observation=observation,
             signals=signals,
             sim_time=_sim_time(signals, 0, dt),
@@ -512,10 +513,10 @@ def _sim_time(signals: Mapping[str, float], step: int, dt: float | None) -> floa
 
 
 def _map_of(unwrapped: gymnasium.Env) -> Any:
-    """The map a session records: a grid's `desc` rows, or an env's own `map_description()`."""
-    describe = getattr(unwrapped, "map_description", None)
-    if callable(describe):
-        return describe()
+    """The map a session records: a grid's `desc` rows, or a layout dataclass as an object."""
+    layout = getattr(unwrapped, "layout", None)
+    if dataclasses.is_dataclass(layout):
+        return _describe(layout)
     desc = getattr(unwrapped, "desc", None)
     if desc is None:
         return None
@@ -525,3 +526,22 @@ def _map_of(unwrapped: gymnasium.Env) -> Any:
         else "".join(c.decode() if isinstance(c, bytes) else str(c) for c in row)
         for row in desc
     ]
+
+
+def _describe(value: Any) -> Any:
+    """Dataclasses (a car layout and its obstacles) as JSON objects naming their kind."""
+    if dataclasses.is_dataclass(value):
+        fields = {f.name: _describe(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        return {"kind": type(value).__name__, **fields}
+    if isinstance(value, list | tuple):
+        return [_describe(item) for item in value]
+    return jsonable(value)
+
+
+def _step_seconds(unwrapped: gymnasium.Env) -> float | None:
+    """Simulated seconds per env step: the env's `step_seconds`, else its `dt`, else None."""
+    for name in ("step_seconds", "dt"):
+        value = getattr(unwrapped, name, None)
+        if isinstance(value, int | float) and value > 0:
+            return float(value)
+    return None

@@ -1,0 +1,385 @@
+"""Scoring demonstrations against a task's STL specs, in memory or streamed from session files.
+
+Per session and spec: the robustness ``rho`` at t = 0, ``z = tanh(rho / scale)``,
+``satisfied = rho >= 0``; per session the weighted score ``z @ w`` and its rank
+(1 = best, ties share a rank) among the sessions of the same task. The weights
+``w`` come from a performance graph when one is given, else from the task's
+manual DAG, else they are uniform (``spec_weights``).
+
+Batch re-scoring (`score_paths`) streams: sessions are read a chunk at a time
+(from their columnar cache when valid), scored with the batched STL engine, and
+only the per-session robustness is kept; ``workers > 1`` spreads the chunks over
+a process pool. A file that cannot be read or scored becomes an error entry and
+the rest is scored. Discarded sessions (the person threw the take away) are
+skipped unless asked for.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import threading
+from collections.abc import Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from peg_studio.errors import ConfigError, PegError, SpecError
+from peg_studio.learn import stl
+from peg_studio.learn.graph import demo_scores, manual_graph, node_weights, rank, z_matrix
+from peg_studio.progress import ProgressCallback, report
+from peg_studio.session import Session, iter_session_paths, read_session
+from peg_studio.tasks import Task, load_task
+
+__all__ = [
+    "BatchScores",
+    "ScoreError",
+    "ScoreTable",
+    "ScoredSession",
+    "robustness_matrix",
+    "score_matrix",
+    "score_paths",
+    "score_sessions",
+    "spec_weights",
+]
+
+MAX_CHUNK = 32
+"""Sessions per unit of work: enough to amortize the batched STL passes, small enough to stream."""
+
+
+@dataclass(frozen=True, eq=False)
+class ScoreTable:
+    """The scores of m demonstrations against one task's n specs (rows follow the input order).
+
+    Attributes:
+        task: the task's name.
+        spec_names: the column order, the task's specs.
+        rho: shape (m, n), robustness at t = 0.
+        z: shape (m, n), ``tanh(rho / scale)`` in [-1, 1].
+        satisfied: shape (m, n), ``rho >= 0``.
+        weights: shape (n,), the spec weights used (sum to 1).
+        scores: shape (m,), ``z @ weights``.
+        ranks: shape (m,), 1 = best; equal scores share a rank.
+    """
+
+    task: str
+    spec_names: tuple[str, ...]
+    rho: np.ndarray
+    z: np.ndarray
+    satisfied: np.ndarray
+    weights: np.ndarray
+    scores: np.ndarray
+    ranks: np.ndarray
+
+
+def spec_weights(task: Task, graph: nx.DiGraph | None = None) -> np.ndarray:
+    """The weights of the task's specs: from `graph`, else the manual DAG, else uniform.
+
+    Raises ConfigError when the graph's nodes are not the task's specs.
+    """
+    names = task.spec_names
+    if graph is not None:
+        return node_weights(graph, names)
+    if task.manual_dag:
+        hard = [spec.hard for spec in task.specs]
+        return node_weights(manual_graph(names, task.manual_dag, hard=hard), names)
+    return np.full(len(names), 1.0 / len(names))
+
+
+def _traces(sessions: Sequence[Session]) -> list[Any]:
+    return [session.signals for session in sessions]
+
+
+def robustness_matrix(sessions: Sequence[Session], task: Task) -> np.ndarray:
+    """``rho[i, j]``: session i's robustness at t = 0 for the task's spec j, batched per spec.
+
+    Each session's own recorded params (``T_goal``, ...) and step length are used.
+    Raises SpecError naming the first session that cannot be scored.
+    """
+    rho = np.empty((len(sessions), len(task.specs)))
+    for group in _groups_by_dt(sessions):
+        members = [sessions[i] for i in group]
+        params = [session.params for session in members]
+        for j, spec in enumerate(task.specs):
+            try:
+                rho[group, j] = stl.robustness_at_start_batch(
+                    spec.parsed, _traces(members), params=params, dt=members[0].dt
+                )
+            except SpecError:
+                for i, session in zip(group, members, strict=True):
+                    rho[i, j] = _session_rho(session, spec)
+    return rho
+
+
+def _groups_by_dt(sessions: Sequence[Session]) -> list[list[int]]:
+    groups: dict[float | None, list[int]] = {}
+    for index, session in enumerate(sessions):
+        groups.setdefault(session.dt, []).append(index)
+    return list(groups.values())
+
+
+def _session_rho(session: Session, spec: Any) -> float:
+    try:
+        signal = stl.robustness(spec.parsed, session.signals, params=session.params, dt=session.dt)
+    except SpecError as error:
+        raise SpecError(f"{session.path}: spec {spec.name}: {error}") from None
+    return float(signal[0])
+
+
+def score_matrix(rho: np.ndarray, task: Task, weights: np.ndarray | None = None) -> ScoreTable:
+    """The `ScoreTable` of a robustness matrix (rows demonstrations, columns the task's specs)."""
+    rho = np.asarray(rho, dtype=np.float64).reshape(-1, len(task.specs))
+    w = spec_weights(task) if weights is None else np.asarray(weights, dtype=np.float64)
+    if w.shape != (len(task.specs),):
+        raise ConfigError(f"need {len(task.specs)} weights for the specs of {task.name}, got {w}")
+    z = z_matrix(rho, [spec.scale for spec in task.specs])
+    scores = demo_scores(z, w)
+    return ScoreTable(
+        task=task.name,
+        spec_names=task.spec_names,
+        rho=rho,
+        z=z,
+        satisfied=rho >= 0,
+        weights=w,
+        scores=scores,
+        ranks=rank(scores) if len(scores) else np.zeros(0, dtype=np.int64),
+    )
+
+
+def score_sessions(
+    sessions: Sequence[Session], task: Task, weights: np.ndarray | None = None
+) -> ScoreTable:
+    """Score in-memory sessions (the studio's takes) against `task`; see the module doc."""
+    return score_matrix(robustness_matrix(sessions, task), task, weights)
+
+
+# --- batch re-scoring of files ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ScoredSession:
+    """One session's line of a batch result; `specs` maps a spec name to (rho, z, satisfied)."""
+
+    path: str
+    task: str
+    steps: int
+    truncated: bool
+    specs: dict[str, tuple[float, float, bool]]
+    score: float
+    rank: int
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "path": self.path,
+            "task": self.task,
+            "steps": self.steps,
+            "truncated": self.truncated,
+            "specs": {
+                name: {"rho": _json_float(rho), "z": z, "satisfied": ok}
+                for name, (rho, z, ok) in self.specs.items()
+            },
+            "score": self.score,
+            "rank": self.rank,
+        }
+
+
+@dataclass(frozen=True)
+class ScoreError:
+    """A file that could not be read or scored, with the one-line reason."""
+
+    path: str
+    error: str
+
+
+@dataclass(frozen=True)
+class BatchScores:
+    """The result of `score_paths`: scored sessions in input order, errors, skipped files."""
+
+    sessions: tuple[ScoredSession, ...]
+    errors: tuple[ScoreError, ...]
+    skipped: tuple[str, ...]
+    """Discarded sessions left out (see `score_paths`)."""
+
+    def as_json(self) -> dict[str, Any]:
+        """The `score --format json` shape: ``{"sessions": [...], "errors": [...]}``."""
+        return {
+            "sessions": [session.as_json() for session in self.sessions],
+            "errors": [{"path": error.path, "error": error.error} for error in self.errors],
+        }
+
+
+def _json_float(value: float) -> float | str:
+    """Robustness can be +-inf (an empty window); JSON has no infinity, so it is spelt out."""
+    return value if math.isfinite(value) else ("Infinity" if value > 0 else "-Infinity")
+
+
+@dataclass(frozen=True)
+class _Result:
+    """What a worker sends back for one session: small, whatever the session's length."""
+
+    path: str
+    task: str
+    task_key: str
+    """What `_task` loads the task from (its file), in any process."""
+    steps: int
+    truncated: bool
+    rho: tuple[float, ...]
+
+
+@lru_cache(maxsize=32)
+def _task(name_or_path: str) -> Task:
+    return load_task(name_or_path)
+
+
+def _score_chunk(
+    paths: Sequence[str], task_ref: str | None, include_discarded: bool
+) -> list[_Result | ScoreError | str]:
+    """Read and score one chunk of files; a str in the result is a skipped (discarded) path."""
+    results: list[_Result | ScoreError | str | None] = [None] * len(paths)
+    by_task: dict[str, list[tuple[int, Session]]] = {}
+    for index, path in enumerate(paths):
+        try:
+            session = read_session(path)
+            if session.outcome == "discarded" and not include_discarded:
+                results[index] = path
+                continue
+            task = _task(task_ref or session.task_name)
+        except PegError as error:
+            results[index] = ScoreError(path, str(error))
+            continue
+        by_task.setdefault(task.path.as_posix() if task_ref is None else task_ref, []).append(
+            (index, session)
+        )
+    for task_key, members in by_task.items():
+        task = _task(task_key)
+        try:
+            rho = robustness_matrix([session for _, session in members], task)
+            rows = list(rho)
+        except SpecError:
+            rows = []
+            for _, session in members:
+                try:
+                    rows.append(robustness_matrix([session], task)[0])
+                except SpecError as error:
+                    rows.append(error)
+        for (index, session), row in zip(members, rows, strict=True):
+            if isinstance(row, SpecError):
+                results[index] = ScoreError(str(session.path), str(row))
+            else:
+                results[index] = _Result(
+                    str(session.path),
+                    task.name,
+                    task_key,
+                    session.steps,
+                    session.truncated,
+                    tuple(float(value) for value in row),
+                )
+    return results
+
+
+def _pool_context() -> multiprocessing.context.BaseContext:
+    """fork starts workers fastest, but is unsafe once threads exist (the studio): spawn then."""
+    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
+def score_paths(
+    paths: Iterable[str | os.PathLike[str]],
+    *,
+    task: Task | str | None = None,
+    graph: nx.DiGraph | None = None,
+    workers: int = 1,
+    include_discarded: bool = False,
+    progress: ProgressCallback | None = None,
+) -> BatchScores:
+    """Re-score session files and folders (recursively); see the module doc.
+
+    Args:
+        paths: files and folders; folders contribute their ``*.pegs`` files.
+        task: score every session against this task (object, name or path);
+            by default each session against the task named in its header.
+        graph: weights for the specs (a performance graph over the task's specs).
+        workers: processes to use; 1 scores in this process.
+        include_discarded: score discarded sessions too.
+        progress: ``progress(done, total, message)``; returning False cancels.
+
+    Raises:
+        ConfigError: `graph` does not match a task's specs, or `workers` < 1.
+        Cancelled: `progress` asked to stop.
+    """
+    if workers < 1:
+        raise ConfigError(f"workers must be at least 1, got {workers}")
+    task_ref = None
+    if task is not None:
+        task_ref = task.path.as_posix() if isinstance(task, Task) else str(task)
+        _task(task_ref)
+    files = [str(path) for path in iter_session_paths(paths)]
+    size = max(1, min(MAX_CHUNK, math.ceil(len(files) / (4 * workers))))
+    chunks = [files[start : start + size] for start in range(0, len(files), size)]
+    results: list[_Result | ScoreError | str] = []
+    report(progress, 0, len(files), "scoring")
+    if workers == 1 or len(chunks) <= 1:
+        for chunk in chunks:
+            results.extend(_score_chunk(chunk, task_ref, include_discarded))
+            report(progress, len(results), len(files), chunk[-1])
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
+            futures = [
+                pool.submit(_score_chunk, chunk, task_ref, include_discarded) for chunk in chunks
+            ]
+            try:
+                for future, chunk in zip(futures, chunks, strict=True):
+                    results.extend(future.result())
+                    report(progress, len(results), len(files), chunk[-1])
+            except BaseException:
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+    return _rank(results, graph)
+
+
+def _rank(results: list[_Result | ScoreError | str], graph: nx.DiGraph | None) -> BatchScores:
+    """Turn the workers' robustness rows into z, scores and ranks, per task, in input order."""
+    scored = [r for r in results if isinstance(r, _Result)]
+    rows_of: dict[str, list[int]] = {}
+    for index, result in enumerate(scored):
+        rows_of.setdefault(result.task_key, []).append(index)
+    tables: dict[str, ScoreTable] = {}
+    for task_key, rows in rows_of.items():
+        task = _task(task_key)
+        rho = np.array([scored[i].rho for i in rows], dtype=np.float64)
+        tables[task_key] = score_matrix(rho, task, spec_weights(task, graph))
+    position = dict.fromkeys(tables, 0)
+    lines = []
+    for result in scored:
+        table = tables[result.task_key]
+        row = position[result.task_key]
+        position[result.task_key] += 1
+        lines.append(
+            ScoredSession(
+                path=result.path,
+                task=result.task,
+                steps=result.steps,
+                truncated=result.truncated,
+                specs={
+                    name: (
+                        float(table.rho[row, j]),
+                        float(table.z[row, j]),
+                        bool(table.satisfied[row, j]),
+                    )
+                    for j, name in enumerate(table.spec_names)
+                },
+                score=float(table.scores[row]),
+                rank=int(table.ranks[row]),
+            )
+        )
+    return BatchScores(
+        sessions=tuple(lines),
+        errors=tuple(r for r in results if isinstance(r, ScoreError)),
+        skipped=tuple(r for r in results if isinstance(r, str)),
+    )

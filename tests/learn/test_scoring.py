@@ -1,0 +1,123 @@
+"""Scoring sessions: rho, z, satisfied, weights, score and rank; batch re-scoring of files."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import networkx as nx
+import numpy as np
+import pytest
+from session_helpers import record_grid_session
+
+from peg_studio.errors import Cancelled, ConfigError
+from peg_studio.learn import stl
+from peg_studio.learn.graph import manual_graph, node_weights
+from peg_studio.learn.scoring import score_paths, score_sessions, spec_weights
+from peg_studio.session import read_session
+from peg_studio.tasks import load_task
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """Three careful and two bad grid-5x5 demonstrations, closed with derived outcomes."""
+    folder = tmp_path_factory.mktemp("sessions")
+    good = [record_grid_session(folder, seed=seed, bot="good", outcome=None) for seed in (0, 1, 2)]
+    bad = [record_grid_session(folder, seed=seed, bot="bad", outcome=None) for seed in (0, 1)]
+    return folder, good, bad
+
+
+def test_scores_follow_the_definitions(recorded):
+    _, good, bad = recorded
+    task = load_task("grid-5x5")
+    sessions = good + bad
+    table = score_sessions(sessions, task)
+    assert table.spec_names == task.spec_names
+    for i, session in enumerate(sessions):
+        for j, spec in enumerate(task.specs):
+            expected = stl.robustness(spec.formula, session.signals, params=session.params)[0]
+            assert table.rho[i, j] == expected
+    assert np.allclose(table.z, np.tanh(table.rho / [s.scale for s in task.specs]))
+    assert np.array_equal(table.satisfied, table.rho >= 0)
+    weights = node_weights(manual_graph(task.spec_names, task.manual_dag), task.spec_names)
+    assert np.allclose(table.weights, weights) and np.isclose(table.weights.sum(), 1)
+    assert np.allclose(table.scores, table.z @ weights)
+    best = int(np.argmax(table.scores))
+    assert table.ranks[best] == 1 and table.ranks.max() <= len(sessions)
+    assert all(table.ranks[len(good) + k] > 1 for k in range(len(bad)))
+    assert not table.satisfied[len(good) :, 0].any()
+    assert all(session.outcome == "hard_violation" for session in bad)
+
+
+def test_weights_come_from_the_graph_else_the_manual_dag_else_uniform():
+    task = load_task("grid-5x5")
+    chain = nx.DiGraph([("reach_goal_fast", "reach_goal"), ("reach_goal", "avoid_obstacles")])
+    from_graph = spec_weights(task, chain)
+    assert from_graph[2] > from_graph[1] > from_graph[0]
+    no_dag = dataclasses.replace(task, manual_dag=())
+    assert np.allclose(spec_weights(no_dag), 1 / 3)
+    with pytest.raises(ConfigError, match="are not the specs"):
+        spec_weights(task, nx.DiGraph([("a", "b")]))
+
+
+def test_batch_scoring_reports_bad_files_and_scores_the_rest(recorded, tmp_path):
+    folder, good, bad = recorded
+    broken = tmp_path / "broken.pegs"
+    broken.write_text("not a session\n")
+    result = score_paths([folder, broken, tmp_path / "missing.pegs"])
+    assert [e.path for e in result.errors] == [str(broken), str(tmp_path / "missing.pegs")]
+    assert "not a PeG Studio session" in result.errors[0].error
+    assert "no such file" in result.errors[1].error
+    assert len(result.sessions) == len(good) + len(bad)
+    table = score_sessions([read_session(s.path) for s in result.sessions], load_task("grid-5x5"))
+    for line, score, rank in zip(result.sessions, table.scores, table.ranks, strict=True):
+        assert line.score == score and line.rank == rank and line.task == "grid-5x5"
+        assert line.steps == read_session(line.path).steps and not line.truncated
+    as_json = result.as_json()
+    assert set(as_json) == {"sessions", "errors"}
+    assert set(as_json["sessions"][0]) == {
+        "path",
+        "task",
+        "steps",
+        "truncated",
+        "specs",
+        "score",
+        "rank",
+    }
+    assert set(as_json["sessions"][0]["specs"]["reach_goal"]) == {"rho", "z", "satisfied"}
+
+
+def test_a_process_pool_gives_the_same_result(recorded):
+    folder, _, _ = recorded
+    assert score_paths([folder], workers=2).as_json() == score_paths([folder]).as_json()
+
+
+def test_a_session_the_task_cannot_score_is_an_error_not_a_crash(recorded, tmp_path):
+    folder, good, bad = recorded
+    speed_task = tmp_path / "speed.toml"
+    speed_task.write_text(
+        load_task("car-2d").path.read_text()
+        + '\n[[specs]]\nname = "slow"\nformula = "G(v <= 3)"\nhard = false\n'
+    )
+    result = score_paths([folder], task=str(speed_task))
+    assert not result.sessions and len(result.errors) == len(good) + len(bad)
+    assert all("spec slow" in e.error and "'v'" in e.error for e in result.errors)
+
+
+def test_discarded_sessions_are_skipped_unless_asked_for(tmp_path):
+    kept = record_grid_session(tmp_path, seed=0)
+    thrown = record_grid_session(tmp_path, seed=1, outcome="discarded")
+    result = score_paths([tmp_path])
+    assert [s.path for s in result.sessions] == [str(kept.path)]
+    assert result.skipped == (str(thrown.path),)
+    assert len(score_paths([tmp_path], include_discarded=True).sessions) == 2
+
+
+def test_progress_is_reported_and_can_cancel(recorded):
+    folder, _, _ = recorded
+    seen = []
+    score_paths([folder], progress=lambda done, total, message: seen.append((done, total)))
+    assert seen[0] == (0, 5) and seen[-1] == (5, 5)
+    with pytest.raises(Cancelled):
+        score_paths([folder], progress=lambda done, total, message: done == 0)
+    with pytest.raises(ConfigError, match="workers"):
+        score_paths([folder], workers=0)
