@@ -88,11 +88,98 @@ class Camera:
         return round(px), round(py)
 
 
-def capture(drawable) -> tuple[DrawCall, ...]:
+class CaptureCanvas(RecordingCanvas):
+    """A `RecordingCanvas` that hands "trail" lines to a `TrailLayer` instead of copying them.
+
+    A trail grows by one point per step for as long as the recording runs;
+    copying it every step (and drawing it every frame) would make the cost of
+    a frame grow with the recording. The layer draws only the new segments.
+    """
+
+    def __init__(self, trail: TrailLayer | None) -> None:
+        super().__init__()
+        self.trail = trail
+
+    def line(self, points: Sequence[Point], role: str, *, width: float = 0.05) -> None:
+        if role == "trail" and self.trail is not None:
+            self.trail.update(points, width)
+            self.calls.append(DrawCall("trail", "trail", ()))  # where the layer is drawn
+            return
+        super().line(points, role, width=width)
+
+
+def capture(drawable, trail: TrailLayer | None = None) -> tuple[DrawCall, ...]:
     """Record what `drawable.draw(canvas)` asks for, once, to redraw it every frame."""
-    canvas = RecordingCanvas()
+    canvas = CaptureCanvas(trail)
     drawable.draw(canvas)
     return tuple(canvas.calls)
+
+
+class TrailLayer:
+    """A trail drawn incrementally on its own surface: O(new points) per step, one blit per frame.
+
+    `update` receives the env's whole trail each step but reads only the points
+    it has not seen (a shorter trail means a new episode and starts over). The
+    newest segment is drawn per frame, interpolated, so the trail ends at the agent.
+    """
+
+    def __init__(self) -> None:
+        self.points: list[Point] = []
+        self.width = 0.05
+        self._surface: pygame.Surface | None = None
+        self._camera: Camera | None = None
+        self._drawn = 0
+
+    def clear(self) -> None:
+        self.points.clear()
+        self._surface = None
+        self._drawn = 0
+
+    def update(self, points: Sequence[Point], width: float) -> None:
+        count = len(points)
+        if count < len(self.points) or (
+            count and self.points and tuple(points[0]) != self.points[0]
+        ):
+            self.clear()
+        self.width = width
+        for index in range(len(self.points), count):
+            x, y = points[index]
+            self.points.append((float(x), float(y)))
+
+    def set_prefix(self, points: Sequence[Point], count: int, width: float) -> None:
+        """Show the first `count` points of a known trail (scrubbing a replay back and forth)."""
+        if count < len(self.points):
+            self.clear()
+        self.update(points[:count], width)
+
+    def draw(self, surface: pygame.Surface, camera: Camera, alpha: float = 1.0) -> None:
+        """Blit the trail; its newest segment grows with `alpha`, as the agent moves along it."""
+        if len(self.points) < 2:
+            return
+        pixel_width = max(1, round(self.width * camera.scale))
+        if (
+            self._surface is None
+            or self._camera != camera
+            or self._surface.get_size() != surface.get_size()
+        ):
+            self._surface = pygame.Surface(surface.get_size(), pygame.SRCALPHA)
+            self._camera = camera
+            self._drawn = 0
+        colour = theme.world_colour("trail")
+        settled = len(self.points) - 1  # the newest segment is drawn per frame
+        if self._drawn < settled:
+            start = max(self._drawn - 1, 0)
+            pixels = [camera.to_screen(x, y) for x, y in self.points[start:settled]]
+            if len(pixels) >= 2:
+                pygame.draw.lines(self._surface, colour, False, pixels, pixel_width)
+            self._drawn = settled
+        area = camera.viewport
+        surface.blit(self._surface, area, area)
+        (x0, y0), (x1, y1) = self.points[-2], self.points[-1]
+        head = (_lerp(x0, x1, alpha), _lerp(y0, y1, alpha))
+        pygame.draw.line(
+            surface, colour, camera.to_screen(x0, y0), camera.to_screen(*head), pixel_width
+        )
 
 
 def _lerp(a: float, b: float, alpha: float) -> float:
@@ -189,7 +276,13 @@ class PygameCanvas:
         position = self.camera.to_screen(x, y)
         self.surface.blit(rendered, (round(position[0]), round(position[1])))
 
-    def replay(self, calls: Sequence[DrawCall]) -> None:
-        """Draw recorded calls (a `capture`, possibly `interpolate`d)."""
+    def replay(
+        self, calls: Sequence[DrawCall], trail: TrailLayer | None = None, alpha: float = 1.0
+    ) -> None:
+        """Draw recorded calls (a `capture`, maybe `interpolate`d), the trail layer in its place."""
         for call in calls:
+            if call.kind == "trail":
+                if trail is not None:
+                    trail.draw(self.surface, self.camera, alpha)
+                continue
             getattr(self, call.kind)(*call.args, call.role, **dict(call.options))

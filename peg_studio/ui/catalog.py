@@ -122,21 +122,9 @@ def score_catalog(catalog: Catalog, task: Any, weights: Any = None) -> None:
     from peg_studio.learn.scoring import score_sessions
 
     table = score_sessions([entry.session for entry in usable], task, weights=weights)
-    for entry, row in zip(usable, table_rows(table, task), strict=True):
-        entry.robustness = row["robustness"]
-        entry.score = row["score"]
-        entry.rank = row["rank"]
-
-
-def table_rows(table: Any, task: Any) -> list[dict[str, Any]]:
-    """Adapt the scoring table to rows of {robustness: {spec: rho}, score, rank}."""
-    rows = []
-    for item in table:
-        rows.append(
-            {
-                "robustness": dict(item.robustness),
-                "score": float(item.score),
-                "rank": int(item.rank),
-            }
-        )
-    return rows
+    for index, entry in enumerate(usable):
+        entry.robustness = {
+            name: float(table.rho[index, column]) for column, name in enumerate(table.spec_names)
+        }
+        entry.score = float(table.scores[index])
+        entry.rank = int(table.ranks[index])

@@ -1,0 +1,136 @@
+"""A world drawn in a panel: live (an env being stepped) or replayed (a recorded session).
+
+`WorldView` captures the env's drawing once per simulation step and blends the
+last two captures every frame; `DemoPlayback` re-simulates a recorded session
+from its seed and actions so any step can be shown while scrubbing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pygame
+from gymnasium import spaces
+
+from peg_studio.sim.canvas import DrawCall
+from peg_studio.ui import theme
+from peg_studio.ui.canvas import Camera, PygameCanvas, TrailLayer, capture, interpolate
+
+GRID_MOVE_S = 0.12
+"""How long a grid move takes on screen (turn-based worlds animate each step)."""
+
+
+class WorldView:
+    """An env's drawing in a rectangle of the window, through one `Camera`."""
+
+    def __init__(self, env: Any) -> None:
+        self.env = env
+        unwrapped = env.unwrapped
+        self.bounds = tuple(float(v) for v in unwrapped.world_bounds)
+        self.y_up = bool(getattr(unwrapped, "world_y_up", False))
+        self.trail = TrailLayer()
+        self.current: Sequence[DrawCall] = capture(unwrapped, self.trail)
+        self.previous = self.current
+        self.camera = Camera(self.bounds, pygame.Rect(0, 0, 100, 100), self.y_up)
+        self.move_progress = 1.0
+
+    def layout(self, rect: pygame.Rect) -> None:
+        self.camera = Camera(self.bounds, pygame.Rect(rect), self.y_up)
+
+    def snapshot(self, *, continuous: bool = True) -> None:
+        """Capture the env after a step (or a reset, with `continuous=False`: no blending)."""
+        captured = capture(self.env.unwrapped, self.trail)
+        self.previous = self.current if continuous else captured
+        self.current = captured
+        self.move_progress = 0.0 if continuous else 1.0
+
+    def advance(self, elapsed: float) -> None:
+        """Turn-based worlds: move the animation of the last step on by `elapsed` seconds."""
+        self.move_progress = min(self.move_progress + elapsed / GRID_MOVE_S, 1.0)
+
+    def draw(self, surface: pygame.Surface, alpha: float) -> None:
+        draw_calls(
+            surface, self.camera, interpolate(self.previous, self.current, alpha), self.trail, alpha
+        )
+
+
+def draw_calls(
+    surface: pygame.Surface,
+    camera: Camera,
+    calls: Sequence[DrawCall],
+    trail: TrailLayer | None,
+    alpha: float = 1.0,
+) -> None:
+    """The world's background and the calls, clipped to the camera's viewport."""
+    pygame.draw.rect(surface, theme.world_colour("background"), camera.viewport)
+    previous_clip = surface.get_clip()
+    surface.set_clip(camera.viewport)
+    PygameCanvas(surface, camera).replay(calls, trail, alpha)
+    surface.set_clip(previous_clip)
+
+
+def env_action(env: Any, recorded: Any) -> Any:
+    """A recorded (JSON-typed) action as the env's action space wants it."""
+    if isinstance(env.action_space, spaces.Discrete):
+        return int(recorded)
+    return np.asarray(recorded, dtype=env.action_space.dtype)
+
+
+class DemoPlayback:
+    """Every step of a recorded session, re-simulated from its seed and actions.
+
+    The env is rebuilt with the configuration the session recorded; the
+    re-simulated signals are compared with the recorded ones and
+    `diverges_at` is the first step where they differ (None: faithful).
+    """
+
+    def __init__(self, task: Any, session: Any, *, progress: Any = None) -> None:
+        config = dict(session.header["env"]["config"])
+        env = task.make_env(**config)
+        self.bounds = tuple(float(v) for v in env.unwrapped.world_bounds)
+        self.y_up = bool(getattr(env.unwrapped, "world_y_up", False))
+        self.trail_points: list[tuple[float, float]] = []
+        self.trail_width = 0.1
+        collector = TrailLayer()
+        env.reset(seed=session.seed)
+        self.frames: list[Sequence[DrawCall]] = [capture(env.unwrapped, collector)]
+        self.diverges_at: int | None = None
+        names = list(session.signals)
+        total = session.steps
+        for index, action in enumerate(session.actions, start=1):
+            _, _, _, _, info = env.step(env_action(env, action))
+            self.frames.append(capture(env.unwrapped, collector))
+            if self.diverges_at is None and any(
+                not np.isclose(info["signals"][name], session.signals[name][index], atol=1e-6)
+                for name in names
+            ):
+                self.diverges_at = index
+            if progress is not None and index % 200 == 0:
+                progress(index, total, "re-simulating the demonstration")
+        env.close()
+        self.trail_points = list(collector.points)
+        self.trail_width = collector.width
+        self.trail = TrailLayer()
+
+    @property
+    def steps(self) -> int:
+        return len(self.frames) - 1
+
+    def draw(self, surface: pygame.Surface, camera: Camera, step: float) -> None:
+        """Draw the world at fractional `step` (blending between whole steps)."""
+        step = min(max(step, 0.0), float(self.steps))
+        whole = int(step)
+        alpha = step - whole
+        if whole >= self.steps:
+            whole, alpha = self.steps, 1.0
+            previous = current = self.frames[whole]
+        else:
+            previous, current = self.frames[whole], self.frames[whole + 1]
+            whole += 1
+        self.trail.set_prefix(self.trail_points, whole + 1, self.trail_width)
+        draw_calls(surface, camera, interpolate(previous, current, alpha), self.trail, alpha)
+
+    def camera(self, rect: pygame.Rect) -> Camera:
+        return Camera(self.bounds, pygame.Rect(rect), self.y_up)
