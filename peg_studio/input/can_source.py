@@ -86,8 +86,16 @@ class CanConfig:
     path: Path | None = None
     database: Any = field(default=None, compare=False, repr=False)
 
-    def with_bus(self, interface: str | None = None, channel: str | None = None) -> CanConfig:
-        return replace(self, interface=interface or self.interface, channel=channel or self.channel)
+    def with_bus(
+        self, interface: str | None = None, channel: str | None = None, bitrate: int | None = None
+    ) -> CanConfig:
+        """The same mapping on another bus (command-line overrides)."""
+        return replace(
+            self,
+            interface=interface or self.interface,
+            channel=channel or self.channel,
+            bitrate=bitrate or self.bitrate,
+        )
 
 
 _TOP_KEYS = ("kind", "name", "staleness_ms", "finish_after_ms", "bus", "dbc", "signals")

@@ -1,6 +1,7 @@
 """CAN input on a real python-can `virtual` bus with a sender thread: DBC and byte-map
 decoding, staleness, garbage frames."""
 
+import dataclasses
 import threading
 import time
 import uuid
@@ -126,7 +127,7 @@ def test_out_of_range_values_are_clipped():
 
 def test_staleness_gives_neutral_controls_and_a_warning(channel):
     config = load_can_config(MAP_CONFIG).with_bus(channel=channel)
-    config = type(config)(**{**config.__dict__, "staleness_s": 0.05})
+    config = dataclasses.replace(config, staleness_s=0.05)
     with CanInput(config) as source:
         sender = Sender(channel, frames(90, 50, 0), period=0.01, stop_after=0.15)
         sender.start()

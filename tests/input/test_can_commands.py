@@ -1,0 +1,195 @@
+"""`peg-studio can-replay` and `can-monitor` on a virtual bus, with logs from can.Logger."""
+
+import itertools
+import subprocess
+import sys
+import threading
+import time
+import uuid
+
+import can
+import cantools
+import pytest
+
+from peg_studio.cli import main
+from peg_studio.input.can_source import CanInput, load_can_config
+from peg_studio.paths import DEVICES_DIR
+
+DATABASE = cantools.database.load_file(str(DEVICES_DIR / "example-vehicle.dbc"))
+STEERING = DATABASE.get_message_by_name("STEERING")
+PEDALS = DATABASE.get_message_by_name("PEDALS")
+GAP_S = 0.05
+
+
+def recorded_frames(count=5, start=1000.0):
+    """Steering sweeping right and throttle rising, GAP_S apart, as a rig would log them."""
+    messages = []
+    for index in range(count):
+        t = start + index * GAP_S
+        messages.append(
+            can.Message(
+                timestamp=t,
+                arbitration_id=STEERING.frame_id,
+                is_extended_id=False,
+                data=STEERING.encode(
+                    {
+                        "SteeringAngle": 45.0 * (index % 10),
+                        "SteeringRate": 0,
+                        "SteeringCounter": index,
+                    }
+                ),
+            )
+        )
+        messages.append(
+            can.Message(
+                timestamp=t + 0.001,
+                arbitration_id=PEDALS.frame_id,
+                is_extended_id=False,
+                data=PEDALS.encode(
+                    {"Throttle": 10.0 * (index % 10), "Brake": 0, "PedalsCounter": index}
+                ),
+            )
+        )
+    return messages
+
+
+def write_log(path, messages):
+    with can.Logger(str(path)) as logger:
+        for message in messages:
+            logger.on_message_received(message)
+    return path
+
+
+class Capture:
+    """Listener that keeps each frame with the host time it arrived."""
+
+    def __init__(self):
+        self.received = []
+
+    def __call__(self, message):
+        self.received.append((time.monotonic(), message))
+
+
+@pytest.fixture
+def channel():
+    return f"peg-replay-{uuid.uuid4().hex[:8]}"
+
+
+@pytest.mark.parametrize("suffix", [".asc", ".log"])
+def test_replay_keeps_order_data_and_timing(tmp_path, channel, suffix, capsys):
+    messages = recorded_frames()
+    log = write_log(tmp_path / f"drive{suffix}", messages)
+    capture = Capture()
+    bus = can.Bus(interface="virtual", channel=channel)
+    notifier = can.Notifier(bus, [capture], timeout=0.01)
+    config = load_can_config(DEVICES_DIR / "can-example-dbc.toml").with_bus(channel=channel)
+    try:
+        with CanInput(config) as source:
+            assert (
+                main(["can-replay", str(log), "--interface", "virtual", "--channel", channel]) == 0
+            )
+            deadline = time.monotonic() + 2
+            while len(capture.received) < len(messages) and time.monotonic() < deadline:
+                time.sleep(0.005)
+            snapshot = source.snapshot()
+    finally:
+        notifier.stop()
+        bus.shutdown()
+    assert f"replayed {len(messages)} frames" in capsys.readouterr().out
+    got = [(m.arbitration_id, bytes(m.data)) for _, m in capture.received]
+    assert got == [(m.arbitration_id, bytes(m.data)) for m in messages]
+    steering_times = [t for t, m in capture.received if m.arbitration_id == STEERING.frame_id]
+    gaps = [b - a for a, b in itertools.pairwise(steering_times)]
+    assert all(GAP_S - 0.02 < gap < GAP_S + 0.03 for gap in gaps), gaps
+    assert snapshot.control.steering == pytest.approx(180 / 450)
+    assert snapshot.control.throttle == pytest.approx(0.4)
+
+
+def test_replay_ignore_timing_and_errors(tmp_path, channel, capsys):
+    log = write_log(tmp_path / "drive.asc", recorded_frames(count=20))
+    started = time.monotonic()
+    assert main(["can-replay", str(log), "--channel", channel, "--ignore-timing"]) == 0
+    assert time.monotonic() - started < 0.5  # 20 x 50 ms would take a second
+    assert main(["can-replay", str(tmp_path / "none.asc"), "--channel", channel]) == 1
+    (tmp_path / "notes.xyz").write_text("hello")
+    assert main(["can-replay", str(tmp_path / "notes.xyz"), "--channel", channel]) == 1
+    err = capsys.readouterr().err
+    assert "none.asc: log file not found" in err
+    assert "not a CAN log" in err and "Traceback" not in err
+    assert main(["can-replay", str(log)]) == 2  # --channel is required
+
+
+def test_replay_in_a_subprocess(tmp_path):
+    log = write_log(tmp_path / "drive.log", recorded_frames(count=3))
+    result = subprocess.run(
+        [sys.executable, "-m", "peg_studio", "can-replay", str(log), "--channel", "peg-sub"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "replayed 6 frames from drive.log onto virtual peg-sub" in result.stdout
+
+
+def _send_for(channel, seconds, messages):
+    def run():
+        bus = can.Bus(interface="virtual", channel=channel)
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            for message in messages:
+                bus.send(message)
+            time.sleep(0.01)
+        bus.shutdown()
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    return thread
+
+
+def test_monitor_prints_decoded_controls(channel, capsys):
+    frames = [m for m in recorded_frames() if m.data[4] == 3]  # the 135 deg, 30 % pair
+    sender = _send_for(channel, 0.6, frames)
+    code = main(
+        [
+            "can-monitor",
+            "--map",
+            str(DEVICES_DIR / "can-example-map.toml"),
+            "--channel",
+            channel,
+            "--duration",
+            "0.4",
+            "--interval",
+            "0.1",
+        ]
+    )
+    sender.join()
+    assert code == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == f"Example rig (byte map): virtual {channel}"
+    assert 3 <= len(lines) - 1 <= 5
+    assert "steering +0.300  throttle 0.300  brake 0.000  gear +1" in lines[-1]
+
+
+def test_monitor_with_a_dbc_and_raw(channel, capsys):
+    frames = recorded_frames(count=2)[2:]
+    sender = _send_for(channel, 0.5, [*frames, can.Message(arbitration_id=0x7FF, data=b"\x01")])
+    dbc = str(DEVICES_DIR / "example-vehicle.dbc")
+    base = [
+        "--interface",
+        "virtual",
+        "--channel",
+        channel,
+        "--duration",
+        "0.2",
+        "--interval",
+        "0.1",
+    ]
+    assert main(["can-monitor", "--dbc", dbc, *base]) == 0
+    assert main(["can-monitor", *base]) == 0
+    sender.join()
+    out = capsys.readouterr().out
+    assert "STEERING: SteeringAngle=45 SteeringRate=0 SteeringCounter=1" in out
+    assert "PEDALS: Throttle=10" in out and "other ids" in out
+    assert "0x100: c2 01 00 00 01" in out  # 450 (0.1 deg) little-endian
+    assert main(["can-monitor", "--duration", "0.1"]) == 1
+    assert "give --interface and --channel" in capsys.readouterr().err
