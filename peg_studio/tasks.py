@@ -34,6 +34,7 @@ import networkx as nx
 
 import peg_studio.sim as sim
 from peg_studio.errors import ConfigError, PegError
+from peg_studio.learn.stl import Formula, param_names, parse, signal_names
 from peg_studio.paths import TASKS_DIR
 from peg_studio.sim.config import config_from_mapping
 
@@ -42,6 +43,7 @@ __all__ = ["DEFAULT_TASK", "TASKS_DIR", "Spec", "Task", "list_tasks", "load_task
 DEFAULT_TASK = "grid-8x8"
 TASK_KEYS = ("description", "env_id", "env_config", "specs", "manual_dag")
 SPEC_KEYS = ("name", "formula", "hard", "scale", "description")
+_REQUIRED = object()
 
 
 @dataclass(frozen=True)
@@ -55,10 +57,8 @@ class Spec:
     description: str = ""
 
     @property
-    def parsed(self):
-        """The formula's AST (`peg_studio.learn.stl.Formula`)."""
-        from peg_studio.learn.stl import parse
-
+    def parsed(self) -> Formula:
+        """The formula's AST."""
         return parse(self.formula)
 
 
@@ -197,8 +197,6 @@ def _build_spec(raw: Any, where: str, env_class: Any) -> Spec:
 
 
 def _check_formula(spec: Spec, where: str, env_class: Any) -> None:
-    from peg_studio.learn.stl import param_names, parse, signal_names
-
     try:
         formula = parse(spec.formula)
     except PegError as error:
@@ -253,10 +251,13 @@ def _check_keys(table: Mapping[str, Any], valid: tuple[str, ...], where: str) ->
         raise ConfigError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(valid)}")
 
 
-def _require(table: Mapping[str, Any], key: str, kind: Any, where: str, **default: Any) -> Any:
+def _require(
+    table: Mapping[str, Any], key: str, kind: Any, where: str, default: Any = _REQUIRED
+) -> Any:
+    """`table[key]` checked to be a `kind`; `default` when absent, unless the key is required."""
     if key not in table:
-        if "default" in default:
-            return default["default"]
+        if default is not _REQUIRED:
+            return default
         raise ConfigError(f"{where}: missing key {key!r}")
     value = table[key]
     if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):

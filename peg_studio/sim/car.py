@@ -37,7 +37,8 @@ distance from the car's centre to the goal's centre; `x`, `y` (m), `v` (m/s),
 
 Episodes terminate on reaching the goal (d_goal < goal_tolerance_m), on a
 collision (d_obs < car_radius_m) and on leaving the workspace (hard
-violations); they are truncated after max_steps. Reward: metres of progress
+violations), with `info["event"]` "goal", "collision" or "left_workspace"
+(None while driving); they are truncated after max_steps. Reward: metres of progress
 towards the goal, +10 at the goal, -10 on a collision or leaving the workspace.
 World drawing coordinates are the workspace's, with y up (`world_y_up`).
 """

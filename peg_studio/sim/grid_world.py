@@ -15,8 +15,10 @@ Signals (`info["signals"]`, at reset and after every step):
   distance inside the grid);
 - `d_goal`: Manhattan distance to the goal cell;
 - `t`: steps taken in the episode; `x`: column; `y`: row.
-Params (`info["params"]`): `T_goal`, the length of the shortest obstacle-free
-path from start to goal (breadth-first search).
+Params (`info["params"]`, at reset): `T_goal`, the length of the shortest
+obstacle-free path from start to goal (breadth-first search). `info["cell"]`
+is the agent's (row, col); after a step `info["slipped"]` says whether the
+move went elsewhere than intended (a person is never shown it).
 """
 
 from __future__ import annotations
