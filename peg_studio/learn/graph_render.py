@@ -5,7 +5,7 @@ would pick a GUI backend beside pygame); matplotlib is imported on first use.
 Roots (highest priority) are at the top, one row per topological generation;
 each node shows its softmax weight and ``n - |ancestors|``, each edge its
 weight; edges implied by others (transitive ones, which the graph keeps)
-are drawn thin and light; hard specifications have a thick red ring; edges
+are drawn thin and light; hard specifications have a thick red frame; edges
 imposed by ``hard_above_soft`` are dashed; dropped edges are listed below.
 """
 
@@ -69,6 +69,13 @@ def layered_layout(graph: nx.DiGraph) -> dict[object, np.ndarray]:
     return positions
 
 
+def _to_box_edge(direction: np.ndarray, half_size: np.ndarray) -> float:
+    """Distance from a box's centre to its edge along ``direction`` (display pixels)."""
+    unit = np.abs(direction) / np.linalg.norm(direction)
+    with np.errstate(divide="ignore"):
+        return float(np.min(np.where(unit > 0, half_size / unit, np.inf)))
+
+
 def _default_title(graph: nx.DiGraph) -> str:
     if graph.graph.get("method") == "manual":
         return "Manual DAG"
@@ -130,12 +137,45 @@ def graph_figure(
     widest = max(len(row) for row in rows)
     axes.set_xlim(-widest / 2, widest / 2)
     axes.set_ylim(-len(rows) + 0.5, 0.5)
-    # Node size in points: a third of the spacing between rows and between nodes in a row.
     row_spacing_pt = 0.82 * size_px[1] / dpi * 72 / len(rows)
-    column_spacing_pt = 0.96 * size_px[0] / dpi * 72 / widest
-    radius_pt = min(0.3 * row_spacing_pt, 0.3 * column_spacing_pt, 30.0)
-    to_display, to_data = axes.transData.transform, axes.transData.inverted().transform
+    font_size = max(6.0, min(10.0, row_spacing_pt / 5))
 
+    # Nodes are their labels in rounded boxes; the boxes are laid out first so that
+    # the arrows can be clipped to them.
+    colour_map = colormaps["Blues"]
+    top = max(data["weight"] for _, data in graph.nodes(data=True))
+    boxes = {}
+    for node, data in graph.nodes(data=True):
+        hard = bool(data.get("hard", False))
+        shade = 0.15 + 0.6 * data["weight"] / top
+        label = f"{node}\nw={data['weight']:.2f} ({data['raw_weight']})" + (
+            "\nhard" if hard else ""
+        )
+        boxes[node] = axes.text(
+            *positions[node],
+            label,
+            fontsize=font_size,
+            ha="center",
+            va="center",
+            multialignment="center",
+            color="white" if shade > 0.5 else "black",
+            zorder=3,
+            bbox={
+                "boxstyle": "round,pad=0.45",
+                "facecolor": colour_map(shade),
+                "edgecolor": HARD_COLOUR if hard else EDGE_COLOUR,
+                "linewidth": 3.0 if hard else 1.2,
+            },
+        )
+    renderer = figure.canvas.get_renderer()
+    half_size_px = {}
+    for node, box in boxes.items():
+        box.update_bbox_position_size(renderer)
+        extent = box.get_bbox_patch().get_window_extent(renderer)
+        half_size_px[node] = np.array([extent.width / 2, extent.height / 2])
+    points_per_px = 72 / dpi
+
+    to_display, to_data = axes.transData.transform, axes.transData.inverted().transform
     reduction = nx.transitive_reduction(graph)
     skipping = 0
     for u, v, data in graph.edges(data=True):
@@ -146,14 +186,20 @@ def graph_figure(
             bend = 0.25 if skipping % 2 == 0 else -0.25
             skipping += 1
         colour = EDGE_COLOUR if direct else IMPLIED_COLOUR
+        # arc3 bends in display space: control point = midpoint + rad * (dy, -dx). The curve
+        # leaves towards the control point and passes halfway between it and the midpoint;
+        # each end is shortened to the edge of its node's box (cheaper than patch clipping).
+        a, b = to_display(positions[u]), to_display(positions[v])
+        chord = b - a
+        bulge = bend * np.array([chord[1], -chord[0]])
         axes.add_patch(
             FancyArrowPatch(
                 tuple(positions[u]),
                 tuple(positions[v]),
                 arrowstyle="-|>",
                 mutation_scale=12 if direct else 9,
-                shrinkA=radius_pt,
-                shrinkB=radius_pt + 1,
+                shrinkA=_to_box_edge(chord / 2 + bulge, half_size_px[u]) * points_per_px + 2,
+                shrinkB=_to_box_edge(chord / 2 - bulge, half_size_px[v]) * points_per_px + 3,
                 color=colour,
                 linewidth=1.5 if direct else 0.8,
                 linestyle="--" if data.get("imposed") else "-",
@@ -161,75 +207,18 @@ def graph_figure(
                 zorder=1,
             )
         )
-        # arc3 bends in display space: control point = midpoint + rad * (dy, -dx); the curve
-        # passes halfway between the midpoint and the control point.
-        a, b = to_display(positions[u]), to_display(positions[v])
-        chord = b - a
-        middle = to_data((a + b) / 2 + bend / 2 * np.array([chord[1], -chord[0]]))
+        middle = to_data((a + b) / 2 + bulge / 2)
         label = "hard>soft" if data.get("imposed") else f"{data.get('weight', 1.0):.2f}"
         axes.text(
             *middle,
             label,
-            fontsize=8 if direct else 6,
+            fontsize=font_size * (0.8 if direct else 0.65),
             ha="center",
             va="center",
             color=colour,
-            zorder=3,
+            zorder=2,
             bbox={"boxstyle": "round,pad=0.1", "facecolor": "white", "edgecolor": "none"},
         )
-
-    colour_map = colormaps["Blues"]
-    top = max(data["weight"] for _, data in graph.nodes(data=True))
-    for node, data in graph.nodes(data=True):
-        hard = bool(data.get("hard", False))
-        shade = 0.15 + 0.6 * data["weight"] / top
-        x, y = positions[node]
-        axes.scatter(
-            [x],
-            [y],
-            s=(2 * radius_pt) ** 2,
-            color=colour_map(shade),
-            edgecolors=HARD_COLOUR if hard else EDGE_COLOUR,
-            linewidths=3.5 if hard else 1.2,
-            zorder=2,
-        )
-        text_colour = "white" if shade > 0.5 else "black"
-        name_size = max(6.0, min(11.0, radius_pt / 2.2))
-        axes.annotate(
-            str(node),
-            (x, y),
-            xytext=(0, radius_pt * 0.25),
-            textcoords="offset points",
-            fontsize=name_size,
-            ha="center",
-            va="center",
-            weight="bold",
-            color=text_colour,
-            zorder=4,
-        )
-        axes.annotate(
-            f"w={data['weight']:.2f} ({data['raw_weight']})",
-            (x, y),
-            xytext=(0, -radius_pt * 0.4),
-            textcoords="offset points",
-            fontsize=name_size * 0.65,
-            ha="center",
-            va="center",
-            color=text_colour,
-            zorder=4,
-        )
-        if hard:
-            axes.annotate(
-                "hard",
-                (x, y),
-                xytext=(radius_pt * 0.8, radius_pt * 0.8),
-                textcoords="offset points",
-                fontsize=7,
-                color=HARD_COLOUR,
-                ha="left",
-                va="bottom",
-                zorder=4,
-            )
 
     dropped = graph.graph.get("dropped_edges") or []
     if dropped:
