@@ -265,3 +265,22 @@ def test_wheel_source_hotplug_pause_resume_and_calibration(car, tmp_path):
     again.handle([DeviceAdded(0, FakeJoystick(instance_id=6)), AxisMoved(6, 1, 1.0)])
     assert again.connection.reader.mapping == mapping
     assert again.next_frame(observation, info).control.throttle == 1.0
+
+
+def test_bot_source_drives_the_car_to_the_goal(car):
+    task, env, observation, info = car
+    source = open_source("bot:good", task=task, env=env, seed=0)
+    source.reset(observation, info)
+    for _ in range(600):
+        frame = source.next_frame(observation, info)
+        assert env.action_space.contains(frame.action)
+        np.testing.assert_allclose(
+            frame.action,
+            env.unwrapped.action_from_controls(
+                frame.raw["steering"], frame.raw["throttle"], frame.raw["brake"], frame.raw["gear"]
+            ),
+        )
+        observation, _, terminated, truncated, info = env.step(frame.action)
+        if terminated or truncated:
+            break
+    assert terminated and info["event"] == "goal"
