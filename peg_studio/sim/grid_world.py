@@ -240,14 +240,17 @@ class GridWorldEnv(gym.Env):
             direction = int(self.np_random.integers(self.n_actions))
         else:
             direction = int(action)
-        self.state = self._move(self.state, direction)
+        absorbed = self.is_terminal(self.state)  # obstacles and the goal absorb, as in P
+        if not absorbed:
+            self.state = self._move(self.state, direction)
         self.t += 1
         self.trail.append(self.state)
         terminated = self.is_terminal(self.state)
         truncated = not terminated and self.t >= self.max_steps
         info = self._info()
         info["slipped"] = direction != int(action)
-        return self.state, self._reward(self.state), terminated, truncated, info
+        reward = 0.0 if absorbed else self._reward(self.state)
+        return self.state, reward, terminated, truncated, info
 
     # --- drawing ----------------------------------------------------------------------------
 

@@ -94,6 +94,15 @@ def test_reaching_the_goal_pays_one_and_terminates():
     assert (state, reward, terminated, truncated) == (env.goal_state, 1.0, True, False)
 
 
+def test_stepping_on_after_the_end_stays_put_like_the_table():
+    env = GridWorldEnv(desc=("SG",), slip=0.0)
+    env.reset(seed=0)
+    env.step(2)
+    state, reward, terminated, _, _ = env.step(0)
+    assert (state, reward, terminated) == (env.goal_state, 0.0, True)
+    assert env.P[env.goal_state][0] == [(1.0, env.goal_state, 0.0, True)]
+
+
 def test_truncation_at_max_steps():
     env = GridWorldEnv(desc=("SFF", "FFG"), slip=0.0, max_steps=3)
     env.reset(seed=0)
