@@ -10,6 +10,9 @@ from session_helpers import record_grid_session
 from peg_studio.cli import main
 from peg_studio.learn.graph import load_graph
 from peg_studio.learn.ratings import JIGSAWS_CRITERIA
+from peg_studio.session import SessionRecorder
+from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
+from peg_studio.tasks import load_task
 
 META = (
     "Knot_Tying_E001\tE\t27\t4\t5\t5\t4\t4\t5\n"
@@ -105,12 +108,36 @@ def test_bad_session_is_reported_and_the_rest_learned(grid_sessions, tmp_path, c
     assert len(read_scores(out / "scores.csv")) == 3
 
 
-def test_sessions_of_another_task_are_rejected(grid_sessions, tmp_path, capsys):
-    code = main(["learn", str(grid_sessions), "--task", "grid-8x8", "--out", str(tmp_path)])
-    assert code == 1
+def record_session(out_dir, task_name, bot, seed):
+    task = load_task(task_name)
+    env = task.make_env()
+    recorder = SessionRecorder.create(
+        out_dir, task=task, env=env, seed=seed, operator=f"synthetic:{bot}", input_device="bot"
+    )
+    demonstrator = make_demonstrator(bot, env, seed)
+    demonstrator.reset(recorder.last_observation, recorder.last_info)
+    while not recorder.episode_over:
+        intent = demonstrator.act(recorder.last_observation, recorder.last_info)
+        recorder.step(intent_to_action(env, intent))
+    return recorder.close()
+
+
+def test_sessions_of_several_tasks_need_a_task(grid_sessions, tmp_path, capsys):
+    other = record_session(tmp_path / "other", "grid-8x8", "bad", seed=0)
+    argv = ["learn", str(grid_sessions), str(other.path), "--out", str(tmp_path / "out")]
+    assert main(argv) == 1
+    assert "several tasks (grid-5x5, grid-8x8)" in capsys.readouterr().err
+    # scored against one task, they are learned together
+    assert main([*argv[:-2], "--task", "grid-8x8", "--out", str(tmp_path / "together")]) == 0
+    assert len(read_scores(tmp_path / "together" / "scores.csv")) == 4
+
+
+def test_no_readable_session(tmp_path, capsys):
+    broken = tmp_path / "broken.pegs"
+    broken.write_text("")
+    assert main(["learn", str(broken), "--out", str(tmp_path / "out")]) == 1
     err = capsys.readouterr().err
-    assert "recorded for task 'grid-5x5', not 'grid-8x8'" in err
-    assert "nothing to learn from" in err
+    assert str(broken) in err and "nothing to learn from" in err
 
 
 def test_malformed_ratings_name_file_and_line(tmp_path, capsys):

@@ -97,32 +97,25 @@ def _name_clash(group: str, other: str):
 def _learn_from_sessions(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError
     from peg_studio.learn.graph import learn_graph, z_matrix
-    from peg_studio.session import iter_session_paths, read_session
+    from peg_studio.learn.scoring import score_paths
+    from peg_studio.progress import TerminalProgress
     from peg_studio.tasks import load_task
 
-    task = load_task(args.task) if args.task else None
-    demos, rho, bad = [], [], 0
-    for path in iter_session_paths(args.paths):
-        try:
-            session = read_session(path)
-            if session.outcome == "discarded":
-                print(f"peg-studio learn: skipped {path}: discarded", file=sys.stderr)
-                continue
-            if task is None:
-                task = load_task(session.task_name)
-            if session.task_name != task.name:
-                raise PegError(
-                    f"{path}: recorded for task {session.task_name!r}, not {task.name!r}; "
-                    "learn each task's sessions separately"
-                )
-            rho.append(_robustness_row(session, task))
-        except PegError as error:
-            print(f"peg-studio learn: error: {error}", file=sys.stderr)
-            bad += 1
-            continue
-        demos.append(str(path))
-    if not demos:
-        raise PegError("no session could be read; nothing to learn from")
+    batch = score_paths(args.paths, task=args.task, progress=TerminalProgress())
+    for error in batch.errors:
+        print(f"peg-studio learn: error: {error.error}", file=sys.stderr)
+    for path in batch.skipped:
+        print(f"peg-studio learn: skipped {path}: discarded", file=sys.stderr)
+    if not batch.sessions:
+        raise PegError("no session could be read and scored; nothing to learn from")
+    tasks = sorted({session.task for session in batch.sessions})
+    if len(tasks) > 1:
+        raise PegError(
+            f"the sessions belong to several tasks ({', '.join(tasks)}); learn each task's "
+            "sessions separately, or pass --task to score them all against one"
+        )
+    task = load_task(args.task or tasks[0])
+    rho = [[session.specs[name][0] for name in task.spec_names] for session in batch.sessions]
     Z = z_matrix(rho, [spec.scale for spec in task.specs])
     learned = learn_graph(
         Z,
@@ -131,29 +124,10 @@ def _learn_from_sessions(args: argparse.Namespace) -> int:
         aggregate=args.aggregate,
         hard_above_soft=args.hard_above_soft,
     )
+    demos = [session.path for session in batch.sessions]
     _write_graph(args.out / "graph", learned.graph, f"{task.name}: {len(demos)} sessions")
     _report(args.out, learned, Z, demos, None)
-    return EXIT_BAD_INPUT if bad else 0
-
-
-def _robustness_row(session, task) -> list[float]:
-    """The session's robustness at t = 0 for each of the task's specs."""
-    from peg_studio.errors import PegError
-    from peg_studio.learn.stl import robustness
-
-    row = []
-    for spec in task.specs:
-        try:
-            row.append(
-                float(
-                    robustness(spec.parsed, session.signals, params=session.params, dt=session.dt)[
-                        0
-                    ]
-                )
-            )
-        except PegError as error:
-            raise PegError(f"{session.path}: spec {spec.name}: {error}") from None
-    return row
+    return EXIT_BAD_INPUT if batch.errors else 0
 
 
 def _write_graph(stem: Path, graph, title: str) -> None:
