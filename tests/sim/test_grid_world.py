@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from peg_studio.errors import ConfigError
@@ -173,4 +172,4 @@ def test_state_cell_round_trip():
     for state in range(env.n_states):
         assert env.cell_to_state(*env.state_to_cell(state)) == state
     assert env.state_to_cell(7) == (1, 2)
-    assert np.all(env.observation_space.n == 15)
+    assert env.observation_space.n == 15 and env.action_space.n == 4
