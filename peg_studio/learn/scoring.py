@@ -204,6 +204,8 @@ class BatchScores:
     errors: tuple[ScoreError, ...]
     skipped: tuple[str, ...]
     """Discarded sessions left out (see `score_paths`)."""
+    weights: dict[str, dict[str, float]]
+    """The spec weights used, per task name."""
 
     def as_json(self) -> dict[str, Any]:
         """The `score --format json` shape: ``{"sessions": [...], "errors": [...]}``."""
@@ -382,4 +384,8 @@ def _rank(results: list[_Result | ScoreError | str], graph: nx.DiGraph | None) -
         sessions=tuple(lines),
         errors=tuple(r for r in results if isinstance(r, ScoreError)),
         skipped=tuple(r for r in results if isinstance(r, str)),
+        weights={
+            table.task: dict(zip(table.spec_names, map(float, table.weights), strict=True))
+            for table in tables.values()
+        },
     )

@@ -83,16 +83,17 @@ def _decode_lines(path: Path, data: bytes) -> tuple[list[Line], bool]:
         try:
             record = json.loads(chunk.decode("utf-8"))
         except UnicodeDecodeError as error:
-            problem = f"not UTF-8 text (byte {error.start} of the line)"
+            problem, short = f"not UTF-8 text (byte {error.start} of the line)", "not UTF-8 text"
         except ValueError as error:
-            problem = f"not a JSON record ({getattr(error, 'msg', error)})"
+            problem, short = f"not a JSON record ({getattr(error, 'msg', error)})", "not JSON"
         else:
             if isinstance(record, dict):
                 records.append((number, record))
                 continue
             problem = f"a record must be a JSON object, got {type(record).__name__}"
+            short = "not a JSON object"
         if number == 1:
-            problem = f"not a PeG Studio session: line 1 is not a session header ({problem})"
+            problem = f"not a PeG Studio session: line 1 is not a session header ({short})"
         raise SessionFormatError(path, problem, number)
     return records, torn
 

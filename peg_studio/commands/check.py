@@ -1,0 +1,65 @@
+"""`peg-studio check`: validate session files and folders, one line per problem.
+
+Every file is parsed from its text (the cache is not trusted here). A damaged
+file is a problem (exit 1); a truncated session (recovered after a crash) and a
+session whose task is unknown or whose task file changed since the recording
+are warnings, since they still read and score.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+HELP = "validate session files and folders; one line per problem"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "paths", nargs="+", metavar="PATH", help="session files or folders (searched recursively)"
+    )
+    parser.add_argument("--quiet", action="store_true", help="print problems only, no warnings")
+
+
+def run(args: argparse.Namespace) -> int:
+    from peg_studio.errors import PegError, SessionFormatError
+    from peg_studio.session import iter_session_paths, read_session
+    from peg_studio.tasks import load_task
+
+    checked = problems = warnings = 0
+    task_hashes: dict[str, str | None] = {}
+    for path in iter_session_paths(args.paths):
+        checked += 1
+        try:
+            session = read_session(path, use_cache=False)
+        except SessionFormatError as error:
+            problems += 1
+            print(f"error: {error}")
+            continue
+        notes = []
+        if session.truncated:
+            notes.append(
+                f"truncated: the recording stopped without its footer; {session.steps} steps "
+                "recovered"
+            )
+        name = session.task_name
+        if name not in task_hashes:
+            try:
+                task_hashes[name] = load_task(name).file_hash
+            except PegError:
+                task_hashes[name] = None
+        if task_hashes[name] is None:
+            notes.append(f"task {name!r} is not a bundled task; score it with --task FILE")
+        elif task_hashes[name] != session.header["task"]["file_hash"]:
+            notes.append(f"task {name!r} changed since this session was recorded")
+        warnings += len(notes)
+        if not args.quiet:
+            for note in notes:
+                print(f"warning: {Path(path)}: {note}")
+    print(
+        f"checked {checked} session file{'s' * (checked != 1)}: {problems} damaged, "
+        f"{warnings} warning{'s' * (warnings != 1)}",
+        file=sys.stderr,
+    )
+    return 1 if problems else 0

@@ -1,0 +1,110 @@
+"""`peg-studio score`: batch re-scoring of session files and folders against their tasks' STL specs.
+
+Each session gets every spec's robustness ``rho``, ``z = tanh(rho / scale)`` and
+``satisfied``, a weighted score (weights from ``--graph``, else the task's manual
+DAG, else uniform) and its rank among the sessions of its task (1 = best). A
+file that cannot be read or scored is reported and the rest is scored; the
+exit status is then 1. Discarded sessions are skipped unless
+``--include-discarded``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+HELP = "re-score session files and folders against the tasks' STL specs"
+FORMATS = ("table", "json", "csv")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "paths", nargs="+", metavar="PATH", help="session files or folders (searched recursively)"
+    )
+    parser.add_argument(
+        "--task", metavar="T", help="task name or .toml file (default: each session's own task)"
+    )
+    parser.add_argument(
+        "--graph", metavar="FILE", type=Path, help="performance graph JSON for the weights"
+    )
+    parser.add_argument("--format", choices=FORMATS, default="table", help="output (table)")
+    parser.add_argument("--workers", type=int, default=1, metavar="N", help="processes (1)")
+    parser.add_argument(
+        "--include-discarded", action="store_true", help="score discarded sessions too"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from peg_studio.learn.graph import load_graph
+    from peg_studio.learn.scoring import score_paths
+    from peg_studio.progress import TerminalProgress
+
+    graph = load_graph(args.graph) if args.graph else None
+    result = score_paths(
+        args.paths,
+        task=args.task,
+        graph=graph,
+        workers=args.workers,
+        include_discarded=args.include_discarded,
+        progress=TerminalProgress(sys.stderr),
+    )
+    if args.format == "json":
+        print(json.dumps(result.as_json(), indent=2))
+    else:
+        (_print_csv if args.format == "csv" else _print_table)(result)
+        for error in result.errors:
+            where = "" if error.error.startswith(error.path) else f"{error.path}: "
+            print(f"error: {where}{error.error}", file=sys.stderr)
+    if result.skipped:
+        count = len(result.skipped)
+        print(f"skipped {count} discarded session{'s' * (count != 1)}", file=sys.stderr)
+    return 1 if result.errors else 0
+
+
+def _spec_columns(result) -> list[str]:
+    return list(dict.fromkeys(name for line in result.sessions for name in line.specs))
+
+
+def _print_csv(result) -> None:
+    names = _spec_columns(result)
+    writer = csv.writer(sys.stdout, lineterminator="\n")
+    fields = [f"{name}.{part}" for name in names for part in ("rho", "z", "satisfied")]
+    writer.writerow(["path", "task", "steps", "truncated", *fields, "score", "rank"])
+    for line in result.sessions:
+        cells = []
+        for name in names:
+            cells.extend(line.specs.get(name, ("", "", "")))
+        writer.writerow(
+            [line.path, line.task, line.steps, line.truncated, *cells, line.score, line.rank]
+        )
+
+
+def _print_table(result) -> None:
+    by_task: dict[str, list] = {}
+    for line in result.sessions:
+        by_task.setdefault(line.task, []).append(line)
+    for index, (task, lines) in enumerate(by_task.items()):
+        if index:
+            print()
+        weights = ", ".join(f"{name} {w:.3f}" for name, w in result.weights[task].items())
+        print(f"{task}: {len(lines)} session{'s' * (len(lines) != 1)}; weights {weights}")
+        names = list(lines[0].specs)
+        widths = [max(len(name), 8) for name in names]
+        spec_header = [f"{name:>{width}}" for name, width in zip(names, widths, strict=True)]
+        print("  ".join(["rank", "  score", "steps", *spec_header, "path"]))
+        for line in sorted(lines, key=lambda item: item.rank):
+            spec_cells = [
+                f"{_rho_text(*line.specs[name]):>{width}}"
+                for name, width in zip(names, widths, strict=True)
+            ]
+            cells = [f"{line.rank:>4}", f"{line.score:+.4f}", f"{line.steps:>5}", *spec_cells]
+            suffix = " (truncated)" if line.truncated else ""
+            print("  ".join(cells) + f"  {line.path}{suffix}")
+    print("rho per spec; ! marks a violated spec")
+
+
+def _rho_text(rho: float, z: float, satisfied: bool) -> str:
+    return f"{rho:+.3f}" + ("" if satisfied else "!")
