@@ -111,9 +111,11 @@ class Calibration:
     @property
     def ready(self) -> bool:
         """Whether confirming now would complete the step."""
+        return self._is_ready(self._best_axis())
+
+    def _is_ready(self, best: tuple[int, _Travel] | None) -> bool:
         if self.step in (Step.REST, Step.DONE):
             return True
-        best = self._best_axis()
         if best is None:
             return False
         travel = best[1]
@@ -129,14 +131,14 @@ class Calibration:
         """Finish the current step if it is ready; return whether it advanced."""
         if self.step is Step.DONE:
             return False
-        if not self.ready:
+        best = self._best_axis()
+        if not self._is_ready(best):
             self.message = "Not enough movement yet. " + self.prompt
             return False
         if self.step is Step.REST:
             self._rest_jitter = {a: t.high - t.low for a, t in self._travel.items()}
-        else:
-            axis, travel = self._best_axis() or (0, None)  # ready guarantees an axis
-            self._finish_axis_step(axis, travel)
+        elif best is not None:
+            self._finish_axis_step(*best)
         self.step = _ORDER[_ORDER.index(self.step) + 1]
         self._travel.clear()
         self.message = ""

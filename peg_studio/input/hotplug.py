@@ -23,14 +23,9 @@ from peg_studio.input.events import (
 )
 from peg_studio.input.hid import DeviceMapping, WheelReader
 
-ADDED, CONNECTED, REMOVED, RECONNECTED, IGNORED, FAILED = (
-    "added",
-    "connected",
-    "removed",
-    "reconnected",
-    "ignored",
-    "failed",
-)
+#: DeviceNotice kinds.
+ADDED, CONNECTED, REMOVED = "added", "connected", "removed"
+RECONNECTED, IGNORED, FAILED = "reconnected", "ignored", "failed"
 
 
 @dataclass(frozen=True)
@@ -89,8 +84,10 @@ class WheelConnection:
     def _added(self, event: DeviceAdded) -> DeviceNotice:
         device = event.device
         if device is None:
-            return DeviceNotice(FAILED, f"A controller was plugged in but could not be opened: "
-                                f"{event.reason or 'unknown error'}")  # fmt: skip
+            reason = event.reason or "unknown error"
+            return DeviceNotice(
+                FAILED, f"A controller was plugged in but cannot be opened: {reason}"
+            )
         guid = device.guid.lower()
         if self.device is not None or (self.wanted_guid and guid != self.wanted_guid):
             return DeviceNotice(ADDED, f"{device.name} connected (not used).", guid, device.name)

@@ -8,7 +8,6 @@ take device events through `handle`.
 
 from __future__ import annotations
 
-import sys
 import time
 from collections import deque
 from collections.abc import Iterable, Mapping
@@ -22,7 +21,14 @@ from peg_studio.input.can_source import CanConfig, CanInput, load_can_config
 from peg_studio.input.config_files import suggest
 from peg_studio.input.control import ControlFrame, ControlState
 from peg_studio.input.controllers import Controller, make_controller
-from peg_studio.input.events import CellClicked, InputEvent, KeyPressed, KeyReleased, MouseClicked
+from peg_studio.input.events import (
+    AxisMoved,
+    CellClicked,
+    InputEvent,
+    KeyPressed,
+    KeyReleased,
+    MouseClicked,
+)
 from peg_studio.input.hid import DeviceMapping, load_profiles, mapping_for, save_calibration
 from peg_studio.input.hotplug import DeviceNotice, WheelConnection
 from peg_studio.input.keyboard import KeyboardControls
@@ -114,9 +120,9 @@ class WheelSource(InputSource):
             device = self.connection.device
             if (
                 self.calibration is not None
+                and isinstance(event, AxisMoved)
                 and device is not None
-                and getattr(event, "instance_id", None) == device.instance_id
-                and hasattr(event, "axis")
+                and event.instance_id == device.instance_id
             ):
                 self.calibration.feed(event.axis, event.value)
             notice = self.connection.handle(event)
@@ -211,7 +217,7 @@ class CanSource(InputSource):
         self.input.close()
 
 
-def _require_car(kind: str, controller: Controller, spec: str) -> None:
+def _require_car(controller: Controller, spec: str) -> None:
     if controller.kind != "car":
         raise ConfigError(
             f"input {spec!r} drives the car tasks; for a grid task use keyboard, mouse, "
@@ -262,14 +268,12 @@ def open_source(
         from peg_studio.input.script import ScriptSource
 
         return ScriptSource(argument, controller, tick_seconds(env))
-    _require_car(kind, controller, spec)
+    _require_car(controller, spec)
     if kind == "can":
         return CanSource(load_can_config(argument), controller, tick_seconds(env) or 0.1, pace=pace)
     profiles = load_profiles()
     connection = WheelConnection(
-        lambda device: mapping_for(
-            device.guid, device.name, profiles, config_dir=config_dir, platform=sys.platform
-        ),
+        lambda device: mapping_for(device.guid, device.name, profiles, config_dir=config_dir),
         wanted_guid=argument or None,
     )
     return WheelSource(controller, connection, keymap or load_keymap(), config_dir)

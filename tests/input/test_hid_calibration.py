@@ -1,10 +1,13 @@
 """Profiles, matching, saved calibration, the calibration state machine and hot-plug,
 with a fake joystick behind the device interface."""
 
+import tomllib
+
 import pytest
 
 from peg_studio.errors import ConfigError
 from peg_studio.input.calibration import Calibration, Step
+from peg_studio.input.can_source import load_can_config
 from peg_studio.input.events import (
     AxisMoved,
     DeviceAdded,
@@ -18,6 +21,7 @@ from peg_studio.input.hid import (
     AxisMapping,
     WheelReader,
     load_calibration,
+    load_profile,
     load_profiles,
     mapping_for,
     match_profile,
@@ -32,20 +36,25 @@ GAMEPAD_GUID = "030000005e0400008e02000014010000"  # an Xbox 360 pad
 UNKNOWN_GUID = "03000000aaaa0000bbbb000001000000"
 
 
-def test_every_device_file_loads():
+@pytest.mark.parametrize("path", sorted(DEVICES_DIR.glob("*.toml")), ids=lambda p: p.name)
+def test_every_device_file_loads(path):
+    kind = tomllib.loads(path.read_text())["kind"]
+    if kind == "profile":
+        profile = load_profile(path)
+        assert {"steering", "throttle"} <= set(profile.mapping.axes)
+    elif kind == "keymap":
+        assert load_keymap(path).keys_for("throttle")
+    else:
+        assert kind == "can"
+        config = load_can_config(path)
+        assert {"steering", "throttle", "brake", "gear"} <= set(config.fields)
+
+
+def test_bundled_profiles():
     profiles = load_profiles()
     names = {p.path.name for p in profiles}
     assert {"logitech-g29.toml", "logitech-g29-alt.toml", "gamepad.toml", "fallback.toml"} <= names
     assert sum(p.fallback for p in profiles) == 1
-    kinds = {}
-    for path in DEVICES_DIR.glob("*.toml"):
-        import tomllib
-
-        kinds[path.name] = tomllib.loads(path.read_text())["kind"]
-    assert set(kinds.values()) <= {"profile", "keymap", "can"}
-    for name, kind in kinds.items():
-        if kind == "keymap":
-            load_keymap(DEVICES_DIR / name)
 
 
 def test_usb_id_from_sdl_guid():
@@ -99,8 +108,6 @@ def test_wheel_buttons_are_edge_triggered_and_select_gear():
 
 
 def test_unknown_names_in_a_profile_suggest_the_right_one(tmp_path):
-    from peg_studio.input.hid import load_profile
-
     path = tmp_path / "wheel.toml"
     path.write_text('kind = "profile"\nname = "x"\n[axes.steerng]\naxis = 0\n')
     with pytest.raises(ConfigError, match=r'did you mean "steering"'):
