@@ -1,0 +1,38 @@
+"""The bundled example sessions: good and bad takes per task, all re-scored without errors."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+from peg_studio.learn.scoring import score_paths
+from peg_studio.paths import EXAMPLES_DIR
+from peg_studio.session import iter_session_paths, read_session
+from peg_studio.tasks import list_tasks
+
+
+def test_every_task_has_labelled_good_and_bad_examples():
+    by_task = defaultdict(list)
+    for path in iter_session_paths([EXAMPLES_DIR]):
+        session = read_session(path, use_cache=False)
+        assert session.operator.startswith("synthetic:") and not session.truncated
+        by_task[session.task_name].append(session)
+    for task in list_tasks():
+        outcomes = {(s.operator, s.outcome) for s in by_task[task.name]}
+        assert ("synthetic:good", "goal_reached") in outcomes, task.name
+        assert ("synthetic:bad", "hard_violation") in outcomes, task.name
+
+
+def test_the_examples_rescore_and_agree_with_their_outcomes():
+    result = score_paths([EXAMPLES_DIR])
+    assert not result.errors and len(result.sessions) >= 2 * len(list_tasks())
+    hard = {task.name: [s.name for s in task.specs if s.hard] for task in list_tasks()}
+    for line in result.sessions:
+        session = read_session(line.path)
+        violated = any(not line.specs[name][2] for name in hard[line.task])
+        assert violated == (session.outcome == "hard_violation"), line.path
+        if session.operator == "synthetic:bad":
+            assert line.rank > 1
+    for task in list_tasks():
+        lines = [line for line in result.sessions if line.task == task.name]
+        best = min(lines, key=lambda line: line.rank)
+        assert read_session(best.path).outcome == "goal_reached"
