@@ -11,6 +11,7 @@ import can
 import cantools
 import numpy as np
 
+from peg_studio.cli import main
 from peg_studio.input.sources import open_source
 from peg_studio.paths import DEVICES_DIR
 from peg_studio.session import SessionRecorder, read_session
@@ -58,7 +59,8 @@ def can_config(tmp_path, channel):
     return path
 
 
-def send_phases(channel, finished):
+def send_phases(channel, finished, delay_s=0.0):
+    time.sleep(delay_s)
     bus = can.Bus(interface="virtual", channel=channel)
     try:
         for phase in PHASES:
@@ -103,6 +105,14 @@ def test_recording_from_the_can_source_matches_what_was_sent(tmp_path):
     assert session.input_device == "can:rig.toml"
     # paced at the car's 10 Hz control rate: 1.2 s of frames + 0.25 s of silence
     assert 11 <= session.steps <= 17 and 1.3 < elapsed < 2.5
+    assert recorded_phases(session) == [controls_of(*phase) for phase in PHASES]
+    assert all(raw["bus_timestamp"] for raw in session.raw if not raw["stale"])
+    host = [raw["host_monotonic_ns"] for raw in session.raw]
+    assert host == sorted(host)
+
+
+def recorded_phases(session):
+    """The sent phases in the order the session recorded them, checking every step's action."""
     expected = [controls_of(*phase) for phase in PHASES]
     seen = []
     for action, raw in zip(session.actions, session.raw, strict=True):
@@ -117,7 +127,24 @@ def test_recording_from_the_can_source_matches_what_was_sent(tmp_path):
             if not seen or seen[-1] != match[0]:
                 seen.append(match[0])
         np.testing.assert_allclose(action, CarEnv.action_from_controls(*controls), atol=1e-6)
-    assert seen == expected  # every phase recorded, in the order sent
-    assert all(raw["bus_timestamp"] for raw in session.raw if not raw["stale"])
-    host = [raw["host_monotonic_ns"] for raw in session.raw]
-    assert host == sorted(host)
+    return seen
+
+
+def test_record_command_with_can_input(tmp_path, capsys):
+    channel = f"peg-cli-{uuid.uuid4().hex[:8]}"
+    config = can_config(tmp_path, channel)
+    done = threading.Event()
+    # the command opens the bus itself: start sending once it is listening
+    sender = threading.Thread(target=send_phases, args=(channel, done, 0.3), daemon=True)
+    sender.start()
+    code = main(
+        ["record", "--task", "car-2d", "--input", f"can:{config}", "--out", str(tmp_path / "out")]
+    )
+    sender.join(timeout=5)
+    assert code == 0 and done.is_set()
+    session = read_session(capsys.readouterr().out.strip())
+    assert session.input_device == "can:rig.toml" and session.outcome == "stopped"
+    phases = recorded_phases(session)
+    expected = [controls_of(*phase) for phase in PHASES]
+    # a slow start-up may miss the first phase; all later ones are recorded in order
+    assert len(phases) >= len(PHASES) - 1 and phases == expected[len(expected) - len(phases) :]
