@@ -216,13 +216,28 @@ def _lerp_call(a: DrawCall, b: DrawCall, alpha: float) -> DrawCall:
 def interpolate(
     previous: Sequence[DrawCall], current: Sequence[DrawCall], alpha: float
 ) -> Sequence[DrawCall]:
-    """The frame `alpha` of the way from `previous` to `current` (same calls, blended coordinates).
+    """The frame `alpha` of the way from `previous` to `current`, blending coordinates.
 
-    When the two captures do not line up call for call, `current` is drawn as is.
+    Calls are paired by kind and role in order (the k-th agent circle with the
+    k-th agent circle), so a call that appears between the two captures (a
+    trail's first segment) is simply drawn as it is.
     """
-    if alpha >= 1.0 or len(previous) != len(current):
+    if alpha >= 1.0 or previous is current:
         return current
-    return [_lerp_call(a, b, alpha) for a, b in zip(previous, current, strict=True)]
+    if len(previous) == len(current):
+        return [_lerp_call(a, b, alpha) for a, b in zip(previous, current, strict=True)]
+    earlier: dict[tuple[str, str], list[DrawCall]] = {}
+    for call in previous:
+        earlier.setdefault((call.kind, call.role), []).append(call)
+    seen: dict[tuple[str, str], int] = {}
+    blended = []
+    for call in current:
+        key = (call.kind, call.role)
+        index = seen.get(key, 0)
+        seen[key] = index + 1
+        matches = earlier.get(key, ())
+        blended.append(_lerp_call(matches[index], call, alpha) if index < len(matches) else call)
+    return blended
 
 
 class PygameCanvas:

@@ -60,6 +60,8 @@ class Catalog:
     task_name: str
     entries: list[CatalogEntry]
     folders: tuple[Path, ...]
+    table: Any = None
+    """The scoring layer's `ScoreTable` of `usable`, in that order (None: nothing to score)."""
 
     @property
     def usable(self) -> list[CatalogEntry]:
@@ -122,6 +124,7 @@ def score_catalog(catalog: Catalog, task: Any, weights: Any = None) -> None:
     from peg_studio.learn.scoring import score_sessions
 
     table = score_sessions([entry.session for entry in usable], task, weights=weights)
+    catalog.table = table
     for index, entry in enumerate(usable):
         entry.robustness = {
             name: float(table.rho[index, column]) for column, name in enumerate(table.spec_names)

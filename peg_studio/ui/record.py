@@ -519,7 +519,7 @@ class RecordScene(GuiScene):
             if text:
                 rendered = theme.text_surface(text, theme.FONT_BODY, tone)
                 banner = rendered.get_rect(
-                    midtop=(viewport.centerx, viewport.y + 14 + offset * 40)
+                    midbottom=(viewport.centerx, viewport.bottom - 56 - offset * 40)
                 ).inflate(20, 10)
                 pygame.draw.rect(surface, theme.PANEL, banner, border_radius=6)
                 pygame.draw.rect(surface, tone, banner, width=1, border_radius=6)

@@ -144,9 +144,10 @@ def draw_header(surface: pygame.Surface, title: str, subtitle: str = "") -> pyga
         anchor="midleft",
     )
     if subtitle:
+        room = width - title_rect.right - 16 - theme.PADDING
         theme.draw_text(
             surface,
-            subtitle,
+            _fit(subtitle, room, theme.FONT_BODY, False),
             (title_rect.right + 16, bar.centery + 2),
             size=theme.FONT_BODY,
             colour=theme.TEXT_DIM,
@@ -404,3 +405,12 @@ def _fit(text: str, width: int, size: int, bold: bool) -> str:
     while text and font.size(text + "…")[0] > width:
         text = text[:-1]
     return text + "…"
+
+
+def image_surface(data: bytes, size: tuple[int, int]) -> pygame.Surface:
+    """An RGBA buffer (a matplotlib Agg canvas, a rendered graph) as a pygame Surface."""
+    return (
+        pygame.image.frombuffer(data, size, "RGBA").convert_alpha()
+        if pygame.display.get_surface()
+        else pygame.image.frombuffer(data, size, "RGBA")
+    )

@@ -36,7 +36,9 @@ def test_interpolate_blends_matching_calls_and_grows_trails_smoothly():
     halfway = interpolate(before, after, 0.5)
     assert halfway[0].args == (1.0, 2.0, 1.0)
     assert halfway[1].args[0] == ((0.0, 0.0), (1.0, 0.0), (2.0, 0.0))
-    assert interpolate(before, after[:1], 0.5) == after[:1]
+    appeared = interpolate(before[:1], after, 0.5)  # the trail is new: drawn as it is
+    assert appeared[0].args == (1.0, 2.0, 1.0)
+    assert appeared[1] is after[1]
 
 
 def test_pygame_canvas_draws_each_role_in_its_theme_colour():

@@ -1,0 +1,418 @@
+"""Graph: the performance graph learned from the demonstrations beside the task's manual DAG.
+
+Both are drawn in layers by the graph layer's renderer (matplotlib Agg, RGBA),
+with node weights, edge weights and hard specifications marked; the ranking
+each graph gives the demonstrations sits beside them. A ratings file (JIGSAWS
+meta file or CSV) gives one graph per group instead. Export writes PNGs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pygame
+import pygame_gui
+
+from peg_studio.paths import EXAMPLES_DIR
+from peg_studio.ui import theme
+from peg_studio.ui.catalog import load_catalog
+from peg_studio.ui.dialogs import FailureDialog
+from peg_studio.ui.jobs import Job, JobState
+from peg_studio.ui.scenes import Pop, Push, Transition
+from peg_studio.ui.widgets import (
+    Column,
+    GuiScene,
+    Table,
+    button,
+    draw_header,
+    format_number,
+    image_surface,
+)
+
+RANKING_WIDTH = 360
+
+
+@dataclass(frozen=True)
+class GraphPanel:
+    """One drawn graph: its title, the graph and its pixels."""
+
+    title: str
+    graph: Any
+    image: Any
+    dropped: tuple = ()
+
+
+def compute_session_graphs(
+    task: Any,
+    table: Any,
+    demos: list[str],
+    size_px: tuple[int, int],
+    aggregate: str,
+    *,
+    progress: Any = None,
+) -> dict:
+    """Learned and manual graphs of the scored sessions, and the ranking each gives."""
+    from peg_studio.learn.graph import demo_scores, learn_graph, manual_graph, node_weights, rank
+    from peg_studio.learn.graph_render import render_graph_rgba
+
+    names = task.spec_names
+    hard = [spec.hard for spec in task.specs]
+    z = np.asarray(table.z)
+    learned = learn_graph(z, names, hard=hard, aggregate=aggregate)
+    panels = [
+        GraphPanel(
+            f"Learned from {len(demos)} demonstrations ({aggregate})",
+            learned.graph,
+            render_graph_rgba(
+                learned.graph, title=f"PeGLearn, {len(demos)} demos ({aggregate})", size_px=size_px
+            ),
+            learned.dropped_edges,
+        )
+    ]
+    scores = {"learned": demo_scores(z, node_weights(learned.graph, names))}
+    if task.manual_dag:
+        manual = manual_graph(names, task.manual_dag, hard=hard)
+        panels.append(
+            GraphPanel(
+                "Manual DAG (task file)",
+                manual,
+                render_graph_rgba(manual, title="Manual DAG", size_px=size_px),
+            )
+        )
+        scores["manual"] = demo_scores(z, node_weights(manual, names))
+    ranks = {key: rank(values) for key, values in scores.items()}
+    rows = [
+        {
+            "name": demo,
+            "score": float(scores["learned"][index]),
+            "rank": int(ranks["learned"][index]),
+            "manual_rank": int(ranks["manual"][index]) if "manual" in ranks else None,
+        }
+        for index, demo in enumerate(demos)
+    ]
+    return {"panels": panels, "rows": rows, "groups": None}
+
+
+def compute_rating_graphs(path: Path, size_px: tuple[int, int], *, progress: Any = None) -> dict:
+    """One graph per group of a ratings file and one for all of them."""
+    from peg_studio.learn.graph import demo_scores, node_weights, rank
+    from peg_studio.learn.graph_render import render_graph_rgba
+    from peg_studio.learn.ratings import learn_rating_graphs, ratings_z, read_ratings
+
+    ratings = read_ratings(path)
+    graphs = learn_rating_graphs(ratings)
+    groups = {"all": graphs.overall, **graphs.groups}
+    panels = {
+        name: GraphPanel(
+            f"Ratings · {name}",
+            learned.graph,
+            render_graph_rgba(learned.graph, title=f"{Path(path).name}: {name}", size_px=size_px),
+            learned.dropped_edges,
+        )
+        for name, learned in groups.items()
+    }
+    z = ratings_z(ratings.values, ratings.scale)
+    scores = demo_scores(z, node_weights(graphs.overall.graph, ratings.criteria))
+    ranks = rank(scores)
+    rows = [
+        {"name": demo, "score": float(scores[i]), "rank": int(ranks[i]), "manual_rank": None}
+        for i, demo in enumerate(ratings.demos)
+    ]
+    return {"panels": list(panels.values()), "rows": rows, "groups": list(panels)}
+
+
+def export_graphs(
+    panels: list[GraphPanel], folder: Path, stem: str, *, progress: Any = None
+) -> list[Path]:
+    """Write each panel's graph as a PNG in `folder`; return the paths."""
+    from peg_studio.learn.graph_render import render_graph
+
+    written = []
+    for index, panel in enumerate(panels):
+        slug = "".join(ch if ch.isalnum() else "-" for ch in panel.title.lower()).strip("-")
+        path = folder / f"{stem}-{index + 1}-{slug[:40]}.png"
+        render_graph(panel.graph, path, title=panel.title)
+        written.append(path)
+    return written
+
+
+class GraphScene(GuiScene):
+    name = "graph"
+    hints = (("A", "sum / votes"), ("E", "export PNG"), ("Left/Right", "group"), ("Esc", "back"))
+
+    def __init__(self, catalog: Any = None, *, highlight: Any = None) -> None:
+        self.catalog = catalog
+        self.highlight = highlight
+
+    def enter(self, context: Any) -> None:
+        from peg_studio.tasks import load_task
+
+        self.task = load_task(context.task_name)
+        self.aggregate = "sum"
+        self.result: dict | None = None
+        self.surfaces: list[pygame.Surface] = []
+        self.group_index = 0
+        self.job: Job | None = None
+        self.catalog_job: Job | None = None
+        self.export_job: Job | None = None
+        self.message = ""
+        self.ratings_path = ""
+        self.table = Table(
+            [
+                Column("rank", "#", 0.5, fmt=lambda v: "–" if v is None else str(v)),
+                Column("name", "Demonstration", 2.6),
+                Column("score", "Score", 0.9, fmt=format_number),
+                Column("manual_rank", "Manual #", 1.0, fmt=lambda v: "–" if v is None else str(v)),
+            ],
+            sort_key="rank",
+        )
+        super().enter(context)
+        if self.catalog is None:
+            self.catalog_job = context.jobs.start_thread(
+                "catalog",
+                "reading the sessions",
+                load_catalog,
+                self.task,
+                [context.sessions_dir / self.task.name, *context.extra_session_dirs],
+                example_folders=[EXAMPLES_DIR],
+            )
+        else:
+            self.learn()
+
+    def image_size(self) -> tuple[int, int]:
+        width, height = self.context.window_size
+        if self.result is not None and self.result["groups"]:
+            panel_width = width - RANKING_WIDTH - 3 * theme.PADDING
+        else:
+            panel_width = (width - RANKING_WIDTH - 4 * theme.PADDING) // 2
+        return max(panel_width, 200), max(height - theme.HEADER_HEIGHT - 140, 200)
+
+    def learn(self) -> None:
+        """Learn and draw the graphs in the background."""
+        if self.catalog is None or self.catalog.table is None:
+            self.message = "No scored demonstrations of this task yet: record some first."
+            return
+        demos = [entry.name for entry in self.catalog.usable]
+        self.job = self.context.jobs.start_thread(
+            "graph",
+            "learning the performance graph",
+            compute_session_graphs,
+            self.task,
+            self.catalog.table,
+            demos,
+            self.image_size(),
+            self.aggregate,
+        )
+
+    def load_ratings(self, path: str) -> None:
+        if not path.strip():
+            self.message = "Type the path of a ratings file (JIGSAWS meta file or CSV) first."
+            return
+        self.job = self.context.jobs.start_thread(
+            "ratings",
+            "learning graphs from ratings",
+            compute_rating_graphs,
+            Path(path).expanduser(),
+            self.image_size(),
+        )
+
+    def build(self, size: tuple[int, int]) -> None:
+        width, height = size
+        y = theme.HEADER_HEIGHT + theme.PADDING
+        self.add(
+            "graph.aggregate",
+            button(
+                self.manager,
+                pygame.Rect(theme.PADDING, y, 190, 34),
+                f"Aggregate: {self.aggregate}  [A]",
+            ),
+        )
+        self.add(
+            "graph.export",
+            button(
+                self.manager,
+                pygame.Rect(theme.PADDING + 200, y, 150, 34),
+                "Export PNG  [E]",
+                primary=True,
+            ),
+        )
+        self.add(
+            "graph.sessions",
+            button(self.manager, pygame.Rect(theme.PADDING + 360, y, 150, 34), "From sessions"),
+        )
+        entry = pygame_gui.elements.UITextEntryLine(
+            pygame.Rect(theme.PADDING + 520, y, width - RANKING_WIDTH - 680, 34),
+            self.manager,
+            placeholder_text="ratings file (JIGSAWS meta .txt or .csv)",
+        )
+        entry.set_text(self.ratings_path)
+        self.add("graph.ratings_path", entry)
+        self.add(
+            "graph.ratings",
+            button(
+                self.manager, pygame.Rect(width - RANKING_WIDTH - 150, y, 130, 34), "Load ratings"
+            ),
+        )
+        self.panel_top = y + 46
+        self.table.rect = pygame.Rect(
+            width - RANKING_WIDTH - theme.PADDING,
+            self.panel_top + 30,
+            RANKING_WIDTH,
+            height - self.panel_top - 80,
+        )
+        self.extra_targets = self.table.targets("graph.ranking")
+
+    def on_widget(self, name: str, event: Any) -> Transition | None:
+        if name == "graph.aggregate":
+            self._toggle_aggregate()
+        elif name == "graph.export":
+            self._export()
+        elif name == "graph.sessions":
+            self.learn()
+        elif name == "graph.ratings_path" and event.type == pygame_gui.UI_TEXT_ENTRY_CHANGED:
+            self.ratings_path = event.text
+        elif name == "graph.ratings" or (
+            name == "graph.ratings_path" and event.type == pygame_gui.UI_TEXT_ENTRY_FINISHED
+        ):
+            self.load_ratings(self.ratings_path)
+        return None
+
+    def on_key(self, key: int, event: Any) -> Transition | None:
+        if key == pygame.K_ESCAPE:
+            return Pop()
+        if key == pygame.K_a:
+            self._toggle_aggregate()
+        elif key == pygame.K_e:
+            self._export()
+        elif (
+            key in (pygame.K_LEFT, pygame.K_RIGHT)
+            and self.result is not None
+            and self.result["groups"]
+        ):
+            step = 1 if key == pygame.K_RIGHT else -1
+            self.group_index = (self.group_index + step) % len(self.result["groups"])
+        return None
+
+    def on_event(self, event: Any) -> Transition | None:
+        self.table.handle_event(event)
+        self.extra_targets = self.table.targets("graph.ranking")
+        return None
+
+    def _toggle_aggregate(self) -> None:
+        self.aggregate = "votes" if self.aggregate == "sum" else "sum"
+        aggregate = self.named.get("graph.aggregate")
+        if aggregate is not None:
+            aggregate.set_text(f"Aggregate: {self.aggregate}  [A]")
+        self.learn()
+
+    def _export(self) -> None:
+        if self.result is None:
+            self.message = "Nothing to export yet."
+            return
+        folder = self.context.sessions_dir / self.task.name / "graphs"
+        self.export_job = self.context.jobs.start_thread(
+            "export",
+            "exporting the graphs",
+            export_graphs,
+            self.result["panels"],
+            folder,
+            self.task.name,
+        )
+
+    def frame_update(self, elapsed: float) -> Transition | None:
+        super().frame_update(elapsed)
+        for attribute in ("catalog_job", "job", "export_job"):
+            job = getattr(self, attribute)
+            if job is None or job.running:
+                continue
+            setattr(self, attribute, None)
+            if job.state is JobState.FAILED:
+                return Push(FailureDialog(job.failure))
+            if job.state is not JobState.DONE:
+                continue
+            if attribute == "catalog_job":
+                self.catalog = job.result
+                self.learn()
+            elif attribute == "job":
+                self.result = job.result
+                self.group_index = 0
+                self.surfaces = [
+                    image_surface(panel.image.data, panel.image.size)
+                    for panel in self.result["panels"]
+                ]
+                self.table.set_rows(self.result["rows"])
+                self.extra_targets = self.table.targets("graph.ranking")
+                dropped = [edge for panel in self.result["panels"] for edge in panel.dropped]
+                self.message = (
+                    f"{len(dropped)} edge(s) dropped to keep the graph acyclic." if dropped else ""
+                )
+            else:
+                self.message = f"Exported {len(job.result)} PNG(s) to {job.result[0].parent}"
+        return None
+
+    def draw_content(self, surface: pygame.Surface, alpha: float) -> None:
+        height = surface.get_height()
+        draw_header(
+            surface,
+            f"Graph · {self.task.name}",
+            "performance graphs over the specifications (hard specs in red)",
+        )
+        top = self.panel_top
+        if self.result is not None:
+            if self.result["groups"]:
+                shown = [(self.result["panels"][self.group_index], self.surfaces[self.group_index])]
+                groups = self.result["groups"]
+                theme.draw_text(
+                    surface,
+                    "Groups: "
+                    + "  ".join(
+                        f"[{g}]" if i == self.group_index else g for i, g in enumerate(groups)
+                    )
+                    + "   (Left/Right)",
+                    (theme.PADDING, top + 4),
+                    size=theme.FONT_BODY,
+                )
+            else:
+                shown = list(zip(self.result["panels"], self.surfaces, strict=True))
+            x = theme.PADDING
+            for panel, image in shown:
+                rect = pygame.Rect(x, top + 30, image.get_width(), image.get_height())
+                pygame.draw.rect(surface, theme.PANEL, rect.inflate(8, 8), border_radius=6)
+                surface.blit(image, rect)
+                if not self.result["groups"]:
+                    theme.draw_text(
+                        surface, panel.title, (rect.x, top + 4), size=theme.FONT_BODY, bold=True
+                    )
+                x = rect.right + theme.PADDING
+        else:
+            text = (
+                "Learning the graph…"
+                if self.job is not None or self.catalog_job is not None
+                else self.message
+            )
+            theme.draw_text(
+                surface,
+                text,
+                (theme.PADDING + 20, top + 60),
+                size=theme.FONT_HEADING,
+                colour=theme.TEXT_DIM,
+            )
+        theme.draw_text(
+            surface,
+            "Ranking of the demonstrations",
+            (self.table.rect.x, top + 4),
+            size=theme.FONT_BODY,
+            bold=True,
+        )
+        self.table.draw(surface)
+        if self.message and self.result is not None:
+            theme.draw_text(
+                surface,
+                self.message,
+                (theme.PADDING, height - 56),
+                size=theme.FONT_BODY,
+                colour=theme.WARN,
+            )

@@ -1,0 +1,355 @@
+"""Review: every session scored against every specification, its robustness over time, a replay.
+
+Selecting a row prepares, in a job thread, the robustness plot (matplotlib
+Agg) and a re-simulated playback of the demonstration; the timeline slider,
+the arrow keys or a click on the plot scrub through it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pygame
+import pygame_gui
+
+from peg_studio.paths import EXAMPLES_DIR
+from peg_studio.ui import theme
+from peg_studio.ui.catalog import load_catalog
+from peg_studio.ui.dialogs import FailureDialog
+from peg_studio.ui.jobs import Job, JobState
+from peg_studio.ui.plots import robustness_plot
+from peg_studio.ui.scenes import Pop, Push, Transition
+from peg_studio.ui.widgets import (
+    Column,
+    GuiScene,
+    Table,
+    button,
+    draw_header,
+    format_number,
+    image_surface,
+)
+from peg_studio.ui.world_view import DemoPlayback
+
+GRID_STEPS_PER_S = 4.0
+
+
+def prepare_review(
+    task: Any, session: Any, plot_size: tuple[int, int], *, progress: Any = None
+) -> tuple:
+    """The robustness plot and the playback of one session (run in a job thread)."""
+    from peg_studio.learn import stl
+
+    curves = {
+        spec.name: stl.robustness(
+            spec.parsed, session.signals, params=session.params, dt=session.dt
+        )
+        for spec in task.specs
+    }
+    hard = {spec.name: spec.hard for spec in task.specs}
+    plot = robustness_plot(
+        curves, hard, plot_size, dt=session.dt, title=f"Robustness over time · {session.path.stem}"
+    )
+    return plot, DemoPlayback(task, session, progress=progress)
+
+
+def session_columns(task: Any) -> list[Column]:
+    """Session, operator, outcome, one robustness column per spec, satisfied count, score, rank."""
+    columns = [
+        Column("name", "Session", 2.6),
+        Column("operator", "Operator", 1.0),
+        Column("outcome", "Outcome", 1.2),
+    ]
+    for spec in task.specs:
+        title = f"{spec.name}{' (H)' if spec.hard else ''}"
+        columns.append(
+            Column(
+                f"rho:{spec.name}", title, 1.1, fmt=format_number, colour=theme.robustness_colour
+            )
+        )
+    columns += [
+        Column("satisfied", "Sat.", 0.5, fmt=lambda v: "–" if v is None else v),
+        Column("score", "Score", 0.8, fmt=format_number),
+        Column("rank", "Rank", 0.5, fmt=lambda v: "–" if v is None else str(v)),
+    ]
+    return columns
+
+
+class ReviewScene(GuiScene):
+    name = "review"
+    hints = (
+        ("Up/Down", "select"),
+        ("Space", "play/pause"),
+        ("Left/Right", "step"),
+        ("Click header", "sort"),
+        ("G", "graph"),
+        ("Esc", "back"),
+    )
+
+    def __init__(self, catalog: Any = None) -> None:
+        self.catalog = catalog
+
+    def enter(self, context: Any) -> None:
+        from peg_studio.tasks import load_task
+
+        self.task = load_task(context.task_name)
+        self.table = Table(session_columns(self.task), sort_key="rank")
+        self.catalog_job: Job | None = None
+        self.detail_job: Job | None = None
+        self.selected_entry = None
+        self.plot = None
+        self.plot_surface: pygame.Surface | None = None
+        self.playback: DemoPlayback | None = None
+        self.position = 0.0
+        self.playing = False
+        super().enter(context)
+        if self.catalog is None:
+            self.catalog_job = context.jobs.start_thread(
+                "catalog",
+                "reading the sessions",
+                load_catalog,
+                self.task,
+                [context.sessions_dir / self.task.name, *context.extra_session_dirs],
+                example_folders=[EXAMPLES_DIR],
+            )
+        else:
+            self._show_catalog()
+
+    def _show_catalog(self) -> None:
+        rows = []
+        for entry in self.catalog.usable:
+            row = entry.row()
+            satisfied = sum(1 for value in entry.robustness.values() if value >= 0)
+            row["satisfied"] = f"{satisfied}/{len(self.task.specs)}" if entry.robustness else None
+            rows.append(row)
+        self.table.set_rows(rows)
+        if rows and self.table.selected is None:
+            self.table.selected = 0
+            self._select()
+        self.extra_targets = self._targets()
+
+    def build(self, size: tuple[int, int]) -> None:
+        width, height = size
+        top = theme.HEADER_HEIGHT + theme.PADDING
+        table_height = max(int((height - top - 30) * 0.36), 3 * theme.ROW_HEIGHT)
+        self.table.rect = pygame.Rect(theme.PADDING, top, width - 2 * theme.PADDING, table_height)
+        lower = top + table_height + theme.PADDING
+        lower_height = height - lower - 30 - theme.PADDING
+        half = (width - 3 * theme.PADDING) // 2
+        self.plot_rect = pygame.Rect(theme.PADDING, lower, half, lower_height)
+        self.replay_rect = pygame.Rect(
+            self.plot_rect.right + theme.PADDING, lower, half, lower_height - 52
+        )
+        controls_y = self.replay_rect.bottom + 10
+        self.add(
+            "review.play",
+            button(
+                self.manager,
+                pygame.Rect(self.replay_rect.x, controls_y, 90, 34),
+                "Pause" if self.playing else "Play",
+            ),
+        )
+        steps = self.playback.steps if self.playback is not None else 1
+        self.add(
+            "review.timeline",
+            pygame_gui.elements.UIHorizontalSlider(
+                pygame.Rect(
+                    self.replay_rect.x + 100, controls_y + 2, self.replay_rect.width - 100, 30
+                ),
+                min(self.position, steps),
+                (0, max(steps, 1)),
+                self.manager,
+            ),
+        )
+        self.add(
+            "review.graph",
+            button(
+                self.manager, pygame.Rect(width - theme.PADDING - 150, 8, 150, 32), "Graph  [G]"
+            ),
+        )
+        self.extra_targets = self._targets()
+
+    def _targets(self) -> dict[str, pygame.Rect]:
+        targets = self.table.targets("review.sessions")
+        if self.plot is not None:
+            x, y, w, h = self.plot.axes
+            targets["review.plot"] = pygame.Rect(self.plot_rect.x + x, self.plot_rect.y + y, w, h)
+        return targets
+
+    # --- input -------------------------------------------------------------------------------
+
+    def on_widget(self, name: str, event: Any) -> Transition | None:
+        if name == "review.play":
+            self._toggle_play()
+        elif name == "review.timeline" and event.type == pygame_gui.UI_HORIZONTAL_SLIDER_MOVED:
+            self.position = float(event.value)
+            self.playing = False
+        elif name == "review.graph":
+            return self._open_graph()
+        return None
+
+    def on_key(self, key: int, event: Any) -> Transition | None:
+        if key == pygame.K_ESCAPE:
+            return Pop()
+        if key in (pygame.K_UP, pygame.K_DOWN) and self.table.move_selection(
+            1 if key == pygame.K_DOWN else -1
+        ):
+            self._select()
+        elif key == pygame.K_SPACE:
+            self._toggle_play()
+        elif key in (pygame.K_LEFT, pygame.K_RIGHT) and self.playback is not None:
+            self.playing = False
+            self.position = min(
+                max(round(self.position) + (1 if key == pygame.K_RIGHT else -1), 0),
+                self.playback.steps,
+            )
+        elif key == pygame.K_HOME:
+            self.position = 0.0
+        elif key == pygame.K_END and self.playback is not None:
+            self.position = float(self.playback.steps)
+        elif key == pygame.K_g:
+            return self._open_graph()
+        return None
+
+    def on_event(self, event: Any) -> Transition | None:
+        if self.table.handle_event(event):
+            self._select()
+        if (
+            event.type == pygame.MOUSEBUTTONDOWN
+            and event.button == 1
+            and self.plot is not None
+            and self.playback is not None
+        ):
+            area = self._targets().get("review.plot")
+            if area is not None and area.collidepoint(event.pos):
+                fraction = (event.pos[0] - area.x) / max(area.width, 1)
+                self.position = round(fraction * self.playback.steps)
+                self.playing = False
+        self.extra_targets = self._targets()
+        return None
+
+    def _toggle_play(self) -> None:
+        if self.playback is None:
+            return
+        if not self.playing and self.position >= self.playback.steps:
+            self.position = 0.0
+        self.playing = not self.playing
+        play = self.named.get("review.play")
+        if play is not None:
+            play.set_text("Pause" if self.playing else "Play")
+
+    def _open_graph(self) -> Transition | None:
+        from peg_studio.ui.graph import GraphScene
+
+        return Push(GraphScene(self.catalog, highlight=self.selected_entry))
+
+    def _select(self) -> None:
+        row = self.table.selected_row
+        entry = row["entry"] if row is not None else None
+        if entry is None or entry is self.selected_entry:
+            return
+        self.selected_entry = entry
+        if self.detail_job is not None and self.detail_job.running:
+            self.detail_job.cancel()
+        self.playing = False
+        self.detail_job = self.context.jobs.start_thread(
+            "review",
+            "preparing the replay",
+            prepare_review,
+            self.task,
+            entry.session,
+            self.plot_rect.size,
+        )
+
+    # --- simulation --------------------------------------------------------------------------
+
+    def frame_update(self, elapsed: float) -> Transition | None:
+        super().frame_update(elapsed)
+        for job_name in ("catalog_job", "detail_job"):
+            job = getattr(self, job_name)
+            if job is None or job.running:
+                continue
+            setattr(self, job_name, None)
+            if job.state is JobState.FAILED:
+                return Push(FailureDialog(job.failure))
+            if job.state is not JobState.DONE:
+                continue
+            if job_name == "catalog_job":
+                self.catalog = job.result
+                self._show_catalog()
+            elif job.result is not None and self.selected_entry is not None:
+                self.plot, self.playback = job.result
+                self.plot_surface = image_surface(self.plot.data, self.plot.size)
+                self.position = 0.0
+                self.resize(self.context.window_size)
+        return None
+
+    def update(self, dt: float) -> Transition | None:
+        if self.playing and self.playback is not None:
+            rate = (
+                1.0 / self.selected_entry.session.dt
+                if self.selected_entry.session.dt
+                else GRID_STEPS_PER_S
+            )
+            self.position = min(self.position + dt * rate, float(self.playback.steps))
+            if self.position >= self.playback.steps:
+                self._toggle_play()
+            slider = self.named.get("review.timeline")
+            if slider is not None:
+                slider.set_current_value(self.position)
+        return None
+
+    # --- drawing -----------------------------------------------------------------------------
+
+    def draw_content(self, surface: pygame.Surface, alpha: float) -> None:
+        count = len(self.catalog.usable) if self.catalog is not None else 0
+        draw_header(
+            surface,
+            f"Review · {self.task.name}",
+            f"{count} sessions scored against {len(self.task.specs)} specifications",
+        )
+        self.table.draw(surface)
+        pygame.draw.rect(surface, theme.PANEL, self.plot_rect, border_radius=6)
+        if self.plot_surface is not None:
+            surface.blit(self.plot_surface, self.plot_rect.topleft)
+            if self.playback is not None:
+                x, y, w, h = self.plot.axes
+                cursor_x = self.plot_rect.x + x + w * self.position / max(self.playback.steps, 1)
+                pygame.draw.line(
+                    surface,
+                    theme.WARN,
+                    (cursor_x, self.plot_rect.y + y),
+                    (cursor_x, self.plot_rect.y + y + h),
+                    2,
+                )
+        pygame.draw.rect(surface, theme.BORDER, self.plot_rect, width=1, border_radius=6)
+        pygame.draw.rect(surface, theme.PANEL, self.replay_rect, border_radius=6)
+        if self.playback is not None:
+            camera = self.playback.camera(self.replay_rect.inflate(-8, -8))
+            self.playback.draw(surface, camera, self.position)
+            label = f"step {self.position:.0f} / {self.playback.steps}"
+            if self.playback.diverges_at is not None:
+                label += (
+                    f"   (replay differs from the recording from step {self.playback.diverges_at})"
+                )
+            theme.draw_text(
+                surface,
+                label,
+                (self.replay_rect.x + 10, self.replay_rect.y + 8),
+                size=theme.FONT_SMALL,
+                colour=theme.TEXT,
+            )
+        else:
+            message = (
+                "Preparing…"
+                if self.detail_job is not None or self.catalog_job is not None
+                else "Select a session"
+            )
+            theme.draw_text(
+                surface,
+                message,
+                self.replay_rect.center,
+                size=theme.FONT_BODY,
+                colour=theme.TEXT_DIM,
+                anchor="center",
+            )
+        pygame.draw.rect(surface, theme.BORDER, self.replay_rect, width=1, border_radius=6)
