@@ -14,7 +14,7 @@ import numpy as np
 from peg_studio.cli import main
 from peg_studio.input.sources import open_source
 from peg_studio.paths import DEVICES_DIR
-from peg_studio.session import SessionRecorder, read_session
+from peg_studio.session import SESSION_SUFFIX, SessionRecorder, read_session
 from peg_studio.sim.car import CarEnv
 from peg_studio.tasks import load_task
 
@@ -130,19 +130,38 @@ def recorded_phases(session):
     return seen
 
 
-def test_record_command_with_can_input(tmp_path, capsys):
+def write_phase_log(path):
+    """The phases as a rig would have logged them: frames every 10 ms, written by can.Logger."""
+    with can.Logger(str(path)) as logger:
+        t = 100.0
+        for phase in PHASES:
+            for _ in range(round(PHASE_S / 0.01)):
+                for frame in phase_frames(*phase):
+                    frame.timestamp = t
+                    logger.on_message_received(frame)
+                t += 0.01
+    return path
+
+
+def test_record_command_driven_by_a_replayed_can_log(tmp_path, capsys):
     channel = f"peg-cli-{uuid.uuid4().hex[:8]}"
     config = can_config(tmp_path, channel)
-    done = threading.Event()
-    # the command opens the bus itself: start sending once it is listening
-    sender = threading.Thread(target=send_phases, args=(channel, done, 0.3), daemon=True)
-    sender.start()
+    log = write_phase_log(tmp_path / "drive.asc")
+    replay_codes = []
+
+    def replay():
+        time.sleep(0.3)  # the record command opens the bus itself: let it start listening
+        replay_codes.append(main(["can-replay", str(log), "--channel", channel]))
+
+    replayer = threading.Thread(target=replay, daemon=True)
+    replayer.start()
     code = main(
         ["record", "--task", "car-2d", "--input", f"can:{config}", "--out", str(tmp_path / "out")]
     )
-    sender.join(timeout=5)
-    assert code == 0 and done.is_set()
-    session = read_session(capsys.readouterr().out.strip())
+    replayer.join(timeout=5)
+    assert code == 0 and replay_codes == [0]
+    out = capsys.readouterr().out.splitlines()
+    session = read_session(next(line for line in out if line.endswith(SESSION_SUFFIX)))
     assert session.input_device == "can:rig.toml" and session.outcome == "stopped"
     phases = recorded_phases(session)
     expected = [controls_of(*phase) for phase in PHASES]
