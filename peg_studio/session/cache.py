@@ -3,7 +3,9 @@
 Layout: the magic ``PEGC``, a little-endian u32 cache version, a u64 length, a
 JSON block (the source's identity, the session's metadata, and each array's
 dtype, shape and offset), then the arrays' bytes, each 8-byte aligned. A read
-is one ``read()`` and zero-copy ``numpy.frombuffer`` views.
+maps the file and makes zero-copy ``numpy.frombuffer`` views, so only the pages
+a caller touches are read (scoring reads just the signals its specs use). The
+cache is replaced atomically, never rewritten in place, so a mapping stays valid.
 
 The cache is valid only for the file it was made from: same size, same
 modification time in ns, and the same last 256 bytes (the footer, which holds
@@ -14,6 +16,7 @@ cache) is ignored and the text is read instead; the cache never causes an error.
 from __future__ import annotations
 
 import json
+import mmap
 import os
 import struct
 from pathlib import Path
@@ -100,7 +103,7 @@ def load(path: Path, stat: os.stat_result) -> Session | None:
     """The cached session of `path` (with `stat`), or None when there is no valid cache."""
     try:
         with open(cache_path(path), "rb") as cached:
-            buffer = cached.read()
+            buffer = mmap.mmap(cached.fileno(), 0, access=mmap.ACCESS_READ)
         with open(path, "rb") as source:
             source.seek(max(0, stat.st_size - TAIL_BYTES))
             tail = source.read(TAIL_BYTES)
@@ -132,7 +135,7 @@ def load(path: Path, stat: os.stat_result) -> Session | None:
             outcome=meta["outcome"],
             truncated=meta["truncated"],
             duration_s=meta["duration_s"],
-            raw_source=buffer[raw_start : raw_start + raw["length"]],
+            raw_source=memoryview(buffer)[raw_start : raw_start + raw["length"]],
             **arrays,
         )
     except (OSError, ValueError, KeyError, TypeError, struct.error):

@@ -82,14 +82,14 @@ class Session:
     outcome: str
     truncated: bool
     duration_s: float | None
-    raw_source: tuple[Mapping[str, Any], ...] | bytes = field(repr=False)
+    raw_source: tuple[Mapping[str, Any], ...] | memoryview = field(repr=False)
     """The raw values, or their JSON text when read from the cache (decoded on first use)."""
 
     @cached_property
     def raw(self) -> tuple[Mapping[str, Any], ...]:
         """The input device's raw values of each step (read-only mappings)."""
-        if isinstance(self.raw_source, bytes):
-            return freeze(json.loads(self.raw_source))
+        if isinstance(self.raw_source, memoryview):
+            return freeze(json.loads(bytes(self.raw_source)))
         return self.raw_source
 
     @property
