@@ -80,3 +80,21 @@ def get_str(table: Mapping[str, Any], key: str, default: str | None, where: str)
     if value is not None and not isinstance(value, str):
         raise ConfigError(f"{where}: {key} must be a string, got {value!r}")
     return value
+
+
+def device_files(kind: str, directory: Path | None = None) -> list[Path]:
+    """The device files of one kind ("profile", "keymap", "can") in assets/devices, by name.
+
+    Files that do not parse are left out here; loading one reports its error.
+    """
+    from peg_studio.paths import DEVICES_DIR
+
+    found = []
+    for path in sorted((directory or DEVICES_DIR).glob("*.toml")):
+        try:
+            data = load_toml(path)
+        except ConfigError:
+            continue
+        if data.get("kind") == kind:
+            found.append(path)
+    return found

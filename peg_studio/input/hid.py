@@ -23,6 +23,7 @@ from typing import Any
 from peg_studio.errors import ConfigError
 from peg_studio.input.config_files import (
     check_keys,
+    device_files,
     get_bool,
     get_int,
     get_number,
@@ -244,12 +245,7 @@ def load_profile(path: Path | str) -> DeviceProfile:
 
 def load_profiles(directory: Path | str = DEVICES_DIR) -> list[DeviceProfile]:
     """Every `kind = "profile"` file in `directory`, in file-name order."""
-    profiles = []
-    for path in sorted(Path(directory).glob("*.toml")):
-        data = load_toml(path)
-        if data.get("kind") == "profile":
-            profiles.append(replace(parse_profile(data, str(path)), path=path))
-    return profiles
+    return [load_profile(path) for path in device_files("profile", Path(directory))]
 
 
 def match_profile(

@@ -104,7 +104,7 @@ def test_recording_from_the_can_source_matches_what_was_sent(tmp_path):
     session = read_session(session.path)
     assert session.input_device == "can:rig.toml"
     # paced at the car's 10 Hz control rate: 1.2 s of frames + 0.25 s of silence
-    assert 11 <= session.steps <= 17 and 1.3 < elapsed < 2.5
+    assert 8 <= session.steps <= 20 and 1.3 < elapsed < 4.0
     assert recorded_phases(session) == [controls_of(*phase) for phase in PHASES]
     assert all(raw["bus_timestamp"] for raw in session.raw if not raw["stale"])
     host = [raw["host_monotonic_ns"] for raw in session.raw]

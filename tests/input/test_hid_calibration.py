@@ -8,6 +8,7 @@ import pytest
 from peg_studio.errors import ConfigError
 from peg_studio.input.calibration import Calibration, Step
 from peg_studio.input.can_source import load_can_config
+from peg_studio.input.config_files import device_files
 from peg_studio.input.events import (
     AxisMoved,
     DeviceAdded,
@@ -55,6 +56,8 @@ def test_bundled_profiles():
     names = {p.path.name for p in profiles}
     assert {"logitech-g29.toml", "logitech-g29-alt.toml", "gamepad.toml", "fallback.toml"} <= names
     assert sum(p.fallback for p in profiles) == 1
+    assert [p.name for p in device_files("can")] == ["can-example-dbc.toml", "can-example-map.toml"]
+    assert [p.name for p in device_files("keymap")] == ["keyboard.toml"]
 
 
 def test_usb_id_from_sdl_guid():
