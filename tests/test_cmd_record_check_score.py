@@ -106,6 +106,9 @@ def test_check_reports_one_line_per_problem(capsys, folder, tmp_path):
     assert main(["check", str(good), str(torn)]) == 0
     out, _ = capsys.readouterr()
     assert out.startswith(f"warning: {torn}: truncated: the recording stopped without its footer")
+    assert main(["check", "--recover", str(torn)]) == 0
+    assert capsys.readouterr().out.startswith(f"recovered: {torn}: ")
+    assert read_session(torn).outcome == "recovered"
 
 
 def test_score_json_has_the_documented_shape(capsys, folder):

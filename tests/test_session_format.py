@@ -19,6 +19,7 @@ from peg_studio.session import (
     SessionWriter,
     iter_session_paths,
     read_session,
+    recover_session,
     safe_name_part,
 )
 from peg_studio.session.cache import cache_path
@@ -208,3 +209,28 @@ def test_iter_session_paths_walks_folders_and_keeps_named_files(tmp_path):
     named = tmp_path / "named.txt"
     found = list(iter_session_paths([tmp_path / "a", named, tmp_path / "dir.pegs"]))
     assert found == [tmp_path / "a/2.pegs", tmp_path / "a/b/1.pegs", named]
+
+
+def test_recover_finishes_a_dead_recorders_session_but_not_a_live_one(tmp_path):
+    writer = _writer(tmp_path)
+    for step in range(1, 4):
+        writer.write_step(
+            sim_time=step,
+            action=step,
+            raw={"k": step},
+            reward=0,
+            observation=step,
+            signals={"x": step},
+        )
+    with pytest.raises(PegError, match="being recorded right now"):
+        recover_session(writer.path)
+    dead = tmp_path / "dead.pegs"
+    dead.write_bytes(writer.path.read_bytes() + b'{"type":"step","i":4,"sim')
+    writer.close("stopped")
+    recovered = recover_session(dead)
+    assert recovered.outcome == "recovered" and not recovered.truncated and recovered.steps == 3
+    assert recovered.duration_s == recovered.host_time[-1] - recovered.host_time[0]
+    assert dead.read_bytes().endswith(b"\n") and cache_path(dead).exists()
+    assert_same_session(recovered, read_session(dead, use_cache=False))
+    with pytest.raises(PegError, match="nothing to recover"):
+        recover_session(dead)

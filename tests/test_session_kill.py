@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from peg_studio.session import iter_session_paths, read_session
+from peg_studio.session import iter_session_paths, read_session, recover_session
 
 RUNS = 20
 
@@ -76,6 +76,9 @@ def test_every_committed_step_survives_sigkill(tmp_path):
         assert np.array_equal(session.observations, steps)
         assert np.array_equal(session.actions[:, 0], steps[1:] * 0.25)
         assert [raw["axis"] for raw in session.raw] == list(steps[1:])
+        recovered = recover_session(path)
+        assert recovered.steps == session.steps and recovered.outcome == "recovered"
+        assert not recovered.truncated
         assert [pause.step for pause in session.pauses] == [
             n for n in range(37, session.steps + 2, 37)
         ][: len(session.pauses)]

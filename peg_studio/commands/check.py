@@ -3,7 +3,8 @@
 Every file is parsed from its text (the cache is not trusted here). A damaged
 file is a problem (exit 1); a truncated session (recovered after a crash) and a
 session whose task is unknown or whose task file changed since the recording
-are warnings, since they still read and score.
+are warnings, since they still read and score. `--recover` finishes truncated
+sessions with a "recovered" footer (after the recorder died), so they get a cache.
 """
 
 from __future__ import annotations
@@ -20,11 +21,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "paths", nargs="+", metavar="PATH", help="session files or folders (searched recursively)"
     )
     parser.add_argument("--quiet", action="store_true", help="print problems only, no warnings")
+    parser.add_argument(
+        "--recover",
+        action="store_true",
+        help="append a 'recovered' footer to sessions whose recorder died (truncated ones)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError, SessionFormatError
-    from peg_studio.session import iter_session_paths, read_session
+    from peg_studio.session import iter_session_paths, read_session, recover_session
     from peg_studio.tasks import load_task
 
     checked = problems = warnings = 0
@@ -38,6 +44,14 @@ def run(args: argparse.Namespace) -> int:
             print(f"error: {error}")
             continue
         notes = []
+        if session.truncated and args.recover:
+            try:
+                session = recover_session(path)
+                print(f"recovered: {path}: {session.steps} steps, footer appended")
+            except PegError as error:
+                problems += 1
+                print(f"error: {error}")
+                continue
         if session.truncated:
             notes.append(
                 f"truncated: the recording stopped without its footer; {session.steps} steps "

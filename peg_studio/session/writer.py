@@ -28,10 +28,11 @@ import numpy as np
 from gymnasium import spaces
 
 import peg_studio
-from peg_studio.errors import ConfigError, PegError
+from peg_studio.errors import ConfigError, PegError, SessionFormatError
 from peg_studio.session import cache
 from peg_studio.session.format import FORMAT_NAME, FORMAT_VERSION, OUTCOMES, SESSION_SUFFIX
 from peg_studio.session.model import Session, SessionBuilder
+from peg_studio.session.reader import parse_session, read_session
 
 log = logging.getLogger(__name__)
 
@@ -159,6 +160,7 @@ class SessionWriter:
             path = folder / f"{stem}-{number}{SESSION_SUFFIX}"
             try:
                 fd = os.open(path, flags, 0o644)
+                _lock(fd)
                 break
             except FileExistsError:
                 continue
@@ -307,6 +309,61 @@ class SessionWriter:
                     return
                 if self._dirty:
                     self._sync()
+
+
+def _lock(fd: int) -> bool:
+    """Take the advisory lock a live recorder holds on its file (released when it dies).
+
+    Returns False when another process holds it; True where locks are not supported.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+def recover_session(path: str | os.PathLike[str]) -> Session:
+    """Finish a session whose recorder died: drop a torn final record, append a "recovered" footer.
+
+    The footer's duration is the host time from the first to the last sample,
+    its end time the file's last modification. Raises PegError when the session
+    is complete already or its recorder is still running, SessionFormatError
+    when the file is damaged beyond a torn tail.
+    """
+    path = Path(path)
+    try:
+        fd = os.open(path, os.O_RDWR | getattr(os, "O_CLOEXEC", 0))
+    except OSError as error:
+        raise SessionFormatError(path, f"cannot open for recovery: {error.strerror}") from None
+    try:
+        if not _lock(fd):
+            raise PegError(f"{path} is being recorded right now; recover it once that stops")
+        with open(fd, "rb", closefd=False) as source:
+            data = source.read()
+        session = parse_session(path, data)
+        if not session.truncated:
+            raise PegError(f"{path} is complete (outcome {session.outcome}); nothing to recover")
+        keep = data.rfind(b"\n") + 1
+        modified = datetime.fromtimestamp(os.fstat(fd).st_mtime, UTC)
+        footer = {
+            "type": "footer",
+            "outcome": "recovered",
+            "steps": session.steps,
+            "duration_s": float(session.host_time[-1] - session.host_time[0]),
+            "end_time": iso_utc(modified),
+        }
+        os.ftruncate(fd, keep)
+        line = (json.dumps(footer, separators=(",", ":")) + "\n").encode()
+        os.pwrite(fd, line, keep)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    return read_session(path)
 
 
 def _sync_folder(folder: Path) -> None:
