@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium
 import numpy as np
 
 from peg_studio.errors import ConfigError, PegError
@@ -56,8 +57,8 @@ class RewardFitConfig:
     background_samples: int | None = None
     background_clearance: float = 3.0
     hidden: tuple[int, ...] = (200, 200)
-    epochs: int = 20
-    batch_size: int = 1024
+    epochs: int = 10
+    batch_size: int = 512
     learning_rate: float = 3e-3
 
     def __post_init__(self) -> None:
@@ -403,3 +404,155 @@ class CarRewardModel:
             network=network,
             fit_info=json.loads(data["fit_info"]),
         )
+
+
+class SpecJudge:
+    """Live verdicts of a task's specs over one episode, from per-step signals.
+
+    A hard violation is a hard spec whose prefix robustness went below 0; the
+    goal is reached once every soft spec's prefix robustness is >= 0 (for the
+    car: `F(d_goal < delta)`) *(ours)*. Prefix monitors make each step O(1).
+    """
+
+    def __init__(self, task: Any) -> None:
+        self.task = task
+        self._hard: list[Any] = []
+        self._soft: list[Any] = []
+
+    def reset(self, params: Mapping[str, float] | None) -> None:
+        from peg_studio.learn.stl import PrefixMonitor
+
+        self._hard = [PrefixMonitor(s.parsed, params) for s in self.task.specs if s.hard]
+        self._soft = [PrefixMonitor(s.parsed, params) for s in self.task.specs if not s.hard]
+
+    def update(self, signals: Mapping[str, float]) -> tuple[bool, bool]:
+        """(hard spec violated so far, goal reached) after one more step."""
+        violated = any(m.update(signals) < 0 for m in self._hard)
+        reached = bool(self._soft) and all([m.update(signals) >= 0 for m in self._soft])
+        return violated, reached
+
+
+class _SpecRewardWrapper(gymnasium.Wrapper):
+    """Replaces the env's reward; ends an episode on a hard violation (with `-penalty`)
+    or on the goal; marks `info["hard_violation"]` and `info["goal_reached"]`."""
+
+    def __init__(self, env: Any, judge: Any, penalty: float) -> None:
+        super().__init__(env)
+        if penalty < 0:
+            raise ConfigError(f"the hard-violation penalty must be >= 0, got {penalty}")
+        self.judge = judge
+        self.penalty = float(penalty)
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        observation, info = self.env.reset(**kwargs)
+        self.judge.reset(info.get("params"))
+        signals = info.get("signals")
+        if signals is not None:
+            self.judge.update(signals)
+        self._start(signals)
+        return observation, info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        observation, _, terminated, truncated, info = self.env.step(action)
+        signals = info["signals"]
+        violated, reached = self.judge.update(signals)
+        reward = self._reward(signals, reached)
+        if violated:
+            reward += self._violation_reward()
+        info["hard_violation"] = violated
+        info["goal_reached"] = reached and not violated
+        return observation, float(reward), terminated or violated or reached, truncated, info
+
+    def _start(self, signals: Mapping[str, float] | None) -> None:
+        raise NotImplementedError
+
+    def _reward(self, signals: Mapping[str, float], reached: bool) -> float:
+        raise NotImplementedError
+
+    def _violation_reward(self) -> float:
+        return -self.penalty
+
+
+class LearnedRewardWrapper(_SpecRewardWrapper):
+    """Reward per step = `scale` x progress in the learned reward, `R(s') - R(s)`,
+    minus `penalty` on a hard violation; the episode ends on the violation or the goal.
+
+    An episode's return is then `scale * (R(s_T) - R(s_0))`, minus `penalty` if
+    it violated a hard spec. With `forfeit=True` a violation also takes back the
+    progress made so far, so every violating episode returns exactly `-penalty`
+    and crashing near the goal never pays *(ours)*. `scale` makes the learned
+    reward (about [-1, 1]) large against PPO's noise *(ours)*.
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        model: CarRewardModel,
+        penalty: float = 50.0,
+        *,
+        task: Any = None,
+        judge: Any = None,
+        scale: float = 1000.0,
+        forfeit: bool = True,
+    ) -> None:
+        super().__init__(env, judge if judge is not None else SpecJudge(_need_task(task)), penalty)
+        self.model = model
+        self.scale = float(scale)
+        self.forfeit = forfeit
+        self._start_value = self._previous = 0.0
+
+    def _start(self, signals: Mapping[str, float] | None) -> None:
+        value = self.model.predict_signals(signals) if signals is not None else 0.0
+        self._start_value = self._previous = value
+
+    def _reward(self, signals: Mapping[str, float], reached: bool) -> float:
+        current = self.model.predict_signals(signals)
+        progress, self._previous = current - self._previous, current
+        return self.scale * progress
+
+    def _violation_reward(self) -> float:
+        taken_back = self.scale * (self._previous - self._start_value) if self.forfeit else 0.0
+        return -self.penalty - taken_back
+
+
+class ExpertRewardWrapper(_SpecRewardWrapper):
+    """A hand-written car reward, as the paper's expert reward on the MiR100 robot:
+    progress in distance to the goal, a penalty for coming closer to obstacles than
+    `clearance` (beyond the hard margin), a bonus on reaching the goal, and the same
+    `-penalty` and termination on a hard violation as the learned reward.
+    """
+
+    def __init__(
+        self,
+        env: Any,
+        penalty: float = 50.0,
+        *,
+        task: Any = None,
+        judge: Any = None,
+        progress_weight: float = 1.0,
+        clearance: float = 4.0,
+        clearance_weight: float = 0.5,
+        goal_bonus: float = 50.0,
+    ) -> None:
+        super().__init__(env, judge if judge is not None else SpecJudge(_need_task(task)), penalty)
+        self.progress_weight = progress_weight
+        self.clearance = clearance
+        self.clearance_weight = clearance_weight
+        self.goal_bonus = goal_bonus
+        self._previous = 0.0
+
+    def _start(self, signals: Mapping[str, float] | None) -> None:
+        self._previous = float(signals["d_goal"]) if signals is not None else 0.0
+
+    def _reward(self, signals: Mapping[str, float], reached: bool) -> float:
+        d_goal = float(signals["d_goal"])
+        reward = self.progress_weight * (self._previous - d_goal)
+        self._previous = d_goal
+        reward -= self.clearance_weight * max(0.0, self.clearance - float(signals["d_obs"]))
+        return reward + (self.goal_bonus if reached else 0.0)
+
+
+def _need_task(task: Any) -> Any:
+    if task is None:
+        raise ConfigError("a reward wrapper needs the task (its hard specs end episodes)")
+    return task

@@ -12,22 +12,26 @@ import json
 import platform
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from peg_studio.errors import Cancelled, ConfigError, PegError
-from peg_studio.progress import ProgressCallback
+from peg_studio.progress import ProgressCallback, report
 
 __all__ = [
     "REWARD_SOURCES",
+    "CarTrainingConfig",
     "PPOConfig",
     "RolloutReport",
     "library_versions",
+    "make_car_env",
     "make_progress_callback",
     "read_metadata",
+    "rollout_policy",
+    "train_car_policy",
     "train_ppo",
     "write_metadata",
 ]
@@ -54,6 +58,7 @@ class PPOConfig:
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     ent_coef: float = 0.0
+    log_std_init: float = 0.0
     net_arch: tuple[int, ...] = (64, 64)
 
     def __post_init__(self) -> None:
@@ -76,7 +81,7 @@ class PPOConfig:
             "gae_lambda": self.gae_lambda,
             "clip_range": self.clip_range,
             "ent_coef": self.ent_coef,
-            "policy_kwargs": {"net_arch": list(self.net_arch)},
+            "policy_kwargs": {"net_arch": list(self.net_arch), "log_std_init": self.log_std_init},
         }
 
 
@@ -231,3 +236,263 @@ def read_metadata(model_path: str | Path) -> dict[str, Any]:
 
 def _elapsed(started: float) -> float:
     return round(time.perf_counter() - started, 3)
+
+
+def _car_observation_wrapper() -> type:
+    import gymnasium
+
+    class CarObservation(gymnasium.ObservationWrapper):
+        """The car's observation scaled for a policy network: x and y to [-1, 1] over the
+        workspace, the heading as (cos, sin), speed and steering angle as fractions of
+        their limits, range readings as fractions of the sensor range (ours)."""
+
+        def __init__(self, env: Any) -> None:
+            super().__init__(env)
+            base = env.unwrapped
+            config = base.config
+            extra = config.n_rays if config.sensors else 0
+            self._width, self._height = float(base.width), float(base.height)
+            self._speed = max(config.max_speed_m_s, config.max_reverse_speed_m_s)
+            self._steer = config.max_steer_rad
+            self._range = config.sensor_range_m
+            self.observation_space = gymnasium.spaces.Box(
+                -1.5, 1.5, shape=(6 + extra,), dtype=np.float32
+            )
+
+        def observation(self, observation: np.ndarray) -> np.ndarray:
+            x, y, theta, v = observation[:4]
+            psi = observation[8]
+            values = [
+                2.0 * x / self._width - 1.0,
+                2.0 * y / self._height - 1.0,
+                np.cos(theta),
+                np.sin(theta),
+                v / self._speed,
+                psi / self._steer,
+            ]
+            scaled = np.concatenate([values, observation[9:] / self._range])
+            return np.clip(scaled, -1.5, 1.5).astype(np.float32)
+
+    return CarObservation
+
+
+@dataclass(frozen=True)
+class CarTrainingConfig:
+    """Everything besides the reward model that decides how a car policy is trained.
+
+    `max_episode_steps` caps an episode (the demonstrations take about half
+    of it); `learned_scale` multiplies the learned reward's progress (see
+    `LearnedRewardWrapper`); `penalty` is the hard-violation penalty P.
+    """
+
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    penalty: float = 50.0
+    learned_scale: float = 1000.0
+    forfeit: bool = True
+    max_episode_steps: int = 200
+
+    def __post_init__(self) -> None:
+        if self.max_episode_steps < 1:
+            raise ConfigError(f"max_episode_steps must be >= 1, got {self.max_episode_steps}")
+
+    def to_json(self) -> dict[str, Any]:
+        document = asdict(self)
+        document["ppo"]["net_arch"] = list(self.ppo.net_arch)
+        return document
+
+    @classmethod
+    def from_json(cls, document: Mapping[str, Any]) -> CarTrainingConfig:
+        ppo = dict(document["ppo"])
+        ppo["net_arch"] = tuple(ppo["net_arch"])
+        return cls(
+            ppo=PPOConfig(**ppo),
+            penalty=float(document["penalty"]),
+            learned_scale=float(document["learned_scale"]),
+            max_episode_steps=int(document["max_episode_steps"]),
+            forfeit=bool(document["forfeit"]),
+        )
+
+
+def make_car_env(
+    task: Any,
+    reward: str,
+    *,
+    reward_model: Any = None,
+    config: CarTrainingConfig | None = None,
+    seed: int | None = None,
+) -> Any:
+    """The car env as PPO sees it: the task's env, capped, with the chosen reward wrapper
+    and the scaled observation. `info` carries `hard_violation` and `goal_reached`."""
+    from peg_studio.learn.car_reward import ExpertRewardWrapper, LearnedRewardWrapper
+
+    config = config or CarTrainingConfig()
+    _check_reward_source(reward, reward_model)
+    if getattr(task, "kind", "car") != "car":
+        raise ConfigError(f"task {task.name!r} is a {task.kind} task; PPO here trains car tasks")
+    env = task.make_env(seed=seed, max_steps=config.max_episode_steps)
+    if reward == "learned":
+        env = LearnedRewardWrapper(
+            env,
+            reward_model,
+            penalty=config.penalty,
+            task=task,
+            scale=config.learned_scale,
+            forfeit=config.forfeit,
+        )
+    else:
+        env = ExpertRewardWrapper(env, penalty=config.penalty, task=task)
+    return _car_observation_wrapper()(env)
+
+
+def _check_reward_source(reward: str, reward_model: Any) -> None:
+    if reward not in REWARD_SOURCES:
+        raise ConfigError(f"unknown reward {reward!r}; valid rewards: {', '.join(REWARD_SOURCES)}")
+    if reward == "learned" and reward_model is None:
+        raise ConfigError("reward 'learned' needs a reward model (fit_car_reward or its file)")
+
+
+def train_car_policy(
+    task: Any,
+    reward: str = "learned",
+    *,
+    reward_model: Any = None,
+    seed: int,
+    total_timesteps: int,
+    out_dir: str | Path,
+    progress: ProgressCallback | None = None,
+    config: CarTrainingConfig | None = None,
+    provenance: Mapping[str, Any] | None = None,
+) -> Path:
+    """Train PPO on the car task with the learned or the expert reward; returns the zip.
+
+    Parameters
+    ----------
+    task : a car `Task`.
+    reward : "learned" (progress in `reward_model`) or "expert" (`ExpertRewardWrapper`).
+    reward_model : `CarRewardModel`, or the path of a saved one; copied beside the policy.
+    seed, total_timesteps : PPO's seed and training length.
+    out_dir : gets `ppo_<reward>.zip`, `ppo_<reward>.json` (what it was trained on:
+        task, reward source, seed, timesteps, settings, versions, and `provenance`,
+        e.g. graph weights and demonstrations) and, for "learned", `car_reward.pt`.
+    progress : `progress(done, total, message)`; False cancels (raises `Cancelled`).
+    config : `CarTrainingConfig` (PPO hyperparameters, penalty, episode cap).
+    """
+    from peg_studio.learn.car_reward import CarRewardModel
+
+    config = config or CarTrainingConfig()
+    _check_reward_source(reward, reward_model)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    reward_file = None
+    if reward == "learned":
+        if not isinstance(reward_model, CarRewardModel):
+            reward_model = CarRewardModel.load(reward_model)
+        reward_file = reward_model.save(out_dir / "car_reward.pt").name
+    started = time.perf_counter()
+    model = train_ppo(
+        lambda env_seed: make_car_env(task, reward, reward_model=reward_model, config=config),
+        seed=seed,
+        total_timesteps=total_timesteps,
+        config=config.ppo,
+        progress=progress,
+    )
+    seconds = _elapsed(started)
+    path = out_dir / f"ppo_{reward}.zip"
+    model.save(path)
+    write_metadata(
+        path,
+        {
+            "task": task.name,
+            "task_file_hash": task.file_hash,
+            "reward": reward,
+            "reward_model": reward_file,
+            "reward_fit": reward_model.fit_info if reward == "learned" else None,
+            "seed": int(seed),
+            "total_timesteps": int(total_timesteps),
+            "trained_timesteps": int(model.num_timesteps),
+            "train_seconds": seconds,
+            "training": config.to_json(),
+            "provenance": dict(provenance or {}),
+            "versions": library_versions(),
+        },
+    )
+    return path
+
+
+def rollout_policy(
+    model_path: str | Path,
+    task: Any,
+    *,
+    episodes: int,
+    seed: int,
+    frames: bool = False,
+    progress: ProgressCallback | None = None,
+) -> RolloutReport:
+    """Run `episodes` deterministic episodes of a saved car policy; episode i resets with
+    `seed + i`. Success: the goal reached without a hard violation. Returns are in the
+    reward the policy was trained on; `frames` keeps a `RecordingCanvas` per step.
+    """
+    from stable_baselines3 import PPO
+
+    from peg_studio.learn.car_reward import CarRewardModel
+    from peg_studio.sim.canvas import RecordingCanvas
+
+    if episodes < 1:
+        raise ConfigError(f"episodes must be at least 1, got {episodes}")
+    model_path = Path(model_path)
+    metadata = read_metadata(model_path)
+    if metadata.get("task") != task.name:
+        raise PegError(
+            f"{model_path} was trained on task {metadata.get('task')!r}, not {task.name!r}; "
+            f"pass --task {metadata.get('task')}"
+        )
+    if not model_path.exists():
+        raise PegError(f"{model_path}: no such policy file")
+    reward = metadata["reward"]
+    reward_model = None
+    if reward == "learned":
+        reward_model = CarRewardModel.load(model_path.parent / metadata["reward_model"])
+    config = CarTrainingConfig.from_json(metadata["training"])
+    env = make_car_env(task, reward, reward_model=reward_model, config=config)
+    policy = PPO.load(model_path, device="cpu")
+    success, violations, returns, steps = [], [], [], []
+    episode_frames: list[list[Any]] = []
+    for episode in range(episodes):
+        observation, info = env.reset(seed=seed + episode)
+        canvases = []
+        if frames:
+            canvases.append(_draw(env, RecordingCanvas))
+        total, count, violated, reached = 0.0, 0, False, False
+        while True:
+            action, _ = policy.predict(observation, deterministic=True)
+            observation, reward_value, terminated, truncated, info = env.step(action)
+            total += reward_value
+            count += 1
+            violated = violated or info["hard_violation"]
+            reached = reached or info["goal_reached"]
+            if frames:
+                canvases.append(_draw(env, RecordingCanvas))
+            if terminated or truncated:
+                break
+        success.append(reached and not violated)
+        violations.append(violated)
+        returns.append(total)
+        steps.append(count)
+        if frames:
+            episode_frames.append(canvases)
+        report(progress, episode + 1, episodes, "test episodes")
+    env.close()
+    return RolloutReport(
+        success=np.array(success, dtype=bool),
+        violations=np.array(violations, dtype=bool),
+        returns=np.array(returns, dtype=float),
+        steps=np.array(steps, dtype=int),
+        frames=episode_frames if frames else None,
+        seeds=[seed + episode for episode in range(episodes)],
+    )
+
+
+def _draw(env: Any, canvas_class: type) -> Any:
+    canvas = canvas_class()
+    env.unwrapped.draw(canvas)
+    return canvas
