@@ -1,0 +1,378 @@
+"""Train: choose the reward source, see the grid's inferred rewards, train with progress and Cancel.
+
+Training runs in a worker process (Double-Q for the grid, PPO for the car)
+so the window keeps drawing at full rate; the progress bar, the learning
+curve and the result come back through the job.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pygame
+import pygame_gui
+
+from peg_studio.paths import EXAMPLES_DIR
+from peg_studio.ui import theme
+from peg_studio.ui.catalog import load_catalog
+from peg_studio.ui.dialogs import FailureDialog
+from peg_studio.ui.jobs import Job, JobState
+from peg_studio.ui.plots import heatmap_plot, learning_curve_plot
+from peg_studio.ui.scenes import Pop, Push, Transition
+from peg_studio.ui.training import grid_reward_preview, policy_folder, train_car_job, train_grid_job
+from peg_studio.ui.widgets import GuiScene, button, draw_bar, draw_header, image_surface
+
+LEFT_WIDTH = 320
+SOURCES = {
+    "learned": "Learned graph (PeGLearn)",
+    "manual": "Manual DAG (task file)",
+    "expert": "Expert reward (car only)",
+}
+BUDGETS = {
+    "quick (10k steps)": 10_000,
+    "standard (50k steps)": 50_000,
+    "long (200k steps)": 200_000,
+}
+CURVE_REDRAW_S = 0.5
+
+
+def draw_curve(points: list, size_px: tuple[int, int], x_label: str, *, progress: Any = None):
+    """The learning curve plot (a job: matplotlib takes tens of milliseconds)."""
+    return learning_curve_plot(points, size_px, x_label=x_label, y_label="return")
+
+
+def reward_heatmap(
+    task: Any, paths: list[str], source: str, size_px: tuple[int, int], *, progress: Any = None
+):
+    """The grid's inferred rewards, plotted (a job)."""
+    data = grid_reward_preview(task, paths, source)
+    title = f"Inferred rewards ({source}, {data['demos']} demos)"
+    return heatmap_plot(data["rewards"], size_px, title=title, marks=data["marks"])
+
+
+class TrainScene(GuiScene):
+    name = "train"
+    hints = (("S", "start"), ("Tab", "reward source"), ("Esc", "cancel / back"), ("P", "replay"))
+
+    def __init__(self, catalog: Any = None) -> None:
+        self.catalog = catalog
+
+    def enter(self, context: Any) -> None:
+        from peg_studio.tasks import load_task
+
+        self.task = load_task(context.task_name)
+        self.sources = [key for key in SOURCES if self.task.kind == "car" or key != "expert"]
+        self.source = "learned"
+        self.budget = next(iter(BUDGETS))
+        self.catalog_job: Job | None = None
+        self.preview_job: Job | None = None
+        self.train_job: Job | None = None
+        self.heatmap: pygame.Surface | None = None
+        self.curve: pygame.Surface | None = None
+        self.curve_job: Job | None = None
+        self.curve_source: Job | None = None
+        self.curve_points = 0
+        self.since_curve = 0.0
+        self.result: dict | None = None
+        self.status = ""
+        super().enter(context)
+        if self.catalog is None:
+            self.catalog_job = context.jobs.start_thread(
+                "catalog",
+                "reading the sessions",
+                load_catalog,
+                self.task,
+                [context.sessions_dir / self.task.name, *context.extra_session_dirs],
+                example_folders=[EXAMPLES_DIR],
+            )
+        else:
+            self.preview()
+
+    @property
+    def session_paths(self) -> list[str]:
+        return (
+            [str(entry.path) for entry in self.catalog.usable] if self.catalog is not None else []
+        )
+
+    def preview(self) -> None:
+        """The grid's inferred rewards for the chosen source (car: nothing to preview)."""
+        if self.task.kind != "grid" or not self.session_paths:
+            self.heatmap = None
+            return
+        self.preview_job = self.context.jobs.start_thread(
+            "preview",
+            "inferring rewards",
+            reward_heatmap,
+            self.task,
+            self.session_paths,
+            self.source,
+            self.heatmap_rect.size,
+        )
+
+    def build(self, size: tuple[int, int]) -> None:
+        width, height = size
+        x, y = theme.PADDING + 12, theme.HEADER_HEIGHT + 44
+        inner = LEFT_WIDTH - 24
+        self.add(
+            "train.source",
+            pygame_gui.elements.UIDropDownMenu(
+                [SOURCES[key] for key in self.sources],
+                SOURCES[self.source],
+                pygame.Rect(x, y, inner, 34),
+                self.manager,
+            ),
+        )
+        y += 76
+        if self.task.kind == "car":
+            self.add(
+                "train.budget",
+                pygame_gui.elements.UIDropDownMenu(
+                    list(BUDGETS), self.budget, pygame.Rect(x, y, inner, 34), self.manager
+                ),
+            )
+        self.controls_y = y
+        running = self.train_job is not None and self.train_job.running
+        self.add(
+            "train.start",
+            button(
+                self.manager,
+                pygame.Rect(x, height - 190, inner, 44),
+                "Start training  [S]",
+                primary=True,
+            ),
+        )
+        self.add(
+            "train.cancel",
+            button(
+                self.manager, pygame.Rect(x, height - 136, inner, 36), "Cancel  [Esc]", danger=True
+            ),
+        )
+        self.add(
+            "train.replay",
+            button(self.manager, pygame.Rect(x, height - 92, inner, 36), "Replay the policy  [P]"),
+        )
+        self.named["train.start"].disable() if running else self.named["train.start"].enable()
+        self.named["train.cancel"].enable() if running else self.named["train.cancel"].disable()
+        right = LEFT_WIDTH + 2 * theme.PADDING
+        half = (width - right - 2 * theme.PADDING) // 2
+        self.heatmap_rect = pygame.Rect(
+            right, theme.HEADER_HEIGHT + 40, half, height - theme.HEADER_HEIGHT - 170
+        )
+        self.curve_rect = pygame.Rect(
+            self.heatmap_rect.right + theme.PADDING,
+            self.heatmap_rect.y,
+            half,
+            self.heatmap_rect.height,
+        )
+        self.progress_rect = pygame.Rect(
+            right, self.heatmap_rect.bottom + 40, width - right - theme.PADDING, 22
+        )
+
+    def on_widget(self, name: str, event: Any) -> Transition | None:
+        if name == "train.source" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
+            self.source = next(key for key, label in SOURCES.items() if label == event.text)
+            self.preview()
+        elif name == "train.budget" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
+            self.budget = event.text
+        elif name == "train.start":
+            self.start()
+        elif name == "train.cancel":
+            self.cancel()
+        elif name == "train.replay":
+            return self._replay()
+        return None
+
+    def on_key(self, key: int, event: Any) -> Transition | None:
+        if key == pygame.K_ESCAPE:
+            if self.train_job is not None and self.train_job.running:
+                self.cancel()
+                return None
+            return Pop()
+        if key == pygame.K_s:
+            self.start()
+        elif key == pygame.K_TAB:
+            self.source = self.sources[(self.sources.index(self.source) + 1) % len(self.sources)]
+            self.resize(self.context.window_size)
+            self.preview()
+        elif key == pygame.K_p:
+            return self._replay()
+        return None
+
+    def _replay(self) -> Transition:
+        from peg_studio.ui.replay import ReplayScene
+
+        return Push(ReplayScene(self.catalog, source=self.source))
+
+    def start(self) -> None:
+        if self.train_job is not None and self.train_job.running:
+            return
+        if not self.session_paths:
+            self.status = "No demonstrations of this task yet: record some first."
+            return
+        folder = str(policy_folder(self.context.sessions_dir, self.task.name, self.source))
+        jobs = self.context.jobs
+        if self.task.kind == "grid":
+            self.train_job = jobs.start_process(
+                "train",
+                "training Double-Q",
+                train_grid_job,
+                self.task.name,
+                self.session_paths,
+                self.source,
+                self.context.seed,
+                folder,
+            )
+        else:
+            self.train_job = jobs.start_process(
+                "train",
+                "training PPO",
+                train_car_job,
+                self.task.name,
+                self.session_paths,
+                self.source,
+                self.context.seed,
+                BUDGETS[self.budget],
+                folder,
+            )
+        self.curve_source = self.train_job
+        self.result = None
+        self.curve = None
+        self.curve_points = 0
+        self.status = "Training in a worker process…"
+        self.resize(self.context.window_size)
+
+    def cancel(self) -> None:
+        if self.train_job is not None and self.train_job.running:
+            self.train_job.cancel()
+            self.status = "Cancelling…"
+
+    def frame_update(self, elapsed: float) -> Transition | None:
+        super().frame_update(elapsed)
+        self.since_curve += elapsed
+        job = self.train_job
+        if (
+            job is not None
+            and len(job.points) != self.curve_points
+            and self.since_curve >= CURVE_REDRAW_S
+            and self.curve_job is None
+        ):
+            self.since_curve = 0.0
+            self.curve_points = len(job.points)
+            x_label = "episode" if self.task.kind == "grid" else "test episode"
+            self.curve_job = self.context.jobs.start_thread(
+                "curve",
+                "drawing the learning curve",
+                draw_curve,
+                list(job.points),
+                self.curve_rect.size,
+                x_label,
+            )
+        for attribute in ("catalog_job", "preview_job", "train_job", "curve_job"):
+            finished = getattr(self, attribute)
+            if finished is None or finished.running:
+                continue
+            setattr(self, attribute, None)
+            if finished.state is JobState.CANCELLED:
+                self.status = "Training cancelled."
+                self.resize(self.context.window_size)
+                continue
+            if finished.state is JobState.FAILED:
+                self.resize(self.context.window_size)
+                return Push(FailureDialog(finished.failure))
+            if attribute == "catalog_job":
+                self.catalog = finished.result
+                self.preview()
+            elif attribute == "preview_job":
+                self.heatmap = image_surface(finished.result.data, finished.result.size)
+            elif attribute == "curve_job":
+                self.curve = image_surface(finished.result.data, finished.result.size)
+            else:
+                self.result = finished.result
+                summary = self.result["evaluation"]
+                self.status = (
+                    f"Done: success {summary['success_rate']:.0%}, "
+                    f"violations {summary['violation_rate']:.0%}. Saved {self.result['policy']}"
+                )
+                self.since_curve = CURVE_REDRAW_S
+                self.resize(self.context.window_size)
+        return None
+
+    def draw_content(self, surface: pygame.Surface, alpha: float) -> None:
+        algorithm = "Double-Q" if self.task.kind == "grid" else "PPO"
+        draw_header(
+            surface,
+            f"Train · {self.task.name}",
+            f"{algorithm} on rewards inferred from the ranked demonstrations",
+        )
+        height = surface.get_height()
+        left = pygame.Rect(
+            theme.PADDING, theme.HEADER_HEIGHT + 10, LEFT_WIDTH, height - theme.HEADER_HEIGHT - 52
+        )
+        inner = theme.draw_panel(surface, left)
+        theme.draw_text(
+            surface,
+            "Reward source",
+            inner.topleft,
+            size=theme.FONT_SMALL,
+            colour=theme.TEXT_DIM,
+            bold=True,
+        )
+        if self.task.kind == "car":
+            theme.draw_text(
+                surface,
+                "Training budget",
+                (inner.x, self.controls_y - 22),
+                size=theme.FONT_SMALL,
+                colour=theme.TEXT_DIM,
+                bold=True,
+            )
+        count = len(self.session_paths)
+        lines = [f"{count} demonstrations", f"seed {self.context.seed}"]
+        y = self.controls_y + 60
+        for line in lines:
+            theme.draw_text(
+                surface, line, (inner.x, y), size=theme.FONT_SMALL, colour=theme.TEXT_DIM
+            )
+            y += 20
+        for rect, image, empty in (
+            (
+                self.heatmap_rect,
+                self.heatmap,
+                "Reward heatmap (grid tasks)"
+                if self.task.kind == "grid"
+                else "The car's reward is fitted during training",
+            ),
+            (self.curve_rect, self.curve, "The learning curve appears here"),
+        ):
+            pygame.draw.rect(surface, theme.PANEL, rect, border_radius=6)
+            if image is not None:
+                surface.blit(image, rect.topleft)
+            else:
+                theme.draw_text(
+                    surface,
+                    empty,
+                    rect.center,
+                    size=theme.FONT_BODY,
+                    colour=theme.TEXT_DIM,
+                    anchor="center",
+                )
+            pygame.draw.rect(surface, theme.BORDER, rect, width=1, border_radius=6)
+        job = self.train_job
+        theme.draw_text(
+            surface,
+            "Progress",
+            (self.progress_rect.x, self.progress_rect.y - 24),
+            size=theme.FONT_SMALL,
+            colour=theme.TEXT_DIM,
+            bold=True,
+        )
+        fraction = job.fraction if job is not None else (1.0 if self.result is not None else 0.0)
+        draw_bar(surface, self.progress_rect, fraction)
+        message = f"{job.message}  ({fraction:.0%})" if job is not None else self.status
+        theme.draw_text(
+            surface,
+            message,
+            (self.progress_rect.x, self.progress_rect.bottom + 10),
+            size=theme.FONT_BODY,
+            colour=theme.TEXT,
+        )
