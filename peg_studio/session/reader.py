@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +12,8 @@ from peg_studio.errors import SessionFormatError
 from peg_studio.session import cache
 from peg_studio.session.format import (
     FORMAT_NAME,
+    INT64_MAX,
+    INT64_MIN,
     OUTCOMES,
     SESSION_SUFFIX,
     Line,
@@ -130,9 +132,21 @@ def parse_session(path: Path, data: bytes) -> Session:
         line = records[1][0] if len(records) > 1 else 2
         raise SessionFormatError(path, "the reset record (sample 0) must follow the header", line)
     builder.add_sample(*sample(*records[1]))
+    plain_step = _plain_step_check(names, obs_space, action_space)
     footer: dict[str, Any] | None = None
     for line, record in records[2:]:
         kind = record.get("type")
+        if footer is None and kind == "step" and plain_step(record, builder):
+            builder.add_step(
+                record["sim_time"],
+                record["host_time"],
+                record["action"],
+                record["raw"],
+                record["reward"],
+                record["obs"],
+                record["signals"],
+            )
+            continue
         if footer is not None:
             raise SessionFormatError(path, f"a {kind!r} record after the footer", line)
         if kind == "step":
@@ -189,6 +203,46 @@ def parse_session(path: Path, data: bytes) -> Session:
     if footer is None:
         return builder.build(path, outcome="recovered", truncated=True, duration_s=None)
     return builder.build(path, outcome=footer["outcome"], truncated=False, duration_s=duration)
+
+
+def _plain_value_check(space: dict[str, Any]) -> Callable[[Any], bool]:
+    """A quick test that a value is exactly what the writer writes (else it is checked in full)."""
+    if space["dtype"] == "float64" and len(space["shape"]) == 1:
+        size = space["shape"][0]
+        return lambda value: (
+            type(value) is list and len(value) == size and all(type(v) is float for v in value)
+        )
+    if space["dtype"] == "int64" and not space["shape"]:
+        return lambda value: type(value) is int and INT64_MIN <= value <= INT64_MAX
+    return lambda value: False
+
+
+def _plain_step_check(
+    names: list[str], obs_space: dict[str, Any], action_space: dict[str, Any]
+) -> Callable[[dict[str, Any], SessionBuilder], bool]:
+    """The fast path of the text reader: a step record of plain, valid types needs no
+    field-by-field walk; anything else takes the slow path, which names the problem."""
+    wanted = set(names)
+    plain_obs, plain_action = _plain_value_check(obs_space), _plain_value_check(action_space)
+
+    def check(record: dict[str, Any], builder: SessionBuilder) -> bool:
+        signals = record.get("signals")
+        return (
+            record.get("i") == builder.steps + 1
+            and type(record["i"]) is int
+            and not builder.paused
+            and type(record.get("sim_time")) is float
+            and type(record.get("host_time")) is float
+            and type(record.get("reward")) is float
+            and type(record.get("raw")) is dict
+            and plain_obs(record.get("obs"))
+            and plain_action(record.get("action"))
+            and type(signals) is dict
+            and signals.keys() == wanted
+            and all(type(value) is float for value in signals.values())
+        )
+
+    return check
 
 
 def iter_session_paths(paths: Iterable[str | os.PathLike[str]]) -> Iterator[Path]:
