@@ -14,7 +14,7 @@ import numpy as np
 
 from peg_studio.errors import ConfigError
 
-__all__ = ["ramp", "ramp_rewards"]
+__all__ = ["AGGREGATES", "ramp", "ramp_rewards"]
 
 
 def ramp(score: float, length: int) -> np.ndarray:
@@ -32,14 +32,24 @@ def ramp(score: float, length: int) -> np.ndarray:
     return float(score) * np.arange(1, length + 1, dtype=np.float64) / length
 
 
+AGGREGATES = ("mean", "max")
+
+
 def ramp_rewards(
-    demo_states: Sequence[Sequence[int]], scores: Sequence[float], n_states: int
+    demo_states: Sequence[Sequence[int]],
+    scores: Sequence[float],
+    n_states: int,
+    *,
+    aggregate: str = "mean",
 ) -> np.ndarray:
-    """Per-state rewards: the mean over demonstrations through a state of their ramp there.
+    """Per-state rewards: the mean (or max) over demonstrations through a state of their ramp.
 
     A demonstration that visits a state more than once contributes its ramp at
     the last visit, i.e. how far along the demonstration the state was when it
     was left for good *(ours)*. States no demonstration visits get 0.
+    `aggregate="max"` keeps the best demonstration's value instead of the mean
+    (ALGORITHMS §4's mean lets a weaker demonstration through the goal pull the
+    goal's reward below that of the cells before it).
 
     Parameters
     ----------
@@ -48,6 +58,7 @@ def ramp_rewards(
     scores : sequence of float
         One score per demonstration (PeGLearn: `Z @ w`).
     n_states : int
+    aggregate : {"mean", "max"}
 
     Returns
     -------
@@ -62,7 +73,10 @@ def ramp_rewards(
         raise ConfigError(
             f"got {len(demo_states)} demonstrations but {len(scores)} scores; give one score each"
         )
+    if aggregate not in AGGREGATES:
+        raise ConfigError(f"unknown aggregate {aggregate!r}; choose mean or max")
     total = np.zeros(n_states)
+    best = np.full(n_states, -np.inf)
     count = np.zeros(n_states)
     for index, (states, score) in enumerate(zip(demo_states, scores, strict=True)):
         states = np.asarray(states, dtype=np.int64)
@@ -73,8 +87,13 @@ def ramp_rewards(
                 f"({states.min()}..{states.max()}); was it recorded on another map?"
             )
         visited, index_in_reversed = np.unique(states[::-1], return_index=True)
-        total[visited] += values[len(states) - 1 - index_in_reversed]
+        contribution = values[len(states) - 1 - index_in_reversed]
+        total[visited] += contribution
+        best[visited] = np.maximum(best[visited], contribution)
         count[visited] += 1
     rewards = np.zeros(n_states)
-    np.divide(total, count, out=rewards, where=count > 0)
+    if aggregate == "max":
+        np.copyto(rewards, best, where=count > 0)
+    else:
+        np.divide(total, count, out=rewards, where=count > 0)
     return rewards

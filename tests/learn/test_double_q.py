@@ -35,10 +35,10 @@ def test_learns_to_walk_to_the_rewarded_goal():
 
 
 def test_first_visit_payment_stops_farming_a_rewarded_pair():
-    """States 1 and 2 pay 1 each; the goal (4) pays 1 and is two steps further. Paid on every
-    visit, bouncing between 1 and 2 is worth more; paid once, the goal wins."""
+    """Rewards rise towards the goal (4). Paid on every visit, bouncing between 2 and 3 is worth
+    0.6 or 0.7 per step, more than the goal's 1.0 once; paid once, or as progress, the goal wins."""
     model = corridor()
-    rewards = np.array([0.0, 1.0, 1.0, 0.0, 1.0])
+    rewards = np.array([0.0, 0.5, 0.6, 0.7, 1.0])
     config = {"episodes": 2000, "max_steps": 30, "reward_scale": None}
     every = train_double_q(
         model,
@@ -52,8 +52,15 @@ def test_first_visit_payment_stops_farming_a_rewarded_pair():
         rng=np.random.default_rng(1),
         config=DoubleQConfig(reward_mode="first_visit", **config),
     )
-    assert every.actions[2] == LEFT  # back to 1, forever
+    progress = train_double_q(
+        model,
+        rewards,
+        rng=np.random.default_rng(1),
+        config=DoubleQConfig(reward_mode="progress", **config),
+    )
+    assert every.actions[3] == LEFT  # back to 2, forever
     assert first.actions[1:4].tolist() == [RIGHT] * 3
+    assert progress.actions[1:4].tolist() == [RIGHT] * 3
 
 
 def test_the_penalty_teaches_to_avoid_an_obstacle_and_ends_episodes():
@@ -128,7 +135,7 @@ def test_progress_can_cancel():
 @pytest.mark.parametrize(
     ("settings", "message"),
     [
-        ({"reward_mode": "sometimes"}, "first_visit, every_visit, shaping"),
+        ({"reward_mode": "shaping"}, "progress, first_visit, every_visit"),
         ({"episodes": 0}, "episodes"),
         ({"gamma": 1.5}, "gamma"),
         ({"penalty": -5}, "positive"),

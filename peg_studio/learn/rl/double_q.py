@@ -1,18 +1,31 @@
 """Modified Double Q-learning (van Hasselt 2010) on per-state rewards, as LfD-STL uses it.
 
 Two changes to the textbook learner ([S], ALGORITHMS §4): an episode ends on a
-hard-spec violation (entering an obstacle), on the goal, or at a step cap; and
-the reward is reshaped so that a learner cannot farm demonstration rewards —
-either each state's reward is paid only on its first visit in an episode
-(`"first_visit"`), or the rewards act as a potential, `gamma * R(s') - R(s)`
-(`"shaping"`, Ng et al. 1999). A violation always costs `-penalty`.
+hard-spec violation (entering an obstacle, which costs `-penalty`), on the
+goal, or at a step cap; and the reward is reshaped so that the learner cannot
+farm demonstration rewards by circling. How the state rewards R are paid:
+
+- `"progress"` (default, *ours*): `R(s') - R(s)` on every step, the progress
+  in demonstration reward, as the car's PPO reward does. Circling earns
+  nothing (with discounting, less than nothing), and the steps along a
+  demonstration pay their ramp increments.
+- `"first_visit"` (ALGORITHMS §4's choice): `R(s')` on the first visit of s'
+  in an episode, 0 after. The Q table cannot see which states were visited,
+  so bootstrapped values around the goal inflate and the greedy policy can
+  loop there; measured weaker and far less stable (docs/results/grid.md).
+- `"every_visit"`: `R(s')` on every entry, the textbook use of a state reward;
+  the IRL baselines' rewards are paid this way.
+
+Potential-based shaping with the same rewards (`gamma * R(s') - R(s)`, Ng et
+al. 1999) was measured too and dropped: being policy-invariant, it leaves
+"never touch an obstacle" as the only objective, and the learner hovers.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -22,10 +35,17 @@ from peg_studio.errors import ConfigError, PegError
 from peg_studio.learn.rl.model import TabularModel
 from peg_studio.progress import ProgressCallback, report
 
-__all__ = ["REWARD_MODES", "DoubleQConfig", "QPolicy", "default_max_steps", "train_double_q"]
+__all__ = [
+    "REWARD_MODES",
+    "DoubleQConfig",
+    "QPolicy",
+    "default_episodes",
+    "default_max_steps",
+    "train_double_q",
+]
 
-REWARD_MODES = ("first_visit", "every_visit", "shaping")
-RewardMode = Literal["first_visit", "every_visit", "shaping"]
+REWARD_MODES = ("progress", "first_visit", "every_visit")
+RewardMode = Literal["progress", "first_visit", "every_visit"]
 
 
 def default_max_steps(n_states: int) -> int:
@@ -33,19 +53,26 @@ def default_max_steps(n_states: int) -> int:
     return max(50, 8 * math.isqrt(n_states))
 
 
+def default_episodes(n_states: int) -> int:
+    """Training episodes when none are given: 50 per state, at least 1000 (tuned on the grids)."""
+    return max(1000, 50 * n_states)
+
+
 @dataclass(frozen=True)
 class DoubleQConfig:
     """Hyperparameters; the defaults are the paper's (gamma, alpha, epsilon) and ours.
 
-    `episodes` and `max_steps` (None: `default_max_steps`) were tuned on the
+    `episodes` (None: `default_episodes`) and `max_steps` (None:
+    `default_max_steps`; the experiments pass the env's own cap) were tuned on the
     8x8 grid at slip 0.2 (see docs/results/grid.md). `reward_scale` rescales
-    the state rewards so that the largest magnitude is that value (None: as
-    given): demonstration scores lie in [-1, 1], and against a penalty of 50
-    such small rewards make hovering far from every obstacle the best policy
-    *(ours, measured)*. It also puts every reward source (ramp, IRL) on one scale.
+    the state rewards so that the largest one is that value (the largest
+    magnitude when none is positive; None: use them as given): demonstration
+    scores lie in [-1, 1], and against a penalty of 50 such small rewards make
+    hovering far from every obstacle the best policy *(ours, measured)*. It
+    also puts every reward source (ramp, IRL) on one scale.
     """
 
-    episodes: int = 3000
+    episodes: int | None = None
     max_steps: int | None = None
     gamma: float = 0.8
     alpha: float = 0.1
@@ -53,15 +80,15 @@ class DoubleQConfig:
     epsilon_end: float = 0.05
     epsilon_decay_fraction: float = 0.8
     penalty: float = 50.0
-    reward_scale: float | None = 20.0
-    reward_mode: RewardMode = "first_visit"
+    reward_scale: float | None = 100.0
+    reward_mode: RewardMode = "progress"
 
     def __post_init__(self) -> None:
         if self.reward_mode not in REWARD_MODES:
             raise ConfigError(
                 f"unknown reward mode {self.reward_mode!r}; choose one of {', '.join(REWARD_MODES)}"
             )
-        if self.episodes < 1:
+        if self.episodes is not None and self.episodes < 1:
             raise ConfigError(f"episodes must be at least 1, got {self.episodes}")
         if self.max_steps is not None and self.max_steps < 1:
             raise ConfigError(f"max_steps must be at least 1, got {self.max_steps}")
@@ -76,8 +103,18 @@ class DoubleQConfig:
                 f"penalty is subtracted, give it as a positive number, got {self.penalty}"
             )
 
+    def resolved(self, n_states: int) -> DoubleQConfig:
+        """This config with `episodes` and `max_steps` filled in for a model of `n_states`."""
+        return replace(
+            self,
+            episodes=self.episodes or default_episodes(n_states),
+            max_steps=self.max_steps or default_max_steps(n_states),
+        )
+
     def epsilon(self, episode: int) -> float:
         """Linear decay from `epsilon_start` to `epsilon_end` over the decay fraction."""
+        if self.episodes is None:
+            raise ConfigError("epsilon needs a resolved config: call resolved(n_states) first")
         decay_episodes = max(1, round(self.epsilon_decay_fraction * self.episodes))
         progress = min(1.0, episode / decay_episodes)
         return self.epsilon_start + (self.epsilon_end - self.epsilon_start) * progress
@@ -170,16 +207,15 @@ def train_double_q(
     Notes
     -----
     O(episodes * max_steps) time, O(n_states * n_actions) memory. Rewards are
-    paid on entering a state; the start state's own reward is never paid. With
-    `"first_visit"` a violation costs `-penalty` instead of the obstacle's reward;
-    with `"shaping"` it costs `-penalty` on top of the shaping term.
+    paid on entering a state; the start state's own reward is never paid. A
+    violation costs `-penalty` instead of the obstacle's reward in every mode.
 
     References
     ----------
     H. van Hasselt, "Double Q-learning", NeurIPS 2010; A. G. Puranic et al.,
     "Learning from demonstrations using signal temporal logic", CoRL 2020.
     """
-    config = config or DoubleQConfig()
+    config = (config or DoubleQConfig()).resolved(model.n_states)
     state_rewards = np.asarray(state_rewards, dtype=np.float64)
     if state_rewards.shape != (model.n_states,):
         raise ConfigError(
@@ -187,10 +223,12 @@ def train_double_q(
         )
     if not np.all(np.isfinite(state_rewards)):
         raise ConfigError("state_rewards contains NaN or infinite values")
-    largest = float(np.max(np.abs(state_rewards)))
-    if config.reward_scale is not None and largest > 0:
-        state_rewards = state_rewards * (config.reward_scale / largest)
-    max_steps = config.max_steps or default_max_steps(model.n_states)
+    if config.reward_scale is not None:
+        best = float(np.max(state_rewards))
+        largest = best if best > 0 else float(np.max(np.abs(state_rewards)))
+        if largest > 0:
+            state_rewards = state_rewards * (config.reward_scale / largest)
+    max_steps = config.max_steps
     n_actions = model.n_actions
     outcomes = model.outcomes()
     rewards = state_rewards.tolist()
@@ -230,12 +268,14 @@ def train_double_q(
             steps += 1
             violated = nxt in obstacles
             done = violated or nxt == goal
-            if mode == "first_visit":
-                reward = -penalty if violated else (0.0 if nxt in visited else rewards[nxt])
-            elif mode == "every_visit":
-                reward = -penalty if violated else rewards[nxt]
+            if violated:
+                reward = -penalty
+            elif mode == "progress":
+                reward = rewards[nxt] - rewards[state]
+            elif mode == "first_visit":
+                reward = 0.0 if nxt in visited else rewards[nxt]
             else:
-                reward = gamma * rewards[nxt] - rewards[state] - (penalty if violated else 0.0)
+                reward = rewards[nxt]
             visited.add(nxt)
             total += reward
             if u_table < 0.5:

@@ -69,7 +69,12 @@ def _sparse_transitions(model: TabularModel) -> tuple[np.ndarray, np.ndarray]:
 
 
 def soft_policy(
-    model: TabularModel, rewards: np.ndarray, horizon: int, method: Method
+    model: TabularModel,
+    rewards: np.ndarray,
+    horizon: int,
+    method: Method,
+    *,
+    sparse: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The backward pass: time-indexed soft-optimal policies and soft values.
 
@@ -81,12 +86,14 @@ def soft_policy(
     values : ndarray, shape (horizon, n_states)
         MaxEnt: `log Z_t(s)`, the log-partition of the trajectories' rest from s
         at step t; MCE: the soft value `V_t(s)`. Both include `r(s)`.
+
+    `sparse` is `_sparse_transitions(model)` when the caller reuses it across calls.
     """
     if method not in ("maxent", "mce"):
         raise ConfigError(f"unknown IRL method {method!r}; choose maxent or mce")
     if horizon < 1:
         raise ConfigError(f"horizon must be at least 1 state, got {horizon}")
-    successors, log_probs = _sparse_transitions(model)
+    successors, log_probs = sparse if sparse is not None else _sparse_transitions(model)
     probs = np.exp(log_probs)
     terminal = model.terminal
     values = np.empty((horizon, model.n_states))
@@ -110,13 +117,13 @@ def expected_state_visits(
     model: TabularModel, policies: np.ndarray, start_distribution: np.ndarray
 ) -> np.ndarray:
     """The forward pass: expected visits of every state over a trajectory, shape (n_states,)."""
-    t = model.transitions
+    flat = model.transitions.reshape(-1, model.n_states)  # (state, action) -> next state
     alive = ~model.terminal
     occupancy = np.asarray(start_distribution, dtype=np.float64).copy()
     visits = occupancy.copy()
     for step in range(policies.shape[0] - 1):
-        moving = occupancy * alive
-        occupancy = np.einsum("s,sa,sap->p", moving, policies[step], t)
+        moving = (occupancy * alive)[:, None] * policies[step]
+        occupancy = moving.reshape(-1) @ flat
         visits += occupancy
     return visits
 
@@ -168,6 +175,7 @@ def _fit(
     demo_counts = np.mean([features[states[:horizon]].sum(axis=0) for states in demos], axis=0)
     start = np.bincount([states[0] for states in demos], minlength=model.n_states) / len(demos)
 
+    sparse = _sparse_transitions(model)
     theta = np.zeros(features.shape[1])
     # Adam (Kingma & Ba 2015): the feature-count gradient's scale grows with the horizon.
     first, second = np.zeros_like(theta), np.zeros_like(theta)
@@ -176,7 +184,7 @@ def _fit(
     done = 0
     for done in range(1, iterations + 1):
         rewards = features @ theta
-        policies, _ = soft_policy(model, rewards, horizon, method)
+        policies, _ = soft_policy(model, rewards, horizon, method, sparse=sparse)
         expected = expected_state_visits(model, policies, start) @ features
         gradient = demo_counts - expected - l2 * theta
         gap = float(np.max(np.abs(demo_counts - expected)))

@@ -1,0 +1,149 @@
+"""`peg-studio experiment`: the paper's experiments, reproducible from a seed.
+
+`grid` runs PeGLearn, the manual DAG, MaxEnt IRL, MCE IRL and the optimum on
+one generated map and prints one table; `grid-sweep` repeats it over sizes,
+slips and seeds and writes a markdown table and a plot; `car` runs the car
+setting (engineer C's `run_car_experiment`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+HELP = "run the paper's experiments (grid world, sweep, car) and print their tables"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
+
+    grid = sub.add_parser("grid", help="one grid-world map: every method, one table")
+    grid.add_argument("--size", type=int, default=8, help="grid side in cells (default 8)")
+    grid.add_argument("--slip", type=float, default=0.2, help="slip probability (default 0.2)")
+    grid.add_argument("--demos", type=int, default=5, help="synthetic demonstrations (default 5)")
+    grid.add_argument("--trials", type=int, default=100, help="evaluation episodes (default 100)")
+    grid.add_argument("--seed", type=int, default=0, help="seed of map, demos and training")
+    grid.add_argument("--episodes", type=int, help="Double-Q episodes (default: 50 per state)")
+    grid.add_argument("--json", metavar="FILE", type=Path, help="also write the summary as JSON")
+    grid.set_defaults(experiment_run=_run_grid)
+
+    sweep = sub.add_parser("grid-sweep", help="the grid experiment over sizes x slips x seeds")
+    sweep.add_argument("--sizes", type=_ints, default=(5, 8, 15), help="e.g. 5,8,15")
+    sweep.add_argument(
+        "--slips",
+        type=_floats,
+        default=(0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8),
+        help="e.g. 0.1,0.2",
+    )
+    sweep.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per setting (default 5)")
+    sweep.add_argument("--demos", type=int, default=5)
+    sweep.add_argument("--trials", type=int, default=100)
+    sweep.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    sweep.add_argument(
+        "--out", metavar="DIR", type=Path, required=True, help="writes grid-sweep.md/.png/.json"
+    )
+    sweep.set_defaults(experiment_run=_run_sweep)
+
+    car = sub.add_parser("car", help="the car setting: learned reward vs expert reward, PPO")
+    car.add_argument("--demos", type=int, default=8, help="demonstrations in total (default 8)")
+    car.add_argument("--bad", type=int, default=2, help="of which deliberately bad (default 2)")
+    car.add_argument("--seed", type=int, default=0)
+    car.add_argument("--timesteps", type=int, help="PPO timesteps per policy (default: C's)")
+    car.add_argument("--episodes", type=int, default=100, help="test episodes (default 100)")
+    car.add_argument("--json", metavar="FILE", type=Path, help="also write the result as JSON")
+    car.set_defaults(experiment_run=_run_car)
+
+
+def run(args: argparse.Namespace) -> int:
+    return args.experiment_run(args)
+
+
+def _ints(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected integers like 5,8,15, got {text!r}") from None
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers like 0.1,0.2, got {text!r}") from None
+
+
+def _write_json(path: Path | None, document: object) -> None:
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+        print(f"wrote {path}")
+
+
+def _run_grid(args: argparse.Namespace) -> int:
+    from peg_studio.learn.experiments.grid import run_grid_experiment
+    from peg_studio.learn.rl.double_q import DoubleQConfig
+    from peg_studio.progress import TerminalProgress
+
+    result = run_grid_experiment(
+        size=args.size,
+        slip=args.slip,
+        demos=args.demos,
+        trials=args.trials,
+        seed=args.seed,
+        config=DoubleQConfig(episodes=args.episodes),
+        progress=TerminalProgress(),
+    )
+    print(result.table())
+    _write_json(args.json, result.to_json())
+    return 0
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    from peg_studio.learn.experiments.grid import run_grid_sweep, write_sweep_report
+    from peg_studio.progress import TerminalProgress
+
+    results = run_grid_sweep(
+        sizes=args.sizes,
+        slips=args.slips,
+        seeds=tuple(range(args.seeds)),
+        demos=args.demos,
+        trials=args.trials,
+        workers=args.workers,
+        progress=TerminalProgress(),
+    )
+    for path in write_sweep_report(results, args.out):
+        print(f"wrote {path}")
+    return 0
+
+
+def _run_car(args: argparse.Namespace) -> int:
+    from peg_studio.errors import PegError
+
+    try:
+        from peg_studio.learn.experiments.car import run_car_experiment
+    except ImportError as error:
+        raise PegError(f"the car experiment is not available in this build: {error}") from None
+    from peg_studio.progress import TerminalProgress
+
+    if args.bad > args.demos:
+        print(
+            f"peg-studio experiment car: error: --bad {args.bad} exceeds --demos {args.demos}",
+            file=sys.stderr,
+        )
+        return 2
+    options = {"timesteps": args.timesteps} if args.timesteps is not None else {}
+    result = run_car_experiment(
+        demos=args.demos,
+        bad=args.bad,
+        seed=args.seed,
+        test_episodes=args.episodes,
+        progress=TerminalProgress(),
+        **options,
+    )
+    table = getattr(result, "table", None)
+    print(table() if callable(table) else json.dumps(result, indent=2, default=str))
+    document = result.to_json() if hasattr(result, "to_json") else result
+    _write_json(args.json, document)
+    return 0

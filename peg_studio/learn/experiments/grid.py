@@ -1,0 +1,471 @@
+"""The paper's grid-world experiment, end to end from one seed, and the sweep over sizes and slips.
+
+One run: generate a map, record demonstrations with the synthetic clicker
+through the product's own recorder and reader, score them with STL, learn the
+performance graph (and build the manual one), turn scores into ramp rewards,
+train modified Double-Q on each, fit the two IRL baselines on the same
+demonstrations and train on their rewards, plan the optimum, and evaluate every
+policy with the same greedy trials on the same map.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from peg_studio.errors import ConfigError
+from peg_studio.learn.grid_policy import demo_states, train_grid_policy
+from peg_studio.learn.rl.double_q import DoubleQConfig, train_double_q
+from peg_studio.learn.rl.evaluation import Evaluation, evaluate_policy
+from peg_studio.learn.rl.irl import maxent_irl, mce_irl
+from peg_studio.learn.rl.model import TabularModel
+from peg_studio.learn.rl.planning import plan_safe_reach
+from peg_studio.learn.scoring import robustness_matrix
+from peg_studio.progress import ProgressCallback, report
+
+__all__ = [
+    "METHODS",
+    "GridExperimentResult",
+    "MethodResult",
+    "grid_task",
+    "record_grid_demonstrations",
+    "run_grid_experiment",
+    "run_grid_sweep",
+    "write_sweep_report",
+]
+
+METHODS = ("peglearn", "manual", "maxent_irl", "mce_irl", "optimal")
+SUMMARY_KEYS = ("success_rate", "violation_rate", "mean_steps", "seconds")
+
+
+def grid_task(size: int):
+    """The bundled `grid-NxN` task, or the 8x8 one resized when no file of that size exists."""
+    from peg_studio.paths import TASKS_DIR
+    from peg_studio.tasks import load_task
+
+    if size < 2:
+        raise ConfigError(f"a grid needs a size of at least 2, got {size}")
+    name = f"grid-{size}x{size}"
+    return load_task(name if (TASKS_DIR / f"{name}.toml").is_file() else "grid-8x8")
+
+
+def record_grid_demonstrations(
+    task: Any,
+    env: Any,
+    count: int,
+    *,
+    seed: int,
+    out_dir: str | Path,
+    demonstrator: str = "good",
+) -> list[Any]:
+    """Record `count` synthetic demonstrations with `SessionRecorder` and read them back.
+
+    Demonstration i uses seed `seed + i` for both the env episode and the
+    clicker, so a run is reproducible and every demonstration differs.
+    """
+    from peg_studio.session import SessionRecorder, read_session
+    from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
+
+    sessions = []
+    for index in range(count):
+        clicker = make_demonstrator(demonstrator, env, seed + index)
+        recorder = SessionRecorder.create(
+            out_dir,
+            task=task,
+            env=env,
+            seed=seed + index,
+            operator=clicker.label,
+            input_device=f"bot:{demonstrator}",
+        )
+        observation, info = recorder.last_observation, recorder.last_info
+        clicker.reset(observation, info)
+        terminated = truncated = False
+        while not (terminated or truncated):
+            cell = clicker.act(observation, info)
+            action = intent_to_action(recorder, cell)
+            observation, _, terminated, truncated, info = recorder.step(
+                action, raw={"clicked_cell": [int(cell[0]), int(cell[1])]}
+            )
+        recorder.close()
+        sessions.append(read_session(recorder.path))
+    return sessions
+
+
+@dataclass(frozen=True)
+class MethodResult:
+    """One method's greedy evaluation and the wall time of each of its phases (seconds)."""
+
+    name: str
+    evaluation: Evaluation
+    phases: dict[str, float]
+
+    @property
+    def seconds(self) -> float:
+        return float(sum(self.phases.values()))
+
+    def summary(self) -> dict[str, float]:
+        return {
+            "success_rate": self.evaluation.success_rate,
+            "violation_rate": self.evaluation.violation_rate,
+            "mean_steps": self.evaluation.mean_steps,
+            "seconds": self.seconds,
+        }
+
+
+@dataclass(frozen=True)
+class GridExperimentResult:
+    """Everything one run measured; `to_json` gives the documented summary."""
+
+    size: int
+    slip: float
+    demos: int
+    trials: int
+    seed: int
+    desc: tuple[str, ...]
+    methods: dict[str, MethodResult]
+    shared_phases: dict[str, float]
+    demo_scores: tuple[float, ...]
+    demo_outcomes: tuple[str, ...]
+    learned_edges: tuple[tuple[str, str], ...]
+    optimal_probability: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, dict[str, float]]:
+        """`{method: {success_rate, violation_rate, mean_steps, seconds}}` for every method run."""
+        return {name: result.summary() for name, result in self.methods.items()}
+
+    def table(self) -> str:
+        """The printed table: one row per method, phase times in milliseconds."""
+        phase_names = list(dict.fromkeys(p for r in self.methods.values() for p in r.phases))
+        header = ["method", "success", "violations", "mean steps", "total s", *phase_names]
+        rows = [header]
+        for name, result in self.methods.items():
+            summary = result.summary()
+            rows.append(
+                [
+                    name,
+                    f"{summary['success_rate']:.0%}",
+                    f"{summary['violation_rate']:.0%}",
+                    f"{summary['mean_steps']:.1f}",
+                    f"{result.seconds:.3f}",
+                    *(
+                        f"{result.phases[p] * 1000:.1f} ms" if p in result.phases else "-"
+                        for p in phase_names
+                    ),
+                ]
+            )
+        widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
+        lines = [
+            "  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)) for row in rows
+        ]
+        lines.insert(1, "  ".join("-" * w for w in widths))
+        shared = ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in self.shared_phases.items())
+        outcomes = ", ".join(self.demo_outcomes)
+        return "\n".join(
+            [
+                f"grid {self.size}x{self.size}, slip {self.slip}, {self.demos} demonstrations "
+                f"({outcomes}), {self.trials} trials, seed {self.seed}",
+                f"shared: {shared}; optimum's success probability {self.optimal_probability:.3f}",
+                *lines,
+            ]
+        )
+
+
+class _Clock:
+    """Accumulates wall time per phase name."""
+
+    def __init__(self) -> None:
+        self.phases: dict[str, float] = {}
+
+    def run(self, phase: str, work: Callable[[], Any]) -> Any:
+        start = time.perf_counter()
+        value = work()
+        self.phases[phase] = self.phases.get(phase, 0.0) + time.perf_counter() - start
+        return value
+
+
+def run_grid_experiment(
+    *,
+    size: int = 8,
+    slip: float = 0.2,
+    demos: int = 5,
+    trials: int = 100,
+    seed: int = 0,
+    methods: Iterable[str] = METHODS,
+    demonstrator: str = "good",
+    config: DoubleQConfig | None = None,
+    aggregate: str = "max",
+    sessions_dir: str | Path | None = None,
+    progress: ProgressCallback | None = None,
+) -> GridExperimentResult:
+    """Run the grid experiment once; every method sees the same map and demonstrations.
+
+    Parameters
+    ----------
+    size, slip : the map (generated from `seed`, obstacle density from the task).
+    demos : number of synthetic demonstrations.
+    trials : greedy evaluation episodes per method.
+    seed : one seed for everything (map, demonstrations, training, evaluation).
+    methods : a subset of `METHODS`, in any order.
+    config : Double-Q settings shared by all learners (episodes default to the map size).
+    aggregate : how ramp rewards combine demonstrations through a state ("max" or "mean").
+    sessions_dir : keep the recorded sessions there (default: a temporary folder).
+    progress : `progress(done, total, message)` per phase; False cancels.
+    """
+    from peg_studio.session import SessionRecorder  # noqa: F401 - fail early if missing
+
+    methods = tuple(methods)
+    unknown = sorted(set(methods) - set(METHODS))
+    if unknown:
+        raise ConfigError(f"unknown methods {unknown}; choose from {', '.join(METHODS)}")
+    if demos < 1:
+        raise ConfigError(f"the experiment needs at least one demonstration, got {demos}")
+    if not 0.0 <= slip < 1.0:
+        raise ConfigError(f"slip must be in [0, 1), got {slip}")
+    task = grid_task(size)
+    env = task.make_env(nrow=size, ncol=size, slip=slip, map_seed=seed)
+    grid = env.unwrapped
+    model = TabularModel.from_env(grid)
+    base_config = config or DoubleQConfig()
+    if base_config.max_steps is None:
+        base_config = replace(base_config, max_steps=grid.max_steps)
+    # IRL rewards are meant to be paid at every visit (Ziebart); first-visit payment is
+    # LfD-STL's fix for its own ramp rewards, and on IRL rewards it makes the learner hover.
+    irl_config = replace(base_config, reward_mode="every_visit")
+    evaluation_seed = 1_000_000 + 1000 * seed
+    shared = _Clock()
+    total_steps = 2 + len(methods)
+    report(progress, 0, total_steps, "recording demonstrations")
+
+    with tempfile.TemporaryDirectory(prefix="peg-grid-") as scratch:
+        folder = Path(sessions_dir) if sessions_dir is not None else Path(scratch)
+        sessions = shared.run(
+            "record",
+            lambda: record_grid_demonstrations(
+                task, env, demos, seed=1000 * seed, out_dir=folder, demonstrator=demonstrator
+            ),
+        )
+    report(progress, 1, total_steps, "scoring")
+    states = demo_states(sessions)
+    rho = shared.run("score", lambda: robustness_matrix(sessions, task))
+    report(progress, 2, total_steps, "learning")
+
+    results: dict[str, MethodResult] = {}
+    learned_edges: tuple[tuple[str, str], ...] = ()
+    peglearn_scores = np.zeros(len(sessions))
+    for index, method in enumerate(methods):
+        clock = _Clock()
+        rng = np.random.default_rng([seed, index])
+        if method in ("peglearn", "manual"):
+            training = train_grid_policy(
+                task,
+                sessions,
+                env=env,
+                graph="learned" if method == "peglearn" else "manual",
+                seed=rng,
+                config=base_config,
+                rho=rho,
+                aggregate=aggregate,
+            )
+            clock.phases.update(training.phases)
+            if method == "peglearn":
+                learned_edges = tuple((str(a), str(b)) for a, b in training.graph.edges)
+                peglearn_scores = training.scores
+            actions = training.policy.actions
+        elif method in ("maxent_irl", "mce_irl"):
+            fit = maxent_irl if method == "maxent_irl" else mce_irl
+            fitted = clock.run("rewards", lambda f=fit: f(model, states))
+            policy = clock.run(
+                "training",
+                lambda r=fitted.rewards, g=rng: train_double_q(model, r, rng=g, config=irl_config),
+            )
+            actions = policy.actions
+        else:
+            plan = clock.run("planning", lambda: plan_safe_reach(model))
+            actions = plan.actions
+        evaluation = clock.run(
+            "evaluation",
+            lambda a=actions: evaluate_policy(env, a, trials=trials, seed=evaluation_seed),
+        )
+        results[method] = MethodResult(method, evaluation, clock.phases)
+        report(progress, 3 + index, total_steps, method)
+
+    optimum = plan_safe_reach(model).success_probability[model.start_state]
+    env.close()
+    return GridExperimentResult(
+        size=size,
+        slip=slip,
+        demos=demos,
+        trials=trials,
+        seed=seed,
+        desc=tuple(grid.desc),
+        methods=results,
+        shared_phases=shared.phases,
+        demo_scores=tuple(float(s) for s in peglearn_scores),
+        demo_outcomes=tuple(str(s.outcome) for s in sessions),
+        learned_edges=learned_edges,
+        optimal_probability=float(optimum),
+    )
+
+
+def _sweep_run(
+    arguments: tuple[int, float, int, int, int, tuple[str, ...]],
+) -> GridExperimentResult:
+    size, slip, seed, demos, trials, methods = arguments
+    return run_grid_experiment(
+        size=size, slip=slip, demos=demos, trials=trials, seed=seed, methods=methods
+    )
+
+
+def run_grid_sweep(
+    *,
+    sizes: Sequence[int] = (5, 8, 15),
+    slips: Sequence[float] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8),
+    seeds: Sequence[int] = (0, 1, 2, 3, 4),
+    demos: int = 5,
+    trials: int = 100,
+    methods: Iterable[str] = METHODS,
+    workers: int = 1,
+    progress: ProgressCallback | None = None,
+) -> list[GridExperimentResult]:
+    """`run_grid_experiment` for every size x slip x seed, in that order.
+
+    `workers > 1` runs them in a process pool; every run is seeded on its own,
+    so the results do not depend on the number of workers.
+    """
+    methods = tuple(methods)
+    runs = [
+        (size, slip, seed, demos, trials, methods)
+        for size in sizes
+        for slip in slips
+        for seed in seeds
+    ]
+    if workers < 1:
+        raise ConfigError(f"workers must be at least 1, got {workers}")
+    report(progress, 0, len(runs), "grid sweep")
+    if workers == 1:
+        results = []
+        for done, arguments in enumerate(runs, start=1):
+            results.append(_sweep_run(arguments))
+            report(progress, done, len(runs), f"{arguments[0]}x{arguments[0]} slip {arguments[1]}")
+        return results
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        results = []
+        for done, result in enumerate(pool.map(_sweep_run, runs), start=1):
+            results.append(result)
+            report(progress, done, len(runs), f"{result.size}x{result.size} slip {result.slip}")
+    return results
+
+
+def _sweep_means(results: Sequence[GridExperimentResult]) -> list[dict[str, Any]]:
+    """One row per (size, slip): mean over seeds of every method's numbers."""
+    groups: dict[tuple[int, float], list[GridExperimentResult]] = {}
+    for result in results:
+        groups.setdefault((result.size, result.slip), []).append(result)
+    rows = []
+    for (size, slip), runs in sorted(groups.items()):
+        methods = [m for m in METHODS if m in runs[0].methods]
+        rows.append(
+            {
+                "size": size,
+                "slip": slip,
+                "seeds": len(runs),
+                "optimal_probability": float(np.mean([r.optimal_probability for r in runs])),
+                "methods": {
+                    m: {
+                        key: float(np.mean([r.methods[m].summary()[key] for r in runs]))
+                        for key in SUMMARY_KEYS
+                    }
+                    for m in methods
+                },
+            }
+        )
+    return rows
+
+
+def write_sweep_report(results: Sequence[GridExperimentResult], out_dir: str | Path) -> list[Path]:
+    """Write `grid-sweep.md` (means over seeds), `.png` (success by slip), `.json` (each run)."""
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not results:
+        raise ConfigError("the sweep produced no results to report")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    means = _sweep_means(results)
+    methods = list(means[0]["methods"])
+
+    lines = [
+        "# Grid sweep: success rate by size and slip",
+        "",
+        f"Mean over {means[0]['seeds']} seeds per row; {results[0].demos} synthetic demonstrations "
+        f"and {results[0].trials} greedy trials per run. Cells: success % / hard-violation %. "
+        "`optimum P` is value iteration's exact success probability.",
+        "",
+        "| size | slip | optimum P | " + " | ".join(methods) + " |",
+        "|---|---|---|" + "---|" * len(methods),
+    ]
+    for row in means:
+        cells = [
+            f"{row['methods'][m]['success_rate']:.0%} / {row['methods'][m]['violation_rate']:.0%}"
+            for m in methods
+        ]
+        lines.append(
+            f"| {row['size']} | {row['slip']:g} | {row['optimal_probability']:.2f} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    markdown = out / "grid-sweep.md"
+    markdown.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+    sizes = sorted({row["size"] for row in means})
+    figure, axes = plt.subplots(1, len(sizes), figsize=(4.5 * len(sizes), 3.8), squeeze=False)
+    for axis, size in zip(axes[0], sizes, strict=True):
+        rows = [row for row in means if row["size"] == size]
+        slips = [row["slip"] for row in rows]
+        for method in methods:
+            axis.plot(
+                slips,
+                [row["methods"][method]["success_rate"] for row in rows],
+                marker="o",
+                label=method,
+            )
+        axis.set_title(f"{size}x{size}")
+        axis.set_xlabel("slip")
+        axis.set_ylim(-0.02, 1.02)
+        axis.grid(alpha=0.3)
+    axes[0][0].set_ylabel("success rate")
+    axes[0][-1].legend(loc="lower left", fontsize=8)
+    figure.tight_layout()
+    plot = out / "grid-sweep.png"
+    figure.savefig(plot, dpi=110)
+    plt.close(figure)
+
+    runs = [
+        {
+            "size": r.size,
+            "slip": r.slip,
+            "seed": r.seed,
+            "demos": r.demos,
+            "trials": r.trials,
+            "optimal_probability": r.optimal_probability,
+            "demo_outcomes": list(r.demo_outcomes),
+            "methods": r.to_json(),
+        }
+        for r in results
+    ]
+    raw = out / "grid-sweep.json"
+    raw.write_text(json.dumps(runs, indent=1) + "\n", encoding="utf-8")
+    return [markdown, plot, raw]

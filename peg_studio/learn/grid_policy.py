@@ -1,0 +1,147 @@
+"""From grid demonstrations to a trained policy: a performance graph, ramp rewards, Double-Q.
+
+The product path behind `peg-studio train` and the grid experiment's PeGLearn
+and manual-DAG methods: score the sessions with the task's STL specs, weigh
+the specs with a performance graph, turn each demonstration's score into ramp
+rewards on its states, and train modified Double Q-learning on the map the
+sessions were recorded on.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from peg_studio.errors import ConfigError
+from peg_studio.learn import graph as pg
+from peg_studio.learn.rewards import ramp_rewards
+from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy, train_double_q
+from peg_studio.learn.rl.model import TabularModel
+from peg_studio.learn.scoring import robustness_matrix
+from peg_studio.progress import ProgressCallback
+
+__all__ = [
+    "GridTraining",
+    "demo_states",
+    "grid_env_for_sessions",
+    "train_grid_policy",
+]
+
+
+def demo_states(sessions: Sequence[Any]) -> list[np.ndarray]:
+    """The visited grid states of each session, start state first."""
+    return [np.asarray(session.observations, dtype=np.int64).reshape(-1) for session in sessions]
+
+
+def grid_env_for_sessions(task: Any, sessions: Sequence[Any]) -> Any:
+    """A new env on the map the sessions were recorded on (they must share one map)."""
+    if task.kind != "grid":
+        raise ConfigError(f"task {task.name!r} is a {task.kind} task, not a grid one")
+    if not sessions:
+        raise ConfigError("no sessions to train on; record some with peg-studio record")
+    maps = {tuple(session.header["map"]) for session in sessions}
+    if len(maps) != 1:
+        raise ConfigError(
+            f"the sessions were recorded on {len(maps)} different maps; "
+            "train on the sessions of one map at a time"
+        )
+    config = dict(sessions[0].header.get("env_config", {}))
+    config["desc"] = list(maps.pop())
+    return task.make_env(**config)
+
+
+@dataclass(frozen=True, eq=False)
+class GridTraining:
+    """A trained policy and everything that went into it."""
+
+    policy: QPolicy
+    graph: nx.DiGraph
+    scores: np.ndarray
+    rewards: np.ndarray
+    phases: dict[str, float]
+
+
+def _timed(phases: dict[str, float], name: str, work: Callable[[], Any]) -> Any:
+    start = time.perf_counter()
+    value = work()
+    phases[name] = phases.get(name, 0.0) + time.perf_counter() - start
+    return value
+
+
+def train_grid_policy(
+    task: Any,
+    sessions: Sequence[Any],
+    *,
+    env: Any,
+    graph: nx.DiGraph | str = "learned",
+    seed: int | np.random.Generator = 0,
+    config: DoubleQConfig | None = None,
+    rho: np.ndarray | None = None,
+    aggregate: str = "max",
+    progress: ProgressCallback | None = None,
+) -> GridTraining:
+    """Score, weigh, reward and train; `phases` holds the wall time of each step.
+
+    Parameters
+    ----------
+    task : Task
+        A grid task; its specs score the sessions.
+    sessions : sequence of Session
+        The demonstrations (all on `env`'s map).
+    env : gymnasium.Env
+        The grid env the policy is for (see `grid_env_for_sessions`).
+    graph : nx.DiGraph, "learned" or "manual"
+        A performance graph to use as is, PeGLearn's graph learned from these
+        sessions, or the task's manual DAG.
+    seed : int or numpy Generator
+        Training randomness.
+    config : DoubleQConfig, optional
+        `max_steps` defaults to the env's own step cap.
+    rho : ndarray, optional
+        The sessions' robustness matrix when the caller already has it.
+    aggregate : {"max", "mean"}
+        How `ramp_rewards` combines demonstrations through one state: "max"
+        (default, *ours, measured*) or ALGORITHMS §4's "mean", under which a
+        weaker demonstration through the goal can pull the goal's reward
+        below the cells before it (docs/results/grid.md).
+    """
+    phases: dict[str, float] = {}
+    grid = env.unwrapped
+    model = TabularModel.from_env(grid)
+    config = config or DoubleQConfig()
+    if config.max_steps is None:
+        config = replace(config, max_steps=grid.max_steps)
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    names, hard = task.spec_names, [spec.hard for spec in task.specs]
+    if rho is None:
+        rho = _timed(phases, "score", lambda: robustness_matrix(sessions, task))
+    z = pg.z_matrix(rho, [spec.scale for spec in task.specs])
+    if isinstance(graph, str):
+        if graph == "learned":
+            graph = _timed(phases, "graph", lambda: pg.learn_graph(z, names, hard=hard).graph)
+        elif graph == "manual":
+            graph = _timed(phases, "graph", lambda: pg.manual_graph(names, task.manual_dag, hard))
+        else:
+            raise ConfigError(f"graph must be a DiGraph, 'learned' or 'manual', got {graph!r}")
+    missing = sorted(set(names) - set(graph.nodes))
+    if missing:
+        raise ConfigError(
+            f"the performance graph has no node for specs {missing} of task {task.name!r}; "
+            "was it learned for another task?"
+        )
+    scores = _timed(phases, "scores", lambda: pg.demo_scores(z, pg.node_weights(graph, names)))
+    states = demo_states(sessions)
+    rewards = _timed(
+        phases, "rewards", lambda: ramp_rewards(states, scores, model.n_states, aggregate=aggregate)
+    )
+    policy = _timed(
+        phases,
+        "training",
+        lambda: train_double_q(model, rewards, rng=rng, config=config, progress=progress),
+    )
+    return GridTraining(policy, graph, np.asarray(scores), rewards, phases)

@@ -1,0 +1,140 @@
+"""The grid experiment end to end on a small map, the training pipeline, and the GIF canvas."""
+
+import json
+
+import numpy as np
+import pytest
+
+from peg_studio.errors import ConfigError
+from peg_studio.learn.experiments.grid import (
+    METHODS,
+    grid_task,
+    record_grid_demonstrations,
+    run_grid_experiment,
+    write_sweep_report,
+)
+from peg_studio.learn.gif import GifWriter, ImageCanvas, replay_calls
+from peg_studio.learn.grid_policy import grid_env_for_sessions, train_grid_policy
+from peg_studio.learn.rl.double_q import DoubleQConfig
+from peg_studio.sim.canvas import RecordingCanvas
+from peg_studio.sim.grid_world import GridWorldEnv
+
+SMALL = {"size": 5, "slip": 0.1, "demos": 3, "trials": 10, "config": DoubleQConfig(episodes=300)}
+
+
+@pytest.fixture(scope="module")
+def small_run():
+    return run_grid_experiment(seed=1, **SMALL)
+
+
+def test_every_method_is_measured_on_the_same_map(small_run):
+    summary = small_run.to_json()
+    assert list(summary) == list(METHODS)
+    for method, row in summary.items():
+        assert set(row) == {"success_rate", "violation_rate", "mean_steps", "seconds"}, method
+        assert 0.0 <= row["success_rate"] <= 1.0 and 0.0 <= row["violation_rate"] <= 1.0
+        assert row["success_rate"] + row["violation_rate"] <= 1.0
+        assert row["seconds"] > 0
+    json.dumps(summary)  # plain Python numbers
+    assert len(small_run.demo_outcomes) == 3
+    assert len(small_run.desc) == 5
+    # The optimum's evaluation agrees with its planned probability within sampling noise.
+    assert abs(summary["optimal"]["success_rate"] - small_run.optimal_probability) < 0.35
+
+
+def test_the_table_names_every_method_and_phase(small_run):
+    table = small_run.table()
+    for word in (*METHODS, "graph", "training", "evaluation", "planning", "record"):
+        assert word in table
+
+
+def test_same_seed_same_result():
+    methods = ("peglearn", "optimal")
+    first = run_grid_experiment(seed=2, methods=methods, **SMALL)
+    second = run_grid_experiment(seed=2, methods=methods, **SMALL)
+    strip = {m: {k: v for k, v in r.items() if k != "seconds"} for m, r in first.to_json().items()}
+    again = {m: {k: v for k, v in r.items() if k != "seconds"} for m, r in second.to_json().items()}
+    assert strip == again
+    assert first.desc == second.desc and first.demo_scores == second.demo_scores
+
+
+def test_bad_arguments_are_clear_errors():
+    with pytest.raises(ConfigError, match="unknown methods"):
+        run_grid_experiment(methods=("peglearn", "bc"), **SMALL)
+    with pytest.raises(ConfigError, match="at least one demonstration"):
+        run_grid_experiment(**{**SMALL, "demos": 0})
+
+
+def test_training_from_recorded_sessions_uses_their_map(tmp_path):
+    task = grid_task(5)
+    env = task.make_env(map_seed=4)
+    sessions = record_grid_demonstrations(task, env, 2, seed=0, out_dir=tmp_path)
+    rebuilt = grid_env_for_sessions(task, sessions)
+    assert rebuilt.unwrapped.desc == env.unwrapped.desc
+    training = train_grid_policy(
+        task, sessions, env=rebuilt, graph="manual", config=DoubleQConfig(episodes=100)
+    )
+    assert set(training.phases) >= {"graph", "scores", "rewards", "training"}
+    assert training.rewards.shape == (25,)
+    assert list(training.graph.edges) == [tuple(e) for e in task.manual_dag]
+    other = record_grid_demonstrations(
+        task, task.make_env(map_seed=9), 1, seed=0, out_dir=tmp_path / "other"
+    )
+    with pytest.raises(ConfigError, match="different maps"):
+        grid_env_for_sessions(task, [*sessions, *other])
+
+
+def test_sweep_report_writes_table_plot_and_json(tmp_path):
+    results = [
+        run_grid_experiment(
+            seed=seed,
+            slip=slip,
+            methods=("peglearn", "optimal"),
+            **{k: v for k, v in SMALL.items() if k != "slip"},
+        )
+        for slip in (0.1, 0.3)
+        for seed in (0, 1)
+    ]
+    paths = write_sweep_report(results, tmp_path)
+    names = sorted(p.name for p in paths)
+    assert names == ["grid-sweep.json", "grid-sweep.md", "grid-sweep.png"]
+    text = (tmp_path / "grid-sweep.md").read_text()
+    assert "| 5 | 0.1 |" in text and "peglearn" in text
+    rows = json.loads((tmp_path / "grid-sweep.json").read_text())
+    assert len(rows) == 4 and rows[0]["methods"]["optimal"]["success_rate"] >= 0
+
+
+def test_image_canvas_draws_roles_in_their_colours():
+    env = GridWorldEnv(desc=("SH", "FG"), slip=0.0)
+    env.reset(seed=0)
+    canvas = ImageCanvas(env.world_bounds, pixels_per_unit=10)
+    env.draw(canvas)
+    image = canvas.image
+    assert image.size == (20, 20)
+    assert image.getpixel((15, 2)) == (52, 58, 64)  # the obstacle cell, top right
+    assert image.getpixel((15, 15)) == (76, 175, 80)  # the goal, bottom right
+    assert image.getpixel((5, 5)) == (229, 57, 53)  # the agent at the start
+
+
+def test_recorded_frames_replay_identically_and_save_as_gif(tmp_path):
+    env = GridWorldEnv(desc=("SFG",), slip=0.0)
+    env.reset(seed=0)
+    recording = RecordingCanvas()
+    env.draw(recording)
+    direct = ImageCanvas(env.world_bounds)
+    env.draw(direct)
+    replayed = ImageCanvas(env.world_bounds)
+    replay_calls(recording, replayed)
+    assert np.array_equal(np.asarray(direct.image), np.asarray(replayed.image))
+
+    gif = GifWriter(fps=5)
+    gif.capture(env)
+    env.step(2)
+    gif.capture(env)
+    path = gif.save(tmp_path / "run.gif")
+    from PIL import Image
+
+    with Image.open(path) as loaded:
+        assert loaded.n_frames == 2
+    with pytest.raises(Exception, match="no frames"):
+        GifWriter().save(tmp_path / "empty.gif")

@@ -1,0 +1,132 @@
+"""`peg-studio train`, `replay` and `experiment` through the CLI, on small grids."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from peg_studio.cli import main
+from peg_studio.learn.experiments.grid import grid_task, record_grid_demonstrations
+
+
+@pytest.fixture(scope="module")
+def sessions_dir(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sessions")
+    task = grid_task(5)
+    record_grid_demonstrations(task, task.make_env(), 3, seed=0, out_dir=folder)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def trained(sessions_dir, tmp_path_factory):
+    out = tmp_path_factory.mktemp("model")
+    code = main(
+        ["train", str(sessions_dir), "--task", "grid-5x5", "--out", str(out), "--episodes", "300"]
+    )
+    assert code == 0
+    return out
+
+
+def test_train_writes_tables_description_and_graph(trained):
+    about = json.loads((trained / "policy.json").read_text())
+    assert about["kind"] == "double_q"
+    assert about["metadata"]["task"] == "grid-5x5"
+    assert about["metadata"]["graph"] == "learned"
+    assert len(about["metadata"]["sessions"]) == 3
+    assert about["config"]["episodes"] == 300
+    assert (trained / "policy.npz").is_file() and (trained / "graph.json").is_file()
+
+
+def test_train_with_a_given_graph_or_the_manual_dag(sessions_dir, trained, tmp_path, capsys):
+    graph = trained / "graph.json"
+    args = ["train", str(sessions_dir), "--out", str(tmp_path / "g"), "--episodes", "100"]
+    assert main([*args, "--graph", str(graph)]) == 0
+    assert main([*args[:3], str(tmp_path / "m"), *args[4:], "--manual"]) == 0
+    manual = json.loads((tmp_path / "m" / "policy.json").read_text())["metadata"]
+    assert manual["graph"] == "manual"
+    assert manual["graph_edges"] == [list(e) for e in grid_task(5).manual_dag]
+    assert main([*args, "--manual", "--graph", str(graph)]) == 2
+
+
+def test_replay_reports_and_draws_a_gif(trained, tmp_path, capsys):
+    gif = tmp_path / "replay.gif"
+    code = main(
+        [
+            "replay",
+            str(trained / "policy.npz"),
+            "--task",
+            "grid-5x5",
+            "--episodes",
+            "4",
+            "--gif",
+            str(gif),
+            "--gif-episodes",
+            "2",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "4 episodes: success" in out and "episode 3 (seed 3)" in out
+    assert gif.stat().st_size > 0
+
+
+def test_replay_refuses_a_policy_of_another_task(trained, capsys):
+    code = main(["replay", str(trained / "policy.npz"), "--task", "grid-8x8"])
+    assert code == 1
+    assert "trained for task 'grid-5x5'" in capsys.readouterr().err
+
+
+def test_experiment_grid_prints_the_table_and_writes_the_json(tmp_path, capsys):
+    path = tmp_path / "grid.json"
+    code = main(
+        [
+            "experiment",
+            "grid",
+            "--size",
+            "5",
+            "--slip",
+            "0.1",
+            "--demos",
+            "2",
+            "--trials",
+            "5",
+            "--episodes",
+            "200",
+            "--json",
+            str(path),
+        ]
+    )
+    assert code == 0
+    assert "peglearn" in capsys.readouterr().out
+    summary = json.loads(path.read_text())
+    assert set(summary) == {"peglearn", "manual", "maxent_irl", "mce_irl", "optimal"}
+    for row in summary.values():
+        assert set(row) == {"success_rate", "violation_rate", "mean_steps", "seconds"}
+
+
+def test_experiment_car_checks_its_arguments(capsys):
+    assert main(["experiment", "car", "--demos", "2", "--bad", "3"]) == 2
+    assert "--bad 3 exceeds --demos 2" in capsys.readouterr().err
+    assert main(["experiment", "fly"]) == 2
+
+
+def test_replay_runs_as_a_program(trained):
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "peg_studio",
+            "replay",
+            str(trained / "policy.npz"),
+            "--task",
+            "grid-5x5",
+            "--episodes",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "2 episodes: success" in done.stdout
