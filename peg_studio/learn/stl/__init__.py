@@ -6,6 +6,7 @@
 """
 
 from peg_studio.learn.stl.ast import Formula
+from peg_studio.learn.stl.monitor import PrefixMonitor
 from peg_studio.learn.stl.offline import (
     normalize,
     param_names,
@@ -18,6 +19,7 @@ from peg_studio.learn.stl.parser import parse
 
 __all__ = [
     "Formula",
+    "PrefixMonitor",
     "normalize",
     "param_names",
     "parse",

@@ -26,11 +26,6 @@ def _identity(ufunc: np.ufunc) -> float:
     return INF if ufunc is np.minimum else -INF
 
 
-def suffix_extremum(x: np.ndarray, ufunc: np.ufunc) -> np.ndarray:
-    """out[t] = ufunc-reduce of x[t:] (unbounded always/eventually)."""
-    return ufunc.accumulate(x[..., ::-1], axis=-1)[..., ::-1]
-
-
 def _pad_last(x: np.ndarray, total: int, value: float) -> np.ndarray:
     """x padded with `value` along the last axis to length `total` (a new array)."""
     out = np.full((*x.shape[:-1], total), value)
@@ -38,18 +33,70 @@ def _pad_last(x: np.ndarray, total: int, value: float) -> np.ndarray:
     return out
 
 
+def scan(x: np.ndarray, ufunc: np.ufunc, *, reverse: bool = False) -> np.ndarray:
+    """Running extremum along the last axis: prefix (or suffix, with `reverse`) min/max.
+
+    Short rows use doubling (log2(n) vectorized passes, which beats the
+    sequential `ufunc.accumulate` inner loop for n <= SHORT_SCAN); long rows
+    use `accumulate`.
+    """
+    n = x.shape[-1]
+    if n > SHORT_SCAN:
+        if reverse:
+            return ufunc.accumulate(x[..., ::-1], axis=-1)[..., ::-1]
+        return ufunc.accumulate(x, axis=-1)
+    out = np.array(x, dtype=np.float64)
+    span = 1
+    while span < n:
+        if reverse:
+            out[..., : n - span] = ufunc(out[..., : n - span], out[..., span:])
+        else:
+            out[..., span:] = ufunc(out[..., span:], out[..., : n - span])
+        span *= 2
+    return out
+
+
+SHORT_SCAN = 64
+
+
+def suffix_extremum(x: np.ndarray, ufunc: np.ufunc) -> np.ndarray:
+    """out[t] = ufunc-reduce of x[t:] (unbounded always/eventually)."""
+    return scan(x, ufunc, reverse=True)
+
+
+SHORT_WINDOW = 256
+
+
 def window_extremum(x: np.ndarray, width: int, ufunc: np.ufunc) -> np.ndarray:
-    """out[s] = ufunc-reduce of x[s : s + width], clipped at the end (van Herk / Gil-Werman)."""
+    """out[s] = ufunc-reduce of x[s : s + width], clipped at the end.
+
+    Windows up to SHORT_WINDOW samples: doubling, at most 9 vectorized passes
+    (min and max are idempotent, so two overlapping power-of-two windows
+    cover any width). Wider windows: van Herk / Gil-Werman, a constant
+    number of passes whatever the width.
+    """
     n = x.shape[-1]
     if width <= 1:
-        return x.copy()
+        return np.array(x, dtype=np.float64)
     if width >= n:
         return suffix_extremum(x, ufunc)
+    if width <= SHORT_WINDOW:
+        current, spare = np.array(x, dtype=np.float64), np.empty(x.shape)
+        span = 1
+        while span < width:
+            # windows of `span` -> windows of min(2 span, width) (ping-pong between two buffers)
+            step = min(span, width - span)
+            ufunc(current[..., : n - step], current[..., step:], out=spare[..., : n - step])
+            spare[..., n - step :] = current[..., n - step :]
+            current, spare = spare, current
+            span += step
+        return current
+    lead = x.shape[:-1]
     blocks = -(-(n + width - 1) // width)
-    padded = _pad_last(x, blocks * width, _identity(ufunc)).reshape(*x.shape[:-1], blocks, width)
-    prefix = ufunc.accumulate(padded, axis=-1).reshape(*x.shape[:-1], blocks * width)
+    padded = _pad_last(x, blocks * width, _identity(ufunc)).reshape(*lead, blocks, width)
+    prefix = ufunc.accumulate(padded, axis=-1).reshape(*lead, blocks * width)
     suffix = ufunc.accumulate(padded[..., ::-1], axis=-1)[..., ::-1]
-    suffix = suffix.reshape(*x.shape[:-1], blocks * width)
+    suffix = suffix.reshape(*lead, blocks * width)
     return ufunc(suffix[..., :n], prefix[..., width - 1 : width - 1 + n])
 
 
@@ -70,56 +117,74 @@ def bounded_extremum(x: np.ndarray, lo: int, hi: int, ufunc: np.ufunc) -> np.nda
 
 
 def _chunk_size(n: int) -> int:
-    # Python-level iterations are chunk + n / chunk; vector work is fixed.
-    return max(1, math.isqrt(n // 2))
+    # Python-level iterations are about chunk + n / chunk; the vector work is fixed.
+    return max(1, math.isqrt(n // 4))
 
 
 def unbounded_until(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """y[t] = max over t' >= t of min(q[t'], min p[t..t'-1]).
 
     The recursion y[t] = max(q[t], min(p[t], y[t+1])) (y[N] = -inf) composes
-    clamps, and a composition of clamps is a clamp: within a chunk, y is
-    clamp(y_entering, lo, hi) where lo and hi are the chunk-local recursions
-    started from -inf and +inf. So: one backward sweep over the chunk offsets
-    (vectorized over all chunks and traces), one scalar sweep over the chunks,
-    and one vectorized clamp.
+    clamps, and a composition of clamps is a clamp: within a chunk of the
+    trace, y = clamp(y entering the chunk from the right, lo, hi) where lo and
+    hi are the chunk-local recursions started from -inf and +inf. So: one
+    backward sweep over the offsets within a chunk (vectorized over all chunks
+    and traces), one sweep over the chunks to find the entering values, and
+    one vectorized clamp. O(N) work in O(sqrt N) Python-level steps.
     """
     shape = p.shape
     n = shape[-1]
-    chunk = _chunk_size(n)
-    chunks = -(-n // chunk)
     rows = int(np.prod(shape[:-1], dtype=np.int64))
-    # padding p = q = -inf makes y = -inf there, which is y[N]
-    p3 = _pad_last(p.reshape(rows, n), chunks * chunk, -INF).reshape(rows, chunks, chunk)
-    q3 = _pad_last(q.reshape(rows, n), chunks * chunk, -INF).reshape(rows, chunks, chunk)
-    p_cols = np.ascontiguousarray(np.moveaxis(p3, -1, 0))
-    q_cols = np.ascontiguousarray(np.moveaxis(q3, -1, 0))
-    bounds = np.empty((chunk, 2, rows, chunks))
-    state = np.empty((2, rows, chunks))
-    state[0] = -INF
-    state[1] = INF
+    p2, q2 = p.reshape(rows, n), q.reshape(rows, n)
+    chunk = _chunk_size(n)
+    chunks = n // chunk
+    full = chunks * chunk
+    result = np.empty((rows, n))
+    # the partial chunk at the end, directly (Python floats for one trace: faster than numpy)
+    if rows == 1:
+        current = -INF
+        tail = [0.0] * (n - full)
+        p_tail, q_tail = p2[0, full:].tolist(), q2[0, full:].tolist()
+        for index in range(n - full - 1, -1, -1):
+            current = max(q_tail[index], min(p_tail[index], current))
+            tail[index] = current
+        result[0, full:] = tail
+        y = np.array([current])
+    else:
+        y = np.full(rows, -INF)
+        for index in range(n - 1, full - 1, -1):
+            y = np.maximum(q2[:, index], np.minimum(p2[:, index], y))
+            result[:, index] = y
+    # offsets major, so that each step below reads and writes contiguous memory;
+    # the chunks of all traces side by side
+    p_cols = p2[:, :full].reshape(rows * chunks, chunk).T.copy()
+    q_cols = q2[:, :full].reshape(rows * chunks, chunk).T.copy()
+    bounds = np.empty((chunk + 1, 2, rows * chunks))
+    bounds[chunk, 0] = -INF
+    bounds[chunk, 1] = INF
     for offset in range(chunk - 1, -1, -1):
-        np.minimum(p_cols[offset], state, out=state)
-        np.maximum(q_cols[offset], state, out=state)
-        bounds[offset] = state
-    low_start, high_start = bounds[0, 0], bounds[0, 1]
+        step = bounds[offset]
+        np.minimum(p_cols[offset], bounds[offset + 1], out=step)
+        np.maximum(q_cols[offset], step, out=step)
+    # each chunk is the clamp [low, high]; find the value entering each chunk from the right
+    low, high = bounds[0, 0].reshape(rows, chunks), bounds[0, 1].reshape(rows, chunks)
     entering = np.empty((rows, chunks))
     if rows == 1:
-        lows, highs = low_start[0].tolist(), high_start[0].tolist()
-        current = -INF
+        lows, highs = low[0].tolist(), high[0].tolist()
         values = [0.0] * chunks
+        current = float(y[0])
         for index in range(chunks - 1, -1, -1):
             values[index] = current
             current = min(max(current, lows[index]), highs[index])
         entering[0] = values
     else:
-        current = np.full(rows, -INF)
+        current = y
         for index in range(chunks - 1, -1, -1):
             entering[:, index] = current
-            current = np.minimum(np.maximum(current, low_start[:, index]), high_start[:, index])
-    result = np.maximum(bounds[:, 0], entering[None])
-    np.minimum(result, bounds[:, 1], out=result)
-    result = np.moveaxis(result, 0, -1).reshape(rows, chunks * chunk)[:, :n]
+            current = np.minimum(np.maximum(current, low[:, index]), high[:, index])
+    clamped = np.maximum(bounds[:chunk, 0], entering.reshape(rows * chunks))
+    np.minimum(clamped, bounds[:chunk, 1], out=clamped)
+    result[:, :full] = clamped.T.reshape(rows, full)
     return result.reshape(shape)
 
 

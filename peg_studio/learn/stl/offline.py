@@ -70,7 +70,7 @@ def normalize(rho, scale: float = 1.0):
 # --------------------------------------------------------------------- input checks
 
 
-def _check_params(params: Mapping[str, object] | None) -> dict[str, float]:
+def check_params(params: Mapping[str, object] | None) -> dict[str, float]:
     checked = {}
     for name, value in (params or {}).items():
         try:
@@ -123,7 +123,7 @@ def _check_names(formula: ast.Formula, arrays: Mapping[str, object], params: Map
             raise SpecError(f"unknown signal {name!r}: available signals are {available}{hint}")
 
 
-def _check_dt(dt: float | None) -> float | None:
+def check_dt(dt: float | None) -> float | None:
     if dt is None:
         return None
     if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
@@ -160,7 +160,7 @@ def _samples(bound: ast.Bound, params: Mapping[str, float], dt: float | None) ->
 
 
 @dataclass
-class _Batch:
+class Evaluation:
     """Traces of one padded batch: signals (M, L), per-trace lengths, and the padding mask."""
 
     signals: Mapping[str, np.ndarray]
@@ -188,7 +188,7 @@ class _Batch:
         return lo, hi
 
 
-def _term(node: ast.Expr, batch: _Batch):
+def _term(node: ast.Expr, batch: Evaluation):
     match node:
         case ast.Number(value):
             return value
@@ -219,34 +219,44 @@ def _compare(op: str, left, right):
     return np.negative(distance) if op == "==" else distance
 
 
+def combine(node: ast.Formula, *values):
+    """Robustness of a boolean node from its operands' robustness (arrays or scalars)."""
+    match node:
+        case ast.Not():
+            return np.negative(values[0])
+        case ast.And():
+            return np.minimum(*values)
+        case ast.Or():
+            return np.maximum(*values)
+        case ast.Implies():
+            return np.maximum(np.negative(values[0]), values[1])
+    raise TypeError(f"not a boolean STL node: {node!r}")
+
+
 def _reverse(values: np.ndarray) -> np.ndarray:
     return values[..., ::-1]
 
 
-def _evaluate(node: ast.Formula, batch: _Batch):
+def evaluate(node: ast.Formula, batch: Evaluation):
     """Robustness of `node`: an (M, L) array, or a scalar for a formula without signals."""
     match node:
         case ast.Compare(op, left, right):
             return _compare(op, _term(left, batch), _term(right, batch))
         case ast.Not(operand):
-            return np.negative(_evaluate(operand, batch))
-        case ast.And(left, right):
-            return np.minimum(_evaluate(left, batch), _evaluate(right, batch))
-        case ast.Or(left, right):
-            return np.maximum(_evaluate(left, batch), _evaluate(right, batch))
-        case ast.Implies(left, right):
-            return np.maximum(np.negative(_evaluate(left, batch)), _evaluate(right, batch))
+            return combine(node, evaluate(operand, batch))
+        case ast.And(left, right) | ast.Or(left, right) | ast.Implies(left, right):
+            return combine(node, evaluate(left, batch), evaluate(right, batch))
         case ast.Always(operand, interval) | ast.Eventually(operand, interval):
             ufunc = np.minimum if isinstance(node, ast.Always) else np.maximum
             neutral = INF if ufunc is np.minimum else -INF
-            values = batch.neutral_after_end(_evaluate(operand, batch), neutral)
+            values = batch.neutral_after_end(evaluate(operand, batch), neutral)
             window = batch.window(interval)
             if window is None:
                 return kernels.suffix_extremum(values, ufunc)
             return kernels.bounded_extremum(values, *window, ufunc)
         case ast.Until(left, right, interval):
-            p = batch.neutral_after_end(_evaluate(left, batch), INF)
-            q = batch.neutral_after_end(_evaluate(right, batch), -INF)
+            p = batch.neutral_after_end(evaluate(left, batch), INF)
+            q = batch.neutral_after_end(evaluate(right, batch), -INF)
             window = batch.window(interval)
             if window is None:
                 return kernels.unbounded_until(p, q)
@@ -255,14 +265,14 @@ def _evaluate(node: ast.Formula, batch: _Batch):
             # the past operator is the future one on the reversed trace; padding past a
             # trace's end lands before its first sample there, where no window reaches
             ufunc = np.minimum if isinstance(node, ast.Historically) else np.maximum
-            values = _reverse(batch.full(_evaluate(operand, batch)))
+            values = _reverse(batch.full(evaluate(operand, batch)))
             window = batch.window(interval)
             if window is None:
                 return _reverse(kernels.suffix_extremum(values, ufunc))
             return _reverse(kernels.bounded_extremum(values, *window, ufunc))
         case ast.Since(left, right, interval):
-            p = _reverse(batch.full(_evaluate(left, batch)))
-            q = _reverse(batch.full(_evaluate(right, batch)))
+            p = _reverse(batch.full(evaluate(left, batch)))
+            q = _reverse(batch.full(evaluate(right, batch)))
             window = batch.window(interval)
             if window is None:
                 return _reverse(kernels.unbounded_until(p, q))
@@ -270,12 +280,18 @@ def _evaluate(node: ast.Formula, batch: _Batch):
     raise TypeError(f"not an STL formula: {node!r}")
 
 
-def _run(formula: ast.Formula, batch: _Batch, lengths: Sequence[int]) -> list[np.ndarray]:
+def _run(formula: ast.Formula, batch: Evaluation, lengths: Sequence[int]) -> list[np.ndarray]:
     with np.errstate(all="ignore"):
-        values = np.ascontiguousarray(batch.full(_evaluate(formula, batch)), dtype=np.float64)
+        values = evaluate(formula, batch)
+    # every operator returns a new array; only a constant formula comes back as a scalar
+    # and a reversed (past) result as a view: those get their own contiguous copy
+    if not (
+        isinstance(values, np.ndarray) and values.flags.c_contiguous and values.flags.writeable
+    ):
+        values = np.array(batch.full(values), dtype=np.float64)
     results = []
     for row, length in zip(values, lengths, strict=True):
-        result = row[:length] if len(lengths) == 1 else row[:length].copy()
+        result = row if length == row.shape[0] and len(lengths) == 1 else row[:length].copy()
         nan = np.flatnonzero(np.isnan(result))
         if nan.size:
             raise SpecError(
@@ -304,14 +320,14 @@ def robustness(
     [2.0, 2.0, 0.5, -0.5]
     """
     formula = as_formula(formula)
-    params_checked = _check_params(params)
+    params_checked = check_params(params)
     arrays = _check_signals(signals, signal_names(formula, params_checked))
     _check_names(formula, arrays, params_checked)
     length = next(iter(arrays.values())).shape[0]
-    batch = _Batch(
+    batch = Evaluation(
         {name: array[None, :] for name, array in arrays.items()},
         params_checked,
-        _check_dt(dt),
+        check_dt(dt),
         (1, length),
         None,
     )
@@ -358,11 +374,11 @@ def robustness_batch(
             raise SpecError(
                 f"got {len(per_trace)} params mappings for {len(traces)} traces: give one per trace"
             )
-    dt = _check_dt(dt)
+    dt = check_dt(dt)
     checked = []
     groups: dict[tuple, list[int]] = {}
     for index, (trace, trace_params) in enumerate(zip(traces, per_trace, strict=True)):
-        trace_params = _check_params(trace_params)
+        trace_params = check_params(trace_params)
         try:
             arrays = _check_signals(trace, signal_names(formula, trace_params))
             _check_names(formula, arrays, trace_params)
@@ -392,7 +408,7 @@ def robustness_batch(
             padding = None
             if min(lengths) != width:
                 padding = np.arange(width)[None, :] >= np.asarray(lengths)[:, None]
-            batch = _Batch(stacked, group_params, dt, (len(indices), width), padding)
+            batch = Evaluation(stacked, group_params, dt, (len(indices), width), padding)
             for index, result in zip(indices, _run(formula, batch, lengths), strict=True):
                 results[index] = result
     return results
