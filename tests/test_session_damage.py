@@ -146,3 +146,19 @@ def test_a_damaged_copy_does_not_use_the_original_cache(tmp_path):
     source.write_text(_edit(3, action="left"))
     with pytest.raises(SessionFormatError, match="action must be a number or a list, got string"):
         read_session(source)
+
+
+def test_a_batch_with_every_kind_of_damage_scores_the_rest(tmp_path):
+    from peg_studio.learn.scoring import score_paths
+
+    folder = tmp_path / "mixed.txt"
+    (folder / "nested.pegs").mkdir(parents=True)
+    for index, (text, _, _) in enumerate(DAMAGE.values()):
+        (folder / f"damaged-{index:02d}.pegs").write_bytes(text.encode("utf-8", "surrogateescape"))
+    shutil.copy(FIXTURE, folder / "nested.pegs" / "good.pegs")
+    (folder / "torn.pegs").write_text("".join(LINES[:6]) + LINES[6][:20])
+    result = score_paths([folder])
+    assert len(result.errors) == len(DAMAGE)
+    assert all(error.error.startswith(error.path) for error in result.errors)
+    truncated = {Path(line.path).name: line.truncated for line in result.sessions}
+    assert truncated == {"good.pegs": False, "torn.pegs": True}
