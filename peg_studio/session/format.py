@@ -22,7 +22,13 @@ Records, in order:
    may sit between steps.
 4. ``footer`` (absent when the recorder was killed): ``outcome`` (one of
    `OUTCOMES`), ``steps``, ``duration_s`` (host seconds from start to close, pauses
-   included), ``end_time``.
+   included), ``end_time``. The recorder derives the outcome unless told one:
+   "hard_violation" when a hard spec of the task has negative robustness on the
+   recording (whether or not the env terminated), else "goal_reached" when the
+   env terminated the episode, else "stopped" (time limit, input finished, the
+   person stopped). "discarded" marks a take thrown away; "recovered" a session
+   finished by `recover_session` after its recorder died (a file still without
+   footer also reads as "recovered", with ``truncated`` set).
 
 A session of N steps therefore has N + 1 samples of every signal, observation,
 ``sim_time`` and ``host_time`` (sample 0 is the initial state; STL sees it), and
