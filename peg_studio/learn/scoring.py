@@ -262,15 +262,15 @@ def _score_chunk(
         try:
             rho = robustness_matrix([session for _, session in members], task)
             rows = list(rho)
-        except SpecError:
+        except PegError:
             rows = []
             for _, session in members:
                 try:
                     rows.append(robustness_matrix([session], task)[0])
-                except SpecError as error:
+                except PegError as error:
                     rows.append(error)
         for (index, session), row in zip(members, rows, strict=True):
-            if isinstance(row, SpecError):
+            if isinstance(row, PegError):
                 results[index] = ScoreError(str(session.path), str(row))
             else:
                 results[index] = _Result(
