@@ -1,0 +1,95 @@
+"""`peg-studio stl`: evaluate one STL formula on the signals of a CSV file."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+from pathlib import Path
+
+HELP = "evaluate an STL formula on a CSV of signals (robustness at t=0, or --full)"
+
+
+def _param(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    try:
+        if not sep or not name.strip():
+            raise ValueError
+        return name.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected NAME=NUMBER, e.g. T_goal=12, got {text!r}"
+        ) from None
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("formula", metavar="FORMULA", help="STL formula, e.g. 'G(d_obs >= 1)'")
+    parser.add_argument(
+        "--csv",
+        required=True,
+        type=Path,
+        metavar="FILE",
+        help="CSV file whose header names the signals, one row per sample",
+    )
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        type=_param,
+        metavar="NAME=VALUE",
+        help="a named constant used in the formula (repeatable)",
+    )
+    parser.add_argument(
+        "--dt", type=float, metavar="SECONDS", help="sampling period, for bounds such as [0s, 2.5s]"
+    )
+    parser.add_argument(
+        "--full", action="store_true", help="print the whole robustness signal, one line per sample"
+    )
+
+
+def read_signals(path: Path) -> dict[str, list[float]]:
+    """Columns of a numeric CSV file by header name; ConfigError naming file and line if bad."""
+    from peg_studio.errors import ConfigError
+
+    try:
+        with path.open(newline="", encoding="utf-8") as file:
+            rows = [(number, row) for number, row in enumerate(csv.reader(file), 1) if row]
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise ConfigError(f"cannot read {path}: {error}") from None
+    if not rows:
+        raise ConfigError(f"{path}: empty file, expected a header line naming the signals")
+    header = [name.strip() for name in rows[0][1]]
+    if any(not name for name in header) or len(set(header)) != len(header):
+        raise ConfigError(f"{path}:1: header needs distinct, non-empty signal names: {header}")
+    columns: dict[str, list[float]] = {name: [] for name in header}
+    for number, row in rows[1:]:
+        if len(row) != len(header):
+            raise ConfigError(
+                f"{path}:{number}: {len(row)} values for {len(header)} columns "
+                f"({', '.join(header)})"
+            )
+        for name, cell in zip(header, row, strict=True):
+            try:
+                columns[name].append(float(cell))
+            except ValueError:
+                raise ConfigError(
+                    f"{path}:{number}: column {name!r} is not a number: {cell!r}"
+                ) from None
+    if len(rows) == 1:
+        raise ConfigError(f"{path}: no samples after the header line")
+    return columns
+
+
+def _format(value: float) -> str:
+    return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+
+
+def run(args: argparse.Namespace) -> int:
+    from peg_studio.learn.stl import robustness
+
+    signals = read_signals(args.csv)
+    result = robustness(args.formula, signals, params=dict(args.param), dt=args.dt)
+    values = result.tolist() if args.full else [result[0]]
+    for value in values:
+        print(_format(float(value)))
+    return 0

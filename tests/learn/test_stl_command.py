@@ -1,0 +1,72 @@
+"""`peg-studio stl FORMULA --csv FILE`."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from peg_studio.cli import main
+
+
+@pytest.fixture
+def trace_csv(tmp_path):
+    path = tmp_path / "trace.csv"
+    path.write_text("x, y\n1.0, 0\n3.0, -1\n-2.0, 2\n0.5, 2\n")
+    return path
+
+
+def test_robustness_at_start(trace_csv, capsys):
+    assert main(["stl", "G[1,2](x > 1)", "--csv", str(trace_csv)]) == 0
+    assert capsys.readouterr().out == "-3.0\n"
+
+
+def test_full_signal_with_params_and_dt(trace_csv, capsys):
+    argv = ["stl", "F[0s, 0.1s](x > c)", "--csv", str(trace_csv), "--param", "c=1", "--dt", "0.1"]
+    assert main([*argv, "--full"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["2.0", "2.0", "-0.5", "-0.5"]
+    assert main(["stl", "G[1,2](x > 1)", "--csv", str(trace_csv), "--full"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == "inf"
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("", "empty file"),
+        ("x,y\n", "no samples"),
+        ("x,y\n1,2\n3\n", "trace.csv:3: 1 values for 2 columns"),
+        ("x,y\n1,abc\n", "trace.csv:2: column 'y' is not a number: 'abc'"),
+        ("x,x\n1,2\n", "distinct"),
+    ],
+)
+def test_bad_csv_is_one_line_error(tmp_path, capsys, content, message):
+    path = tmp_path / "trace.csv"
+    path.write_text(content)
+    assert main(["stl", "G(x > 1)", "--csv", str(path)]) == 1
+    error = capsys.readouterr().err
+    assert message in error
+    assert error.count("\n") == 1
+
+
+def test_bad_formula_signal_and_param(trace_csv, tmp_path, capsys):
+    assert main(["stl", "G(x >", "--csv", str(trace_csv)]) == 1
+    assert "position 5" in capsys.readouterr().err
+    assert main(["stl", "G(speed > 1)", "--csv", str(trace_csv)]) == 1
+    assert "available signals are x, y" in capsys.readouterr().err
+    assert main(["stl", "F[0, T](x > 1)", "--csv", str(trace_csv)]) == 1
+    assert "missing param 'T'" in capsys.readouterr().err
+    assert main(["stl", "G(x > 1)", "--csv", str(tmp_path / "missing.csv")]) == 1
+    assert "cannot read" in capsys.readouterr().err
+    assert main(["stl", "G(x > 1)", "--csv", str(trace_csv), "--param", "T"]) == 2
+
+
+def test_runs_as_a_program(trace_csv):
+    completed = subprocess.run(
+        [sys.executable, "-m", "peg_studio", "stl", "F(y > 1)", "--csv", str(trace_csv)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stdout == "1.0\n"
