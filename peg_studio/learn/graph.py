@@ -224,23 +224,26 @@ def _ordering_greedy(weights: np.ndarray) -> list[int]:
     return _improved_by_moves(weights, front + back)
 
 
-def _backward_weight(weights: np.ndarray, order: list[int]) -> float:
-    return float(np.tril(weights[np.ix_(order, order)], -1).sum())
-
-
 def _improved_by_moves(weights: np.ndarray, order: list[int]) -> list[int]:
-    """Local search: move single nodes to their best position while that lowers the cost."""
-    best = _backward_weight(weights, order)
+    """Local search: move single nodes to their best position while that lowers the cost.
+
+    With v taken out, putting it at position p of the rest makes backward the edges
+    from v to the p nodes before it and from the nodes after it to v; the rest's own
+    backward edges do not depend on p, so prefix sums price every position at once.
+    """
     improved = True
     while improved:
         improved = False
         for v in list(order):
-            rest = [u for u in order if u != v]
-            candidates = [[*rest[:p], v, *rest[p:]] for p in range(len(order))]
-            costs = [_backward_weight(weights, candidate) for candidate in candidates]
+            current = order.index(v)
+            rest = order[:current] + order[current + 1 :]
+            to_earlier = np.concatenate(([0.0], np.cumsum(weights[v, rest])))
+            from_later = np.concatenate((np.cumsum(weights[rest, v][::-1])[::-1], [0.0]))
+            costs = to_earlier + from_later
             chosen = int(np.argmin(costs))
-            if costs[chosen] < best - 1e-12:
-                order, best, improved = candidates[chosen], costs[chosen], True
+            if costs[chosen] < costs[current] - 1e-12:
+                order = [*rest[:chosen], v, *rest[chosen:]]
+                improved = True
     return order
 
 
@@ -256,7 +259,8 @@ def minimum_feedback_arc_set(
     weight : str
         Edge attribute holding the weight (missing means 1).
     exact_limit : int
-        Up to this many nodes the answer is a true minimum; beyond, the greedy
+        Strongly connected components of up to this many nodes get a true
+        minimum (an arc set splits over the components); larger ones the greedy
         ordering of Eades, Lin and Smyth [2]_ improved by moving single nodes
         to their best position while that helps (an upper bound).
 
@@ -279,26 +283,31 @@ def minimum_feedback_arc_set(
 
     Notes
     -----
-    The problem is NP-hard. Every acyclic subgraph is the set of forward edges
-    of some node ordering, so the exact search is over orderings, by dynamic
-    programming over subsets: ``O(2^n n)`` time. The greedy ordering costs
-    ``O(n^3)`` here (dense matrices; n is the number of specifications), and
-    each pass of the local search ``O(n^4)``.
+    The problem is NP-hard. Only edges inside a strongly connected component
+    can lie on a cycle, so each component is solved on its own, and edges
+    between components are never dropped. Every acyclic subgraph is the set
+    of forward edges of some node ordering, so the exact search is over
+    orderings, by dynamic programming over subsets: ``O(2^k k)`` time for a
+    component of k nodes. The greedy ordering costs ``O(k^3)`` (dense
+    matrices: k is at most the number of specifications) and each pass of the
+    local search ``O(k^2)``.
     """
     if any(u == v for u, v in graph.edges):
         loops = [u for u, v in graph.edges if u == v]
         raise ConfigError(f"the graph has self-loops at {loops!r}; remove them first")
-    if nx.is_directed_acyclic_graph(graph):
-        return []
-    nodes = list(graph.nodes)
-    index = {node: i for i, node in enumerate(nodes)}
-    weights = np.zeros((len(nodes), len(nodes)))
-    for u, v, w in graph.edges(data=weight, default=1.0):
-        weights[index[u], index[v]] = float(w)
-    search = _ordering_exact if len(nodes) <= exact_limit else _ordering_greedy
-    order = search(weights)
-    position = {nodes[v]: p for p, v in enumerate(order)}
-    return [(u, v) for u, v in graph.edges if position[u] > position[v]]
+    backward = set()
+    for component in nx.strongly_connected_components(graph):
+        if len(component) < 2:
+            continue
+        nodes = [node for node in graph.nodes if node in component]
+        index = {node: i for i, node in enumerate(nodes)}
+        weights = np.zeros((len(nodes), len(nodes)))
+        for u, v, w in graph.subgraph(nodes).edges(data=weight, default=1.0):
+            weights[index[u], index[v]] = float(w)
+        search = _ordering_exact if len(nodes) <= exact_limit else _ordering_greedy
+        position = {nodes[v]: p for p, v in enumerate(search(weights))}
+        backward.update((u, v) for u, v in graph.subgraph(nodes).edges if position[u] > position[v])
+    return [edge for edge in graph.edges if edge in backward]
 
 
 def _softmax(values: np.ndarray) -> np.ndarray:
@@ -450,8 +459,7 @@ def learn_graph(
         (names[a], names[b], float(net[a, b])) for a, b in zip(sources, targets, strict=True)
     )
 
-    dropped = [(u, v, graph.edges[u, v]["weight"]) for u, v in minimum_feedback_arc_set(graph)]
-    graph.remove_edges_from((u, v) for u, v, _ in dropped)
+    dropped = []
     if hard_above_soft:
         for (a, flag_a), (b, flag_b) in combinations(zip(names, flags, strict=True), 2):
             if flag_a != flag_b:
@@ -461,6 +469,11 @@ def learn_graph(
                     graph.remove_edge(low, high)
                 if not graph.has_edge(high, low):
                     graph.add_edge(high, low, weight=0.0, imposed=True)
+    # Cycles now lie inside the hard or inside the soft specs (nothing leads from soft back
+    # to hard), so the component-wise arc set below never touches a hard -> soft edge.
+    cycle_breakers = minimum_feedback_arc_set(graph)
+    dropped.extend((u, v, graph.edges[u, v]["weight"]) for u, v in cycle_breakers)
+    graph.remove_edges_from(cycle_breakers)
     graph.graph["dropped_edges"] = [[u, v, w] for u, v, w in dropped]
     _annotate(graph, names)
     return LearnedGraph(graph=graph, dropped_edges=tuple(dropped))

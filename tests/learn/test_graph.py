@@ -198,6 +198,14 @@ def test_greedy_beyond_the_exact_limit_breaks_a_long_cycle_once():
     assert minimum_feedback_arc_set(cycle) == [("s9", "s0")]
 
 
+def test_arc_set_is_found_per_component_and_never_cuts_between_components():
+    graph = nx.DiGraph()
+    graph.add_weighted_edges_from([("a", "b", 3.0), ("b", "c", 3.0), ("c", "a", 1.0)])
+    graph.add_weighted_edges_from([("d", "e", 2.0), ("e", "f", 2.0), ("f", "d", 1.0)])
+    graph.add_edge("c", "d", weight=0.0)  # free to cut, but on no cycle
+    assert minimum_feedback_arc_set(graph) == [("c", "a"), ("f", "d")]
+
+
 def test_self_loop_is_rejected():
     with pytest.raises(ConfigError, match="self-loop"):
         minimum_feedback_arc_set(nx.DiGraph([("a", "a")]))
