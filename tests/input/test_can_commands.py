@@ -133,38 +133,35 @@ def test_replay_in_a_subprocess(tmp_path):
     assert "replayed 6 frames from drive.log onto virtual peg-sub" in result.stdout
 
 
-def _send_for(channel, seconds, messages):
-    def run():
-        bus = can.Bus(interface="virtual", channel=channel)
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            for message in messages:
+class Repeater(threading.Thread):
+    """Sends the same frames every 10 ms until stopped (outlives a slow command start-up)."""
+
+    def __init__(self, channel, messages):
+        super().__init__(daemon=True)
+        self.channel, self.messages, self.halt = channel, messages, threading.Event()
+
+    def run(self):
+        bus = can.Bus(interface="virtual", channel=self.channel)
+        while not self.halt.wait(0.01):
+            for message in self.messages:
                 bus.send(message)
-            time.sleep(0.01)
         bus.shutdown()
 
-    thread = threading.Thread(target=run, daemon=True)
-    thread.start()
-    return thread
+    def __enter__(self):
+        self.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.halt.set()
+        self.join(timeout=2)
 
 
 def test_monitor_prints_decoded_controls(channel, capsys):
     frames = [m for m in recorded_frames() if m.data[4] == 3]  # the 135 deg, 30 % pair
-    sender = _send_for(channel, 0.6, frames)
-    code = main(
-        [
-            "can-monitor",
-            "--map",
-            str(DEVICES_DIR / "can-example-map.toml"),
-            "--channel",
-            channel,
-            "--duration",
-            "0.4",
-            "--interval",
-            "0.1",
-        ]
-    )
-    sender.join()
+    config = str(DEVICES_DIR / "can-example-map.toml")
+    with Repeater(channel, frames):
+        timing = ["--duration", "0.4", "--interval", "0.1"]
+        code = main(["can-monitor", "--map", config, "--channel", channel, *timing])
     assert code == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == f"Example rig (byte map): virtual {channel}"
@@ -174,21 +171,12 @@ def test_monitor_prints_decoded_controls(channel, capsys):
 
 def test_monitor_with_a_dbc_and_raw(channel, capsys):
     frames = recorded_frames(count=2)[2:]
-    sender = _send_for(channel, 0.5, [*frames, can.Message(arbitration_id=0x7FF, data=b"\x01")])
+    other = can.Message(arbitration_id=0x7FF, data=b"\x01")
     dbc = str(DEVICES_DIR / "example-vehicle.dbc")
-    base = [
-        "--interface",
-        "virtual",
-        "--channel",
-        channel,
-        "--duration",
-        "0.2",
-        "--interval",
-        "0.1",
-    ]
-    assert main(["can-monitor", "--dbc", dbc, *base]) == 0
-    assert main(["can-monitor", *base]) == 0
-    sender.join()
+    base = ["--interface", "virtual", "--channel", channel, "--duration", "0.2"]
+    with Repeater(channel, [*frames, other]):
+        assert main(["can-monitor", "--dbc", dbc, *base, "--interval", "0.1"]) == 0
+        assert main(["can-monitor", *base, "--interval", "0.1"]) == 0
     out = capsys.readouterr().out
     assert "STEERING: SteeringAngle=45 SteeringRate=0 SteeringCounter=1" in out
     assert "PEDALS: Throttle=10" in out and "other ids" in out

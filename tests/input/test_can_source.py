@@ -131,9 +131,9 @@ def test_staleness_gives_neutral_controls_and_a_warning(channel):
     with CanInput(config) as source:
         sender = Sender(channel, frames(90, 50, 0), period=0.01, stop_after=0.15)
         sender.start()
-        assert wait_for(lambda: source.snapshot().decoded >= 6)
-        live = source.snapshot()
-        assert not live.stale and live.control.throttle == pytest.approx(0.5)
+        live = []
+        assert wait_for(lambda: not live.append(source.snapshot()) and not live[-1].stale)
+        assert live[-1].control.throttle == pytest.approx(0.5)
         sender.join(timeout=2)  # the sender goes silent
         assert wait_for(lambda: source.snapshot().stale, timeout=1.0)
         snap = source.snapshot()
