@@ -18,6 +18,7 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, Literal
 
 from peg_studio.errors import ConfigError, DeviceError
@@ -204,7 +205,7 @@ def parse_can_config(data: Mapping[str, Any], where: str, base_dir: Path) -> Can
         channel=channel,
         bitrate=bitrate,
         staleness_s=staleness_ms / 1000.0,
-        fields=fields,
+        fields=MappingProxyType(fields),
         reverse_values=tuple(float(v) for v in reverse),
         finish_after_s=finish_after_ms / 1000.0 if finish_after_ms is not None else None,
         dbc_path=dbc_path,

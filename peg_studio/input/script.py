@@ -54,7 +54,7 @@ def _check_entry(entry: Any, index: int, kind: str, where: str) -> dict[str, Any
         if entry.get("gear", 1) not in (1, -1):
             raise _entry_error(where, index, f"gear must be 1 or -1, got {entry['gear']!r}")
         return entry
-    if ("click" in entry) == ("move" in entry) and not buttons:
+    if ("click" in entry and "move" in entry) or not ({"click", "move"} & set(entry) or buttons):
         raise _entry_error(where, index, 'give exactly one of "click": [row, col] or "move"')
     if "click" in entry:
         click = entry["click"]

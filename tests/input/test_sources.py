@@ -214,6 +214,9 @@ def test_grid_script_errors(tmp_path, grid):
     path.write_text(json.dumps([{"move": "rigth"}]))
     with pytest.raises(ConfigError, match=r'entry 0: unknown move .*did you mean "right"'):
         open_source(f"script:{path}", task=task, env=env)
+    path.write_text(json.dumps([{"click": [0, 1], "move": "down"}]))
+    with pytest.raises(ConfigError, match='entry 0: give exactly one of "click"'):
+        open_source(f"script:{path}", task=task, env=env)
     path.write_text("[{")
     with pytest.raises(ConfigError, match="not a JSON script"):
         open_source(f"script:{path}", task=task, env=env)
