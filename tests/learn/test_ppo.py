@@ -70,3 +70,98 @@ def test_metadata_round_trip_and_errors(tmp_path):
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(PegError, match="not a PeG Studio policy"):
         read_metadata(tmp_path / "bad.zip")
+
+
+# --- the car: training on either reward, metadata, rollouts -----------------------------
+
+
+@pytest.fixture(scope="module")
+def car_task():
+    from peg_studio.tasks import load_task
+
+    return load_task("car-2d")
+
+
+@pytest.fixture(scope="module")
+def tiny_car_policies(car_task, tmp_path_factory):
+    """One tiny policy per reward source, trained for a few hundred steps."""
+    from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
+    from peg_studio.learn.rl.ppo import CarTrainingConfig, train_car_policy
+    from peg_studio.sim.demonstrators import make_demonstrator, run_demonstrator
+
+    env = car_task.make_env()
+    drives = [
+        run_demonstrator(env, make_demonstrator(name, env, seed), seed=seed)
+        for seed, name in enumerate(["good", "bad"])
+    ]
+    model = fit_car_reward(
+        drives, [0.9, 0.2], car_task, seed=0, config=RewardFitConfig(hidden=(16,), epochs=2)
+    )
+    out = tmp_path_factory.mktemp("policies")
+    config = CarTrainingConfig(ppo=TINY, max_episode_steps=50)
+    return {
+        reward: train_car_policy(
+            car_task,
+            reward,
+            reward_model=model if reward == "learned" else None,
+            seed=1,
+            total_timesteps=200,
+            out_dir=out,
+            config=config,
+            provenance={"graph_weights": {"reach_goal": 1.0}},
+        )
+        for reward in ("learned", "expert")
+    }
+
+
+def test_car_policy_is_saved_beside_what_it_was_trained_on(tiny_car_policies, car_task):
+    learned = tiny_car_policies["learned"]
+    assert learned.name == "ppo_learned.zip" and learned.is_file()
+    assert (learned.parent / "car_reward.pt").is_file()
+    metadata = read_metadata(learned)
+    assert metadata["task"] == "car-2d" and metadata["task_file_hash"] == car_task.file_hash
+    assert metadata["reward"] == "learned" and metadata["reward_model"] == "car_reward.pt"
+    assert metadata["seed"] == 1 and metadata["trained_timesteps"] >= 200
+    assert metadata["training"]["max_episode_steps"] == 50
+    assert metadata["provenance"]["graph_weights"] == {"reach_goal": 1.0}
+    assert set(metadata["versions"]) >= {"stable_baselines3", "torch", "gymnasium"}
+    assert read_metadata(tiny_car_policies["expert"])["reward_model"] is None
+
+
+def test_rollouts_are_reproducible_and_report_each_episode(tiny_car_policies, car_task):
+    from peg_studio.learn.rl.ppo import rollout_policy
+
+    for path in tiny_car_policies.values():
+        first = rollout_policy(path, car_task, episodes=3, seed=5)
+        again = rollout_policy(path, car_task, episodes=3, seed=5)
+        assert len(first.success) == len(first.steps) == len(first.returns) == 3
+        np.testing.assert_array_equal(first.returns, again.returns)
+        assert np.all(first.steps <= 50) and np.all(first.steps >= 1)
+        assert not np.any(first.success & first.violations)
+        assert 0.0 <= first.summary()["success_rate"] <= 1.0
+
+
+def test_rollout_frames_draw_every_step(tiny_car_policies, car_task):
+    from peg_studio.learn.rl.ppo import rollout_policy
+
+    report = rollout_policy(tiny_car_policies["expert"], car_task, episodes=1, seed=0, frames=True)
+    (canvases,) = report.frames
+    assert len(canvases) == report.steps[0] + 1
+    assert canvases[0].by_role("agent") and canvases[-1].by_role("goal")
+
+
+def test_rollout_refuses_another_task(tiny_car_policies):
+    from peg_studio.learn.rl.ppo import rollout_policy
+    from peg_studio.tasks import load_task
+
+    with pytest.raises(PegError, match="trained on task 'car-2d'"):
+        rollout_policy(tiny_car_policies["expert"], load_task("grid-5x5"), episodes=1, seed=0)
+
+
+def test_car_training_rejects_bad_requests(car_task, tmp_path):
+    from peg_studio.learn.rl.ppo import train_car_policy
+
+    with pytest.raises(ConfigError, match="unknown reward 'manual'"):
+        train_car_policy(car_task, "manual", seed=0, total_timesteps=10, out_dir=tmp_path)
+    with pytest.raises(ConfigError, match="needs a reward model"):
+        train_car_policy(car_task, "learned", seed=0, total_timesteps=10, out_dir=tmp_path)
