@@ -10,6 +10,7 @@ from session_helpers import record_grid_session
 from peg_studio.cli import main
 from peg_studio.learn.graph import load_graph
 from peg_studio.learn.ratings import JIGSAWS_CRITERIA
+from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.session import SessionRecorder
 from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
 from peg_studio.tasks import load_task
@@ -180,3 +181,21 @@ def test_learn_in_a_subprocess(meta_file, tmp_path):
     assert result.returncode == 0, result.stderr
     assert "Knot_Tying_E002" in result.stdout
     assert (out / "graph.json").exists() and (out / "scores.csv").exists()
+
+
+@pytest.mark.parametrize("task", ["grid-5x5", "grid-8x8", "grid-15x15", "car-2d"])
+def test_learn_from_the_bundled_examples(task, tmp_path, capsys):
+    sessions = sorted(EXAMPLES_DIR.glob(f"{task}-synthetic_*.pegs"))
+    assert len(sessions) >= 3, "assets/examples should hold good and bad sessions of every task"
+    out = tmp_path / task
+    assert main(["learn", *map(str, sessions), "--out", str(out)]) == 0
+    graph = load_graph(out / "graph.json")
+    assert [graph.nodes[n]["hard"] for n in graph] == [s.hard for s in load_task(task).specs]
+    rows = read_scores(out / "scores.csv")
+    assert len(rows) == len(sessions)
+    # The deliberately bad demonstrator violates a hard spec; every session that kept all
+    # hard specs (z >= 0) must rank above it. (A "good" one may have slipped into an obstacle.)
+    hard = [spec.name for spec in load_task(task).specs if spec.hard]
+    safe = [int(r["rank"]) for r in rows if all(float(r[name]) >= 0 for name in hard)]
+    bad = [int(r["rank"]) for r in rows if "synthetic_bad" in r["demo"]]
+    assert safe and bad and max(safe) < min(bad), rows
