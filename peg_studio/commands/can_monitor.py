@@ -161,5 +161,7 @@ def _loop(make_line, args: argparse.Namespace, printer: _LinePrinter) -> None:
             )
             time.sleep(max(0.0, wait))
             printer.show(make_line())
+    except KeyboardInterrupt:
+        pass  # Ctrl-C is how a live monitor is meant to end
     finally:
         printer.finish()
