@@ -141,6 +141,15 @@ def test_no_readable_session(tmp_path, capsys):
     assert str(broken) in err and "nothing to learn from" in err
 
 
+def test_unwritable_output_is_one_clear_error(meta_file, tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert main(["learn", "--ratings", str(meta_file), "--out", str(blocker / "out")]) == 1
+    err = capsys.readouterr().err
+    assert "cannot write" in err and "choose another --out" in err
+    assert "Traceback" not in err
+
+
 def test_malformed_ratings_name_file_and_line(tmp_path, capsys):
     path = tmp_path / "meta_file_Suturing.txt"
     path.write_text("Suturing_B001\tE\t29\t5\t5\t5\t5\t5\t5\n")

@@ -50,9 +50,13 @@ def run(args: argparse.Namespace) -> int:
         return _usage("give session PATHs or --ratings FILE (exactly one of them)")
     if args.ratings and (args.task or args.hard_above_soft):
         return _usage("--task and --hard-above-soft apply to sessions, not to --ratings")
-    if args.ratings:
-        return _learn_from_ratings(args)
-    return _learn_from_sessions(args)
+    try:
+        return _learn_from_ratings(args) if args.ratings else _learn_from_sessions(args)
+    except OSError as error:
+        from peg_studio.errors import PegError
+
+        where = error.filename or args.out
+        raise PegError(f"cannot write {where}: {error.strerror}; choose another --out") from None
 
 
 def _usage(message: str) -> int:
