@@ -34,7 +34,9 @@ def as_formula(formula: str | ast.Formula) -> ast.Formula:
     raise SpecError(f"expected STL formula text or a parsed Formula, got {type(formula).__name__}")
 
 
-def signal_names(formula: str | ast.Formula, params: Mapping[str, object] | None = None):
+def signal_names(
+    formula: str | ast.Formula, params: Mapping[str, object] | None = None
+) -> frozenset[str]:
     """The identifiers used as values in `formula`, minus the names given in `params`."""
     given = set(params or ())
     return frozenset(

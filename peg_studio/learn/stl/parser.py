@@ -175,7 +175,7 @@ class _Parser:
             elif op in _TEMPORAL_BINARY and min_power < _UNTIL_POWER:
                 self.advance()
                 interval = self.interval()
-                right, right_start = self.expression(_UNTIL_POWER)
+                right, _ = self.expression(_UNTIL_POWER)
                 left = _TEMPORAL_BINARY[op](
                     self.as_formula(left, token),
                     self.as_formula(right, self.token),
@@ -184,11 +184,11 @@ class _Parser:
             elif op in _LOGICAL and _LOGICAL[op][0] > min_power:
                 power, node_type = _LOGICAL[op]
                 self.advance()
-                right, right_start = self.expression(power)
+                right, _ = self.expression(power)
                 left = node_type(self.as_formula(left, token), self.as_formula(right, self.token))
             elif op == "implies" and min_power < _IMPLIES_POWER:
                 self.advance()
-                right, right_start = self.expression(_IMPLIES_POWER)
+                right, _ = self.expression(_IMPLIES_POWER)
                 if self.token.kind == "op" and self.token.op == "implies":
                     raise self.fail(
                         "'implies' does not chain: add parentheses, e.g. `(a -> b) -> c` "

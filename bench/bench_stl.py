@@ -1,0 +1,139 @@
+"""Benchmark: our STL engine against rtamt 0.4 on random signals, full robustness signal.
+
+    .venv/bin/python bench/bench_stl.py [--sizes 1000 10000 100000 1000000] [--repeats 7]
+
+Times the same formulas with both engines in one run and prints a markdown
+table: best-of-`repeats` wall time of `robustness` (ours) and one rtamt
+evaluation (parsing and list conversion excluded), their ratio, and the
+largest difference between the two results. rtamt's offline loops cost
+O(N W) for a window of W samples and O(N W^2) for bounded until, so it is
+run only where its time extrapolated from the largest size it ran (starting
+with a 200-sample trace) stays within `--rtamt-budget` seconds; other cells say
+"skipped" with the prediction.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")  # one core, as the targets say
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+from peg_studio.learn.stl import parse, robustness
+
+# (formula template, exponent of N in rtamt's cost: T = N - 1 makes the window grow with N)
+FORMULAS = [
+    ("G[0,T](x>=1)", 2),
+    ("F[0,T](y<1)", 2),
+    ("(x>=1) U[0,T] (y<1)", 3),
+    ("G[0,50](x>=1)", 1),
+    ("F[10,100](y<1)", 1),
+    ("F[0,T](G[0,20](x>=0))", 2),
+]
+TARGETS_MS = {  # at N = 1e6 on one core
+    "G[0,T](x>=1)": 10,
+    "F[0,T](y<1)": 10,
+    "(x>=1) U[0,T] (y<1)": 20,
+    "G[0,50](x>=1)": 20,
+    "F[10,100](y<1)": 20,
+    "F[0,T](G[0,20](x>=0))": 25,
+}
+CALIBRATION_N = 200
+
+
+def signals(n: int, seed: int = 0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {"x": rng.normal(1.0, 1.0, n), "y": rng.normal(1.0, 1.0, n)}
+
+
+def time_ours(text: str, data: dict[str, np.ndarray], repeats: int) -> tuple[float, np.ndarray]:
+    formula = parse(text)
+    best, result = float("inf"), None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = robustness(formula, data)
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def time_rtamt(text: str, data: dict[str, np.ndarray]) -> tuple[float, np.ndarray]:
+    import rtamt
+
+    spec = rtamt.StlDiscreteTimeSpecification()
+    for name in data:
+        spec.declare_var(name, "float")
+    spec.spec = text
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        spec.parse()
+        n = len(next(iter(data.values())))
+        dataset = {
+            "time": list(range(n)),
+            **{name: values.tolist() for name, values in data.items()},
+        }
+        start = time.perf_counter()
+        result = spec.evaluate(dataset)
+        elapsed = time.perf_counter() - start
+    return elapsed, np.array([value for _, value in result], dtype=np.float64)
+
+
+def max_difference(ours: np.ndarray, reference: np.ndarray) -> float:
+    same_infinity = np.isinf(ours) & (ours == reference)
+    if np.any(np.isinf(ours) != np.isinf(reference)) or np.any(np.isinf(ours) & ~same_infinity):
+        return float("inf")
+    finite = ~np.isinf(ours)
+    return float(np.max(np.abs(ours[finite] - reference[finite]), initial=0.0))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[10**3, 10**4, 10**5, 10**6])
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--rtamt-budget", type=float, default=20.0, metavar="SECONDS")
+    args = parser.parse_args()
+
+    print(
+        "| formula | N | ours (ms) | ours per 1e6 samples (ms) | rtamt (ms) | rtamt / ours "
+        "| max abs diff | target at 1e6 (ms) |"
+    )
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    notes = []
+    for template, exponent in FORMULAS:
+        # predict rtamt's time from the largest size measured so far
+        measured_n = CALIBRATION_N
+        measured, _ = time_rtamt(template.replace("T", str(measured_n - 1)), signals(measured_n))
+        for n in args.sizes:
+            text = template.replace("T", str(n - 1))
+            data = signals(n)
+            ours, result = time_ours(text, data, args.repeats)
+            predicted = measured * (n / measured_n) ** exponent
+            if predicted <= args.rtamt_budget:
+                reference_time, reference = time_rtamt(text, data)
+                measured_n, measured = n, reference_time
+                rtamt_cell = f"{reference_time * 1e3:.1f}"
+                ratio = f"{reference_time / ours:.0f}x"
+                difference = f"{max_difference(result, reference):.1e}"
+            else:
+                rtamt_cell, ratio, difference = f"skipped (~{predicted:.0f} s)", "-", "-"
+                notes.append((template, n, predicted))
+            target = TARGETS_MS[template] if n == 10**6 else ""
+            print(
+                f"| `{template}` | {n:.0e} | {ours * 1e3:.2f} | {ours * 1e9 / n:.1f} | "
+                f"{rtamt_cell} | {ratio} | {difference} | {target} |",
+                flush=True,
+            )
+    if notes:
+        print(
+            f"\nrtamt skipped where its time extrapolated from the largest N it ran (from "
+            f"N={CALIBRATION_N} up) exceeds {args.rtamt_budget:g} s: its windows cost O(N W) "
+            "and bounded until O(N W^2), with W = N for the [0,T] formulas."
+        )
+
+
+if __name__ == "__main__":
+    main()
