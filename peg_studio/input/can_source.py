@@ -119,6 +119,8 @@ def _parse_field(role: str, table: Mapping[str, Any], database: Any, where: str)
     where = f"{where} [signals.{role}]"
     if not isinstance(table, dict):
         raise ConfigError(f"{where}: must be a table")
+    if role != "gear" and "reverse" in table:
+        raise ConfigError(f"{where}: reverse = [...] belongs in [signals.gear]")
     scale = get_number(table, "scale", 1.0, where)
     offset = get_number(table, "offset", 0.0, where)
     if "message" in table or "signal" in table:

@@ -223,6 +223,11 @@ def test_byte_map_short_frame_and_big_endian(tmp_path):
             r"need a \[dbc\]",
         ),
         ('kind = "cna"\n', 'kind must be "can"'),
+        (
+            'kind = "can"\n[signals.steering]\nid = 1\nstart = 0\nlength = 1\nreverse = [1]\n'
+            "[signals.throttle]\nid = 2\nstart = 0\nlength = 1\n",
+            r"belongs in \[signals.gear\]",
+        ),
     ],
 )
 def test_config_errors(tmp_path, text, message):
