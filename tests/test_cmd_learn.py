@@ -56,6 +56,8 @@ def test_learn_from_jigsaws_ratings_writes_every_group(meta_file, tmp_path, caps
     overall = load_graph(out / "graph.json")
     assert overall.nodes["Q"]["raw_weight"] == 6 and overall.nodes["TR"]["raw_weight"] == 1
     assert load_graph(out / "graph-I.json").number_of_edges() == 0
+    assert load_graph(out / "graph-E.json").graph["group"] == "E"
+    assert overall.graph["ratings"] == meta_file.name
     rows = read_scores(out / "scores.csv")
     # E002 beats E001 (it trades TR and SNH for FO and P, and TR weighs least);
     # I001 and I002 tie; N001 beats N002 (it trades TM and Q for TR).
@@ -82,6 +84,7 @@ def test_learn_from_sessions(grid_sessions, tmp_path, capsys):
     graph = load_graph(out / "graph.json")
     assert list(graph.nodes) == ["avoid_obstacles", "reach_goal", "reach_goal_fast"]
     assert graph.nodes["avoid_obstacles"]["hard"] is True
+    assert graph.graph["task"] == "grid-5x5"
     rows = read_scores(out / "scores.csv")
     assert len(rows) == 3
     assert "synthetic_bad" in rows[-1]["demo"] and rows[-1]["rank"] == "3"

@@ -76,8 +76,10 @@ def _learn_from_ratings(args: argparse.Namespace) -> int:
         if stem in extra:
             raise _name_clash(group, extra[stem][0])
         extra[stem] = (group, learned)
+    graphs.overall.graph.graph["ratings"] = ratings.path.name
     _write_graph(args.out / "graph", graphs.overall.graph, f"{ratings.path.name}: all")
     for stem, (group, learned) in extra.items():
+        learned.graph.graph.update(ratings=ratings.path.name, group=group)
         _write_graph(args.out / stem, learned.graph, f"{ratings.path.name}: group {group}")
         print(f"group {group}: {_weights_line(learned.graph)}")
     _report(
@@ -128,6 +130,7 @@ def _learn_from_sessions(args: argparse.Namespace) -> int:
         aggregate=args.aggregate,
         hard_above_soft=args.hard_above_soft,
     )
+    learned.graph.graph["task"] = task.name
     demos = [session.path for session in batch.sessions]
     _write_graph(args.out / "graph", learned.graph, f"{task.name}: {len(demos)} sessions")
     _report(args.out, learned, Z, demos, None)
