@@ -565,12 +565,16 @@ def demo_scores(Z: object, weights: object) -> np.ndarray:
 
     Notes
     -----
-    ``O(m n)``.
+    ``O(m n)``. Exactly monotone in floating point: with non-negative
+    weights, a row at least as large as another everywhere scores at least
+    as high ([1]_, Theorem 1).
     """
     w = np.asarray(weights, dtype=np.float64)
     if w.ndim != 1:
         raise ConfigError(f"weights must be one number per spec, got shape {w.shape}")
-    return _z_array(Z, w.size) @ w
+    # Row by row with one summation order for every row (not BLAS, whose kernels may treat
+    # rows differently), so that a row >= another everywhere never scores lower, even by an ulp.
+    return np.ascontiguousarray(_z_array(Z, w.size) * w).sum(axis=1)
 
 
 def rank(scores: object) -> np.ndarray:
