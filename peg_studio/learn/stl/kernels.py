@@ -6,11 +6,14 @@ a new array of the same shape; inputs are never written to. Windows are
 clipped at the end of the trace, as rtamt's discrete-time offline semantics
 does: an empty `min` is +inf and an empty `max` is -inf.
 
-Costs are O(M N) whatever the window width: sliding min/max by van Herk /
-Gil-Werman (block prefix and suffix extrema, `ufunc.accumulate` on a
-reshaped array); unbounded until by a chunked backward recursion; bounded
-until by blocks of the window width combining a segmented unbounded until
-with block prefix/suffix extrema.
+Costs are O(M N) whatever the window width: sliding min/max by doubling for
+windows up to SHORT_WINDOW samples (at most 8 vectorized passes) and by van
+Herk / Gil-Werman beyond (block prefix and suffix extrema, a constant number
+of passes); unbounded always/eventually by one `accumulate`; unbounded until
+by a chunked backward recursion (clamp composition); bounded until by blocks
+of the window width, combining a segmented unbounded until with block
+prefix/suffix extrema. No intermediate array is larger than a few times the
+input.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ import math
 import numpy as np
 
 INF = math.inf
+SHORT_SCAN = 64  # running extrema of rows up to this long: doubling instead of accumulate
+SHORT_WINDOW = 256  # sliding windows up to this wide: doubling instead of van Herk
 
 
 def _identity(ufunc: np.ufunc) -> float:
@@ -42,9 +47,12 @@ def scan(x: np.ndarray, ufunc: np.ufunc, *, reverse: bool = False) -> np.ndarray
     """
     n = x.shape[-1]
     if n > SHORT_SCAN:
-        if reverse:
-            return ufunc.accumulate(x[..., ::-1], axis=-1)[..., ::-1]
-        return ufunc.accumulate(x, axis=-1)
+        out = np.empty(x.shape)
+        if reverse:  # written through a reversed view, so the result is contiguous
+            ufunc.accumulate(x[..., ::-1], axis=-1, out=out[..., ::-1])
+        else:
+            ufunc.accumulate(x, axis=-1, out=out)
+        return out
     out = np.array(x, dtype=np.float64)
     span = 1
     while span < n:
@@ -56,21 +64,15 @@ def scan(x: np.ndarray, ufunc: np.ufunc, *, reverse: bool = False) -> np.ndarray
     return out
 
 
-SHORT_SCAN = 64
-
-
 def suffix_extremum(x: np.ndarray, ufunc: np.ufunc) -> np.ndarray:
     """out[t] = ufunc-reduce of x[t:] (unbounded always/eventually)."""
     return scan(x, ufunc, reverse=True)
 
 
-SHORT_WINDOW = 256
-
-
 def window_extremum(x: np.ndarray, width: int, ufunc: np.ufunc) -> np.ndarray:
     """out[s] = ufunc-reduce of x[s : s + width], clipped at the end.
 
-    Windows up to SHORT_WINDOW samples: doubling, at most 9 vectorized passes
+    Windows up to SHORT_WINDOW samples: doubling, at most 8 vectorized passes
     (min and max are idempotent, so two overlapping power-of-two windows
     cover any width). Wider windows: van Herk / Gil-Werman, a constant
     number of passes whatever the width.
@@ -94,9 +96,8 @@ def window_extremum(x: np.ndarray, width: int, ufunc: np.ufunc) -> np.ndarray:
     lead = x.shape[:-1]
     blocks = -(-(n + width - 1) // width)
     padded = _pad_last(x, blocks * width, _identity(ufunc)).reshape(*lead, blocks, width)
-    prefix = ufunc.accumulate(padded, axis=-1).reshape(*lead, blocks * width)
-    suffix = ufunc.accumulate(padded[..., ::-1], axis=-1)[..., ::-1]
-    suffix = suffix.reshape(*lead, blocks * width)
+    prefix = scan(padded, ufunc).reshape(*lead, blocks * width)
+    suffix = scan(padded, ufunc, reverse=True).reshape(*lead, blocks * width)
     return ufunc(suffix[..., :n], prefix[..., width - 1 : width - 1 + n])
 
 
@@ -227,11 +228,11 @@ def _window_until(p: np.ndarray, q: np.ndarray, width: int) -> np.ndarray:
     qb = qb.reshape(*lead, blocks + 1, width)
     # witness in the next block at offset r' < r: min p over the rest of the own block,
     # then p from the next block's start up to the witness
-    p_rest = np.minimum.accumulate(pb[..., ::-1], axis=-1)[..., ::-1]
+    p_rest = scan(pb, np.minimum, reverse=True)
     p_before = np.empty_like(pb)
     p_before[..., 0] = INF
-    np.minimum.accumulate(pb[..., :-1], axis=-1, out=p_before[..., 1:])
-    reach = np.maximum.accumulate(np.minimum(qb, p_before), axis=-1)
+    p_before[..., 1:] = scan(pb[..., :-1], np.minimum)
+    reach = scan(np.minimum(qb, p_before), np.maximum)
     result = own[..., :blocks, :]
     result[..., 1:] = np.maximum(
         result[..., 1:], np.minimum(p_rest[..., :blocks, 1:], reach[..., 1:, :-1])
