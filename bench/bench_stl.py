@@ -24,7 +24,7 @@ import warnings
 
 import numpy as np
 
-from peg_studio.learn.stl import parse, robustness
+from peg_studio.learn.stl import parse, robustness, robustness_at_start_batch
 
 # (formula template, exponent of N in rtamt's cost: T = N - 1 makes the window grow with N)
 FORMULAS = [
@@ -133,6 +133,33 @@ def main() -> None:
             f"N={CALIBRATION_N} up) exceeds {args.rtamt_budget:g} s: its windows cost O(N W) "
             "and bounded until O(N W^2), with W = N for the [0,T] formulas."
         )
+    batch_table(args.repeats)
+
+
+BATCH_SPEC = "G(d_obs >= 3) and F[0, 400](d_goal < 1) or (v < 2 U[0, 50] d_goal < 5)"
+
+
+def batch_table(repeats: int, traces: int = 1000, seed: int = 1) -> None:
+    """Many demonstrations of different lengths, one spec: batch call vs one call per trace."""
+    rng = np.random.default_rng(seed)
+    lengths = rng.integers(300, 3000, size=traces)
+    demos = [{name: rng.normal(3.0, 2.0, n) for name in ("d_obs", "d_goal", "v")} for n in lengths]
+    formula = parse(BATCH_SPEC)
+    loop, batch = float("inf"), float("inf")
+    for _ in range(max(1, repeats // 2)):
+        start = time.perf_counter()
+        one_by_one = [robustness(formula, demo)[0] for demo in demos]
+        loop = min(loop, time.perf_counter() - start)
+        start = time.perf_counter()
+        batched = robustness_at_start_batch(formula, demos)
+        batch = min(batch, time.perf_counter() - start)
+    assert np.array_equal(np.array(one_by_one), batched)
+    samples = int(lengths.sum())
+    print(f"\nBatch: `{BATCH_SPEC}` on {traces} traces of 300..3000 samples ({samples} in all)\n")
+    print("| entry point | total (ms) | samples per second |")
+    print("| --- | ---: | ---: |")
+    print(f"| robustness, one call per trace | {loop * 1e3:.1f} | {samples / loop:.2e} |")
+    print(f"| robustness_at_start_batch | {batch * 1e3:.1f} | {samples / batch:.2e} |")
 
 
 if __name__ == "__main__":

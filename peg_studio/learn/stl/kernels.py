@@ -23,8 +23,8 @@ import math
 import numpy as np
 
 INF = math.inf
-SHORT_SCAN = 64  # running extrema of rows up to this long: doubling instead of accumulate
 SHORT_WINDOW = 256  # sliding windows up to this wide: doubling instead of van Herk
+NARROW_UNTIL = 256  # bounded until windows up to this wide: one sweep over block offsets
 
 
 def _identity(ufunc: np.ufunc) -> float:
@@ -39,28 +39,12 @@ def _pad_last(x: np.ndarray, total: int, value: float) -> np.ndarray:
 
 
 def scan(x: np.ndarray, ufunc: np.ufunc, *, reverse: bool = False) -> np.ndarray:
-    """Running extremum along the last axis: prefix (or suffix, with `reverse`) min/max.
-
-    Short rows use doubling (log2(n) vectorized passes, which beats the
-    sequential `ufunc.accumulate` inner loop for n <= SHORT_SCAN); long rows
-    use `accumulate`.
-    """
-    n = x.shape[-1]
-    if n > SHORT_SCAN:
-        out = np.empty(x.shape)
-        if reverse:  # written through a reversed view, so the result is contiguous
-            ufunc.accumulate(x[..., ::-1], axis=-1, out=out[..., ::-1])
-        else:
-            ufunc.accumulate(x, axis=-1, out=out)
-        return out
-    out = np.array(x, dtype=np.float64)
-    span = 1
-    while span < n:
-        if reverse:
-            out[..., : n - span] = ufunc(out[..., : n - span], out[..., span:])
-        else:
-            out[..., span:] = ufunc(out[..., span:], out[..., : n - span])
-        span *= 2
+    """Running extremum along the last axis: prefix (or suffix, with `reverse`) min/max."""
+    out = np.empty(x.shape)
+    if reverse:  # written through a reversed view, so the result is contiguous
+        ufunc.accumulate(x[..., ::-1], axis=-1, out=out[..., ::-1])
+    else:
+        ufunc.accumulate(x, axis=-1, out=out)
     return out
 
 
@@ -206,7 +190,9 @@ def bounded_until(p: np.ndarray, q: np.ndarray, lo: int, hi: int) -> np.ndarray:
     if hi >= n - 1:
         inner = unbounded_until(p_tail, q_tail)
     else:
-        inner = _window_until(p_tail, q_tail, hi - lo + 1)
+        width = hi - lo + 1
+        window_until = _narrow_window_until if width <= NARROW_UNTIL else _window_until
+        inner = window_until(p_tail, q_tail, width)
     if lo == 0:
         return inner
     before = bounded_extremum(p, 0, lo - 1, np.minimum)[..., : n - lo]
@@ -237,4 +223,36 @@ def _window_until(p: np.ndarray, q: np.ndarray, width: int) -> np.ndarray:
     result[..., 1:] = np.maximum(
         result[..., 1:], np.minimum(p_rest[..., :blocks, 1:], reach[..., 1:, :-1])
     )
+    return result.reshape(*lead, blocks * width)[..., :n]
+
+
+def _narrow_window_until(p: np.ndarray, q: np.ndarray, width: int) -> np.ndarray:
+    """`_window_until` for narrow windows: the same block decomposition, computed by one
+    Python-level sweep over the `width` offsets, each step a contiguous vector operation
+    across all blocks (offsets-major layout)."""
+    lead, n = p.shape[:-1], p.shape[-1]
+    blocks = -(-n // width)
+    total = (blocks + 1) * width  # one extra block so the last block has a successor
+    p_cols = _pad_last(p, total, INF).reshape(-1, width).T.copy()  # (width, all blocks)
+    q_cols = _pad_last(q, total, -INF).reshape(-1, width).T.copy()
+    count = p_cols.shape[1]
+    own = np.empty((width + 1, count))  # witness in the own block, from offset r on
+    rest = np.empty((width + 1, count))  # min p over offsets r.. of the own block
+    own[width], rest[width] = -INF, INF
+    for offset in range(width - 1, -1, -1):
+        np.minimum(p_cols[offset], own[offset + 1], out=own[offset])
+        np.maximum(q_cols[offset], own[offset], out=own[offset])
+        np.minimum(p_cols[offset], rest[offset + 1], out=rest[offset])
+    reach = np.empty((width, count))  # best witness in a block up to offset r, from its start
+    reach[0] = q_cols[0]
+    p_so_far = p_cols[0].copy()
+    for offset in range(1, width):
+        np.minimum(q_cols[offset], p_so_far, out=reach[offset])
+        np.maximum(reach[offset], reach[offset - 1], out=reach[offset])
+        np.minimum(p_so_far, p_cols[offset], out=p_so_far)
+    result = own[:width]
+    # start at offset r >= 1 of a block, witness at offset < r of the next block
+    next_block = np.minimum(rest[1:width, :-1], reach[: width - 1, 1:])
+    np.maximum(result[1:, :-1], next_block, out=result[1:, :-1])
+    result = result.T.reshape(*lead, blocks + 1, width)[..., :blocks, :]
     return result.reshape(*lead, blocks * width)[..., :n]
