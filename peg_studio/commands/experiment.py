@@ -38,12 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="e.g. 0.1,0.2",
     )
     sweep.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per setting (default 5)")
-    sweep.add_argument("--demos", type=int, default=5)
+    sweep.add_argument("--demos", type=_ints, default=(5,), help="one or more counts, e.g. 5,20")
     sweep.add_argument("--trials", type=int, default=100)
     sweep.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     sweep.add_argument(
-        "--out", metavar="DIR", type=Path, required=True, help="writes grid-sweep.md/.png/.json"
+        "--out", metavar="DIR", type=Path, required=True, help="writes NAME.md, .png and .json"
     )
+    sweep.add_argument("--name", default="grid-sweep", help="file stem (default grid-sweep)")
     sweep.set_defaults(experiment_run=_run_sweep)
 
     car = sub.add_parser("car", help="the car setting: learned reward vs expert reward, PPO")
@@ -113,7 +114,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=TerminalProgress(),
     )
-    for path in write_sweep_report(results, args.out):
+    for path in write_sweep_report(results, args.out, name=args.name):
         print(f"wrote {path}")
     return 0
 

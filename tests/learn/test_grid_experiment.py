@@ -11,6 +11,7 @@ from peg_studio.learn.experiments.grid import (
     grid_task,
     record_grid_demonstrations,
     run_grid_experiment,
+    run_grid_sweep,
     write_sweep_report,
 )
 from peg_studio.learn.gif import GifWriter, ImageCanvas, replay_calls
@@ -99,7 +100,7 @@ def test_sweep_report_writes_table_plot_and_json(tmp_path):
     names = sorted(p.name for p in paths)
     assert names == ["grid-sweep.json", "grid-sweep.md", "grid-sweep.png"]
     text = (tmp_path / "grid-sweep.md").read_text()
-    assert "| 5 | 0.1 |" in text and "peglearn" in text
+    assert "| 5 | 0.1 | 3 |" in text and "peglearn" in text
     rows = json.loads((tmp_path / "grid-sweep.json").read_text())
     assert len(rows) == 4 and rows[0]["methods"]["optimal"]["success_rate"] >= 0
 
@@ -138,3 +139,14 @@ def test_recorded_frames_replay_identically_and_save_as_gif(tmp_path):
         assert loaded.n_frames == 2
     with pytest.raises(Exception, match="no frames"):
         GifWriter().save(tmp_path / "empty.gif")
+
+
+def test_the_sweep_does_not_depend_on_the_number_of_workers():
+    settings = {"sizes": (5,), "slips": (0.2,), "seeds": (0, 1), "demos": 2, "trials": 5}
+    settings["methods"] = ("optimal",)
+    alone = run_grid_sweep(**settings)
+    pooled = run_grid_sweep(**settings, workers=2)
+    assert [r.seed for r in alone] == [0, 1]
+    assert [r.methods["optimal"].evaluation for r in alone] == [
+        r.methods["optimal"].evaluation for r in pooled
+    ]

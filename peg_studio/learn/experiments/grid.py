@@ -328,22 +328,24 @@ def run_grid_sweep(
     sizes: Sequence[int] = (5, 8, 15),
     slips: Sequence[float] = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8),
     seeds: Sequence[int] = (0, 1, 2, 3, 4),
-    demos: int = 5,
+    demos: int | Sequence[int] = 5,
     trials: int = 100,
     methods: Iterable[str] = METHODS,
     workers: int = 1,
     progress: ProgressCallback | None = None,
 ) -> list[GridExperimentResult]:
-    """`run_grid_experiment` for every size x slip x seed, in that order.
+    """`run_grid_experiment` for every size x slip x demonstrations count x seed, in that order.
 
     `workers > 1` runs them in a process pool; every run is seeded on its own,
     so the results do not depend on the number of workers.
     """
     methods = tuple(methods)
+    counts = (demos,) if isinstance(demos, int) else tuple(demos)
     runs = [
-        (size, slip, seed, demos, trials, methods)
+        (size, slip, seed, count, trials, methods)
         for size in sizes
         for slip in slips
+        for count in counts
         for seed in seeds
     ]
     if workers < 1:
@@ -367,16 +369,17 @@ def run_grid_sweep(
 
 def _sweep_means(results: Sequence[GridExperimentResult]) -> list[dict[str, Any]]:
     """One row per (size, slip): mean over seeds of every method's numbers."""
-    groups: dict[tuple[int, float], list[GridExperimentResult]] = {}
+    groups: dict[tuple[int, float, int], list[GridExperimentResult]] = {}
     for result in results:
-        groups.setdefault((result.size, result.slip), []).append(result)
+        groups.setdefault((result.size, result.slip, result.demos), []).append(result)
     rows = []
-    for (size, slip), runs in sorted(groups.items()):
+    for (size, slip, demos), runs in sorted(groups.items()):
         methods = [m for m in METHODS if m in runs[0].methods]
         rows.append(
             {
                 "size": size,
                 "slip": slip,
+                "demos": demos,
                 "seeds": len(runs),
                 "optimal_probability": float(np.mean([r.optimal_probability for r in runs])),
                 "methods": {
@@ -391,8 +394,10 @@ def _sweep_means(results: Sequence[GridExperimentResult]) -> list[dict[str, Any]
     return rows
 
 
-def write_sweep_report(results: Sequence[GridExperimentResult], out_dir: str | Path) -> list[Path]:
-    """Write `grid-sweep.md` (means over seeds), `.png` (success by slip), `.json` (each run)."""
+def write_sweep_report(
+    results: Sequence[GridExperimentResult], out_dir: str | Path, *, name: str = "grid-sweep"
+) -> list[Path]:
+    """Write `NAME.md` (means over seeds), `NAME.png` (success by slip), `NAME.json` (each run)."""
     import json
 
     import matplotlib
@@ -408,14 +413,14 @@ def write_sweep_report(results: Sequence[GridExperimentResult], out_dir: str | P
     methods = list(means[0]["methods"])
 
     lines = [
-        "# Grid sweep: success rate by size and slip",
+        f"# {name}: success rate by size, slip and demonstrations",
         "",
-        f"Mean over {means[0]['seeds']} seeds per row; {results[0].demos} synthetic demonstrations "
-        f"and {results[0].trials} greedy trials per run. Cells: success % / hard-violation %. "
-        "`optimum P` is value iteration's exact success probability.",
+        f"Mean over {means[0]['seeds']} seeds per row, {results[0].trials} greedy trials per run. "
+        "Cells: success % / hard-violation %. `optimum P` is value iteration's exact success "
+        "probability on the same maps.",
         "",
-        "| size | slip | optimum P | " + " | ".join(methods) + " |",
-        "|---|---|---|" + "---|" * len(methods),
+        "| size | slip | demos | optimum P | " + " | ".join(methods) + " |",
+        "|---|---|---|---|" + "---|" * len(methods),
     ]
     for row in means:
         cells = [
@@ -423,33 +428,35 @@ def write_sweep_report(results: Sequence[GridExperimentResult], out_dir: str | P
             for m in methods
         ]
         lines.append(
-            f"| {row['size']} | {row['slip']:g} | {row['optimal_probability']:.2f} | "
-            + " | ".join(cells)
-            + " |"
+            f"| {row['size']} | {row['slip']:g} | {row['demos']} | "
+            f"{row['optimal_probability']:.2f} | " + " | ".join(cells) + " |"
         )
-    markdown = out / "grid-sweep.md"
+    markdown = out / f"{name}.md"
     markdown.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
+    # One panel per size; x is the slip, or the number of demonstrations when only it varies.
+    by_demos = len({row["slip"] for row in means}) == 1 and len({row["demos"] for row in means}) > 1
+    x_key = "demos" if by_demos else "slip"
     sizes = sorted({row["size"] for row in means})
     figure, axes = plt.subplots(1, len(sizes), figsize=(4.5 * len(sizes), 3.8), squeeze=False)
     for axis, size in zip(axes[0], sizes, strict=True):
         rows = [row for row in means if row["size"] == size]
-        slips = [row["slip"] for row in rows]
+        xs = [row[x_key] for row in rows]
         for method in methods:
             axis.plot(
-                slips,
+                xs,
                 [row["methods"][method]["success_rate"] for row in rows],
                 marker="o",
                 label=method,
             )
-        axis.set_title(f"{size}x{size}")
-        axis.set_xlabel("slip")
+        axis.set_title(f"{size}x{size}" + (f", slip {rows[0]['slip']:g}" if by_demos else ""))
+        axis.set_xlabel("demonstrations" if by_demos else "slip")
         axis.set_ylim(-0.02, 1.02)
         axis.grid(alpha=0.3)
     axes[0][0].set_ylabel("success rate")
     axes[0][-1].legend(loc="lower left", fontsize=8)
     figure.tight_layout()
-    plot = out / "grid-sweep.png"
+    plot = out / f"{name}.png"
     figure.savefig(plot, dpi=110)
     plt.close(figure)
 
@@ -466,6 +473,6 @@ def write_sweep_report(results: Sequence[GridExperimentResult], out_dir: str | P
         }
         for r in results
     ]
-    raw = out / "grid-sweep.json"
+    raw = out / f"{name}.json"
     raw.write_text(json.dumps(runs, indent=1) + "\n", encoding="utf-8")
     return [markdown, plot, raw]

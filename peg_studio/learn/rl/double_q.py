@@ -68,8 +68,9 @@ class DoubleQConfig:
     the state rewards so that the largest one is that value (the largest
     magnitude when none is positive; None: use them as given): demonstration
     scores lie in [-1, 1], and against a penalty of 50 such small rewards make
-    hovering far from every obstacle the best policy *(ours, measured)*. It
-    also puts every reward source (ramp, IRL) on one scale.
+    hovering far from every obstacle the best policy. 400 was measured best on
+    the 15x15 grid and as good as 50..200 on the 8x8 one *(ours, measured)*.
+    It also puts every reward source (ramp, IRL) on one scale.
     """
 
     episodes: int | None = None
@@ -80,7 +81,7 @@ class DoubleQConfig:
     epsilon_end: float = 0.05
     epsilon_decay_fraction: float = 0.8
     penalty: float = 50.0
-    reward_scale: float | None = 100.0
+    reward_scale: float | None = 400.0
     reward_mode: RewardMode = "progress"
 
     def __post_init__(self) -> None:
