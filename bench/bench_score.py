@@ -109,11 +109,19 @@ def generate(folder: Path, sessions: int, steps: int, workers: int) -> float:
     return time.perf_counter() - started
 
 
-def score_in_fresh_process(files_list: Path, workers: int) -> dict:
-    """Run `score_paths` in a new interpreter; its timing and peak memory, as JSON."""
+def score_in_fresh_process(files_list: Path, workers: int, repeats: int) -> dict:
+    """Run `score_paths` in new interpreters; the fastest of `repeats` runs (the machine is
+    shared), with the largest peak memory seen, as a dict."""
     command = [sys.executable, __file__, "_score", str(files_list), "--workers", str(workers)]
-    output = subprocess.run(command, check=True, capture_output=True, text=True).stdout
-    return json.loads(output)
+    runs = [
+        json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+        for _ in range(repeats)
+    ]
+    best = min(runs, key=lambda run: run["seconds"])
+    best["median_seconds"] = float(np.median([run["seconds"] for run in runs]))
+    best["self_mb"] = max(run["self_mb"] for run in runs)
+    best["worker_mb"] = max(run["worker_mb"] for run in runs)
+    return best
 
 
 def _score_child(files_list: Path, workers: int) -> None:
@@ -166,6 +174,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3600)
     parser.add_argument("--rtamt-sessions", type=int, default=3)
     parser.add_argument("--generate-workers", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3, help="runs per measurement (best)")
     parser.add_argument("--keep", type=Path, help="write (or reuse) the sessions in this folder")
     args = parser.parse_args()
     folder = args.keep or Path(tempfile.mkdtemp(prefix="peg-bench-"))
@@ -186,26 +195,31 @@ def main() -> None:
         for workers in (1, 2):
             listing = folder / f"files-{workers}.txt"
             listing.write_text("\n".join(map(str, files)))
-            run = score_in_fresh_process(listing, workers)
+            run = score_in_fresh_process(listing, workers, args.repeats)
             rate = run["steps"] / run["seconds"]
             print(
                 f"score --workers {workers}: {run['sessions']} sessions, {run['steps']:,} steps "
-                f"in {run['seconds']:.2f} s = {rate:,.0f} steps/s = {rate / workers:,.0f} "
+                f"in {run['seconds']:.2f} s (median of {args.repeats}: "
+                f"{run['median_seconds']:.2f} s) = {rate:,.0f} steps/s = {rate / workers:,.0f} "
                 f"steps/s/core; peak memory {run['self_mb']:.0f} MB main + "
                 f"{run['worker_mb']:.0f} MB largest worker"
             )
-        print("linearity (workers 1):")
-        for count in sorted(
-            {max(1, len(files) // 8), len(files) // 4, len(files) // 2, len(files)}
-        ):
+        print("linearity (workers 1, best of repeats):")
+        counts = sorted({max(1, len(files) // 8), len(files) // 4, len(files) // 2, len(files)})
+        seconds = []
+        for count in counts:
             listing = folder / "files-prefix.txt"
             listing.write_text("\n".join(map(str, files[:count])))
-            run = score_in_fresh_process(listing, 1)
-            per_session_ms = 1e3 * run["seconds"] / count
-            print(
-                f"  {count:5d} sessions: {run['seconds']:.3f} s, {per_session_ms:.3f} ms per "
-                f"session, peak {run['self_mb']:.0f} MB"
-            )
+            run = score_in_fresh_process(listing, 1, args.repeats)
+            seconds.append(run["seconds"])
+            print(f"  {count:5d} sessions: {run['seconds']:.3f} s, peak {run['self_mb']:.0f} MB")
+        slope, intercept = np.polyfit(counts, seconds, 1)
+        fitted = np.polyval([slope, intercept], counts)
+        r2 = 1 - np.sum((seconds - fitted) ** 2) / np.sum((seconds - np.mean(seconds)) ** 2)
+        print(
+            f"  fit t = {intercept:.3f} s + {1e3 * slope:.3f} ms x sessions (R^2 {r2:.4f}): "
+            f"{args.steps / slope:,.0f} steps/s once started"
+        )
 
         sample = files[: max(1, args.rtamt_sessions)]
         started = time.perf_counter()

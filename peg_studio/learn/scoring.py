@@ -16,6 +16,7 @@ skipped unless asked for.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing
 import os
@@ -331,6 +332,7 @@ def score_paths(
             results.extend(_score_chunk(chunk, task_ref, include_discarded))
             report(progress, len(results), len(files), chunk[-1])
     else:
+        _warm_task_cache(files, task_ref)
         with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
             futures = [
                 pool.submit(_score_chunk, chunk, task_ref, include_discarded) for chunk in chunks
@@ -343,6 +345,15 @@ def score_paths(
                 pool.shutdown(wait=True, cancel_futures=True)
                 raise
     return _rank(results, graph)
+
+
+def _warm_task_cache(files: Sequence[str], task_ref: str | None) -> None:
+    """Load the (first) task before forking: forked workers inherit it and its env module.
+
+    A file that fails here fails again, reported, when its chunk is scored.
+    """
+    with contextlib.suppress(PegError):
+        _task(task_ref or read_session(files[0]).task_name)
 
 
 def _rank(results: list[_Result | ScoreError | str], graph: nx.DiGraph | None) -> BatchScores:
