@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import pygame
 
@@ -30,30 +30,28 @@ class Camera:
     viewport: pygame.Rect
     y_up: bool = False
     margin_px: int = 8
+    scale: float = field(init=False, compare=False)
+    origin: tuple[float, float] = field(init=False, compare=False)
 
-    @property
-    def scale(self) -> float:
-        """Pixels per world unit."""
+    def __post_init__(self) -> None:
         xmin, ymin, xmax, ymax = self.bounds
         width = max(self.viewport.width - 2 * self.margin_px, 1)
         height = max(self.viewport.height - 2 * self.margin_px, 1)
-        return min(width / max(xmax - xmin, 1e-9), height / max(ymax - ymin, 1e-9))
-
-    @property
-    def origin(self) -> tuple[float, float]:
-        """Pixel position of the world corner drawn top-left (centred in the viewport)."""
-        xmin, ymin, xmax, ymax = self.bounds
-        scale = self.scale
+        scale = min(width / max(xmax - xmin, 1e-9), height / max(ymax - ymin, 1e-9))
         left = self.viewport.centerx - (xmax - xmin) * scale / 2
         top = self.viewport.centery - (ymax - ymin) * scale / 2
-        return left, top
+        object.__setattr__(self, "scale", scale)  # pixels per world unit
+        object.__setattr__(self, "origin", (left, top))  # pixel of the world's top-left corner
 
     def to_screen(self, x: float, y: float) -> tuple[float, float]:
         xmin, ymin, _, ymax = self.bounds
         left, top = self.origin
-        scale = self.scale
         row = (ymax - y) if self.y_up else (y - ymin)
-        return left + (x - xmin) * scale, top + row * scale
+        return left + (x - xmin) * self.scale, top + row * self.scale
+
+    def moved_to(self, viewport: pygame.Rect) -> Camera:
+        """The same view drawn into another rectangle of the same size (an off-screen layer)."""
+        return Camera(self.bounds, pygame.Rect(viewport), self.y_up, self.margin_px)
 
     def to_world(self, px: float, py: float) -> tuple[float, float]:
         xmin, ymin, _, ymax = self.bounds
@@ -100,6 +98,10 @@ class CaptureCanvas(RecordingCanvas):
         super().__init__()
         self.trail = trail
 
+    def _record(self, kind: str, role: str, args: tuple, **options: object) -> None:
+        # Once per call per step: no role check here (the theme shows unknown roles magenta).
+        self.calls.append(DrawCall(kind, role, args, tuple(sorted(options.items()))))
+
     def line(self, points: Sequence[Point], role: str, *, width: float = 0.05) -> None:
         if role == "trail" and self.trail is not None:
             self.trail.update(points, width)
@@ -115,25 +117,87 @@ def capture(drawable, trail: TrailLayer | None = None) -> tuple[DrawCall, ...]:
     return tuple(canvas.calls)
 
 
+DYNAMIC_ROLES = frozenset({"agent", "trail", "sensor"})
+"""Roles that move; everything drawn before the first of them is a static background."""
+
+
+def split_static(calls: Sequence[DrawCall]) -> tuple[tuple[DrawCall, ...], tuple[DrawCall, ...]]:
+    """(background, moving): the leading calls before the first dynamic role, and the rest."""
+    for index, call in enumerate(calls):
+        if call.role in DYNAMIC_ROLES or call.kind == "trail":
+            return tuple(calls[:index]), tuple(calls[index:])
+    return tuple(calls), ()
+
+
+class StaticLayer:
+    """A world's unchanging background, with the settled part of its trail, rendered once.
+
+    Each frame costs one opaque blit; a step adds only its new trail segment
+    to the cached surface, so drawing does not slow down as the trail grows.
+    """
+
+    def __init__(self) -> None:
+        self._calls: tuple[DrawCall, ...] | None = None
+        self._camera: Camera | None = None
+        self._clean: pygame.Surface | None = None
+        self._surface: pygame.Surface | None = None
+        self._local: Camera | None = None
+        self._trail_generation = -1
+        self._trail_drawn = 0
+
+    def draw(
+        self,
+        surface: pygame.Surface,
+        camera: Camera,
+        calls: tuple[DrawCall, ...],
+        trail: TrailLayer | None = None,
+    ) -> None:
+        generation = trail.generation if trail is not None else 0
+        if (
+            self._clean is None
+            or camera != self._camera
+            or (calls is not self._calls and calls != self._calls)
+        ):
+            area = camera.viewport
+            self._clean = pygame.Surface(area.size)
+            self._clean.fill(theme.world_colour("background"))
+            self._local = camera.moved_to(pygame.Rect((0, 0), area.size))
+            PygameCanvas(self._clean, self._local).replay(calls)
+            self._calls, self._camera = calls, camera
+            self._surface = None
+        if (
+            self._surface is None
+            or generation != self._trail_generation
+            or (trail is not None and trail.settled < self._trail_drawn)
+        ):
+            self._surface = self._clean.copy()  # a new trail starts on the clean background
+            self._trail_generation, self._trail_drawn = generation, 0
+        if trail is not None:
+            self._trail_drawn = trail.draw_settled(self._surface, self._local, self._trail_drawn)
+        surface.blit(self._surface, camera.viewport)
+
+
 class TrailLayer:
-    """A trail drawn incrementally on its own surface: O(new points) per step, one blit per frame.
+    """The points of a trail, taken incrementally: O(new points) per step.
 
     `update` receives the env's whole trail each step but reads only the points
-    it has not seen (a shorter trail means a new episode and starts over). The
-    newest segment is drawn per frame, interpolated, so the trail ends at the agent.
+    it has not seen. The settled segments are drawn once onto a `StaticLayer`;
+    the newest segment is drawn per frame, interpolated, so it ends at the agent.
     """
 
     def __init__(self) -> None:
         self.points: list[Point] = []
         self.width = 0.05
-        self._surface: pygame.Surface | None = None
-        self._camera: Camera | None = None
-        self._drawn = 0
+        self.generation = 0
+
+    @property
+    def settled(self) -> int:
+        """Points whose segments no longer move (all but the newest)."""
+        return max(len(self.points) - 1, 0)
 
     def clear(self) -> None:
         self.points.clear()
-        self._surface = None
-        self._drawn = 0
+        self.generation += 1
 
     def update(self, points: Sequence[Point], width: float) -> None:
         count = len(points)
@@ -152,33 +216,32 @@ class TrailLayer:
             self.clear()
         self.update(points[:count], width)
 
+    def _pixel_width(self, camera: Camera) -> int:
+        return max(1, round(self.width * camera.scale))
+
+    def draw_settled(self, target: pygame.Surface, camera: Camera, drawn: int) -> int:
+        """Draw the settled segments after the first `drawn` points; return the new count."""
+        settled = self.settled
+        if drawn < settled:
+            pixels = [camera.to_screen(x, y) for x, y in self.points[max(drawn - 1, 0) : settled]]
+            if len(pixels) >= 2:
+                colour = theme.world_colour("trail")
+                pygame.draw.lines(target, colour, False, pixels, self._pixel_width(camera))
+        return max(drawn, settled)
+
     def draw(self, surface: pygame.Surface, camera: Camera, alpha: float = 1.0) -> None:
-        """Blit the trail; its newest segment grows with `alpha`, as the agent moves along it."""
+        """The newest segment, growing with `alpha` as the agent moves along it."""
         if len(self.points) < 2:
             return
-        pixel_width = max(1, round(self.width * camera.scale))
-        if (
-            self._surface is None
-            or self._camera != camera
-            or self._surface.get_size() != surface.get_size()
-        ):
-            self._surface = pygame.Surface(surface.get_size(), pygame.SRCALPHA)
-            self._camera = camera
-            self._drawn = 0
-        colour = theme.world_colour("trail")
-        settled = len(self.points) - 1  # the newest segment is drawn per frame
-        if self._drawn < settled:
-            start = max(self._drawn - 1, 0)
-            pixels = [camera.to_screen(x, y) for x, y in self.points[start:settled]]
-            if len(pixels) >= 2:
-                pygame.draw.lines(self._surface, colour, False, pixels, pixel_width)
-            self._drawn = settled
-        area = camera.viewport
-        surface.blit(self._surface, area, area)
         (x0, y0), (x1, y1) = self.points[-2], self.points[-1]
         head = (_lerp(x0, x1, alpha), _lerp(y0, y1, alpha))
+        colour = theme.world_colour("trail")
         pygame.draw.line(
-            surface, colour, camera.to_screen(x0, y0), camera.to_screen(*head), pixel_width
+            surface,
+            colour,
+            camera.to_screen(x0, y0),
+            camera.to_screen(*head),
+            self._pixel_width(camera),
         )
 
 

@@ -19,7 +19,7 @@ import pygame
 
 from peg_studio.errors import PegError
 from peg_studio.ui import theme
-from peg_studio.ui.dialogs import ConfirmDialog
+from peg_studio.ui.dialogs import ConfirmDialog, FailureDialog
 from peg_studio.ui.failures import describe_failure
 from peg_studio.ui.scenes import Pop, Push, Transition
 from peg_studio.ui.widgets import GuiScene, button, draw_bar, draw_centred_bar, draw_header
@@ -34,6 +34,7 @@ NOTICE_S = 6.0
 
 class TakeState(enum.Enum):
     READY = "ready"
+    STARTING = "starting"
     RECORDING = "recording"
     PAUSED = "paused"
     SAVED = "saved"
@@ -42,6 +43,7 @@ class TakeState(enum.Enum):
 
 STATE_LABELS = {
     TakeState.READY: ("READY", theme.TEXT_DIM),
+    TakeState.STARTING: ("STARTING", theme.WARN),
     TakeState.RECORDING: ("REC", theme.BAD),
     TakeState.PAUSED: ("PAUSED", theme.WARN),
     TakeState.SAVED: ("SAVED", theme.GOOD),
@@ -70,6 +72,28 @@ class SpecMonitors:
 
     def update(self, signals: Any) -> None:
         self.values = [monitor.update(signals) for monitor in self.monitors]
+
+
+def open_take(
+    folder: Any, task: Any, env: Any, seed: int, operator: str, device: str, *, progress: Any = None
+) -> Any:
+    """Create a take's session file and reset the env with its seed (run in a job thread)."""
+    from peg_studio.session import SessionRecorder
+
+    return SessionRecorder.create(
+        folder, task=task, env=env, seed=seed, operator=operator, input_device=device
+    )
+
+
+def close_take(recorder: Any, discard: bool, why: str, *, progress: Any = None) -> str:
+    """Close a finished take's file (run in a job thread); returns the message to show."""
+    if discard:
+        session = recorder.discard()
+        return f"Discarded: {session.path.name} (kept, marked discarded)"
+    if recorder.paused:
+        recorder.resume()
+    session = recorder.close()
+    return f"Saved {session.path.name}: {session.outcome.replace('_', ' ')} ({why})"
 
 
 class RecordScene(GuiScene):
@@ -112,6 +136,9 @@ class RecordScene(GuiScene):
         self.paused_by_device = False
         self.last_path = None
         self.last_steps = 0
+        self.closing: list[Any] = []
+        self.starting: Any = None
+        self.first_frame: Any = None
         self.pointer = (-1, -1)
         self.after_dialog: str | None = None
         super().enter(context)
@@ -162,7 +189,7 @@ class RecordScene(GuiScene):
     def _update_buttons(self) -> None:
         active = self.state in (TakeState.RECORDING, TakeState.PAUSED)
         for name, enabled in (
-            ("record.start", not active),
+            ("record.start", not active and self.state is not TakeState.STARTING),
             ("record.pause", active),
             ("record.save", active),
             ("record.discard", active),
@@ -255,6 +282,8 @@ class RecordScene(GuiScene):
     # --- simulation --------------------------------------------------------------------------
 
     def update(self, dt: float) -> Transition | None:
+        if self.state is TakeState.STARTING:
+            return None  # events wait in `pending` until the take's file is open
         events, self.pending = self.adapter.process(self.pending), []
         for notice in self.source.handle(events):
             self._show(notice.message)
@@ -268,23 +297,16 @@ class RecordScene(GuiScene):
         self.scene_buttons.clear()
         if frame is not None:
             self.control = frame.control
-        transition = self._apply_buttons(buttons)
-        if transition is not None:
+        transition = self._apply_buttons(buttons, frame)
+        if transition is not None or self.state is TakeState.STARTING:
             return transition
         if frame is None:
             if self.state in (TakeState.RECORDING, TakeState.PAUSED):
                 self._save("the input finished")
             return None
-        if frame.has_action and self.state in (
-            TakeState.READY,
-            TakeState.SAVED,
-            TakeState.DISCARDED,
-        ):
-            if self.state is TakeState.READY:
-                self._start()
-            else:
-                return None
-        if frame.has_action and self.state is TakeState.RECORDING:
+        if self.state is TakeState.READY and self._wants_to_move(frame):
+            self._start(first=frame)
+        elif frame.has_action and self.state is TakeState.RECORDING:
             self._step(frame)
         return None
 
@@ -297,7 +319,7 @@ class RecordScene(GuiScene):
         control = frame.control
         return control.throttle > 0.02 or control.brake > 0.02 or abs(control.steering) > 0.02
 
-    def _apply_buttons(self, buttons: set[str]) -> Transition | None:
+    def _apply_buttons(self, buttons: set[str], frame: Any = None) -> Transition | None:
         if "back" in buttons:
             if self.state in (TakeState.RECORDING, TakeState.PAUSED):
                 self._pause()
@@ -309,7 +331,7 @@ class RecordScene(GuiScene):
                 )
             return Pop()
         if "record" in buttons and self.state not in (TakeState.RECORDING, TakeState.PAUSED):
-            self._start()
+            self._start(first=frame if frame is not None and self._wants_to_move(frame) else None)
         elif "pause" in buttons:
             if self.state is TakeState.RECORDING:
                 self._pause()
@@ -321,22 +343,27 @@ class RecordScene(GuiScene):
             self._discard()
         return None
 
-    def _start(self) -> None:
-        from peg_studio.session import SessionRecorder
-
+    def _start(self, first: Any = None) -> None:
+        """Open a new take's file in a job thread (it syncs to disk); `first` is applied then."""
         context = self.context
-        if self.state is not TakeState.READY:
-            context.seed += 1
-        folder = context.sessions_dir / self.task.name
-        self.recorder = SessionRecorder.create(
-            folder,
-            task=self.task,
-            env=self.env,
-            seed=context.seed,
-            operator=context.operator or "anonymous",
-            input_device=self.source.name,
+        self.state = TakeState.STARTING
+        self.first_frame = first if first is not None and first.has_action else None
+        self.starting = context.jobs.start_thread(
+            "start",
+            "starting the recording",
+            open_take,
+            context.sessions_dir / self.task.name,
+            self.task,
+            self.env,
+            context.seed,
+            context.operator or "anonymous",
+            self.source.name,
         )
-        self.observation, self.info = self.recorder.last_observation, self.recorder.last_info
+        self._update_buttons()
+
+    def _started(self, recorder: Any) -> None:
+        self.recorder = recorder
+        self.observation, self.info = recorder.last_observation, recorder.last_info
         self.source.reset(self.observation, self.info)
         self.monitors.reset(self.info.get("params"))
         self.monitors.update(self.info["signals"])
@@ -344,8 +371,11 @@ class RecordScene(GuiScene):
         self.view.snapshot(continuous=False)
         self.state = TakeState.RECORDING
         self.paused_by_device = False
-        self._show(f"Recording to {folder}")
+        self._show(f"Recording to {recorder.path.parent}")
         self._update_buttons()
+        first, self.first_frame = self.first_frame, None
+        if first is not None:
+            self._step(first)
 
     def _step(self, frame: Any) -> None:
         self.observation, _, _, _, self.info = self.recorder.step(frame.action, raw=frame.raw)
@@ -368,24 +398,25 @@ class RecordScene(GuiScene):
             self._update_buttons()
 
     def _save(self, why: str) -> None:
-        if self.recorder.paused:
-            self.recorder.resume()
-        session = self.recorder.close()
-        self.last_path = session.path
-        self.last_steps = session.steps
-        self.recorder = None
-        self.state = TakeState.SAVED
-        self.context.seed += 1
-        self._show(f"Saved {session.path.name}: {session.outcome.replace('_', ' ')} ({why})")
-        self._update_buttons()
+        self._finish_take(TakeState.SAVED, why)
 
     def _discard(self) -> None:
-        session = self.recorder.discard()
-        self.last_steps = session.steps
-        self.recorder = None
-        self.state = TakeState.DISCARDED
+        self._finish_take(TakeState.DISCARDED, "discarded")
+
+    def _finish_take(self, state: TakeState, why: str) -> None:
+        """End the take now; the file is closed (footer, fsync, cache) in a job thread."""
+        recorder, self.recorder = self.recorder, None
+        self.last_path = recorder.path
+        self.last_steps = recorder.steps
+        self.state = state
         self.context.seed += 1
-        self._show(f"Discarded: {session.path.name} (kept, marked discarded)")
+        discard = state is TakeState.DISCARDED
+        self.closing.append(
+            self.context.jobs.start_thread(
+                "save", "saving the recording", close_take, recorder, discard, why
+            )
+        )
+        self._show(f"Saving {recorder.path.name}…")
         self._update_buttons()
 
     def _show(self, message: str) -> None:
@@ -405,6 +436,12 @@ class RecordScene(GuiScene):
         self._pause()
 
     def exit(self) -> None:
+        if self.starting is not None:
+            self.starting.wait(10.0)
+            if self.starting.result is not None:
+                self.starting.result.discard()  # a take that never began
+        for job in self.closing:  # the files must be complete before Home reads them
+            job.wait(10.0)
         try:
             if self.recorder is not None:
                 self.recorder.close()
@@ -417,6 +454,18 @@ class RecordScene(GuiScene):
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
         self.view.advance(elapsed)
+        if self.starting is not None and not self.starting.running:
+            job, self.starting = self.starting, None
+            if job.failure is not None:
+                self.state = TakeState.READY
+                self._update_buttons()
+                return Push(FailureDialog(job.failure))
+            self._started(job.result)
+        for job in [job for job in self.closing if not job.running]:
+            self.closing.remove(job)
+            if job.failure is not None:
+                return Push(FailureDialog(job.failure))
+            self._show(job.result)
         self.notice_left = max(self.notice_left - elapsed, 0.0)
         return None
 

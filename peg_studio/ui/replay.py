@@ -13,14 +13,14 @@ import pygame
 
 from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.ui import theme
-from peg_studio.ui.canvas import Camera, interpolate
+from peg_studio.ui.canvas import Camera
 from peg_studio.ui.catalog import load_catalog
 from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.scenes import Pop, Push, Transition
 from peg_studio.ui.training import car_rollouts, find_policy, grid_rollouts
 from peg_studio.ui.widgets import GuiScene, button, draw_header
-from peg_studio.ui.world_view import DemoPlayback, draw_calls
+from peg_studio.ui.world_view import DemoPlayback, WorldDrawing
 
 EPISODES = 10
 GRID_STEPS_PER_S = 6.0
@@ -67,6 +67,7 @@ class ReplayScene(GuiScene):
         self.demo_entry = None
         self.demo: DemoPlayback | None = None
         self.jobs: dict[str, Job] = {}
+        self.drawing = WorldDrawing()
         super().enter(context)
         if self.catalog is None:
             self.jobs["catalog"] = context.jobs.start_thread(
@@ -303,9 +304,7 @@ class ReplayScene(GuiScene):
         camera = Camera(tuple(self.rollouts["bounds"]), rect, self.rollouts["y_up"])
         whole = min(int(self.position), len(frames) - 1)
         following = frames[min(whole + 1, len(frames) - 1)]
-        draw_calls(
-            surface, camera, interpolate(frames[whole], following, self.position - whole), None
-        )
+        self.drawing.draw(surface, camera, frames[whole], following, self.position - whole)
         if self.position >= len(frames) - 1:
             success = self.rollouts["success"][self.episode]
             violated = self.rollouts["violations"][self.episode]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import cache
 from typing import Any
 
 import pygame
@@ -397,6 +398,7 @@ def _draw_sort_arrow(surface: pygame.Surface, centre: tuple[int, int], descendin
     pygame.draw.polygon(surface, theme.ACCENT, points)
 
 
+@cache
 def _fit(text: str, width: int, size: int, bold: bool) -> str:
     """`text`, shortened with an ellipsis to fit `width` pixels."""
     font = theme.font(size, bold=bold)

@@ -15,8 +15,15 @@ import pygame
 from gymnasium import spaces
 
 from peg_studio.sim.canvas import DrawCall
-from peg_studio.ui import theme
-from peg_studio.ui.canvas import Camera, PygameCanvas, TrailLayer, capture, interpolate
+from peg_studio.ui.canvas import (
+    Camera,
+    PygameCanvas,
+    StaticLayer,
+    TrailLayer,
+    capture,
+    interpolate,
+    split_static,
+)
 
 GRID_MOVE_S = 0.12
 """How long a grid move takes on screen (turn-based worlds animate each step)."""
@@ -35,6 +42,7 @@ class WorldView:
         self.previous = self.current
         self.camera = Camera(self.bounds, pygame.Rect(0, 0, 100, 100), self.y_up)
         self.move_progress = 1.0
+        self.drawing = WorldDrawing()
 
     def layout(self, rect: pygame.Rect) -> None:
         self.camera = Camera(self.bounds, pygame.Rect(rect), self.y_up)
@@ -51,24 +59,33 @@ class WorldView:
         self.move_progress = min(self.move_progress + elapsed / GRID_MOVE_S, 1.0)
 
     def draw(self, surface: pygame.Surface, alpha: float) -> None:
-        draw_calls(
-            surface, self.camera, interpolate(self.previous, self.current, alpha), self.trail, alpha
+        self.drawing.draw(surface, self.camera, self.previous, self.current, alpha, self.trail)
+
+
+class WorldDrawing:
+    """Draws captures of one world: the background once (cached), the moving rest per frame."""
+
+    def __init__(self) -> None:
+        self.background = StaticLayer()
+
+    def draw(
+        self,
+        surface: pygame.Surface,
+        camera: Camera,
+        previous: Sequence[DrawCall],
+        current: Sequence[DrawCall],
+        alpha: float,
+        trail: TrailLayer | None = None,
+    ) -> None:
+        static, moving = split_static(current)
+        _, moving_before = split_static(previous)
+        self.background.draw(surface, camera, static, trail)
+        clip = surface.get_clip()
+        surface.set_clip(camera.viewport)
+        PygameCanvas(surface, camera).replay(
+            interpolate(moving_before, moving, alpha), trail, alpha
         )
-
-
-def draw_calls(
-    surface: pygame.Surface,
-    camera: Camera,
-    calls: Sequence[DrawCall],
-    trail: TrailLayer | None,
-    alpha: float = 1.0,
-) -> None:
-    """The world's background and the calls, clipped to the camera's viewport."""
-    pygame.draw.rect(surface, theme.world_colour("background"), camera.viewport)
-    previous_clip = surface.get_clip()
-    surface.set_clip(camera.viewport)
-    PygameCanvas(surface, camera).replay(calls, trail, alpha)
-    surface.set_clip(previous_clip)
+        surface.set_clip(clip)
 
 
 def env_action(env: Any, recorded: Any) -> Any:
@@ -113,6 +130,7 @@ class DemoPlayback:
         self.trail_points = list(collector.points)
         self.trail_width = collector.width
         self.trail = TrailLayer()
+        self.drawing = WorldDrawing()
 
     @property
     def steps(self) -> int:
@@ -130,7 +148,7 @@ class DemoPlayback:
             previous, current = self.frames[whole], self.frames[whole + 1]
             whole += 1
         self.trail.set_prefix(self.trail_points, whole + 1, self.trail_width)
-        draw_calls(surface, camera, interpolate(previous, current, alpha), self.trail, alpha)
+        self.drawing.draw(surface, camera, previous, current, alpha, self.trail)
 
     def camera(self, rect: pygame.Rect) -> Camera:
         return Camera(self.bounds, pygame.Rect(rect), self.y_up)

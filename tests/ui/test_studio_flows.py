@@ -31,11 +31,14 @@ def test_grid_recorded_by_clicking_is_saved_scored_reviewed_and_graphed(studio):
         if record.state not in (TakeState.READY, TakeState.RECORDING):
             break
         driver.play([{"cell": list(_safe_neighbour(record.env))}], tail_frames=8)
+        driver.settle()  # the first click opens the take's file in a job
     assert record.state in (TakeState.RECORDING, TakeState.SAVED)
     assert record.monitors.values[0] is not None
     if record.state is TakeState.RECORDING:
         driver.play([{"key": "return"}])
     assert record.state is TakeState.SAVED
+    driver.settle()  # the file is closed in a job thread
+    assert record.notice.startswith("Saved ")
     saved = read_session(record.last_path)
     assert saved.steps >= 1 and saved.operator == "tester" and saved.input_device == "keyboard"
 
@@ -84,6 +87,7 @@ def test_car_driven_by_keyboard_is_recorded_with_ramped_throttle(studio):
     assert record.state is TakeState.PAUSED
     driver.play([{"key": "p"}, {"key": "return", "after": 10}])
     assert record.state is TakeState.SAVED
+    driver.settle()
     session = read_session(record.last_path)
     throttle = [raw["throttle"] for raw in session.raw]
     assert session.steps >= 5
@@ -100,7 +104,8 @@ def test_a_fake_wheel_records_and_unplugging_pauses_until_it_returns(studio):
     axes = record.source.connection.reader.mapping.axes
     throttle = axes["throttle"]
     driver.play([{"axis": throttle.axis, "value": throttle.active_end, "after": 2}], tail_frames=20)
-    assert record.state is TakeState.RECORDING  # pressing the pedal started the take
+    driver.settle()  # pressing the pedal opened the take's file in a job
+    assert record.state is TakeState.RECORDING
     driver.play([{"device": "removed"}])
     assert record.state is TakeState.PAUSED and record.paused_by_device
     steps = record.recorder.steps
@@ -109,6 +114,7 @@ def test_a_fake_wheel_records_and_unplugging_pauses_until_it_returns(studio):
     driver.play([{"axis": throttle.axis, "value": throttle.active_end}], tail_frames=12)
     assert record.recorder.steps > steps
     driver.play([{"key": "return"}])
+    driver.settle()
     session = read_session(record.last_path)
     assert session.input_device.startswith("wheel:")
     assert session.raw[-1]["throttle"] > 0.9

@@ -1,0 +1,194 @@
+"""Studio frame times: the Record scene with the live spec panel, and the UI while training runs.
+
+Run: .venv/bin/python bench/bench_ui.py [--car-minutes 10] [--grid-takes 20]
+
+1. Record, car: a car task whose episode cap is raised to `--car-minutes` of
+   simulated driving; the keyboard holds full left steering and the throttle,
+   so the car circles for the whole recording. Every frame advances exactly one
+   control step (so each measured frame steps the env, records the step,
+   updates every spec's prefix monitor and draws the world, HUD and panel).
+   Frame times are reported overall and for the first and the last minute of
+   the recording: they must not grow with its length.
+2. Record, grid (grid-15x15): the synthetic demonstrator clicks one move per
+   frame; finished takes are saved and new ones started (`--grid-takes`).
+3. Train: grid-15x15 Double-Q in the worker process while the window draws the
+   Train scene at full speed (no frame cap): frames per second during training.
+
+Targets: Record p99 <= 8 ms for both worlds (headless, dummy video driver);
+the UI stays above 30 fps while training runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+
+import numpy as np
+import pygame
+
+from peg_studio.paths import TASKS_DIR
+from peg_studio.ui.app import App, StudioContext
+from peg_studio.ui.record import RecordScene, TakeState
+
+P99_TARGET_MS = 8.0
+FPS_TARGET = 30.0
+
+
+def _percentiles(times_s: list[tuple[float, float]]) -> dict[str, float]:
+    """Wall-clock and CPU (this thread) frame times: the machine is shared, so both count."""
+    wall = np.asarray([t[0] for t in times_s]) * 1e3
+    cpu = np.asarray([t[1] for t in times_s]) * 1e3
+    return {
+        "frames": len(wall),
+        "p50_ms": round(float(np.percentile(wall, 50)), 3),
+        "p99_ms": round(float(np.percentile(wall, 99)), 3),
+        "max_ms": round(float(wall.max()), 3),
+        "cpu_p50_ms": round(float(np.percentile(cpu, 50)), 3),
+        "cpu_p99_ms": round(float(np.percentile(cpu, 99)), 3),
+    }
+
+
+def _timed_frame(app: App, elapsed: float) -> tuple[float, float]:
+    wall, cpu = time.perf_counter(), time.thread_time()
+    app.frame(elapsed)
+    return time.perf_counter() - wall, time.thread_time() - cpu
+
+
+def _key(kind: int, name: str) -> None:
+    pygame.event.post(
+        pygame.event.Event(kind, key=pygame.key.key_code(name), mod=0, unicode="", scancode=0)
+    )
+
+
+def bench_car(folder: Path, minutes: float) -> dict:
+    steps = int(minutes * 60 * 10)
+    source = (TASKS_DIR / "car-2d.toml").read_text(encoding="utf-8")
+    task_file = folder / "car-long.toml"
+    task_file.write_text(
+        source.replace("max_steps = 600", f"max_steps = {steps + 100}"), encoding="utf-8"
+    )
+    context = StudioContext(
+        task_name=str(task_file), sessions_dir=folder / "sessions", operator="bench"
+    )
+    app = App(context, RecordScene(), headless=True)
+    scene = app.stack.top
+    step_s = scene.step_dt
+    for name in ("left", "up"):
+        _key(pygame.KEYDOWN, name)
+    times: list[tuple[float, float]] = []
+    while scene.state in (TakeState.READY, TakeState.STARTING, TakeState.RECORDING) and (
+        scene.recorder is None or scene.recorder.steps < steps
+    ):
+        times.append(_timed_frame(app, step_s))
+    recorded = scene.recorder.steps if scene.recorder is not None else scene.last_steps
+    state = scene.state.value
+    app.close()
+    minute = 600
+    warm = times[30:]
+    return {
+        "world": "car-2d",
+        "recorded_steps": recorded,
+        "simulated_minutes": round(recorded / 600, 2),
+        "ended": state,
+        "all": _percentiles(warm),
+        "first_minute": _percentiles(warm[:minute]),
+        "last_minute": _percentiles(warm[-minute:]),
+    }
+
+
+def bench_grid(folder: Path, takes: int) -> dict:
+    context = StudioContext(
+        task_name="grid-15x15",
+        sessions_dir=folder / "sessions",
+        operator="bench",
+        input_spec="bot:good",
+    )
+    app = App(context, RecordScene(), headless=True)
+    scene = app.stack.top
+    times: list[tuple[float, float]] = []
+    done = 0
+    steps = 0
+    while done < takes:
+        times.append(_timed_frame(app, 1 / 60))
+        if scene.state is TakeState.SAVED:
+            done += 1
+            steps += scene.last_steps
+            scene.scene_buttons.add("record")
+    app.close()
+    return {
+        "world": "grid-15x15",
+        "takes": done,
+        "recorded_steps": steps,
+        "all": _percentiles(times[30:]),
+    }
+
+
+def bench_training_fps(folder: Path) -> dict:
+    from peg_studio.ui.train import TrainScene
+
+    context = StudioContext(
+        task_name="grid-15x15", sessions_dir=folder / "sessions", operator="bench"
+    )
+    app = App(context, TrainScene(), headless=True)
+    scene = app.stack.top
+    while scene.catalog is None or scene.preview_job is not None:
+        app.frame(1 / 60)
+    scene.start()
+    frames, started = 0, time.perf_counter()
+    last = started
+    frame_times = []
+    while scene.train_job is not None:
+        now = time.perf_counter()
+        frame_times.append(_timed_frame(app, now - last))
+        last = now
+        frames += 1
+    seconds = time.perf_counter() - started
+    result = scene.result
+    app.close()
+    return {
+        "training": "grid-15x15 Double-Q in a worker process",
+        "seconds": round(seconds, 2),
+        "frames": frames,
+        "fps": round(frames / seconds, 1),
+        "frame": _percentiles(frame_times),
+        "finished": result is not None,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--car-minutes", type=float, default=10.0)
+    parser.add_argument("--grid-takes", type=int, default=20)
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        results = [
+            bench_car(folder, args.car_minutes),
+            bench_grid(folder, args.grid_takes),
+            bench_training_fps(folder),
+        ]
+    for result in results:
+        print(json.dumps(result))
+    ok = (
+        all(r["all"]["p99_ms"] <= P99_TARGET_MS for r in results[:2])
+        and results[2]["fps"] > FPS_TARGET
+    )
+    print(
+        f"record p99: car {results[0]['all']['p99_ms']} ms (first minute {results[0]['first_minute']['p99_ms']}, "
+        f"last minute {results[0]['last_minute']['p99_ms']}), grid {results[1]['all']['p99_ms']} ms "
+        f"(target <= {P99_TARGET_MS}); UI while training: {results[2]['fps']} fps (target > {FPS_TARGET}): "
+        + ("PASS" if ok else "FAIL")
+    )
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
