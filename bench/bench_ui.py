@@ -181,12 +181,15 @@ def main(argv: list[str] | None = None) -> int:
         all(r["all"]["p99_ms"] <= P99_TARGET_MS for r in results[:2])
         and results[2]["fps"] > FPS_TARGET
     )
+    car, grid, training = results
     print(
-        f"record p99: car {results[0]['all']['p99_ms']} ms (first minute {results[0]['first_minute']['p99_ms']}, "
-        f"last minute {results[0]['last_minute']['p99_ms']}), grid {results[1]['all']['p99_ms']} ms "
-        f"(target <= {P99_TARGET_MS}); UI while training: {results[2]['fps']} fps (target > {FPS_TARGET}): "
-        + ("PASS" if ok else "FAIL")
+        f"record p99 wall (cpu): car {car['all']['p99_ms']} ({car['all']['cpu_p99_ms']}) ms, "
+        f"first minute {car['first_minute']['p99_ms']}, "
+        f"last minute {car['last_minute']['p99_ms']}; "
+        f"grid {grid['all']['p99_ms']} ({grid['all']['cpu_p99_ms']}) ms; target <= {P99_TARGET_MS}"
     )
+    verdict = "PASS" if ok else "FAIL"
+    print(f"UI while training: {training['fps']} fps (target > {FPS_TARGET}); {verdict}")
     return 0 if ok else 1
 
 
