@@ -168,6 +168,12 @@ def test_a_stale_cache_is_ignored(tmp_path):
     assert read_session(session.path).signals["d_goal"][1] == 123.0
     cache_path(session.path).write_bytes(b"PEGC garbage")
     assert read_session(session.path).signals["d_goal"][1] == 123.0
+    rebuilt = cache_path(session.path).read_bytes()
+    assert rebuilt.startswith(b"PEGC\x01")
+    for cut in (len(rebuilt) // 2, len(rebuilt) - 1):
+        cache_path(session.path).write_bytes(rebuilt[:cut])
+        reread = read_session(session.path)
+        assert reread.signals["d_goal"][1] == 123.0 and len(reread.raw) == reread.steps
 
 
 def test_unsynced_data_is_synced_within_the_interval(tmp_path, monkeypatch):

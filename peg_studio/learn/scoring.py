@@ -366,7 +366,14 @@ def _rank(results: list[_Result | ScoreError | str], graph: nx.DiGraph | None) -
     for task_key, rows in rows_of.items():
         task = _task(task_key)
         rho = np.array([scored[i].rho for i in rows], dtype=np.float64)
-        tables[task_key] = score_matrix(rho, task, spec_weights(task, graph))
+        try:
+            weights = spec_weights(task, graph)
+        except ConfigError as error:
+            raise ConfigError(
+                f"the graph does not fit task {task.name}: {error}; score each task's "
+                "sessions separately"
+            ) from None
+        tables[task_key] = score_matrix(rho, task, weights)
     position = dict.fromkeys(tables, 0)
     lines = []
     for result in scored:

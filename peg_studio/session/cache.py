@@ -126,6 +126,8 @@ def load(path: Path, stat: os.stat_result) -> Session | None:
         signal_matrix = arrays.pop("signals")
         raw = meta["raw"]
         raw_start = start + raw["offset"]
+        if len(buffer) != raw_start + raw["length"]:
+            return None
         return Session(
             path=path,
             header=freeze(meta["header"]),

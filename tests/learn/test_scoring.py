@@ -86,6 +86,13 @@ def test_batch_scoring_reports_bad_files_and_scores_the_rest(recorded, tmp_path)
     assert set(as_json["sessions"][0]["specs"]["reach_goal"]) == {"rho", "z", "satisfied"}
 
 
+def test_a_graph_for_another_task_is_refused(recorded):
+    folder, _, _ = recorded
+    car_graph = nx.DiGraph([("avoid_obstacles", "reach_goal"), ("stay_in_workspace", "reach_goal")])
+    with pytest.raises(ConfigError, match="the graph does not fit task grid-5x5"):
+        score_paths([folder], graph=car_graph)
+
+
 def test_a_process_pool_gives_the_same_result(recorded):
     folder, _, _ = recorded
     assert score_paths([folder], workers=2).as_json() == score_paths([folder]).as_json()
