@@ -1,0 +1,40 @@
+"""`peg-studio studio`: headless runs with scripts and screenshots, and clear errors."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pygame
+
+from peg_studio.cli import main
+
+
+def test_headless_run_plays_a_script_and_saves_a_screenshot(tmp_path, monkeypatch):
+    monkeypatch.setenv("PEG_STUDIO_LOGS", str(tmp_path / "logs"))
+    script = tmp_path / "open-record.json"
+    script.write_text(json.dumps([{"key": "r", "after": 2}]))
+    shot = tmp_path / "record.png"
+    status = main(
+        ["studio", "--headless", "--task", "grid-5x5", "--sessions", str(tmp_path / "s"),
+         "--script", str(script), "--screenshot", str(shot), "--size", "960x640"]
+    )  # fmt: skip
+    assert status == 0
+    assert pygame.image.load(str(shot)).get_size() == (960, 640)
+
+
+def test_bad_input_is_one_line_and_exit_status_1(tmp_path):
+    script = tmp_path / "bad.json"
+    script.write_text(json.dumps([{"click": "home.nowhere"}]))
+    env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "PEG_STUDIO_LOGS": str(tmp_path / "logs")}
+    result = subprocess.run(
+        [sys.executable, "-m", "peg_studio", "studio", "--headless", "--script", str(script),
+         "--sessions", str(tmp_path / "s")],
+        capture_output=True, text=True, env=env, timeout=120,
+    )  # fmt: skip
+    assert result.returncode == 1
+    error = [line for line in result.stderr.splitlines() if line.startswith("peg-studio: error:")]
+    assert len(error) == 1 and "no widget named 'home.nowhere'" in error[0]
+    assert "home.record" in error[0]  # it lists what can be clicked
+    assert "Traceback" not in result.stderr
+    assert main(["studio", "--headless", "--size", "10x10"]) == 1
