@@ -99,7 +99,7 @@ def test_check_reports_one_line_per_problem(capsys, folder, tmp_path):
     assert out.splitlines() == [
         f"error: {folder / 'damaged.pegs'}:1: header record lacks the field 'app_version'"
     ]
-    assert "checked 4 session files: 1 damaged, 0 warnings" in err
+    assert "checked 4 session files: 1 unreadable or damaged, 0 warnings" in err
     good = next(p for p in iter_session_paths([folder]) if "good" in p.name)
     torn = tmp_path / "torn.pegs"
     torn.write_bytes(good.read_bytes()[:-10])
@@ -147,6 +147,11 @@ def test_score_table_csv_graph_and_workers(capsys, folder, tmp_path):
     assert main(["score", *session_files, "--format", "json"]) == 0
     single = json.loads(capsys.readouterr().out)
     assert pooled == single and with_graph != single
+    assert main(["score", str(tmp_path / "empty")]) == 1
+    assert "no such file" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    assert main(["score", str(tmp_path / "empty")]) == 0
+    assert "no sessions to score" in capsys.readouterr().err
     assert main(["score", *session_files, "--graph", str(tmp_path / "nope.json")]) == 1
     assert "cannot read the graph file" in capsys.readouterr().err
 

@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
             for note in notes:
                 print(f"warning: {Path(path)}: {note}")
     print(
-        f"checked {checked} session file{'s' * (checked != 1)}: {problems} damaged, "
+        f"checked {checked} session file{'s' * (checked != 1)}: {problems} unreadable or damaged, "
         f"{warnings} warning{'s' * (warnings != 1)}",
         file=sys.stderr,
     )

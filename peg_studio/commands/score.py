@@ -103,7 +103,10 @@ def _print_table(result) -> None:
             cells = [f"{line.rank:>4}", f"{line.score:+.4f}", f"{line.steps:>5}", *spec_cells]
             suffix = " (truncated)" if line.truncated else ""
             print("  ".join(cells) + f"  {line.path}{suffix}")
-    print("rho per spec; ! marks a violated spec")
+    if result.sessions:
+        print("rho per spec; ! marks a violated spec")
+    else:
+        print("no sessions to score", file=sys.stderr)
 
 
 def _rho_text(rho: float, z: float, satisfied: bool) -> str:
