@@ -137,29 +137,34 @@ def main() -> None:
 
 
 BATCH_SPEC = "G(d_obs >= 3) and F[0, 400](d_goal < 1) or (v < 2 U[0, 50] d_goal < 5)"
+BATCH_WORKLOADS = [(10_000, 10, 60), (1000, 300, 3000)]  # (traces, shortest, longest): grid, car
 
 
-def batch_table(repeats: int, traces: int = 1000, seed: int = 1) -> None:
+def batch_table(repeats: int, seed: int = 1) -> None:
     """Many demonstrations of different lengths, one spec: batch call vs one call per trace."""
-    rng = np.random.default_rng(seed)
-    lengths = rng.integers(300, 3000, size=traces)
-    demos = [{name: rng.normal(3.0, 2.0, n) for name in ("d_obs", "d_goal", "v")} for n in lengths]
+    print(f"\nBatch scoring of `{BATCH_SPEC}` at t = 0, traces of random lengths\n")
+    print("| traces | lengths | samples | one call per trace (ms) | batch (ms) | speed-up |")
+    print("| ---: | ---: | ---: | ---: | ---: | ---: |")
     formula = parse(BATCH_SPEC)
-    loop, batch = float("inf"), float("inf")
-    for _ in range(max(1, repeats // 2)):
-        start = time.perf_counter()
-        one_by_one = [robustness(formula, demo)[0] for demo in demos]
-        loop = min(loop, time.perf_counter() - start)
-        start = time.perf_counter()
-        batched = robustness_at_start_batch(formula, demos)
-        batch = min(batch, time.perf_counter() - start)
-    assert np.array_equal(np.array(one_by_one), batched)
-    samples = int(lengths.sum())
-    print(f"\nBatch: `{BATCH_SPEC}` on {traces} traces of 300..3000 samples ({samples} in all)\n")
-    print("| entry point | total (ms) | samples per second |")
-    print("| --- | ---: | ---: |")
-    print(f"| robustness, one call per trace | {loop * 1e3:.1f} | {samples / loop:.2e} |")
-    print(f"| robustness_at_start_batch | {batch * 1e3:.1f} | {samples / batch:.2e} |")
+    for traces, shortest, longest in BATCH_WORKLOADS:
+        rng = np.random.default_rng(seed)
+        lengths = rng.integers(shortest, longest + 1, size=traces)
+        names = ("d_obs", "d_goal", "v")
+        demos = [{name: rng.normal(3.0, 2.0, n) for name in names} for n in lengths]
+        loop, batch = float("inf"), float("inf")
+        for _ in range(max(1, repeats // 2)):
+            start = time.perf_counter()
+            one_by_one = [robustness(formula, demo)[0] for demo in demos]
+            loop = min(loop, time.perf_counter() - start)
+            start = time.perf_counter()
+            batched = robustness_at_start_batch(formula, demos)
+            batch = min(batch, time.perf_counter() - start)
+        assert np.array_equal(np.array(one_by_one), batched)
+        print(
+            f"| {traces} | {shortest}..{longest} | {int(lengths.sum())} | {loop * 1e3:.0f} | "
+            f"{batch * 1e3:.0f} | {loop / batch:.1f}x |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -102,6 +102,8 @@ def test_batch_errors_name_the_trace():
         robustness_batch("x > 0", [{"x": [1.0]}, {"x": [1.0], "y": [1.0, 2.0]}])
     with pytest.raises(SpecError, match="one per trace"):
         robustness_batch("x > 0", [{"x": [1.0]}], params=[{}, {}])
+    with pytest.raises(SpecError, match=r"trace 1: robustness is undefined \(NaN\) at sample 0"):
+        robustness_batch("x / y > 0", [{"x": [1.0], "y": [1.0]}, {"x": [0.0, 1], "y": [0.0, 1]}])
     assert robustness_batch("x > 0", []) == []
 
 

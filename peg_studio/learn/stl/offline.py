@@ -22,7 +22,7 @@ from peg_studio.learn.stl.parser import parse
 
 INF = math.inf
 _BUCKET_MAX_CELLS = 4_000_000  # cap on a padded batch (floats per signal)
-_BUCKET_MAX_WASTE = 1.5  # padded cells / real cells within one batch
+_BUCKET_MAX_WASTE = 1.25  # padded cells / real cells within one batch
 
 
 def as_formula(formula: str | ast.Formula) -> ast.Formula:
@@ -85,8 +85,11 @@ def check_params(params: Mapping[str, object] | None) -> dict[str, float]:
     return checked
 
 
-def _check_signals(signals: Mapping[str, object], used: frozenset[str]) -> dict[str, np.ndarray]:
-    """1-D float64 views of the signals, all the same non-zero length, no NaN in the used ones."""
+def _check_trace(
+    signals: Mapping[str, object], names: frozenset[str], params: Mapping[str, float]
+) -> dict[str, np.ndarray]:
+    """1-D float64 views of the signals: all the same non-zero length, every name in `names`
+    (the formula's value names) a signal or a param but not both, no NaN in the used ones."""
     if not isinstance(signals, Mapping):
         raise SpecError(
             f"signals must be a mapping of name -> 1-D array, got {type(signals).__name__}"
@@ -106,23 +109,21 @@ def _check_signals(signals: Mapping[str, object], used: frozenset[str]) -> dict[
         raise SpecError(f"signals have unequal lengths ({listed}): give one value per sample")
     if not arrays or next(iter(lengths.values())) == 0:
         raise SpecError("empty trace: robustness needs at least one sample")
-    for name in sorted(used & arrays.keys()):
-        nan = np.flatnonzero(np.isnan(arrays[name]))
-        if nan.size:
-            raise SpecError(
-                f"signal {name!r} is NaN at sample {int(nan[0])}: fill or drop missing samples"
-            )
-    return arrays
-
-
-def _check_names(formula: ast.Formula, arrays: Mapping[str, object], params: Mapping[str, float]):
-    for name in sorted(signal_names(formula)):
-        if name in params and name in arrays:
-            raise SpecError(f"{name!r} is both a signal and a param: rename one of them")
-        if name not in params and name not in arrays:
+    for name in sorted(names):
+        if name in params:
+            if name in arrays:
+                raise SpecError(f"{name!r} is both a signal and a param: rename one of them")
+            continue
+        if name not in arrays:
             available = ", ".join(sorted(arrays)) or "none"
             hint = f"; params: {', '.join(sorted(params))}" if params else ""
             raise SpecError(f"unknown signal {name!r}: available signals are {available}{hint}")
+        if np.isnan(arrays[name]).any():
+            first = int(np.flatnonzero(np.isnan(arrays[name]))[0])
+            raise SpecError(
+                f"signal {name!r} is NaN at sample {first}: fill or drop missing samples"
+            )
+    return arrays
 
 
 def check_dt(dt: float | None) -> float | None:
@@ -282,7 +283,10 @@ def evaluate(node: ast.Formula, batch: Evaluation):
     raise TypeError(f"not an STL formula: {node!r}")
 
 
-def _run(formula: ast.Formula, batch: Evaluation, lengths: Sequence[int]) -> list[np.ndarray]:
+def _run(
+    formula: ast.Formula, batch: Evaluation, lengths: Sequence[int], labels: Sequence[str]
+) -> list[np.ndarray]:
+    """Evaluate one padded batch; one result per trace, cut to its length."""
     with np.errstate(all="ignore"):
         values = evaluate(formula, batch)
     # every operator returns a new array; only a constant formula comes back as a scalar
@@ -291,17 +295,18 @@ def _run(formula: ast.Formula, batch: Evaluation, lengths: Sequence[int]) -> lis
         isinstance(values, np.ndarray) and values.flags.c_contiguous and values.flags.writeable
     ):
         values = np.array(batch.full(values), dtype=np.float64)
-    results = []
-    for row, length in zip(values, lengths, strict=True):
-        result = row if length == row.shape[0] and len(lengths) == 1 else row[:length].copy()
-        nan = np.flatnonzero(np.isnan(result))
-        if nan.size:
-            raise SpecError(
-                f"robustness is undefined (NaN) at sample {int(nan[0])}: an arithmetic term "
-                "divides by zero or subtracts infinities there"
-            )
-        results.append(result)
-    return results
+    undefined = np.isnan(values)
+    if batch.padding is not None:
+        undefined &= ~batch.padding
+    if undefined.any():
+        row, sample = (int(i[0]) for i in np.nonzero(undefined))
+        raise SpecError(
+            f"{labels[row]}robustness is undefined (NaN) at sample {sample}: an arithmetic "
+            "term divides by zero or subtracts infinities there"
+        )
+    if len(lengths) == 1 and lengths[0] == values.shape[1]:
+        return [values[0]]
+    return [row[:length].copy() for row, length in zip(values, lengths, strict=True)]
 
 
 def robustness(
@@ -323,8 +328,7 @@ def robustness(
     """
     formula = as_formula(formula)
     params_checked = check_params(params)
-    arrays = _check_signals(signals, signal_names(formula, params_checked))
-    _check_names(formula, arrays, params_checked)
+    arrays = _check_trace(signals, signal_names(formula), params_checked)
     length = next(iter(arrays.values())).shape[0]
     batch = Evaluation(
         {name: array[None, :] for name, array in arrays.items()},
@@ -333,7 +337,7 @@ def robustness(
         (1, length),
         None,
     )
-    return _run(formula, batch, [length])[0]
+    return _run(formula, batch, [length], [""])[0]
 
 
 def _buckets(lengths: Sequence[int]) -> list[list[int]]:
@@ -377,18 +381,18 @@ def robustness_batch(
                 f"got {len(per_trace)} params mappings for {len(traces)} traces: give one per trace"
             )
     dt = check_dt(dt)
+    names = signal_names(formula)
     checked = []
     groups: dict[tuple, list[int]] = {}
     for index, (trace, trace_params) in enumerate(zip(traces, per_trace, strict=True)):
         trace_params = check_params(trace_params)
         try:
-            arrays = _check_signals(trace, signal_names(formula, trace_params))
-            _check_names(formula, arrays, trace_params)
+            arrays = _check_trace(trace, names, trace_params)
         except SpecError as error:
             raise SpecError(f"trace {index}: {error}") from None
         checked.append((arrays, trace_params))
         groups.setdefault(tuple(sorted(trace_params.items())), []).append(index)
-    used = sorted(signal_names(formula))
+    used = sorted(names)
     results: list[np.ndarray | None] = [None] * len(traces)
     for members in groups.values():
         group_params = checked[members[0]][1]
@@ -411,7 +415,8 @@ def robustness_batch(
             if min(lengths) != width:
                 padding = np.arange(width)[None, :] >= np.asarray(lengths)[:, None]
             batch = Evaluation(stacked, group_params, dt, (len(indices), width), padding)
-            for index, result in zip(indices, _run(formula, batch, lengths), strict=True):
+            labels = [f"trace {index}: " for index in indices]
+            for index, result in zip(indices, _run(formula, batch, lengths, labels), strict=True):
                 results[index] = result
     return results
 
