@@ -148,24 +148,31 @@ def _score_child(files_list: Path, workers: int) -> None:
     )
 
 
-def rtamt_seconds_per_session(paths: list[Path]) -> float:
+def rtamt_seconds_per_session(paths: list[Path]) -> tuple[float, float]:
+    """rtamt's time per session for the three specs, and its largest difference from ours."""
     import rtamt
 
+    from peg_studio.learn.scoring import score_sessions
+
+    task = load_task("car-2d")
+    ours = score_sessions([read_session(path) for path in paths], task).rho
+    difference = 0.0
     started = time.perf_counter()
-    for path in paths:
+    for row, path in enumerate(paths):
         session = read_session(path)
-        data = {"time": session.sim_time.tolist()}
+        data = {"time": list(range(len(session.sim_time)))}
         data.update(
             {name: session.signals[name].tolist() for name in ("d_obs", "d_goal", "x", "y")}
         )
-        for text in RTAMT_SPECS.values():
-            spec = rtamt.StlDiscreteTimeSpecification()
+        for column, spec in enumerate(task.specs):
+            monitor = rtamt.StlDiscreteTimeSpecification()
             for name in ("d_obs", "d_goal", "x", "y"):
-                spec.declare_var(name, "float")
-            spec.spec = text
-            spec.parse()
-            spec.evaluate({key: list(values) for key, values in data.items()})
-    return (time.perf_counter() - started) / len(paths)
+                monitor.declare_var(name, "float")
+            monitor.spec = RTAMT_SPECS[spec.name]
+            monitor.parse()
+            value = monitor.evaluate({key: list(values) for key, values in data.items()})[0][1]
+            difference = max(difference, abs(value - ours[row, column]))
+    return (time.perf_counter() - started) / len(paths), difference
 
 
 def main() -> None:
@@ -233,13 +240,13 @@ def main() -> None:
             timings.append(time.perf_counter() - begin)
         cache_ms = 1e3 * min(timings)
         print(f"read one session: {text_ms:.1f} ms from its text, {cache_ms:.2f} ms from its cache")
-        per_session = rtamt_seconds_per_session(sample)
+        per_session, difference = rtamt_seconds_per_session(sample)
         total = per_session * len(files)
         steps = args.steps * len(files)
         print(
             f"rtamt (measured on {len(sample)} sessions, extrapolated to {len(files)}): "
             f"{per_session:.2f} s per session, ~{total:,.0f} s in all = "
-            f"{steps / total:,.0f} steps/s"
+            f"{steps / total:,.0f} steps/s; largest |rho difference| from ours {difference:.1e}"
         )
     finally:
         if args.keep is None:

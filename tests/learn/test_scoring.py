@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
@@ -128,3 +129,41 @@ def test_progress_is_reported_and_can_cancel(recorded):
         score_paths([folder], progress=lambda done, total, message: done == 0)
     with pytest.raises(ConfigError, match="workers"):
         score_paths([folder], workers=0)
+
+
+RTAMT_TEXT = {
+    "avoid_obstacles": {"grid": "always(d_obs >= 1)", "car": "always(d_obs >= 3)"},
+    "stay_in_workspace": {"car": "always((x >= 0) and (x <= 30) and (y >= 0) and (y <= 25))"},
+    "reach_goal": {"grid": "eventually(d_goal < 1)", "car": "eventually(d_goal < 1)"},
+    "reach_goal_fast": {"grid": "eventually[0:{T_goal}](d_goal < 1)"},
+}
+
+
+@pytest.mark.parametrize("task_name", ["grid-8x8", "car-2d"])
+def test_the_bundled_examples_score_as_rtamt_does(task_name):
+    """The whole path, file to rho, against the reference STL implementation."""
+    rtamt = pytest.importorskip("rtamt")
+    from peg_studio.paths import EXAMPLES_DIR
+
+    task = load_task(task_name)
+    result = score_paths([EXAMPLES_DIR], task=task_name)
+    lines = [line for line in result.sessions if Path(line.path).name.startswith(task_name + "-")]
+    assert len(lines) >= 2
+    for line in lines:
+        session = read_session(line.path)
+        for spec in task.specs:
+            text = RTAMT_TEXT[spec.name][task.kind].format(
+                T_goal=int(session.params.get("T_goal", 0))
+            )
+            monitor = rtamt.StlDiscreteTimeSpecification()
+            for name in ("d_obs", "d_goal", "x", "y"):
+                monitor.declare_var(name, "float")
+            monitor.spec = text
+            monitor.parse()
+            data = {"time": list(range(len(session.sim_time)))}
+            data.update({n: session.signals[n].tolist() for n in ("d_obs", "d_goal", "x", "y")})
+            expected = monitor.evaluate(data)[0][1]
+            assert line.specs[spec.name][0] == pytest.approx(expected, abs=1e-9), (
+                line.path,
+                spec.name,
+            )
