@@ -240,3 +240,20 @@ def test_recover_finishes_a_dead_recorders_session_but_not_a_live_one(tmp_path):
     assert_same_session(recovered, read_session(dead, use_cache=False))
     with pytest.raises(PegError, match="nothing to recover"):
         recover_session(dead)
+
+
+def test_record_step_records_steps_the_caller_took(tmp_path):
+    task = load_task("car-2d")
+    env = task.make_env()
+    recorder = SessionRecorder.create(
+        tmp_path, task=task, env=env, seed=5, operator="tester", input_device="wheel"
+    )
+    action = np.array([0.5, 0.0, 1.0], dtype=np.float32)
+    for _ in range(3):
+        outcome = env.step(action)
+        recorder.record_step(action, *outcome, raw={"axis0": 0.25})
+    session = recorder.close()
+    assert session.outcome == "stopped" and session.steps == 3
+    assert np.allclose(session.actions, [action] * 3) and session.raw[2]["axis0"] == 0.25
+    assert session.header["map"]["kind"] == "CarLayout" and session.dt == pytest.approx(0.1)
+    assert np.allclose(session.sim_time, [0.0, 0.1, 0.2, 0.3])
