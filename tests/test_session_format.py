@@ -257,3 +257,23 @@ def test_record_step_records_steps_the_caller_took(tmp_path):
     assert np.allclose(session.actions, [action] * 3) and session.raw[2]["axis0"] == 0.25
     assert session.header["map"]["kind"] == "CarLayout" and session.dt == pytest.approx(0.1)
     assert np.allclose(session.sim_time, [0.0, 0.1, 0.2, 0.3])
+
+
+def test_a_failed_write_leaves_no_torn_record(tmp_path, monkeypatch):
+    writer = _writer(tmp_path)
+    writer.write_step(sim_time=1, action=1, raw=None, reward=0, observation=1, signals={"x": 1})
+    real_write = os.write
+
+    def disk_full(fd, data):
+        real_write(fd, bytes(data[:10]))
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "write", disk_full)
+    with pytest.raises(
+        PegError, match=r"No space left on device; everything recorded so far \(1 steps\) is saved"
+    ):
+        writer.write_step(sim_time=2, action=2, raw=None, reward=0, observation=2, signals={"x": 2})
+    monkeypatch.setattr(os, "write", real_write)
+    writer.write_step(sim_time=2, action=2, raw=None, reward=0, observation=2, signals={"x": 2})
+    session = writer.close("stopped")
+    assert read_session(session.path, use_cache=False).steps == 2

@@ -10,6 +10,7 @@ and ``peg-studio record``.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import logging
@@ -92,6 +93,7 @@ class SessionWriter:
         self._clock = clock
         self._started = clock()
         self._tail = b""
+        self._size = 0
         self._dirty = False
         self._fd_lock = threading.Lock()
         self._stop_syncing = threading.Event()
@@ -293,14 +295,27 @@ class SessionWriter:
             for record in records
         ).encode("utf-8")
         view = memoryview(data)
-        while view:
-            view = view[os.write(self._fd, view) :]
+        try:
+            while view:
+                view = view[os.write(self._fd, view) :]
+        except OSError as error:
+            # never leave half a record: later records would follow a torn line
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, self._size)
+            raise PegError(
+                f"cannot write the session {self.path}: {error.strerror}; "
+                f"everything recorded so far ({self.steps} steps) is saved"
+            ) from None
+        self._size += len(data)
         self._tail = (self._tail + data)[-cache.TAIL_BYTES :]
         self._dirty = True
 
     def _sync(self) -> None:
         self._dirty = False
-        os.fsync(self._fd)
+        try:
+            os.fsync(self._fd)
+        except OSError as error:
+            raise PegError(f"cannot sync the session {self.path}: {error.strerror}") from None
 
     def _sync_loop(self, interval_s: float) -> None:
         while not self._stop_syncing.wait(interval_s):
