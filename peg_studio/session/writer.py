@@ -272,8 +272,12 @@ class SessionWriter:
         self._stop_syncing.set()
         with self._fd_lock:
             fd, self._fd = self._fd, None
-            os.fsync(fd)
-            os.close(fd)
+            try:
+                os.fsync(fd)
+            except OSError as error:
+                raise PegError(f"cannot sync the session {self.path}: {error.strerror}") from None
+            finally:
+                os.close(fd)
         if self._syncer.is_alive():
             self._syncer.join()
         session = self.builder.build(
