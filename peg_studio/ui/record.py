@@ -29,7 +29,7 @@ _log = logging.getLogger(__name__)
 
 SIDE_WIDTH = 340
 HUD_HEIGHT = 46
-NOTICE_S = 6.0
+NOTICE_S = 4.0
 
 
 class TakeState(enum.Enum):
@@ -356,10 +356,16 @@ class RecordScene(GuiScene):
             self.task,
             self.env,
             context.seed,
-            context.operator or "anonymous",
+            self._operator(),
             self.source.name,
         )
         self._update_buttons()
+
+    def _operator(self) -> str:
+        """Who demonstrates: a synthetic demonstrator is always labelled as such."""
+        if self.source.name.startswith("synthetic:"):
+            return self.source.name
+        return self.context.operator or "anonymous"
 
     def _started(self, recorder: Any) -> None:
         self.recorder = recorder
@@ -631,9 +637,7 @@ class RecordScene(GuiScene):
             colour=theme.TEXT_DIM,
             bold=True,
         )
-        theme.draw_text(
-            surface, self.context.operator or "anonymous", (inner.x + 80, y), size=theme.FONT_SMALL
-        )
+        theme.draw_text(surface, self._operator(), (inner.x + 80, y), size=theme.FONT_SMALL)
         y += 30
         if self.kind == "car":
             self._draw_controls(surface, inner, y)

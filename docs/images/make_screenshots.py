@@ -1,0 +1,123 @@
+"""Take the README's screenshots of every scene, in a real window (run under Xvfb).
+
+Run: Xvfb :99 -screen 0 1280x800x24 & DISPLAY=:99 .venv/bin/python docs/images/make_screenshots.py
+
+Each flow is a headless-style script (see peg_studio/ui/headless.py) played in
+a real window; the sessions are the bundled examples plus takes recorded by
+the flows themselves in a temporary folder.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from peg_studio.input.fake import FakeBackend, FakeJoystick
+from peg_studio.ui.app import App, StudioContext
+from peg_studio.ui.headless import ScriptPlayer, load_script
+from peg_studio.ui.home import HomeScene
+
+OUT = Path(__file__).resolve().parent
+MAX_FRAMES = 20000
+
+
+def play(task: str, sessions: Path, steps: list, *, input_spec: str = "keyboard", backend=None) -> None:
+    context = StudioContext(task_name=task, sessions_dir=sessions, input_spec=input_spec, operator="alice")
+    context.joystick_backend = backend
+    app = App(context, HomeScene(), headless=False)
+    player = ScriptPlayer(load_script(steps))
+    app.frame_before.append(player)
+    try:
+        for _ in range(MAX_FRAMES):
+            if player.finished or not len(app.stack):
+                break
+            app.frame(1 / 60)
+    finally:
+        app.close()
+
+
+def shot(name: str, after: int = 20) -> dict:
+    return {"screenshot": str(OUT / f"{name}.png"), "after": after}
+
+
+def main() -> int:
+    if not os.environ.get("DISPLAY"):
+        print("run under Xvfb: DISPLAY=:99 (see the module docstring)", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory() as tmp:
+        sessions = Path(tmp) / "sessions"
+        # Two takes by the synthetic demonstrator so the grid task has fresh sessions too.
+        bot_take = [{"key": "r", "after": 5}, {"wait": "jobs"}, {"key": "escape", "after": 150}, {"wait": "jobs"}]
+        play("grid-8x8", sessions, bot_take * 2, input_spec="bot:good")
+        grid = [
+            {"wait": "jobs", "after": 5},
+            {"mouse": [900, 300], "after": 2},
+            shot("home", 10),
+            {"key": "r"},
+            {"cell": [0, 1], "after": 10},
+            {"wait": "jobs"},
+            {"cell": [1, 1], "after": 20},
+            {"mouse": [0, 0], "after": 1},
+            {"cell": [2, 1], "after": 20},
+            {"after": 15, "key": "p"},
+            {"after": 8, "key": "p"},
+            shot("record-grid", 30),
+            {"key": "return", "after": 2},
+            {"wait": "jobs"},
+            {"key": "escape", "after": 20},
+            {"wait": "jobs"},
+            {"key": "g", "after": 5},
+            {"wait": "jobs"},
+            shot("graph", 20),
+            {"key": "escape"},
+            {"key": "t", "after": 5},
+            {"wait": "jobs"},
+            {"key": "s", "after": 10},
+            {"wait": "jobs"},
+            shot("train", 60),
+            {"key": "p", "after": 5},
+            {"wait": "jobs"},
+            shot("replay", 90),
+        ]
+        play("grid-8x8", sessions, grid)
+        car = [
+            {"wait": "jobs", "after": 5},
+            {"key": "r"},
+            {"key": "f5", "after": 5},
+            {"wait": "jobs"},
+            {"hold": "up", "frames": 200, "after": 2},
+            {"hold": "right", "frames": 40, "after": 60},
+            {"hold": "left", "frames": 30, "after": 90},
+            shot("record-car", 60),
+            {"key": "return"},
+            {"wait": "jobs"},
+            {"key": "escape", "after": 20},
+            {"wait": "jobs"},
+            {"key": "v", "after": 5},
+            {"wait": "jobs"},
+            {"after": 20, "key": "space"},
+            shot("review", 150),
+        ]
+        play("car-2d", sessions, car)
+        wheel = [
+            {"key": "r", "after": 5},
+            {"device": "added", "after": 5},
+            {"after": 10, "key": "c"},
+            {"key": "return", "after": 10},
+            {"axis": 0, "value": -0.2, "after": 2},
+            {"axis": 0, "value": -0.7, "after": 2},
+            {"axis": 0, "value": -1.0, "after": 2},
+            {"axis": 2, "value": 0.4, "after": 2},
+            {"axis": 3, "value": 0.9, "after": 2},
+            shot("calibrate", 20),
+        ]
+        play("car-2d", sessions, wheel, input_spec="wheel", backend=FakeBackend(FakeJoystick()))
+    for name in ("home", "record-grid", "record-car", "review", "graph", "train", "replay", "calibrate"):
+        print(OUT / f"{name}.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
