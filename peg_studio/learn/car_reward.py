@@ -33,11 +33,13 @@ __all__ = [
     "feature_ranges",
     "fit_car_reward",
     "gaussian_reward_samples",
+    "scale_scores",
 ]
 
 DEFAULT_FEATURES: tuple[str, ...] = ("x", "y")
 MODEL_FORMAT = "peg-studio-car-reward"
 MODEL_VERSION = 1
+SCORE_SCALINGS = ("minmax", "none")
 
 
 @dataclass(frozen=True)
@@ -49,6 +51,13 @@ class RewardFitConfig:
     sigma` from every demonstration state get reward 0, so that the regressor
     predicts 0 away from the demonstrations as the grid rewards do (ours;
     None = as many as there are demonstration states, 0 = none).
+
+    `score_scaling="minmax"` maps the scores affinely onto [-1, 1] (best +1,
+    worst -1) before the ramps, keeping their ranking and spacing (ours): a
+    graph can weigh a spec that every demonstration satisfies highest, so that
+    a drive into an obstacle still scores > 0 and its ramp would make the
+    states just short of the obstacle a reward peak; scaled, the worst drives
+    repel instead. "none" uses the scores as given.
     """
 
     features: tuple[str, ...] = DEFAULT_FEATURES
@@ -56,6 +65,7 @@ class RewardFitConfig:
     samples_per_state: int = 20
     background_samples: int | None = None
     background_clearance: float = 3.0
+    score_scaling: str = "minmax"
     hidden: tuple[int, ...] = (200, 200)
     epochs: int = 10
     batch_size: int = 512
@@ -69,6 +79,10 @@ class RewardFitConfig:
         for name in ("samples_per_state", "epochs", "batch_size"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.score_scaling not in SCORE_SCALINGS:
+            raise ConfigError(
+                f"unknown score_scaling {self.score_scaling!r}; valid: {', '.join(SCORE_SCALINGS)}"
+            )
         if not self.hidden or min(self.hidden) < 1:
             raise ConfigError(f"hidden layer sizes must be >= 1, got {self.hidden}")
 
@@ -154,6 +168,18 @@ def _background_points(
     return candidates[keep]
 
 
+def scale_scores(scores: np.ndarray, scaling: str) -> np.ndarray:
+    """The scores the ramps use (see `RewardFitConfig.score_scaling`); equal scores stay.
+
+    >>> scale_scores(np.array([0.9, 0.8, 0.3]), "minmax").round(3).tolist()
+    [1.0, 0.667, -1.0]
+    """
+    spread = float(np.max(scores) - np.min(scores)) if len(scores) else 0.0
+    if scaling == "none" or spread <= 1e-12:
+        return scores
+    return 2.0 * (scores - np.min(scores)) / spread - 1.0
+
+
 def fit_car_reward(
     demos: Sequence[Any],
     scores: Sequence[float] | np.ndarray,
@@ -209,8 +235,9 @@ def fit_car_reward(
         for s in signal_sets
     ]
     states = (np.concatenate(raw_states) - low) / (high - low)
+    ramp_scores = scale_scores(scores, config.score_scaling)
     state_rewards = np.concatenate(
-        [ramp(float(score), len(raw)) for score, raw in zip(scores, raw_states, strict=True)]
+        [ramp(float(score), len(raw)) for score, raw in zip(ramp_scores, raw_states, strict=True)]
     )
     inputs, targets = gaussian_reward_samples(
         states,
@@ -259,6 +286,8 @@ def fit_car_reward(
         "states": len(states),
         "samples": len(inputs),
         "scores": [float(s) for s in scores],
+        "score_scaling": config.score_scaling,
+        "ramp_scores": [float(s) for s in ramp_scores],
         "sigma": config.sigma,
         "samples_per_state": config.samples_per_state,
         "background_samples": int(len(inputs) - len(states) * config.samples_per_state),

@@ -1,14 +1,18 @@
 """Car reward: Gaussian-sampled ramp targets, the MLP regressor, save/load, the reward wrappers."""
 
+import doctest
+
 import numpy as np
 import pytest
 
+import peg_studio.learn.car_reward as car_reward_module
 from peg_studio.errors import Cancelled, PegError
 from peg_studio.learn.car_reward import (
     CarRewardModel,
     RewardFitConfig,
     fit_car_reward,
     gaussian_reward_samples,
+    scale_scores,
 )
 
 RANGES = {"x": (0.0, 30.0), "y": (0.0, 25.0)}
@@ -37,6 +41,30 @@ def test_gaussian_targets_follow_the_kernel():
     )
     np.testing.assert_allclose(targets, expected)
     assert 0.01 < np.std(inputs[:20, 0]) < 0.06
+
+
+def test_docstring_examples_run():
+    assert doctest.testmod(car_reward_module).failed == 0
+
+
+def test_minmax_scaling_keeps_the_ranking_and_makes_the_worst_repel():
+    scores = np.array([0.89, 0.88, 0.34, 0.33])
+    scaled = scale_scores(scores, "minmax")
+    np.testing.assert_allclose(scaled[[0, 3]], [1.0, -1.0])
+    assert np.all(np.diff(scaled) < 0)
+    np.testing.assert_array_equal(scale_scores(scores, "none"), scores)
+    np.testing.assert_array_equal(scale_scores(np.array([0.5, 0.5]), "minmax"), [0.5, 0.5])
+
+
+def test_positive_but_worse_drives_get_negative_reward_after_scaling():
+    demos, _ = straight_demos()
+    points = [[27, 20]]
+    for scaling, sign in (("minmax", -1), ("none", 1)):
+        config = RewardFitConfig(
+            hidden=(32, 32), epochs=8, samples_per_state=10, score_scaling=scaling
+        )
+        model = fit_car_reward(demos, [0.9, 0.9, 0.3], None, seed=0, ranges=RANGES, config=config)
+        assert np.sign(model.predict(points)[0]) == sign
 
 
 def test_learned_reward_ramps_along_good_and_is_negative_on_bad():
@@ -126,6 +154,8 @@ def test_bad_input_is_a_clear_error():
         fit_car_reward([], [], None, seed=0, ranges=RANGES)
     with pytest.raises(PegError, match="sigma must be > 0"):
         RewardFitConfig(sigma=0.0)
+    with pytest.raises(PegError, match="unknown score_scaling 'rank'"):
+        RewardFitConfig(score_scaling="rank")
 
 
 # --- the reward wrappers on the real car task ---------------------------------------------
