@@ -46,8 +46,11 @@ def setup_logging(log_dir: Path | None = None) -> Path:
     path = directory / LOG_NAME
     root = logging.getLogger("peg_studio")
     for handler in list(root.handlers):
-        if isinstance(handler, logging.FileHandler) and Path(handler.baseFilename) == path:
-            return path
+        if isinstance(handler, logging.FileHandler) and Path(handler.baseFilename).name == LOG_NAME:
+            if Path(handler.baseFilename) == path:
+                return path
+            root.removeHandler(handler)  # one studio log at a time
+            handler.close()
     try:
         directory.mkdir(parents=True, exist_ok=True)
         handler = logging.FileHandler(path, encoding="utf-8")
