@@ -277,3 +277,18 @@ def test_a_failed_write_leaves_no_torn_record(tmp_path, monkeypatch):
     writer.write_step(sim_time=2, action=2, raw=None, reward=0, observation=2, signals={"x": 2})
     session = writer.close("stopped")
     assert read_session(session.path, use_cache=False).steps == 2
+
+
+def test_the_writer_refuses_values_the_reader_would_reject(tmp_path):
+    writer = _writer(tmp_path)
+    with pytest.raises(PegError, match="cannot record step 1: action must be an integer"):
+        writer.write_step(
+            sim_time=1, action=0.5, raw=None, reward=0, observation=1, signals={"x": 1}
+        )
+    with pytest.raises(PegError, match=r"cannot record step 1: the env reported no signal \['x'\]"):
+        writer.write_step(sim_time=1, action=1, raw=None, reward=0, observation=1, signals={})
+    with pytest.raises(PegError, match="cannot record a value of type object"):
+        writer.write_step(
+            sim_time=1, action=1, raw={"a": object()}, reward=0, observation=1, signals={"x": 1}
+        )
+    assert read_session(writer.close("stopped").path, use_cache=False).steps == 0

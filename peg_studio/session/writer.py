@@ -31,7 +31,13 @@ from gymnasium import spaces
 import peg_studio
 from peg_studio.errors import ConfigError, PegError, SessionFormatError
 from peg_studio.session import cache
-from peg_studio.session.format import FORMAT_NAME, FORMAT_VERSION, OUTCOMES, SESSION_SUFFIX
+from peg_studio.session.format import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    OUTCOMES,
+    SESSION_SUFFIX,
+    check_value,
+)
 from peg_studio.session.model import Session, SessionBuilder
 from peg_studio.session.reader import parse_session, read_session
 
@@ -177,8 +183,8 @@ class SessionWriter:
             "type": "reset",
             "sim_time": float(sim_time),
             "host_time": writer._started,
-            "obs": jsonable(observation),
-            "signals": jsonable(signals),
+            "obs": writer._checked("obs", jsonable(observation), "the reset"),
+            "signals": writer._checked_signals(signals, "the reset"),
         }
         writer._write(header, reset)
         writer.builder.add_sample(
@@ -215,16 +221,17 @@ class SessionWriter:
         self._check_open()
         if self.paused:
             raise PegError("the session is paused: resume() it before recording a step")
+        index = self.steps + 1
         record = {
             "type": "step",
-            "i": self.steps + 1,
+            "i": index,
             "sim_time": float(sim_time),
             "host_time": self._clock(),
-            "action": jsonable(action),
+            "action": self._checked("action", jsonable(action), f"step {index}"),
             "raw": jsonable(raw or {}),
             "reward": float(reward),
-            "obs": jsonable(observation),
-            "signals": {name: float(signals[name]) for name in self.builder.signal_names},
+            "obs": self._checked("obs", jsonable(observation), f"step {index}"),
+            "signals": self._checked_signals(signals, f"step {index}"),
         }
         self._write(record)
         self.builder.add_step(
@@ -288,6 +295,21 @@ class SessionWriter:
         except OSError as error:
             log.warning("no cache for %s: %s", self.path, error)
         return session
+
+    def _checked(self, field: str, value: Any, where: str) -> Any:
+        """Refuse a value the reader would reject, before it reaches the file."""
+        space = self.builder.header["action_space" if field == "action" else "observation_space"]
+        try:
+            return check_value(self.path, 0, field, value, space)
+        except SessionFormatError as error:
+            raise PegError(f"cannot record {where}: {error.reason} (space {space})") from None
+
+    def _checked_signals(self, signals: Mapping[str, float], where: str) -> dict[str, float]:
+        names = self.builder.signal_names
+        missing = [name for name in names if name not in signals]
+        if missing:
+            raise PegError(f"cannot record {where}: the env reported no signal {missing}")
+        return {name: float(signals[name]) for name in names}
 
     def _check_open(self) -> None:
         if self._fd is None:
