@@ -23,8 +23,12 @@ OUT = Path(__file__).resolve().parent
 MAX_FRAMES = 20000
 
 
-def play(task: str, sessions: Path, steps: list, *, input_spec: str = "keyboard", backend=None) -> None:
-    context = StudioContext(task_name=task, sessions_dir=sessions, input_spec=input_spec, operator="alice")
+def play(
+    task: str, sessions: Path, steps: list, *, input_spec: str = "keyboard", backend=None
+) -> None:
+    context = StudioContext(
+        task_name=task, sessions_dir=sessions, input_spec=input_spec, operator="alice"
+    )
     context.joystick_backend = backend
     app = App(context, HomeScene(), headless=False)
     player = ScriptPlayer(load_script(steps))
@@ -49,7 +53,12 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         sessions = Path(tmp) / "sessions"
         # Two takes by the synthetic demonstrator so the grid task has fresh sessions too.
-        bot_take = [{"key": "r", "after": 5}, {"wait": "jobs"}, {"key": "escape", "after": 150}, {"wait": "jobs"}]
+        bot_take = [
+            {"key": "r", "after": 5},
+            {"wait": "jobs"},
+            {"key": "escape", "after": 150},
+            {"wait": "jobs"},
+        ]
         play("grid-8x8", sessions, bot_take * 2, input_spec="bot:good")
         grid = [
             {"wait": "jobs", "after": 5},
@@ -114,7 +123,16 @@ def main() -> int:
             shot("calibrate", 20),
         ]
         play("car-2d", sessions, wheel, input_spec="wheel", backend=FakeBackend(FakeJoystick()))
-    for name in ("home", "record-grid", "record-car", "review", "graph", "train", "replay", "calibrate"):
+    for name in (
+        "home",
+        "record-grid",
+        "record-car",
+        "review",
+        "graph",
+        "train",
+        "replay",
+        "calibrate",
+    ):
         print(OUT / f"{name}.png")
     return 0
 
