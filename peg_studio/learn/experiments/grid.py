@@ -235,9 +235,10 @@ def run_grid_experiment(
     base_config = config or DoubleQConfig()
     if base_config.max_steps is None:
         base_config = replace(base_config, max_steps=grid.max_steps)
-    # IRL rewards are meant to be paid at every visit (Ziebart); first-visit payment is
-    # LfD-STL's fix for its own ramp rewards, and on IRL rewards it makes the learner hover.
-    irl_config = replace(base_config, reward_mode="every_visit")
+    # The IRL rewards go through the same learner and payment as the ramp rewards, at their
+    # own scale: theirs is meaningful (log-likelihood units), the ramp's is not. Rescaled to
+    # the ramp's, or paid at every visit, they did worse (docs/results/grid.md).
+    irl_config = replace(base_config, reward_scale=None)
     evaluation_seed = 1_000_000 + 1000 * seed
     shared = _Clock()
     total_steps = 2 + len(methods)
