@@ -151,3 +151,20 @@ def test_wide_windows_take_the_van_herk_path_exactly():
         checks = list(range(0, n, 97))
         got = bounded_until(p[None], q[None], lo, hi)[0][checks]
         np.testing.assert_array_equal(got, brute_force_until(p, q, lo, hi, checks))
+
+
+def reference_until_rows(p, q):
+    """The backward recursion, one column at a time, vectorized over rows."""
+    out = np.empty_like(p)
+    y = np.full(p.shape[0], -INF)
+    for index in range(p.shape[1] - 1, -1, -1):
+        y = np.maximum(q[:, index], np.minimum(p[:, index], y))
+        out[:, index] = y
+    return out
+
+
+@pytest.mark.parametrize("shape", [(1, 140_001), (200, 2500)])
+def test_unbounded_until_in_several_segments(shape):
+    rng = np.random.default_rng(shape[0])
+    p, q = rng.normal(size=shape), rng.normal(size=shape) - 2.0
+    np.testing.assert_array_equal(unbounded_until(p, q), reference_until_rows(p, q))

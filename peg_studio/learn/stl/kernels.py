@@ -24,6 +24,7 @@ import numpy as np
 
 INF = math.inf
 SHORT_WINDOW = 256  # sliding windows up to this wide: doubling instead of van Herk
+UNTIL_SEGMENT = 1 << 17  # samples per pass of the unbounded until: intermediates stay in cache
 NARROW_UNTIL = 256  # bounded until windows up to this wide: one sweep over block offsets
 
 
@@ -102,8 +103,9 @@ def bounded_extremum(x: np.ndarray, lo: int, hi: int, ufunc: np.ufunc) -> np.nda
 
 
 def _chunk_size(n: int) -> int:
-    # Python-level iterations are about chunk + n / chunk; the vector work is fixed.
-    return max(1, math.isqrt(n // 4))
+    # Python-level steps: `chunk` numpy calls plus n / chunk scalar steps, the cheaper
+    # kind (measured best near sqrt(n / 16)); the vector work is the same for any chunk.
+    return max(1, math.isqrt(n // 16))
 
 
 def unbounded_until(p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -115,31 +117,47 @@ def unbounded_until(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     hi are the chunk-local recursions started from -inf and +inf. So: one
     backward sweep over the offsets within a chunk (vectorized over all chunks
     and traces), one sweep over the chunks to find the entering values, and
-    one vectorized clamp. O(N) work in O(sqrt N) Python-level steps.
+    one vectorized clamp. O(N) work in O(sqrt N) Python-level steps. Long
+    traces go through in cache-sized segments, last segment first.
     """
     shape = p.shape
     n = shape[-1]
     rows = int(np.prod(shape[:-1], dtype=np.int64))
     p2, q2 = p.reshape(rows, n), q.reshape(rows, n)
+    result = np.empty((rows, n))
+    entering = np.full(rows, -INF)
+    segment = max(UNTIL_SEGMENT // rows, 1024)
+    for start in range(max(n - segment, 0), -segment, -segment):
+        begin = max(start, 0)
+        stop = start + segment
+        entering = _until_segment(
+            p2[:, begin:stop], q2[:, begin:stop], entering, result[:, begin:stop]
+        )
+    return result.reshape(shape)
+
+
+def _until_segment(p2, q2, entering, out) -> np.ndarray:
+    """The until recursion over (rows, n) arrays with y = `entering` just past their end,
+    written into `out`; returns y at their first sample."""
+    rows, n = p2.shape
     chunk = _chunk_size(n)
     chunks = n // chunk
     full = chunks * chunk
-    result = np.empty((rows, n))
     # the partial chunk at the end, directly (Python floats for one trace: faster than numpy)
     if rows == 1:
-        current = -INF
+        current = float(entering[0])
         tail = [0.0] * (n - full)
         p_tail, q_tail = p2[0, full:].tolist(), q2[0, full:].tolist()
         for index in range(n - full - 1, -1, -1):
             current = max(q_tail[index], min(p_tail[index], current))
             tail[index] = current
-        result[0, full:] = tail
+        out[0, full:] = tail
         y = np.array([current])
     else:
-        y = np.full(rows, -INF)
+        y = entering
         for index in range(n - 1, full - 1, -1):
             y = np.maximum(q2[:, index], np.minimum(p2[:, index], y))
-            result[:, index] = y
+            out[:, index] = y
     # offsets major, so that each step below reads and writes contiguous memory;
     # the chunks of all traces side by side
     p_cols = p2[:, :full].reshape(rows * chunks, chunk).T.copy()
@@ -153,7 +171,7 @@ def unbounded_until(p: np.ndarray, q: np.ndarray) -> np.ndarray:
         np.maximum(q_cols[offset], step, out=step)
     # each chunk is the clamp [low, high]; find the value entering each chunk from the right
     low, high = bounds[0, 0].reshape(rows, chunks), bounds[0, 1].reshape(rows, chunks)
-    entering = np.empty((rows, chunks))
+    chunk_entering = np.empty((rows, chunks))
     if rows == 1:
         lows, highs = low[0].tolist(), high[0].tolist()
         values = [0.0] * chunks
@@ -161,16 +179,18 @@ def unbounded_until(p: np.ndarray, q: np.ndarray) -> np.ndarray:
         for index in range(chunks - 1, -1, -1):
             values[index] = current
             current = min(max(current, lows[index]), highs[index])
-        entering[0] = values
+        chunk_entering[0] = values
+        first = np.array([current])
     else:
         current = y
         for index in range(chunks - 1, -1, -1):
-            entering[:, index] = current
+            chunk_entering[:, index] = current
             current = np.minimum(np.maximum(current, low[:, index]), high[:, index])
-    clamped = np.maximum(bounds[:chunk, 0], entering.reshape(rows * chunks))
+        first = current
+    clamped = np.maximum(bounds[:chunk, 0], chunk_entering.reshape(rows * chunks))
     np.minimum(clamped, bounds[:chunk, 1], out=clamped)
-    result[:, :full] = clamped.T.reshape(rows, full)
-    return result.reshape(shape)
+    out[:, :full] = clamped.T.reshape(rows, full)
+    return first
 
 
 def bounded_until(p: np.ndarray, q: np.ndarray, lo: int, hi: int) -> np.ndarray:

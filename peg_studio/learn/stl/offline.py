@@ -11,6 +11,7 @@ clipping). See ALGORITHMS.md §1 and `kernels.py` for the operators.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -61,11 +62,15 @@ def param_names(formula: str | ast.Formula) -> frozenset[str]:
     )
 
 
+def _is_real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
 def normalize(rho, scale: float = 1.0):
     """tanh(rho / scale), mapping +-inf to +-1 (ALGORITHMS.md §2); scalars stay scalars."""
-    if not (isinstance(scale, int | float) and math.isfinite(scale) and scale > 0):
+    if not (_is_real(scale) and math.isfinite(scale) and scale > 0):
         raise SpecError(f"normalization scale must be a positive number, got {scale!r}")
-    result = np.tanh(np.asarray(rho, dtype=np.float64) / scale)
+    result = np.tanh(np.asarray(rho, dtype=np.float64) / float(scale))
     return float(result) if result.ndim == 0 else result
 
 
@@ -118,7 +123,7 @@ def _check_trace(
             available = ", ".join(sorted(arrays)) or "none"
             hint = f"; params: {', '.join(sorted(params))}" if params else ""
             raise SpecError(f"unknown signal {name!r}: available signals are {available}{hint}")
-        if np.isnan(arrays[name]).any():
+        if np.isnan(arrays[name].min()):  # min propagates NaN: one pass, no temporary
             first = int(np.flatnonzero(np.isnan(arrays[name]))[0])
             raise SpecError(
                 f"signal {name!r} is NaN at sample {first}: fill or drop missing samples"
@@ -129,7 +134,7 @@ def _check_trace(
 def check_dt(dt: float | None) -> float | None:
     if dt is None:
         return None
-    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
+    if not (_is_real(dt) and math.isfinite(dt) and dt > 0):
         raise SpecError(f"sampling period dt must be a positive number of seconds, got {dt!r}")
     return float(dt)
 
@@ -295,10 +300,10 @@ def _run(
         isinstance(values, np.ndarray) and values.flags.c_contiguous and values.flags.writeable
     ):
         values = np.array(batch.full(values), dtype=np.float64)
-    undefined = np.isnan(values)
-    if batch.padding is not None:
+    undefined = np.isnan(values) if np.isnan(values.min()) else None
+    if undefined is not None and batch.padding is not None:
         undefined &= ~batch.padding
-    if undefined.any():
+    if undefined is not None and undefined.any():
         row, sample = (int(i[0]) for i in np.nonzero(undefined))
         raise SpecError(
             f"{labels[row]}robustness is undefined (NaN) at sample {sample}: an arithmetic "
