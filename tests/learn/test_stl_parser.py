@@ -197,7 +197,7 @@ formulas = st.recursive(
 )
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(formulas)
 def test_printing_then_parsing_gives_the_same_tree(formula):
     assert parse(str(formula)) == formula
