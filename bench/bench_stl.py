@@ -119,7 +119,8 @@ def main() -> None:
                 ratio = f"{reference_time / ours:.0f}x"
                 difference = f"{max_difference(result, reference):.1e}"
             else:
-                rtamt_cell, ratio, difference = f"skipped (~{predicted:.0f} s)", "-", "-"
+                shown = f"{predicted:.0f}" if predicted < 1e5 else f"{predicted:.0e}"
+                rtamt_cell, ratio, difference = f"skipped (~{shown} s)", "-", "-"
                 notes.append((template, n, predicted))
             target = TARGETS_MS[template] if n == 10**6 else ""
             print(
