@@ -168,3 +168,14 @@ def test_unbounded_until_in_several_segments(shape):
     rng = np.random.default_rng(shape[0])
     p, q = rng.normal(size=shape), rng.normal(size=shape) - 2.0
     np.testing.assert_array_equal(unbounded_until(p, q), reference_until_rows(p, q))
+
+
+def test_docstring_examples_hold():
+    import doctest
+
+    from peg_studio.learn import stl
+    from peg_studio.learn.stl import monitor, offline, parser
+
+    for module in (stl, parser, offline, monitor):
+        failed, attempted = doctest.testmod(module)
+        assert attempted > 0 and failed == 0, module.__name__

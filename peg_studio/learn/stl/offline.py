@@ -326,7 +326,9 @@ def robustness(
     Index 0 is the trace's robustness (>= 0 exactly when it satisfies the
     formula). `signals` maps names to equal-length 1-D arrays (never
     modified); `params` gives named constants used in comparisons and bounds;
-    `dt` (seconds per sample) converts bounds written with a unit.
+    `dt` (seconds per sample) converts bounds written with a unit. Every
+    operator costs O(N) whatever its window. Dividing by zero gives +-inf; an
+    undefined term (0/0, inf - inf) is a SpecError naming the sample.
 
     >>> robustness("F[0, 2](x > 1)", {"x": [0.0, 3.0, 1.5, 0.5]}).tolist()
     [2.0, 2.0, 0.5, -0.5]

@@ -5,9 +5,11 @@ Precedence, loosest first (matching rtamt where rtamt is conventional):
 `and`/`&`, `until`/`U` and `since` (left-associative), the prefix operators
 `not`/`!`, `always`/`G`, `eventually`/`F`, `historically`, `once` (so
 `G x > 1 and y < 2` is `(G (x > 1)) and (y < 2)`), comparisons (not
-chainable), `+ -`, `* /`, unary minus, then atoms: numbers, names, `abs(e)`,
+chainable), `+ -`, `* /` (left-associative: `a - b + c` is `(a - b) + c`,
+which rtamt gets wrong), unary minus, then atoms: numbers, names, `abs(e)`,
 parentheses. Bounds: `[a, b]` or `[a:b]`, each a whole number of samples, a
-named constant, or an amount with a unit (`2.5s`, `100ms`).
+named constant, or an amount with a unit (`2.5s`, `100ms`). `!==` (rtamt's
+spelling) is accepted for `!=`.
 """
 
 from __future__ import annotations
