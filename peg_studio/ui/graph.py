@@ -219,6 +219,15 @@ class GraphScene(GuiScene):
             self.image_size(),
         )
 
+    def resize(self, size: tuple[int, int]) -> None:
+        super().resize(size)
+        drawn = self.surfaces[0].get_size() if self.surfaces else None
+        if drawn is not None and drawn != self.image_size() and self.job is None:
+            if self.result["groups"]:
+                self.load_ratings(self.ratings_path)
+            else:
+                self.learn()
+
     def build(self, size: tuple[int, int]) -> None:
         width, height = size
         y = theme.HEADER_HEIGHT + theme.PADDING

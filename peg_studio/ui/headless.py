@@ -52,6 +52,7 @@ ACTIONS = (
 )
 TIMING = ("after", "at", "frames", "value", "joystick", "timeout_s")
 WAIT_TIMEOUT_S = 120.0
+SETTLE_FRAMES = 3
 
 
 @dataclass(frozen=True)
@@ -137,6 +138,7 @@ class ScriptPlayer:
         self._releases: list[tuple[int, int]] = []
         self._pending_up: list[tuple[str, tuple[int, int]]] = []
         self._waiting_since: float | None = None
+        self._wait_began: int | None = None
         self.shift = 0
 
     @property
@@ -157,19 +159,25 @@ class ScriptPlayer:
         self.frame += 1
 
     def _wait_done(self, app: Any, step: Step) -> bool:
+        """Jobs idle, and at least SETTLE_FRAMES frames since the wait began.
+
+        A click's widget event arrives a frame or two after the click, and the
+        job it starts only then; waiting that long first avoids passing early.
+        """
         if step.value != "jobs":
             raise ConfigError(f"script: unknown wait {step.value!r}; the one wait is 'jobs'")
+        if self._wait_began is None:
+            self._wait_began, self._waiting_since = self.frame, time.monotonic()
         jobs = app.context.jobs
         jobs.poll()
-        if not jobs.busy:
-            self._waiting_since = None
+        if not jobs.busy and self.frame - self._wait_began >= SETTLE_FRAMES:
+            self._wait_began = self._waiting_since = None
             return True
-        if self._waiting_since is None:
-            self._waiting_since = time.monotonic()
         timeout = float(step.options.get("timeout_s", WAIT_TIMEOUT_S))
         if time.monotonic() - self._waiting_since > timeout:
             raise ConfigError(f"script: background jobs still running after {timeout:.0f} s")
-        time.sleep(0.005)
+        if jobs.busy:
+            time.sleep(0.005)
         return False
 
     def _post_releases(self) -> None:

@@ -33,10 +33,8 @@ from peg_studio.ui.world_view import DemoPlayback
 GRID_STEPS_PER_S = 4.0
 
 
-def prepare_review(
-    task: Any, session: Any, plot_size: tuple[int, int], *, progress: Any = None
-) -> tuple:
-    """The robustness plot and the playback of one session (run in a job thread)."""
+def prepare_review(task: Any, session: Any, *, progress: Any = None) -> tuple:
+    """Every spec's robustness signal and the playback of one session (a job thread)."""
     from peg_studio.learn import stl
 
     curves = {
@@ -45,11 +43,16 @@ def prepare_review(
         )
         for spec in task.specs
     }
+    return curves, DemoPlayback(task, session, progress=progress)
+
+
+def draw_robustness(
+    task: Any, session: Any, curves: dict, size_px: tuple[int, int], *, progress: Any = None
+):
+    """The robustness-over-time plot at `size_px` (a job thread: matplotlib is slow)."""
     hard = {spec.name: spec.hard for spec in task.specs}
-    plot = robustness_plot(
-        curves, hard, plot_size, dt=session.dt, title=f"Robustness over time · {session.path.stem}"
-    )
-    return plot, DemoPlayback(task, session, progress=progress)
+    title = f"Robustness over time · {session.path.stem}"
+    return robustness_plot(curves, hard, size_px, dt=session.dt, title=title)
 
 
 def session_columns(task: Any) -> list[Column]:
@@ -98,6 +101,8 @@ class ReviewScene(GuiScene):
         self.selected_entry = None
         self.plot = None
         self.plot_surface: pygame.Surface | None = None
+        self.plot_job: Job | None = None
+        self.curves: dict | None = None
         self.playback: DemoPlayback | None = None
         self.position = 0.0
         self.playing = False
@@ -167,10 +172,29 @@ class ReviewScene(GuiScene):
             ),
         )
         self.extra_targets = self._targets()
+        self._replot()
+
+    def _replot(self) -> None:
+        """Draw the robustness plot again when the data or the plot's size changed."""
+        if self.curves is None or self.selected_entry is None:
+            return
+        if self.plot is not None and tuple(self.plot.size) == tuple(self.plot_rect.size):
+            return
+        if self.plot_job is not None and self.plot_job.running:
+            self.plot_job.cancel()
+        self.plot_job = self.context.jobs.start_thread(
+            "plot",
+            "drawing the robustness plot",
+            draw_robustness,
+            self.task,
+            self.selected_entry.session,
+            self.curves,
+            self.plot_rect.size,
+        )
 
     def _targets(self) -> dict[str, pygame.Rect]:
         targets = self.table.targets("review.sessions")
-        if self.plot is not None:
+        if self.plot is not None and self.plot.size == tuple(self.plot_rect.size):
             x, y, w, h = self.plot.axes
             targets["review.plot"] = pygame.Rect(self.plot_rect.x + x, self.plot_rect.y + y, w, h)
         return targets
@@ -257,14 +281,14 @@ class ReviewScene(GuiScene):
             prepare_review,
             self.task,
             entry.session,
-            self.plot_rect.size,
         )
+        self.curves = self.plot = self.plot_surface = self.playback = None
 
     # --- simulation --------------------------------------------------------------------------
 
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
-        for job_name in ("catalog_job", "detail_job"):
+        for job_name in ("catalog_job", "detail_job", "plot_job"):
             job = getattr(self, job_name)
             if job is None or job.running:
                 continue
@@ -276,9 +300,12 @@ class ReviewScene(GuiScene):
             if job_name == "catalog_job":
                 self.catalog = job.result
                 self._show_catalog()
-            elif job.result is not None and self.selected_entry is not None:
-                self.plot, self.playback = job.result
+            elif job_name == "plot_job":
+                self.plot = job.result
                 self.plot_surface = image_surface(self.plot.data, self.plot.size)
+                self.extra_targets = self._targets()
+            elif self.selected_entry is not None:
+                self.curves, self.playback = job.result
                 self.position = 0.0
                 self.resize(self.context.window_size)
         return None
@@ -309,7 +336,7 @@ class ReviewScene(GuiScene):
         )
         self.table.draw(surface)
         pygame.draw.rect(surface, theme.PANEL, self.plot_rect, border_radius=6)
-        if self.plot_surface is not None:
+        if self.plot_surface is not None and self.plot.size == tuple(self.plot_rect.size):
             surface.blit(self.plot_surface, self.plot_rect.topleft)
             if self.playback is not None:
                 x, y, w, h = self.plot.axes

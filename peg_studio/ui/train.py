@@ -109,6 +109,14 @@ class TrainScene(GuiScene):
             self.heatmap_rect.size,
         )
 
+    def resize(self, size: tuple[int, int]) -> None:
+        super().resize(size)
+        if self.heatmap is not None and self.heatmap.get_size() != self.heatmap_rect.size:
+            self.preview()
+        if self.curve is not None and self.curve.get_size() != self.curve_rect.size:
+            self.curve_points = -1  # drawn again at the new size on the next frame
+            self.since_curve = CURVE_REDRAW_S
+
     def build(self, size: tuple[int, int]) -> None:
         width, height = size
         x, y = theme.PADDING + 12, theme.HEADER_HEIGHT + 44
@@ -346,7 +354,7 @@ class TrainScene(GuiScene):
         ):
             pygame.draw.rect(surface, theme.PANEL, rect, border_radius=6)
             if image is not None:
-                surface.blit(image, rect.topleft)
+                surface.blit(image, rect.topleft, pygame.Rect((0, 0), rect.size))
             else:
                 theme.draw_text(
                     surface,
