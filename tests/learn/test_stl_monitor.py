@@ -90,5 +90,7 @@ def test_bad_steps_are_reported():
         monitor.update({"y": 1.0})
     with pytest.raises(SpecError, match="NaN"):
         monitor.update({"x": math.nan})
+    with pytest.raises(SpecError, match="undefined"):
+        PrefixMonitor("x / y > 0").update({"x": 0.0, "y": 0.0})
     with pytest.raises(SpecError, match="missing param 'T'"):
         PrefixMonitor("F[0, T](x > 1)")

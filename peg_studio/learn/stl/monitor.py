@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
+import numpy as np
+
 from peg_studio.errors import SpecError
 from peg_studio.learn.stl import ast
 from peg_studio.learn.stl.offline import (
@@ -164,8 +166,9 @@ class PrefixMonitor:
                 raise SpecError(f"signal {name!r} is NaN at step {self.steps}")
             values[name] = value
         self._context.signals = values
-        for leaf in self._leaves.values():
-            leaf.update(self.steps, self._context)
+        with np.errstate(all="ignore"):  # 0/0 is reported by Evaluation.defined
+            for leaf in self._leaves.values():
+                leaf.update(self.steps, self._context)
         self.steps += 1
         self.value = float(self._combine(self.formula))
         return self.value

@@ -176,6 +176,7 @@ class Evaluation:
     dt: float | None
     shape: tuple[int, int]
     padding: np.ndarray | None  # True past a trace's end; None when no trace is padded
+    labels: Sequence[str] = ("",)  # per trace, to prefix error messages
 
     def full(self, value) -> np.ndarray:
         return np.broadcast_to(np.asarray(value, dtype=np.float64), self.shape)
@@ -183,6 +184,27 @@ class Evaluation:
     def neutral_after_end(self, values, neutral: float) -> np.ndarray:
         values = self.full(values)
         return values if self.padding is None else np.where(self.padding, neutral, values)
+
+    def defined(self, values):
+        """`values` if no sample within a trace is NaN, else a SpecError naming the first.
+
+        NaN can only come from arithmetic (0/0, inf - inf, 0 * inf), so comparisons are
+        checked and every other operator may assume NaN-free operands.
+        """
+        if not np.isnan(np.min(values)):  # min propagates NaN: one pass, no temporary
+            return values
+        undefined = np.isnan(self.full(values))
+        if self.padding is not None:
+            undefined = undefined & ~self.padding
+        if not undefined.any():
+            return values
+        problem = "robustness is undefined (NaN)"
+        if undefined.ndim:
+            row, sample = (int(index[0]) for index in np.nonzero(undefined))
+            problem = f"{self.labels[row]}{problem} at sample {sample}"
+        raise SpecError(
+            f"{problem}: an arithmetic term divides zero by zero or subtracts infinities there"
+        )
 
     def window(self, interval: ast.Interval | None) -> tuple[int, int] | None:
         if interval is None:
@@ -249,7 +271,7 @@ def evaluate(node: ast.Formula, batch: Evaluation):
     """Robustness of `node`: an (M, L) array, or a scalar for a formula without signals."""
     match node:
         case ast.Compare(op, left, right):
-            return _compare(op, _term(left, batch), _term(right, batch))
+            return batch.defined(_compare(op, _term(left, batch), _term(right, batch)))
         case ast.Not(operand):
             return combine(node, evaluate(operand, batch))
         case ast.And(left, right) | ast.Or(left, right) | ast.Implies(left, right):
@@ -288,9 +310,7 @@ def evaluate(node: ast.Formula, batch: Evaluation):
     raise TypeError(f"not an STL formula: {node!r}")
 
 
-def _run(
-    formula: ast.Formula, batch: Evaluation, lengths: Sequence[int], labels: Sequence[str]
-) -> list[np.ndarray]:
+def _run(formula: ast.Formula, batch: Evaluation, lengths: Sequence[int]) -> list[np.ndarray]:
     """Evaluate one padded batch; one result per trace, cut to its length."""
     with np.errstate(all="ignore"):
         values = evaluate(formula, batch)
@@ -300,15 +320,6 @@ def _run(
         isinstance(values, np.ndarray) and values.flags.c_contiguous and values.flags.writeable
     ):
         values = np.array(batch.full(values), dtype=np.float64)
-    undefined = np.isnan(values) if np.isnan(values.min()) else None
-    if undefined is not None and batch.padding is not None:
-        undefined &= ~batch.padding
-    if undefined is not None and undefined.any():
-        row, sample = (int(i[0]) for i in np.nonzero(undefined))
-        raise SpecError(
-            f"{labels[row]}robustness is undefined (NaN) at sample {sample}: an arithmetic "
-            "term divides by zero or subtracts infinities there"
-        )
     if len(lengths) == 1 and lengths[0] == values.shape[1]:
         return [values[0]]
     return [row[:length].copy() for row, length in zip(values, lengths, strict=True)]
@@ -344,7 +355,7 @@ def robustness(
         (1, length),
         None,
     )
-    return _run(formula, batch, [length], [""])[0]
+    return _run(formula, batch, [length])[0]
 
 
 def _buckets(lengths: Sequence[int]) -> list[list[int]]:
@@ -421,9 +432,10 @@ def robustness_batch(
             padding = None
             if min(lengths) != width:
                 padding = np.arange(width)[None, :] >= np.asarray(lengths)[:, None]
-            batch = Evaluation(stacked, group_params, dt, (len(indices), width), padding)
             labels = [f"trace {index}: " for index in indices]
-            for index, result in zip(indices, _run(formula, batch, lengths, labels), strict=True):
+            shape = (len(indices), width)
+            batch = Evaluation(stacked, group_params, dt, shape, padding, labels)
+            for index, result in zip(indices, _run(formula, batch, lengths), strict=True):
                 results[index] = result
     return results
 
