@@ -116,6 +116,21 @@ def load_catalog(
     return catalog
 
 
+def start_loading(context: Any, task: Any) -> Any:
+    """Read `task`'s sessions (the studio's folder for it, extra folders, the examples) in a job."""
+    from peg_studio.paths import EXAMPLES_DIR
+
+    folders = [Path(context.sessions_dir) / task.name, *context.extra_session_dirs]
+    return context.jobs.start_thread(
+        "catalog",
+        "reading the sessions",
+        load_catalog,
+        task,
+        folders,
+        example_folders=[EXAMPLES_DIR],
+    )
+
+
 def score_catalog(catalog: Catalog, task: Any, weights: Any = None) -> None:
     """Fill robustness, score and rank of every usable entry (the session layer's scoring)."""
     usable = catalog.usable

@@ -16,9 +16,8 @@ import numpy as np
 import pygame
 import pygame_gui
 
-from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.ui import theme
-from peg_studio.ui.catalog import load_catalog
+from peg_studio.ui.catalog import start_loading
 from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.scenes import Pop, Push, Transition
@@ -171,14 +170,7 @@ class GraphScene(GuiScene):
         )
         super().enter(context)
         if self.catalog is None:
-            self.catalog_job = context.jobs.start_thread(
-                "catalog",
-                "reading the sessions",
-                load_catalog,
-                self.task,
-                [context.sessions_dir / self.task.name, *context.extra_session_dirs],
-                example_folders=[EXAMPLES_DIR],
-            )
+            self.catalog_job = start_loading(context, self.task)
         else:
             self.learn()
 
@@ -333,12 +325,8 @@ class GraphScene(GuiScene):
 
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
-        for attribute in ("catalog_job", "job", "export_job"):
-            job = getattr(self, attribute)
-            if job is None or job.running:
-                continue
-            setattr(self, attribute, None)
-            if job.state is JobState.FAILED:
+        for attribute, job in self.ended_jobs("catalog_job", "job", "export_job"):
+            if job.failure is not None:
                 return Push(FailureDialog(job.failure))
             if job.state is not JobState.DONE:
                 continue

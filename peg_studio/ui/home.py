@@ -8,9 +8,9 @@ from typing import Any
 import pygame
 import pygame_gui
 
-from peg_studio.paths import DEVICES_DIR, EXAMPLES_DIR
+from peg_studio.paths import DEVICES_DIR
 from peg_studio.ui import theme
-from peg_studio.ui.catalog import Catalog, load_catalog
+from peg_studio.ui.catalog import Catalog, start_loading
 from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.scenes import Push, Quit, Transition
@@ -99,14 +99,7 @@ class HomeScene(GuiScene):
         if self.job is not None and self.job.running:
             self.job.cancel()
         context = self.context
-        self.job = context.jobs.start_thread(
-            "catalog",
-            "reading the sessions",
-            load_catalog,
-            self.task,
-            [context.sessions_dir / self.task.name, *context.extra_session_dirs],
-            example_folders=[EXAMPLES_DIR],
-        )
+        self.job = start_loading(context, self.task)
 
     def resume(self, result: object = None) -> None:
         self.refresh()

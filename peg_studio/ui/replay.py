@@ -11,10 +11,9 @@ from typing import Any
 
 import pygame
 
-from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.ui import theme
 from peg_studio.ui.canvas import Camera
-from peg_studio.ui.catalog import load_catalog
+from peg_studio.ui.catalog import start_loading
 from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.scenes import Pop, Push, Transition
@@ -70,14 +69,7 @@ class ReplayScene(GuiScene):
         self.drawing = WorldDrawing()
         super().enter(context)
         if self.catalog is None:
-            self.jobs["catalog"] = context.jobs.start_thread(
-                "catalog",
-                "reading the sessions",
-                load_catalog,
-                self.task,
-                [context.sessions_dir / self.task.name, *context.extra_session_dirs],
-                example_folders=[EXAMPLES_DIR],
-            )
+            self.jobs["catalog"] = start_loading(context, self.task)
         else:
             self._load_demo()
         self.run()

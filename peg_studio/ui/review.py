@@ -12,9 +12,8 @@ from typing import Any
 import pygame
 import pygame_gui
 
-from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.ui import theme
-from peg_studio.ui.catalog import load_catalog
+from peg_studio.ui.catalog import start_loading
 from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.plots import robustness_plot
@@ -108,14 +107,7 @@ class ReviewScene(GuiScene):
         self.playing = False
         super().enter(context)
         if self.catalog is None:
-            self.catalog_job = context.jobs.start_thread(
-                "catalog",
-                "reading the sessions",
-                load_catalog,
-                self.task,
-                [context.sessions_dir / self.task.name, *context.extra_session_dirs],
-                example_folders=[EXAMPLES_DIR],
-            )
+            self.catalog_job = start_loading(context, self.task)
         else:
             self._show_catalog()
 
@@ -288,12 +280,8 @@ class ReviewScene(GuiScene):
 
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
-        for job_name in ("catalog_job", "detail_job", "plot_job"):
-            job = getattr(self, job_name)
-            if job is None or job.running:
-                continue
-            setattr(self, job_name, None)
-            if job.state is JobState.FAILED:
+        for job_name, job in self.ended_jobs("catalog_job", "detail_job", "plot_job"):
+            if job.failure is not None:
                 return Push(FailureDialog(job.failure))
             if job.state is not JobState.DONE:
                 continue

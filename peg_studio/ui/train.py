@@ -12,9 +12,8 @@ from typing import Any
 import pygame
 import pygame_gui
 
-from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.ui import theme
-from peg_studio.ui.catalog import load_catalog
+from peg_studio.ui.catalog import start_loading
 from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.plots import heatmap_plot, learning_curve_plot
@@ -77,14 +76,7 @@ class TrainScene(GuiScene):
         self.status = ""
         super().enter(context)
         if self.catalog is None:
-            self.catalog_job = context.jobs.start_thread(
-                "catalog",
-                "reading the sessions",
-                load_catalog,
-                self.task,
-                [context.sessions_dir / self.task.name, *context.extra_session_dirs],
-                example_folders=[EXAMPLES_DIR],
-            )
+            self.catalog_job = start_loading(context, self.task)
         else:
             self.preview()
 
@@ -275,11 +267,9 @@ class TrainScene(GuiScene):
                 self.curve_rect.size,
                 x_label,
             )
-        for attribute in ("catalog_job", "preview_job", "train_job", "curve_job"):
-            finished = getattr(self, attribute)
-            if finished is None or finished.running:
-                continue
-            setattr(self, attribute, None)
+        for attribute, finished in self.ended_jobs(
+            "catalog_job", "preview_job", "train_job", "curve_job"
+        ):
             if finished.state is JobState.CANCELLED:
                 self.status = "Training cancelled."
                 self.resize(self.context.window_size)

@@ -8,7 +8,7 @@ focused text fields and draws the bar of keyboard shortcuts.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
@@ -90,6 +90,14 @@ class GuiScene(Scene):
         if event.type == pygame.KEYDOWN and not self.typing():
             return self.on_key(event.key, event)
         return self.on_event(event)
+
+    def ended_jobs(self, *attributes: str) -> Iterator[tuple[str, Any]]:
+        """The jobs held in `attributes` that ended since the last frame (attributes cleared)."""
+        for attribute in attributes:
+            job = getattr(self, attribute)
+            if job is not None and not job.running:
+                setattr(self, attribute, None)
+                yield attribute, job
 
     def on_widget(self, name: str, event: Any) -> Transition | None:
         return None
