@@ -148,8 +148,12 @@ def _until_segment(p2, q2, entering, out) -> np.ndarray:
         current = float(entering[0])
         tail = [0.0] * (n - full)
         p_tail, q_tail = p2[0, full:].tolist(), q2[0, full:].tolist()
-        for index in range(n - full - 1, -1, -1):
-            current = max(q_tail[index], min(p_tail[index], current))
+        for index in range(n - full - 1, -1, -1):  # comparisons: operands are NaN-free
+            p_value, q_value = p_tail[index], q_tail[index]
+            if current > p_value:
+                current = p_value
+            if current < q_value:
+                current = q_value
             tail[index] = current
         out[0, full:] = tail
         y = np.array([current])
@@ -178,7 +182,10 @@ def _until_segment(p2, q2, entering, out) -> np.ndarray:
         current = float(y[0])
         for index in range(chunks - 1, -1, -1):
             values[index] = current
-            current = min(max(current, lows[index]), highs[index])
+            if current < lows[index]:
+                current = lows[index]
+            elif current > highs[index]:
+                current = highs[index]
         chunk_entering[0] = values
         first = np.array([current])
     else:
