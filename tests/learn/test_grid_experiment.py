@@ -103,6 +103,8 @@ def test_sweep_report_writes_table_plot_and_json(tmp_path):
     assert "| 5 | 0.1 | 3 |" in text and "peglearn" in text
     rows = json.loads((tmp_path / "grid-sweep.json").read_text())
     assert len(rows) == 4 and rows[0]["methods"]["optimal"]["success_rate"] >= 0
+    write_sweep_report(rows, tmp_path / "redrawn")  # from the JSON alone
+    assert (tmp_path / "redrawn" / "grid-sweep.md").read_text() == text
 
 
 def test_image_canvas_draws_roles_in_their_colours():

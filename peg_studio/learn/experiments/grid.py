@@ -37,6 +37,7 @@ __all__ = [
     "record_grid_demonstrations",
     "run_grid_experiment",
     "run_grid_sweep",
+    "run_record",
     "write_sweep_report",
 ]
 
@@ -368,24 +369,38 @@ def run_grid_sweep(
     return results
 
 
-def _sweep_means(results: Sequence[GridExperimentResult]) -> list[dict[str, Any]]:
-    """One row per (size, slip): mean over seeds of every method's numbers."""
-    groups: dict[tuple[int, float, int], list[GridExperimentResult]] = {}
-    for result in results:
-        groups.setdefault((result.size, result.slip, result.demos), []).append(result)
+def run_record(result: GridExperimentResult) -> dict[str, Any]:
+    """One run as a JSON-ready dict: a row of the sweep's `.json`, which can be redrawn."""
+    return {
+        "size": result.size,
+        "slip": result.slip,
+        "seed": result.seed,
+        "demos": result.demos,
+        "trials": result.trials,
+        "optimal_probability": result.optimal_probability,
+        "demo_outcomes": list(result.demo_outcomes),
+        "methods": result.to_json(),
+    }
+
+
+def _sweep_means(runs: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (size, slip, demos): mean over seeds of every method's numbers."""
+    groups: dict[tuple[int, float, int], list[dict[str, Any]]] = {}
+    for run in runs:
+        groups.setdefault((run["size"], run["slip"], run["demos"]), []).append(run)
     rows = []
-    for (size, slip, demos), runs in sorted(groups.items()):
-        methods = [m for m in METHODS if m in runs[0].methods]
+    for (size, slip, demos), members in sorted(groups.items()):
+        methods = [m for m in METHODS if m in members[0]["methods"]]
         rows.append(
             {
                 "size": size,
                 "slip": slip,
                 "demos": demos,
-                "seeds": len(runs),
-                "optimal_probability": float(np.mean([r.optimal_probability for r in runs])),
+                "seeds": len(members),
+                "optimal_probability": float(np.mean([r["optimal_probability"] for r in members])),
                 "methods": {
                     m: {
-                        key: float(np.mean([r.methods[m].summary()[key] for r in runs]))
+                        key: float(np.mean([r["methods"][m][key] for r in members]))
                         for key in SUMMARY_KEYS
                     }
                     for m in methods
@@ -396,9 +411,17 @@ def _sweep_means(results: Sequence[GridExperimentResult]) -> list[dict[str, Any]
 
 
 def write_sweep_report(
-    results: Sequence[GridExperimentResult], out_dir: str | Path, *, name: str = "grid-sweep"
+    results: Sequence[GridExperimentResult | dict[str, Any]],
+    out_dir: str | Path,
+    *,
+    name: str = "grid-sweep",
 ) -> list[Path]:
-    """Write `NAME.md` (means over seeds), `NAME.png` (success by slip), `NAME.json` (each run)."""
+    """Write `NAME.md` (means over seeds), `NAME.png` (success rates) and `NAME.json` (each run).
+
+    `results` are runs or their `run_record` dicts (a sweep's `.json`, to redraw it). The plot
+    has one panel per size, success against slip; against the number of demonstrations when
+    only that varies; per seed when neither does.
+    """
     import json
 
     import matplotlib
@@ -408,15 +431,16 @@ def write_sweep_report(
 
     if not results:
         raise ConfigError("the sweep produced no results to report")
+    runs = [r if isinstance(r, dict) else run_record(r) for r in results]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    means = _sweep_means(results)
+    means = _sweep_means(runs)
     methods = list(means[0]["methods"])
 
     lines = [
         f"# {name}: success rate by size, slip and demonstrations",
         "",
-        f"Mean over {means[0]['seeds']} seeds per row, {results[0].trials} greedy trials per run. "
+        f"Mean over {means[0]['seeds']} seeds per row, {runs[0]['trials']} greedy trials per run. "
         "Cells: success % / hard-violation %. `optimum P` is value iteration's exact success "
         "probability on the same maps.",
         "",
@@ -435,23 +459,26 @@ def write_sweep_report(
     markdown = out / f"{name}.md"
     markdown.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
-    # One panel per size; x is the slip, or the number of demonstrations when only it varies.
-    by_demos = len({row["slip"] for row in means}) == 1 and len({row["demos"] for row in means}) > 1
-    x_key = "demos" if by_demos else "slip"
+    slips = {row["slip"] for row in means}
+    counts = {row["demos"] for row in means}
+    x_key = "slip" if len(slips) > 1 else "demos" if len(counts) > 1 else "seed"
+    labels = {"slip": "slip", "demos": "demonstrations", "seed": "seed"}
     sizes = sorted({row["size"] for row in means})
     figure, axes = plt.subplots(1, len(sizes), figsize=(4.5 * len(sizes), 3.8), squeeze=False)
     for axis, size in zip(axes[0], sizes, strict=True):
-        rows = [row for row in means if row["size"] == size]
+        rows = [row for row in (runs if x_key == "seed" else means) if row["size"] == size]
+        rows.sort(key=lambda row: row[x_key])
         xs = [row[x_key] for row in rows]
         for method in methods:
-            axis.plot(
-                xs,
-                [row["methods"][method]["success_rate"] for row in rows],
-                marker="o",
-                label=method,
-            )
-        axis.set_title(f"{size}x{size}" + (f", slip {rows[0]['slip']:g}" if by_demos else ""))
-        axis.set_xlabel("demonstrations" if by_demos else "slip")
+            ys = [row["methods"][method]["success_rate"] for row in rows]
+            axis.plot(xs, ys, marker="o", label=method, linestyle="-" if x_key != "seed" else ":")
+        title = f"{size}x{size}"
+        if x_key != "slip":
+            title += f", slip {rows[0]['slip']:g}"
+        if x_key == "seed":
+            title += f", {rows[0]['demos']} demonstrations"
+        axis.set_title(title)
+        axis.set_xlabel(labels[x_key])
         axis.set_ylim(-0.02, 1.02)
         axis.grid(alpha=0.3)
     axes[0][0].set_ylabel("success rate")
@@ -461,19 +488,6 @@ def write_sweep_report(
     figure.savefig(plot, dpi=110)
     plt.close(figure)
 
-    runs = [
-        {
-            "size": r.size,
-            "slip": r.slip,
-            "seed": r.seed,
-            "demos": r.demos,
-            "trials": r.trials,
-            "optimal_probability": r.optimal_probability,
-            "demo_outcomes": list(r.demo_outcomes),
-            "methods": r.to_json(),
-        }
-        for r in results
-    ]
     raw = out / f"{name}.json"
     raw.write_text(json.dumps(runs, indent=1) + "\n", encoding="utf-8")
     return [markdown, plot, raw]
