@@ -179,3 +179,16 @@ def test_docstring_examples_hold():
     for module in (stl, parser, offline, monitor):
         failed, attempted = doctest.testmod(module)
         assert attempted > 0 and failed == 0, module.__name__
+
+
+@pytest.mark.parametrize("shape", [(1, 300_000), (100, 3000)])
+def test_narrow_windows_in_cache_sized_pieces(shape):
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    rng = np.random.default_rng(shape[0])
+    x = rng.normal(size=shape)
+    for lo, hi in [(0, 50), (7, 100)]:
+        width = hi - lo + 1
+        padded = np.concatenate([x, np.full((shape[0], hi), INF)], axis=1)
+        expected = sliding_window_view(padded[:, lo:], width, axis=1)[:, : shape[1]].min(axis=2)
+        np.testing.assert_array_equal(bounded_extremum(x, lo, hi, np.minimum), expected)

@@ -24,6 +24,7 @@ import numpy as np
 
 INF = math.inf
 SHORT_WINDOW = 256  # sliding windows up to this wide: doubling instead of van Herk
+WINDOW_PIECE = 1 << 16  # samples per piece of a doubling window pass: stays in cache
 UNTIL_SEGMENT = 1 << 17  # samples per pass of the unbounded until: intermediates stay in cache
 NARROW_UNTIL = 256  # bounded until windows up to this wide: one sweep over block offsets
 
@@ -68,22 +69,37 @@ def window_extremum(x: np.ndarray, width: int, ufunc: np.ufunc) -> np.ndarray:
     if width >= n:
         return suffix_extremum(x, ufunc)
     if width <= SHORT_WINDOW:
-        current, spare = np.array(x, dtype=np.float64), np.empty(x.shape)
-        span = 1
-        while span < width:
-            # windows of `span` -> windows of min(2 span, width) (ping-pong between two buffers)
-            step = min(span, width - span)
-            ufunc(current[..., : n - step], current[..., step:], out=spare[..., : n - step])
-            spare[..., n - step :] = current[..., n - step :]
-            current, spare = spare, current
-            span += step
-        return current
+        # cache-sized pieces of the trace (overlapping by the window) keep the passes in cache
+        rows = int(np.prod(x.shape[:-1], dtype=np.int64))
+        piece = max(WINDOW_PIECE // rows, 4 * width)
+        if n <= 2 * piece:
+            return _doubling_window(x, width, ufunc)
+        out = np.empty(x.shape)
+        for start in range(0, n, piece):
+            stop = min(start + piece, n)
+            values = _doubling_window(x[..., start : stop + width - 1], width, ufunc)
+            out[..., start:stop] = values[..., : stop - start]
+        return out
     lead = x.shape[:-1]
     blocks = -(-(n + width - 1) // width)
     padded = _pad_last(x, blocks * width, _identity(ufunc)).reshape(*lead, blocks, width)
     prefix = scan(padded, ufunc).reshape(*lead, blocks * width)
     suffix = scan(padded, ufunc, reverse=True).reshape(*lead, blocks * width)
     return ufunc(suffix[..., :n], prefix[..., width - 1 : width - 1 + n])
+
+
+def _doubling_window(x: np.ndarray, width: int, ufunc: np.ufunc) -> np.ndarray:
+    n = x.shape[-1]
+    current, spare = np.array(x, dtype=np.float64), np.empty(x.shape)
+    span = 1
+    while span < width:
+        # windows of `span` -> windows of min(2 span, width) (ping-pong between two buffers)
+        step = min(span, width - span)
+        ufunc(current[..., : n - step], current[..., step:], out=spare[..., : n - step])
+        spare[..., n - step :] = current[..., n - step :]
+        current, spare = spare, current
+        span += step
+    return current
 
 
 def bounded_extremum(x: np.ndarray, lo: int, hi: int, ufunc: np.ufunc) -> np.ndarray:
