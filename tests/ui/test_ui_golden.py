@@ -85,3 +85,15 @@ def test_training_from_the_train_scene_runs_in_a_worker_and_saves_a_policy(studi
     replay = driver.scene
     assert replay.name == "replay" and replay.rollouts is not None
     assert len(replay.rollouts["frames"]) == 10 and replay.position > 0
+
+
+def test_cancel_stops_training_and_says_so(studio):
+    driver = studio("grid-5x5", size=WINDOW)
+    driver.settle()
+    driver.play([{"key": "t"}, {"wait": "jobs"}, {"key": "s"}, {"key": "escape", "after": 2}])
+    train = driver.scene
+    assert train.name == "train"  # Esc cancels a running job before it leaves the screen
+    driver.settle()
+    assert train.status == "Training cancelled." and train.result is None
+    driver.play([{"key": "escape"}])
+    assert driver.scene.name == "home"
