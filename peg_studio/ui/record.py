@@ -137,6 +137,7 @@ class RecordScene(GuiScene):
         self.last_path = None
         self.last_steps = 0
         self.closing: list[Any] = []
+        self.take_seconds = 0.0
         self.starting: Any = None
         self.first_frame: Any = None
         self.pointer = (-1, -1)
@@ -376,6 +377,7 @@ class RecordScene(GuiScene):
         self.view.trail.clear()
         self.view.snapshot(continuous=False)
         self.state = TakeState.RECORDING
+        self.take_seconds = 0.0
         self.paused_by_device = False
         self._show(f"Recording to {recorder.path.parent}")
         self._update_buttons()
@@ -460,6 +462,8 @@ class RecordScene(GuiScene):
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
         self.view.advance(elapsed)
+        if self.state is TakeState.RECORDING:
+            self.take_seconds += elapsed
         if self.starting is not None and not self.starting.running:
             job, self.starting = self.starting, None
             if job.failure is not None:
@@ -515,8 +519,8 @@ class RecordScene(GuiScene):
         steps = self.recorder.steps if self.recorder is not None else self.last_steps
         if self.kind == "car" and self.step_seconds:
             elapsed = f"{steps * self.step_seconds:6.1f} s"
-        else:
-            elapsed = f"{steps} moves"
+        else:  # turn-based: the person's time, since the take started
+            elapsed = f"{self.take_seconds:6.1f} s"
         box = self.hud
         pygame.draw.rect(surface, theme.PANEL, box, border_radius=6)
         pygame.draw.rect(surface, theme.BORDER, box, width=1, border_radius=6)
