@@ -276,16 +276,38 @@ def _car_observation_wrapper() -> type:
     return CarObservation
 
 
+def _forward_gear_wrapper() -> type:
+    import gymnasium
+
+    class ForwardGear(gymnasium.ActionWrapper):
+        """The policy controls [longitudinal, steering] and the gear stays forward: a
+        random gear axis would reverse the car on half of PPO's exploratory steps, and
+        no demonstration of the car task reverses (ours)."""
+
+        def __init__(self, env: Any) -> None:
+            super().__init__(env)
+            self.action_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+
+        def action(self, action: np.ndarray) -> np.ndarray:
+            longitudinal, steering = np.clip(action, -1.0, 1.0)
+            return np.array([longitudinal, steering, 1.0], dtype=np.float32)
+
+    return ForwardGear
+
+
 @dataclass(frozen=True)
 class CarTrainingConfig:
     """Everything besides the reward model that decides how a car policy is trained.
 
     `max_episode_steps` caps an episode (the demonstrations take about half
-    of it); `learned_scale` multiplies the learned reward's progress (see
-    `LearnedRewardWrapper`); `penalty` is the hard-violation penalty P.
+    of it); `learned_scale` multiplies the learned reward's progress and
+    `forfeit` takes it back on a violation (see `LearnedRewardWrapper`);
+    `penalty` is the hard-violation penalty P; `forward_only` keeps the gear
+    forward (see `ForwardGear`).
     """
 
     ppo: PPOConfig = field(default_factory=PPOConfig)
+    forward_only: bool = True
     penalty: float = 50.0
     learned_scale: float = 1000.0
     forfeit: bool = True
@@ -310,6 +332,7 @@ class CarTrainingConfig:
             learned_scale=float(document["learned_scale"]),
             max_episode_steps=int(document["max_episode_steps"]),
             forfeit=bool(document["forfeit"]),
+            forward_only=bool(document["forward_only"]),
         )
 
 
@@ -341,6 +364,8 @@ def make_car_env(
         )
     else:
         env = ExpertRewardWrapper(env, penalty=config.penalty, task=task)
+    if config.forward_only:
+        env = _forward_gear_wrapper()(env)
     return _car_observation_wrapper()(env)
 
 
