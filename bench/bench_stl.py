@@ -1,15 +1,15 @@
 """Benchmark: our STL engine against rtamt 0.4 on random signals, full robustness signal.
 
-    .venv/bin/python bench/bench_stl.py [--sizes 1000 10000 100000 1000000] [--repeats 7]
+    .venv/bin/python bench/bench_stl.py [--sizes 200 1000 ... 1000000] [--repeats 7]
 
 Times the same formulas with both engines in one run and prints a markdown
 table: best-of-`repeats` wall time of `robustness` (ours) and one rtamt
 evaluation (parsing and list conversion excluded), their ratio, and the
 largest difference between the two results. rtamt's offline loops cost
 O(N W) for a window of W samples and O(N W^2) for bounded until, so it is
-run only where its time extrapolated from the largest size it ran (starting
-with a 200-sample trace) stays within `--rtamt-budget` seconds; other cells say
-"skipped" with the prediction.
+always run on the smallest size and beyond only where its time extrapolated
+from the largest size it ran stays within `--rtamt-budget` seconds; other
+cells say "skipped" with the prediction.
 """
 
 from __future__ import annotations
@@ -43,7 +43,6 @@ TARGETS_MS = {  # at N = 1e6 on one core
     "F[10,100](y<1)": 20,
     "F[0,T](G[0,20](x>=0))": 25,
 }
-CALIBRATION_N = 200
 
 
 def signals(n: int, seed: int = 0) -> dict[str, np.ndarray]:
@@ -92,7 +91,7 @@ def max_difference(ours: np.ndarray, reference: np.ndarray) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[10**3, 10**4, 10**5, 10**6])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[200, 10**3, 10**4, 10**5, 10**6])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--rtamt-budget", type=float, default=20.0, metavar="SECONDS")
     args = parser.parse_args()
@@ -104,9 +103,9 @@ def main() -> None:
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     notes = []
     for template, exponent in FORMULAS:
-        # predict rtamt's time from the largest size measured so far
-        measured_n = CALIBRATION_N
-        measured, _ = time_rtamt(template.replace("T", str(measured_n - 1)), signals(measured_n))
+        # rtamt always runs on the smallest size; beyond, its time is extrapolated from
+        # the largest size it ran
+        measured_n, measured = args.sizes[0], 0.0
         for n in args.sizes:
             text = template.replace("T", str(n - 1))
             data = signals(n)
@@ -124,15 +123,15 @@ def main() -> None:
                 notes.append((template, n, predicted))
             target = TARGETS_MS[template] if n == 10**6 else ""
             print(
-                f"| `{template}` | {n:.0e} | {ours * 1e3:.2f} | {ours * 1e9 / n:.1f} | "
+                f"| `{template}` | {n:,} | {ours * 1e3:.2f} | {ours * 1e9 / n:.1f} | "
                 f"{rtamt_cell} | {ratio} | {difference} | {target} |",
                 flush=True,
             )
     if notes:
         print(
-            f"\nrtamt skipped where its time extrapolated from the largest N it ran (from "
-            f"N={CALIBRATION_N} up) exceeds {args.rtamt_budget:g} s: its windows cost O(N W) "
-            "and bounded until O(N W^2), with W = N for the [0,T] formulas."
+            f"\nrtamt skipped where its time extrapolated from the largest N it ran exceeds "
+            f"{args.rtamt_budget:g} s: its windows cost O(N W) and bounded until O(N W^2), "
+            "with W = N for the [0,T] formulas."
         )
     batch_table(args.repeats)
 
