@@ -100,7 +100,7 @@ def robustness_plot(
     axes.set_xlim(0, max((length - 1) * scale, scale))
     axes.set_xlabel("time (s)" if dt else "step")
     axes.set_ylabel("robustness")
-    axes.set_title(title, fontsize=10, loc="left")
+    axes.set_title(title, fontsize=10, loc="left", color=_hex(theme.TEXT))
     legend = axes.legend(
         fontsize=8,
         loc="upper right",
@@ -134,7 +134,7 @@ def learning_curve_plot(
     axes.set_xlim(0, total if total else (max(p[0] for p in points) if points else 1))
     axes.set_xlabel(x_label)
     axes.set_ylabel(y_label)
-    axes.set_title("Learning curve", fontsize=10, loc="left")
+    axes.set_title("Learning curve", fontsize=10, loc="left", color=_hex(theme.TEXT))
     return _finish(figure, axes, axes.get_xlim())
 
 
@@ -159,5 +159,5 @@ def heatmap_plot(
         )
     axes.set_xticks([])
     axes.set_yticks([])
-    axes.set_title(title, fontsize=10, loc="left")
+    axes.set_title(title, fontsize=10, loc="left", color=_hex(theme.TEXT))
     return _finish(figure, axes, (0.0, float(values.shape[1])))

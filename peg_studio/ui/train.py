@@ -7,8 +7,10 @@ curve and the result come back through the job.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pygame
 import pygame_gui
 
@@ -33,6 +35,7 @@ BUDGETS = {
     "long (200k steps)": 200_000,
 }
 CURVE_REDRAW_S = 0.5
+CAR_HEATMAP_CELLS = (60, 50)
 
 
 def draw_curve(points: list, size_px: tuple[int, int], x_label: str, *, progress: Any = None):
@@ -47,6 +50,26 @@ def reward_heatmap(
     data = grid_reward_preview(task, paths, source)
     title = f"Inferred rewards ({source}, {data['demos']} demos)"
     return heatmap_plot(data["rewards"], size_px, title=title, marks=data["marks"])
+
+
+def car_reward_heatmap(
+    task: Any, policy_path: str, size_px: tuple[int, int], *, progress: Any = None
+):
+    """The learned car reward over the workspace (when it is a function of x and y), plotted."""
+    from peg_studio.learn.car_reward import CarRewardModel
+
+    model = CarRewardModel.load(Path(policy_path).parent / "car_reward.pt")
+    if set(model.features) != {"x", "y"}:
+        return None
+    env = task.make_env()
+    xmin, ymin, xmax, ymax = env.unwrapped.world_bounds
+    env.close()
+    xs = np.linspace(xmin, xmax, CAR_HEATMAP_CELLS[0])
+    ys = np.linspace(ymax, ymin, CAR_HEATMAP_CELLS[1])  # the top row is the far side, y up
+    points = {"x": np.tile(xs, len(ys)), "y": np.repeat(ys, len(xs))}
+    features = np.column_stack([points[name] for name in model.features])
+    values = model.predict(features).reshape(len(ys), len(xs))
+    return heatmap_plot(values, size_px, title="Learned reward over the workspace (x, y)")
 
 
 class TrainScene(GuiScene):
@@ -280,7 +303,7 @@ class TrainScene(GuiScene):
             if attribute == "catalog_job":
                 self.catalog = finished.result
                 self.preview()
-            elif attribute == "preview_job":
+            elif attribute == "preview_job" and finished.result is not None:
                 self.heatmap = image_surface(finished.result.data, finished.result.size)
             elif attribute == "curve_job":
                 self.curve = image_surface(finished.result.data, finished.result.size)
@@ -292,6 +315,15 @@ class TrainScene(GuiScene):
                     f"violations {summary['violation_rate']:.0%}. Saved {self.result['policy']}"
                 )
                 self.since_curve = CURVE_REDRAW_S
+                if self.task.kind == "car" and self.source != "expert":
+                    self.preview_job = self.context.jobs.start_thread(
+                        "preview",
+                        "drawing the learned reward",
+                        car_reward_heatmap,
+                        self.task,
+                        self.result["policy"],
+                        self.heatmap_rect.size,
+                    )
                 self.resize(self.context.window_size)
         return None
 
