@@ -11,9 +11,10 @@ windows up to SHORT_WINDOW samples (at most 8 vectorized passes) and by van
 Herk / Gil-Werman beyond (block prefix and suffix extrema, a constant number
 of passes); unbounded always/eventually by one `accumulate`; unbounded until
 by a chunked backward recursion (clamp composition); bounded until by blocks
-of the window width, combining a segmented unbounded until with block
-prefix/suffix extrema. No intermediate array is larger than a few times the
-input.
+of the window width: a witness in the own block (a segmented until) or in the
+next one (block suffix min of p, then a block prefix until), in one sweep over
+the block offsets for narrow windows. No intermediate array is larger than a
+few times the input, and long traces go through in cache-sized pieces.
 """
 
 from __future__ import annotations
@@ -89,6 +90,7 @@ def window_extremum(x: np.ndarray, width: int, ufunc: np.ufunc) -> np.ndarray:
 
 
 def _doubling_window(x: np.ndarray, width: int, ufunc: np.ufunc) -> np.ndarray:
+    """`window_extremum` by doubling the window, clipped at the end of `x`."""
     n = x.shape[-1]
     current, spare = np.array(x, dtype=np.float64), np.empty(x.shape)
     span = 1

@@ -88,9 +88,8 @@ class _PastAtStart(_Leaf):
 
     def __init__(self, node: ast.Historically | ast.Once | ast.Since, window) -> None:
         self.node = node
-        starts_now = window is None or window[0] == 0
         self.value = INF if isinstance(node, ast.Historically) else -INF
-        self.sees_first = starts_now
+        self.sees_first = window is None or window[0] == 0
 
     def update(self, step: int, sample: Evaluation) -> None:
         if step == 0 and self.sees_first:
