@@ -214,6 +214,8 @@ class HomeScene(GuiScene):
     def on_event(self, event: Any) -> Transition | None:
         if self.table.handle_event(event) or event.type == pygame.MOUSEWHEEL:
             self.extra_targets = self.table.targets("home.sessions")
+        if event.type in (pygame.JOYDEVICEADDED, pygame.JOYDEVICEREMOVED):
+            self.resize(self.context.window_size)  # the wheel list changed
         return None
 
     def open(self, target: str) -> Transition | None:
