@@ -123,7 +123,7 @@ def _run_car(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError
 
     try:
-        from peg_studio.learn.experiments.car import run_car_experiment
+        from peg_studio.learn.experiments.car import run_car_experiment, summarize
     except ImportError as error:
         raise PegError(f"the car experiment is not available in this build: {error}") from None
     from peg_studio.progress import TerminalProgress
@@ -143,8 +143,6 @@ def _run_car(args: argparse.Namespace) -> int:
         progress=TerminalProgress(),
         **options,
     )
-    table = getattr(result, "table", None)
-    print(table() if callable(table) else json.dumps(result, indent=2, default=str))
-    document = result.to_json() if hasattr(result, "to_json") else result
-    _write_json(args.json, document)
+    print(summarize(result))
+    _write_json(args.json, result)
     return 0

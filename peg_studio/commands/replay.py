@@ -114,10 +114,11 @@ def _replay_car(args: argparse.Namespace, task) -> dict:
     if args.gif:
         env = task.make_env()
         bounds = env.unwrapped.world_bounds
+        y_up = bool(getattr(env.unwrapped, "world_y_up", False))
         env.close()
         gif = GifWriter(fps=args.fps, pixels_per_unit=20.0)
         for episode in (report.frames or [])[: args.gif_episodes]:
             for frame in episode:
-                gif.add_recording(frame, bounds)
+                gif.add_recording(frame, bounds, y_up=y_up)
         print(f"wrote {gif.save(args.gif)} ({len(gif.frames)} frames)")
     return report.summary()

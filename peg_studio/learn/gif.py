@@ -35,8 +35,9 @@ PALETTE: dict[str, tuple[int, int, int]] = {
 class ImageCanvas:
     """A `Canvas` onto a new RGB Pillow image covering `bounds` = (xmin, ymin, xmax, ymax).
 
-    World y grows downward like the screen, as in the grid world; the scale is
-    `pixels_per_unit` (capped so the longer side is at most `max_side` pixels).
+    World y grows downward like the screen (the grid world) unless `y_up` (an
+    env's `world_y_up`, the car); the scale is `pixels_per_unit`, capped so the
+    longer side is at most `max_side` pixels.
     """
 
     def __init__(
@@ -45,6 +46,7 @@ class ImageCanvas:
         *,
         pixels_per_unit: float = 48.0,
         max_side: int = 640,
+        y_up: bool = False,
     ) -> None:
         from PIL import Image, ImageDraw
 
@@ -53,6 +55,8 @@ class ImageCanvas:
             raise PegError(f"world bounds {bounds} are empty; expected xmin < xmax and ymin < ymax")
         self.scale = min(pixels_per_unit, max_side / max(xmax - xmin, ymax - ymin))
         self.origin = (xmin, ymin)
+        self.top = ymax
+        self.y_up = y_up
         size = (
             max(1, round((xmax - xmin) * self.scale)),
             max(1, round((ymax - ymin) * self.scale)),
@@ -61,7 +65,8 @@ class ImageCanvas:
         self._draw = ImageDraw.Draw(self.image)
 
     def _px(self, x: float, y: float) -> tuple[float, float]:
-        return ((x - self.origin[0]) * self.scale, (y - self.origin[1]) * self.scale)
+        row = (self.top - y) if self.y_up else (y - self.origin[1])
+        return ((x - self.origin[0]) * self.scale, row * self.scale)
 
     def _fill(self, role: str, outline: bool) -> dict[str, Any]:
         colour = PALETTE[check_role(role)]
@@ -115,13 +120,19 @@ class GifWriter:
     def capture(self, env: Any) -> None:
         """Draw the env's current state as the next frame."""
         base = getattr(env, "unwrapped", env)
-        canvas = ImageCanvas(base.world_bounds, pixels_per_unit=self.pixels_per_unit)
+        canvas = ImageCanvas(
+            base.world_bounds,
+            pixels_per_unit=self.pixels_per_unit,
+            y_up=bool(getattr(base, "world_y_up", False)),
+        )
         base.draw(canvas)
         self.frames.append(canvas.image)
 
-    def add_recording(self, recording: RecordingCanvas, bounds: tuple[float, ...]) -> None:
+    def add_recording(
+        self, recording: RecordingCanvas, bounds: tuple[float, ...], *, y_up: bool = False
+    ) -> None:
         """Add a frame from recorded canvas calls."""
-        canvas = ImageCanvas(bounds, pixels_per_unit=self.pixels_per_unit)
+        canvas = ImageCanvas(bounds, pixels_per_unit=self.pixels_per_unit, y_up=y_up)
         replay_calls(recording, canvas)
         self.frames.append(canvas.image)
 

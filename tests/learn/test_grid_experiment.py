@@ -119,6 +119,13 @@ def test_image_canvas_draws_roles_in_their_colours():
     assert image.getpixel((5, 5)) == (229, 57, 53)  # the agent at the start
 
 
+def test_a_y_up_world_is_drawn_with_its_top_at_the_top():
+    canvas = ImageCanvas((0, 0, 4, 2), pixels_per_unit=10, y_up=True)
+    canvas.rect(0, 1, 4, 1, "goal")  # the upper half of the world
+    assert canvas.image.getpixel((20, 5)) == (76, 175, 80)
+    assert canvas.image.getpixel((20, 15)) != (76, 175, 80)
+
+
 def test_recorded_frames_replay_identically_and_save_as_gif(tmp_path):
     env = GridWorldEnv(desc=("SFG",), slip=0.0)
     env.reset(seed=0)
