@@ -31,7 +31,7 @@ from peg_studio.ui.widgets import (
     image_surface,
 )
 
-RANKING_WIDTH = 360
+RANKING_WIDTH = 400
 
 
 @dataclass(frozen=True)
@@ -164,7 +164,7 @@ class GraphScene(GuiScene):
                 Column("rank", "#", 0.5, fmt=lambda v: "–" if v is None else str(v)),
                 Column("name", "Demonstration", 2.6),
                 Column("score", "Score", 0.9, fmt=format_number),
-                Column("manual_rank", "Manual #", 1.0, fmt=lambda v: "–" if v is None else str(v)),
+                Column("manual_rank", "DAG #", 0.8, fmt=lambda v: "–" if v is None else str(v)),
             ],
             sort_key="rank",
         )
@@ -247,7 +247,7 @@ class GraphScene(GuiScene):
         entry = pygame_gui.elements.UITextEntryLine(
             pygame.Rect(theme.PADDING + 520, y, width - RANKING_WIDTH - 680, 34),
             self.manager,
-            placeholder_text="ratings file (JIGSAWS meta .txt or .csv)",
+            placeholder_text="ratings file (.txt or .csv)",
         )
         entry.set_text(self.ratings_path)
         self.add("graph.ratings_path", entry)
