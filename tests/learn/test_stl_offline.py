@@ -14,7 +14,12 @@ from peg_studio.learn.stl import (
     robustness_at_start_batch,
     robustness_batch,
 )
-from peg_studio.learn.stl.kernels import bounded_extremum, bounded_until, unbounded_until
+from peg_studio.learn.stl.kernels import (
+    SHORT_WINDOW,
+    bounded_extremum,
+    bounded_until,
+    unbounded_until,
+)
 
 INF = math.inf
 
@@ -143,7 +148,8 @@ def test_wide_windows_take_the_van_herk_path_exactly():
     rng = np.random.default_rng(11)
     n = 5000
     p, q = rng.normal(size=n), rng.normal(size=n)
-    for lo, hi in [(0, 700), (10, 1500)]:
+    wide = SHORT_WINDOW + 1
+    for lo, hi in [(0, wide - 1), (10, 10 + 2 * wide)]:
         got = bounded_extremum(p[None], lo, hi, np.maximum)[0]
         expected = [p[t + lo : t + hi + 1].max() if t + lo < n else -INF for t in range(n)]
         np.testing.assert_array_equal(got, expected)

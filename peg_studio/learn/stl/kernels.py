@@ -7,7 +7,7 @@ clipped at the end of the trace, as rtamt's discrete-time offline semantics
 does: an empty `min` is +inf and an empty `max` is -inf.
 
 Costs are O(M N) whatever the window width: sliding min/max by doubling for
-windows up to SHORT_WINDOW samples (at most 8 vectorized passes) and by van
+windows up to SHORT_WINDOW samples (at most 10 vectorized passes) and by van
 Herk / Gil-Werman beyond (block prefix and suffix extrema, a constant number
 of passes); unbounded always/eventually by one `accumulate`; unbounded until
 by a chunked backward recursion (clamp composition); bounded until by blocks
@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 INF = math.inf
-SHORT_WINDOW = 256  # sliding windows up to this wide: doubling instead of van Herk
+SHORT_WINDOW = 1024  # sliding windows up to this wide: doubling instead of van Herk
 WINDOW_PIECE = 1 << 16  # samples per piece of a doubling window pass: stays in cache
 UNTIL_SEGMENT = 1 << 17  # samples per pass of the unbounded until: intermediates stay in cache
 NARROW_UNTIL = 256  # bounded until windows up to this wide: one sweep over block offsets
@@ -59,7 +59,7 @@ def suffix_extremum(x: np.ndarray, ufunc: np.ufunc) -> np.ndarray:
 def window_extremum(x: np.ndarray, width: int, ufunc: np.ufunc) -> np.ndarray:
     """out[s] = ufunc-reduce of x[s : s + width], clipped at the end.
 
-    Windows up to SHORT_WINDOW samples: doubling, at most 8 vectorized passes
+    Windows up to SHORT_WINDOW samples: doubling, at most 10 vectorized passes
     (min and max are idempotent, so two overlapping power-of-two windows
     cover any width). Wider windows: van Herk / Gil-Werman, a constant
     number of passes whatever the width.
