@@ -27,6 +27,7 @@ from peg_studio.ui.failures import Failure, describe_failure
 
 _log = logging.getLogger(__name__)
 CANCEL_GRACE_S = 5.0
+THREAD_JOIN_S = 5.0
 
 
 class JobState(enum.Enum):
@@ -115,6 +116,9 @@ class Job:
             self.state = JobState.FAILED
             self.message = "failed"
 
+    def stop(self) -> None:
+        """End the job's thread or process (the studio is closing)."""
+
     def wait(self, timeout_s: float = 60.0) -> None:
         """Block until the job ends (tests and the headless runner only)."""
         deadline = time.monotonic() + timeout_s
@@ -147,6 +151,10 @@ class _ThreadJob(Job):
             daemon=True,
         )
         self._thread.start()
+
+    def stop(self) -> None:
+        """Wait briefly for the thread: native code (matplotlib) must not be cut off at exit."""
+        self._thread.join(THREAD_JOIN_S)
 
 
 def _worker_main(fn, args, kwargs, outbox, cancel_event) -> None:
@@ -252,6 +260,6 @@ class JobRunner:
         """Cancel everything still running; stop worker processes."""
         for job in self.jobs:
             job.cancel()
-            if isinstance(job, _ProcessJob):
-                job.stop()
+        for job in self.jobs:
+            job.stop()
         self.jobs.clear()
