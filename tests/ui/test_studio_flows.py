@@ -113,7 +113,13 @@ def test_a_fake_wheel_records_and_unplugging_pauses_until_it_returns(studio):
     assert record.state is TakeState.RECORDING
     driver.play([{"axis": throttle.axis, "value": throttle.active_end}], tail_frames=12)
     assert record.recorder.steps > steps
-    driver.play([{"key": "return"}])
+    confirm = next(
+        b
+        for b, action in record.source.connection.reader.mapping.buttons.items()
+        if action == "confirm"
+    )
+    driver.play([{"button": confirm}])  # the wheel's own button stops and saves
+    assert record.state is TakeState.SAVED
     driver.settle()
     session = read_session(record.last_path)
     assert session.input_device.startswith("wheel:")
