@@ -79,3 +79,14 @@ def test_every_scene_lays_out_again_for_a_new_window_size(studio):
             assert not outside, f"{scene.name} at {size}: {outside}"
         driver.play([{"key": "escape"}, {"wait": "jobs"}])
         assert driver.scene.name == "home"
+
+
+def test_home_switches_task_and_lists_its_sessions(studio):
+    driver = studio("grid-5x5")
+    driver.settle()
+    home = driver.scene
+    before = {row["entry"].session.task_name for row in home.table.rows}
+    driver.play([{"key": "]"}, {"wait": "jobs"}])
+    after = {row["entry"].session.task_name for row in home.table.rows}
+    assert before == {"grid-5x5"} and after == {home.context.task_name} != before
+    assert home.named["home.task"].selected_option[0] == home.context.task_name
