@@ -169,7 +169,8 @@ def _samples(bound: ast.Bound, params: Mapping[str, float], dt: float | None) ->
 
 @dataclass
 class Evaluation:
-    """Traces of one padded batch: signals (M, L), per-trace lengths, and the padding mask."""
+    """What a formula is evaluated on: signals by name as (M, L) arrays (M traces padded
+    to L samples; scalars for the live monitor, shape ()), params, dt and the padding."""
 
     signals: Mapping[str, np.ndarray]
     params: Mapping[str, float]
