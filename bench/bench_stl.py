@@ -1,6 +1,6 @@
 """Benchmark: our STL engine against rtamt 0.4 on random signals, full robustness signal.
 
-    .venv/bin/python bench/bench_stl.py [--sizes 200 1000 ... 1000000] [--repeats 7]
+    .venv/bin/python bench/bench_stl.py [--sizes 200 1000 ... 1000000] [--repeats 15]
 
 Times the same formulas with both engines in one run and prints a markdown
 table: best-of-`repeats` wall time of `robustness` (ours) and one rtamt
@@ -92,7 +92,7 @@ def max_difference(ours: np.ndarray, reference: np.ndarray) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[200, 10**3, 10**4, 10**5, 10**6])
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--rtamt-budget", type=float, default=20.0, metavar="SECONDS")
     args = parser.parse_args()
 
