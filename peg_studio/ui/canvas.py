@@ -102,6 +102,12 @@ class CaptureCanvas(RecordingCanvas):
         # Once per call per step: no role check here (the theme shows unknown roles magenta).
         self.calls.append(DrawCall(kind, role, args, tuple(sorted(options.items()))))
 
+    def rect(
+        self, x: float, y: float, width: float, height: float, role: str, *, outline: bool = False
+    ) -> None:
+        # The hot path (a grid draws every cell every step): no conversions, no sorting.
+        self.calls.append(DrawCall("rect", role, (x, y, width, height), (("outline", outline),)))
+
     def line(self, points: Sequence[Point], role: str, *, width: float = 0.05) -> None:
         if role == "trail" and self.trail is not None:
             self.trail.update(points, width)

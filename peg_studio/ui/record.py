@@ -59,6 +59,7 @@ class SpecMonitors:
 
         self.dt = dt
         self.specs = task.specs
+        self.formulas = [spec.parsed for spec in task.specs]  # parsed once, not per take
         self.params = dict(params or {})
         self._monitor_class = PrefixMonitor
         self.reset(self.params)
@@ -66,7 +67,8 @@ class SpecMonitors:
     def reset(self, params: Any) -> None:
         self.params = dict(params or {})
         self.monitors = [
-            self._monitor_class(spec.parsed, params=self.params, dt=self.dt) for spec in self.specs
+            self._monitor_class(formula, params=self.params, dt=self.dt)
+            for formula in self.formulas
         ]
         self.values: list[float | None] = [None] * len(self.specs)
 
