@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from peg_studio.errors import ConfigError
+from peg_studio.errors import ConfigError, DeviceError, PegError
 
 HEADLESS_TAIL_FRAMES = 2
 
@@ -25,10 +25,12 @@ def run_studio(args: argparse.Namespace) -> int:
     if args.headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
         os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    import pygame
+
     from peg_studio.tasks import DEFAULT_TASK, load_task
     from peg_studio.ui.app import App, StudioContext
-    from peg_studio.ui.failures import setup_logging
-    from peg_studio.ui.headless import ScriptPlayer, load_script
+    from peg_studio.ui.failures import describe_failure, setup_logging
+    from peg_studio.ui.headless import load_script
     from peg_studio.ui.home import HomeScene
 
     task = load_task(args.task or DEFAULT_TASK)
@@ -43,23 +45,40 @@ def run_studio(args: argparse.Namespace) -> int:
         window_size=size,
         log_path=setup_logging(),
     )
-    app = App(context, HomeScene(), headless=args.headless)
     try:
-        frames = args.frames
-        if steps:
-            player = ScriptPlayer(steps)
-            app.frame_before.append(player)
-            if frames is None and args.headless:
-                frames = None
-                while len(app.stack) and not player.finished:
-                    app.frame(1.0 / app.fps)
-                frames = HEADLESS_TAIL_FRAMES
-        elif frames is None and args.headless:
-            frames = HEADLESS_TAIL_FRAMES
-        app.run(frames)
-        if args.screenshot is not None and len(app.stack):
-            app.draw(0.0)
-            app.screenshot(args.screenshot)
+        app = App(context, HomeScene(), headless=args.headless)
+    except pygame.error as error:
+        raise DeviceError(
+            f"cannot open the studio's window ({error}); run it in a desktop session, "
+            "or headless with --headless"
+        ) from None
+    try:
+        _play(app, steps, args)
+    except PegError:
+        raise
+    except Exception as error:  # the loop guards scenes; this is the loop itself failing
+        failure = describe_failure(error, "running the studio")
+        raise PegError(" ".join(failure.lines())) from None
     finally:
         app.close()
     return 0
+
+
+def _play(app, steps, args: argparse.Namespace) -> None:
+    """Run the loop: a headless run stops after `--frames`, or once its script has played."""
+    from peg_studio.ui.headless import ScriptPlayer
+
+    frames = args.frames
+    if steps:
+        player = ScriptPlayer(steps)
+        app.frame_before.append(player)
+        if frames is None and args.headless:
+            while len(app.stack) and not player.finished:
+                app.frame(1.0 / app.fps)
+            frames = HEADLESS_TAIL_FRAMES
+    elif frames is None and args.headless:
+        frames = HEADLESS_TAIL_FRAMES
+    app.run(frames)
+    if args.screenshot is not None and len(app.stack):
+        app.draw(0.0)
+        app.screenshot(args.screenshot)
