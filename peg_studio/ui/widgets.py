@@ -57,6 +57,8 @@ class GuiScene(Scene):
             for name, element in self.named.items()
             if element.visible and element.is_enabled
         }
+        for name, element in self.named.items():
+            rects.update(_dropdown_options(name, element))
         rects.update(self.extra_targets)
         return rects
 
@@ -120,6 +122,20 @@ class GuiScene(Scene):
 
     def draw_content(self, surface: pygame.Surface, alpha: float) -> None:
         """Everything below the widgets."""
+
+
+def _dropdown_options(name: str, element: Any) -> dict[str, pygame.Rect]:
+    """`<name>.option.<text>` for each option of an open drop-down: scripts pick by text."""
+    if not isinstance(element, pygame_gui.elements.UIDropDownMenu):
+        return {}
+    expanded = element.menu_states.get("expanded")
+    if element.current_state is not expanded or expanded.options_selection_list is None:
+        return {}
+    return {
+        f"{name}.option.{item['text']}": item["button_element"].get_abs_rect()
+        for item in expanded.options_selection_list.item_list
+        if item.get("button_element") is not None
+    }
 
 
 def button(

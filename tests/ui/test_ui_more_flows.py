@@ -90,3 +90,12 @@ def test_home_switches_task_and_lists_its_sessions(studio):
     after = {row["entry"].session.task_name for row in home.table.rows}
     assert before == {"grid-5x5"} and after == {home.context.task_name} != before
     assert home.named["home.task"].selected_option[0] == home.context.task_name
+
+
+def test_drop_down_options_are_clickable_by_name(studio):
+    driver = studio("grid-5x5")
+    driver.settle()
+    driver.play([{"click": "home.input"}])
+    assert "home.input.option.Bot: good demonstrator" in driver.scene.widgets()
+    driver.play([{"click": "home.input.option.Bot: good demonstrator"}])
+    assert driver.scene.context.input_spec == "bot:good"
