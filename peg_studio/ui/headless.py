@@ -5,6 +5,7 @@ and when it happens, counted in frames (60 per simulated second)::
 
     [
       {"click": "home.task", "after": 2},       # a named widget (see Scene.widgets)
+      {"click": "home.task.option.car-2d"},      # an option of the open drop-down, by its text
       {"cell": [0, 1]},                          # a grid cell of the world view (row, col)
       {"key": "space"},                          # press and release a key (pygame key name)
       {"hold": "up", "frames": 90},              # hold a key down for 90 frames
