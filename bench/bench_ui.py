@@ -10,7 +10,9 @@ Run: .venv/bin/python bench/bench_ui.py [--car-minutes 10] [--grid-takes 20]
    Frame times are reported overall and for the first and the last minute of
    the recording: they must not grow with its length.
 2. Record, grid (grid-15x15): the synthetic demonstrator clicks one move per
-   frame; finished takes are saved and new ones started (`--grid-takes`).
+   frame; finished takes are saved and new ones started (`--grid-takes`). The
+   loop is paced at 60 frames per second, as the studio's is; frames that
+   stepped the env are also reported on their own.
 3. Train: grid-15x15 Double-Q in the worker process while the window draws the
    Train scene at full speed (no frame cap): frames per second during training.
 
@@ -105,6 +107,7 @@ def bench_car(folder: Path, minutes: float) -> dict:
 
 
 def bench_grid(folder: Path, takes: int) -> dict:
+    """Paced at 60 frames per second like the real loop, so the recorder's threads get time."""
     context = StudioContext(
         task_name="grid-15x15",
         sessions_dir=folder / "sessions",
@@ -114,20 +117,26 @@ def bench_grid(folder: Path, takes: int) -> dict:
     app = App(context, RecordScene(), headless=True)
     scene = app.stack.top
     times: list[tuple[float, float]] = []
-    done = 0
-    steps = 0
+    stepping: list[tuple[float, float]] = []
+    done = steps = 0
     while done < takes:
+        before = scene.recorder.steps if scene.recorder is not None else 0
+        started = time.perf_counter()
         times.append(_timed_frame(app, 1 / 60))
+        if scene.recorder is not None and scene.recorder.steps > before:
+            stepping.append(times[-1])
         if scene.state is TakeState.SAVED:
             done += 1
             steps += scene.last_steps
             scene.scene_buttons.add("record")
+        time.sleep(max(0.0, 1 / 60 - (time.perf_counter() - started)))
     app.close()
     return {
         "world": "grid-15x15",
         "takes": done,
         "recorded_steps": steps,
         "all": _percentiles(times[30:]),
+        "frames_with_a_step": _percentiles(stepping),
     }
 
 
