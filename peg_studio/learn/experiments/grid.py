@@ -219,7 +219,6 @@ def run_grid_experiment(
     sessions_dir : keep the recorded sessions there (default: a temporary folder).
     progress : `progress(done, total, message)` per phase; False cancels.
     """
-    from peg_studio.session import SessionRecorder  # noqa: F401 - fail early if missing
 
     methods = tuple(methods)
     unknown = sorted(set(methods) - set(METHODS))

@@ -141,9 +141,6 @@ class QPolicy:
         """The greedy action of every state (lowest index on ties)."""
         return np.argmax(self.q, axis=1)
 
-    def act(self, state: int) -> int:
-        return int(self.actions[state])
-
     def save(self, path: str | Path) -> Path:
         """Write `<path>.npz` (tables) and `<path>.json` (config and metadata); return the npz."""
         npz = Path(path).with_suffix(".npz")

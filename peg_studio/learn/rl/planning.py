@@ -38,9 +38,6 @@ class SafeReachPlan:
     actions: np.ndarray
     iterations: int
 
-    def act(self, state: int) -> int:
-        return int(self.actions[state])
-
 
 def plan_safe_reach(
     model: TabularModel, *, tolerance: float = 1e-10, max_iterations: int = 100_000
@@ -75,9 +72,9 @@ def plan_safe_reach(
     goal[model.goal_state] = 1.0
     value = goal.copy()
     iterations = 0
-    for iterations in range(1, max_iterations + 1):  # noqa: B007 - reported below
-        q = t @ value
-        new = np.where(terminal, goal, q.max(axis=1))
+    while iterations < max_iterations:
+        iterations += 1
+        new = np.where(terminal, goal, (t @ value).max(axis=1))
         change = np.max(np.abs(new - value))
         value = new
         if change < tolerance:
