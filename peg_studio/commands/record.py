@@ -44,7 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from peg_studio.errors import ConfigError
-    from peg_studio.input.sources import open_source, tick_seconds
+    from peg_studio.input import open_source
+    from peg_studio.input.sources import tick_seconds
     from peg_studio.session import SessionRecorder
     from peg_studio.tasks import load_task
 

@@ -12,7 +12,7 @@ import cantools
 import numpy as np
 
 from peg_studio.cli import main
-from peg_studio.input.sources import open_source
+from peg_studio.input import open_source
 from peg_studio.paths import DEVICES_DIR
 from peg_studio.session import SESSION_SUFFIX, SessionRecorder, read_session
 from peg_studio.sim.car import CarEnv

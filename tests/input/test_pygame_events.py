@@ -3,6 +3,7 @@
 import pygame
 import pytest
 
+from peg_studio.input import open_source
 from peg_studio.input.events import (
     AxisMoved,
     DeviceAdded,
@@ -15,7 +16,6 @@ from peg_studio.input.events import (
 )
 from peg_studio.input.fake import FakeBackend, FakeJoystick
 from peg_studio.input.pygame_events import EventAdapter
-from peg_studio.input.sources import open_source
 from peg_studio.tasks import load_task
 
 

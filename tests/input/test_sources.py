@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import ConfigError
+from peg_studio.input import open_source
 from peg_studio.input.control import ControlState
 from peg_studio.input.controllers import CarController, GridController, make_controller
 from peg_studio.input.events import (
@@ -19,7 +20,6 @@ from peg_studio.input.events import (
     MouseClicked,
 )
 from peg_studio.input.fake import FakeJoystick
-from peg_studio.input.sources import open_source
 from peg_studio.tasks import load_task
 
 
