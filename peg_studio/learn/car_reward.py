@@ -63,9 +63,9 @@ class RewardFitConfig:
     features: tuple[str, ...] = DEFAULT_FEATURES
     sigma: float = 0.03
     samples_per_state: int = 20
-    background_samples: int | None = None
+    background_samples: int | None = 0
     background_clearance: float = 3.0
-    score_scaling: str = "minmax"
+    score_scaling: str = "none"
     hidden: tuple[int, ...] = (200, 200)
     epochs: int = 10
     batch_size: int = 512
@@ -507,10 +507,13 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
     minus `penalty` on a hard violation; the episode ends on the violation or the goal.
 
     An episode's return is then `scale * (R(s_T) - R(s_0))`, minus `penalty` if
-    it violated a hard spec. With `forfeit=True` a violation also takes back the
-    progress made so far, so every violating episode returns exactly `-penalty`
-    and crashing near the goal never pays *(ours)*. `scale` makes the learned
-    reward (about [-1, 1]) large against PPO's noise *(ours)*.
+    it violated a hard spec, plus `goal_bonus` if it reached the goal. With
+    `forfeit=True` a violation also takes back the progress made so far, so
+    every violating episode returns exactly `-penalty` and crashing near the
+    goal never pays *(ours)*. The goal bonus (the soft spec's counterpart of the
+    hard specs' penalty) makes ending in the goal beat stopping where the
+    regressed reward peaks a little short of it *(ours, measured)*. `scale`
+    brings the learned reward (about [-1, 1]) to the size of the penalty.
     """
 
     def __init__(
@@ -521,13 +524,15 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
         *,
         task: Any = None,
         judge: Any = None,
-        scale: float = 1000.0,
+        scale: float = 100.0,
         forfeit: bool = True,
+        goal_bonus: float = 50.0,
     ) -> None:
         super().__init__(env, judge if judge is not None else SpecJudge(_need_task(task)), penalty)
         self.model = model
         self.scale = float(scale)
         self.forfeit = forfeit
+        self.goal_bonus = float(goal_bonus)
         self._start_value = self._previous = 0.0
 
     def _start(self, signals: Mapping[str, float] | None) -> None:
@@ -537,7 +542,7 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
     def _reward(self, signals: Mapping[str, float], reached: bool) -> float:
         current = self.model.predict_signals(signals)
         progress, self._previous = current - self._previous, current
-        return self.scale * progress
+        return self.scale * progress + (self.goal_bonus if reached else 0.0)
 
     def _violation_reward(self) -> float:
         taken_back = self.scale * (self._previous - self._start_value) if self.forfeit else 0.0

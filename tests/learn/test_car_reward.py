@@ -1,6 +1,7 @@
 """Car reward: Gaussian-sampled ramp targets, the MLP regressor, save/load, the reward wrappers."""
 
 import doctest
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -69,11 +70,15 @@ def test_positive_but_worse_drives_get_negative_reward_after_scaling():
 
 def test_learned_reward_ramps_along_good_and_is_negative_on_bad():
     demos, scores = straight_demos()
-    model = fit_car_reward(demos, scores, None, seed=0, ranges=RANGES, config=SMALL)
+    pinned = replace(SMALL, background_samples=None)
+    model = fit_car_reward(demos, scores, None, seed=0, ranges=RANGES, config=pinned)
     start, end, bad_end, far = model.predict([[3, 5.2], [27, 5.2], [27, 20], [15, 12.5]])
     assert end > start + 0.3
     assert bad_end < -0.1
     assert abs(far) < 0.1, "the background samples pin the reward to 0 off the demonstrations"
+    assert model.fit_info["background_samples"] > 0
+    free = fit_car_reward(demos, scores, None, seed=0, ranges=RANGES, config=SMALL)
+    assert free.fit_info["background_samples"] == 0
     assert model.fit_info["demos"] == 3 and model.fit_info["states"] == 180
 
 
@@ -204,7 +209,7 @@ def test_learned_reward_telescopes_to_the_gain_in_learned_reward(car_task, car_m
     rewards, first, last = drive(env, "good", seed=7)
     assert last["goal_reached"] and not last["hard_violation"]
     gain = car_model.predict_signals(last["signals"]) - car_model.predict_signals(first["signals"])
-    assert rewards.sum() == pytest.approx(10.0 * gain)
+    assert rewards.sum() == pytest.approx(10.0 * gain + 50.0), "progress plus the goal bonus"
     assert gain > 0.2
 
 
@@ -217,11 +222,11 @@ def test_hard_violation_ends_the_episode_at_the_safety_margin(car_task, car_mode
     assert 1.0 < last["signals"]["d_obs"] < 3.0, "ends at the 3 m margin, before the collision"
     assert rewards.sum() == pytest.approx(-50.0), "a violation forfeits the progress made"
     kept = LearnedRewardWrapper(
-        car_task.make_env(), car_model, task=car_task, penalty=50.0, forfeit=False
+        car_task.make_env(), car_model, task=car_task, penalty=50.0, forfeit=False, scale=30.0
     )
     rewards, first, last = drive(kept, "bad-close", seed=3)
     gain = car_model.predict_signals(last["signals"]) - car_model.predict_signals(first["signals"])
-    assert rewards.sum() == pytest.approx(1000.0 * gain - 50.0)
+    assert rewards.sum() == pytest.approx(30.0 * gain - 50.0)
 
 
 def test_expert_reward_pays_progress_and_the_goal_bonus(car_task):

@@ -59,6 +59,8 @@ class PPOConfig:
     clip_range: float = 0.2
     ent_coef: float = 0.0
     log_std_init: float = 0.0
+    use_sde: bool = False
+    sde_sample_freq: int = -1
     net_arch: tuple[int, ...] = (64, 64)
 
     def __post_init__(self) -> None:
@@ -81,6 +83,8 @@ class PPOConfig:
             "gae_lambda": self.gae_lambda,
             "clip_range": self.clip_range,
             "ent_coef": self.ent_coef,
+            "use_sde": self.use_sde,
+            "sde_sample_freq": self.sde_sample_freq,
             "policy_kwargs": {"net_arch": list(self.net_arch), "log_std_init": self.log_std_init},
         }
 
@@ -309,7 +313,8 @@ class CarTrainingConfig:
     ppo: PPOConfig = field(default_factory=PPOConfig)
     forward_only: bool = True
     penalty: float = 50.0
-    learned_scale: float = 1000.0
+    learned_scale: float = 100.0
+    goal_bonus: float = 50.0
     forfeit: bool = True
     max_episode_steps: int = 200
 
@@ -333,6 +338,7 @@ class CarTrainingConfig:
             max_episode_steps=int(document["max_episode_steps"]),
             forfeit=bool(document["forfeit"]),
             forward_only=bool(document["forward_only"]),
+            goal_bonus=float(document["goal_bonus"]),
         )
 
 
@@ -361,9 +367,12 @@ def make_car_env(
             task=task,
             scale=config.learned_scale,
             forfeit=config.forfeit,
+            goal_bonus=config.goal_bonus,
         )
     else:
-        env = ExpertRewardWrapper(env, penalty=config.penalty, task=task)
+        env = ExpertRewardWrapper(
+            env, penalty=config.penalty, task=task, goal_bonus=config.goal_bonus
+        )
     if config.forward_only:
         env = _forward_gear_wrapper()(env)
     return _car_observation_wrapper()(env)
