@@ -88,8 +88,10 @@ def test_replay_keeps_order_data_and_timing(tmp_path, channel, suffix, capsys):
                 main(["can-replay", str(log), "--interface", "virtual", "--channel", channel]) == 0
             )
             deadline = time.monotonic() + 2
-            while len(capture.received) < len(messages) and time.monotonic() < deadline:
-                time.sleep(0.005)
+            while time.monotonic() < deadline and (
+                len(capture.received) < len(messages) or source.snapshot().frames < len(messages)
+            ):
+                time.sleep(0.005)  # both receive threads must have seen every frame
             snapshot = source.snapshot()
     finally:
         notifier.stop()
