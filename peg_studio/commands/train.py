@@ -81,50 +81,39 @@ def _read_sessions(paths):
 
 
 def _train_grid(args, task, sessions) -> None:
-    from peg_studio.learn.graph import load_graph, save_graph
-    from peg_studio.learn.grid_policy import grid_env_for_sessions, train_grid_policy
-    from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy
+    from peg_studio.learn.graph import load_graph
+    from peg_studio.learn.grid_policy import (
+        grid_env_for_sessions,
+        save_grid_policy,
+        train_grid_policy,
+    )
+    from peg_studio.learn.rl.double_q import DoubleQConfig
     from peg_studio.progress import TerminalProgress
 
     env = grid_env_for_sessions(task, sessions)
-    graph = load_graph(args.graph) if args.graph else ("manual" if args.manual else "learned")
+    source = "manual" if args.manual else "learned"
     config = DoubleQConfig(episodes=args.episodes, reward_mode=args.reward_mode)
     training = train_grid_policy(
         task,
         sessions,
         env=env,
-        graph=graph,
+        graph=load_graph(args.graph) if args.graph else source,
         seed=args.seed,
         config=config,
         aggregate=args.aggregate,
         progress=TerminalProgress(),
     )
-    grid = env.unwrapped
-    metadata = {
-        "task": task.name,
-        "task_file_hash": task.file_hash,
-        "env_id": task.env_id,
-        "env_config": {**dict(grid.config.__dict__), "desc": list(grid.desc)},
-        "graph": str(args.graph) if args.graph else ("manual" if args.manual else "learned"),
-        "graph_edges": [list(edge) for edge in training.graph.edges],
-        "seed": args.seed,
-        "aggregate": args.aggregate,
-        "sessions": [str(s.path) for s in sessions],
-        "scores": [float(x) for x in training.scores],
-        "phases_s": training.phases,
-    }
-    policy = training.policy
-    policy = QPolicy(
-        policy.q_a,
-        policy.q_b,
-        policy.config,
-        policy.episode_returns,
-        policy.episode_lengths,
-        metadata,
+    path = save_grid_policy(
+        training,
+        args.out,
+        task=task,
+        env=env,
+        sessions=sessions,
+        graph=str(args.graph) if args.graph else source,
+        seed=args.seed,
+        aggregate=args.aggregate,
+        phases_s=training.phases,
     )
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = policy.save(args.out / "policy")
-    save_graph(training.graph, args.out / "graph.json")
     env.close()
     edges = ", ".join(f"{a} -> {b}" for a, b in training.graph.edges) or "none"
     print(f"graph: {edges}")

@@ -12,7 +12,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from pathlib import Path
+from typing import Any, NamedTuple
 
 import networkx as nx
 import numpy as np
@@ -26,9 +27,12 @@ from peg_studio.learn.scoring import robustness_matrix
 from peg_studio.progress import ProgressCallback
 
 __all__ = [
+    "GridRewards",
     "GridTraining",
     "demo_states",
     "grid_env_for_sessions",
+    "grid_rewards",
+    "save_grid_policy",
     "train_grid_policy",
 ]
 
@@ -71,6 +75,54 @@ def _timed(phases: dict[str, float], name: str, work: Callable[[], Any]) -> Any:
     value = work()
     phases[name] = phases.get(name, 0.0) + time.perf_counter() - start
     return value
+
+
+class GridRewards(NamedTuple):
+    """The performance graph, the demonstrations' scores and the ramp reward of every state."""
+
+    graph: nx.DiGraph
+    scores: np.ndarray
+    rewards: np.ndarray
+
+
+def grid_rewards(
+    task: Any,
+    sessions: Sequence[Any],
+    n_states: int,
+    *,
+    graph: nx.DiGraph | str = "learned",
+    rho: np.ndarray | None = None,
+    aggregate: str = "max",
+    phases: dict[str, float] | None = None,
+) -> GridRewards:
+    """Score, weigh and reward; the parameters are those of `train_grid_policy`.
+
+    `phases`, when given, collects the wall time of each step.
+    """
+    phases = {} if phases is None else phases
+    names, hard = task.spec_names, [spec.hard for spec in task.specs]
+    if rho is None:
+        rho = _timed(phases, "score", lambda: robustness_matrix(sessions, task))
+    z = pg.z_matrix(rho, [spec.scale for spec in task.specs])
+    if isinstance(graph, str):
+        if graph == "learned":
+            graph = _timed(phases, "graph", lambda: pg.learn_graph(z, names, hard=hard).graph)
+        elif graph == "manual":
+            graph = _timed(phases, "graph", lambda: pg.manual_graph(names, task.manual_dag, hard))
+        else:
+            raise ConfigError(f"graph must be a DiGraph, 'learned' or 'manual', got {graph!r}")
+    missing = sorted(set(names) - set(graph.nodes))
+    if missing:
+        raise ConfigError(
+            f"the performance graph has no node for specs {missing} of task {task.name!r}; "
+            "was it learned for another task?"
+        )
+    scores = _timed(phases, "scores", lambda: pg.demo_scores(z, pg.node_weights(graph, names)))
+    states = demo_states(sessions)
+    rewards = _timed(
+        phases, "rewards", lambda: ramp_rewards(states, scores, n_states, aggregate=aggregate)
+    )
+    return GridRewards(graph, np.asarray(scores), rewards)
 
 
 def train_grid_policy(
@@ -117,31 +169,50 @@ def train_grid_policy(
     if config.max_steps is None:
         config = replace(config, max_steps=grid.max_steps)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    names, hard = task.spec_names, [spec.hard for spec in task.specs]
-    if rho is None:
-        rho = _timed(phases, "score", lambda: robustness_matrix(sessions, task))
-    z = pg.z_matrix(rho, [spec.scale for spec in task.specs])
-    if isinstance(graph, str):
-        if graph == "learned":
-            graph = _timed(phases, "graph", lambda: pg.learn_graph(z, names, hard=hard).graph)
-        elif graph == "manual":
-            graph = _timed(phases, "graph", lambda: pg.manual_graph(names, task.manual_dag, hard))
-        else:
-            raise ConfigError(f"graph must be a DiGraph, 'learned' or 'manual', got {graph!r}")
-    missing = sorted(set(names) - set(graph.nodes))
-    if missing:
-        raise ConfigError(
-            f"the performance graph has no node for specs {missing} of task {task.name!r}; "
-            "was it learned for another task?"
-        )
-    scores = _timed(phases, "scores", lambda: pg.demo_scores(z, pg.node_weights(graph, names)))
-    states = demo_states(sessions)
-    rewards = _timed(
-        phases, "rewards", lambda: ramp_rewards(states, scores, model.n_states, aggregate=aggregate)
+    graph, scores, rewards = grid_rewards(
+        task, sessions, model.n_states, graph=graph, rho=rho, aggregate=aggregate, phases=phases
     )
     policy = _timed(
         phases,
         "training",
         lambda: train_double_q(model, rewards, rng=rng, config=config, progress=progress),
     )
-    return GridTraining(policy, graph, np.asarray(scores), rewards, phases)
+    return GridTraining(policy, graph, scores, rewards, phases)
+
+
+def save_grid_policy(
+    training: GridTraining,
+    folder: str | Path,
+    *,
+    task: Any,
+    env: Any,
+    sessions: Sequence[Any],
+    graph: str,
+    seed: int,
+    **details: Any,
+) -> Path:
+    """Write ``policy.npz``/``policy.json`` and ``graph.json`` into `folder`; return the npz.
+
+    The JSON records what the policy was trained on (task, map, graph, seed,
+    sessions and their scores) so that replay can rebuild the env; `graph`
+    names the graph's source ("learned", "manual" or a file) and `details`
+    adds entries (evaluation, timings, ...).
+    """
+    grid = env.unwrapped
+    metadata = {
+        "task": task.name,
+        "task_file_hash": task.file_hash,
+        "env_id": task.env_id,
+        "env_config": {**dict(grid.config.__dict__), "desc": list(grid.desc)},
+        "graph": graph,
+        "graph_edges": [list(edge) for edge in training.graph.edges],
+        "seed": seed,
+        "sessions": [str(session.path) for session in sessions],
+        "scores": [float(score) for score in training.scores],
+        **details,
+    }
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = replace(training.policy, metadata=metadata).save(folder / "policy")
+    pg.save_graph(training.graph, folder / "graph.json")
+    return path

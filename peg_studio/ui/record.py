@@ -102,9 +102,9 @@ class RecordScene(GuiScene):
     name = "record"
 
     def enter(self, context: Any) -> None:
+        from peg_studio.input import open_source
         from peg_studio.input.keymap import load_keymap
         from peg_studio.input.pygame_events import EventAdapter
-        from peg_studio.input.sources import open_source
         from peg_studio.tasks import load_task
 
         self.task = load_task(context.task_name)

@@ -64,22 +64,12 @@ def grid_reward_preview(
     task: Any, paths: Sequence[str | Path], source: str, *, progress: Any = None
 ) -> dict:
     """The LfD-STL ramp reward of every cell for `source` ("learned" or "manual")."""
-    from peg_studio.learn import graph as pg
-    from peg_studio.learn.grid_policy import demo_states, grid_env_for_sessions, robustness_matrix
-    from peg_studio.learn.rewards import ramp_rewards
+    from peg_studio.learn.grid_policy import grid_env_for_sessions, grid_rewards
 
     sessions = grid_sessions_on_one_map(read_usable_sessions(paths))
     env = grid_env_for_sessions(task, sessions)
     grid = env.unwrapped
-    names, hard = task.spec_names, [spec.hard for spec in task.specs]
-    z = pg.z_matrix(robustness_matrix(sessions, task), [spec.scale for spec in task.specs])
-    graph = (
-        pg.learn_graph(z, names, hard=hard).graph
-        if source == "learned"
-        else pg.manual_graph(names, task.manual_dag, hard)
-    )
-    scores = pg.demo_scores(z, pg.node_weights(graph, names))
-    rewards = ramp_rewards(demo_states(sessions), scores, grid.n_states)
+    rewards = grid_rewards(task, sessions, grid.n_states, graph=source, aggregate="mean").rewards
     marks = {grid.state_to_cell(grid.start_state): "S", grid.state_to_cell(grid.goal_state): "G"}
     marks.update({grid.state_to_cell(s): "X" for s in grid.obstacle_states})
     env.close()
@@ -100,9 +90,11 @@ def train_grid_job(
     progress: Any = None,
 ) -> dict:
     """Double-Q on the ramp rewards of the sessions, then 100 greedy trials; saves the policy."""
-    from peg_studio.learn.graph import save_graph
-    from peg_studio.learn.grid_policy import grid_env_for_sessions, train_grid_policy
-    from peg_studio.learn.rl.double_q import QPolicy
+    from peg_studio.learn.grid_policy import (
+        grid_env_for_sessions,
+        save_grid_policy,
+        train_grid_policy,
+    )
     from peg_studio.learn.rl.evaluation import evaluate_policy
     from peg_studio.tasks import load_task
 
@@ -126,30 +118,16 @@ def train_grid_job(
         seed=seed,
         progress=PhaseProgress(progress, 0.9, 1.0, "evaluation"),
     )
-    grid = env.unwrapped
-    policy = training.policy
-    metadata = {
-        "task": task.name,
-        "task_file_hash": task.file_hash,
-        "env_config": {**dict(grid.config.__dict__), "desc": list(grid.desc)},
-        "graph": source,
-        "graph_edges": [list(edge) for edge in training.graph.edges],
-        "seed": seed,
-        "sessions": [str(s.path) for s in sessions],
-        "scores": [float(x) for x in training.scores],
-        "evaluation": evaluation.summary(),
-    }
-    folder = Path(out_dir)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = QPolicy(
-        policy.q_a,
-        policy.q_b,
-        policy.config,
-        policy.episode_returns,
-        policy.episode_lengths,
-        metadata,
-    ).save(folder / "policy")
-    save_graph(training.graph, folder / "graph.json")
+    path = save_grid_policy(
+        training,
+        out_dir,
+        task=task,
+        env=env,
+        sessions=sessions,
+        graph=source,
+        seed=seed,
+        evaluation=evaluation.summary(),
+    )
     env.close()
     return {"policy": str(path), "evaluation": evaluation.summary(), "episodes": len(returns)}
 
