@@ -101,8 +101,10 @@ def _name_clash(group: str, other: str):
 
 
 def _learn_from_sessions(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from peg_studio.errors import PegError
-    from peg_studio.learn.graph import learn_graph, z_matrix
+    from peg_studio.learn.graph import learn_graph
     from peg_studio.learn.scoring import score_paths
     from peg_studio.progress import TerminalProgress
     from peg_studio.tasks import load_task
@@ -121,8 +123,10 @@ def _learn_from_sessions(args: argparse.Namespace) -> int:
             "sessions separately, or pass --task to score them all against one"
         )
     task = load_task(args.task or tasks[0])
-    rho = [[session.specs[name][0] for name in task.spec_names] for session in batch.sessions]
-    Z = z_matrix(rho, [spec.scale for spec in task.specs])
+    # The batch scorer's z = tanh(rho / scale): specs[name] is (rho, z, satisfied).
+    Z = np.array(
+        [[session.specs[name][1] for name in task.spec_names] for session in batch.sessions]
+    )
     learned = learn_graph(
         Z,
         task.spec_names,
