@@ -170,6 +170,18 @@ class SessionBuilder:
         self.rewards.append(reward)
         self.add_sample(sim_time, host_time, observation, signals)
 
+    def add_step_record(self, record: Mapping[str, Any]) -> None:
+        """Add a step record as it stands in the file (already checked)."""
+        self.add_step(
+            record["sim_time"],
+            record["host_time"],
+            record["action"],
+            record["raw"],
+            record["reward"],
+            record["obs"],
+            record["signals"],
+        )
+
     def pause(self, host_time: float) -> None:
         self.pauses.append(Pause(self.steps + 1, host_time, None))
 

@@ -137,15 +137,7 @@ def parse_session(path: Path, data: bytes) -> Session:
     for line, record in records[2:]:
         kind = record.get("type")
         if footer is None and kind == "step" and plain_step(record, builder):
-            builder.add_step(
-                record["sim_time"],
-                record["host_time"],
-                record["action"],
-                record["raw"],
-                record["reward"],
-                record["obs"],
-                record["signals"],
-            )
+            builder.add_step_record(record)
             continue
         if footer is not None:
             raise SessionFormatError(path, f"a {kind!r} record after the footer", line)

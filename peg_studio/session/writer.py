@@ -234,15 +234,7 @@ class SessionWriter:
             "signals": self._checked_signals(signals, f"step {index}"),
         }
         self._write(record)
-        self.builder.add_step(
-            record["sim_time"],
-            record["host_time"],
-            record["action"],
-            record["raw"],
-            record["reward"],
-            record["obs"],
-            record["signals"],
-        )
+        self.builder.add_step_record(record)
 
     def pause(self) -> None:
         """Stop accepting steps until `resume`; the file is synced to disk now."""
