@@ -267,13 +267,8 @@ class ReplayScene(GuiScene):
                 colour=theme.TEXT_DIM,
             )
         else:
-            theme.draw_text(
-                surface,
-                "no demonstration of this task yet",
-                self.demo_rect.center,
-                size=theme.FONT_BODY,
-                colour=theme.TEXT_DIM,
-                anchor="center",
+            theme.draw_placeholder(
+                surface, "no demonstration of this task yet", self.demo_rect.center
             )
 
     def _draw_policy(self, surface: pygame.Surface) -> None:
@@ -283,14 +278,7 @@ class ReplayScene(GuiScene):
                 text = "No trained policy for this task yet: train one on the Train screen (T)."
             else:
                 text = "Running the policy…"
-            theme.draw_text(
-                surface,
-                text,
-                rect.center,
-                size=theme.FONT_BODY,
-                colour=theme.TEXT_DIM,
-                anchor="center",
-            )
+            theme.draw_placeholder(surface, text, rect.center)
             return
         frames = self.rollouts["frames"][self.episode]
         camera = Camera(tuple(self.rollouts["bounds"]), rect, self.rollouts["y_up"])

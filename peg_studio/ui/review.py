@@ -359,12 +359,5 @@ class ReviewScene(GuiScene):
                 if self.detail_job is not None or self.catalog_job is not None
                 else "Select a session"
             )
-            theme.draw_text(
-                surface,
-                message,
-                self.replay_rect.center,
-                size=theme.FONT_BODY,
-                colour=theme.TEXT_DIM,
-                anchor="center",
-            )
+            theme.draw_placeholder(surface, message, self.replay_rect.center)
         pygame.draw.rect(surface, theme.BORDER, self.replay_rect, width=1, border_radius=6)

@@ -113,6 +113,11 @@ def draw_text(
     return rect
 
 
+def draw_placeholder(surface: pygame.Surface, text: str, centre: tuple[int, int]) -> pygame.Rect:
+    """The dim line centred on an empty panel that says what will appear there, or why not."""
+    return draw_text(surface, text, centre, size=FONT_BODY, colour=TEXT_DIM, anchor="center")
+
+
 def wrap_text(text: str, width: int, size: int = FONT_BODY) -> list[str]:
     """`text` broken into lines of at most `width` pixels (a word longer than that stays whole)."""
     measure = font(size)

@@ -378,14 +378,7 @@ class TrainScene(GuiScene):
             if image is not None:
                 surface.blit(image, rect.topleft, pygame.Rect((0, 0), rect.size))
             else:
-                theme.draw_text(
-                    surface,
-                    empty,
-                    rect.center,
-                    size=theme.FONT_BODY,
-                    colour=theme.TEXT_DIM,
-                    anchor="center",
-                )
+                theme.draw_placeholder(surface, empty, rect.center)
             pygame.draw.rect(surface, theme.BORDER, rect, width=1, border_radius=6)
         job = self.train_job
         theme.draw_text(

@@ -401,13 +401,8 @@ class Table:
                 )
                 x += width
         if not self.rows:
-            theme.draw_text(
-                surface,
-                "nothing here yet",
-                (self.rect.centerx, self.rect.y + 2 * theme.ROW_HEIGHT),
-                size=theme.FONT_BODY,
-                colour=theme.TEXT_DIM,
-                anchor="center",
+            theme.draw_placeholder(
+                surface, "nothing here yet", (self.rect.centerx, self.rect.y + 2 * theme.ROW_HEIGHT)
             )
         pygame.draw.rect(surface, theme.BORDER, self.rect, width=1)
 
