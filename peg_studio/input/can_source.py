@@ -231,10 +231,6 @@ class FrameDecoder:
         for role, spec in config.fields.items():
             self._by_id.setdefault(spec.arbitration_id, []).append((role, spec))
 
-    @property
-    def arbitration_ids(self) -> frozenset[int]:
-        return frozenset(self._by_id)
-
     def decode(self, arbitration_id: int, data: bytes) -> dict[str, float] | None:
         """Control values carried by this frame, or None when no control uses its id."""
         specs = self._by_id.get(arbitration_id)

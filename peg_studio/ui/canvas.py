@@ -61,17 +61,6 @@ class Camera:
         row = (py - top) / scale
         return x, (ymax - row) if self.y_up else (ymin + row)
 
-    def world_rect(self) -> pygame.Rect:
-        """The pixels the whole world covers."""
-        xmin, ymin, xmax, ymax = self.bounds
-        left, top = self.origin
-        return pygame.Rect(
-            round(left),
-            round(top),
-            round((xmax - xmin) * self.scale),
-            round((ymax - ymin) * self.scale),
-        )
-
     def cell_at(self, px: float, py: float) -> tuple[int, int] | None:
         """The grid cell (row, col) under a pixel, for worlds whose cells are unit squares."""
         x, y = self.to_world(px, py)

@@ -79,10 +79,6 @@ class Job:
         """Progress in [0, 1]; 0 while the total is not known yet."""
         return min(max(self.done / self.total, 0.0), 1.0) if self.total > 0 else 0.0
 
-    @property
-    def cancel_requested(self) -> bool:
-        return self._cancel.is_set()
-
     def cancel(self) -> None:
         """Ask the job to stop at its next progress report."""
         self._cancel.set()
