@@ -37,7 +37,6 @@ from peg_studio.paths import DEVICES_DIR, user_config_dir
 #: Axis roles a profile may map; clutch is kept in the raw values only.
 STEERING, THROTTLE, BRAKE, CLUTCH = "steering", "throttle", "brake", "clutch"
 AXIS_ROLES = (STEERING, THROTTLE, BRAKE, CLUTCH)
-PEDAL_ROLES = (THROTTLE, BRAKE, CLUTCH)
 #: What a wheel button can do: the virtual buttons plus gear selection.
 BUTTON_ACTIONS = (*BUTTONS, "gear_forward", "gear_reverse", "gear_toggle")
 MAPPING_FORMAT = 1
