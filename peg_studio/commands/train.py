@@ -129,16 +129,13 @@ def _train_car(args, task, sessions) -> None:
     try:
         from peg_studio.learn.car_reward import fit_car_reward
         from peg_studio.learn.experiments.car import DEFAULT_TIMESTEPS
-        from peg_studio.learn.graph import demo_scores, learn_graph, node_weights, z_matrix
         from peg_studio.learn.rl.ppo import train_car_policy
-        from peg_studio.learn.scoring import robustness_matrix
+        from peg_studio.learn.scoring import graph_scores
     except ImportError as error:
         raise PegError(f"car training is not available in this build: {error}") from None
     from peg_studio.progress import TerminalProgress
 
-    z = z_matrix(robustness_matrix(sessions, task), [s.scale for s in task.specs])
-    graph = learn_graph(z, task.spec_names, hard=[s.hard for s in task.specs]).graph
-    scores = demo_scores(z, node_weights(graph, task.spec_names))
+    scores = graph_scores(sessions, task).scores
     model = fit_car_reward(sessions, scores, task, seed=args.seed, progress=TerminalProgress())
     path = train_car_policy(
         task,

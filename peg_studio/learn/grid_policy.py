@@ -23,7 +23,7 @@ from peg_studio.learn import graph as pg
 from peg_studio.learn.rewards import ramp_rewards
 from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy, train_double_q
 from peg_studio.learn.rl.model import TabularModel
-from peg_studio.learn.scoring import robustness_matrix
+from peg_studio.learn.scoring import performance_graph, robustness_matrix
 from peg_studio.progress import ProgressCallback
 
 __all__ = [
@@ -100,23 +100,15 @@ def grid_rewards(
     `phases`, when given, collects the wall time of each step.
     """
     phases = {} if phases is None else phases
-    names, hard = task.spec_names, [spec.hard for spec in task.specs]
     if rho is None:
         rho = _timed(phases, "score", lambda: robustness_matrix(sessions, task))
     z = pg.z_matrix(rho, [spec.scale for spec in task.specs])
     if isinstance(graph, str):
-        if graph == "learned":
-            graph = _timed(phases, "graph", lambda: pg.learn_graph(z, names, hard=hard).graph)
-        elif graph == "manual":
-            graph = _timed(phases, "graph", lambda: pg.manual_graph(names, task.manual_dag, hard))
-        else:
-            raise ConfigError(f"graph must be a DiGraph, 'learned' or 'manual', got {graph!r}")
-    missing = sorted(set(names) - set(graph.nodes))
-    if missing:
-        raise ConfigError(
-            f"the performance graph has no node for specs {missing} of task {task.name!r}; "
-            "was it learned for another task?"
-        )
+        source = graph
+        graph = _timed(phases, "graph", lambda: performance_graph(task, z, source))
+    else:
+        performance_graph(task, z, graph)  # checks that it weighs every spec of the task
+    names = task.spec_names
     scores = _timed(phases, "scores", lambda: pg.demo_scores(z, pg.node_weights(graph, names)))
     states = demo_states(sessions)
     rewards = _timed(

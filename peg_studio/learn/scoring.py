@@ -32,7 +32,14 @@ import numpy as np
 
 from peg_studio.errors import ConfigError, PegError, SpecError
 from peg_studio.learn import stl
-from peg_studio.learn.graph import demo_scores, manual_graph, node_weights, rank, z_matrix
+from peg_studio.learn.graph import (
+    demo_scores,
+    learn_graph,
+    manual_graph,
+    node_weights,
+    rank,
+    z_matrix,
+)
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.session import Session, iter_session_paths, read_session
 from peg_studio.tasks import Task, load_task
@@ -42,6 +49,8 @@ __all__ = [
     "ScoreError",
     "ScoreTable",
     "ScoredSession",
+    "graph_scores",
+    "performance_graph",
     "robustness_matrix",
     "score_matrix",
     "score_paths",
@@ -90,6 +99,34 @@ def spec_weights(task: Task, graph: nx.DiGraph | None = None) -> np.ndarray:
         hard = [spec.hard for spec in task.specs]
         return node_weights(manual_graph(names, task.manual_dag, hard=hard), names)
     return np.full(len(names), 1.0 / len(names))
+
+
+def performance_graph(task: Task, z: np.ndarray, graph: nx.DiGraph | str = "learned") -> nx.DiGraph:
+    """The graph weighing the specs: `graph` itself, PeGLearn's from `z`, or the task's manual DAG.
+
+    Args:
+        task: whose specs are weighed.
+        z: shape (m, n), the demonstrations' normalized robustness (for "learned").
+        graph: a performance graph, "learned" (PeGLearn on `z`) or "manual" (the task's DAG).
+
+    Raises:
+        ConfigError: another string, or a graph without a node for some spec of the task.
+    """
+    names, hard = task.spec_names, [spec.hard for spec in task.specs]
+    if isinstance(graph, str):
+        if graph == "learned":
+            graph = learn_graph(z, names, hard=hard).graph
+        elif graph == "manual":
+            graph = manual_graph(names, task.manual_dag, hard)
+        else:
+            raise ConfigError(f"graph must be a DiGraph, 'learned' or 'manual', got {graph!r}")
+    missing = sorted(set(names) - set(graph.nodes))
+    if missing:
+        raise ConfigError(
+            f"the performance graph has no node for specs {missing} of task {task.name!r}; "
+            "was it learned for another task?"
+        )
+    return graph
 
 
 def _traces(sessions: Sequence[Session]) -> list[Any]:
@@ -157,6 +194,16 @@ def score_sessions(
 ) -> ScoreTable:
     """Score in-memory sessions (the studio's takes) against `task`; see the module doc."""
     return score_matrix(robustness_matrix(sessions, task), task, weights)
+
+
+def graph_scores(
+    sessions: Sequence[Session], task: Task, graph: nx.DiGraph | str = "learned"
+) -> ScoreTable:
+    """Score sessions with the weights of a performance graph (see `performance_graph`)."""
+    rho = robustness_matrix(sessions, task)
+    z = z_matrix(rho, [spec.scale for spec in task.specs])
+    weights = node_weights(performance_graph(task, z, graph), task.spec_names)
+    return score_matrix(rho, task, weights)
 
 
 # --- batch re-scoring of files ------------------------------------------------------------------

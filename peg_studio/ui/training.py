@@ -145,7 +145,7 @@ def train_car_job(
     """Scores -> car reward model -> PPO -> test rollouts; writes the policy zip in `out_dir`."""
     from peg_studio.learn.car_reward import fit_car_reward
     from peg_studio.learn.rl.ppo import rollout_policy, train_car_policy
-    from peg_studio.learn.scoring import score_sessions, spec_weights
+    from peg_studio.learn.scoring import graph_scores
     from peg_studio.tasks import load_task
 
     task = load_task(task_name)
@@ -153,16 +153,9 @@ def train_car_job(
     model = None
     reward = "expert" if source == "expert" else "learned"
     if reward == "learned":
-        graph = None
-        if source == "learned":
-            from peg_studio.learn.graph import learn_graph
-
-            table = score_sessions(sessions, task)
-            graph = learn_graph(table.z, task.spec_names, hard=[s.hard for s in task.specs]).graph
-        table = score_sessions(sessions, task, weights=spec_weights(task, graph))
         model = fit_car_reward(
             sessions,
-            table.scores,
+            graph_scores(sessions, task, source).scores,
             task,
             seed=seed,
             progress=PhaseProgress(progress, 0.0, 0.15, "reward fit"),
