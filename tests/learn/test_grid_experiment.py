@@ -15,8 +15,14 @@ from peg_studio.learn.experiments.grid import (
     write_sweep_report,
 )
 from peg_studio.learn.gif import GifWriter, ImageCanvas, replay_calls
-from peg_studio.learn.grid_policy import grid_env_for_sessions, train_grid_policy
-from peg_studio.learn.rl.double_q import DoubleQConfig
+from peg_studio.learn.graph import load_graph
+from peg_studio.learn.grid_policy import (
+    grid_env_for_sessions,
+    grid_rewards,
+    save_grid_policy,
+    train_grid_policy,
+)
+from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy
 from peg_studio.sim.canvas import RecordingCanvas
 from peg_studio.sim.grid_world import GridWorldEnv
 
@@ -83,6 +89,36 @@ def test_training_from_recorded_sessions_uses_their_map(tmp_path):
     )
     with pytest.raises(ConfigError, match="different maps"):
         grid_env_for_sessions(task, [*sessions, *other])
+
+
+def test_a_saved_grid_policy_records_what_it_was_trained_on(tmp_path):
+    task = grid_task(5)
+    env = task.make_env(map_seed=4)
+    sessions = record_grid_demonstrations(task, env, 2, seed=0, out_dir=tmp_path / "demos")
+    training = train_grid_policy(
+        task, sessions, env=env, graph="learned", config=DoubleQConfig(episodes=50)
+    )
+    preview = grid_rewards(task, sessions, env.unwrapped.n_states, graph="learned")
+    assert np.array_equal(preview.rewards, training.rewards)
+    assert np.array_equal(preview.scores, training.scores)
+    path = save_grid_policy(
+        training,
+        tmp_path / "out",
+        task=task,
+        env=env,
+        sessions=sessions,
+        graph="learned",
+        seed=0,
+        note="extra",
+    )
+    loaded = QPolicy.load(path)
+    assert np.array_equal(loaded.actions, training.policy.actions)
+    about = loaded.metadata
+    assert about["task"] == task.name and about["graph"] == "learned" and about["note"] == "extra"
+    assert about["env_config"]["desc"] == list(env.unwrapped.desc)
+    assert about["sessions"] == [str(s.path) for s in sessions]
+    assert about["scores"] == [float(x) for x in training.scores]
+    assert set(load_graph(tmp_path / "out" / "graph.json").edges) == set(training.graph.edges)
 
 
 def test_sweep_report_writes_table_plot_and_json(tmp_path):

@@ -12,8 +12,14 @@ from session_helpers import record_grid_session
 
 from peg_studio.errors import Cancelled, ConfigError
 from peg_studio.learn import stl
-from peg_studio.learn.graph import manual_graph, node_weights
-from peg_studio.learn.scoring import score_paths, score_sessions, spec_weights
+from peg_studio.learn.graph import learn_graph, manual_graph, node_weights
+from peg_studio.learn.scoring import (
+    graph_scores,
+    performance_graph,
+    score_paths,
+    score_sessions,
+    spec_weights,
+)
 from peg_studio.session import read_session
 from peg_studio.tasks import load_task
 
@@ -58,6 +64,28 @@ def test_weights_come_from_the_graph_else_the_manual_dag_else_uniform():
     assert np.allclose(spec_weights(no_dag), 1 / 3)
     with pytest.raises(ConfigError, match="are not the specs"):
         spec_weights(task, nx.DiGraph([("a", "b")]))
+
+
+def test_graph_scores_weigh_with_the_learned_or_the_manual_graph(recorded):
+    _, good, bad = recorded
+    task = load_task("grid-5x5")
+    sessions = good + bad
+    plain = score_sessions(sessions, task)
+    learned = learn_graph(plain.z, task.spec_names, hard=[s.hard for s in task.specs]).graph
+    by_learned = graph_scores(sessions, task)
+    assert np.allclose(by_learned.weights, node_weights(learned, task.spec_names))
+    assert np.allclose(by_learned.scores, plain.z @ by_learned.weights)
+    assert np.allclose(graph_scores(sessions, task, "manual").scores, plain.scores)
+    assert performance_graph(task, plain.z, learned) is learned
+
+
+def test_a_performance_graph_must_weigh_every_spec_of_the_task():
+    task = load_task("grid-5x5")
+    z = np.zeros((1, len(task.specs)))
+    with pytest.raises(ConfigError, match="'learned' or 'manual'"):
+        performance_graph(task, z, "expert")
+    with pytest.raises(ConfigError, match="no node for specs"):
+        performance_graph(task, z, nx.DiGraph([("reach_goal", "avoid_obstacles")]))
 
 
 def test_batch_scoring_reports_bad_files_and_scores_the_rest(recorded, tmp_path):
