@@ -14,8 +14,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from peg_studio.cli import EXIT_BAD_INPUT, EXIT_USAGE
+
 HELP = "learn the performance graph (PeGLearn) from sessions or ratings; write graph, scores"
-EXIT_BAD_INPUT, EXIT_USAGE = 1, 2
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
