@@ -34,8 +34,8 @@ class ConfigError(PegError, ValueError):
     """A task, device or input configuration file (or value) that is invalid."""
 
 
-class SessionFormatError(PegError, ValueError):
-    """A session file that is damaged or not a session; names the file and line."""
+class FileFormatError(PegError, ValueError):
+    """A file that cannot be read as what it should be; the message starts with ``file:line``."""
 
     def __init__(self, path: object, message: str, line: int | None = None) -> None:
         self.path = str(path)
@@ -43,6 +43,10 @@ class SessionFormatError(PegError, ValueError):
         self.reason = message
         where = f"{self.path}:{line}" if line is not None else self.path
         super().__init__(f"{where}: {message}")
+
+
+class SessionFormatError(FileFormatError):
+    """A session file that is damaged or not a session; names the file and line."""
 
 
 class DeviceError(PegError):

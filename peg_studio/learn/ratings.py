@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from peg_studio.errors import PegError
+from peg_studio.errors import FileFormatError
 from peg_studio.learn.graph import LearnedGraph, learn_graph
 
 __all__ = [
@@ -49,15 +49,11 @@ CSV_GROUP_COLUMN = "group"
 CSV_NAME_COLUMNS = ("demo", "name", "trial")
 
 
-class RatingsFormatError(PegError, ValueError):
+class RatingsFormatError(FileFormatError):
     """A ratings file with a malformed line; the message starts with ``file:line``."""
 
     def __init__(self, path: object, line: int | None, message: str) -> None:
-        self.path = str(path)
-        self.line = line
-        self.reason = message
-        where = f"{self.path}:{line}" if line is not None else self.path
-        super().__init__(f"{where}: {message}")
+        super().__init__(path, message, line)
 
 
 @dataclass(frozen=True)
