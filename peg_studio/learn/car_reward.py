@@ -47,17 +47,21 @@ class RewardFitConfig:
     """How the reward targets are sampled and the regressor trained.
 
     `sigma` is in normalized feature units (the workspace is [0, 1] per axis).
-    `background_samples` uniform points farther than `background_clearance *
-    sigma` from every demonstration state get reward 0, so that the regressor
-    predicts 0 away from the demonstrations as the grid rewards do (ours;
-    None = as many as there are demonstration states, 0 = none).
 
-    `score_scaling="minmax"` maps the scores affinely onto [-1, 1] (best +1,
-    worst -1) before the ramps, keeping their ranking and spacing (ours): a
-    graph can weigh a spec that every demonstration satisfies highest, so that
-    a drive into an obstacle still scores > 0 and its ramp would make the
-    states just short of the obstacle a reward peak; scaled, the worst drives
-    repel instead. "none" uses the scores as given.
+    `background_samples` (ours, off by default): that many uniform points
+    farther than `background_clearance * sigma` from every demonstration state
+    get reward 0, pinning the regressor to 0 away from the demonstrations as the
+    grid rewards are (None = as many as there are demonstration states). On the
+    car task this turned the reward into a narrow ridge with valleys beside it,
+    and PPO stopped wherever the ridge curved; without them the regressor
+    extrapolates smoothly and slopes towards the demonstrations.
+
+    `score_scaling="minmax"` (ours, off by default) maps the scores affinely
+    onto [-1, 1] before the ramps, keeping their ranking, so that the worst
+    drives repel rather than attract (a graph can weigh highest a spec that
+    every drive satisfies, so a drive into an obstacle can still score > 0).
+    On the car task the bad drives start like the good ones and the scaled
+    reward made the start region repel; "none" uses the scores as given.
     """
 
     features: tuple[str, ...] = DEFAULT_FEATURES

@@ -32,7 +32,7 @@ __all__ = [
 ]
 
 CAR_TASK = "car-2d"
-DEFAULT_TIMESTEPS = 1_000_000
+DEFAULT_TIMESTEPS = 1_200_000
 TEST_SEED_OFFSET = 10_000
 """Test episodes start at seed + TEST_SEED_OFFSET, away from the demonstrations' seeds."""
 

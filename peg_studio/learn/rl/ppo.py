@@ -50,7 +50,7 @@ class PPOConfig:
     """
 
     n_envs: int = 8
-    n_steps: int = 256
+    n_steps: int = 128
     batch_size: int = 256
     n_epochs: int = 10
     learning_rate: float = 3e-4
@@ -58,7 +58,7 @@ class PPOConfig:
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     ent_coef: float = 0.0
-    log_std_init: float = 0.0
+    log_std_init: float = -1.0
     use_sde: bool = False
     sde_sample_freq: int = -1
     net_arch: tuple[int, ...] = (64, 64)
