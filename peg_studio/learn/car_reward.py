@@ -467,14 +467,20 @@ class SpecJudge:
 
 class _SpecRewardWrapper(gymnasium.Wrapper):
     """Replaces the env's reward; ends an episode on a hard violation (with `-penalty`)
-    or on the goal; marks `info["hard_violation"]` and `info["goal_reached"]`."""
+    or on the goal; marks `info["hard_violation"]` and `info["goal_reached"]`.
 
-    def __init__(self, env: Any, judge: Any, penalty: float) -> None:
+    `step_cost` is taken every step, so that standing still short of the goal
+    costs something and PPO does not settle there (ours)."""
+
+    def __init__(self, env: Any, judge: Any, penalty: float, step_cost: float = 0.0) -> None:
         super().__init__(env)
-        if penalty < 0:
-            raise ConfigError(f"the hard-violation penalty must be >= 0, got {penalty}")
+        if penalty < 0 or step_cost < 0:
+            raise ConfigError(
+                f"the penalty and the step cost must be >= 0, got {penalty} and {step_cost}"
+            )
         self.judge = judge
         self.penalty = float(penalty)
+        self.step_cost = float(step_cost)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         observation, info = self.env.reset(**kwargs)
@@ -489,7 +495,7 @@ class _SpecRewardWrapper(gymnasium.Wrapper):
         observation, _, terminated, truncated, info = self.env.step(action)
         signals = info["signals"]
         violated, reached = self.judge.update(signals)
-        reward = self._reward(signals, reached)
+        reward = self._reward(signals, reached) - self.step_cost
         if violated:
             reward += self._violation_reward()
         info["hard_violation"] = violated
@@ -531,8 +537,10 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
         scale: float = 100.0,
         forfeit: bool = True,
         goal_bonus: float = 50.0,
+        step_cost: float = 0.0,
     ) -> None:
-        super().__init__(env, judge if judge is not None else SpecJudge(_need_task(task)), penalty)
+        judge = judge if judge is not None else SpecJudge(_need_task(task))
+        super().__init__(env, judge, penalty, step_cost)
         self.model = model
         self.scale = float(scale)
         self.forfeit = forfeit
@@ -571,8 +579,10 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         clearance: float = 4.0,
         clearance_weight: float = 0.5,
         goal_bonus: float = 50.0,
+        step_cost: float = 0.0,
     ) -> None:
-        super().__init__(env, judge if judge is not None else SpecJudge(_need_task(task)), penalty)
+        judge = judge if judge is not None else SpecJudge(_need_task(task))
+        super().__init__(env, judge, penalty, step_cost)
         self.progress_weight = progress_weight
         self.clearance = clearance
         self.clearance_weight = clearance_weight

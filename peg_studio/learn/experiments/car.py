@@ -17,8 +17,8 @@ from typing import Any
 
 from peg_studio.errors import ConfigError
 from peg_studio.learn import graph as pg
+from peg_studio.learn import scoring
 from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
-from peg_studio.learn.experiments.grid import robustness_matrix
 from peg_studio.learn.rl.ppo import CarTrainingConfig, rollout_policy, train_car_policy
 from peg_studio.progress import ProgressCallback, report
 
@@ -123,13 +123,13 @@ def run_car_experiment(
         steps.advance(demos, "demonstrations recorded")
 
         started = time.perf_counter()
-        rho = robustness_matrix(sessions, task)
+        rho = scoring.robustness_matrix(sessions, task)
         Z = pg.z_matrix(rho, [spec.scale for spec in task.specs])
-        learned = pg.learn_graph(Z, task.spec_names, hard=[spec.hard for spec in task.specs])
-        weights = pg.node_weights(learned.graph, task.spec_names)
-        scores = pg.demo_scores(Z, weights)
+        graph = scoring.performance_graph(task, Z, "learned")
+        weights = pg.node_weights(graph, task.spec_names)
+        scores = scoring.score_matrix(rho, task, weights).scores
         graph_seconds = time.perf_counter() - started
-        pg.save_graph(learned.graph, root / "graph.json")
+        pg.save_graph(graph, root / "graph.json")
 
         started = time.perf_counter()
         reward_model = fit_car_reward(sessions, scores, task, seed=seed, config=reward_config)
@@ -142,7 +142,7 @@ def run_car_experiment(
             "operators": [s.operator for s in sessions],
             "scores": [float(x) for x in scores],
             "graph_weights": dict(zip(task.spec_names, map(float, weights), strict=True)),
-            "graph_edges": [[u, v] for u, v in learned.graph.edges],
+            "graph_edges": [[u, v] for u, v in graph.edges],
         }
         results = {}
         for key, reward in (("peglearn", "learned"), ("expert", "expert")):

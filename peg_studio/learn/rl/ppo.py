@@ -315,6 +315,7 @@ class CarTrainingConfig:
     penalty: float = 50.0
     learned_scale: float = 100.0
     goal_bonus: float = 50.0
+    step_cost: float = 0.0
     forfeit: bool = True
     max_episode_steps: int = 200
 
@@ -339,6 +340,7 @@ class CarTrainingConfig:
             forfeit=bool(document["forfeit"]),
             forward_only=bool(document["forward_only"]),
             goal_bonus=float(document["goal_bonus"]),
+            step_cost=float(document.get("step_cost", 0.0)),
         )
 
 
@@ -368,10 +370,15 @@ def make_car_env(
             scale=config.learned_scale,
             forfeit=config.forfeit,
             goal_bonus=config.goal_bonus,
+            step_cost=config.step_cost,
         )
     else:
         env = ExpertRewardWrapper(
-            env, penalty=config.penalty, task=task, goal_bonus=config.goal_bonus
+            env,
+            penalty=config.penalty,
+            task=task,
+            goal_bonus=config.goal_bonus,
+            step_cost=config.step_cost,
         )
     if config.forward_only:
         env = _forward_gear_wrapper()(env)
