@@ -20,6 +20,7 @@ import numpy as np
 
 from peg_studio.errors import ConfigError
 from peg_studio.learn import graph as pg
+from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.learn.rewards import ramp_rewards
 from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy, train_double_q
 from peg_studio.learn.rl.model import TabularModel
@@ -128,6 +129,7 @@ def train_grid_policy(
     rho: np.ndarray | None = None,
     aggregate: str = "max",
     progress: ProgressCallback | None = None,
+    on_episode: EpisodeCallback | None = None,
 ) -> GridTraining:
     """Score, weigh, reward and train; `phases` holds the wall time of each step.
 
@@ -153,6 +155,8 @@ def train_grid_policy(
         (default, *ours, measured*) or ALGORITHMS §4's "mean", under which a
         weaker demonstration through the goal can pull the goal's reward
         below the cells before it (docs/results/grid.md).
+    progress, on_episode : callable, optional
+        Passed to `train_double_q`: progress and cancel, each episode's return.
     """
     phases: dict[str, float] = {}
     grid = env.unwrapped
@@ -167,7 +171,9 @@ def train_grid_policy(
     policy = _timed(
         phases,
         "training",
-        lambda: train_double_q(model, rewards, rng=rng, config=config, progress=progress),
+        lambda: train_double_q(
+            model, rewards, rng=rng, config=config, progress=progress, on_episode=on_episode
+        ),
     )
     return GridTraining(policy, graph, scores, rewards, phases)
 

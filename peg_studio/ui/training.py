@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from peg_studio.errors import PegError
-from peg_studio.progress import report
+from peg_studio.learn.curve import LearningCurve
 
 CURVE_POINTS = 200
 GRID_TRIALS = 100
@@ -95,12 +95,14 @@ def train_grid_job(
         save_grid_policy,
         train_grid_policy,
     )
+    from peg_studio.learn.rl.double_q import default_episodes
     from peg_studio.learn.rl.evaluation import evaluate_policy
     from peg_studio.tasks import load_task
 
     task = load_task(task_name)
     sessions = grid_sessions_on_one_map(read_usable_sessions(paths))
     env = grid_env_for_sessions(task, sessions)
+    curve = live_curve(progress, default_episodes(env.unwrapped.n_states))
     training = train_grid_policy(
         task,
         sessions,
@@ -108,9 +110,10 @@ def train_grid_job(
         graph=source,
         seed=seed,
         progress=PhaseProgress(progress, 0.0, 0.9, "Double-Q"),
+        on_episode=curve,
     )
-    returns = np.asarray(training.policy.episode_returns, dtype=float)
-    _send_curve(progress, returns)
+    if curve is not None:
+        curve.flush()
     evaluation = evaluate_policy(
         env,
         training.policy.actions,
@@ -129,7 +132,8 @@ def train_grid_job(
         evaluation=evaluation.summary(),
     )
     env.close()
-    return {"policy": str(path), "evaluation": evaluation.summary(), "episodes": len(returns)}
+    episodes = len(training.policy.episode_returns)
+    return {"policy": str(path), "evaluation": evaluation.summary(), "episodes": episodes}
 
 
 def train_car_job(
@@ -182,14 +186,11 @@ def train_car_job(
     return {"policy": str(path), "evaluation": rollouts.summary(), "episodes": CAR_TEST_EPISODES}
 
 
-def _send_curve(progress: Any, returns: np.ndarray) -> None:
-    """The learning curve: mean return over consecutive blocks of episodes."""
-    if progress is None or not hasattr(progress, "point") or not len(returns):
-        return
-    blocks = np.array_split(np.arange(len(returns)), min(CURVE_POINTS, len(returns)))
-    for block in blocks:
-        progress.point(float(block[-1] + 1), float(returns[block].mean()))
-    report(progress, 900, 1000, "Double-Q: done")
+def live_curve(progress: Any, episodes: int) -> LearningCurve | None:
+    """The learner's `on_episode` sink that sends block means down the job's curve channel."""
+    if progress is None or not hasattr(progress, "point"):
+        return None
+    return LearningCurve.with_points(progress.point, episodes, CURVE_POINTS)
 
 
 def find_policy(sessions_dir: Path, task: Any, source: str | None = None) -> Path | None:

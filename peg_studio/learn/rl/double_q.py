@@ -32,6 +32,7 @@ from typing import Any, Literal
 import numpy as np
 
 from peg_studio.errors import ConfigError, PegError
+from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.learn.rl.model import TabularModel
 from peg_studio.progress import ProgressCallback, report
 
@@ -187,6 +188,7 @@ def train_double_q(
     rng: np.random.Generator,
     config: DoubleQConfig | None = None,
     progress: ProgressCallback | None = None,
+    on_episode: EpisodeCallback | None = None,
 ) -> QPolicy:
     """Learn a policy for `model` from per-state rewards with modified Double Q-learning.
 
@@ -201,6 +203,10 @@ def train_double_q(
     config : DoubleQConfig, optional
     progress : callable, optional
         `progress(done, total, message)`; returning False cancels (raises Cancelled).
+    on_episode : callable, optional
+        `on_episode(episode, episode_return)` after every episode, for a live
+        learning curve (e.g. a `peg_studio.learn.curve.LearningCurve`); the
+        values are those kept in `QPolicy.episode_returns`.
 
     Notes
     -----
@@ -291,6 +297,8 @@ def train_double_q(
                 break
         returns[episode] = total
         lengths[episode] = steps
+        if on_episode is not None:
+            on_episode(episode, total)
         if episode % report_every == 0 or episode == config.episodes - 1:
             report(progress, episode + 1, config.episodes, "Double-Q episodes")
 
