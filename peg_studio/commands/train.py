@@ -35,8 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--aggregate",
         choices=("max", "mean"),
-        default="max",
-        help="grid: combine demonstrations through a state by max (default) or mean",
+        help="grid: combine demonstrations through a state by max or mean "
+        "(default: the learners' GRID_AGGREGATE, max)",
     )
     parser.add_argument("--timesteps", type=int, help="car: PPO timesteps (default 1e6)")
 
@@ -83,6 +83,7 @@ def _read_sessions(paths):
 def _train_grid(args, task, sessions) -> None:
     from peg_studio.learn.graph import load_graph
     from peg_studio.learn.grid_policy import (
+        GRID_AGGREGATE,
         grid_env_for_sessions,
         save_grid_policy,
         train_grid_policy,
@@ -90,6 +91,7 @@ def _train_grid(args, task, sessions) -> None:
     from peg_studio.learn.rl.double_q import DoubleQConfig
     from peg_studio.progress import TerminalProgress
 
+    aggregate = args.aggregate or GRID_AGGREGATE
     env = grid_env_for_sessions(task, sessions)
     source = "manual" if args.manual else "learned"
     config = DoubleQConfig(episodes=args.episodes, reward_mode=args.reward_mode)
@@ -100,7 +102,7 @@ def _train_grid(args, task, sessions) -> None:
         graph=load_graph(args.graph) if args.graph else source,
         seed=args.seed,
         config=config,
-        aggregate=args.aggregate,
+        aggregate=aggregate,
         progress=TerminalProgress(),
     )
     path = save_grid_policy(
@@ -111,7 +113,7 @@ def _train_grid(args, task, sessions) -> None:
         sessions=sessions,
         graph=str(args.graph) if args.graph else source,
         seed=args.seed,
-        aggregate=args.aggregate,
+        aggregate=aggregate,
         phases_s=training.phases,
     )
     env.close()

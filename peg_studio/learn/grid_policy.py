@@ -28,6 +28,7 @@ from peg_studio.learn.scoring import performance_graph, robustness_matrix
 from peg_studio.progress import ProgressCallback
 
 __all__ = [
+    "GRID_AGGREGATE",
     "GridRewards",
     "GridTraining",
     "demo_states",
@@ -36,6 +37,15 @@ __all__ = [
     "save_grid_policy",
     "train_grid_policy",
 ]
+
+GRID_AGGREGATE = "max"
+"""How grid training combines the demonstrations through a state (`ramp_rewards`' aggregate).
+
+The best demonstration's ramp, *ours, measured* (docs/results/grid.md):
+ALGORITHMS §4's mean lets a weaker demonstration through the goal pull the
+goal's reward below the cells before it. Everything that trains or previews
+grid rewards (train, the experiment, the studio) defaults to this one value.
+"""
 
 
 def demo_states(sessions: Sequence[Any]) -> list[np.ndarray]:
@@ -93,7 +103,7 @@ def grid_rewards(
     *,
     graph: nx.DiGraph | str = "learned",
     rho: np.ndarray | None = None,
-    aggregate: str = "max",
+    aggregate: str = GRID_AGGREGATE,
     phases: dict[str, float] | None = None,
 ) -> GridRewards:
     """Score, weigh and reward; the parameters are those of `train_grid_policy`.
@@ -127,7 +137,7 @@ def train_grid_policy(
     seed: int | np.random.Generator = 0,
     config: DoubleQConfig | None = None,
     rho: np.ndarray | None = None,
-    aggregate: str = "max",
+    aggregate: str = GRID_AGGREGATE,
     progress: ProgressCallback | None = None,
     on_episode: EpisodeCallback | None = None,
 ) -> GridTraining:
@@ -151,10 +161,8 @@ def train_grid_policy(
     rho : ndarray, optional
         The sessions' robustness matrix when the caller already has it.
     aggregate : {"max", "mean"}
-        How `ramp_rewards` combines demonstrations through one state: "max"
-        (default, *ours, measured*) or ALGORITHMS §4's "mean", under which a
-        weaker demonstration through the goal can pull the goal's reward
-        below the cells before it (docs/results/grid.md).
+        How `ramp_rewards` combines demonstrations through one state; default
+        `GRID_AGGREGATE` ("max"), "mean" is ALGORITHMS §4's.
     progress, on_episode : callable, optional
         Passed to `train_double_q`: progress and cancel, each episode's return.
     """

@@ -63,13 +63,17 @@ def grid_sessions_on_one_map(sessions: Sequence[Any]) -> list[Any]:
 def grid_reward_preview(
     task: Any, paths: Sequence[str | Path], source: str, *, progress: Any = None
 ) -> dict:
-    """The LfD-STL ramp reward of every cell for `source` ("learned" or "manual")."""
+    """The LfD-STL ramp reward of every cell for `source` ("learned" or "manual").
+
+    The same rewards `train_grid_job` trains on (grid_policy's defaults, e.g.
+    its `GRID_AGGREGATE`), so the heatmap shows what training will use.
+    """
     from peg_studio.learn.grid_policy import grid_env_for_sessions, grid_rewards
 
     sessions = grid_sessions_on_one_map(read_usable_sessions(paths))
     env = grid_env_for_sessions(task, sessions)
     grid = env.unwrapped
-    rewards = grid_rewards(task, sessions, grid.n_states, graph=source, aggregate="mean").rewards
+    rewards = grid_rewards(task, sessions, grid.n_states, graph=source).rewards
     marks = {grid.state_to_cell(grid.start_state): "S", grid.state_to_cell(grid.goal_state): "G"}
     marks.update({grid.state_to_cell(s): "X" for s in grid.obstacle_states})
     env.close()

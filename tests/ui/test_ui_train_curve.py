@@ -1,6 +1,19 @@
-"""The Train scene's learning curve grows while the worker trains, not only at the end."""
+"""The Train scene: its heatmap shows the rewards training uses; its curve grows while it trains."""
 
+import numpy as np
+import pytest
+
+from peg_studio.learn.grid_policy import grid_env_for_sessions, train_grid_policy
+from peg_studio.learn.rl.double_q import DoubleQConfig
+from peg_studio.paths import EXAMPLES_DIR
+from peg_studio.session import iter_session_paths
+from peg_studio.tasks import load_task
 from peg_studio.ui.jobs import JobState
+from peg_studio.ui.training import (
+    grid_reward_preview,
+    grid_sessions_on_one_map,
+    read_usable_sessions,
+)
 
 MAX_FRAMES = 3000
 
@@ -25,3 +38,17 @@ def test_the_curve_has_points_while_training_runs_and_cancel_keeps_them(studio):
     driver.play([{"key": "escape"}, {"wait": "jobs"}, {"after": 40, "wait": "jobs"}])
     assert job.state is JobState.CANCELLED and train.status == "Training cancelled."
     assert train.curve is not None  # the partial curve was drawn into the scene
+
+
+@pytest.mark.parametrize("source", ["learned", "manual"])
+def test_the_reward_heatmap_is_the_reward_training_uses(source):
+    task = load_task("grid-5x5")
+    paths = [p for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("grid-5x5-")]
+    preview = grid_reward_preview(task, paths, source)
+    sessions = grid_sessions_on_one_map(read_usable_sessions(paths))
+    env = grid_env_for_sessions(task, sessions)
+    training = train_grid_policy(
+        task, sessions, env=env, graph=source, config=DoubleQConfig(episodes=1)
+    )
+    env.close()
+    np.testing.assert_array_equal(preview["rewards"].ravel(), training.rewards)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from peg_studio.errors import ConfigError
-from peg_studio.learn.grid_policy import demo_states, train_grid_policy
+from peg_studio.learn.grid_policy import GRID_AGGREGATE, demo_states, train_grid_policy
 from peg_studio.learn.rl.double_q import DoubleQConfig, train_double_q
 from peg_studio.learn.rl.evaluation import Evaluation, evaluate_policy
 from peg_studio.learn.rl.irl import maxent_irl, mce_irl
@@ -201,7 +201,7 @@ def run_grid_experiment(
     methods: Iterable[str] = METHODS,
     demonstrator: str = "good",
     config: DoubleQConfig | None = None,
-    aggregate: str = "max",
+    aggregate: str = GRID_AGGREGATE,
     sessions_dir: str | Path | None = None,
     progress: ProgressCallback | None = None,
 ) -> GridExperimentResult:
