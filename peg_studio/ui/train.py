@@ -281,14 +281,13 @@ class TrainScene(GuiScene):
         ):
             self.since_curve = 0.0
             self.curve_points = len(job.points)
-            x_label = "episode" if self.task.kind == "grid" else "test episode"
             self.curve_job = self.context.jobs.start_thread(
                 "curve",
                 "drawing the learning curve",
                 draw_curve,
                 list(job.points),
                 self.curve_rect.size,
-                x_label,
+                "training episode",
             )
         for attribute, finished in self.ended_jobs(
             "catalog_job", "preview_job", "train_job", "curve_job"

@@ -152,7 +152,7 @@ def train_car_job(
 ) -> dict:
     """Scores -> car reward model -> PPO -> test rollouts; writes the policy zip in `out_dir`."""
     from peg_studio.learn.car_reward import fit_car_reward
-    from peg_studio.learn.rl.ppo import rollout_policy, train_car_policy
+    from peg_studio.learn.rl.ppo import CarTrainingConfig, rollout_policy, train_car_policy
     from peg_studio.learn.scoring import graph_scores
     from peg_studio.tasks import load_task
 
@@ -168,6 +168,8 @@ def train_car_job(
             seed=seed,
             progress=PhaseProgress(progress, 0.0, 0.15, "reward fit"),
         )
+    # Episodes end at the cap or sooner: the cap gives the fewest the run can have.
+    curve = live_curve(progress, timesteps // CarTrainingConfig().max_episode_steps)
     path = train_car_policy(
         task,
         reward,
@@ -177,7 +179,10 @@ def train_car_job(
         out_dir=out_dir,
         progress=PhaseProgress(progress, 0.15, 0.95, "PPO"),
         provenance={"studio_source": source, "sessions": [str(s.path) for s in sessions]},
+        on_episode=curve,
     )
+    if curve is not None:
+        curve.flush()
     rollouts = rollout_policy(
         path,
         task,
@@ -185,8 +190,6 @@ def train_car_job(
         seed=seed,
         progress=PhaseProgress(progress, 0.95, 1.0, "test episodes"),
     )
-    for episode, value in enumerate(rollouts.returns):
-        progress.point(episode, float(value))
     return {"policy": str(path), "evaluation": rollouts.summary(), "episodes": CAR_TEST_EPISODES}
 
 

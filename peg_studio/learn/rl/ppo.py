@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from peg_studio.errors import Cancelled, ConfigError, PegError
+from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.progress import ProgressCallback, report
 
 __all__ = [
@@ -90,9 +91,18 @@ class PPOConfig:
 
 
 def make_progress_callback(
-    progress: ProgressCallback | None, total_timesteps: int, *, every: int = 1000
+    progress: ProgressCallback | None,
+    total_timesteps: int,
+    *,
+    every: int = 1000,
+    on_episode: EpisodeCallback | None = None,
 ) -> Any:
-    """An SB3 `BaseCallback` that calls `progress(done, total, message)`; False stops training."""
+    """An SB3 `BaseCallback` that calls `progress(done, total, message)`; False stops training.
+
+    With `on_episode`, it also sums each environment's rewards (those PPO
+    learns from, before its time-limit bootstrap) and calls
+    `on_episode(episode, episode_return)` for every training episode that ends.
+    """
     from stable_baselines3.common.callbacks import BaseCallback
 
     class _Adapter(BaseCallback):
@@ -100,11 +110,15 @@ def make_progress_callback(
             super().__init__()
             self.cancelled = False
             self._next_report = 0
+            self._episodes = 0
+            self._returns: np.ndarray | None = None
 
         def _on_training_start(self) -> None:
             self._next_report = self.num_timesteps
 
         def _on_step(self) -> bool:
+            if on_episode is not None:
+                self._report_episodes(self.locals["rewards"], self.locals["dones"])
             if progress is None or self.num_timesteps < self._next_report:
                 return True
             self._next_report = self.num_timesteps + every
@@ -113,6 +127,15 @@ def make_progress_callback(
                 self.cancelled = True
                 return False
             return True
+
+        def _report_episodes(self, rewards: np.ndarray, dones: np.ndarray) -> None:
+            if self._returns is None:
+                self._returns = np.zeros(len(rewards))
+            self._returns += rewards
+            for index in np.flatnonzero(dones):
+                on_episode(self._episodes, float(self._returns[index]))
+                self._episodes += 1
+                self._returns[index] = 0.0
 
         def _on_training_end(self) -> None:
             if progress is not None and not self.cancelled:
@@ -130,10 +153,12 @@ def train_ppo(
     total_timesteps: int,
     config: PPOConfig | None = None,
     progress: ProgressCallback | None = None,
+    on_episode: EpisodeCallback | None = None,
 ) -> Any:
     """Train SB3 PPO on `config.n_envs` copies of `make_env(env_seed)`; returns the model.
 
-    Raises `Cancelled` when `progress` returned False.
+    Raises `Cancelled` when `progress` returned False. `on_episode(episode,
+    episode_return)` hears every finished training episode (a live learning curve).
     """
     import torch
     from stable_baselines3 import PPO
@@ -148,7 +173,7 @@ def train_ppo(
         lambda: make_env(0), n_envs=config.n_envs, seed=seed, vec_env_cls=DummyVecEnv
     )
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **config.sb3_kwargs())
-    callback = make_progress_callback(progress, total_timesteps)
+    callback = make_progress_callback(progress, total_timesteps, on_episode=on_episode)
     model.learn(total_timesteps=total_timesteps, callback=callback)
     env.close()
     if callback.cancelled:
@@ -403,6 +428,7 @@ def train_car_policy(
     progress: ProgressCallback | None = None,
     config: CarTrainingConfig | None = None,
     provenance: Mapping[str, Any] | None = None,
+    on_episode: EpisodeCallback | None = None,
 ) -> Path:
     """Train PPO on the car task with the learned or the expert reward; returns the zip.
 
@@ -417,6 +443,7 @@ def train_car_policy(
         e.g. graph weights and demonstrations) and, for "learned", `car_reward.pt`.
     progress : `progress(done, total, message)`; False cancels (raises `Cancelled`).
     config : `CarTrainingConfig` (PPO hyperparameters, penalty, episode cap).
+    on_episode : `on_episode(episode, episode_return)` per finished training episode.
     """
     from peg_studio.learn.car_reward import CarRewardModel
 
@@ -436,6 +463,7 @@ def train_car_policy(
         total_timesteps=total_timesteps,
         config=config.ppo,
         progress=progress,
+        on_episode=on_episode,
     )
     seconds = _elapsed(started)
     path = out_dir / f"ppo_{reward}.zip"
