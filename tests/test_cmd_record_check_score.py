@@ -93,6 +93,14 @@ def test_record_refuses_interactive_inputs(capsys, tmp_path):
     assert main(["record", "--task", "grid-5x5", "--out", str(tmp_path)]) == 2
 
 
+@pytest.mark.parametrize("seed", ["-1", "1.5", "x"])
+def test_record_refuses_seeds_numpy_cannot_take(capsys, tmp_path, seed):
+    args = ["--task", "grid-5x5", "--input", "bot:good", "--seed", seed, "--out", str(tmp_path)]
+    assert main(["record", *args]) == 2
+    assert "--seed: expected a whole number >= 0" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
 def test_check_reports_one_line_per_problem(capsys, folder, tmp_path):
     assert main(["check", str(folder)]) == 1
     out, err = capsys.readouterr()

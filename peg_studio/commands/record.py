@@ -19,6 +19,17 @@ MAX_IDLE_FRAMES = 100_000
 """Frames without an action in a row before the input is taken to be stuck."""
 
 
+def _seed(text: str) -> int:
+    """A seed for numpy's generators, which take only whole numbers >= 0."""
+    try:
+        seed = int(text)
+    except ValueError:
+        seed = None
+    if seed is None or seed < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return seed
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", metavar="T", required=True, help="task name or .toml file")
     parser.add_argument(
@@ -27,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         required=True,
         help="bot:NAME (a synthetic demonstrator), script:FILE or can:FILE",
     )
-    parser.add_argument("--seed", type=int, default=0, help="env and demonstrator seed (0)")
+    parser.add_argument("--seed", type=_seed, default=0, help="env and demonstrator seed (0)")
     parser.add_argument("--out", metavar="DIR", type=Path, required=True, help="session folder")
     parser.add_argument(
         "--operator",
