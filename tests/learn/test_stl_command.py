@@ -55,7 +55,10 @@ def test_bad_formula_signal_and_param(trace_csv, tmp_path, capsys):
     assert main(["stl", "G(speed > 1)", "--csv", str(trace_csv)]) == 1
     assert "available signals are x, y" in capsys.readouterr().err
     assert main(["stl", "F[0, T](x > 1)", "--csv", str(trace_csv)]) == 1
-    assert "missing param 'T'" in capsys.readouterr().err
+    assert "missing param 'T' used as a time bound" in (err := capsys.readouterr().err)
+    assert "--param T=VALUE" in err  # the fix as the command line spells it
+    assert main(["stl", "F[0s, 1s](x > 1)", "--csv", str(trace_csv)]) == 1
+    assert "--dt SECONDS" in capsys.readouterr().err
     assert main(["stl", "G(x > 1)", "--csv", str(tmp_path / "missing.csv")]) == 1
     assert "cannot read" in capsys.readouterr().err
     assert main(["stl", "G(x > 1)", "--csv", str(trace_csv), "--param", "T"]) == 2

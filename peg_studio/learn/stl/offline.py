@@ -144,13 +144,17 @@ def _samples(bound: ast.Bound, params: Mapping[str, float], dt: float | None) ->
     amount = bound.amount
     if isinstance(amount, str):
         if amount not in params:
-            raise SpecError(f"missing param {amount!r} used as a time bound: pass params={{...}}")
+            raise SpecError(
+                f"missing param {amount!r} used as a time bound: give it in params "
+                f"(peg-studio stl: --param {amount}=VALUE)"
+            )
         amount = params[amount]
     shown = f"{bound.amount}{'' if bound.unit is None else ' ' + bound.unit}"
     if bound.unit is not None:
         if dt is None:
             raise SpecError(
-                f"bound {shown} has a time unit but no sampling period was given: pass dt"
+                f"bound {shown} has a time unit but no sampling period was given: pass dt "
+                "(peg-studio stl: --dt SECONDS)"
             )
         amount = amount * ast.UNITS[bound.unit] / dt
         nearest = round(amount)
