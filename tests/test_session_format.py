@@ -217,6 +217,14 @@ def test_iter_session_paths_walks_folders_and_keeps_named_files(tmp_path):
     assert found == [tmp_path / "a/2.pegs", tmp_path / "a/b/1.pegs", named]
 
 
+def test_iter_session_paths_yields_a_file_reached_twice_once(tmp_path):
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    for name in ("a/1.pegs", "a/b/2.pegs"):
+        (tmp_path / name).write_text("")
+    given = [tmp_path / "a/b/2.pegs", tmp_path / "a", tmp_path / "a/b", tmp_path / "a/./1.pegs"]
+    assert list(iter_session_paths(given)) == [tmp_path / "a/b/2.pegs", tmp_path / "a/1.pegs"]
+
+
 def test_recover_finishes_a_dead_recorders_session_but_not_a_live_one(tmp_path):
     writer = _writer(tmp_path)
     for step in range(1, 4):

@@ -242,14 +242,26 @@ def iter_session_paths(paths: Iterable[str | os.PathLike[str]]) -> Iterator[Path
 
     A named file is yielded whatever its suffix (the reader judges its content; a
     missing one fails there with a clear error); inside folders only ``*.pegs`` files count.
+    A file reached twice (named and inside a named folder, overlapping folders) is
+    yielded once, so that no demonstration is scored or ranked against itself.
     """
+    seen: set[str] = set()
+
+    def first_time(path: Path) -> bool:
+        real = os.path.realpath(path)
+        if real in seen:
+            return False
+        seen.add(real)
+        return True
+
     for given in paths:
         path = Path(given)
         if not path.is_dir():
-            yield path
+            if first_time(path):
+                yield path
             continue
         for folder, subfolders, files in os.walk(path):
             subfolders.sort()
             for name in sorted(files):
-                if name.endswith(SESSION_SUFFIX):
+                if name.endswith(SESSION_SUFFIX) and first_time(Path(folder) / name):
                     yield Path(folder) / name
