@@ -41,6 +41,7 @@ DAMAGE = {
     "foreign json": ('{"name": "something else"}\n', 1, "line 1 is not a session header"),
     "torn header": (LINES[0][:50], 1, "header is incomplete"),
     "header only": (LINES[0], 2, "reset record"),
+    "torn reset": (LINES[0] + LINES[1][:30], 2, "cut off inside it"),
     "wrong version type": (_edit(1, version="2"), 1, "version must be an integer"),
     "unknown old version": (_edit(1, version=0), 1, "unknown format version 0"),
     "newer version": (_edit(1, version=9), 1, "newer than this PeG Studio reads"),

@@ -130,7 +130,10 @@ def parse_session(path: Path, data: bytes) -> Session:
 
     if len(records) < 2 or records[1][1].get("type") != "reset":
         line = records[1][0] if len(records) > 1 else 2
-        raise SessionFormatError(path, "the reset record (sample 0) must follow the header", line)
+        problem = "the reset record (sample 0) must follow the header"
+        if len(records) < 2 and torn:
+            problem += ", but the file was cut off inside it: there is no sample to recover"
+        raise SessionFormatError(path, problem, line)
     builder.add_sample(*sample(*records[1]))
     plain_step = _plain_step_check(names, obs_space, action_space)
     footer: dict[str, Any] | None = None
