@@ -93,12 +93,20 @@ def test_record_refuses_interactive_inputs(capsys, tmp_path):
     assert main(["record", "--task", "grid-5x5", "--out", str(tmp_path)]) == 2
 
 
-@pytest.mark.parametrize("seed", ["-1", "1.5", "x"])
-def test_record_refuses_seeds_numpy_cannot_take(capsys, tmp_path, seed):
-    args = ["--task", "grid-5x5", "--input", "bot:good", "--seed", seed, "--out", str(tmp_path)]
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("--seed", "-1"), ("--seed", "1.5"), ("--seed", "x"), ("--max-steps", "-3")],
+)
+def test_record_seeds_and_step_counts_below_zero_are_usage_errors(capsys, tmp_path, option, value):
+    args = ["--task", "grid-5x5", "--input", "bot:good", option, value, "--out", str(tmp_path)]
     assert main(["record", *args]) == 2
-    assert "--seed: expected a whole number >= 0" in capsys.readouterr().err
+    assert f"{option}: expected a whole number >= 0, got {value!r}" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+def test_score_needs_at_least_one_worker(capsys):
+    assert main(["score", str(REPO_ROOT / "assets" / "examples"), "--workers", "0"]) == 2
+    assert "--workers: expected a whole number >= 1, got '0'" in capsys.readouterr().err
 
 
 def test_check_reports_one_line_per_problem(capsys, folder, tmp_path):

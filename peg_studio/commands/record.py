@@ -13,21 +13,12 @@ import argparse
 import time
 from pathlib import Path
 
+from peg_studio.commands import whole_number
+
 HELP = "record a session headless from bot:NAME, script:FILE or can:FILE input"
 HEADLESS_INPUTS = ("bot", "script", "can")
 MAX_IDLE_FRAMES = 100_000
 """Frames without an action in a row before the input is taken to be stuck."""
-
-
-def _seed(text: str) -> int:
-    """A seed for numpy's generators, which take only whole numbers >= 0."""
-    try:
-        seed = int(text)
-    except ValueError:
-        seed = None
-    if seed is None or seed < 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
-    return seed
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,7 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         required=True,
         help="bot:NAME (a synthetic demonstrator), script:FILE or can:FILE",
     )
-    parser.add_argument("--seed", type=_seed, default=0, help="env and demonstrator seed (0)")
+    parser.add_argument(
+        "--seed", type=whole_number(0), default=0, help="env and demonstrator seed (0)"
+    )
     parser.add_argument("--out", metavar="DIR", type=Path, required=True, help="session folder")
     parser.add_argument(
         "--operator",
@@ -49,7 +42,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--realtime", action="store_true", help="pace steps at the env's own rate, as a person"
     )
     parser.add_argument(
-        "--max-steps", type=int, metavar="N", help="stop after N steps (default: the env's limit)"
+        "--max-steps",
+        type=whole_number(0),
+        metavar="N",
+        help="stop after N steps (default: the env's limit)",
     )
 
 
@@ -66,8 +62,6 @@ def run(args: argparse.Namespace) -> int:
             f"record is headless and cannot read {args.input!r}; use bot:NAME, script:FILE or "
             "can:FILE (interactive devices record in the studio)"
         )
-    if args.max_steps is not None and args.max_steps < 0:
-        raise ConfigError(f"--max-steps must be at least 0, got {args.max_steps}")
     task = load_task(args.task)
     env = task.make_env()
     source = open_source(args.input, task=task, env=env, seed=args.seed)

@@ -16,6 +16,8 @@ import json
 import sys
 from pathlib import Path
 
+from peg_studio.commands import whole_number
+
 HELP = "re-score session files and folders against the tasks' STL specs"
 FORMATS = ("table", "json", "csv")
 
@@ -31,7 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--graph", metavar="FILE", type=Path, help="performance graph JSON for the weights"
     )
     parser.add_argument("--format", choices=FORMATS, default="table", help="output (table)")
-    parser.add_argument("--workers", type=int, default=1, metavar="N", help="processes (1)")
+    parser.add_argument(
+        "--workers", type=whole_number(1), default=1, metavar="N", help="processes (1)"
+    )
     parser.add_argument(
         "--include-discarded", action="store_true", help="score discarded sessions too"
     )
