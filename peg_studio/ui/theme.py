@@ -8,7 +8,7 @@ consistent; the sim layer names colours by *role* ("obstacle", "goal", ...) and
 from __future__ import annotations
 
 import logging
-from functools import cache
+from functools import cache, lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -90,7 +90,15 @@ def font(size: int = FONT_BODY, *, bold: bool = False, mono: bool = False) -> py
         return pygame.font.Font(str(file), size)
 
 
-@cache
+TEXT_CACHE_SIZE = 1024
+"""Rendered texts kept: every label on screen at once, not every value ever shown.
+
+The HUD's step count and the live robustness values change every step; an
+unbounded cache would keep one surface per step and grow with the recording.
+"""
+
+
+@lru_cache(maxsize=TEXT_CACHE_SIZE)
 def text_surface(text: str, size: int, colour: Colour, bold: bool = False) -> pygame.Surface:
     """Rendered text, cached: labels that do not change cost one blit per frame."""
     return font(size, bold=bold).render(text, True, colour)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from functools import cache
+from functools import lru_cache
 from typing import Any
 
 import pygame
@@ -172,7 +172,7 @@ def draw_header(surface: pygame.Surface, title: str, subtitle: str = "") -> pyga
         room = width - title_rect.right - 16 - theme.PADDING
         theme.draw_text(
             surface,
-            _fit(subtitle, room, theme.FONT_BODY, False),
+            fit_text(subtitle, room, theme.FONT_BODY, False),
             (title_rect.right + 16, bar.centery + 2),
             size=theme.FONT_BODY,
             colour=theme.TEXT_DIM,
@@ -364,7 +364,7 @@ class Table:
         for column, width in zip(self.columns, widths, strict=True):
             label = theme.draw_text(
                 surface,
-                _fit(column.title, width - 24, theme.FONT_SMALL, True),
+                fit_text(column.title, width - 24, theme.FONT_SMALL, True),
                 (x + 6, header.centery),
                 size=theme.FONT_SMALL,
                 bold=True,
@@ -385,7 +385,7 @@ class Table:
             x = rect.x
             for column, width in zip(self.columns, widths, strict=True):
                 value = row.get(column.key)
-                text = _fit(column.fmt(value), width - 10, theme.FONT_SMALL, False)
+                text = fit_text(column.fmt(value), width - 10, theme.FONT_SMALL, False)
                 colour = (
                     column.colour(value)
                     if column.colour is not None and value is not None
@@ -417,8 +417,8 @@ def _draw_sort_arrow(surface: pygame.Surface, centre: tuple[int, int], descendin
     pygame.draw.polygon(surface, theme.ACCENT, points)
 
 
-@cache
-def _fit(text: str, width: int, size: int, bold: bool) -> str:
+@lru_cache(maxsize=theme.TEXT_CACHE_SIZE)
+def fit_text(text: str, width: int, size: int, bold: bool = False) -> str:
     """`text`, shortened with an ellipsis to fit `width` pixels."""
     font = theme.font(size, bold=bold)
     if font.size(text)[0] <= width:
