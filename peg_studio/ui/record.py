@@ -22,7 +22,14 @@ from peg_studio.ui import theme
 from peg_studio.ui.dialogs import ConfirmDialog, FailureDialog
 from peg_studio.ui.failures import describe_failure
 from peg_studio.ui.scenes import Pop, Push, Transition
-from peg_studio.ui.widgets import GuiScene, button, draw_bar, draw_centred_bar, draw_header
+from peg_studio.ui.widgets import (
+    GuiScene,
+    button,
+    draw_bar,
+    draw_centred_bar,
+    draw_header,
+    fit_text,
+)
 from peg_studio.ui.world_view import WorldView
 
 _log = logging.getLogger(__name__)
@@ -540,7 +547,7 @@ class RecordScene(GuiScene):
             bold=True,
             anchor="midleft",
         )
-        theme.draw_text(
+        counts = theme.draw_text(
             surface,
             f"{elapsed}   ·   {steps} steps",
             (state.right + 24, box.centery),
@@ -548,9 +555,10 @@ class RecordScene(GuiScene):
             anchor="midleft",
         )
         status = self.source.warning or "input ok"
+        room = box.right - 12 - (counts.right + 24)  # a long device name must not cover the state
         theme.draw_text(
             surface,
-            f"{self.source.name}: {status}",
+            fit_text(f"{self.source.name}: {status}", room, theme.FONT_SMALL),
             (box.right - 12, box.centery),
             size=theme.FONT_SMALL,
             colour=theme.WARN if self.source.warning else theme.TEXT_DIM,
@@ -633,7 +641,12 @@ class RecordScene(GuiScene):
         theme.draw_text(
             surface, "Device", (inner.x, y), size=theme.FONT_SMALL, colour=theme.TEXT_DIM, bold=True
         )
-        theme.draw_text(surface, self.source.name, (inner.x + 80, y), size=theme.FONT_SMALL)
+        theme.draw_text(
+            surface,
+            fit_text(self.source.name, inner.right - (inner.x + 80), theme.FONT_SMALL),
+            (inner.x + 80, y),
+            size=theme.FONT_SMALL,
+        )
         y += 22
         theme.draw_text(
             surface,
@@ -643,7 +656,12 @@ class RecordScene(GuiScene):
             colour=theme.TEXT_DIM,
             bold=True,
         )
-        theme.draw_text(surface, self._operator(), (inner.x + 80, y), size=theme.FONT_SMALL)
+        theme.draw_text(
+            surface,
+            fit_text(self._operator(), inner.right - (inner.x + 80), theme.FONT_SMALL),
+            (inner.x + 80, y),
+            size=theme.FONT_SMALL,
+        )
         y += 30
         if self.kind == "car":
             self._draw_controls(surface, inner, y)
