@@ -188,13 +188,12 @@ class ReplayScene(GuiScene):
         self.hold = 0.0
 
     def update(self, dt: float) -> Transition | None:
-        if self.rollouts is None or self.paused:
+        if self.paused:
             return None
-        rate = (
-            1.0 / self.rollouts["step_seconds"]
-            if self.rollouts["step_seconds"]
-            else GRID_STEPS_PER_S
-        )
+        if self.rollouts is None:
+            self._play_demo_alone(dt)
+            return None
+        rate = _steps_per_second(self.rollouts["step_seconds"])
         last = len(self.rollouts["frames"][self.episode]) - 1
         if self.position >= last:
             self.hold += dt
@@ -203,6 +202,18 @@ class ReplayScene(GuiScene):
             return None
         self.position = min(self.position + dt * rate, float(last))
         return None
+
+    def _play_demo_alone(self, dt: float) -> None:
+        """No rollouts (yet, or no policy at all): the demonstration still plays, on a loop."""
+        if self.demo is None:
+            return
+        if self.position >= self.demo.steps:
+            self.hold += dt
+            if self.hold >= END_PAUSE_S:
+                self.position = self.hold = 0.0
+            return
+        rate = _steps_per_second(self.demo_entry.session.dt)
+        self.position = min(self.position + dt * rate, float(self.demo.steps))
 
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
@@ -225,12 +236,12 @@ class ReplayScene(GuiScene):
         return None
 
     def draw_content(self, surface: pygame.Surface, alpha: float) -> None:
-        source = self.policy_path.parent.name if self.policy_path is not None else "none"
-        draw_header(
-            surface,
-            f"Replay · {self.task.name}",
-            f"policy trained on the {source} reward, beside a demonstration",
+        subtitle = (
+            f"policy trained on the {self.policy_path.parent.name} reward, beside a demonstration"
+            if self.policy_path is not None
+            else "no trained policy yet; a demonstration of the task"
         )
+        draw_header(surface, f"Replay · {self.task.name}", subtitle)
         theme.draw_text(
             surface,
             f"seed {self.seed}",
@@ -310,3 +321,8 @@ class ReplayScene(GuiScene):
             size=theme.FONT_SMALL,
             colour=theme.TEXT_DIM,
         )
+
+
+def _steps_per_second(step_seconds: float | None) -> float:
+    """Real time for a world with a control period; a steady pace for a turn-based one."""
+    return 1.0 / step_seconds if step_seconds else GRID_STEPS_PER_S
