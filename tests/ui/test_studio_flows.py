@@ -74,8 +74,11 @@ def test_grid_recorded_by_clicking_is_saved_scored_reviewed_and_graphed(studio):
 
 def test_car_driven_by_keyboard_is_recorded_with_ramped_throttle(studio):
     driver = studio("car-2d")
-    driver.play([{"key": "r", "after": 2}, {"hold": "up", "frames": 3, "after": 2}])
-    driver.settle()  # the first throttle opens the take's file in a job
+    # hold long enough for one 10 Hz sim step to see the throttle (it starts the take), then
+    # let the job that opens the take's file finish before driving on
+    driver.play([{"key": "r", "after": 2}, {"hold": "up", "frames": 12, "after": 2}])
+    driver.settle()
+    assert driver.scene.state is TakeState.RECORDING
     driver.play(
         [
             {"hold": "up", "frames": 45, "after": 2},
