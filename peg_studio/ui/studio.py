@@ -20,6 +20,9 @@ def parse_size(text: str) -> tuple[int, int]:
     return width, height
 
 
+INVISIBLE_VIDEO_DRIVERS = frozenset({"offscreen", "dummy"})
+
+
 def run_studio(args: argparse.Namespace) -> int:
     """Open Home on the chosen task; headless runs play a script and may save a screenshot."""
     if args.headless:
@@ -52,6 +55,13 @@ def run_studio(args: argparse.Namespace) -> int:
             f"cannot open the studio's window ({error}); run it in a desktop session, "
             "or headless with --headless"
         ) from None
+    driver = pygame.display.get_driver()
+    if not args.headless and driver in INVISIBLE_VIDEO_DRIVERS:
+        app.close()  # SDL fell back to drawing nowhere: nobody would see the window
+        raise DeviceError(
+            f"no display found (SDL chose its '{driver}' video driver); run the studio in a "
+            "desktop session (DISPLAY or WAYLAND_DISPLAY set), or headless with --headless"
+        )
     try:
         _play(app, steps, args)
     except PegError:

@@ -38,3 +38,10 @@ def test_bad_input_is_one_line_and_exit_status_1(tmp_path):
     assert "home.record" in error[0]  # it lists what can be clicked
     assert "Traceback" not in result.stderr
     assert main(["studio", "--headless", "--size", "10x10"]) == 1
+
+
+def test_without_a_display_the_studio_says_so_instead_of_running_invisibly(tmp_path, capsys):
+    # the tests run SDL's dummy driver: a window there is one nobody can see
+    assert main(["studio", "--sessions", str(tmp_path / "s")]) == 1
+    err = capsys.readouterr().err
+    assert "no display found" in err and "--headless" in err and "Traceback" not in err
