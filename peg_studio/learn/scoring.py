@@ -282,6 +282,16 @@ class _Result:
 
 
 @lru_cache(maxsize=32)
+def _check_same_world(session: Session, task: Task) -> None:
+    """A session can be scored against another task only if it was recorded in the same env."""
+    recorded_env = session.header.get("env", {}).get("id")
+    if recorded_env is not None and recorded_env != task.env_id:
+        raise SpecError(
+            f"{session.path}: recorded in {recorded_env} (task {session.task_name}), which task "
+            f"{task.name} ({task.env_id}) cannot score; drop --task or give a task of that env"
+        )
+
+
 def _task(name_or_path: str) -> Task:
     return load_task(name_or_path)
 
@@ -299,6 +309,7 @@ def _score_chunk(
                 results[index] = path
                 continue
             task = _task(task_ref or session.task_name)
+            _check_same_world(session, task)
         except PegError as error:
             results[index] = ScoreError(path, str(error))
             continue

@@ -127,16 +127,15 @@ def test_a_process_pool_gives_the_same_result(recorded):
     assert score_paths([folder], workers=2).as_json() == score_paths([folder]).as_json()
 
 
-def test_a_session_the_task_cannot_score_is_an_error_not_a_crash(recorded, tmp_path):
+def test_a_session_the_task_cannot_score_is_an_error_naming_both_worlds(recorded):
     folder, good, bad = recorded
-    speed_task = tmp_path / "speed.toml"
-    speed_task.write_text(
-        load_task("car-2d").path.read_text()
-        + '\n[[specs]]\nname = "slow"\nformula = "G(v <= 3)"\nhard = false\n'
-    )
-    result = score_paths([folder], task=str(speed_task))
+    result = score_paths([folder], task="car-2d")
     assert not result.sessions and len(result.errors) == len(good) + len(bad)
-    assert all("spec slow" in e.error and "'v'" in e.error for e in result.errors)
+    assert all(
+        "recorded in peg_studio/GridWorld-v0 (task grid-5x5)" in e.error
+        and "drop --task" in e.error
+        for e in result.errors
+    )
 
 
 def test_discarded_sessions_are_skipped_unless_asked_for(tmp_path):
