@@ -137,20 +137,51 @@ def _outcome(fn: Callable[..., Any], args: tuple, kwargs: dict, progress: JobPro
         return ("error", RuntimeError(f"{type(error).__name__}: {error}"), details)
 
 
+class _JobThreads:
+    """Daemon threads kept for the next job once theirs ends.
+
+    `Thread.start` waits until the new thread runs, which on a busy machine
+    costs the UI thread milliseconds (a take saved, the next one started);
+    handing a job to an idle thread is one queue put.
+    """
+
+    def __init__(self) -> None:
+        self._idle: queue.SimpleQueue[queue.SimpleQueue] = queue.SimpleQueue()
+
+    def run(self, work: Callable[[], None]) -> None:
+        try:
+            inbox = self._idle.get_nowait()
+        except queue.Empty:
+            inbox = queue.SimpleQueue()
+            threading.Thread(target=self._serve, args=(inbox,), name="job", daemon=True).start()
+        inbox.put(work)
+
+    def _serve(self, inbox: queue.SimpleQueue) -> None:
+        while True:
+            inbox.get()()
+            self._idle.put(inbox)
+
+
+_JOB_THREADS = _JobThreads()
+
+
 class _ThreadJob(Job):
     def __init__(self, name: str, doing: str, fn: Callable[..., Any], args: tuple, kwargs: dict):
         super().__init__(name, doing)
         progress = JobProgress(self._inbox.put, self._cancel.is_set)
-        self._thread = threading.Thread(
-            target=lambda: self._inbox.put(_outcome(fn, args, kwargs, progress)),
-            name=f"job:{name}",
-            daemon=True,
-        )
-        self._thread.start()
+        self._ended = threading.Event()
+
+        def work() -> None:
+            try:
+                self._inbox.put(_outcome(fn, args, kwargs, progress))
+            finally:
+                self._ended.set()
+
+        _JOB_THREADS.run(work)
 
     def stop(self) -> None:
-        """Wait briefly for the thread: native code (matplotlib) must not be cut off at exit."""
-        self._thread.join(THREAD_JOIN_S)
+        """Wait briefly for the job: native code (matplotlib) must not be cut off at exit."""
+        self._ended.wait(THREAD_JOIN_S)
 
 
 def _worker_main(fn, args, kwargs, outbox, cancel_event) -> None:

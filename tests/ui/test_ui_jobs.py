@@ -1,6 +1,7 @@
 """Jobs off the UI thread: progress, live points, results, cancel, failures (thread and process)."""
 
 import threading
+import time
 
 from peg_studio.errors import ConfigError
 from peg_studio.progress import report
@@ -73,4 +74,32 @@ def test_process_job_runs_in_a_worker_and_can_be_cancelled():
     slow.cancel()
     slow.wait(30)
     assert slow.state is JobState.CANCELLED
+    runner.shutdown()
+
+
+def thread_id(gate=None, *, progress):
+    if gate is not None:
+        gate.wait(5)
+    return threading.get_ident()
+
+
+def test_a_finished_jobs_thread_runs_the_next_job_and_busy_ones_are_not_waited_for():
+    """Starting a thread costs the UI thread milliseconds; an idle one is reused."""
+    runner = JobRunner()
+    first = runner.start_thread("first", "testing", thread_id)
+    first.wait(10)
+    time.sleep(0.2)  # the thread goes back to the idle ones after posting its result
+    existing = {thread.ident for thread in threading.enumerate()}
+    assert first.result in existing
+    second = runner.start_thread("second", "testing", thread_id)
+    second.wait(10)
+    assert second.result in existing
+    gate = threading.Event()
+    blocked = runner.start_thread("blocked", "testing", thread_id, gate)
+    free = runner.start_thread("free", "testing", thread_id)
+    free.wait(10)
+    assert free.state is JobState.DONE and blocked.running  # a new thread, not a queue
+    gate.set()
+    blocked.wait(10)
+    assert blocked.result != free.result
     runner.shutdown()
