@@ -165,7 +165,10 @@ class StaticLayer:
             or generation != self._trail_generation
             or (trail is not None and trail.settled < self._trail_drawn)
         ):
-            self._surface = self._clean.copy()  # a new trail starts on the clean background
+            if self._surface is None:
+                self._surface = self._clean.copy()
+            else:  # a new trail starts on the clean background, in the same surface
+                self._surface.blit(self._clean, (0, 0))
             self._trail_generation, self._trail_drawn = generation, 0
         if trail is not None:
             self._trail_drawn = trail.draw_settled(self._surface, self._local, self._trail_drawn)

@@ -5,7 +5,7 @@ import pytest
 
 from peg_studio.sim.canvas import DrawCall, RecordingCanvas
 from peg_studio.ui import theme
-from peg_studio.ui.canvas import Camera, PygameCanvas, interpolate
+from peg_studio.ui.canvas import Camera, PygameCanvas, StaticLayer, TrailLayer, interpolate
 
 
 def test_camera_keeps_aspect_centres_and_round_trips():
@@ -42,6 +42,7 @@ def test_interpolate_blends_matching_calls_and_grows_trails_smoothly():
 
 
 def test_pygame_canvas_draws_each_role_in_its_theme_colour():
+    pygame.font.init()  # the text call; do not rely on an earlier test having done it
     surface = pygame.Surface((100, 100))
     surface.fill((0, 0, 0))
     canvas = PygameCanvas(surface, Camera((0.0, 0.0, 10.0, 10.0), surface.get_rect(), margin_px=0))
@@ -60,3 +61,20 @@ def test_pygame_canvas_draws_each_role_in_its_theme_colour():
     replayed.fill((0, 0, 0))
     PygameCanvas(replayed, canvas.camera).replay(recording.calls)
     assert pygame.image.tobytes(replayed, "RGB") == pygame.image.tobytes(surface, "RGB")
+
+
+def test_static_layer_starts_a_new_trail_on_the_clean_background_without_a_new_surface():
+    """A new take clears the trail: the cached layer is wiped in place, not reallocated."""
+    target = pygame.Surface((100, 100))
+    camera = Camera((0.0, 0.0, 10.0, 10.0), target.get_rect(), margin_px=0)
+    background = (DrawCall("rect", "obstacle", (0.0, 0.0, 5.0, 5.0), (("outline", False),)),)
+    trail, layer = TrailLayer(), StaticLayer()
+    trail.update([(1.0, 8.0), (9.0, 8.0), (9.0, 9.0)], 0.5)
+    layer.draw(target, camera, background, trail)
+    assert target.get_at((50, 80))[:3] == theme.world_colour("trail")
+    cached = layer._surface
+    trail.clear()
+    layer.draw(target, camera, background, trail)
+    assert layer._surface is cached
+    assert target.get_at((50, 80))[:3] == theme.world_colour("background")
+    assert target.get_at((20, 20))[:3] == theme.world_colour("obstacle")
