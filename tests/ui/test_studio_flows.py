@@ -22,6 +22,30 @@ def _safe_neighbour(env):
     raise AssertionError("the agent is boxed in")
 
 
+def _find_in_review_and_graph(driver, saved):
+    """From Home: the saved take is scored in Review, replays faithfully, and is in the graph."""
+    driver.play([{"click": "home.review"}])
+    driver.settle()
+    review = driver.scene
+    assert isinstance(review, ReviewScene)
+    index = next(i for i, row in enumerate(review.table.rows) if row["entry"].path == saved.path)
+    assert set(review.table.rows[index]) >= {f"rho:{name}" for name in review.task.spec_names}
+    driver.play([{"click": f"review.sessions.row.{index}"}])
+    driver.settle()
+    assert review.selected_entry.path == saved.path
+    assert review.playback is not None and review.playback.steps == saved.steps
+    assert review.playback.diverges_at is None
+    driver.play([{"key": "end"}, {"click": "review.sessions.sort.score"}])
+    assert review.position == saved.steps and review.table.sort_key == "score"
+
+    driver.play([{"click": "review.graph"}])
+    driver.settle()
+    graph = driver.scene
+    assert isinstance(graph, GraphScene)
+    assert [panel.title.split(" ")[0] for panel in graph.result["panels"]] == ["Learned", "Manual"]
+    assert saved.path.stem in [row["name"] for row in graph.result["rows"]]
+
+
 def test_grid_recorded_by_clicking_is_saved_scored_reviewed_and_graphed(studio):
     driver = studio("grid-5x5")
     driver.play([{"key": "r", "after": 2}])
@@ -50,29 +74,10 @@ def test_grid_recorded_by_clicking_is_saved_scored_reviewed_and_graphed(studio):
     assert len(mine) == 1 and mine[0]["score"] is not None and mine[0]["rank"] >= 1
     assert any(row["entry"].example for row in home.table.rows)  # the bundled examples show too
 
-    driver.play([{"click": "home.review"}])
-    driver.settle()
-    review = driver.scene
-    assert isinstance(review, ReviewScene)
-    index = next(i for i, row in enumerate(review.table.rows) if row["entry"].path == saved.path)
-    assert set(review.table.rows[index]) >= {f"rho:{name}" for name in review.task.spec_names}
-    driver.play([{"click": f"review.sessions.row.{index}"}])
-    driver.settle()
-    assert review.selected_entry.path == saved.path
-    assert review.playback is not None and review.playback.steps == saved.steps
-    assert review.playback.diverges_at is None
-    driver.play([{"key": "end"}, {"click": "review.sessions.sort.score"}])
-    assert review.position == saved.steps and review.table.sort_key == "score"
-
-    driver.play([{"click": "review.graph"}])
-    driver.settle()
-    graph = driver.scene
-    assert isinstance(graph, GraphScene)
-    assert [panel.title.split(" ")[0] for panel in graph.result["panels"]] == ["Learned", "Manual"]
-    assert saved.path.stem in [row["name"] for row in graph.result["rows"]]
+    _find_in_review_and_graph(driver, saved)
 
 
-def test_car_driven_by_keyboard_is_recorded_with_ramped_throttle(studio):
+def test_car_driven_by_keyboard_is_recorded_with_ramped_throttle_reviewed_and_graphed(studio):
     driver = studio("car-2d")
     # hold long enough for one 10 Hz sim step to see the throttle (it starts the take), then
     # let the job that opens the take's file finish before driving on
@@ -97,6 +102,9 @@ def test_car_driven_by_keyboard_is_recorded_with_ramped_throttle(studio):
     assert session.steps >= 5
     assert 0 < throttle[0] < max(throttle) <= 1  # the keyboard ramps, it does not jump
     assert session.signals["v"][-1] > 0
+    driver.play([{"key": "escape"}])
+    driver.settle()
+    _find_in_review_and_graph(driver, session)
     assert len(session.pauses) == 1
 
 
