@@ -27,6 +27,7 @@ from peg_studio.ui.widgets import (
     Table,
     button,
     draw_header,
+    draw_job_progress,
     format_number,
     image_surface,
 )
@@ -281,6 +282,9 @@ class GraphScene(GuiScene):
             self.load_ratings(self.ratings_path)
         return None
 
+    def exit(self) -> None:
+        self.cancel_jobs("catalog_job", "job", "export_job")
+
     def on_key(self, key: int, event: Any) -> Transition | None:
         if key == pygame.K_ESCAPE:
             return Pop()
@@ -384,15 +388,14 @@ class GraphScene(GuiScene):
                         surface, panel.title, (rect.x, top + 4), size=theme.FONT_BODY, bold=True
                     )
                 x = rect.right + theme.PADDING
-        else:
-            text = (
-                "Learning the graph…"
-                if self.job is not None or self.catalog_job is not None
-                else self.message
+        elif self.catalog_job is not None or self.job is not None:
+            draw_job_progress(
+                surface, (theme.PADDING + 180, top + 80), self.catalog_job or self.job
             )
+        else:
             theme.draw_text(
                 surface,
-                text,
+                self.message,
                 (theme.PADDING + 20, top + 60),
                 size=theme.FONT_HEADING,
                 colour=theme.TEXT_DIM,

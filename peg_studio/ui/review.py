@@ -24,6 +24,7 @@ from peg_studio.ui.widgets import (
     Table,
     button,
     draw_header,
+    draw_job_progress,
     format_number,
     image_surface,
 )
@@ -203,6 +204,9 @@ class ReviewScene(GuiScene):
             return self._open_graph()
         return None
 
+    def exit(self) -> None:
+        self.cancel_jobs("catalog_job", "detail_job", "plot_job")
+
     def on_key(self, key: int, event: Any) -> Transition | None:
         if key == pygame.K_ESCAPE:
             return Pop()
@@ -354,10 +358,9 @@ class ReviewScene(GuiScene):
                 colour=theme.TEXT,
             )
         else:
-            message = (
-                "Preparing…"
-                if self.detail_job is not None or self.catalog_job is not None
-                else "Select a session"
-            )
-            theme.draw_placeholder(surface, message, self.replay_rect.center)
+            job = self.catalog_job or self.detail_job
+            if job is not None:
+                draw_job_progress(surface, self.replay_rect.center, job)
+            else:
+                theme.draw_placeholder(surface, "Select a session", self.replay_rect.center)
         pygame.draw.rect(surface, theme.BORDER, self.replay_rect, width=1, border_radius=6)

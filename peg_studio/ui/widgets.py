@@ -93,6 +93,13 @@ class GuiScene(Scene):
             return self.on_key(event.key, event)
         return self.on_event(event)
 
+    def cancel_jobs(self, *attributes: str) -> None:
+        """Cancel the jobs held in `attributes` (the screen is left: nobody waits for them)."""
+        for attribute in attributes:
+            job = getattr(self, attribute)
+            if job is not None and job.running:
+                job.cancel()
+
     def ended_jobs(self, *attributes: str) -> Iterator[tuple[str, Any]]:
         """The jobs held in `attributes` that ended since the last frame (attributes cleared)."""
         for attribute in attributes:
@@ -191,6 +198,29 @@ def draw_bar(
     if filled.width:
         pygame.draw.rect(surface, colour, filled, border_radius=3)
     pygame.draw.rect(surface, theme.BORDER, rect, width=1, border_radius=3)
+
+
+def draw_job_progress(surface: pygame.Surface, centre: tuple[int, int], job: Any) -> None:
+    """A running job's progress bar and message, and how to cancel it (leaving the screen)."""
+    bar = pygame.Rect(0, 0, 320, 12)
+    bar.center = centre
+    draw_bar(surface, bar, job.fraction)
+    theme.draw_text(
+        surface,
+        job.message,
+        (bar.centerx, bar.y - 8),
+        size=theme.FONT_SMALL,
+        colour=theme.TEXT_DIM,
+        anchor="midbottom",
+    )
+    theme.draw_text(
+        surface,
+        "Esc cancels",
+        (bar.centerx, bar.bottom + 8),
+        size=theme.FONT_SMALL,
+        colour=theme.TEXT_DIM,
+        anchor="midtop",
+    )
 
 
 def draw_centred_bar(
