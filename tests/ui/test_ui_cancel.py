@@ -19,13 +19,18 @@ def test_leaving_review_or_graph_cancels_their_running_job(studio, monkeypatch):
     monkeypatch.setattr(catalog, "load_catalog", _slow_reading)
     driver = studio("grid-5x5")  # Home is still reading: Review and Graph read for themselves
     for key in ("v", "g"):
-        driver.play([{"key": key}], tail_frames=20)
+        driver.play([{"key": key}], tail_frames=2)
         scene = driver.scene
         job = scene.catalog_job
-        assert job is not None and job.running and job.fraction > 0
+        deadline = time.monotonic() + 10
+        while job.fraction == 0 and time.monotonic() < deadline:  # headless frames are fast
+            time.sleep(0.01)
+            job.poll()
+        assert job.running and job.fraction > 0
         assert job.message.startswith("reading session")
         driver.app.draw(0.0)  # the bar and its message, no failure dialog
         assert driver.scene is scene
-        driver.play([{"key": "escape"}], tail_frames=20)
+        driver.play([{"key": "escape"}], tail_frames=2)
         assert driver.scene.name == "home"
+        job.wait(10)
         assert job.state is JobState.CANCELLED
