@@ -519,11 +519,13 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
     An episode's return is then `scale * (R(s_T) - R(s_0))`, minus `penalty` if
     it violated a hard spec, plus `goal_bonus` if it reached the goal. With
     `forfeit=True` a violation also takes back the progress made so far, so
-    every violating episode returns exactly `-penalty` and crashing near the
-    goal never pays *(ours)*. The goal bonus (the soft spec's counterpart of the
-    hard specs' penalty) makes ending in the goal beat stopping where the
-    regressed reward peaks a little short of it *(ours, measured)*. `scale`
-    brings the learned reward (about [-1, 1]) to the size of the penalty.
+    every violating episode returns exactly `-penalty`. The goal bonus (the
+    soft spec's counterpart of the hard specs' penalty) makes ending in the
+    goal beat stopping where the regressed reward peaks a little short of it.
+    `scale` sizes the learned reward (about [-1, 1]) against the penalty. All
+    three are ours; on the car task (docs/results/car.md) scale 100 with
+    forfeit made PPO stop short of the goal (0 % success), scale 300 without
+    forfeit reached it in every test episode.
     """
 
     def __init__(
@@ -534,8 +536,8 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
         *,
         task: Any = None,
         judge: Any = None,
-        scale: float = 100.0,
-        forfeit: bool = True,
+        scale: float = 300.0,
+        forfeit: bool = False,
         goal_bonus: float = 50.0,
         step_cost: float = 0.0,
     ) -> None:

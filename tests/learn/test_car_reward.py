@@ -216,7 +216,9 @@ def test_learned_reward_telescopes_to_the_gain_in_learned_reward(car_task, car_m
 def test_hard_violation_ends_the_episode_at_the_safety_margin(car_task, car_model):
     from peg_studio.learn.car_reward import LearnedRewardWrapper
 
-    env = LearnedRewardWrapper(car_task.make_env(), car_model, task=car_task, penalty=50.0)
+    env = LearnedRewardWrapper(
+        car_task.make_env(), car_model, task=car_task, penalty=50.0, forfeit=True
+    )
     rewards, _, last = drive(env, "bad-close", seed=3)
     assert last["hard_violation"] and not last["goal_reached"]
     assert 1.0 < last["signals"]["d_obs"] < 3.0, "ends at the 3 m margin, before the collision"

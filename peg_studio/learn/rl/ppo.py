@@ -338,10 +338,10 @@ class CarTrainingConfig:
     ppo: PPOConfig = field(default_factory=PPOConfig)
     forward_only: bool = True
     penalty: float = 50.0
-    learned_scale: float = 100.0
+    learned_scale: float = 300.0
     goal_bonus: float = 50.0
     step_cost: float = 0.0
-    forfeit: bool = True
+    forfeit: bool = False
     max_episode_steps: int = 200
 
     def __post_init__(self) -> None:
