@@ -27,6 +27,7 @@ def test_bad_input_is_one_line_and_exit_status_1(tmp_path):
     script = tmp_path / "bad.json"
     script.write_text(json.dumps([{"click": "home.nowhere"}]))
     env = {**os.environ, "SDL_VIDEODRIVER": "dummy", "PEG_STUDIO_LOGS": str(tmp_path / "logs")}
+    env.pop("PYGAME_HIDE_SUPPORT_PROMPT", None)  # the studio hides pygame's banner itself
     result = subprocess.run(
         [sys.executable, "-m", "peg_studio", "studio", "--headless", "--script", str(script),
          "--sessions", str(tmp_path / "s")],
@@ -37,6 +38,7 @@ def test_bad_input_is_one_line_and_exit_status_1(tmp_path):
     assert len(error) == 1 and "no widget named 'home.nowhere'" in error[0]
     assert "home.record" in error[0]  # it lists what can be clicked
     assert "Traceback" not in result.stderr
+    assert result.stdout == ""  # no pygame banner either
     assert main(["studio", "--headless", "--size", "10x10"]) == 1
 
 
