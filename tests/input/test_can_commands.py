@@ -74,7 +74,7 @@ def channel():
     return f"peg-replay-{uuid.uuid4().hex[:8]}"
 
 
-@pytest.mark.parametrize("suffix", [".asc", ".log"])
+@pytest.mark.parametrize("suffix", [".asc", ".blf", ".log"])
 def test_replay_keeps_order_data_and_timing(tmp_path, channel, suffix, capsys):
     messages = recorded_frames()
     log = write_log(tmp_path / f"drive{suffix}", messages)
