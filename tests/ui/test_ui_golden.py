@@ -11,6 +11,7 @@ import numpy as np
 import pygame
 import pytest
 
+from peg_studio.input.fake import FakeBackend, FakeJoystick
 from peg_studio.ui.jobs import JobState
 
 GOLDEN_DIR = Path(__file__).parent / "golden"
@@ -54,9 +55,24 @@ def test_scene_matches_its_golden_screenshot(studio, tmp_path, scene):
     driver.settle()
     driver.play(FLOWS[scene], tail_frames=4)
     assert driver.scene.name == scene
+    _assert_matches_golden(driver, scene)
+
+
+def test_wheel_calibration_view_matches_its_golden_screenshot(studio, tmp_path, monkeypatch):
+    monkeypatch.setenv("PEG_STUDIO_CONFIG", str(tmp_path / "config"))
+    driver = studio("car-2d", size=WINDOW, input_spec="wheel", backend=FakeBackend(FakeJoystick()))
+    driver.play(
+        [{"key": "r", "after": 2}, {"device": "added", "after": 2}, {"key": "c", "after": 8}],
+        tail_frames=4,
+    )
+    assert driver.scene.name == "calibrate"
+    _assert_matches_golden(driver, "calibrate")
+
+
+def _assert_matches_golden(driver, name):
     driver.app.draw(0.0)
     actual = _small(driver.app.window)
-    golden = GOLDEN_DIR / f"{scene}.png"
+    golden = GOLDEN_DIR / f"{name}.png"
     if os.environ.get("PEG_STUDIO_REGENERATE_GOLDEN"):
         GOLDEN_DIR.mkdir(exist_ok=True)
         pygame.image.save(pygame.transform.smoothscale(driver.app.window, GOLDEN_SIZE), str(golden))
@@ -65,7 +81,7 @@ def test_scene_matches_its_golden_screenshot(studio, tmp_path, scene):
     )
     difference = np.abs(actual - expected).mean()
     assert difference <= MEAN_TOLERANCE, (
-        f"{scene} differs from {golden} by {difference:.2f} on average"
+        f"{name} differs from {golden} by {difference:.2f} on average"
     )
 
 
