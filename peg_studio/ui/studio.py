@@ -11,12 +11,17 @@ HEADLESS_TAIL_FRAMES = 2
 
 
 def parse_size(text: str) -> tuple[int, int]:
+    """The window size; at least the smallest one the scenes are laid out for."""
+    from peg_studio.ui.app import MIN_WINDOW
+
     try:
         width, height = (int(part) for part in text.lower().split("x"))
     except ValueError:
         raise ConfigError(f"--size must look like 1280x800, not {text!r}") from None
-    if width < 640 or height < 480:
-        raise ConfigError(f"--size {text} is too small; use at least 640x480")
+    if width < MIN_WINDOW[0] or height < MIN_WINDOW[1]:
+        raise ConfigError(
+            f"--size {text} is too small; use at least {MIN_WINDOW[0]}x{MIN_WINDOW[1]}"
+        )
     return width, height
 
 
