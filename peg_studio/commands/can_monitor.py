@@ -105,7 +105,13 @@ def run(args: argparse.Namespace) -> int:
     import can
 
     from peg_studio.errors import ConfigError
-    from peg_studio.input.can_source import CanInput, load_can_config, load_dbc, open_bus
+    from peg_studio.input.can_source import (
+        BUS_FLAGS_FIX,
+        CanInput,
+        load_can_config,
+        load_dbc,
+        open_bus,
+    )
 
     if args.interval <= 0 or args.duration < 0:
         raise ConfigError("--interval must be > 0 and --duration >= 0")
@@ -120,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("give --interface and --channel (or a --map file that names them)")
     listener: _DbcMonitor | _RawMonitor
     listener = _DbcMonitor(load_dbc(Path(args.dbc))) if args.dbc else _RawMonitor()
-    bus = open_bus(args.interface, args.channel, args.bitrate)
+    bus = open_bus(args.interface, args.channel, args.bitrate, fix=BUS_FLAGS_FIX)
     notifier = can.Notifier(bus, [listener], timeout=0.05)
     try:
         print(f"{args.interface} {args.channel}", flush=True)

@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     import can
 
     from peg_studio.errors import ConfigError, DeviceError
-    from peg_studio.input.can_source import open_bus
+    from peg_studio.input.can_source import BUS_FLAGS_FIX, open_bus
 
     path = Path(args.log)
     if not path.is_file():
@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
         reader = can.LogReader(str(path))
     except ValueError as error:
         raise ConfigError(f"{path}: not a CAN log python-can can read: {error}") from None
-    bus = open_bus(args.interface, args.channel, args.bitrate)
+    bus = open_bus(args.interface, args.channel, args.bitrate, fix=BUS_FLAGS_FIX)
     sent = 0
     started = time.monotonic()
     try:

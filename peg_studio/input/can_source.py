@@ -387,8 +387,17 @@ class CanReceiver:
             )
 
 
-def open_bus(interface: str, channel: str, bitrate: int | None = None) -> Any:
-    """A python-can bus; failures become a DeviceError naming the interface and channel."""
+BUS_FLAGS_FIX = "check --interface, --channel and --bitrate"
+
+
+def open_bus(
+    interface: str,
+    channel: str,
+    bitrate: int | None = None,
+    *,
+    fix: str = "check the [bus] section of the CAN input file",
+) -> Any:
+    """A python-can bus; failures become a DeviceError naming the interface, channel and `fix`."""
     import can
 
     kwargs: dict[str, Any] = {"interface": interface, "channel": channel}
@@ -398,8 +407,7 @@ def open_bus(interface: str, channel: str, bitrate: int | None = None) -> Any:
         return can.Bus(**kwargs)
     except (can.CanError, OSError, ValueError, ImportError, NotImplementedError) as error:
         raise DeviceError(
-            f"cannot open CAN interface {interface!r} channel {channel!r}: {error}; "
-            "check the [bus] section of the CAN input file"
+            f"cannot open CAN interface {interface!r} channel {channel!r}: {error}; {fix}"
         ) from None
 
 

@@ -185,3 +185,12 @@ def test_monitor_with_a_dbc_and_raw(channel, capsys):
     assert "0x100: c2 01 00 00 01" in out  # 450 (0.1 deg) little-endian
     assert main(["can-monitor", "--duration", "0.1"]) == 1
     assert "give --interface and --channel" in capsys.readouterr().err
+
+
+def test_a_bus_that_does_not_open_points_at_the_flags(tmp_path, capsys):
+    log = write_log(tmp_path / "drive.asc", recorded_frames(count=2))
+    assert main(["can-replay", str(log), "--interface", "nosuchbus", "--channel", "x"]) == 1
+    assert main(["can-monitor", "--interface", "nosuchbus", "--channel", "x"]) == 1
+    errors = capsys.readouterr().err.splitlines()
+    assert len(errors) == 2
+    assert all("'nosuchbus'" in line and "check --interface, --channel" in line for line in errors)
