@@ -578,13 +578,7 @@ class RecordScene(GuiScene):
                 colour=theme.TEXT,
                 anchor="center",
             )
-        message = self.notice if self.notice_left > 0 else ""
-        warning = self.source.warning
-        if self.paused_by_device:
-            message = message or "Input device lost: recording paused. Plug it back in to resume."
-        for offset, (text, tone) in enumerate(
-            ((warning, theme.WARN), (message, theme.TEXT))
-        ):  # banners
+        for offset, (text, tone) in enumerate(self.banners()):
             if text:
                 rendered = theme.text_surface(text, theme.FONT_BODY, tone)
                 banner = rendered.get_rect(
@@ -593,6 +587,18 @@ class RecordScene(GuiScene):
                 pygame.draw.rect(surface, theme.PANEL, banner, border_radius=6)
                 pygame.draw.rect(surface, tone, banner, width=1, border_radius=6)
                 surface.blit(rendered, rendered.get_rect(center=banner.center))
+
+    def banners(self) -> tuple[tuple[str, Any], tuple[str, Any]]:
+        """(standing warning, passing notice) over the world; "" where there is none.
+
+        A device lost mid-take keeps saying so after its notice fades, once: the
+        source's own warning says it when it has one.
+        """
+        warning = self.source.warning
+        message = self.notice if self.notice_left > 0 else ""
+        if self.paused_by_device and not message and not warning:
+            message = "Input device lost: recording paused. Plug it back in to resume."
+        return (warning, theme.WARN), (message, theme.TEXT)
 
     def _draw_side(self, surface: pygame.Surface) -> None:
         inner = theme.draw_panel(surface, self.side, title="Specifications")

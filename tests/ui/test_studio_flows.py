@@ -122,6 +122,8 @@ def test_a_fake_wheel_records_and_unplugging_pauses_until_it_returns(studio):
     assert record.state is TakeState.PAUSED and record.paused_by_device
     assert "unplugged: recording paused" in record.notice and record.notice_left > 0
     assert "unplugged" in record.source.warning  # the standing banner, after the notice fades
+    record.notice_left = 0.0
+    assert [text for text, _ in record.banners() if text] == [record.source.warning]  # once
     steps = record.recorder.steps
     driver.play([{"device": "added", "after": 5}])
     assert record.state is TakeState.RECORDING
