@@ -25,6 +25,7 @@ from peg_studio.ui.widgets import (
 )
 
 LEFT_WIDTH = 380
+PROGRESS_WIDTH = 260
 NAVIGATION = (
     ("record", "Record", pygame.K_r, "R"),
     ("review", "Review", pygame.K_v, "V"),
@@ -60,7 +61,7 @@ class HomeScene(GuiScene):
         ("Y", "replay"),
         ("[ ]", "task"),
         ("F5", "refresh"),
-        ("Esc", "quit"),
+        ("Esc", "cancel / quit"),
     )
 
     def enter(self, context: Any) -> None:
@@ -76,6 +77,7 @@ class HomeScene(GuiScene):
         self.table = Table(self._columns(self.tasks[context.task_name]), sort_key="rank")
         self.catalog: Catalog | None = None
         self.job: Job | None = None
+        self.status = ""
         super().enter(context)
         self.refresh()
 
@@ -100,6 +102,20 @@ class HomeScene(GuiScene):
             self.job.cancel()
         context = self.context
         self.job = start_loading(context, self.task)
+        self.status = ""
+        self._show_cancel()
+
+    def cancel(self) -> None:
+        """Stop reading and scoring (a big folder takes long); the last table stays."""
+        if self.job is not None and self.job.running:
+            self.job.cancel()
+            self.status = "Cancelling…"
+
+    def _show_cancel(self) -> None:
+        """The Cancel button is there only while the sessions are read and scored."""
+        cancel = self.named.get("home.cancel")
+        if cancel is not None:
+            cancel.show() if self.job is not None and self.job.running else cancel.hide()
 
     def resume(self, result: object = None) -> None:
         self.refresh()
@@ -172,6 +188,16 @@ class HomeScene(GuiScene):
             height - theme.HEADER_HEIGHT - 110,
         )
         self.extra_targets = self.table.targets("home.sessions")
+        self.add(
+            "home.cancel",
+            button(
+                self.manager,
+                pygame.Rect(table_x + PROGRESS_WIDTH + 10, self.table.rect.bottom + 1, 110, 18),
+                "Cancel  [Esc]",
+                danger=True,
+            ),
+        )
+        self._show_cancel()
 
     def on_widget(self, name: str, event: Any) -> Transition | None:
         if name == "home.task" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
@@ -182,6 +208,8 @@ class HomeScene(GuiScene):
             self.context.operator = event.text
         elif name == "home.refresh":
             self.refresh()
+        elif name == "home.cancel":
+            self.cancel()
         elif name.startswith("home."):
             return self.open(name.removeprefix("home."))
         return None
@@ -206,6 +234,9 @@ class HomeScene(GuiScene):
         elif key == pygame.K_F5:
             self.refresh()
         elif key == pygame.K_ESCAPE:
+            if self.job is not None and self.job.running:
+                self.cancel()
+                return None
             return Quit()
         elif key in (pygame.K_UP, pygame.K_DOWN):
             self.table.move_selection(1 if key == pygame.K_DOWN else -1)
@@ -230,6 +261,9 @@ class HomeScene(GuiScene):
         if job is None or job.running:
             return None
         self.job = None
+        self._show_cancel()
+        if job.state is JobState.CANCELLED:
+            self.status = "Scoring cancelled (F5 reads the sessions again)."
         if job.state is JobState.DONE:
             self.catalog = job.result
             self.table.set_rows([entry.row() for entry in self.catalog.entries])
@@ -312,12 +346,21 @@ class HomeScene(GuiScene):
         )
         self.table.draw(surface)
         if self.job is not None and self.job.running:
-            bar = pygame.Rect(table.x, table.bottom + 8, 260, 12)
+            bar = pygame.Rect(table.x, table.bottom + 4, PROGRESS_WIDTH, 12)
             draw_bar(surface, bar, self.job.fraction)
             theme.draw_text(
                 surface,
-                self.job.message,
-                (bar.right + 10, bar.centery),
+                self.status or self.job.message,
+                (self.named["home.cancel"].get_abs_rect().right + 10, bar.centery),
+                size=theme.FONT_SMALL,
+                colour=theme.TEXT_DIM,
+                anchor="midleft",
+            )
+        elif self.status:
+            theme.draw_text(
+                surface,
+                self.status,
+                (table.x, table.bottom + 10),
                 size=theme.FONT_SMALL,
                 colour=theme.TEXT_DIM,
                 anchor="midleft",
