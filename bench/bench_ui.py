@@ -13,8 +13,10 @@ Run: .venv/bin/python bench/bench_ui.py [--car-minutes 10] [--grid-takes 20]
    frame; finished takes are saved and new ones started (`--grid-takes`). The
    loop is paced at 60 frames per second, as the studio's is; frames that
    stepped the env are also reported on their own.
-3. Train: grid-15x15 Double-Q in the worker process while the window draws the
-   Train scene at full speed (no frame cap): frames per second during training.
+3. Train: grid-15x15 Double-Q, then car-2d PPO (the Train scene's quick
+   budget, 10k steps: reward fit, PPO and test rollouts, 15-25 s here), in the
+   worker process while the window draws the Train scene at full speed (no
+   frame cap): frames per second during each training.
 
 Targets: Record p99 <= 8 ms for both worlds (headless, dummy video driver);
 the UI stays above 30 fps while training runs.
@@ -140,12 +142,17 @@ def bench_grid(folder: Path, takes: int) -> dict:
     }
 
 
-def bench_training_fps(folder: Path) -> dict:
+TRAININGS = {
+    "grid-15x15": "grid-15x15 Double-Q in a worker process",
+    "car-2d": "car-2d PPO (quick budget) in a worker process",
+}
+
+
+def bench_training_fps(folder: Path, task_name: str) -> dict:
+    """The Train scene's own start: its default reward source and budget, its worker process."""
     from peg_studio.ui.train import TrainScene
 
-    context = StudioContext(
-        task_name="grid-15x15", sessions_dir=folder / "sessions", operator="bench"
-    )
+    context = StudioContext(task_name=task_name, sessions_dir=folder / "sessions", operator="bench")
     app = App(context, TrainScene(), headless=True)
     scene = app.stack.top
     while scene.catalog is None or scene.preview_job is not None:
@@ -163,7 +170,7 @@ def bench_training_fps(folder: Path) -> dict:
     result = scene.result
     app.close()
     return {
-        "training": "grid-15x15 Double-Q in a worker process",
+        "training": TRAININGS[task_name],
         "seconds": round(seconds, 2),
         "frames": frames,
         "fps": round(frames / seconds, 1),
@@ -182,15 +189,14 @@ def main(argv: list[str] | None = None) -> int:
         results = [
             bench_car(folder, args.car_minutes),
             bench_grid(folder, args.grid_takes),
-            bench_training_fps(folder),
+            *(bench_training_fps(folder, task_name) for task_name in TRAININGS),
         ]
     for result in results:
         print(json.dumps(result))
-    ok = (
-        all(r["all"]["p99_ms"] <= P99_TARGET_MS for r in results[:2])
-        and results[2]["fps"] > FPS_TARGET
+    ok = all(r["all"]["p99_ms"] <= P99_TARGET_MS for r in results[:2]) and all(
+        r["fps"] > FPS_TARGET for r in results[2:]
     )
-    car, grid, training = results
+    car, grid, *trainings = results
     print(
         f"record p99 wall (cpu): car {car['all']['p99_ms']} ({car['all']['cpu_p99_ms']}) ms, "
         f"first minute {car['first_minute']['p99_ms']}, "
@@ -198,7 +204,8 @@ def main(argv: list[str] | None = None) -> int:
         f"grid {grid['all']['p99_ms']} ({grid['all']['cpu_p99_ms']}) ms; target <= {P99_TARGET_MS}"
     )
     verdict = "PASS" if ok else "FAIL"
-    print(f"UI while training: {training['fps']} fps (target > {FPS_TARGET}); {verdict}")
+    while_training = ", ".join(f"{r['training']}: {r['fps']} fps" for r in trainings)
+    print(f"UI while training: {while_training} (target > {FPS_TARGET}); {verdict}")
     return 0 if ok else 1
 
 
