@@ -4,7 +4,10 @@ Run: Xvfb :99 -screen 0 1280x800x24 & DISPLAY=:99 .venv/bin/python docs/images/m
 
 Each flow is a headless-style script (see peg_studio/ui/headless.py) played in
 a real window; the sessions are the bundled examples plus takes recorded by
-the flows themselves in a temporary folder.
+the flows themselves in a temporary folder. The script works inside that
+folder and passes the studio the relative folder `sessions` (as
+`peg-studio studio --sessions sessions` would), so the screenshots show
+`sessions/<task>` instead of a random temporary path.
 """
 
 from __future__ import annotations
@@ -51,78 +54,12 @@ def main() -> int:
         print("run under Xvfb: DISPLAY=:99 (see the module docstring)", file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory() as tmp:
-        sessions = Path(tmp) / "sessions"
-        # Two takes by the synthetic demonstrator so the grid task has fresh sessions too.
-        bot_take = [
-            {"key": "r", "after": 5},
-            {"wait": "jobs"},
-            {"key": "escape", "after": 150},
-            {"wait": "jobs"},
-        ]
-        play("grid-8x8", sessions, bot_take * 2, input_spec="bot:good")
-        grid = [
-            {"wait": "jobs", "after": 5},
-            {"mouse": [900, 300], "after": 2},
-            shot("home", 10),
-            {"key": "r"},
-            {"cell": [0, 1], "after": 10},
-            {"wait": "jobs"},
-            {"cell": [1, 1], "after": 20},
-            {"mouse": [0, 0], "after": 1},
-            {"cell": [2, 1], "after": 20},
-            {"after": 15, "key": "p"},
-            {"after": 8, "key": "p"},
-            shot("record-grid", 30),
-            {"key": "return", "after": 2},
-            {"wait": "jobs"},
-            {"key": "escape", "after": 20},
-            {"wait": "jobs"},
-            {"key": "g", "after": 5},
-            {"wait": "jobs"},
-            shot("graph", 20),
-            {"key": "escape"},
-            {"key": "t", "after": 5},
-            {"wait": "jobs"},
-            {"key": "s", "after": 10},
-            {"wait": "jobs"},
-            shot("train", 60),
-            {"key": "p", "after": 5},
-            {"wait": "jobs"},
-            shot("replay", 90),
-        ]
-        play("grid-8x8", sessions, grid)
-        car = [
-            {"wait": "jobs", "after": 5},
-            {"key": "r"},
-            {"key": "f5", "after": 5},
-            {"wait": "jobs"},
-            {"hold": "up", "frames": 200, "after": 2},
-            {"hold": "right", "frames": 40, "after": 60},
-            {"hold": "left", "frames": 30, "after": 90},
-            shot("record-car", 60),
-            {"key": "return"},
-            {"wait": "jobs"},
-            {"key": "escape", "after": 20},
-            {"wait": "jobs"},
-            {"key": "v", "after": 5},
-            {"wait": "jobs"},
-            {"after": 20, "key": "space"},
-            shot("review", 150),
-        ]
-        play("car-2d", sessions, car)
-        wheel = [
-            {"key": "r", "after": 5},
-            {"device": "added", "after": 5},
-            {"after": 10, "key": "c"},
-            {"key": "return", "after": 10},
-            {"axis": 0, "value": -0.2, "after": 2},
-            {"axis": 0, "value": -0.7, "after": 2},
-            {"axis": 0, "value": -1.0, "after": 2},
-            {"axis": 2, "value": 0.4, "after": 2},
-            {"axis": 3, "value": 0.9, "after": 2},
-            shot("calibrate", 20),
-        ]
-        play("car-2d", sessions, wheel, input_spec="wheel", backend=FakeBackend(FakeJoystick()))
+        previous = Path.cwd()
+        os.chdir(tmp)
+        try:
+            take_screenshots(Path("sessions"))
+        finally:
+            os.chdir(previous)
     for name in (
         "home",
         "record-grid",
@@ -135,6 +72,81 @@ def main() -> int:
     ):
         print(OUT / f"{name}.png")
     return 0
+
+
+def take_screenshots(sessions: Path) -> None:
+    """Every flow, in order: the grid flows record the takes the later scenes show."""
+    # Two takes by the synthetic demonstrator so the grid task has fresh sessions too.
+    bot_take = [
+        {"key": "r", "after": 5},
+        {"wait": "jobs"},
+        {"key": "escape", "after": 150},
+        {"wait": "jobs"},
+    ]
+    play("grid-8x8", sessions, bot_take * 2, input_spec="bot:good")
+    grid = [
+        {"wait": "jobs", "after": 5},
+        {"mouse": [900, 300], "after": 2},
+        shot("home", 10),
+        {"key": "r"},
+        {"cell": [0, 1], "after": 10},
+        {"wait": "jobs"},
+        {"cell": [1, 1], "after": 20},
+        {"mouse": [0, 0], "after": 1},
+        {"cell": [2, 1], "after": 20},
+        {"after": 15, "key": "p"},
+        {"after": 8, "key": "p"},
+        shot("record-grid", 30),
+        {"key": "return", "after": 2},
+        {"wait": "jobs"},
+        {"key": "escape", "after": 20},
+        {"wait": "jobs"},
+        {"key": "g", "after": 5},
+        {"wait": "jobs"},
+        shot("graph", 20),
+        {"key": "escape"},
+        {"key": "t", "after": 5},
+        {"wait": "jobs"},
+        {"key": "s", "after": 10},
+        {"wait": "jobs"},
+        shot("train", 60),
+        {"key": "p", "after": 5},
+        {"wait": "jobs"},
+        shot("replay", 90),
+    ]
+    play("grid-8x8", sessions, grid)
+    car = [
+        {"wait": "jobs", "after": 5},
+        {"key": "r"},
+        {"key": "f5", "after": 5},
+        {"wait": "jobs"},
+        {"hold": "up", "frames": 200, "after": 2},
+        {"hold": "right", "frames": 40, "after": 60},
+        {"hold": "left", "frames": 30, "after": 90},
+        shot("record-car", 60),
+        {"key": "return"},
+        {"wait": "jobs"},
+        {"key": "escape", "after": 20},
+        {"wait": "jobs"},
+        {"key": "v", "after": 5},
+        {"wait": "jobs"},
+        {"after": 20, "key": "space"},
+        shot("review", 150),
+    ]
+    play("car-2d", sessions, car)
+    wheel = [
+        {"key": "r", "after": 5},
+        {"device": "added", "after": 5},
+        {"after": 10, "key": "c"},
+        {"key": "return", "after": 10},
+        {"axis": 0, "value": -0.2, "after": 2},
+        {"axis": 0, "value": -0.7, "after": 2},
+        {"axis": 0, "value": -1.0, "after": 2},
+        {"axis": 2, "value": 0.4, "after": 2},
+        {"axis": 3, "value": 0.9, "after": 2},
+        shot("calibrate", 20),
+    ]
+    play("car-2d", sessions, wheel, input_spec="wheel", backend=FakeBackend(FakeJoystick()))
 
 
 if __name__ == "__main__":
