@@ -46,7 +46,10 @@ SCORE_SCALINGS = ("minmax", "none")
 class RewardFitConfig:
     """How the reward targets are sampled and the regressor trained.
 
-    `sigma` is in normalized feature units (the workspace is [0, 1] per axis).
+    `sigma` is in normalized feature units (the workspace is [0, 1] per axis);
+    0.03 is the paper's. On the car task sigma 0.1 gave a reward PPO learned
+    to follow to the goal in both tuning runs that tried it
+    (docs/results/car.md); the default stays the paper's.
 
     `background_samples` (ours, off by default): that many uniform points
     farther than `background_clearance * sigma` from every demonstration state
@@ -524,8 +527,9 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
     goal beat stopping where the regressed reward peaks a little short of it.
     `scale` sizes the learned reward (about [-1, 1]) against the penalty. All
     three are ours; on the car task (docs/results/car.md) scale 100 with
-    forfeit made PPO stop short of the goal (0 % success), scale 300 without
-    forfeit reached it in every test episode.
+    forfeit made PPO stop short of the goal (0 % success); scale 300 without
+    forfeit reached it in one tuning run (100 %) and parked at a bump left by
+    the bad drives in the measured run (0 %).
     """
 
     def __init__(
