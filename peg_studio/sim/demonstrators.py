@@ -41,6 +41,7 @@ __all__ = [
     "Demonstrator",
     "GridClicker",
     "Rollout",
+    "intent_raw",
     "intent_to_action",
     "make_demonstrator",
     "run_demonstrator",
@@ -272,6 +273,19 @@ def intent_to_action(env: Any, intent: Any) -> Any:
             raise ConfigError(f"clicked cell {tuple(intent)} is not a neighbour of {cell}")
         return action
     return base.action_from_controls(*intent)
+
+
+def intent_raw(intent: Any) -> dict[str, Any]:
+    """The raw device values a session records for an intent, as a person's device gives them."""
+    if isinstance(intent, CarControls):
+        steering, throttle, brake, gear = intent
+        return {
+            "steering": float(steering),
+            "throttle": float(throttle),
+            "brake": float(brake),
+            "gear": int(gear),
+        }
+    return {"clicked_cell": [int(intent[0]), int(intent[1])]}
 
 
 @dataclass(frozen=True)

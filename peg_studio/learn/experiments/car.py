@@ -19,6 +19,7 @@ from peg_studio.errors import ConfigError
 from peg_studio.learn import graph as pg
 from peg_studio.learn import scoring
 from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
+from peg_studio.learn.experiments.demonstrations import record_synthetic
 from peg_studio.learn.rl.ppo import CarTrainingConfig, rollout_policy, train_car_policy
 from peg_studio.progress import ProgressCallback, report
 
@@ -40,47 +41,12 @@ TEST_SEED_OFFSET = 10_000
 def record_car_demonstrations(
     task: Any, names: Sequence[str], *, seed: int, out_dir: str | Path
 ) -> list[Any]:
-    """Record one drive per demonstrator name with `SessionRecorder` and read them back.
-
-    Drive i uses seed `seed + i` for both the env episode and the driver.
-    """
-    from peg_studio.session import SessionRecorder, read_session
-    from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
-
+    """Record one drive per demonstrator name and read them back (drive i: seed `seed + i`)."""
     env = task.make_env()
-    sessions = []
     try:
-        for index, name in enumerate(names):
-            driver = make_demonstrator(name, env, seed + index)
-            recorder = SessionRecorder.create(
-                out_dir,
-                task=task,
-                env=env,
-                seed=seed + index,
-                operator=driver.label,
-                input_device=f"bot:{name}",
-            )
-            observation, info = recorder.last_observation, recorder.last_info
-            driver.reset(observation, info)
-            terminated = truncated = False
-            while not (terminated or truncated):
-                controls = driver.act(observation, info)
-                action = intent_to_action(recorder, controls)
-                steering, throttle, brake, gear = controls
-                observation, _, terminated, truncated, info = recorder.step(
-                    action,
-                    raw={
-                        "steering": float(steering),
-                        "throttle": float(throttle),
-                        "brake": float(brake),
-                        "gear": int(gear),
-                    },
-                )
-            recorder.close()
-            sessions.append(read_session(recorder.path))
+        return record_synthetic(task, env, names, seed=seed, out_dir=out_dir)
     finally:
         env.close()
-    return sessions
 
 
 def run_car_experiment(

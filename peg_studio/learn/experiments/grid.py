@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from peg_studio.errors import ConfigError
+from peg_studio.learn.experiments.demonstrations import record_synthetic
 from peg_studio.learn.grid_policy import GRID_AGGREGATE, demo_states, train_grid_policy
 from peg_studio.learn.rl.double_q import DoubleQConfig, train_double_q
 from peg_studio.learn.rl.evaluation import Evaluation, evaluate_policy
@@ -65,37 +66,8 @@ def record_grid_demonstrations(
     out_dir: str | Path,
     demonstrator: str = "good",
 ) -> list[Any]:
-    """Record `count` synthetic demonstrations with `SessionRecorder` and read them back.
-
-    Demonstration i uses seed `seed + i` for both the env episode and the
-    clicker, so a run is reproducible and every demonstration differs.
-    """
-    from peg_studio.session import SessionRecorder, read_session
-    from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
-
-    sessions = []
-    for index in range(count):
-        clicker = make_demonstrator(demonstrator, env, seed + index)
-        recorder = SessionRecorder.create(
-            out_dir,
-            task=task,
-            env=env,
-            seed=seed + index,
-            operator=clicker.label,
-            input_device=f"bot:{demonstrator}",
-        )
-        observation, info = recorder.last_observation, recorder.last_info
-        clicker.reset(observation, info)
-        terminated = truncated = False
-        while not (terminated or truncated):
-            cell = clicker.act(observation, info)
-            action = intent_to_action(recorder, cell)
-            observation, _, terminated, truncated, info = recorder.step(
-                action, raw={"clicked_cell": [int(cell[0]), int(cell[1])]}
-            )
-        recorder.close()
-        sessions.append(read_session(recorder.path))
-    return sessions
+    """Record `count` demonstrations by one synthetic clicker (seeds `seed`, `seed + 1`, ...)."""
+    return record_synthetic(task, env, [demonstrator] * count, seed=seed, out_dir=out_dir)
 
 
 @dataclass(frozen=True)
