@@ -46,10 +46,11 @@ SCORE_SCALINGS = ("minmax", "none")
 class RewardFitConfig:
     """How the reward targets are sampled and the regressor trained.
 
-    `sigma` is in normalized feature units (the workspace is [0, 1] per axis);
-    0.03 is the paper's. On the car task sigma 0.1 gave a reward PPO learned
-    to follow to the goal in both tuning runs that tried it
-    (docs/results/car.md); the default stays the paper's.
+    `sigma` is in normalized feature units (the workspace is [0, 1] per axis).
+    The default 0.1 is ours: with the paper's 0.03 the reward is a 2 m-wide
+    corridor and PPO parked short of the goal (0 % in the measured run); with
+    0.1 PPO reached the goal in 100 % of 100 test episodes on seeds 0 and 1
+    (docs/results/car.md).
 
     `background_samples` (ours, off by default): that many uniform points
     farther than `background_clearance * sigma` from every demonstration state
@@ -68,7 +69,7 @@ class RewardFitConfig:
     """
 
     features: tuple[str, ...] = DEFAULT_FEATURES
-    sigma: float = 0.03
+    sigma: float = 0.1
     samples_per_state: int = 20
     background_samples: int | None = 0
     background_clearance: float = 3.0

@@ -17,7 +17,8 @@ from peg_studio.learn.car_reward import (
 )
 
 RANGES = {"x": (0.0, 30.0), "y": (0.0, 25.0)}
-SMALL = RewardFitConfig(hidden=(32, 32), epochs=8, samples_per_state=10)
+# the paper's narrow sigma: these tests look at the reward close around each drive
+SMALL = RewardFitConfig(hidden=(32, 32), epochs=8, samples_per_state=10, sigma=0.03)
 
 
 def straight_demos():
