@@ -3,7 +3,7 @@
 `grid` runs PeGLearn, the manual DAG, MaxEnt IRL, MCE IRL and the optimum on
 one generated map and prints one table; `grid-sweep` repeats it over sizes,
 slips and seeds and writes a markdown table and a plot; `car` runs the car
-setting (engineer C's `run_car_experiment`).
+setting (`peg_studio.learn.experiments.car.run_car_experiment`).
 """
 
 from __future__ import annotations
@@ -51,7 +51,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     car.add_argument("--demos", type=int, default=8, help="demonstrations in total (default 8)")
     car.add_argument("--bad", type=int, default=2, help="of which deliberately bad (default 2)")
     car.add_argument("--seed", type=int, default=0)
-    car.add_argument("--timesteps", type=int, help="PPO timesteps per policy (default: C's)")
+    car.add_argument(
+        "--timesteps",
+        type=int,
+        help="PPO timesteps per policy (default: the car experiment's DEFAULT_TIMESTEPS)",
+    )
     car.add_argument("--episodes", type=int, default=100, help="test episodes (default 100)")
     car.add_argument("--json", metavar="FILE", type=Path, help="also write the result as JSON")
     car.set_defaults(experiment_run=_run_car)

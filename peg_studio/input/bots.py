@@ -1,4 +1,4 @@
-"""`bot:NAME`: engineer W's synthetic demonstrators as an input source like any other."""
+"""`bot:NAME`: the synthetic demonstrators (`peg_studio.sim.demonstrators`) as an input source."""
 
 from __future__ import annotations
 
