@@ -13,6 +13,8 @@ import json
 import sys
 from pathlib import Path
 
+from peg_studio.commands import whole_number
+
 HELP = "run the paper's experiments (grid world, sweep, car) and print their tables"
 
 
@@ -22,10 +24,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     grid = sub.add_parser("grid", help="one grid-world map: every method, one table")
     grid.add_argument("--size", type=int, default=8, help="grid side in cells (default 8)")
     grid.add_argument("--slip", type=float, default=0.2, help="slip probability (default 0.2)")
-    grid.add_argument("--demos", type=int, default=5, help="synthetic demonstrations (default 5)")
-    grid.add_argument("--trials", type=int, default=100, help="evaluation episodes (default 100)")
-    grid.add_argument("--seed", type=int, default=0, help="seed of map, demos and training")
-    grid.add_argument("--episodes", type=int, help="Double-Q episodes (default: 50 per state)")
+    grid.add_argument(
+        "--demos", type=whole_number(1), default=5, help="synthetic demonstrations (default 5)"
+    )
+    grid.add_argument(
+        "--trials", type=whole_number(1), default=100, help="evaluation episodes (default 100)"
+    )
+    grid.add_argument(
+        "--seed", type=whole_number(0), default=0, help="seed of map, demos and training"
+    )
+    grid.add_argument(
+        "--episodes", type=whole_number(1), help="Double-Q episodes (default: 50 per state)"
+    )
     grid.add_argument("--json", metavar="FILE", type=Path, help="also write the summary as JSON")
     grid.set_defaults(experiment_run=_run_grid)
 
@@ -39,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     sweep.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per setting (default 5)")
     sweep.add_argument("--demos", type=_ints, default=(5,), help="one or more counts, e.g. 5,20")
-    sweep.add_argument("--trials", type=int, default=100)
+    sweep.add_argument("--trials", type=whole_number(1), default=100)
     sweep.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     sweep.add_argument(
         "--out", metavar="DIR", type=Path, required=True, help="writes NAME.md, .png and .json"
@@ -48,15 +58,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sweep.set_defaults(experiment_run=_run_sweep)
 
     car = sub.add_parser("car", help="the car setting: learned reward vs expert reward, PPO")
-    car.add_argument("--demos", type=int, default=8, help="demonstrations in total (default 8)")
-    car.add_argument("--bad", type=int, default=2, help="of which deliberately bad (default 2)")
-    car.add_argument("--seed", type=int, default=0)
+    car.add_argument(
+        "--demos", type=whole_number(1), default=8, help="demonstrations in total (default 8)"
+    )
+    car.add_argument(
+        "--bad", type=whole_number(0), default=2, help="of which deliberately bad (default 2)"
+    )
+    car.add_argument("--seed", type=whole_number(0), default=0)
     car.add_argument(
         "--timesteps",
-        type=int,
+        type=whole_number(1),
         help="PPO timesteps per policy (default: the car experiment's DEFAULT_TIMESTEPS)",
     )
-    car.add_argument("--episodes", type=int, default=100, help="test episodes (default 100)")
+    car.add_argument(
+        "--episodes", type=whole_number(1), default=100, help="test episodes (default 100)"
+    )
     car.add_argument("--json", metavar="FILE", type=Path, help="also write the result as JSON")
     car.set_defaults(experiment_run=_run_car)
 

@@ -11,14 +11,18 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from peg_studio.commands import whole_number
+
 HELP = "roll out a trained policy headless: success, violations, returns; optional GIF"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", metavar="MODEL", type=Path, help="policy.npz (grid) or .zip (car)")
     parser.add_argument("--task", metavar="T", required=True, help="task name or file")
-    parser.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    parser.add_argument(
+        "--episodes", type=whole_number(1), default=10, help="episodes (default 10)"
+    )
+    parser.add_argument("--seed", type=whole_number(0), default=0, help="seed of the first episode")
     parser.add_argument("--gif", metavar="FILE", type=Path, help="write an animated GIF")
     parser.add_argument(
         "--gif-episodes", type=int, default=3, help="episodes drawn into the GIF (default 3)"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from peg_studio.commands import whole_number
 from peg_studio.paths import DEFAULT_SESSIONS_DIR
 
 HELP = "open the studio: record, review, graph, train and replay in one window"
@@ -21,13 +22,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--sessions", type=Path, default=DEFAULT_SESSIONS_DIR, help="folder of recorded sessions"
     )
     parser.add_argument("--operator", default="", help="operator name recorded in new sessions")
-    parser.add_argument("--seed", type=int, default=0, help="first seed of new recordings")
+    parser.add_argument(
+        "--seed", type=whole_number(0), default=0, help="first seed of new recordings"
+    )
     parser.add_argument("--size", default="1280x800", help="window size WIDTHxHEIGHT")
     headless = parser.add_argument_group("headless (tests, screenshots)")
     headless.add_argument(
         "--headless", action="store_true", help="run under the dummy video driver"
     )
-    headless.add_argument("--frames", type=int, default=None, help="stop after N frames")
+    headless.add_argument(
+        "--frames", type=whole_number(1), default=None, help="stop after N frames"
+    )
     headless.add_argument("--script", type=Path, default=None, help="JSON script of timed inputs")
     headless.add_argument(
         "--screenshot", type=Path, default=None, help="save the last frame as PNG"

@@ -12,6 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from peg_studio.commands import whole_number
+
 HELP = "train a policy from sessions (grid: Double-Q on PeGLearn rewards; car: PPO)"
 
 
@@ -22,9 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     which.add_argument("--graph", metavar="FILE", type=Path, help="use this graph.json as is")
     which.add_argument("--manual", action="store_true", help="use the task's manual DAG")
     parser.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
-    parser.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    parser.add_argument("--seed", type=whole_number(0), default=0, help="training seed (default 0)")
     parser.add_argument(
-        "--episodes", type=int, help="grid: Double-Q episodes (default: 50 per state)"
+        "--episodes", type=whole_number(1), help="grid: Double-Q episodes (default: 50 per state)"
     )
     parser.add_argument(
         "--reward-mode",
@@ -38,7 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="grid: combine demonstrations through a state by max or mean "
         "(default: the learners' GRID_AGGREGATE, max)",
     )
-    parser.add_argument("--timesteps", type=int, help="car: PPO timesteps (default 1e6)")
+    parser.add_argument(
+        "--timesteps", type=whole_number(1), help="car: PPO timesteps (default 1e6)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
