@@ -5,8 +5,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-ASSETS_DIR = REPO_ROOT / "assets"
+PACKAGE_DIR = Path(__file__).resolve().parent
+REPO_ROOT = PACKAGE_DIR.parent
+# Shipped inside the package (pyproject's package-data), so an installed wheel has them too.
+ASSETS_DIR = PACKAGE_DIR / "assets"
 TASKS_DIR = ASSETS_DIR / "tasks"
 DEVICES_DIR = ASSETS_DIR / "devices"
 EXAMPLES_DIR = ASSETS_DIR / "examples"

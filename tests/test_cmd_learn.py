@@ -198,7 +198,7 @@ def test_learn_in_a_subprocess(meta_file, tmp_path):
 @pytest.mark.parametrize("task", ["grid-5x5", "grid-8x8", "grid-15x15", "car-2d"])
 def test_learn_from_the_bundled_examples(task, tmp_path, capsys):
     sessions = sorted(EXAMPLES_DIR.glob(f"{task}-synthetic_*.pegs"))
-    assert len(sessions) >= 3, "assets/examples should hold good and bad sessions of every task"
+    assert len(sessions) >= 3, "the bundled examples should hold good and bad takes of every task"
     out = tmp_path / task
     assert main(["learn", *map(str, sessions), "--out", str(out)]) == 0
     graph = load_graph(out / "graph.json")

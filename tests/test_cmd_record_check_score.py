@@ -15,7 +15,7 @@ import pytest
 
 from peg_studio.cli import main
 from peg_studio.learn.graph import save_graph
-from peg_studio.paths import REPO_ROOT
+from peg_studio.paths import EXAMPLES_DIR, REPO_ROOT
 from peg_studio.session import iter_session_paths, read_session
 
 
@@ -105,7 +105,7 @@ def test_record_seeds_and_step_counts_below_zero_are_usage_errors(capsys, tmp_pa
 
 
 def test_score_needs_at_least_one_worker(capsys):
-    assert main(["score", str(REPO_ROOT / "assets" / "examples"), "--workers", "0"]) == 2
+    assert main(["score", str(EXAMPLES_DIR), "--workers", "0"]) == 2
     assert "--workers: expected a whole number >= 1, got '0'" in capsys.readouterr().err
 
 

@@ -83,7 +83,7 @@ def get_str(table: Mapping[str, Any], key: str, default: str | None, where: str)
 
 
 def device_files(kind: str, directory: Path | None = None) -> list[Path]:
-    """The device files of one kind ("profile", "keymap", "can") in assets/devices, by name.
+    """The device files of one kind ("profile", "keymap", "can") in the bundled devices, by name.
 
     Files that do not parse are left out here; loading one reports its error.
     """
