@@ -9,7 +9,10 @@ from the seed given to `make_demonstrator`; same seed, same demonstration.
 Names (`DEMONSTRATORS[kind]`):
 - grid: `good` follows a shortest obstacle-free path from wherever it is
   (so it replans after a slip), preferring cells far from obstacles;
-  `noisy` does the same but clicks a random safe neighbour with probability
+  `careful` keeps clear of obstacles the way a person who has seen a slip
+  does: a step onto a cell costs it one extra step per obstacle beside that
+  cell, so it walks around a gap between two obstacles when the way round is
+  short; `noisy` is `good` clicking a random safe neighbour with probability
   0.25; `bad` walks to the nearest obstacle and steps on it.
 - car: `good` follows a path planned with 4.5 m clearance from obstacles
   (waypoints jittered per episode where the clearance allows), at a cruise
@@ -32,7 +35,7 @@ import numpy as np
 from peg_studio.errors import ConfigError
 from peg_studio.sim.car import CarControls, CarEnv
 from peg_studio.sim.car_driver import PurePursuit, plan_path, segment_is_clear
-from peg_studio.sim.grid_maps import Cell, bfs_distances, neighbours
+from peg_studio.sim.grid_maps import Cell, bfs_distances, hole_weighted_costs, neighbours
 from peg_studio.sim.grid_world import GridWorldEnv
 
 __all__ = [
@@ -48,10 +51,12 @@ __all__ = [
 ]
 
 DEMONSTRATORS: Mapping[str, tuple[str, ...]] = {
-    "grid": ("good", "noisy", "bad"),
+    "grid": ("good", "careful", "noisy", "bad"),
     "car": ("good", "noisy", "bad", "bad-exit", "bad-close"),
 }
 NOISY_CLICK_PROB = 0.25
+CAREFUL_HOLE_COST = 1.0
+"""Extra steps the `careful` clicker pays per obstacle beside a cell it enters."""
 
 
 @dataclass(frozen=True)
@@ -115,7 +120,10 @@ def make_demonstrator(
         if not 0.0 <= prob <= 1.0:
             raise ConfigError(f"random_click_prob must be in [0, 1], got {prob}")
         target = "obstacle" if name == "bad" else "goal"
-        return GridClicker(base, rng, target=target, random_click_prob=prob, label=name)
+        hole_cost = CAREFUL_HOLE_COST if name == "careful" else 0.0
+        return GridClicker(
+            base, rng, target=target, random_click_prob=prob, label=name, hole_cost=hole_cost
+        )
     return CarDriver(base, rng, CAR_STYLES[name], label=name)
 
 
@@ -133,12 +141,13 @@ def _kind(base: Any) -> str:
 class GridClicker:
     """Clicks, from its current cell, the neighbour one step closer to its target.
 
-    The target is the goal (`good`, `noisy`) or the nearest obstacle (`bad`).
-    Distances come from breadth-first search through obstacle-free cells, so
-    the path is a shortest safe one from wherever a slip left the agent; among
-    equally short moves it prefers the cell farthest from obstacles, then a
-    random one. With probability `random_click_prob` it clicks a uniformly
-    random non-obstacle neighbour instead.
+    The target is the goal (`good`, `careful`, `noisy`) or the nearest
+    obstacle (`bad`). Distances are path costs through obstacle-free cells
+    (`hole_weighted_costs`; with `hole_cost=0` the step counts of breadth-first
+    search), so the path is a cheapest safe one from wherever a slip left the
+    agent; among equally cheap moves it prefers the cell farthest from
+    obstacles, then a random one. With probability `random_click_prob` it
+    clicks a uniformly random non-obstacle neighbour instead.
     """
 
     def __init__(
@@ -149,15 +158,18 @@ class GridClicker:
         target: str,
         random_click_prob: float,
         label: str,
+        hole_cost: float = 0.0,
     ) -> None:
         self.env = env
         self.rng = rng
         self.random_click_prob = random_click_prob
         self.label = f"synthetic:{label}"
-        cells = [env.state_to_cell(s) for s in sorted(env.obstacle_states)]
         if target == "goal":
-            cells = [env.state_to_cell(env.goal_state)]
-        elif not cells:
+            goal = env.state_to_cell(env.goal_state)
+            self._distance = hole_weighted_costs(env.desc, goal, hole_cost)
+            return
+        cells = [env.state_to_cell(s) for s in sorted(env.obstacle_states)]
+        if not cells:
             raise ConfigError("the bad grid demonstrator needs a map with at least one obstacle")
         self._distance = bfs_distances(env.desc, cells)
 

@@ -1,4 +1,4 @@
-"""Grid-world maps as FrozenLake `desc` strings: validation, random generation, BFS.
+"""Grid-world maps as FrozenLake `desc` strings: validation, random generation, path lengths.
 
 A map is a tuple of equal-length strings over S (start), G (goal), H (obstacle,
 a "hole") and F (free). Generated maps put S in the top-left and G in the
@@ -8,6 +8,7 @@ a start-to-goal path that avoids every obstacle.
 
 from __future__ import annotations
 
+import heapq
 from collections import deque
 from collections.abc import Iterable, Sequence
 
@@ -21,6 +22,7 @@ __all__ = [
     "bfs_distances",
     "find_cells",
     "generate_map",
+    "hole_weighted_costs",
     "neighbours",
     "validate_desc",
 ]
@@ -94,6 +96,37 @@ def bfs_distances(desc: Sequence[str], sources: Cell | Iterable[Cell]) -> np.nda
                 dist[nxt] = dist[cell] + 1
                 queue.append(nxt)
     return dist
+
+
+def hole_weighted_costs(desc: Sequence[str], target: Cell, hole_cost: float) -> np.ndarray:
+    """Cheapest way to `target`; entering a cell costs 1 + `hole_cost` per hole beside it.
+
+    A path past a hole risks a slip into it, so a careful walker pays for
+    each hole next to a cell it steps on; `hole_cost=0` gives the BFS step
+    counts. Paths never pass through a hole; -1 where `target` is unreachable.
+    Dijkstra, O(cells log cells).
+    """
+    nrow, ncol = len(desc), len(desc[0])
+    holes_beside = np.zeros((nrow, ncol))
+    for row in range(nrow):
+        for col in range(ncol):
+            holes_beside[row, col] = sum(
+                desc[r][c] == "H" for r, c in neighbours((row, col), nrow, ncol)
+            )
+    cost = np.full((nrow, ncol), np.inf)
+    cost[target] = 0.0
+    frontier: list[tuple[float, Cell]] = [(0.0, target)]
+    while frontier:
+        here_cost, cell = heapq.heappop(frontier)
+        if here_cost > cost[cell]:
+            continue
+        step = 1.0 + hole_cost * holes_beside[cell]  # what entering `cell` costs
+        for previous in neighbours(cell, nrow, ncol):
+            if desc[previous[0]][previous[1]] != "H" and here_cost + step < cost[previous]:
+                cost[previous] = here_cost + step
+                heapq.heappush(frontier, (here_cost + step, previous))
+    cost[np.isinf(cost)] = -1.0
+    return cost
 
 
 def generate_map(

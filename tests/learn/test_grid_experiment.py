@@ -55,6 +55,16 @@ def test_the_table_names_every_method_and_phase(small_run):
         assert word in table
 
 
+def test_the_clicker_is_chosen_and_recorded(small_run, tmp_path):
+    assert small_run.demonstrator == "careful"
+    result = run_grid_experiment(
+        seed=1, methods=("optimal",), demonstrator="good", sessions_dir=tmp_path, **SMALL
+    )
+    assert result.demonstrator == "good" and "demonstrations by good" in result.table()
+    headers = [json.loads(p.read_text().splitlines()[0]) for p in tmp_path.glob("*.pegs")]
+    assert len(headers) == 3 and {h["operator"] for h in headers} == {"synthetic:good"}
+
+
 def test_same_seed_same_result():
     methods = ("peglearn", "optimal")
     first = run_grid_experiment(seed=2, methods=methods, **SMALL)
@@ -137,8 +147,10 @@ def test_sweep_report_writes_table_plot_and_json(tmp_path):
     assert names == ["grid-sweep.json", "grid-sweep.md", "grid-sweep.png"]
     text = (tmp_path / "grid-sweep.md").read_text()
     assert "| 5 | 0.1 | 3 |" in text and "peglearn" in text
+    assert "demonstrations by the careful clicker" in text
     rows = json.loads((tmp_path / "grid-sweep.json").read_text())
     assert len(rows) == 4 and rows[0]["methods"]["optimal"]["success_rate"] >= 0
+    assert {row["demonstrator"] for row in rows} == {"careful"}
     write_sweep_report(rows, tmp_path / "redrawn")  # from the JSON alone
     assert (tmp_path / "redrawn" / "grid-sweep.md").read_text() == text
 

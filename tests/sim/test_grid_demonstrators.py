@@ -1,4 +1,4 @@
-"""Grid demonstrators: good ones reach the goal safely, bad ones step on an obstacle."""
+"""Grid demonstrators: good and careful ones reach the goal safely, bad ones step on an obstacle."""
 
 import pytest
 
@@ -10,7 +10,7 @@ from peg_studio.sim.demonstrators import (
     run_demonstrator,
 )
 from peg_studio.sim.grid_maps import neighbours
-from peg_studio.tasks import list_tasks
+from peg_studio.tasks import list_tasks, load_task
 
 GRID_TASKS = [task for task in list_tasks() if task.kind == "grid"]
 SEEDS = range(20)
@@ -97,3 +97,32 @@ def test_names_labels_and_errors():
     obstacle_free = GRID_TASKS[0].make_env(desc=["SF", "FG"])
     with pytest.raises(ConfigError, match="at least one obstacle"):
         make_demonstrator("bad", obstacle_free, 0)
+
+
+def _holes_beside(base, states):
+    return sum(
+        sum(
+            base.desc[r][c] == "H"
+            for r, c in neighbours(base.state_to_cell(s), base.nrow, base.ncol)
+        )
+        for s in states
+    )
+
+
+def test_careful_trades_steps_for_clearance_and_always_arrives_without_slip():
+    task = load_task("grid-8x8")
+    good_holes = careful_holes = 0
+    for seed in range(20):
+        runs = {}
+        for name in ("good", "careful"):
+            env = task.make_env(slip=0.0, map_seed=seed)
+            rollout = run_demonstrator(env, make_demonstrator(name, env, seed), seed=seed)
+            assert _safe(rollout) and _reached(rollout)
+            runs[name] = (rollout.steps, _holes_beside(env.unwrapped, rollout.observations[1:]))
+        # Its path is the cheapest when every hole beside an entered cell costs one step.
+        assert sum(runs["careful"]) <= sum(runs["good"])
+        assert runs["careful"][0] >= runs["good"][0]
+        good_holes += runs["good"][1]
+        careful_holes += runs["careful"][1]
+    assert careful_holes < 0.7 * good_holes
+    assert make_demonstrator("careful", env, 0).label == "synthetic:careful"

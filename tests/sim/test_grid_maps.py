@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import ConfigError
-from peg_studio.sim.grid_maps import bfs_distances, generate_map, validate_desc
+from peg_studio.sim.grid_maps import bfs_distances, generate_map, hole_weighted_costs, validate_desc
 
 
 @pytest.mark.parametrize("nrow,ncol", [(2, 2), (3, 7), (5, 5), (8, 8), (15, 15), (4, 12)])
@@ -64,3 +64,26 @@ def test_bfs_from_several_sources_takes_the_nearest():
     dist = bfs_distances(desc, [(2, 0), (2, 3)])
     assert dist[2, 0] == 0 and dist[2, 3] == 0
     assert dist[0, 0] == 2 and dist[0, 3] == 2 and dist[1, 1] == 2
+
+
+def test_hole_weighted_costs_charge_each_hole_beside_an_entered_cell():
+    desc = ("SFF", "FHF", "FFG")
+    # Entering a cell beside the hole costs 2, any other cell 1 (worked by hand).
+    assert hole_weighted_costs(desc, (2, 2), 1.0).tolist() == [
+        [6, 4, 3],
+        [4, -1, 1],
+        [3, 1, 0],
+    ]
+    assert hole_weighted_costs(desc, (2, 2), 0.0).tolist() == [[4, 3, 2], [3, -1, 1], [2, 1, 0]]
+
+
+def test_hole_weighted_costs_without_a_hole_cost_are_the_bfs_steps():
+    for seed in range(10):
+        desc = generate_map(8, 8, 0.2, np.random.default_rng(seed))
+        costs = hole_weighted_costs(desc, (7, 7), 0.0)
+        assert np.array_equal(costs, bfs_distances(desc, (7, 7)))
+
+
+def test_hole_weighted_costs_mark_walled_off_cells():
+    costs = hole_weighted_costs(("SHF", "HFF", "FFG"), (2, 2), 1.0)
+    assert costs[0, 0] == -1 and costs[0, 1] == -1 and costs[1, 1] > 0

@@ -31,6 +31,7 @@ from peg_studio.learn.scoring import robustness_matrix
 from peg_studio.progress import ProgressCallback, report
 
 __all__ = [
+    "DEMONSTRATOR",
     "METHODS",
     "GridExperimentResult",
     "MethodResult",
@@ -43,6 +44,13 @@ __all__ = [
 ]
 
 METHODS = ("peglearn", "manual", "maxent_irl", "mce_irl", "optimal")
+DEMONSTRATOR = "careful"
+"""The experiments' synthetic clicker: it keeps clear of obstacles as a person does.
+
+*Ours, measured* (docs/results/grid.md): with the shortest-path `good`
+clicker every learner copies routes that squeeze between obstacles, and
+PeGLearn stays 5 points below the optimum (78.9 % against 84.0 %, 8x8, slip 0.2).
+"""
 SUMMARY_KEYS = ("success_rate", "violation_rate", "mean_steps", "seconds")
 
 
@@ -64,7 +72,7 @@ def record_grid_demonstrations(
     *,
     seed: int,
     out_dir: str | Path,
-    demonstrator: str = "good",
+    demonstrator: str = DEMONSTRATOR,
 ) -> list[Any]:
     """Record `count` demonstrations by one synthetic clicker (seeds `seed`, `seed + 1`, ...)."""
     return record_synthetic(task, env, [demonstrator] * count, seed=seed, out_dir=out_dir)
@@ -100,6 +108,7 @@ class GridExperimentResult:
     demos: int
     trials: int
     seed: int
+    demonstrator: str
     desc: tuple[str, ...]
     methods: dict[str, MethodResult]
     shared_phases: dict[str, float]
@@ -143,7 +152,7 @@ class GridExperimentResult:
         return "\n".join(
             [
                 f"grid {self.size}x{self.size}, slip {self.slip}, {self.demos} demonstrations "
-                f"({outcomes}), {self.trials} trials, seed {self.seed}",
+                f"by {self.demonstrator} ({outcomes}), {self.trials} trials, seed {self.seed}",
                 f"shared: {shared}; optimum's success probability {self.optimal_probability:.3f}",
                 *lines,
             ]
@@ -171,7 +180,7 @@ def run_grid_experiment(
     trials: int = 100,
     seed: int = 0,
     methods: Iterable[str] = METHODS,
-    demonstrator: str = "good",
+    demonstrator: str = DEMONSTRATOR,
     config: DoubleQConfig | None = None,
     aggregate: str = GRID_AGGREGATE,
     sessions_dir: str | Path | None = None,
@@ -186,6 +195,7 @@ def run_grid_experiment(
     trials : greedy evaluation episodes per method.
     seed : one seed for everything (map, demonstrations, training, evaluation).
     methods : a subset of `METHODS`, in any order.
+    demonstrator : the synthetic grid clicker that records the demonstrations.
     config : Double-Q settings shared by all learners (episodes default to the map size).
     aggregate : how ramp rewards combine demonstrations through a state ("max" or "mean").
     sessions_dir : keep the recorded sessions there (default: a temporary folder).
@@ -277,6 +287,7 @@ def run_grid_experiment(
         demos=demos,
         trials=trials,
         seed=seed,
+        demonstrator=demonstrator,
         desc=tuple(grid.desc),
         methods=results,
         shared_phases=shared.phases,
@@ -288,11 +299,17 @@ def run_grid_experiment(
 
 
 def _sweep_run(
-    arguments: tuple[int, float, int, int, int, tuple[str, ...]],
+    arguments: tuple[int, float, int, int, int, tuple[str, ...], str],
 ) -> GridExperimentResult:
-    size, slip, seed, demos, trials, methods = arguments
+    size, slip, seed, demos, trials, methods, demonstrator = arguments
     return run_grid_experiment(
-        size=size, slip=slip, demos=demos, trials=trials, seed=seed, methods=methods
+        size=size,
+        slip=slip,
+        demos=demos,
+        trials=trials,
+        seed=seed,
+        methods=methods,
+        demonstrator=demonstrator,
     )
 
 
@@ -304,6 +321,7 @@ def run_grid_sweep(
     demos: int | Sequence[int] = 5,
     trials: int = 100,
     methods: Iterable[str] = METHODS,
+    demonstrator: str = DEMONSTRATOR,
     workers: int = 1,
     progress: ProgressCallback | None = None,
 ) -> list[GridExperimentResult]:
@@ -315,7 +333,7 @@ def run_grid_sweep(
     methods = tuple(methods)
     counts = (demos,) if isinstance(demos, int) else tuple(demos)
     runs = [
-        (size, slip, seed, count, trials, methods)
+        (size, slip, seed, count, trials, methods, demonstrator)
         for size in sizes
         for slip in slips
         for count in counts
@@ -348,6 +366,7 @@ def run_record(result: GridExperimentResult) -> dict[str, Any]:
         "seed": result.seed,
         "demos": result.demos,
         "trials": result.trials,
+        "demonstrator": result.demonstrator,
         "optimal_probability": result.optimal_probability,
         "demo_outcomes": list(result.demo_outcomes),
         "methods": result.to_json(),
@@ -407,13 +426,14 @@ def write_sweep_report(
     out.mkdir(parents=True, exist_ok=True)
     means = _sweep_means(runs)
     methods = list(means[0]["methods"])
+    clickers = ", ".join(sorted({run.get("demonstrator", "good") for run in runs}))
 
     lines = [
         f"# {name}: success rate by size, slip and demonstrations",
         "",
-        f"Mean over {means[0]['seeds']} seeds per row, {runs[0]['trials']} greedy trials per run. "
-        "Cells: success % / hard-violation %. `optimum P` is value iteration's exact success "
-        "probability on the same maps.",
+        f"Mean over {means[0]['seeds']} seeds per row, {runs[0]['trials']} greedy trials per run, "
+        f"demonstrations by the {clickers} clicker. Cells: success % / hard-violation %. "
+        "`optimum P` is value iteration's exact success probability on the same maps.",
         "",
         "| size | slip | demos | optimum P | " + " | ".join(methods) + " |",
         "|---|---|---|---|" + "---|" * len(methods),
