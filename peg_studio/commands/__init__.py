@@ -1,9 +1,17 @@
-"""One module per `peg-studio` subcommand: each defines `HELP`, `add_arguments` and `run`."""
+"""One module per `peg-studio` subcommand: each defines `HELP`, `add_arguments` and `run`.
+
+The argparse types below check numbers where they are parsed, so that a value out of range
+is a usage error (exit 2, one line naming the option), never a traceback or a late exit 1.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 from collections.abc import Callable
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 def whole_number(minimum: int) -> Callable[[str], int]:
@@ -17,5 +25,48 @@ def whole_number(minimum: int) -> Callable[[str], int]:
         if value is None or value < minimum:
             raise argparse.ArgumentTypeError(f"expected a whole number >= {minimum}, got {text!r}")
         return value
+
+    return parse
+
+
+def real_number(
+    low: float, high: float | None = None, *, low_open: bool = False
+) -> Callable[[str], float]:
+    """An argparse type for a finite number >= `low` (> `low` if `low_open`) and < `high`.
+
+    `real_number(0, 1)` is a probability in [0, 1); `real_number(0, low_open=True)` a duration
+    or rate that must be positive; NaN and infinities are refused like any other bad value.
+    """
+    if high is None:
+        wanted = f"a number {'>' if low_open else '>='} {low:g}"
+    else:
+        wanted = f"a number in {'(' if low_open else '['}{low:g}, {high:g})"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        too_low = value <= low if low_open else value < low
+        if not math.isfinite(value) or too_low or (high is not None and value >= high):
+            raise argparse.ArgumentTypeError(f"expected {wanted}, got {text!r}")
+        return value
+
+    return parse
+
+
+def number_list(item: Callable[[str], T], example: str) -> Callable[[str], tuple[T, ...]]:
+    """An argparse type for comma-separated values, each checked by the argparse type `item`."""
+
+    def parse(text: str) -> tuple[T, ...]:
+        values = []
+        for part in text.split(","):
+            try:
+                values.append(item(part.strip()))
+            except argparse.ArgumentTypeError as error:
+                raise argparse.ArgumentTypeError(
+                    f"{error} in {text!r} (a list like {example})"
+                ) from None
+        return tuple(values)
 
     return parse

@@ -9,6 +9,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from peg_studio.commands import real_number, whole_number
+
 HELP = "show steering, throttle, brake and gear decoded live from a CAN bus"
 
 
@@ -16,7 +18,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--interface", help="python-can interface (socketcan, pcan, virtual, ...)")
     parser.add_argument("--channel", help="bus channel (can0, PCAN_USBBUS1, a virtual name, ...)")
     parser.add_argument(
-        "--bitrate", type=int, help="bit rate in bit/s (where the interface needs it)"
+        "--bitrate", type=whole_number(1), help="bit rate in bit/s (where the interface needs it)"
     )
     mapping = parser.add_mutually_exclusive_group()
     mapping.add_argument(
@@ -26,10 +28,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     mapping.add_argument("--dbc", metavar="FILE", help="a DBC file; prints every decoded signal")
     parser.add_argument(
-        "--duration", type=float, default=0.0, help="stop after this many seconds (0: until Ctrl-C)"
+        "--duration",
+        type=real_number(0),
+        default=0.0,
+        help="stop after this many seconds (0: until Ctrl-C)",
     )
     parser.add_argument(
-        "--interval", type=float, default=0.2, help="seconds between updates (default 0.2)"
+        "--interval",
+        type=real_number(0, low_open=True),
+        default=0.2,
+        help="seconds between updates (default 0.2)",
     )
 
 
@@ -113,8 +121,6 @@ def run(args: argparse.Namespace) -> int:
         open_bus,
     )
 
-    if args.interval <= 0 or args.duration < 0:
-        raise ConfigError("--interval must be > 0 and --duration >= 0")
     printer = _LinePrinter(sys.stdout)
     if args.map:
         config = load_can_config(args.map).with_bus(args.interface, args.channel, args.bitrate)

@@ -6,6 +6,8 @@ import argparse
 import time
 from pathlib import Path
 
+from peg_studio.commands import real_number, whole_number
+
 HELP = "replay a recorded CAN log (.asc, .blf, .log, ...) onto a bus with its original timing"
 
 
@@ -18,14 +20,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--interface", default="virtual", help="python-can interface (default: virtual)"
     )
     parser.add_argument(
-        "--bitrate", type=int, help="bit rate in bit/s (where the interface needs it)"
+        "--bitrate", type=whole_number(1), help="bit rate in bit/s (where the interface needs it)"
     )
     parser.add_argument(
         "--ignore-timing", action="store_true", help="send as fast as the bus takes frames"
     )
     parser.add_argument(
         "--skip",
-        type=float,
+        type=real_number(0, low_open=True),
         default=60.0,
         help="longest pause kept from the log, in seconds (longer gaps are shortened; default 60)",
     )

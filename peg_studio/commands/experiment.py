@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from peg_studio.commands import whole_number
+from peg_studio.commands import number_list, real_number, whole_number
 
 HELP = "run the paper's experiments (grid world, sweep, car) and print their tables"
 
@@ -22,8 +22,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
 
     grid = sub.add_parser("grid", help="one grid-world map: every method, one table")
-    grid.add_argument("--size", type=int, default=8, help="grid side in cells (default 8)")
-    grid.add_argument("--slip", type=float, default=0.2, help="slip probability (default 0.2)")
+    grid.add_argument(
+        "--size", type=whole_number(2), default=8, help="grid side in cells (default 8)"
+    )
+    grid.add_argument(
+        "--slip", type=real_number(0, 1), default=0.2, help="slip probability (default 0.2)"
+    )
     grid.add_argument(
         "--demos", type=whole_number(1), default=5, help="synthetic demonstrations (default 5)"
     )
@@ -40,17 +44,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     grid.set_defaults(experiment_run=_run_grid)
 
     sweep = sub.add_parser("grid-sweep", help="the grid experiment over sizes x slips x seeds")
-    sweep.add_argument("--sizes", type=_ints, default=(5, 8, 15), help="e.g. 5,8,15")
+    sweep.add_argument(
+        "--sizes",
+        type=number_list(whole_number(2), "5,8,15"),
+        default=(5, 8, 15),
+        help="e.g. 5,8,15",
+    )
     sweep.add_argument(
         "--slips",
-        type=_floats,
+        type=number_list(real_number(0, 1), "0.1,0.2"),
         default=(0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8),
         help="e.g. 0.1,0.2",
     )
-    sweep.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per setting (default 5)")
-    sweep.add_argument("--demos", type=_ints, default=(5,), help="one or more counts, e.g. 5,20")
+    sweep.add_argument(
+        "--seeds", type=whole_number(1), default=5, help="seeds 0..N-1 per setting (default 5)"
+    )
+    sweep.add_argument(
+        "--demos",
+        type=number_list(whole_number(1), "5,20"),
+        default=(5,),
+        help="one or more counts, e.g. 5,20",
+    )
     sweep.add_argument("--trials", type=whole_number(1), default=100)
-    sweep.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    sweep.add_argument("--workers", type=whole_number(1), default=1, help="processes (default 1)")
     sweep.add_argument(
         "--out", metavar="DIR", type=Path, required=True, help="writes NAME.md, .png and .json"
     )
@@ -79,20 +95,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     return args.experiment_run(args)
-
-
-def _ints(text: str) -> tuple[int, ...]:
-    try:
-        return tuple(int(part) for part in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected integers like 5,8,15, got {text!r}") from None
-
-
-def _floats(text: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(part) for part in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected numbers like 0.1,0.2, got {text!r}") from None
 
 
 def _write_json(path: Path | None, document: object) -> None:

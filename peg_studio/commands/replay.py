@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from peg_studio.commands import whole_number
+from peg_studio.commands import real_number, whole_number
 
 HELP = "roll out a trained policy headless: success, violations, returns; optional GIF"
 
@@ -25,9 +25,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=whole_number(0), default=0, help="seed of the first episode")
     parser.add_argument("--gif", metavar="FILE", type=Path, help="write an animated GIF")
     parser.add_argument(
-        "--gif-episodes", type=int, default=3, help="episodes drawn into the GIF (default 3)"
+        "--gif-episodes",
+        type=whole_number(1),
+        default=3,
+        help="episodes drawn into the GIF (default 3)",
     )
-    parser.add_argument("--fps", type=float, default=6.0, help="GIF frames per second")
+    parser.add_argument(
+        "--fps", type=real_number(0, low_open=True), default=6.0, help="GIF frames per second"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

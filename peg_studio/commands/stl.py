@@ -7,6 +7,8 @@ import csv
 import math
 from pathlib import Path
 
+from peg_studio.commands import real_number
+
 HELP = "evaluate an STL formula on a CSV of signals (robustness at t=0, or --full)"
 
 
@@ -40,7 +42,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="a named constant used in the formula (repeatable)",
     )
     parser.add_argument(
-        "--dt", type=float, metavar="SECONDS", help="sampling period, for bounds such as [0s, 2.5s]"
+        "--dt",
+        type=real_number(0, low_open=True),
+        metavar="SECONDS",
+        help="sampling period, for bounds such as [0s, 2.5s]",
     )
     parser.add_argument(
         "--full", action="store_true", help="print the whole robustness signal, one line per sample"

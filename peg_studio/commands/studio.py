@@ -25,7 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--seed", type=whole_number(0), default=0, help="first seed of new recordings"
     )
-    parser.add_argument("--size", default="1280x800", help="window size WIDTHxHEIGHT")
+    parser.add_argument(
+        "--size", type=window_size, default="1280x800", help="window size WIDTHxHEIGHT"
+    )
     headless = parser.add_argument_group("headless (tests, screenshots)")
     headless.add_argument(
         "--headless", action="store_true", help="run under the dummy video driver"
@@ -37,6 +39,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     headless.add_argument(
         "--screenshot", type=Path, default=None, help="save the last frame as PNG"
     )
+
+
+def window_size(text: str) -> tuple[int, int]:
+    """An argparse type: WIDTHxHEIGHT, at least the smallest window the scenes are laid out for."""
+    from peg_studio.ui.app import MIN_WINDOW  # only the studio command parses --size
+
+    smallest = f"{MIN_WINDOW[0]}x{MIN_WINDOW[1]}"
+    try:
+        width, height = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected WIDTHxHEIGHT such as 1280x800, got {text!r}"
+        ) from None
+    if width < MIN_WINDOW[0] or height < MIN_WINDOW[1]:
+        raise argparse.ArgumentTypeError(f"expected a window of at least {smallest}, got {text!r}")
+    return width, height
 
 
 def run(args: argparse.Namespace) -> int:

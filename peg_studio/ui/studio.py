@@ -5,24 +5,9 @@ from __future__ import annotations
 import argparse
 import os
 
-from peg_studio.errors import ConfigError, DeviceError, PegError
+from peg_studio.errors import DeviceError, PegError
 
 HEADLESS_TAIL_FRAMES = 2
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    """The window size; at least the smallest one the scenes are laid out for."""
-    from peg_studio.ui.app import MIN_WINDOW
-
-    try:
-        width, height = (int(part) for part in text.lower().split("x"))
-    except ValueError:
-        raise ConfigError(f"--size must look like 1280x800, not {text!r}") from None
-    if width < MIN_WINDOW[0] or height < MIN_WINDOW[1]:
-        raise ConfigError(
-            f"--size {text} is too small; use at least {MIN_WINDOW[0]}x{MIN_WINDOW[1]}"
-        )
-    return width, height
 
 
 INVISIBLE_VIDEO_DRIVERS = frozenset({"offscreen", "dummy"})
@@ -43,14 +28,13 @@ def run_studio(args: argparse.Namespace) -> int:
 
     task = load_task(args.task or DEFAULT_TASK)
     steps = load_script(args.script) if args.script is not None else []
-    size = parse_size(args.size)
     context = StudioContext(
         task_name=task.name,
         sessions_dir=args.sessions,
         input_spec=args.input,
         operator=args.operator,
         seed=args.seed,
-        window_size=size,
+        window_size=args.size,  # (width, height), checked by the --size type
         log_path=setup_logging(),
     )
     try:

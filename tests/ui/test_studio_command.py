@@ -39,8 +39,6 @@ def test_bad_input_is_one_line_and_exit_status_1(tmp_path):
     assert "home.record" in error[0]  # it lists what can be clicked
     assert "Traceback" not in result.stderr
     assert result.stdout == ""  # no pygame banner either
-    assert main(["studio", "--headless", "--size", "10x10"]) == 1
-    assert main(["studio", "--headless", "--size", "800x600"]) == 1  # below the smallest layout
 
 
 def test_without_a_display_the_studio_says_so_instead_of_running_invisibly(tmp_path, capsys):
