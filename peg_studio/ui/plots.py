@@ -56,6 +56,17 @@ def _style(axes) -> None:
     axes.grid(True, color=_hex(theme.BORDER), linewidth=0.5, alpha=0.6)
 
 
+def _set_title(figure, axes, title: str) -> None:
+    """The axes' title, at its left, shortened with an ellipsis where the figure is too narrow."""
+    text = axes.set_title(title, fontsize=10, loc="left", color=_hex(theme.TEXT))
+    renderer = figure.canvas.get_renderer()
+    room = figure.bbox.width - axes.get_window_extent(renderer).x0 - 6
+    shortened = title
+    while len(shortened) > 1 and text.get_window_extent(renderer).width > room:
+        shortened = shortened[:-1]
+        text.set_text(shortened.rstrip() + "…")
+
+
 def _finish(figure, axes, x_range: tuple[float, float]) -> Plot:
     canvas = figure.canvas
     canvas.draw()
@@ -100,7 +111,7 @@ def robustness_plot(
     axes.set_xlim(0, max((length - 1) * scale, scale))
     axes.set_xlabel("time (s)" if dt else "step")
     axes.set_ylabel("robustness")
-    axes.set_title(title, fontsize=10, loc="left", color=_hex(theme.TEXT))
+    _set_title(figure, axes, title)
     legend = axes.legend(
         fontsize=8,
         loc="upper right",
@@ -134,7 +145,7 @@ def learning_curve_plot(
     axes.set_xlim(0, total if total else (max(p[0] for p in points) if points else 1))
     axes.set_xlabel(x_label)
     axes.set_ylabel(y_label)
-    axes.set_title("Learning curve", fontsize=10, loc="left", color=_hex(theme.TEXT))
+    _set_title(figure, axes, "Learning curve")
     return _finish(figure, axes, axes.get_xlim())
 
 

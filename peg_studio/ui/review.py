@@ -25,12 +25,15 @@ from peg_studio.ui.widgets import (
     button,
     draw_header,
     draw_job_progress,
+    fit_text,
     format_number,
     image_surface,
 )
 from peg_studio.ui.world_view import DemoPlayback
 
 GRID_STEPS_PER_S = 4.0
+CAPTION_HEIGHT = 22
+"""The replay panel's caption strip (step counter, divergence note), above the world view."""
 
 
 def prepare_review(task: Any, session: Any, *, progress: Any = None) -> tuple:
@@ -136,6 +139,19 @@ class ReviewScene(GuiScene):
         self.plot_rect = pygame.Rect(theme.PADDING, lower, half, lower_height)
         self.replay_rect = pygame.Rect(
             self.plot_rect.right + theme.PADDING, lower, half, lower_height - 52
+        )
+        # The caption has a strip of its own: drawn over the world it would hide the car or cells.
+        self.caption_rect = pygame.Rect(
+            self.replay_rect.x + 10,
+            self.replay_rect.y + 6,
+            self.replay_rect.width - 20,
+            CAPTION_HEIGHT,
+        )
+        self.world_rect = pygame.Rect(
+            self.replay_rect.x + 4,
+            self.caption_rect.bottom,
+            self.replay_rect.width - 8,
+            self.replay_rect.bottom - 4 - self.caption_rect.bottom,
         )
         controls_y = self.replay_rect.bottom + 10
         self.add(
@@ -319,6 +335,26 @@ class ReviewScene(GuiScene):
 
     # --- drawing -----------------------------------------------------------------------------
 
+    def caption(self) -> list[tuple[str, tuple[int, int, int], pygame.Rect]]:
+        """The replay caption as (text, colour, rect): the step counter at the left and, when
+        the re-simulation departs from the recording, a note at the right shortened to fit."""
+        if self.playback is None:
+            return []
+        area = self.caption_rect
+        measure = theme.font(theme.FONT_SMALL)
+        step = f"step {self.position:.0f} / {self.playback.steps}"
+        step_rect = pygame.Rect((0, 0), measure.size(step))
+        step_rect.midleft = area.midleft
+        items = [(step, theme.TEXT, step_rect)]
+        if self.playback.diverges_at is not None:
+            room = area.right - step_rect.right - theme.PADDING
+            note = f"replay differs from the recording from step {self.playback.diverges_at}"
+            note = fit_text(note, room, theme.FONT_SMALL)
+            note_rect = pygame.Rect((0, 0), measure.size(note))
+            note_rect.midright = area.midright
+            items.append((note, theme.WARN, note_rect))
+        return items
+
     def draw_content(self, surface: pygame.Surface, alpha: float) -> None:
         count = len(self.catalog.usable) if self.catalog is not None else 0
         draw_header(
@@ -343,20 +379,10 @@ class ReviewScene(GuiScene):
         pygame.draw.rect(surface, theme.BORDER, self.plot_rect, width=1, border_radius=6)
         pygame.draw.rect(surface, theme.PANEL, self.replay_rect, border_radius=6)
         if self.playback is not None:
-            camera = self.playback.camera(self.replay_rect.inflate(-8, -8))
+            camera = self.playback.camera(self.world_rect)
             self.playback.draw(surface, camera, self.position)
-            label = f"step {self.position:.0f} / {self.playback.steps}"
-            if self.playback.diverges_at is not None:
-                label += (
-                    f"   (replay differs from the recording from step {self.playback.diverges_at})"
-                )
-            theme.draw_text(
-                surface,
-                label,
-                (self.replay_rect.x + 10, self.replay_rect.y + 8),
-                size=theme.FONT_SMALL,
-                colour=theme.TEXT,
-            )
+            for text, colour, rect in self.caption():
+                theme.draw_text(surface, text, rect.topleft, size=theme.FONT_SMALL, colour=colour)
         else:
             job = self.catalog_job or self.detail_job
             if job is not None:
