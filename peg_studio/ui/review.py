@@ -328,10 +328,15 @@ class ReviewScene(GuiScene):
             self.position = min(self.position + dt * rate, float(self.playback.steps))
             if self.position >= self.playback.steps:
                 self._toggle_play()
-            slider = self.named.get("review.timeline")
-            if slider is not None:
-                slider.set_current_value(self.position)
+        self._sync_timeline()
         return None
+
+    def _sync_timeline(self) -> None:
+        """The slider shows the position however it moved: playing, keys, a click on the plot."""
+        slider = self.named.get("review.timeline")
+        playing_back = slider is not None and self.playback is not None
+        if playing_back and slider.get_current_value() != self.position:
+            slider.set_current_value(self.position)
 
     # --- drawing -----------------------------------------------------------------------------
 

@@ -44,3 +44,17 @@ def test_at_960_px_the_divergence_note_is_shown_whole(studio):
     review.playback.diverges_at = 1234
     (_, _, _), (note, _, _) = review.caption()
     assert note == "replay differs from the recording from step 1234"
+
+
+def test_the_timeline_follows_the_keys_not_only_playback(studio):
+    driver = studio("grid-5x5", size=(960, 640))
+    driver.settle()
+    driver.play(OPEN_REVIEW, tail_frames=2)
+    review = driver.scene
+    slider = review.named["review.timeline"]
+    steps = review.playback.steps
+    assert review.position == steps and slider.get_current_value() == steps
+    driver.play([{"key": "left"}, {"key": "left"}], tail_frames=2)
+    assert review.position == steps - 2 and slider.get_current_value() == steps - 2
+    driver.play([{"key": "home"}], tail_frames=2)
+    assert review.position == 0 and slider.get_current_value() == 0
