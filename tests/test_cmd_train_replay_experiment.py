@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from peg_studio.cli import main
-from peg_studio.learn.experiments.grid import grid_task, record_grid_demonstrations
+from peg_studio.learn.experiments.grid import DEMONSTRATOR, grid_task, record_grid_demonstrations
 
 
 @pytest.fixture(scope="module")
@@ -98,11 +98,20 @@ def test_experiment_grid_prints_the_table_and_writes_the_json(tmp_path, capsys):
         ]
     )
     assert code == 0
-    assert "peglearn" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "peglearn" in out and f"demonstrations by {DEMONSTRATOR} " in out
     summary = json.loads(path.read_text())
     assert set(summary) == {"peglearn", "manual", "maxent_irl", "mce_irl", "optimal"}
     for row in summary.values():
         assert set(row) == {"success_rate", "violation_rate", "mean_steps", "seconds"}
+
+
+def test_experiment_grid_takes_the_clicker_by_name(capsys):
+    argv = ["experiment", "grid", "--size", "5", "--demos", "1", "--trials", "2"]
+    assert main([*argv, "--episodes", "50", "--demonstrator", "good"]) == 0
+    assert "demonstrations by good " in capsys.readouterr().out
+    assert main([*argv, "--demonstrator", "great"]) == 2
+    assert "unknown grid clicker 'great'; choose good, careful" in capsys.readouterr().err
 
 
 def test_experiment_car_checks_its_arguments(capsys):

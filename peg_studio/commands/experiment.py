@@ -40,6 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     grid.add_argument(
         "--episodes", type=whole_number(1), help="Double-Q episodes (default: 50 per state)"
     )
+    _add_demonstrator(grid)
     grid.add_argument("--json", metavar="FILE", type=Path, help="also write the summary as JSON")
     grid.set_defaults(experiment_run=_run_grid)
 
@@ -71,6 +72,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", metavar="DIR", type=Path, required=True, help="writes NAME.md, .png and .json"
     )
     sweep.add_argument("--name", default="grid-sweep", help="file stem (default grid-sweep)")
+    _add_demonstrator(sweep)
     sweep.set_defaults(experiment_run=_run_sweep)
 
     car = sub.add_parser("car", help="the car setting: learned reward vs expert reward, PPO")
@@ -93,6 +95,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     car.set_defaults(experiment_run=_run_car)
 
 
+def _add_demonstrator(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--demonstrator",
+        type=_grid_clicker,
+        help="the synthetic clicker that records the demonstrations "
+        "(default careful; good takes shortest paths)",
+    )
+
+
+def _grid_clicker(name: str) -> str:
+    """Checked when given, so that building the parser stays free of numpy and the sim."""
+    from peg_studio.sim.demonstrators import DEMONSTRATORS
+
+    if name not in DEMONSTRATORS["grid"]:
+        raise argparse.ArgumentTypeError(
+            f"unknown grid clicker {name!r}; choose {', '.join(DEMONSTRATORS['grid'])}"
+        )
+    return name
+
+
 def run(args: argparse.Namespace) -> int:
     return args.experiment_run(args)
 
@@ -105,7 +127,7 @@ def _write_json(path: Path | None, document: object) -> None:
 
 
 def _run_grid(args: argparse.Namespace) -> int:
-    from peg_studio.learn.experiments.grid import run_grid_experiment
+    from peg_studio.learn.experiments.grid import DEMONSTRATOR, run_grid_experiment
     from peg_studio.learn.rl.double_q import DoubleQConfig
     from peg_studio.progress import TerminalProgress
 
@@ -115,6 +137,7 @@ def _run_grid(args: argparse.Namespace) -> int:
         demos=args.demos,
         trials=args.trials,
         seed=args.seed,
+        demonstrator=args.demonstrator or DEMONSTRATOR,
         config=DoubleQConfig(episodes=args.episodes),
         progress=TerminalProgress(),
     )
@@ -124,13 +147,18 @@ def _run_grid(args: argparse.Namespace) -> int:
 
 
 def _run_sweep(args: argparse.Namespace) -> int:
-    from peg_studio.learn.experiments.grid import run_grid_sweep, write_sweep_report
+    from peg_studio.learn.experiments.grid import (
+        DEMONSTRATOR,
+        run_grid_sweep,
+        write_sweep_report,
+    )
     from peg_studio.progress import TerminalProgress
 
     results = run_grid_sweep(
         sizes=args.sizes,
         slips=args.slips,
         seeds=tuple(range(args.seeds)),
+        demonstrator=args.demonstrator or DEMONSTRATOR,
         demos=args.demos,
         trials=args.trials,
         workers=args.workers,
