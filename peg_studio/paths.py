@@ -7,8 +7,10 @@ from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 REPO_ROOT = PACKAGE_DIR.parent
-# Shipped inside the package (pyproject's package-data), so an installed wheel has them too.
-ASSETS_DIR = PACKAGE_DIR / "assets"
+# A wheel carries the repository's assets/ inside the package (pyproject's package-dir);
+# a source tree, and so the editable install, has them beside it.
+_WHEEL_ASSETS = PACKAGE_DIR / "assets"
+ASSETS_DIR = _WHEEL_ASSETS if _WHEEL_ASSETS.is_dir() else REPO_ROOT / "assets"
 TASKS_DIR = ASSETS_DIR / "tasks"
 DEVICES_DIR = ASSETS_DIR / "devices"
 EXAMPLES_DIR = ASSETS_DIR / "examples"

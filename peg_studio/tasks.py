@@ -1,6 +1,6 @@
 """A task is an environment plus its STL specifications, loaded strictly from a TOML file.
 
-A task file (`peg_studio/assets/tasks/NAME.toml`) has these top-level keys:
+A task file (`assets/tasks/NAME.toml`) has these top-level keys:
 
 - `description` (string), `env_id` (a registered env id, e.g. "peg_studio/GridWorld-v0");
 - `env_config` (table): keyword arguments of the env, checked against its config dataclass;
@@ -104,7 +104,7 @@ class Task:
 
 
 def list_tasks() -> list[Task]:
-    """Every bundled task (peg_studio/assets/tasks/*.toml), sorted by name."""
+    """Every bundled task (assets/tasks/*.toml), sorted by name."""
     return [load_task(path) for path in sorted(TASKS_DIR.glob("*.toml"))]
 
 

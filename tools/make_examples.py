@@ -1,4 +1,4 @@
-"""Regenerate the bundled example sessions in peg_studio/assets/examples/ from the demonstrators.
+"""Regenerate the bundled example sessions in assets/examples/ from the synthetic demonstrators.
 
 Every task gets good and bad takes (and a noisy one), recorded headless exactly as
 `peg-studio record` records them, so each file's operator says "synthetic:NAME".

@@ -1,6 +1,6 @@
 """Wheels, pedals and gamepads: profiles, matching, per-GUID saved mappings, axis maths.
 
-A `DeviceProfile` (peg_studio/assets/devices/*.toml, kind = "profile") says which axis
+A `DeviceProfile` (assets/devices/*.toml, kind = "profile") says which axis
 is steering, throttle and brake and what its raw values mean; it is matched
 to a connected device by SDL GUID, USB vendor:product and name. A person's
 own calibrated `DeviceMapping` is saved per GUID in the user config directory

@@ -70,7 +70,7 @@ class KeyMap:
 
 
 def parse_keymap(data: Mapping[str, object], where: str = "key map") -> KeyMap:
-    """Build a KeyMap from a TOML table; see peg_studio/assets/devices/keyboard.toml."""
+    """Build a KeyMap from a TOML table; see assets/devices/keyboard.toml."""
     check_keys(data, ("kind", "name", "keys", "ramp"), where)
     if data.get("kind", "keymap") != "keymap":
         raise ConfigError(f'{where}: kind must be "keymap", got {data.get("kind")!r}')
@@ -112,7 +112,7 @@ def parse_keymap(data: Mapping[str, object], where: str = "key map") -> KeyMap:
 
 
 def load_keymap(path: Path | str | None = None) -> KeyMap:
-    """Load a key map file (default: peg_studio/assets/devices/keyboard.toml)."""
+    """Load a key map file (default: assets/devices/keyboard.toml)."""
     path = Path(path) if path is not None else DEFAULT_KEYMAP_PATH
     keymap = parse_keymap(load_toml(path), where=str(path))
     return KeyMap(keymap.name, keymap.bindings, keymap.ramp, path)
