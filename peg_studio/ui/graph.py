@@ -28,11 +28,25 @@ from peg_studio.ui.widgets import (
     button,
     draw_header,
     draw_job_progress,
+    fit_text,
     format_number,
     image_surface,
 )
 
 RANKING_WIDTH = 400
+TOOLBAR_HEIGHT = 46
+TITLE_HEIGHT = 30
+MESSAGE_HEIGHT = 28
+HINTS_HEIGHT = 30
+RATINGS_ENTRY_WIDTH = 360
+CARD_MARGIN = 10
+"""Border of the graph's own background colour around each rendered graph. The graph layer draws
+on white and takes no colours, so the studio shows each graph as a light card (margin, rounded
+corners, frame, shadow) on the dark theme rather than as a bare white rectangle."""
+CARD_SHADOW: theme.Colour = (12, 14, 18)
+CARD_TINT: theme.Colour = (226, 230, 236)
+"""Multiplied into the rendered graph: its white becomes a soft paper colour (less glare beside
+the dark panels) and its node, edge and text colours darken by under a tenth."""
 
 
 @dataclass(frozen=True)
@@ -175,13 +189,33 @@ class GraphScene(GuiScene):
         else:
             self.learn()
 
-    def image_size(self) -> tuple[int, int]:
+    def panel_area(self) -> pygame.Rect:
+        """Where the graph cards go: left of the ranking, between their titles and the message."""
         width, height = self.context.window_size
-        if self.result is not None and self.result["groups"]:
-            panel_width = width - RANKING_WIDTH - 3 * theme.PADDING
-        else:
-            panel_width = (width - RANKING_WIDTH - 4 * theme.PADDING) // 2
-        return max(panel_width, 200), max(height - theme.HEADER_HEIGHT - 140, 200)
+        top = theme.HEADER_HEIGHT + theme.PADDING + TOOLBAR_HEIGHT + TITLE_HEIGHT
+        bottom = height - HINTS_HEIGHT - MESSAGE_HEIGHT - theme.PADDING
+        return pygame.Rect(
+            theme.PADDING, top, width - RANKING_WIDTH - 3 * theme.PADDING, bottom - top
+        )
+
+    def card_rects(self, count: int) -> list[pygame.Rect]:
+        """`count` graph cards side by side in the panel area."""
+        area = self.panel_area()
+        card_width = (area.width - (count - 1) * theme.PADDING) // max(count, 1)
+        return [
+            pygame.Rect(area.x + i * (card_width + theme.PADDING), area.y, card_width, area.height)
+            for i in range(count)
+        ]
+
+    def image_size(self, count: int | None = None) -> tuple[int, int]:
+        """The pixels each graph is rendered at: a card less its margin (one card per group)."""
+        if count is None:
+            count = 1 if self.result is not None and self.result["groups"] else 2
+        card = self.card_rects(count)[0]
+        return (
+            max(card.width - 2 * CARD_MARGIN, 200),
+            max(card.height - 2 * CARD_MARGIN, 200),
+        )
 
     def learn(self) -> None:
         """Learn and draw the graphs in the background."""
@@ -209,7 +243,7 @@ class GraphScene(GuiScene):
             "learning graphs from ratings",
             compute_rating_graphs,
             Path(path).expanduser(),
-            self.image_size(),
+            self.image_size(count=1),
         )
 
     def resize(self, size: tuple[int, int]) -> None:
@@ -222,7 +256,7 @@ class GraphScene(GuiScene):
                 self.learn()
 
     def build(self, size: tuple[int, int]) -> None:
-        width, height = size
+        width = size[0]
         y = theme.HEADER_HEIGHT + theme.PADDING
         self.add(
             "graph.aggregate",
@@ -245,8 +279,11 @@ class GraphScene(GuiScene):
             "graph.sessions",
             button(self.manager, pygame.Rect(theme.PADDING + 360, y, 150, 34), "From sessions"),
         )
+        # The ratings entry takes what the buttons leave of the row, up to RATINGS_ENTRY_WIDTH.
+        entry_x = theme.PADDING + 520
+        entry_width = min(RATINGS_ENTRY_WIDTH, width - theme.PADDING - 140 - entry_x)
         entry = pygame_gui.elements.UITextEntryLine(
-            pygame.Rect(theme.PADDING + 520, y, width - RANKING_WIDTH - 680, 34),
+            pygame.Rect(entry_x, y, entry_width, 34),
             self.manager,
             placeholder_text="ratings file (.txt or .csv)",
         )
@@ -255,15 +292,13 @@ class GraphScene(GuiScene):
         self.add(
             "graph.ratings",
             button(
-                self.manager, pygame.Rect(width - RANKING_WIDTH - 150, y, 130, 34), "Load ratings"
+                self.manager, pygame.Rect(entry_x + entry_width + 10, y, 130, 34), "Load ratings"
             ),
         )
-        self.panel_top = y + 46
+        self.panel_top = y + TOOLBAR_HEIGHT
+        area = self.panel_area()
         self.table.rect = pygame.Rect(
-            width - RANKING_WIDTH - theme.PADDING,
-            self.panel_top + 30,
-            RANKING_WIDTH,
-            height - self.panel_top - 80,
+            width - RANKING_WIDTH - theme.PADDING, area.y, RANKING_WIDTH, area.height
         )
         self.extra_targets = self.table.targets("graph.ranking")
 
@@ -341,7 +376,7 @@ class GraphScene(GuiScene):
                 self.result = job.result
                 self.group_index = 0
                 self.surfaces = [
-                    image_surface(panel.image.data, panel.image.size)
+                    tinted(image_surface(panel.image.data, panel.image.size))
                     for panel in self.result["panels"]
                 ]
                 self.table.set_rows(self.result["rows"])
@@ -378,16 +413,13 @@ class GraphScene(GuiScene):
                 )
             else:
                 shown = list(zip(self.result["panels"], self.surfaces, strict=True))
-            x = theme.PADDING
-            for panel, image in shown:
-                rect = pygame.Rect(x, top + 30, image.get_width(), image.get_height())
-                pygame.draw.rect(surface, theme.PANEL, rect.inflate(8, 8), border_radius=6)
-                surface.blit(image, rect)
+            for (panel, image), card in zip(shown, self.card_rects(len(shown)), strict=True):
+                draw_card(surface, card, image)
                 if not self.result["groups"]:
+                    title = fit_text(panel.title, card.width, theme.FONT_BODY, bold=True)
                     theme.draw_text(
-                        surface, panel.title, (rect.x, top + 4), size=theme.FONT_BODY, bold=True
+                        surface, title, (card.x, top + 4), size=theme.FONT_BODY, bold=True
                     )
-                x = rect.right + theme.PADDING
         elif self.catalog_job is not None or self.job is not None:
             draw_job_progress(
                 surface, (theme.PADDING + 180, top + 80), self.catalog_job or self.job
@@ -411,8 +443,29 @@ class GraphScene(GuiScene):
         if self.message and self.result is not None:
             theme.draw_text(
                 surface,
-                self.message,
-                (theme.PADDING, height - 56),
+                fit_text(self.message, surface.get_width() - 2 * theme.PADDING, theme.FONT_BODY),
+                (theme.PADDING, height - HINTS_HEIGHT - MESSAGE_HEIGHT // 2),
                 size=theme.FONT_BODY,
                 colour=theme.WARN,
+                anchor="midleft",
             )
+
+
+def tinted(image: pygame.Surface) -> pygame.Surface:
+    """A copy of a rendered graph on paper instead of white (CARD_TINT multiplied in)."""
+    paper = image.copy()
+    paper.fill(CARD_TINT, special_flags=pygame.BLEND_RGB_MULT)
+    return paper
+
+
+def draw_card(surface: pygame.Surface, card: pygame.Rect, image: pygame.Surface) -> pygame.Rect:
+    """`image` centred on a card of its own background colour: a margin, rounded corners, a
+    frame and a drop shadow, so a graph drawn on white sits on the dark theme as a card.
+    Returns where the image went."""
+    paper = image.get_at((0, 0))[:3]
+    pygame.draw.rect(surface, CARD_SHADOW, card.move(0, 3), border_radius=8)
+    pygame.draw.rect(surface, paper, card, border_radius=8)
+    pygame.draw.rect(surface, theme.BORDER, card, width=1, border_radius=8)
+    placed = image.get_rect(center=card.center)
+    surface.blit(image, placed)
+    return placed
