@@ -10,11 +10,22 @@ REPO_ROOT = PACKAGE_DIR.parent
 # A wheel carries the repository's assets/ inside the package (pyproject's package-dir);
 # a source tree, and so the editable install, has them beside it.
 _WHEEL_ASSETS = PACKAGE_DIR / "assets"
-ASSETS_DIR = _WHEEL_ASSETS if _WHEEL_ASSETS.is_dir() else REPO_ROOT / "assets"
+INSTALLED = _WHEEL_ASSETS.is_dir()
+ASSETS_DIR = _WHEEL_ASSETS if INSTALLED else REPO_ROOT / "assets"
 TASKS_DIR = ASSETS_DIR / "tasks"
 DEVICES_DIR = ASSETS_DIR / "devices"
 EXAMPLES_DIR = ASSETS_DIR / "examples"
-DEFAULT_SESSIONS_DIR = REPO_ROOT / "sessions"
+
+
+def _default_sessions_dir() -> Path:
+    """The repository's sessions/ in a source tree; the user's data folder in an installed copy."""
+    if not INSTALLED:
+        return REPO_ROOT / "sessions"
+    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(base) / "peg-studio" / "sessions"
+
+
+DEFAULT_SESSIONS_DIR = _default_sessions_dir()
 
 
 def user_config_dir() -> Path:

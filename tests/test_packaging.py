@@ -15,6 +15,7 @@ import os
 import tomllib
 from pathlib import Path
 
+from peg_studio import paths
 from peg_studio.paths import ASSETS_DIR, DEVICES_DIR, EXAMPLES_DIR, TASKS_DIR
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,3 +75,11 @@ def test_score_caches_are_not_shipped():
     caches = list((ROOT / "assets").rglob("*.pegc"))
     assert not [path for path in _shipped_assets() if path.suffix in CACHE_SUFFIXES]
     assert not set(caches) & _shipped_assets()
+
+
+def test_an_installed_copy_records_into_the_users_data_folder(monkeypatch, tmp_path):
+    monkeypatch.setattr(paths, "INSTALLED", True)
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path))
+    assert paths._default_sessions_dir() == tmp_path / "peg-studio" / "sessions"
+    monkeypatch.setattr(paths, "INSTALLED", False)
+    assert paths._default_sessions_dir() == ROOT / "sessions"
