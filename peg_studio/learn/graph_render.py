@@ -7,6 +7,8 @@ each node shows its softmax weight and ``n - |ancestors|``, each edge its
 weight; edges implied by others (transitive ones, which the graph keeps)
 are drawn thin and light; hard specifications have a thick red frame; edges
 imposed by ``hard_above_soft`` are dashed; dropped edges are listed below.
+The colours are a ``GraphColours``: by default dark on white, for PNG files;
+the studio passes its dark theme's.
 """
 
 from __future__ import annotations
@@ -19,13 +21,70 @@ import numpy as np
 
 from peg_studio.errors import ConfigError
 
-__all__ = ["RGBAImage", "graph_figure", "layered_layout", "render_graph", "render_graph_rgba"]
+__all__ = [
+    "GraphColours",
+    "RGBAImage",
+    "graph_figure",
+    "layered_layout",
+    "render_graph",
+    "render_graph_rgba",
+]
 
 DEFAULT_SIZE_PX = (640, 480)
 DEFAULT_DPI = 100
 HARD_COLOUR = "#c62828"
 EDGE_COLOUR = "#455a64"
 IMPLIED_COLOUR = "#9aa8b0"
+HEAVY_SHADE = 0.5
+"""Above this shade (0.15 for no weight, 0.75 for the top weight) a node is labelled in
+``GraphColours.node_text[1]``, below it in ``node_text[0]``."""
+
+
+@dataclass(frozen=True)
+class GraphColours:
+    """The colours of a drawn graph, each any matplotlib colour (``"#21252d"``, ``"white"``).
+
+    The defaults are the PNG export's: dark on white.
+
+    Attributes
+    ----------
+    background : str
+        The figure behind everything.
+    text : str
+        The title.
+    node_fill : str or tuple of str
+        A matplotlib colormap name, read from 0.15 (weight 0) to 0.75 (the top
+        weight); or two or more colours, from weight 0 to the top weight.
+    node_text : (str, str)
+        A node's label on a light fill and on a heavy one (see ``HEAVY_SHADE``).
+    node_edge : str
+        The frame of a soft specification's node.
+    edge : str
+        Edges of the transitive reduction, and their weights.
+    implied_edge : str
+        Edges implied by others, and their weights.
+    edge_label_box : str
+        The box behind an edge's weight, hiding the line under it.
+    hard : str
+        The frame of a hard specification's node, and the dropped-edge footer.
+    """
+
+    background: str = "white"
+    text: str = "black"
+    node_fill: str | tuple[str, ...] = "Blues"
+    node_text: tuple[str, str] = ("black", "white")
+    node_edge: str = EDGE_COLOUR
+    edge: str = EDGE_COLOUR
+    implied_edge: str = IMPLIED_COLOUR
+    edge_label_box: str = "white"
+    hard: str = HARD_COLOUR
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.node_fill, str) and len(self.node_fill) < 2:
+            raise ConfigError(
+                f"node_fill {self.node_fill!r} is neither a matplotlib colormap name nor two "
+                "or more colours; give e.g. 'Blues' or ('#2b303a', '#3f6cb0')"
+            )
 
 
 @dataclass(frozen=True)
@@ -76,6 +135,19 @@ def _to_box_edge(direction: np.ndarray, half_size: np.ndarray) -> float:
         return float(np.min(np.where(unit > 0, half_size / unit, np.inf)))
 
 
+def _node_fill(colours: GraphColours, fraction: float):
+    """The fill of a node of ``fraction`` of the top weight, and whether it counts as heavy."""
+    from matplotlib import colormaps
+    from matplotlib.colors import LinearSegmentedColormap
+
+    shade = 0.15 + 0.6 * fraction
+    if isinstance(colours.node_fill, str):
+        fill = colormaps[colours.node_fill](shade)
+    else:
+        fill = LinearSegmentedColormap.from_list("node_fill", list(colours.node_fill))(fraction)
+    return fill, shade > HEAVY_SHADE
+
+
 def _default_title(graph: nx.DiGraph) -> str:
     if graph.graph.get("method") == "manual":
         return "Manual DAG"
@@ -90,6 +162,7 @@ def graph_figure(
     title: str | None = None,
     size_px: tuple[int, int] = DEFAULT_SIZE_PX,
     dpi: int = DEFAULT_DPI,
+    colours: GraphColours | None = None,
 ):
     """Draw ``graph`` on a new matplotlib ``Figure`` with an Agg canvas attached.
 
@@ -104,6 +177,8 @@ def graph_figure(
     size_px : (int, int)
         Width and height in pixels.
     dpi : int
+    colours : GraphColours, optional
+        Defaults to ``GraphColours()``, dark on white.
 
     Returns
     -------
@@ -114,7 +189,6 @@ def graph_figure(
     ConfigError
         If a node lacks its weights or the graph has a cycle.
     """
-    from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import FancyArrowPatch
@@ -125,11 +199,16 @@ def graph_figure(
             f"nodes {missing!r} have no weight; build the graph with learn_graph, "
             "manual_graph or load_graph"
         )
-    figure = Figure(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
+    colours = colours if colours is not None else GraphColours()
+    figure = Figure(
+        figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi, facecolor=colours.background
+    )
     FigureCanvasAgg(figure)
     axes = figure.add_axes((0.02, 0.08, 0.96, 0.82))
     axes.set_axis_off()
-    figure.suptitle(title if title is not None else _default_title(graph), fontsize=12)
+    figure.suptitle(
+        title if title is not None else _default_title(graph), fontsize=12, color=colours.text
+    )
 
     positions = layered_layout(graph)
     rows = list(nx.topological_generations(graph))
@@ -142,12 +221,11 @@ def graph_figure(
 
     # Nodes are their labels in rounded boxes; the boxes are laid out first so that
     # the arrows can be clipped to them.
-    colour_map = colormaps["Blues"]
     top = max(data["weight"] for _, data in graph.nodes(data=True))
     boxes = {}
     for node, data in graph.nodes(data=True):
         hard = bool(data.get("hard", False))
-        shade = 0.15 + 0.6 * data["weight"] / top
+        fill, heavy = _node_fill(colours, data["weight"] / top)
         label = f"{node}\nw={data['weight']:.2f} ({data['raw_weight']})" + (
             "\nhard" if hard else ""
         )
@@ -158,12 +236,12 @@ def graph_figure(
             ha="center",
             va="center",
             multialignment="center",
-            color="white" if shade > 0.5 else "black",
+            color=colours.node_text[1] if heavy else colours.node_text[0],
             zorder=3,
             bbox={
                 "boxstyle": "round,pad=0.45",
-                "facecolor": colour_map(shade),
-                "edgecolor": HARD_COLOUR if hard else EDGE_COLOUR,
+                "facecolor": fill,
+                "edgecolor": colours.hard if hard else colours.node_edge,
                 "linewidth": 3.0 if hard else 1.2,
             },
         )
@@ -185,7 +263,7 @@ def graph_figure(
             # Alternate sides so that transitive edges out of one node do not coincide.
             bend = 0.25 if skipping % 2 == 0 else -0.25
             skipping += 1
-        colour = EDGE_COLOUR if direct else IMPLIED_COLOUR
+        colour = colours.edge if direct else colours.implied_edge
         # arc3 bends in display space: control point = midpoint + rad * (dy, -dx). The curve
         # leaves towards the control point and passes halfway between it and the midpoint;
         # each end is shortened to the edge of its node's box (cheaper than patch clipping).
@@ -217,13 +295,17 @@ def graph_figure(
             va="center",
             color=colour,
             zorder=2,
-            bbox={"boxstyle": "round,pad=0.1", "facecolor": "white", "edgecolor": "none"},
+            bbox={
+                "boxstyle": "round,pad=0.1",
+                "facecolor": colours.edge_label_box,
+                "edgecolor": "none",
+            },
         )
 
     dropped = graph.graph.get("dropped_edges") or []
     if dropped:
         listed = ", ".join(f"{u}->{v} ({w:.2f})" for u, v, w in dropped)
-        figure.text(0.5, 0.02, f"dropped: {listed}", ha="center", fontsize=8, color=HARD_COLOUR)
+        figure.text(0.5, 0.02, f"dropped: {listed}", ha="center", fontsize=8, color=colours.hard)
     return figure
 
 
@@ -234,8 +316,11 @@ def render_graph(
     title: str | None = None,
     size_px: tuple[int, int] = DEFAULT_SIZE_PX,
     dpi: int = DEFAULT_DPI,
+    colours: GraphColours | None = None,
 ):
     """Draw ``graph`` and, when ``path`` is given, write it as a PNG there.
+
+    ``colours`` defaults to ``GraphColours()``, dark on white.
 
     Returns
     -------
@@ -251,7 +336,7 @@ def render_graph(
     >>> open(path, "rb").read(4) == b"\\x89PNG"
     True
     """
-    figure = graph_figure(graph, title=title, size_px=size_px, dpi=dpi)
+    figure = graph_figure(graph, title=title, size_px=size_px, dpi=dpi, colours=colours)
     if path is not None:
         target = Path(path)
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -265,8 +350,11 @@ def render_graph_rgba(
     title: str | None = None,
     size_px: tuple[int, int] = DEFAULT_SIZE_PX,
     dpi: int = DEFAULT_DPI,
+    colours: GraphColours | None = None,
 ) -> RGBAImage:
     """Draw ``graph`` into an RGBA pixel buffer (no file), for the studio to blit.
+
+    ``colours`` defaults to ``GraphColours()``, dark on white; the studio passes its theme's.
 
     Examples
     --------
@@ -274,8 +362,11 @@ def render_graph_rgba(
     >>> image = render_graph_rgba(manual_graph(["a", "b"], []), size_px=(320, 200))
     >>> image.size, len(image.data) == 320 * 200 * 4
     ((320, 200), True)
+    >>> dark = GraphColours(background="#21252d", text="#e6e9ee")
+    >>> tuple(render_graph_rgba(manual_graph(["a"], []), colours=dark).data[:4])
+    (33, 37, 45, 255)
     """
-    figure = graph_figure(graph, title=title, size_px=size_px, dpi=dpi)
+    figure = graph_figure(graph, title=title, size_px=size_px, dpi=dpi, colours=colours)
     canvas = figure.canvas
     canvas.draw()
     return RGBAImage(data=bytes(canvas.buffer_rgba()), size=canvas.get_width_height())

@@ -1,16 +1,17 @@
 """Graph: the performance graph learned from the demonstrations beside the task's manual DAG.
 
-Both are drawn in layers by the graph layer's renderer (matplotlib Agg, RGBA),
-with node weights, edge weights and hard specifications marked; the ranking
-each graph gives the demonstrations sits beside them. A ratings file (JIGSAWS
-meta file or CSV) gives one graph per group instead. Export writes PNGs.
+Both are drawn in layers by the graph layer's renderer (matplotlib Agg, RGBA)
+in the theme's colours, with node weights, edge weights and hard specifications
+marked; the ranking each graph gives the demonstrations sits beside them. A
+ratings file (JIGSAWS meta file or CSV) gives one graph per group instead.
+Export writes PNGs, dark on white.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pygame
@@ -33,6 +34,9 @@ from peg_studio.ui.widgets import (
     image_surface,
 )
 
+if TYPE_CHECKING:
+    from peg_studio.learn.graph_render import GraphColours
+
 RANKING_WIDTH = 400
 TOOLBAR_HEIGHT = 46
 TITLE_HEIGHT = 30
@@ -40,13 +44,31 @@ MESSAGE_HEIGHT = 28
 HINTS_HEIGHT = 30
 RATINGS_ENTRY_WIDTH = 360
 CARD_MARGIN = 10
-"""Border of the graph's own background colour around each rendered graph. The graph layer draws
-on white and takes no colours, so the studio shows each graph as a light card (margin, rounded
-corners, frame, shadow) on the dark theme rather than as a bare white rectangle."""
-CARD_SHADOW: theme.Colour = (12, 14, 18)
-CARD_TINT: theme.Colour = (226, 230, 236)
-"""Multiplied into the rendered graph: its white becomes a soft paper colour (less glare beside
-the dark panels) and its node, edge and text colours darken by under a tenth."""
+"""Room between a rendered graph and the rounded frame of its card, which the graph's square
+corners would otherwise cover."""
+IMPLIED_EDGE: theme.Colour = (112, 120, 134)
+"""Edges implied by others: between the theme's border and dim text, fainter than the direct
+edges yet with their weights still legible on the panel."""
+
+
+def graph_colours() -> GraphColours:
+    """The renderer's colours from the studio theme, so a graph is drawn straight onto a panel:
+    light text and edges on PANEL, nodes from raised panel (weight 0) to the primary button's
+    blue (the top weight), hard specifications framed in the theme's red."""
+    from peg_studio.learn.graph_render import GraphColours
+
+    hex_colour = theme.hex_colour
+    return GraphColours(
+        background=hex_colour(theme.PANEL),
+        text=hex_colour(theme.TEXT),
+        node_fill=(hex_colour(theme.PANEL_RAISED), hex_colour(theme.PRIMARY)),
+        node_text=(hex_colour(theme.TEXT), "#ffffff"),
+        node_edge=hex_colour(theme.TEXT_DIM),
+        edge=hex_colour(theme.TEXT_DIM),
+        implied_edge=hex_colour(IMPLIED_EDGE),
+        edge_label_box=hex_colour(theme.PANEL),
+        hard=hex_colour(theme.BAD),
+    )
 
 
 @dataclass(frozen=True)
@@ -76,12 +98,16 @@ def compute_session_graphs(
     hard = [spec.hard for spec in task.specs]
     z = np.asarray(table.z)
     learned = learn_graph(z, names, hard=hard, aggregate=aggregate)
+    colours = graph_colours()
     panels = [
         GraphPanel(
             f"Learned from {len(demos)} demonstrations ({aggregate})",
             learned.graph,
             render_graph_rgba(
-                learned.graph, title=f"PeGLearn, {len(demos)} demos ({aggregate})", size_px=size_px
+                learned.graph,
+                title=f"PeGLearn, {len(demos)} demos ({aggregate})",
+                size_px=size_px,
+                colours=colours,
             ),
             learned.dropped_edges,
         )
@@ -93,7 +119,7 @@ def compute_session_graphs(
             GraphPanel(
                 "Manual DAG (task file)",
                 manual,
-                render_graph_rgba(manual, title="Manual DAG", size_px=size_px),
+                render_graph_rgba(manual, title="Manual DAG", size_px=size_px, colours=colours),
             )
         )
         scores["manual"] = demo_scores(z, node_weights(manual, names))
@@ -119,11 +145,17 @@ def compute_rating_graphs(path: Path, size_px: tuple[int, int], *, progress: Any
     ratings = read_ratings(path)
     graphs = learn_rating_graphs(ratings)
     groups = {"all": graphs.overall, **graphs.groups}
+    colours = graph_colours()
     panels = {
         name: GraphPanel(
             f"Ratings · {name}",
             learned.graph,
-            render_graph_rgba(learned.graph, title=f"{Path(path).name}: {name}", size_px=size_px),
+            render_graph_rgba(
+                learned.graph,
+                title=f"{Path(path).name}: {name}",
+                size_px=size_px,
+                colours=colours,
+            ),
             learned.dropped_edges,
         )
         for name, learned in groups.items()
@@ -141,7 +173,9 @@ def compute_rating_graphs(path: Path, size_px: tuple[int, int], *, progress: Any
 def export_graphs(
     panels: list[GraphPanel], folder: Path, stem: str, *, progress: Any = None
 ) -> list[Path]:
-    """Write each panel's graph as a PNG in `folder`; return the paths."""
+    """Write each panel's graph as a PNG in `folder`; return the paths.
+
+    The files keep the renderer's default colours, dark on white, for papers and slides."""
     from peg_studio.learn.graph_render import render_graph
 
     written = []
@@ -376,7 +410,7 @@ class GraphScene(GuiScene):
                 self.result = job.result
                 self.group_index = 0
                 self.surfaces = [
-                    tinted(image_surface(panel.image.data, panel.image.size))
+                    image_surface(panel.image.data, panel.image.size)
                     for panel in self.result["panels"]
                 ]
                 self.table.set_rows(self.result["rows"])
@@ -451,21 +485,13 @@ class GraphScene(GuiScene):
             )
 
 
-def tinted(image: pygame.Surface) -> pygame.Surface:
-    """A copy of a rendered graph on paper instead of white (CARD_TINT multiplied in)."""
-    paper = image.copy()
-    paper.fill(CARD_TINT, special_flags=pygame.BLEND_RGB_MULT)
-    return paper
-
-
 def draw_card(surface: pygame.Surface, card: pygame.Rect, image: pygame.Surface) -> pygame.Rect:
-    """`image` centred on a card of its own background colour: a margin, rounded corners, a
-    frame and a drop shadow, so a graph drawn on white sits on the dark theme as a card.
+    """`image` centred on a card of its own background colour (the theme's panel, as the
+    renderer is given `graph_colours()`), with rounded corners and the panels' frame.
     Returns where the image went."""
     paper = image.get_at((0, 0))[:3]
-    pygame.draw.rect(surface, CARD_SHADOW, card.move(0, 3), border_radius=8)
-    pygame.draw.rect(surface, paper, card, border_radius=8)
-    pygame.draw.rect(surface, theme.BORDER, card, width=1, border_radius=8)
+    pygame.draw.rect(surface, paper, card, border_radius=6)
+    pygame.draw.rect(surface, theme.BORDER, card, width=1, border_radius=6)
     placed = image.get_rect(center=card.center)
     surface.blit(image, placed)
     return placed

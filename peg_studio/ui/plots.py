@@ -17,8 +17,7 @@ from peg_studio.ui import theme
 DPI = 100
 
 
-def _hex(colour: tuple[int, int, int]) -> str:
-    return "#{:02x}{:02x}{:02x}".format(*colour)
+_hex = theme.hex_colour
 
 
 SERIES = ["#569cf5", "#f5a623", "#54c47a", "#e85c5c", "#b58cf0", "#4fd1c5", "#f0c75e"]

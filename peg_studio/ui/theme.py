@@ -29,6 +29,8 @@ GOOD: Colour = (84, 196, 122)
 BAD: Colour = (232, 92, 92)
 WARN: Colour = (238, 186, 74)
 SELECTION: Colour = (50, 72, 104)
+PRIMARY: Colour = (63, 108, 176)
+"""The primary button's fill (theme.json's `active_bg`): the strongest accent a label sits on."""
 
 WORLD_ROLES: dict[str, Colour] = {
     "background": (28, 32, 39),
@@ -56,6 +58,11 @@ FONT_TITLE = 28
 THEME_FILE: Path = ASSETS_DIR / "ui" / "theme.json"
 
 _log = logging.getLogger(__name__)
+
+
+def hex_colour(colour: Colour) -> str:
+    """`colour` as matplotlib and CSS write it, `#rrggbb`."""
+    return "#{:02x}{:02x}{:02x}".format(*colour)
 
 
 def world_colour(role: str) -> Colour:

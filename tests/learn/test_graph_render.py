@@ -3,6 +3,7 @@
 import doctest
 import subprocess
 import sys
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
@@ -12,12 +13,27 @@ from peg_studio.errors import ConfigError
 from peg_studio.learn.graph import learn_graph, manual_graph
 from peg_studio.learn.graph_render import (
     HARD_COLOUR,
+    GraphColours,
     layered_layout,
     render_graph,
     render_graph_rgba,
 )
 
 GRID_DAG = [("phi1", "phi2"), ("phi1", "phi3"), ("phi2", "phi3")]
+DEFAULT_LOOK = Path(__file__).parent / "golden" / "graph-default.png"
+"""`everything_graph()` at 480 x 360, drawn before the colours became a parameter: the look of
+exported PNGs and `peg-studio learn`'s graph.png. Redraw it only to change that look on purpose."""
+DARK = GraphColours(
+    background="#21252d",
+    text="#e6e9ee",
+    node_fill=("#2b303a", "#3f6cb0"),
+    node_text=("#e6e9ee", "#ffffff"),
+    node_edge="#969daa",
+    edge="#969daa",
+    implied_edge="#707886",
+    edge_label_box="#21252d",
+    hard="#e85c5c",
+)
 
 
 def pixels(image):
@@ -79,6 +95,51 @@ def test_rendering_is_deterministic_and_shows_dropped_edges():
     assert count_colour(first, HARD_COLOUR) > 0
     summed = learn_graph(Z, ["a", "b", "c"]).graph
     assert count_colour(render_graph_rgba(summed, size_px=(320, 240)), HARD_COLOUR) == 0
+
+
+def everything_graph():
+    """A hard node, edges imposed by hard_above_soft, implied edges and dropped edges."""
+    Z = [[1.0, 0.5, 0.0, 0.2]] * 3 + [[0.0, 1.0, 0.5, 0.1]] * 2 + [[0.5, 0.0, 1.0, 0.3]] * 2
+    hard = [False, False, False, True]
+    return learn_graph(
+        Z, ["a", "b", "c", "d"], hard=hard, aggregate="votes", hard_above_soft=True
+    ).graph
+
+
+def test_default_colours_draw_exactly_what_they_drew_before(tmp_path):
+    from matplotlib.image import imread
+
+    graph = everything_graph()
+    path = tmp_path / "graph.png"
+    render_graph(graph, path, size_px=(480, 360))
+    drawn, expected = imread(path), imread(DEFAULT_LOOK)
+    assert drawn.shape == expected.shape == (360, 480, 4)
+    # a colour changed anywhere moves at least 0.08% of the pixels by more than 8/255
+    changed = (np.abs(drawn - expected).max(axis=2) > 8 / 255).mean()
+    assert changed < 0.0005, f"{changed:.2%} of the pixels differ from {DEFAULT_LOOK.name}"
+    assert (drawn[0, 0] == 1.0).all()  # white paper
+    explicit = render_graph_rgba(graph, size_px=(480, 360), colours=GraphColours())
+    assert explicit == render_graph_rgba(graph, size_px=(480, 360))
+
+
+def test_a_colour_scheme_changes_the_background_and_the_hard_frames():
+    graph = everything_graph()
+    default = pixels(render_graph_rgba(graph, size_px=(480, 360)))
+    dark_image = render_graph_rgba(graph, size_px=(480, 360), colours=DARK)
+    dark = pixels(dark_image)
+    background = np.array([0x21, 0x25, 0x2D, 255])
+    for corner in (dark[0, 0], dark[0, -1], dark[-1, 0], dark[-1, -1]):
+        assert (corner == background).all()
+    assert (dark == background).all(axis=2).mean() > 0.6
+    assert (default[:, :, :3] == 255).all(axis=2).mean() > 0.6
+    assert (dark[:, :, :3] == 255).all(axis=2).mean() < 0.01  # only the heavy node's label
+    assert count_colour(dark_image, "#e85c5c") > 100 and count_colour(dark_image, HARD_COLOUR) == 0
+
+
+def test_node_fill_needs_a_colormap_or_two_colours():
+    GraphColours(node_fill="viridis")
+    with pytest.raises(ConfigError, match="two or more colours"):
+        GraphColours(node_fill=("#000000",))
 
 
 def test_edgeless_and_single_node_graphs_render():

@@ -1,4 +1,4 @@
-"""Graph: the rendered graphs sit on the dark theme as cards, and nothing overlaps at 960 px."""
+"""Graph: the graphs are drawn in the dark theme on framed cards, and nothing overlaps at 960 px."""
 
 import itertools
 
@@ -6,7 +6,8 @@ import numpy as np
 import pygame
 import pytest
 
-from peg_studio.ui.graph import CARD_MARGIN
+from peg_studio.ui import theme
+from peg_studio.ui.graph import CARD_MARGIN, export_graphs
 
 SIZES = [(960, 640), (1280, 800)]
 
@@ -30,9 +31,12 @@ def test_each_graph_is_a_card_with_a_margin_not_a_raw_white_box(studio, size):
         placed = image.get_rect(center=card.center)
         assert card.inflate(-2 * CARD_MARGIN, -2 * CARD_MARGIN).contains(placed)
         paper = tuple(image.get_at((0, 0)))[:3]
+        assert paper == theme.PANEL, "the graph is drawn in the theme's colours, on a panel"
         assert window.get_at((card.x + CARD_MARGIN // 2, card.centery))[:3] == paper
         pixels = pygame.surfarray.pixels3d(window)[card.left : card.right, card.top : card.bottom]
-        assert not np.all(pixels == 255, axis=-1).any(), "bare white left on the dark theme"
+        # white only in the labels of the heaviest nodes, as on the primary button
+        white = np.all(pixels == 255, axis=-1).mean()
+        assert white < 0.01, f"{white:.1%} of the card is bare white on the dark theme"
 
 
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
@@ -46,3 +50,11 @@ def test_cards_widgets_and_ranking_do_not_overlap(studio, size):
         assert window.contains(rect), f"{name} {rect} leaves the window"
     for (a, rect_a), (b, rect_b) in itertools.combinations(rects.items(), 2):
         assert not rect_a.colliderect(rect_b), f"{a} {rect_a} overlaps {b} {rect_b}"
+
+
+def test_exported_pngs_keep_the_renderer_s_white_paper(studio, tmp_path):
+    _, graph = _open_graph(studio, SIZES[0])
+    written = export_graphs(graph.result["panels"], tmp_path / "graphs", "grid-5x5")
+    assert len(written) == 2
+    for path in written:
+        assert tuple(pygame.image.load(str(path)).get_at((0, 0)))[:3] == (255, 255, 255)
