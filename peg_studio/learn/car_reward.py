@@ -49,7 +49,7 @@ class RewardFitConfig:
     `sigma` is in normalized feature units (the workspace is [0, 1] per axis).
     The default 0.1 is ours: with the paper's 0.03 the reward is a 2 m-wide
     corridor and PPO parked short of the goal (0 % in the measured run); with
-    0.1 PPO reached the goal in 100 % of 100 test episodes on seeds 0 and 1
+    0.1 PPO reached the goal in 100 % of 100 test episodes on each of seeds 0-4
     (docs/results/car.md).
 
     `background_samples` (ours, off by default): that many uniform points

@@ -47,9 +47,10 @@ METHODS = ("peglearn", "manual", "maxent_irl", "mce_irl", "optimal")
 DEMONSTRATOR = "careful"
 """The experiments' synthetic clicker: it keeps clear of obstacles as a person does.
 
-*Ours, measured* (docs/results/grid.md): with the shortest-path `good`
-clicker every learner copies routes that squeeze between obstacles, and
-PeGLearn stays 5 points below the optimum (78.9 % against 84.0 %, 8x8, slip 0.2).
+*Ours, measured* (docs/results/grid.md, 40 maps, 8x8, slip 0.2): with the
+shortest-path `good` clicker every learner copies routes that squeeze between
+obstacles, and PeGLearn reaches 79.3 % against the optimum's 84.1 %; with
+`careful`, 81.4 %.
 """
 SUMMARY_KEYS = ("success_rate", "violation_rate", "mean_steps", "seconds")
 
