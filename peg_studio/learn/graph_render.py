@@ -135,6 +135,35 @@ def _to_box_edge(direction: np.ndarray, half_size: np.ndarray) -> float:
         return float(np.min(np.where(unit > 0, half_size / unit, np.inf)))
 
 
+LABEL_SPOTS = (0.5, 0.35, 0.65, 0.25, 0.75)
+"""Where along an edge (0 at the tail) its weight may go, in order of preference."""
+
+
+def _label_spot(
+    a: np.ndarray,
+    b: np.ndarray,
+    bulge: np.ndarray,
+    centres_px: dict,
+    half_size_px: dict,
+    margin_px: float,
+) -> np.ndarray:
+    """The first point of `LABEL_SPOTS` on the edge's curve clear of every node box (display px).
+
+    An edge that skips a row bends past the node in between, and its middle can sit under that
+    node, hiding the weight; the curve is arc3's quadratic Bezier with control point
+    `(a + b) / 2 + bulge`. Falls back to the middle when every spot is covered.
+    """
+    control = (a + b) / 2 + bulge
+    spots = [(1 - t) ** 2 * a + 2 * t * (1 - t) * control + t**2 * b for t in LABEL_SPOTS]
+    for spot in spots:
+        if all(
+            np.any(np.abs(spot - centres_px[node]) > half_size_px[node] + margin_px)
+            for node in centres_px
+        ):
+            return spot
+    return spots[0]
+
+
 def _node_fill(colours: GraphColours, fraction: float):
     """The fill of a node of ``fraction`` of the top weight, and whether it counts as heavy."""
     from matplotlib import colormaps
@@ -254,6 +283,7 @@ def graph_figure(
     points_per_px = 72 / dpi
 
     to_display, to_data = axes.transData.transform, axes.transData.inverted().transform
+    centres_px = {node: to_display(positions[node]) for node in graph}
     reduction = nx.transitive_reduction(graph)
     skipping = 0
     for u, v, data in graph.edges(data=True):
@@ -285,10 +315,10 @@ def graph_figure(
                 zorder=1,
             )
         )
-        middle = to_data((a + b) / 2 + bulge / 2)
+        spot = _label_spot(a, b, bulge, centres_px, half_size_px, font_size / points_per_px)
         label = "hard>soft" if data.get("imposed") else f"{data.get('weight', 1.0):.2f}"
         axes.text(
-            *middle,
+            *to_data(spot),
             label,
             fontsize=font_size * (0.8 if direct else 0.65),
             ha="center",

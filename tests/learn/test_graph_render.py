@@ -169,3 +169,19 @@ def test_docstring_examples_run():
 
     result = doctest.testmod(graph_render)
     assert result.attempted >= 4 and result.failed == 0
+
+
+@pytest.mark.parametrize("size", [(420, 560), (480, 360), (300, 420)])
+def test_no_edge_weight_hides_under_a_node(size):
+    from peg_studio.learn.graph_render import graph_figure
+
+    # The grid tasks' manual DAG: the skip edge bends past the middle node.
+    graph = manual_graph(["phi1", "phi2", "phi3"], GRID_DAG)
+    figure = graph_figure(graph, size_px=size)
+    renderer = figure.canvas.get_renderer()
+    texts = figure.axes[0].texts
+    nodes = [t.get_bbox_patch().get_window_extent(renderer) for t in texts if "w=" in t.get_text()]
+    weights = [t.get_window_extent(renderer) for t in texts if "w=" not in t.get_text()]
+    assert len(nodes) == 3 and len(weights) == 3
+    for weight in weights:
+        assert not any(weight.overlaps(node) for node in nodes), weight
