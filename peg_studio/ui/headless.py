@@ -139,7 +139,7 @@ class ScriptPlayer:
         self._releases: list[tuple[int, int]] = []
         self._pending_up: list[tuple[str, tuple[int, int]]] = []
         self._waiting_since: float | None = None
-        self._wait_began: int | None = None
+        self._idle_since: int | None = None
         self.shift = 0
 
     @property
@@ -160,19 +160,24 @@ class ScriptPlayer:
         self.frame += 1
 
     def _wait_done(self, app: Any, step: Step) -> bool:
-        """Jobs idle, and at least SETTLE_FRAMES frames since the wait began.
+        """Jobs idle for the last SETTLE_FRAMES frames (counted from the wait's start at least).
 
         A click's widget event arrives a frame or two after the click, and the
-        job it starts only then; waiting that long first avoids passing early.
+        job it starts only then; and a scene takes a finished job's result in
+        its next frame update, often starting another job (reading sessions,
+        then previewing rewards). Idle frames in a row cover both, so the next
+        step never acts on a scene that has not yet seen its results.
         """
         if step.value != "jobs":
             raise ConfigError(f"script: unknown wait {step.value!r}; the one wait is 'jobs'")
-        if self._wait_began is None:
-            self._wait_began, self._waiting_since = self.frame, time.monotonic()
+        if self._idle_since is None:
+            self._idle_since, self._waiting_since = self.frame, time.monotonic()
         jobs = app.context.jobs
         jobs.poll()
-        if not jobs.busy and self.frame - self._wait_began >= SETTLE_FRAMES:
-            self._wait_began = self._waiting_since = None
+        if jobs.busy:
+            self._idle_since = self.frame
+        elif self.frame - self._idle_since >= SETTLE_FRAMES:
+            self._idle_since = self._waiting_since = None
             return True
         timeout = float(step.options.get("timeout_s", WAIT_TIMEOUT_S))
         if time.monotonic() - self._waiting_since > timeout:

@@ -52,3 +52,35 @@ def test_player_posts_key_down_then_up_after_the_hold():
         ]
     assert seen == [(0, pygame.KEYDOWN), (3, pygame.KEYUP)]
     assert player.finished
+
+
+class _JobsBusyUntil:
+    """A job runner whose one job ends at a given frame of the player."""
+
+    def __init__(self, player, last_busy_frame):
+        self.player, self.last_busy_frame = player, last_busy_frame
+
+    def poll(self):
+        pass
+
+    @property
+    def busy(self):
+        return self.player.frame <= self.last_busy_frame
+
+
+def test_a_wait_gives_the_scene_idle_frames_after_the_last_job_ends():
+    pygame.display.init()
+    pygame.display.set_mode((64, 64))
+    pygame.event.clear()
+    player = ScriptPlayer(load_script([{"wait": "jobs"}, {"key": "s"}]))
+    app = type("App", (), {})()
+    app.context = type("Context", (), {})()
+    app.context.jobs = _JobsBusyUntil(player, last_busy_frame=10)  # ends long after the wait began
+    pressed_at = None
+    for frame in range(40):
+        player(app)
+        if any(event.type == pygame.KEYDOWN for event in pygame.event.get()):
+            pressed_at = frame
+            break
+    # The scene sees the finished job in its next frame update; the key waits for that and more.
+    assert pressed_at is not None and pressed_at >= 10 + 3
