@@ -38,6 +38,18 @@ def test_train_writes_tables_description_and_graph(trained):
     assert (trained / "policy.npz").is_file() and (trained / "graph.json").is_file()
 
 
+def test_train_warns_when_no_demonstration_is_worth_following(tmp_path, capsys):
+    task = grid_task(5)
+    record_grid_demonstrations(
+        task, task.make_env(), 2, seed=0, out_dir=tmp_path, demonstrator="bad"
+    )
+    out = tmp_path / "model"
+    argv = ["train", str(tmp_path), "--task", "grid-5x5", "--out", str(out), "--episodes", "50"]
+    assert main(argv) == 0
+    assert "warning: no demonstration scores above 0" in capsys.readouterr().err
+    assert (out / "policy.npz").is_file()
+
+
 def test_train_with_a_given_graph_or_the_manual_dag(sessions_dir, trained, tmp_path, capsys):
     graph = trained / "graph.json"
     args = ["train", str(sessions_dir), "--out", str(tmp_path / "g"), "--episodes", "100"]

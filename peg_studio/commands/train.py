@@ -121,6 +121,8 @@ def _train_grid(args, task, sessions) -> None:
         phases_s=training.phases,
     )
     env.close()
+    if training.warning:
+        print(f"peg-studio train: warning: {training.warning}", file=sys.stderr)
     edges = ", ".join(f"{a} -> {b}" for a, b in training.graph.edges) or "none"
     print(f"graph: {edges}")
     print(f"trained on {len(sessions)} sessions in {sum(training.phases.values()):.2f} s")

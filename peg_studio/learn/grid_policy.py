@@ -80,6 +80,21 @@ class GridTraining:
     rewards: np.ndarray
     phases: dict[str, float]
 
+    @property
+    def warning(self) -> str | None:
+        """Why this policy cannot have learned to reach the goal, when the rewards say so.
+
+        Ramp rewards end at each demonstration's score; when no score is above 0
+        (e.g. every demonstration hit an obstacle) no state is worth going to, and
+        Double-Q learns only to stay clear of obstacles (docs/results/grid.md).
+        """
+        if self.rewards.size and float(np.max(self.rewards)) > 0:
+            return None
+        return (
+            "no demonstration scores above 0, so no state is rewarded and the policy will not "
+            "seek the goal; record a demonstration that reaches it"
+        )
+
 
 def _timed(phases: dict[str, float], name: str, work: Callable[[], Any]) -> Any:
     start = time.perf_counter()

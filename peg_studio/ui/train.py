@@ -21,7 +21,14 @@ from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.plots import heatmap_plot, learning_curve_plot
 from peg_studio.ui.scenes import Pop, Push, Transition
 from peg_studio.ui.training import grid_reward_preview, policy_folder, train_car_job, train_grid_job
-from peg_studio.ui.widgets import GuiScene, button, draw_bar, draw_header, image_surface
+from peg_studio.ui.widgets import (
+    GuiScene,
+    button,
+    draw_bar,
+    draw_header,
+    fit_text,
+    image_surface,
+)
 
 LEFT_WIDTH = 320
 SOURCES = {
@@ -363,6 +370,15 @@ class TrainScene(GuiScene):
                 surface, line, (inner.x, y), size=theme.FONT_SMALL, colour=theme.TEXT_DIM
             )
             y += 20
+        warning = self.result.get("warning") if self.result is not None else None
+        if warning:
+            for line in theme.wrap_text(
+                f"{warning[0].upper()}{warning[1:]}.", inner.width, theme.FONT_SMALL
+            ):
+                theme.draw_text(
+                    surface, line, (inner.x, y + 8), size=theme.FONT_SMALL, colour=theme.WARN
+                )
+                y += 18
         for rect, image, empty in (
             (
                 self.heatmap_rect,
@@ -393,7 +409,7 @@ class TrainScene(GuiScene):
         message = f"{job.message}  ({fraction:.0%})" if job is not None else self.status
         theme.draw_text(
             surface,
-            message,
+            fit_text(message, self.progress_rect.width, theme.FONT_BODY),
             (self.progress_rect.x, self.progress_rect.bottom + 10),
             size=theme.FONT_BODY,
             colour=theme.TEXT,

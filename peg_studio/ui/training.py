@@ -137,7 +137,12 @@ def train_grid_job(
     )
     env.close()
     episodes = len(training.policy.episode_returns)
-    return {"policy": str(path), "evaluation": evaluation.summary(), "episodes": episodes}
+    return {
+        "policy": str(path),
+        "evaluation": evaluation.summary(),
+        "episodes": episodes,
+        "warning": training.warning,
+    }
 
 
 def train_car_job(

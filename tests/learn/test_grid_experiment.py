@@ -93,6 +93,7 @@ def test_training_from_recorded_sessions_uses_their_map(tmp_path):
     )
     assert set(training.phases) >= {"graph", "scores", "rewards", "training"}
     assert training.rewards.shape == (25,)
+    assert training.rewards.max() > 0 and training.warning is None
     assert list(training.graph.edges) == [tuple(e) for e in task.manual_dag]
     other = record_grid_demonstrations(
         task, task.make_env(map_seed=9), 1, seed=0, out_dir=tmp_path / "other"

@@ -52,3 +52,20 @@ def test_the_reward_heatmap_is_the_reward_training_uses(source):
     )
     env.close()
     np.testing.assert_array_equal(preview["rewards"].ravel(), training.rewards)
+
+
+def test_failed_demonstrations_only_say_why_the_policy_will_not_go(studio, tmp_path, monkeypatch):
+    from peg_studio import paths
+    from peg_studio.learn.experiments.grid import record_grid_demonstrations
+
+    monkeypatch.setattr(paths, "EXAMPLES_DIR", tmp_path / "no-examples")  # only the failures
+    task = load_task("grid-5x5")
+    folder = tmp_path / "sessions" / "grid-5x5"
+    record_grid_demonstrations(task, task.make_env(), 2, seed=0, out_dir=folder, demonstrator="bad")
+    driver = studio("grid-5x5")
+    driver.settle()
+    driver.play([{"key": "t"}, {"wait": "jobs"}, {"key": "s"}, {"wait": "jobs"}], tail_frames=4)
+    train = driver.scene
+    assert train.name == "train" and train.result is not None
+    assert train.result["warning"].startswith("no demonstration scores above 0")
+    assert train.status.startswith("Done: success")
