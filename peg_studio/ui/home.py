@@ -36,7 +36,7 @@ NAVIGATION = (
 
 
 def input_choices(task_kind: str) -> list[tuple[str, str]]:
-    """(label, input spec) pairs: keyboard/mouse, every connected wheel, CAN files, bots."""
+    """(label, input spec) pairs: keyboard/mouse, connected wheels, CAN files, the task's bots."""
     choices = [("Keyboard & mouse", "keyboard")]
     for index in range(pygame.joystick.get_count()):
         try:
@@ -47,7 +47,9 @@ def input_choices(task_kind: str) -> list[tuple[str, str]]:
     for path in sorted(DEVICES_DIR.glob("*.toml")):
         if path.read_text(encoding="utf-8", errors="replace").lstrip().startswith('kind = "can"'):
             choices.append((f"CAN: {path.stem}", f"can:{path}"))
-    choices += [("Bot: good demonstrator", "bot:good"), ("Bot: bad demonstrator", "bot:bad")]
+    from peg_studio.sim.demonstrators import DEMONSTRATORS
+
+    choices += [(f"Bot: {name} demonstrator", f"bot:{name}") for name in DEMONSTRATORS[task_kind]]
     return choices
 
 

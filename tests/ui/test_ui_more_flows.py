@@ -7,6 +7,7 @@ import pygame
 from peg_studio.input.fake import FakeBackend, FakeJoystick
 from peg_studio.ui.calibrate import CalibrationScene
 from peg_studio.ui.graph import GraphScene
+from peg_studio.ui.home import input_choices
 
 
 def test_calibration_view_walks_the_state_machine_and_saves_the_mapping(
@@ -99,3 +100,6 @@ def test_drop_down_options_are_clickable_by_name(studio):
     assert "home.input.option.Bot: good demonstrator" in driver.scene.widgets()
     driver.play([{"click": "home.input.option.Bot: good demonstrator"}])
     assert driver.scene.context.input_spec == "bot:good"
+    bots = [spec for _, spec in input_choices("grid") if spec.startswith("bot:")]
+    assert bots == ["bot:good", "bot:careful", "bot:noisy", "bot:bad"]
+    assert "bot:bad-close" in [spec for _, spec in input_choices("car")]
