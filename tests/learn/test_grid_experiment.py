@@ -47,6 +47,9 @@ def test_every_method_is_measured_on_the_same_map(small_run):
     assert len(small_run.desc) == 5
     # The optimum's evaluation agrees with its planned probability within sampling noise.
     assert abs(summary["optimal"]["success_rate"] - small_run.optimal_probability) < 0.35
+    exact = {name: result.exact_success for name, result in small_run.methods.items()}
+    assert all(0.0 <= p <= 1.0 for p in exact.values())
+    assert max(exact.values()) <= exact["optimal"] + 1e-9  # nothing beats the optimum
 
 
 def test_the_table_names_every_method_and_phase(small_run):
@@ -152,6 +155,8 @@ def test_sweep_report_writes_table_plot_and_json(tmp_path):
     rows = json.loads((tmp_path / "grid-sweep.json").read_text())
     assert len(rows) == 4 and rows[0]["methods"]["optimal"]["success_rate"] >= 0
     assert {row["demonstrator"] for row in rows} == {"careful"}
+    assert set(rows[0]["exact_success"]) == {"peglearn", "optimal"}
+    assert "Exact success probability" in text
     write_sweep_report(rows, tmp_path / "redrawn")  # from the JSON alone
     assert (tmp_path / "redrawn" / "grid-sweep.md").read_text() == text
 

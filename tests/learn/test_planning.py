@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import ConfigError
-from peg_studio.learn.rl.evaluation import evaluate_policy
+from peg_studio.learn.rl.evaluation import evaluate_policy, success_probability
 from peg_studio.learn.rl.model import TabularModel
 from peg_studio.learn.rl.planning import plan_safe_reach
 from peg_studio.sim.grid_world import GridWorldEnv
@@ -68,3 +68,29 @@ def test_evaluation_is_seeded_and_matches_the_planned_probability():
 def test_a_policy_for_another_map_is_rejected():
     with pytest.raises(ConfigError, match="another task"):
         evaluate_policy(GridWorldEnv(desc=("SG",)), [0, 0, 0], trials=1)
+
+
+def test_exact_success_is_what_the_trials_estimate():
+    env = GridWorldEnv(nrow=6, ncol=6, slip=0.3, map_seed=2, max_steps=40)
+    model = TabularModel.from_env(env)
+    for actions in (plan_safe_reach(model).actions, np.random.default_rng(0).integers(4, size=36)):
+        exact = success_probability(model, actions, env.max_steps)
+        trials = evaluate_policy(env, actions, trials=2000, seed=1)
+        assert abs(trials.success_rate - exact) < 4 * np.sqrt(exact * (1 - exact) / 2000) + 0.005
+
+
+def test_exact_success_by_hand_and_with_its_step_cap():
+    p = 0.4
+    model = TabularModel.from_env(GridWorldEnv(desc=("SG", "HF"), slip=p))
+    right = [2, 0, 0, 0]
+    # One step: 1 - 3p/4 arrives; with no cap the stays repeat: (1 - 3p/4) / (1 - p/2).
+    assert success_probability(model, right, 1) == pytest.approx(1 - 3 * p / 4)
+    assert success_probability(model, right, 500) == pytest.approx((1 - 3 * p / 4) / (1 - p / 2))
+    plan = plan_safe_reach(model)
+    assert success_probability(model, plan.actions, 500) == pytest.approx(
+        plan.success_probability[model.start_state]
+    )
+    # Down: 1 - 3p/4 into the obstacle, p/4 slips right into the goal, p/2 stays.
+    assert success_probability(model, [1, 0, 0, 0], 500) == pytest.approx((p / 4) / (1 - p / 2))
+    with pytest.raises(ConfigError, match="4 states"):
+        success_probability(model, [2, 0], 10)

@@ -23,7 +23,7 @@ from peg_studio.errors import ConfigError
 from peg_studio.learn.experiments.demonstrations import record_synthetic
 from peg_studio.learn.grid_policy import GRID_AGGREGATE, demo_states, train_grid_policy
 from peg_studio.learn.rl.double_q import DoubleQConfig, train_double_q
-from peg_studio.learn.rl.evaluation import Evaluation, evaluate_policy
+from peg_studio.learn.rl.evaluation import Evaluation, evaluate_policy, success_probability
 from peg_studio.learn.rl.irl import maxent_irl, mce_irl
 from peg_studio.learn.rl.model import TabularModel
 from peg_studio.learn.rl.planning import plan_safe_reach
@@ -81,11 +81,12 @@ def record_grid_demonstrations(
 
 @dataclass(frozen=True)
 class MethodResult:
-    """One method's greedy evaluation and the wall time of each of its phases (seconds)."""
+    """One method's greedy evaluation, its exact success probability, and phase wall times (s)."""
 
     name: str
     evaluation: Evaluation
     phases: dict[str, float]
+    exact_success: float
 
     @property
     def seconds(self) -> float:
@@ -126,7 +127,8 @@ class GridExperimentResult:
     def table(self) -> str:
         """The printed table: one row per method, phase times in milliseconds."""
         phase_names = list(dict.fromkeys(p for r in self.methods.values() for p in r.phases))
-        header = ["method", "success", "violations", "mean steps", "total s", *phase_names]
+        header = ["method", "success", "exact P", "violations", "mean steps", "total s"]
+        header += phase_names
         rows = [header]
         for name, result in self.methods.items():
             summary = result.summary()
@@ -134,6 +136,7 @@ class GridExperimentResult:
                 [
                     name,
                     f"{summary['success_rate']:.0%}",
+                    f"{result.exact_success:.1%}",
                     f"{summary['violation_rate']:.0%}",
                     f"{summary['mean_steps']:.1f}",
                     f"{result.seconds:.3f}",
@@ -277,7 +280,8 @@ def run_grid_experiment(
             "evaluation",
             lambda a=actions: evaluate_policy(env, a, trials=trials, seed=evaluation_seed),
         )
-        results[method] = MethodResult(method, evaluation, clock.phases)
+        exact = success_probability(model, actions, grid.max_steps)
+        results[method] = MethodResult(method, evaluation, clock.phases, exact)
         report(progress, 3 + index, total_steps, method)
 
     optimum = plan_safe_reach(model).success_probability[model.start_state]
@@ -371,6 +375,7 @@ def run_record(result: GridExperimentResult) -> dict[str, Any]:
         "optimal_probability": result.optimal_probability,
         "demo_outcomes": list(result.demo_outcomes),
         "methods": result.to_json(),
+        "exact_success": {name: m.exact_success for name, m in result.methods.items()},
     }
 
 
@@ -395,6 +400,11 @@ def _sweep_means(runs: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                         for key in SUMMARY_KEYS
                     }
                     for m in methods
+                },
+                "exact_success": {
+                    m: float(np.mean([r["exact_success"][m] for r in members]))
+                    for m in methods
+                    if all(m in r.get("exact_success", {}) for r in members)
                 },
             }
         )
@@ -448,6 +458,21 @@ def write_sweep_report(
             f"| {row['size']} | {row['slip']:g} | {row['demos']} | "
             f"{row['optimal_probability']:.2f} | " + " | ".join(cells) + " |"
         )
+    exact_rows = [row for row in means if row["exact_success"]]
+    if exact_rows:
+        lines += [
+            "",
+            "Exact success probability of the same policies on the true model (within the "
+            "env's step cap), mean over the seeds: the trials above without their sampling noise.",
+            "",
+            "| size | slip | demos | " + " | ".join(methods) + " |",
+            "|---|---|---|" + "---|" * len(methods),
+        ]
+        for row in exact_rows:
+            cells = [f"{row['exact_success'].get(m, float('nan')):.1%}" for m in methods]
+            lines.append(
+                f"| {row['size']} | {row['slip']:g} | {row['demos']} | " + " | ".join(cells) + " |"
+            )
     markdown = out / f"{name}.md"
     markdown.write_text("\n".join(lines) + "\n", encoding="utf-8")
 

@@ -2,7 +2,9 @@
 
 Success means the episode reached the goal without touching an obstacle; the
 env's own step cap (`max_steps`, truncation) ends the other episodes. Every
-method of an experiment is evaluated by this one function on the same map.
+method of an experiment is evaluated by this one function on the same map;
+`success_probability` gives the same quantity exactly from the true model, so
+that results can be compared without the trials' sampling noise.
 """
 
 from __future__ import annotations
@@ -15,9 +17,10 @@ import gymnasium as gym
 import numpy as np
 
 from peg_studio.errors import ConfigError
+from peg_studio.learn.rl.model import TabularModel
 from peg_studio.progress import ProgressCallback, report
 
-__all__ = ["Evaluation", "evaluate_policy"]
+__all__ = ["Evaluation", "evaluate_policy", "success_probability"]
 
 FrameHook = Callable[[gym.Env, int, int], None]
 """Called as `hook(env, trial, step)` after every reset and step (step 0 = after reset)."""
@@ -113,3 +116,38 @@ def evaluate_policy(
         returns.append(total)
         report(progress, trial + 1, trials, "evaluation trials")
     return Evaluation(tuple(successes), tuple(violations), tuple(steps), tuple(returns))
+
+
+def success_probability(model: TabularModel, actions: Sequence[int], max_steps: int) -> float:
+    """The exact probability that `actions` reach the goal, obstacle-free, within `max_steps`.
+
+    The distribution over states is pushed through the policy's Markov chain
+    step by step; mass entering the goal is counted and removed, mass entering an
+    obstacle is removed. What `evaluate_policy` estimates from trials, without noise.
+
+    Examples
+    --------
+    >>> from peg_studio.sim.grid_world import GridWorldEnv
+    >>> model = TabularModel.from_env(GridWorldEnv(desc=("SG", "HF"), slip=0.4))
+    >>> round(success_probability(model, [2, 0, 0, 0], max_steps=200), 6)  # (1-0.3)/(1-0.2)
+    0.875
+    """
+    actions = np.asarray(actions, dtype=np.int64)
+    if actions.shape != (model.n_states,):
+        raise ConfigError(
+            f"the policy has {actions.size} actions but the model has {model.n_states} states"
+        )
+    if max_steps < 1:
+        raise ConfigError(f"max_steps must be at least 1, got {max_steps}")
+    chain = model.transitions[np.arange(model.n_states), actions]
+    ends = np.zeros(model.n_states, dtype=bool)
+    ends[list(model.obstacle_states)] = True
+    ends[model.goal_state] = True
+    mass = np.zeros(model.n_states)
+    mass[model.start_state] = 1.0
+    reached = 0.0
+    for _ in range(max_steps):
+        mass = mass @ chain
+        reached += mass[model.goal_state]
+        mass[ends] = 0.0
+    return float(reached)
