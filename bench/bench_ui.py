@@ -72,21 +72,45 @@ def _key(kind: int, name: str) -> None:
     )
 
 
-def bench_car(folder: Path, minutes: float) -> dict:
-    steps = int(minutes * 60 * 10)
-    source = (TASKS_DIR / "car-2d.toml").read_text(encoding="utf-8")
-    task_file = folder / "car-long.toml"
-    task_file.write_text(
-        source.replace("max_steps = 600", f"max_steps = {steps + 100}"), encoding="utf-8"
-    )
+def long_task_file(folder: Path, task_name: str, steps: int, **config: str) -> Path:
+    """A copy of a bundled task whose episode cap allows `steps` steps (and `config` overrides)."""
+    source = (TASKS_DIR / f"{task_name}.toml").read_text(encoding="utf-8")
+    lines = []
+    for line in source.splitlines():
+        key = line.split("=")[0].strip()
+        if key == "max_steps":
+            line = f"max_steps = {steps + 100}"
+        elif key in config:
+            line = f"{key} = {config[key]}"
+        lines.append(line)
+    task_file = folder / f"{task_name}-long.toml"
+    task_file.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return task_file
+
+
+def record_app(folder: Path, task: str | Path, input_spec: str = "keyboard") -> App:
+    """The studio, headless, on its Record scene for `task`."""
     context = StudioContext(
-        task_name=str(task_file), sessions_dir=folder / "sessions", operator="bench"
+        task_name=str(task),
+        sessions_dir=folder / "sessions",
+        operator="bench",
+        input_spec=input_spec,
     )
-    app = App(context, RecordScene(), headless=True)
-    scene = app.stack.top
-    step_s = scene.step_dt
+    return App(context, RecordScene(), headless=True)
+
+
+def hold_circle_keys() -> None:
+    """Full left steering and the throttle, held: the car circles in the open."""
     for name in ("left", "up"):
         _key(pygame.KEYDOWN, name)
+
+
+def bench_car(folder: Path, minutes: float) -> dict:
+    steps = int(minutes * 60 * 10)
+    app = record_app(folder, long_task_file(folder, "car-2d", steps))
+    scene = app.stack.top
+    step_s = scene.step_dt
+    hold_circle_keys()
     times: list[tuple[float, float]] = []
     while scene.state in (TakeState.READY, TakeState.STARTING, TakeState.RECORDING) and (
         scene.recorder is None or scene.recorder.steps < steps
@@ -110,13 +134,7 @@ def bench_car(folder: Path, minutes: float) -> dict:
 
 def bench_grid(folder: Path, takes: int) -> dict:
     """Paced at 60 frames per second like the real loop, so the recorder's threads get time."""
-    context = StudioContext(
-        task_name="grid-15x15",
-        sessions_dir=folder / "sessions",
-        operator="bench",
-        input_spec="bot:good",
-    )
-    app = App(context, RecordScene(), headless=True)
+    app = record_app(folder, "grid-15x15", "bot:good")
     scene = app.stack.top
     times: list[tuple[float, float]] = []
     stepping: list[tuple[float, float]] = []

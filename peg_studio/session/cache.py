@@ -71,7 +71,10 @@ def write(session: Session, data_tail: bytes, stat: os.stat_result) -> None:
     names = list(session.signals)
     signal_matrix = np.array([session.signals[name] for name in names], dtype=np.float64)
     add("signals", signal_matrix.reshape(len(names), len(session.sim_time)))
-    raw_json = json.dumps(thaw(session.raw), separators=(",", ":")).encode()
+    if isinstance(session.raw_source, memoryview):  # JSON already: the writer's, or a cache's
+        raw_json = bytes(session.raw_source)
+    else:
+        raw_json = json.dumps(thaw(session.raw), separators=(",", ":")).encode()
     meta = {
         "source": _identity(stat, data_tail[-TAIL_BYTES:]),
         "header": thaw(session.header),

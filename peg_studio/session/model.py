@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from array import array
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -122,20 +123,70 @@ class Session:
         return self.header["dt"]
 
 
-class SessionBuilder:
-    """Accumulates samples by column and makes the `Session`; writer and reader share it."""
+class _Column:
+    """A growing column of fixed-shape numbers: a flat `array.array` (8 bytes a number).
 
-    def __init__(self, header: dict[str, Any], format_version: int) -> None:
+    `array.array` over-allocates geometrically, so appending is amortized O(1)
+    and the spare capacity stays a few percent; nothing per step is a Python object.
+    """
+
+    def __init__(self, dtype: str, shape: tuple[int, ...] = ()) -> None:
+        self.dtype = np.int64 if dtype == "int64" else np.float64
+        self.shape = tuple(shape)
+        self.values = array("q" if self.dtype is np.int64 else "d")
+        self.count = 0
+
+    def append(self, value: Any) -> None:
+        """Add one row: a number, or nested lists of `shape` (checked by the caller)."""
+        _flatten_into(self.values, value, len(self.shape))
+        self.count += 1
+
+    def to_numpy(self) -> np.ndarray:
+        """A copy, shape (count, *shape)."""
+        return np.array(self.values, dtype=self.dtype).reshape((self.count, *self.shape))
+
+    def __len__(self) -> int:
+        return self.count
+
+
+def _flatten_into(values: array, item: Any, ndim: int) -> None:
+    if ndim == 0:
+        values.append(item)
+    elif ndim == 1:
+        values.extend(item)
+    else:
+        for part in item:
+            _flatten_into(values, part, ndim - 1)
+
+
+class SessionBuilder:
+    """Accumulates samples by column and makes the `Session`; writer and reader share it.
+
+    Every column is a flat array of numbers (8 bytes a number, no Python
+    object per step), so a recording holds a few hundred bytes per step: the
+    car's is about 250, an hour at 10 Hz under 10 MB. The raw device values
+    are kept as they come (decoded JSON) or, with `raw_as_json` (the writer),
+    as one growing JSON text that the `Session` decodes on first use, as a
+    cached session does.
+    """
+
+    def __init__(
+        self, header: dict[str, Any], format_version: int, *, raw_as_json: bool = False
+    ) -> None:
         self.header = header
         self.format_version = format_version
         self.signal_names: list[str] = list(header["signal_names"])
-        self.observations: list[Any] = []
-        self.actions: list[Any] = []
-        self.rewards: list[float] = []
+        obs_space, action_space = header["observation_space"], header["action_space"]
+        self.observations = _Column(obs_space["dtype"], obs_space["shape"])
+        self.actions = _Column(action_space["dtype"], action_space["shape"])
+        self.rewards = _Column("float64")
+        self._raw_json: bytearray | None = bytearray(b"[") if raw_as_json else None
         self.raw: list[dict[str, Any]] = []
-        self.sim_time: list[float] = []
-        self.host_time: list[float] = []
-        self.signal_columns: dict[str, list[float]] = {name: [] for name in self.signal_names}
+        self.sim_time = _Column("float64")
+        self.host_time = _Column("float64")
+        self.signal_columns: dict[str, _Column] = {
+            name: _Column("float64") for name in self.signal_names
+        }
         self.pauses: list[Pause] = []
 
     @property
@@ -145,6 +196,10 @@ class SessionBuilder:
     @property
     def paused(self) -> bool:
         return bool(self.pauses) and self.pauses[-1].resumed_at is None
+
+    def signal(self, name: str) -> np.ndarray:
+        """The samples of one signal so far (a copy)."""
+        return self.signal_columns[name].to_numpy()
 
     def add_sample(
         self, sim_time: float, host_time: float, observation: Any, signals: Mapping[str, float]
@@ -166,7 +221,12 @@ class SessionBuilder:
         signals: Mapping[str, float],
     ) -> None:
         self.actions.append(action)
-        self.raw.append(raw)
+        if self._raw_json is None:
+            self.raw.append(raw)
+        else:
+            if self.steps > 1:
+                self._raw_json += b","
+            self._raw_json += json.dumps(raw, separators=(",", ":")).encode()
         self.rewards.append(reward)
         self.add_sample(sim_time, host_time, observation, signals)
 
@@ -191,30 +251,28 @@ class SessionBuilder:
     def build(
         self, path: Path, *, outcome: str, truncated: bool, duration_s: float | None
     ) -> Session:
-        def column(values: list[Any], space: Mapping[str, Any], count: int) -> np.ndarray:
-            dtype = np.int64 if space["dtype"] == "int64" else np.float64
-            array = np.array(values, dtype=dtype)
-            return _read_only(array.reshape((count, *space["shape"])))
-
-        count = len(self.observations)
+        if self._raw_json is None:
+            raw_source: tuple[Mapping[str, Any], ...] | memoryview = freeze(self.raw)
+        else:
+            raw_source = memoryview(bytes(self._raw_json + b"]"))
         return Session(
             path=Path(path),
             header=freeze(self.header),
             format_version=self.format_version,
-            observations=column(self.observations, self.header["observation_space"], count),
-            actions=column(self.actions, self.header["action_space"], self.steps),
-            rewards=_read_only(np.array(self.rewards, dtype=np.float64)),
+            observations=_read_only(self.observations.to_numpy()),
+            actions=_read_only(self.actions.to_numpy()),
+            rewards=_read_only(self.rewards.to_numpy()),
             signals=MappingProxyType(
                 {
-                    name: _read_only(np.array(values, dtype=np.float64))
-                    for name, values in self.signal_columns.items()
+                    name: _read_only(column.to_numpy())
+                    for name, column in self.signal_columns.items()
                 }
             ),
-            sim_time=_read_only(np.array(self.sim_time, dtype=np.float64)),
-            host_time=_read_only(np.array(self.host_time, dtype=np.float64)),
+            sim_time=_read_only(self.sim_time.to_numpy()),
+            host_time=_read_only(self.host_time.to_numpy()),
             pauses=tuple(self.pauses),
             outcome=outcome,
             truncated=truncated,
             duration_s=duration_s,
-            raw_source=freeze(self.raw),
+            raw_source=raw_source,
         )

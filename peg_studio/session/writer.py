@@ -103,7 +103,7 @@ class SessionWriter:
         self._dirty = False
         self._fd_lock = threading.Lock()
         self._stop_syncing = threading.Event()
-        self.builder = SessionBuilder(header, FORMAT_VERSION)
+        self.builder = SessionBuilder(header, FORMAT_VERSION, raw_as_json=True)
         self._syncer = threading.Thread(
             target=self._sync_loop, args=(sync_interval_s,), name=f"fsync {path.name}", daemon=True
         )
@@ -573,7 +573,7 @@ class SessionRecorder(gymnasium.Wrapper):
         from peg_studio.learn import stl
 
         builder = self.writer.builder
-        signals = {name: np.asarray(values) for name, values in builder.signal_columns.items()}
+        signals = {name: builder.signal(name) for name in builder.signal_names}
         for spec in self.task.specs:
             if not spec.hard:
                 continue

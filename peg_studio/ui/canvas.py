@@ -10,6 +10,7 @@ rate, and `PygameCanvas.replay` draws a capture onto a Surface.
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -181,36 +182,49 @@ class TrailLayer:
     `update` receives the env's whole trail each step but reads only the points
     it has not seen. The settled segments are drawn once onto a `StaticLayer`;
     the newest segment is drawn per frame, interpolated, so it ends at the agent.
+    The points are kept as two flat float arrays (16 bytes a point, no object
+    per step): a take of hours keeps its whole trail for a redraw after a resize.
     """
 
     def __init__(self) -> None:
-        self.points: list[Point] = []
+        self._xs = array("d")
+        self._ys = array("d")
         self.width = 0.05
         self.generation = 0
 
     @property
+    def points(self) -> list[Point]:
+        """Every point so far, as (x, y) tuples (a new list)."""
+        return list(zip(self._xs, self._ys, strict=True))
+
+    @property
     def settled(self) -> int:
         """Points whose segments no longer move (all but the newest)."""
-        return max(len(self.points) - 1, 0)
+        return max(len(self._xs) - 1, 0)
 
     def clear(self) -> None:
-        self.points.clear()
+        del self._xs[:], self._ys[:]
         self.generation += 1
 
     def update(self, points: Sequence[Point], width: float) -> None:
-        count = len(points)
-        if count < len(self.points) or (
-            count and self.points and tuple(points[0]) != self.points[0]
+        count, known = len(points), len(self._xs)
+        if count < known or (
+            count and known and (float(points[0][0]), float(points[0][1])) != self._point(0)
         ):
             self.clear()
+            known = 0
         self.width = width
-        for index in range(len(self.points), count):
+        for index in range(known, count):
             x, y = points[index]
-            self.points.append((float(x), float(y)))
+            self._xs.append(float(x))
+            self._ys.append(float(y))
+
+    def _point(self, index: int) -> Point:
+        return self._xs[index], self._ys[index]
 
     def set_prefix(self, points: Sequence[Point], count: int, width: float) -> None:
         """Show the first `count` points of a known trail (scrubbing a replay back and forth)."""
-        if count < len(self.points):
+        if count < len(self._xs):
             self.clear()
         self.update(points[:count], width)
 
@@ -221,7 +235,11 @@ class TrailLayer:
         """Draw the settled segments after the first `drawn` points; return the new count."""
         settled = self.settled
         if drawn < settled:
-            pixels = [camera.to_screen(x, y) for x, y in self.points[max(drawn - 1, 0) : settled]]
+            first = max(drawn - 1, 0)
+            pixels = [
+                camera.to_screen(x, y)
+                for x, y in zip(self._xs[first:settled], self._ys[first:settled], strict=True)
+            ]
             if len(pixels) >= 2:
                 colour = theme.world_colour("trail")
                 pygame.draw.lines(target, colour, False, pixels, self._pixel_width(camera))
@@ -229,9 +247,9 @@ class TrailLayer:
 
     def draw(self, surface: pygame.Surface, camera: Camera, alpha: float = 1.0) -> None:
         """The newest segment, growing with `alpha` as the agent moves along it."""
-        if len(self.points) < 2:
+        if len(self._xs) < 2:
             return
-        (x0, y0), (x1, y1) = self.points[-2], self.points[-1]
+        (x0, y0), (x1, y1) = self._point(-2), self._point(-1)
         head = (_lerp(x0, x1, alpha), _lerp(y0, y1, alpha))
         colour = theme.world_colour("trail")
         pygame.draw.line(

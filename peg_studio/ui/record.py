@@ -5,7 +5,10 @@ env's control period) through the input layer: pygame events go through the
 one event adapter to the chosen `InputSource`, whose frames are recorded by
 the session layer's `SessionRecorder`. Each specification has a
 `PrefixMonitor` updated once per step, and the trail is drawn incrementally,
-so a frame costs the same after an hour of driving as after a minute.
+so a frame costs the same after an hour of driving as after a minute. Memory
+grows by a few hundred bytes per step: the recorder keeps its columns as flat
+arrays of numbers, the trail layer its points likewise, and values that change
+every step are rendered uncached (bench/bench_record_memory.py measures it).
 """
 
 from __future__ import annotations
@@ -553,6 +556,7 @@ class RecordScene(GuiScene):
             (state.right + 24, box.centery),
             size=theme.FONT_BODY,
             anchor="midleft",
+            cache=False,  # a new count every step
         )
         status = self.source.warning or "input ok"
         room = box.right - 12 - (counts.right + 24)  # a long device name must not cover the state
@@ -625,6 +629,7 @@ class RecordScene(GuiScene):
                 size=theme.FONT_SMALL,
                 colour=colour,
                 anchor="topright",
+                cache=False,  # a live value
             )
             bar = pygame.Rect(inner.x + 20, y + 26, inner.width - 20, 6)
             normalised = (
@@ -705,6 +710,7 @@ class RecordScene(GuiScene):
                 (inner.right, y),
                 size=theme.FONT_SMALL,
                 anchor="topright",
+                cache=False,
             )
 
 

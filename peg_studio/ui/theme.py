@@ -102,6 +102,8 @@ TEXT_CACHE_SIZE = 1024
 
 The HUD's step count and the live robustness values change every step; an
 unbounded cache would keep one surface per step and grow with the recording.
+Such values are drawn with ``draw_text(..., cache=False)``: a bounded cache
+full of counts never shown again would still hold megabytes of surfaces.
 """
 
 
@@ -120,9 +122,18 @@ def draw_text(
     colour: Colour = TEXT,
     bold: bool = False,
     anchor: str = "topleft",
+    cache: bool = True,
 ) -> pygame.Rect:
-    """Blit one line of text anchored at `position`; returns the rect it covers."""
-    rendered = text_surface(text, size, colour, bold)
+    """Blit one line of text anchored at `position`; returns the rect it covers.
+
+    `cache=False` for a value that changes every step (a counter, a live
+    reading): it is rendered each time instead of filling the text cache.
+    """
+    rendered = (
+        text_surface(text, size, colour, bold)
+        if cache
+        else font(size, bold=bold).render(text, True, colour)
+    )
     rect = rendered.get_rect(**{anchor: position})
     surface.blit(rendered, rect)
     return rect

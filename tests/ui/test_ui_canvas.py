@@ -1,5 +1,7 @@
 """Camera round trips, interpolation of captures, and the pygame canvas drawing by role."""
 
+import tracemalloc
+
 import pygame
 import pytest
 
@@ -78,3 +80,19 @@ def test_static_layer_starts_a_new_trail_on_the_clean_background_without_a_new_s
     assert layer._surface is cached
     assert target.get_at((50, 80))[:3] == theme.world_colour("background")
     assert target.get_at((20, 20))[:3] == theme.world_colour("obstacle")
+
+
+def test_trail_layer_keeps_a_long_trail_as_flat_numbers():
+    """An hour of driving is 36k trail points: 16 bytes each, not a tuple of two floats each."""
+    trail = TrailLayer()
+    points = [(step * 0.01, 2.0 + step * 0.001) for step in range(5000)]
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        for end in range(100, len(points) + 1, 100):
+            trail.update(points[:end], 0.15)  # the env's whole trail, a little longer each time
+        kept = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert kept / len(points) < 24
+    assert trail.points == points and trail.settled == len(points) - 1
