@@ -303,19 +303,9 @@ def run_grid_experiment(
     )
 
 
-def _sweep_run(
-    arguments: tuple[int, float, int, int, int, tuple[str, ...], str],
-) -> GridExperimentResult:
-    size, slip, seed, demos, trials, methods, demonstrator = arguments
-    return run_grid_experiment(
-        size=size,
-        slip=slip,
-        demos=demos,
-        trials=trials,
-        seed=seed,
-        methods=methods,
-        demonstrator=demonstrator,
-    )
+def _sweep_run(options: dict[str, Any]) -> GridExperimentResult:
+    """One run of the sweep; module level so that a process pool can pickle it."""
+    return run_grid_experiment(**options)
 
 
 def run_grid_sweep(
@@ -337,8 +327,9 @@ def run_grid_sweep(
     """
     methods = tuple(methods)
     counts = (demos,) if isinstance(demos, int) else tuple(demos)
+    shared = {"trials": trials, "methods": methods, "demonstrator": demonstrator}
     runs = [
-        (size, slip, seed, count, trials, methods, demonstrator)
+        {"size": size, "slip": slip, "seed": seed, "demos": count, **shared}
         for size in sizes
         for slip in slips
         for count in counts
@@ -349,9 +340,14 @@ def run_grid_sweep(
     report(progress, 0, len(runs), "grid sweep")
     if workers == 1:
         results = []
-        for done, arguments in enumerate(runs, start=1):
-            results.append(_sweep_run(arguments))
-            report(progress, done, len(runs), f"{arguments[0]}x{arguments[0]} slip {arguments[1]}")
+        for done, options in enumerate(runs, start=1):
+            results.append(_sweep_run(options))
+            report(
+                progress,
+                done,
+                len(runs),
+                f"{options['size']}x{options['size']} slip {options['slip']}",
+            )
         return results
     from concurrent.futures import ProcessPoolExecutor
 
