@@ -24,7 +24,7 @@ import warnings
 
 import numpy as np
 
-from peg_studio.learn.stl import parse, robustness, robustness_at_start_batch
+from peg_studio.stl import parse, robustness, robustness_at_start_batch
 
 # (formula template, exponent of N in rtamt's cost: T = N - 1 makes the window grow with N)
 FORMULAS = [

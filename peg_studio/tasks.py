@@ -34,9 +34,9 @@ import networkx as nx
 
 import peg_studio.sim as sim
 from peg_studio.errors import ConfigError, PegError
-from peg_studio.learn.stl import Formula, param_names, parse, signal_names
 from peg_studio.paths import TASKS_DIR
 from peg_studio.sim.config import config_from_mapping
+from peg_studio.stl import Formula, param_names, parse, signal_names
 
 __all__ = ["DEFAULT_TASK", "TASKS_DIR", "Spec", "Task", "list_tasks", "load_task"]
 

@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from peg_studio.cli import main
-from peg_studio.learn.experiments.grid import DEMONSTRATOR, grid_task, record_grid_demonstrations
+from peg_studio.experiments.grid import DEMONSTRATOR, grid_task, record_grid_demonstrations
 
 
 @pytest.fixture(scope="module")

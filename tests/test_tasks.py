@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import ConfigError
-from peg_studio.learn.stl import robustness
 from peg_studio.paths import TASKS_DIR
+from peg_studio.stl import robustness
 from peg_studio.tasks import DEFAULT_TASK, Spec, list_tasks, load_task
 
 TASK_FILES = sorted(TASKS_DIR.glob("*.toml"))

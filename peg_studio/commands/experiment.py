@@ -3,7 +3,7 @@
 `grid` runs PeGLearn, the manual DAG, MaxEnt IRL, MCE IRL and the optimum on
 one generated map and prints one table; `grid-sweep` repeats it over sizes,
 slips and seeds and writes a markdown table and a plot; `car` runs the car
-setting (`peg_studio.learn.experiments.car.run_car_experiment`).
+setting (`peg_studio.experiments.car.run_car_experiment`).
 """
 
 from __future__ import annotations
@@ -127,7 +127,7 @@ def _write_json(path: Path | None, document: object) -> None:
 
 
 def _run_grid(args: argparse.Namespace) -> int:
-    from peg_studio.learn.experiments.grid import DEMONSTRATOR, run_grid_experiment
+    from peg_studio.experiments.grid import DEMONSTRATOR, run_grid_experiment
     from peg_studio.learn.rl.double_q import DoubleQConfig
     from peg_studio.progress import TerminalProgress
 
@@ -147,7 +147,7 @@ def _run_grid(args: argparse.Namespace) -> int:
 
 
 def _run_sweep(args: argparse.Namespace) -> int:
-    from peg_studio.learn.experiments.grid import (
+    from peg_studio.experiments.grid import (
         DEMONSTRATOR,
         run_grid_sweep,
         write_sweep_report,
@@ -173,7 +173,7 @@ def _run_car(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError
 
     try:
-        from peg_studio.learn.experiments.car import run_car_experiment, summarize
+        from peg_studio.experiments.car import run_car_experiment, summarize
     except ImportError as error:
         raise PegError(f"the car experiment is not available in this build: {error}") from None
     from peg_studio.progress import TerminalProgress

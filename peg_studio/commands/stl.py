@@ -90,7 +90,7 @@ def _format(value: float) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from peg_studio.learn.stl import robustness
+    from peg_studio.stl import robustness
 
     signals = read_signals(args.csv)
     result = robustness(args.formula, signals, params=dict(args.param), dt=args.dt)

@@ -135,8 +135,8 @@ def _train_car(args, task, sessions) -> None:
     if args.graph or args.manual:
         raise PegError("--graph and --manual apply to grid tasks; the car scores with PeGLearn")
     try:
+        from peg_studio.experiments.car import DEFAULT_TIMESTEPS
         from peg_studio.learn.car_reward import fit_car_reward
-        from peg_studio.learn.experiments.car import DEFAULT_TIMESTEPS
         from peg_studio.learn.rl.ppo import train_car_policy
         from peg_studio.learn.scoring import graph_scores
     except ImportError as error:

@@ -457,7 +457,7 @@ class SpecJudge:
         self._soft: list[Any] = []
 
     def reset(self, params: Mapping[str, float] | None) -> None:
-        from peg_studio.learn.stl import PrefixMonitor
+        from peg_studio.stl import PrefixMonitor
 
         self._hard = [PrefixMonitor(s.parsed, params) for s in self.task.specs if s.hard]
         self._soft = [PrefixMonitor(s.parsed, params) for s in self.task.specs if not s.hard]

@@ -30,7 +30,7 @@ import networkx as nx
 import numpy as np
 
 from peg_studio.errors import ConfigError, PegError
-from peg_studio.learn.stl import normalize
+from peg_studio.stl import normalize
 
 __all__ = [
     "AGGREGATES",
@@ -639,7 +639,7 @@ def z_matrix(rho: object, scales: Sequence[float] | None = None) -> np.ndarray:
 
     Notes
     -----
-    ``O(m n)``, through :func:`peg_studio.learn.stl.normalize`.
+    ``O(m n)``, through :func:`peg_studio.stl.normalize`.
     """
     values = np.asarray(rho, dtype=np.float64)
     if values.ndim != 2:

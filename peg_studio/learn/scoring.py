@@ -30,8 +30,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from peg_studio import stl
 from peg_studio.errors import ConfigError, PegError, SpecError
-from peg_studio.learn import stl
 from peg_studio.learn.graph import (
     demo_scores,
     learn_graph,

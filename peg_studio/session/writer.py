@@ -570,7 +570,7 @@ class SessionRecorder(gymnasium.Wrapper):
         return "goal_reached" if self._terminated else "stopped"
 
     def _hard_spec_violated(self) -> bool:
-        from peg_studio.learn import stl
+        from peg_studio import stl
 
         builder = self.writer.builder
         signals = {name: builder.signal(name) for name in builder.signal_names}

@@ -65,7 +65,7 @@ class SpecMonitors:
     """One live prefix monitor per specification of the task; O(1) per step each."""
 
     def __init__(self, task: Any, params: Any, dt: float | None = None) -> None:
-        from peg_studio.learn.stl import PrefixMonitor
+        from peg_studio.stl import PrefixMonitor
 
         self.dt = dt
         self.specs = task.specs

@@ -38,7 +38,7 @@ CAPTION_HEIGHT = 22
 
 def prepare_review(task: Any, session: Any, *, progress: Any = None) -> tuple:
     """Every spec's robustness signal and the playback of one session (a job thread)."""
-    from peg_studio.learn import stl
+    from peg_studio import stl
 
     curves = {
         spec.name: stl.robustness(

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from session_helpers import record_grid_session
 
+from peg_studio import stl
 from peg_studio.errors import Cancelled, ConfigError
-from peg_studio.learn import stl
 from peg_studio.learn.graph import learn_graph, manual_graph, node_weights
 from peg_studio.learn.scoring import (
     graph_scores,

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from peg_studio.learn.experiments.demonstrations import record_synthetic
+from peg_studio.experiments.demonstrations import record_synthetic
 from peg_studio.sim.car import CarControls
 from peg_studio.sim.demonstrators import intent_raw
 from peg_studio.tasks import load_task

@@ -3,9 +3,9 @@
 import pytest
 
 from peg_studio.errors import ConfigError
-from peg_studio.learn.stl import robustness
 from peg_studio.sim.car import CarControls
 from peg_studio.sim.demonstrators import DEMONSTRATORS, make_demonstrator, run_demonstrator
+from peg_studio.stl import robustness
 from peg_studio.tasks import list_tasks, load_task
 
 CAR_TASKS = [task for task in list_tasks() if task.kind == "car"]

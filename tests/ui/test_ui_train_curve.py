@@ -56,7 +56,7 @@ def test_the_reward_heatmap_is_the_reward_training_uses(source):
 
 def test_failed_demonstrations_only_say_why_the_policy_will_not_go(studio, tmp_path, monkeypatch):
     from peg_studio import paths
-    from peg_studio.learn.experiments.grid import record_grid_demonstrations
+    from peg_studio.experiments.grid import record_grid_demonstrations
 
     monkeypatch.setattr(paths, "EXAMPLES_DIR", tmp_path / "no-examples")  # only the failures
     task = load_task("grid-5x5")

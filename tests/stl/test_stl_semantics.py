@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import SpecError
-from peg_studio.learn.stl import normalize, robustness
+from peg_studio.stl import normalize, robustness
 
 INF = math.inf
 X = [1.0, 3.0, -2.0, 0.5]  # x > 1 -> [0, 2, -3, -0.5]

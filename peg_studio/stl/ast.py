@@ -21,7 +21,7 @@ class Node:
     __slots__ = ()
 
     def __str__(self) -> str:
-        from peg_studio.learn.stl.printer import to_text
+        from peg_studio.stl.printer import to_text
 
         return to_text(self)
 

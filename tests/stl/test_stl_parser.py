@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from peg_studio.errors import PegError, SpecSyntaxError
-from peg_studio.learn.stl import ast, param_names, parse, signal_names
-from peg_studio.learn.stl.parser import tokenize
+from peg_studio.stl import ast, param_names, parse, signal_names
+from peg_studio.stl.parser import tokenize
 
 x_gt_1 = ast.Compare(">", ast.Name("x"), ast.Number(1.0))
 y_lt_2 = ast.Compare("<", ast.Name("y"), ast.Number(2.0))

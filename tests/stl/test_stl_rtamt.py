@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
-from peg_studio.learn.stl import ast, parse, robustness, robustness_batch
+from peg_studio.stl import ast, parse, robustness, robustness_batch
 
 rtamt = pytest.importorskip("rtamt")
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import SpecError
-from peg_studio.learn.stl import PrefixMonitor, ast, parse, robustness
+from peg_studio.stl import PrefixMonitor, ast, parse, robustness
 
 SIGNALS = ("x", "y")
 

@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from peg_studio.errors import ConfigError
+from peg_studio.experiments.demonstrations import record_synthetic
 from peg_studio.learn import graph as pg
 from peg_studio.learn import scoring
 from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
-from peg_studio.learn.experiments.demonstrations import record_synthetic
 from peg_studio.learn.rl.ppo import CarTrainingConfig, rollout_policy, train_car_policy
 from peg_studio.progress import ProgressCallback, report
 

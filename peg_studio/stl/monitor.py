@@ -15,8 +15,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from peg_studio.errors import SpecError
-from peg_studio.learn.stl import ast
-from peg_studio.learn.stl.offline import (
+from peg_studio.stl import ast
+from peg_studio.stl.offline import (
     Evaluation,
     as_formula,
     check_dt,

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from peg_studio.errors import SpecError
-from peg_studio.learn.stl import ast, kernels
-from peg_studio.learn.stl.parser import parse
+from peg_studio.stl import ast, kernels
+from peg_studio.stl.parser import parse
 
 INF = math.inf
 _BUCKET_MAX_CELLS = 4_000_000  # cap on a padded batch (floats per signal)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import ConfigError
-from peg_studio.learn.experiments.grid import (
+from peg_studio.experiments.grid import (
     METHODS,
     grid_task,
     record_grid_demonstrations,

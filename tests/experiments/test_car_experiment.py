@@ -5,8 +5,8 @@ import json
 import pytest
 
 from peg_studio.errors import ConfigError
+from peg_studio.experiments.car import run_car_experiment, summarize
 from peg_studio.learn.car_reward import RewardFitConfig
-from peg_studio.learn.experiments.car import run_car_experiment, summarize
 from peg_studio.learn.rl.ppo import CarTrainingConfig, PPOConfig
 from peg_studio.session import iter_session_paths
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from peg_studio.learn.stl import ast
+from peg_studio.stl import ast
 
 _UNARY_KEYWORD = {
     ast.Always: "always",

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import SpecError
-from peg_studio.learn.stl import (
+from peg_studio.stl import (
     parse,
     robustness,
     robustness_at_start_batch,
     robustness_batch,
 )
-from peg_studio.learn.stl.kernels import (
+from peg_studio.stl.kernels import (
     SHORT_WINDOW,
     bounded_extremum,
     bounded_until,
@@ -179,8 +179,8 @@ def test_unbounded_until_in_several_segments(shape):
 def test_docstring_examples_hold():
     import doctest
 
-    from peg_studio.learn import stl
-    from peg_studio.learn.stl import monitor, offline, parser
+    from peg_studio import stl
+    from peg_studio.stl import monitor, offline, parser
 
     for module in (stl, parser, offline, monitor):
         failed, attempted = doctest.testmod(module)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from peg_studio.errors import ConfigError
-from peg_studio.learn.experiments.demonstrations import record_synthetic
+from peg_studio.experiments.demonstrations import record_synthetic
 from peg_studio.learn.grid_policy import GRID_AGGREGATE, demo_states, train_grid_policy
 from peg_studio.learn.rl.double_q import DoubleQConfig, train_double_q
 from peg_studio.learn.rl.evaluation import Evaluation, evaluate_policy, success_probability

@@ -19,7 +19,7 @@ import re
 from dataclasses import dataclass
 
 from peg_studio.errors import SpecSyntaxError
-from peg_studio.learn.stl import ast
+from peg_studio.stl import ast
 
 _TOKEN = re.compile(
     r"""

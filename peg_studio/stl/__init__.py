@@ -1,13 +1,13 @@
 """STL: syntax (ast, parser, printer) apart from semantics (offline robustness, live monitor).
 
->>> from peg_studio.learn.stl import parse, robustness
+>>> from peg_studio.stl import parse, robustness
 >>> float(robustness(parse("G(x >= 1)"), {"x": [2.0, 1.5, 3.0]})[0])
 0.5
 """
 
-from peg_studio.learn.stl.ast import Formula
-from peg_studio.learn.stl.monitor import PrefixMonitor
-from peg_studio.learn.stl.offline import (
+from peg_studio.stl.ast import Formula
+from peg_studio.stl.monitor import PrefixMonitor
+from peg_studio.stl.offline import (
     normalize,
     param_names,
     robustness,
@@ -15,7 +15,7 @@ from peg_studio.learn.stl.offline import (
     robustness_batch,
     signal_names,
 )
-from peg_studio.learn.stl.parser import parse
+from peg_studio.stl.parser import parse
 
 __all__ = [
     "Formula",
