@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from peg_studio.commands import real_number, whole_number
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 HELP = "roll out a trained policy headless: success, violations, returns; optional GIF"
 
@@ -51,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _replay_grid(args: argparse.Namespace, task) -> dict:
+def _replay_grid(args: argparse.Namespace, task: Task) -> dict:
     from peg_studio.errors import PegError
     from peg_studio.learn.gif import GifWriter
     from peg_studio.learn.rl.double_q import QPolicy
@@ -96,7 +100,7 @@ def _replay_grid(args: argparse.Namespace, task) -> dict:
     return evaluation.summary() | {"episodes": evaluation.trials}
 
 
-def _replay_car(args: argparse.Namespace, task) -> dict:
+def _replay_car(args: argparse.Namespace, task: Task) -> dict:
     from peg_studio.errors import PegError
 
     try:

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 HELP = "list the tasks with their STL specifications and manual DAGs"
 
@@ -37,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _as_dict(task) -> dict:
+def _as_dict(task: Task) -> dict:
     return {
         "name": task.name,
         "path": str(task.path),

@@ -11,8 +11,12 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from peg_studio.commands import whole_number
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 HELP = "train a policy from sessions (grid: Double-Q on PeGLearn rewards; car: PPO)"
 
@@ -84,7 +88,7 @@ def _read_sessions(paths):
     return sessions, bad
 
 
-def _train_grid(args, task, sessions) -> None:
+def _train_grid(args, task: Task, sessions) -> None:
     from peg_studio.learn.graph import load_graph
     from peg_studio.learn.grid_policy import (
         GRID_AGGREGATE,
@@ -129,7 +133,7 @@ def _train_grid(args, task, sessions) -> None:
     print(f"wrote {path} and {path.with_suffix('.json').name}, graph.json")
 
 
-def _train_car(args, task, sessions) -> None:
+def _train_car(args, task: Task, sessions) -> None:
     from peg_studio.errors import PegError
 
     if args.graph or args.manual:

@@ -13,7 +13,7 @@ import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from peg_studio.errors import ConfigError
 from peg_studio.experiments.demonstrations import record_synthetic
@@ -22,6 +22,9 @@ from peg_studio.learn import scoring
 from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
 from peg_studio.learn.rl.ppo import CarTrainingConfig, rollout_policy, train_car_policy
 from peg_studio.progress import ProgressCallback, report
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = [
     "CAR_TASK",
@@ -39,7 +42,7 @@ TEST_SEED_OFFSET = 10_000
 
 
 def record_car_demonstrations(
-    task: Any, names: Sequence[str], *, seed: int, out_dir: str | Path
+    task: Task, names: Sequence[str], *, seed: int, out_dir: str | Path
 ) -> list[Any]:
     """Record one drive per demonstrator name and read them back (drive i: seed `seed + i`)."""
     env = task.make_env()
@@ -58,7 +61,7 @@ def run_car_experiment(
     test_episodes: int = 100,
     progress: ProgressCallback | None = None,
     out_dir: str | Path | None = None,
-    task: Any = None,
+    task: Task | None = None,
     reward_config: RewardFitConfig | None = None,
     training: CarTrainingConfig | None = None,
 ) -> dict[str, Any]:

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = ["record_synthetic"]
 
 
 def record_synthetic(
-    task: Any, env: Any, demonstrators: Sequence[str], *, seed: int, out_dir: str | Path
+    task: Task, env: Any, demonstrators: Sequence[str], *, seed: int, out_dir: str | Path
 ) -> list[Any]:
     """Record one episode per demonstrator name with `SessionRecorder` and read them back.
 

@@ -15,7 +15,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from peg_studio.learn.rl.model import TabularModel
 from peg_studio.learn.rl.planning import plan_safe_reach
 from peg_studio.learn.scoring import robustness_matrix
 from peg_studio.progress import ProgressCallback, report
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = [
     "DEMONSTRATOR",
@@ -67,7 +70,7 @@ def grid_task(size: int):
 
 
 def record_grid_demonstrations(
-    task: Any,
+    task: Task,
     env: Any,
     count: int,
     *,

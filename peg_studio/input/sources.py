@@ -12,7 +12,7 @@ import time
 from collections import deque
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from peg_studio.errors import ConfigError
 from peg_studio.input.base import InputSource
@@ -34,6 +34,9 @@ from peg_studio.input.hotplug import DeviceNotice, WheelConnection
 from peg_studio.input.keyboard import KeyboardControls
 from peg_studio.input.keymap import KeyMap, load_keymap
 from peg_studio.input.mouse import cell_at
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 SOURCE_KINDS = ("keyboard", "mouse", "bot", "script", "can", "wheel")
 
@@ -228,7 +231,7 @@ def _require_car(controller: Controller, spec: str) -> None:
 def open_source(
     spec: str,
     *,
-    task: Any,
+    task: Task,
     env: Any,
     seed: int = 0,
     pace: bool = True,

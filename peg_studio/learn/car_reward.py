@@ -16,7 +16,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 import numpy as np
@@ -24,6 +24,9 @@ import numpy as np
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.learn.rewards import ramp
 from peg_studio.progress import ProgressCallback, report
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = [
     "DEFAULT_FEATURES",
@@ -107,7 +110,7 @@ def demo_signals(demo: Any) -> Mapping[str, np.ndarray]:
 
 
 def feature_ranges(
-    task: Any, features: Sequence[str], demos: Sequence[Any] = ()
+    task: Task, features: Sequence[str], demos: Sequence[Any] = ()
 ) -> dict[str, tuple[float, float]]:
     """[low, high] per feature for normalization to [0, 1].
 
@@ -131,7 +134,7 @@ def feature_ranges(
     return ranges
 
 
-def _world_bounds(task: Any) -> tuple[float, float, float, float]:
+def _world_bounds(task: Task) -> tuple[float, float, float, float]:
     env = task.make_env()
     try:
         return tuple(float(b) for b in env.unwrapped.world_bounds)
@@ -191,7 +194,7 @@ def scale_scores(scores: np.ndarray, scaling: str) -> np.ndarray:
 def fit_car_reward(
     demos: Sequence[Any],
     scores: Sequence[float] | np.ndarray,
-    task: Any,
+    task: Task,
     *,
     seed: int,
     progress: ProgressCallback | None = None,
@@ -451,7 +454,7 @@ class SpecJudge:
     car: `F(d_goal < delta)`) *(ours)*. Prefix monitors make each step O(1).
     """
 
-    def __init__(self, task: Any) -> None:
+    def __init__(self, task: Task) -> None:
         self.task = task
         self._hard: list[Any] = []
         self._soft: list[Any] = []
@@ -539,7 +542,7 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
         model: CarRewardModel,
         penalty: float = 50.0,
         *,
-        task: Any = None,
+        task: Task | None = None,
         judge: Any = None,
         scale: float = 300.0,
         forfeit: bool = False,
@@ -580,7 +583,7 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         env: Any,
         penalty: float = 50.0,
         *,
-        task: Any = None,
+        task: Task | None = None,
         judge: Any = None,
         progress_weight: float = 1.0,
         clearance: float = 4.0,
@@ -607,7 +610,7 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         return reward + (self.goal_bonus if reached else 0.0)
 
 
-def _need_task(task: Any) -> Any:
+def _need_task(task: Task | None) -> Task:
     if task is None:
         raise ConfigError("a reward wrapper needs the task (its hard specs end episodes)")
     return task

@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import networkx as nx
 import numpy as np
@@ -26,6 +26,9 @@ from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy, train_double_q
 from peg_studio.learn.rl.model import TabularModel
 from peg_studio.learn.scoring import performance_graph, robustness_matrix
 from peg_studio.progress import ProgressCallback
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = [
     "GRID_AGGREGATE",
@@ -53,7 +56,7 @@ def demo_states(sessions: Sequence[Any]) -> list[np.ndarray]:
     return [np.asarray(session.observations, dtype=np.int64).reshape(-1) for session in sessions]
 
 
-def grid_env_for_sessions(task: Any, sessions: Sequence[Any]) -> Any:
+def grid_env_for_sessions(task: Task, sessions: Sequence[Any]) -> Any:
     """A new env on the map the sessions were recorded on (they must share one map)."""
     if task.kind != "grid":
         raise ConfigError(f"task {task.name!r} is a {task.kind} task, not a grid one")
@@ -112,7 +115,7 @@ class GridRewards(NamedTuple):
 
 
 def grid_rewards(
-    task: Any,
+    task: Task,
     sessions: Sequence[Any],
     n_states: int,
     *,
@@ -144,7 +147,7 @@ def grid_rewards(
 
 
 def train_grid_policy(
-    task: Any,
+    task: Task,
     sessions: Sequence[Any],
     *,
     env: Any,
@@ -205,7 +208,7 @@ def save_grid_policy(
     training: GridTraining,
     folder: str | Path,
     *,
-    task: Any,
+    task: Task,
     env: Any,
     sessions: Sequence[Any],
     graph: str,

@@ -124,7 +124,9 @@ def check_value(path: Path, line: int, field: str, value: Any, space: dict[str, 
     return value
 
 
-def require(path: Path, line: int, record: dict[str, Any], field: str, kind: type | tuple) -> Any:
+def require(
+    path: Path, line: int, record: dict[str, Any], field: str, kind: type | tuple[type, ...]
+) -> Any:
     """A field of a record that must exist and have one of the JSON types `kind`."""
     if field not in record:
         raise _fail(path, line, f"{record.get('type', 'record')} record lacks the field {field!r}")

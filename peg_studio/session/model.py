@@ -90,7 +90,8 @@ class Session:
     def raw(self) -> tuple[Mapping[str, Any], ...]:
         """The input device's raw values of each step (read-only mappings)."""
         if isinstance(self.raw_source, memoryview):
-            return freeze(json.loads(bytes(self.raw_source)))
+            raw: tuple[Mapping[str, Any], ...] = freeze(json.loads(bytes(self.raw_source)))
+            return raw
         return self.raw_source
 
     @property
@@ -99,28 +100,34 @@ class Session:
 
     @property
     def task_name(self) -> str:
-        return self.header["task"]["name"]
+        name: str = self.header["task"]["name"]
+        return name
 
     @property
     def params(self) -> Mapping[str, float]:
         """The env's map-dependent constants (STL params such as T_goal), recorded at reset."""
-        return self.header["params"]
+        params: Mapping[str, float] = self.header["params"]
+        return params
 
     @property
     def operator(self) -> str:
-        return self.header["operator"]
+        operator: str = self.header["operator"]
+        return operator
 
     @property
     def input_device(self) -> str:
-        return self.header["input_device"]
+        device: str = self.header["input_device"]
+        return device
 
     @property
     def seed(self) -> int | None:
-        return self.header["seed"]
+        seed: int | None = self.header["seed"]
+        return seed
 
     @property
     def dt(self) -> float | None:
-        return self.header["dt"]
+        dt: float | None = self.header["dt"]
+        return dt
 
 
 class _Column:
@@ -149,7 +156,7 @@ class _Column:
         return self.count
 
 
-def _flatten_into(values: array, item: Any, ndim: int) -> None:
+def _flatten_into(values: array[Any], item: Any, ndim: int) -> None:
     if ndim == 0:
         values.append(item)
     elif ndim == 1:

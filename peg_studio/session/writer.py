@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, SupportsFloat
 
 import gymnasium
 import numpy as np
@@ -40,6 +40,9 @@ from peg_studio.session.format import (
 )
 from peg_studio.session.model import Session, SessionBuilder
 from peg_studio.session.reader import parse_session, read_session
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 log = logging.getLogger(__name__)
 
@@ -213,7 +216,7 @@ class SessionWriter:
         sim_time: float,
         action: Any,
         raw: Mapping[str, Any] | None,
-        reward: float,
+        reward: SupportsFloat,
         observation: Any,
         signals: Mapping[str, float],
     ) -> None:
@@ -270,7 +273,7 @@ class SessionWriter:
         self._write(footer)
         self._stop_syncing.set()
         with self._fd_lock:
-            fd, self._fd = self._fd, None
+            fd, self._fd = self._check_open(), None
             try:
                 os.fsync(fd)
             except OSError as error:
@@ -303,9 +306,11 @@ class SessionWriter:
             raise PegError(f"cannot record {where}: the env reported no signal {missing}")
         return {name: float(signals[name]) for name in names}
 
-    def _check_open(self) -> None:
+    def _check_open(self) -> int:
+        """The open session file's descriptor (a PegError once it is closed)."""
         if self._fd is None:
             raise PegError(f"the session {self.path.name} is already closed; start a new one")
+        return self._fd
 
     def _write(self, *records: Mapping[str, Any]) -> None:
         data = "".join(
@@ -313,13 +318,14 @@ class SessionWriter:
             for record in records
         ).encode("utf-8")
         view = memoryview(data)
+        fd = self._check_open()
         try:
             while view:
-                view = view[os.write(self._fd, view) :]
+                view = view[os.write(fd, view) :]
         except OSError as error:
             # never leave half a record: later records would follow a torn line
             with contextlib.suppress(OSError):
-                os.ftruncate(self._fd, self._size)
+                os.ftruncate(fd, self._size)
             raise PegError(
                 f"cannot write the session {self.path}: {error.strerror}; "
                 f"everything recorded so far ({self.steps} steps) is saved"
@@ -331,7 +337,7 @@ class SessionWriter:
     def _sync(self) -> None:
         self._dirty = False
         try:
-            os.fsync(self._fd)
+            os.fsync(self._check_open())
         except OSError as error:
             raise PegError(f"cannot sync the session {self.path}: {error.strerror}") from None
 
@@ -413,7 +419,7 @@ def _sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
-def space_spec(space: gymnasium.Space, role: str) -> dict[str, Any]:
+def space_spec(space: gymnasium.Space[Any], role: str) -> dict[str, Any]:
     """The dtype and shape a session records for an action or observation space."""
     if isinstance(space, spaces.Discrete):
         return {"dtype": "int64", "shape": []}
@@ -449,7 +455,7 @@ class SessionRecorder(gymnasium.Wrapper):
     """
 
     def __init__(
-        self, env: gymnasium.Env, writer: SessionWriter, task: Any, info: Mapping[str, Any]
+        self, env: gymnasium.Env, writer: SessionWriter, task: Task, info: Mapping[str, Any]
     ) -> None:
         super().__init__(env)
         self.writer = writer
@@ -463,7 +469,7 @@ class SessionRecorder(gymnasium.Wrapper):
         cls,
         out_dir: str | os.PathLike[str],
         *,
-        task: Any,
+        task: Task,
         env: gymnasium.Env,
         seed: int | None,
         operator: str,
@@ -521,7 +527,7 @@ class SessionRecorder(gymnasium.Wrapper):
         self,
         action: Any,
         observation: Any,
-        reward: float,
+        reward: SupportsFloat,
         terminated: bool,
         truncated: bool,
         info: Mapping[str, Any],

@@ -9,6 +9,7 @@ spells `!==`).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
@@ -215,7 +216,7 @@ def children(node: Node) -> tuple[Node, ...]:
     raise TypeError(f"not an STL syntax node: {node!r}")
 
 
-def walk(node: Node):
+def walk(node: Node) -> Iterator[Node]:
     """Every node of the tree, parents before children."""
     stack = [node]
     while stack:

@@ -86,7 +86,8 @@ def window_extremum(x: np.ndarray, width: int, ufunc: np.ufunc) -> np.ndarray:
     padded = _pad_last(x, blocks * width, _identity(ufunc)).reshape(*lead, blocks, width)
     prefix = scan(padded, ufunc).reshape(*lead, blocks * width)
     suffix = scan(padded, ufunc, reverse=True).reshape(*lead, blocks * width)
-    return ufunc(suffix[..., :n], prefix[..., width - 1 : width - 1 + n])
+    result: np.ndarray = ufunc(suffix[..., :n], prefix[..., width - 1 : width - 1 + n])
+    return result
 
 
 def _doubling_window(x: np.ndarray, width: int, ufunc: np.ufunc) -> np.ndarray:
@@ -154,7 +155,9 @@ def unbounded_until(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return result.reshape(shape)
 
 
-def _until_segment(p2, q2, entering, out) -> np.ndarray:
+def _until_segment(
+    p2: np.ndarray, q2: np.ndarray, entering: np.ndarray, out: np.ndarray
+) -> np.ndarray:
     """The until recursion over (rows, n) arrays with y = `entering` just past their end,
     written into `out`; returns y at their first sample."""
     rows, n = p2.shape
@@ -207,11 +210,10 @@ def _until_segment(p2, q2, entering, out) -> np.ndarray:
         chunk_entering[0] = values
         first = np.array([current])
     else:
-        current = y
+        first = y
         for index in range(chunks - 1, -1, -1):
-            chunk_entering[:, index] = current
-            current = np.minimum(np.maximum(current, low[:, index]), high[:, index])
-        first = current
+            chunk_entering[:, index] = first
+            first = np.minimum(np.maximum(first, low[:, index]), high[:, index])
     clamped = np.maximum(bounds[:chunk, 0], chunk_entering.reshape(rows * chunks))
     np.minimum(clamped, bounds[:chunk, 1], out=clamped)
     out[:, :full] = clamped.T.reshape(rows, full)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import cast
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from peg_studio.errors import SpecError
 from peg_studio.stl import ast
 from peg_studio.stl.offline import (
     Evaluation,
+    Values,
     as_formula,
     check_dt,
     check_params,
@@ -54,6 +56,9 @@ class _AtStart(_Leaf):
 class _Window(_Leaf):
     """always/eventually over [lo, hi] (hi None: to the end): min/max of the samples in it."""
 
+    lo: int
+    hi: int | None
+
     def __init__(self, node: ast.Always | ast.Eventually, window: tuple[int, int] | None) -> None:
         self.operand = node.operand
         self.take = min if isinstance(node, ast.Always) else max
@@ -67,6 +72,9 @@ class _Window(_Leaf):
 
 class _Until(_Leaf):
     """left until[lo, hi] right: best witness so far, with left's minimum before it."""
+
+    lo: int
+    hi: int | None
 
     def __init__(self, node: ast.Until, window: tuple[int, int] | None) -> None:
         self.left, self.right = node.left, node.right
@@ -86,7 +94,9 @@ class _Until(_Leaf):
 class _PastAtStart(_Leaf):
     """A past operator at t = 0 sees only sample 0, and only if its window starts at 0."""
 
-    def __init__(self, node: ast.Historically | ast.Once | ast.Since, window) -> None:
+    def __init__(
+        self, node: ast.Historically | ast.Once | ast.Since, window: tuple[int, int] | None
+    ) -> None:
         self.node = node
         self.value = INF if isinstance(node, ast.Historically) else -INF
         self.sees_first = window is None or window[0] == 0
@@ -132,9 +142,11 @@ class PrefixMonitor:
             self._leaves[id(node)] = _AtStart(node)
             return
         if isinstance(node, _BOOLEAN):
-            for child in ast.children(node):
+            for child in _operands(node):
                 self._collect(child)
             return
+        if not isinstance(node, ast.TEMPORAL):
+            raise TypeError(f"not an STL formula: {node!r}")
         operands = ast.children(node)
         if any(ast.is_temporal(operand) for operand in operands):
             raise SpecError(
@@ -172,8 +184,13 @@ class PrefixMonitor:
         self.value = float(self._combine(self.formula))
         return self.value
 
-    def _combine(self, node: ast.Formula):
+    def _combine(self, node: ast.Formula) -> Values:
         leaf = self._leaves.get(id(node))
         if leaf is not None:
             return leaf.value
-        return combine(node, *(self._combine(child) for child in ast.children(node)))
+        return combine(node, *(self._combine(child) for child in _operands(node)))
+
+
+def _operands(node: ast.Formula) -> tuple[ast.Formula, ...]:
+    """A boolean node's operands, which are formulas (`ast.children` also returns terms)."""
+    return cast(tuple[ast.Formula, ...], ast.children(node))

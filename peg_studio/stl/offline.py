@@ -14,6 +14,7 @@ import math
 import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
 
@@ -22,6 +23,8 @@ from peg_studio.stl import ast, kernels
 from peg_studio.stl.parser import parse
 
 INF = math.inf
+Values: TypeAlias = np.ndarray | float
+"""A term's value or a robustness: (M, L) over M traces, or a scalar (live monitor, constants)."""
 _BUCKET_MAX_CELLS = 4_000_000  # cap on a padded batch (floats per signal)
 _BUCKET_MAX_WASTE = 1.25  # padded cells / real cells within one batch
 
@@ -47,7 +50,7 @@ def signal_names(
     )
 
 
-def _bounds(node: ast.Node):
+def _bounds(node: ast.Node) -> tuple[ast.Bound, ...]:
     interval = getattr(node, "interval", None)
     return () if interval is None else (interval.lo, interval.hi)
 
@@ -66,7 +69,7 @@ def _is_real(value: object) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def normalize(rho, scale: float = 1.0):
+def normalize(rho: Values, scale: float = 1.0) -> Values:
     """tanh(rho / scale), mapping +-inf to +-1 (ALGORITHMS.md §2); scalars stay scalars."""
     if not (_is_real(scale) and math.isfinite(scale) and scale > 0):
         raise SpecError(f"normalization scale must be a positive number, got {scale!r}")
@@ -81,7 +84,7 @@ def check_params(params: Mapping[str, object] | None) -> dict[str, float]:
     checked = {}
     for name, value in (params or {}).items():
         try:
-            number = float(value)
+            number = float(value)  # type: ignore[arg-type]  # any value: a bad one is reported
         except (TypeError, ValueError):
             raise SpecError(f"param {name!r} must be a number, got {value!r}") from None
         if math.isnan(number):
@@ -176,21 +179,21 @@ class Evaluation:
     """What a formula is evaluated on: signals by name as (M, L) arrays (M traces padded
     to L samples; scalars for the live monitor, shape ()), params, dt and the padding."""
 
-    signals: Mapping[str, np.ndarray]
+    signals: Mapping[str, Values]
     params: Mapping[str, float]
     dt: float | None
-    shape: tuple[int, int]
+    shape: tuple[int, ...]
     padding: np.ndarray | None  # True past a trace's end; None when no trace is padded
     labels: Sequence[str] = ("",)  # per trace, to prefix error messages
 
-    def full(self, value) -> np.ndarray:
+    def full(self, value: Values) -> np.ndarray:
         return np.broadcast_to(np.asarray(value, dtype=np.float64), self.shape)
 
-    def neutral_after_end(self, values, neutral: float) -> np.ndarray:
+    def neutral_after_end(self, values: Values, neutral: float) -> np.ndarray:
         values = self.full(values)
         return values if self.padding is None else np.where(self.padding, neutral, values)
 
-    def defined(self, values):
+    def defined(self, values: Values) -> Values:
         """`values` if no sample within a trace is NaN, else a SpecError naming the first.
 
         NaN can only come from arithmetic (0/0, inf - inf, 0 * inf), so comparisons are
@@ -223,7 +226,7 @@ class Evaluation:
         return lo, hi
 
 
-def _term(node: ast.Expr, batch: Evaluation):
+def _term(node: ast.Expr, batch: Evaluation) -> Values:
     match node:
         case ast.Number(value):
             return value
@@ -245,7 +248,7 @@ def _term(node: ast.Expr, batch: Evaluation):
     raise TypeError(f"not an STL term: {node!r}")
 
 
-def _compare(op: str, left, right):
+def _compare(op: str, left: Values, right: Values) -> Values:
     if op in (">", ">="):
         return np.subtract(left, right)
     if op in ("<", "<="):
@@ -254,15 +257,15 @@ def _compare(op: str, left, right):
     return np.negative(distance) if op == "==" else distance
 
 
-def combine(node: ast.Formula, *values):
+def combine(node: ast.Formula, *values: Values) -> Values:
     """Robustness of a boolean node from its operands' robustness (arrays or scalars)."""
     match node:
         case ast.Not():
             return np.negative(values[0])
         case ast.And():
-            return np.minimum(*values)
+            return np.minimum(values[0], values[1])
         case ast.Or():
-            return np.maximum(*values)
+            return np.maximum(values[0], values[1])
         case ast.Implies():
             return np.maximum(np.negative(values[0]), values[1])
     raise TypeError(f"not a boolean STL node: {node!r}")
@@ -272,7 +275,7 @@ def _reverse(values: np.ndarray) -> np.ndarray:
     return values[..., ::-1]
 
 
-def evaluate(node: ast.Formula, batch: Evaluation):
+def evaluate(node: ast.Formula, batch: Evaluation) -> Values:
     """Robustness of `node`: an (M, L) array, or a scalar for a formula without signals."""
     match node:
         case ast.Compare(op, left, right):
@@ -406,7 +409,7 @@ def robustness_batch(
     dt = check_dt(dt)
     names = signal_names(formula)
     checked = []
-    groups: dict[tuple, list[int]] = {}
+    groups: dict[tuple[tuple[str, float], ...], list[int]] = {}
     for index, (trace, trace_params) in enumerate(zip(traces, per_trace, strict=True)):
         trace_params = check_params(trace_params)
         try:
@@ -416,7 +419,7 @@ def robustness_batch(
         checked.append((arrays, trace_params))
         groups.setdefault(tuple(sorted(trace_params.items())), []).append(index)
     used = sorted(names)
-    results: list[np.ndarray | None] = [None] * len(traces)
+    results: dict[int, np.ndarray] = {}
     for members in groups.values():
         group_params = checked[members[0]][1]
         lengths_all = [next(iter(checked[i][0].values())).shape[0] for i in members]
@@ -442,7 +445,7 @@ def robustness_batch(
             batch = Evaluation(stacked, group_params, dt, shape, padding, labels)
             for index, result in zip(indices, _run(formula, batch, lengths), strict=True):
                 results[index] = result
-    return results
+    return [results[index] for index in range(len(traces))]
 
 
 def robustness_at_start_batch(

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from peg_studio.errors import SpecSyntaxError
@@ -56,7 +57,8 @@ _SYMBOL_OPERATORS = {
     "->": "implies",
     "!==": "!=",
 }
-_PREFIX = {
+# called as node_type(operand) for not, node_type(operand, interval) for the temporal ones
+_PREFIX: dict[str, Callable[..., ast.Formula]] = {
     "not": ast.Not,
     "always": ast.Always,
     "eventually": ast.Eventually,
@@ -92,7 +94,7 @@ def tokenize(text: str) -> list[Token]:
                 text,
                 position,
             )
-        kind, value = match.lastgroup, match.group()
+        kind, value = str(match.lastgroup), match.group()  # every alternative is named
         if kind == "name" and value in _WORD_OPERATORS:
             tokens.append(Token("op", value, position, _WORD_OPERATORS[value]))
         elif kind == "symbol":

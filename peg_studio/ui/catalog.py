@@ -11,10 +11,13 @@ import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from peg_studio.errors import PegError
 from peg_studio.progress import ProgressCallback, report
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 _log = logging.getLogger(__name__)
 
@@ -76,7 +79,7 @@ class Catalog:
 
 
 def load_catalog(
-    task: Any,
+    task: Task,
     folders: Sequence[Path],
     *,
     example_folders: Sequence[Path] = (),
@@ -116,7 +119,7 @@ def load_catalog(
     return catalog
 
 
-def start_loading(context: Any, task: Any) -> Any:
+def start_loading(context: Any, task: Task) -> Any:
     """Read `task`'s sessions (the studio's folder for it, extra folders, the examples) in a job."""
     from peg_studio.paths import EXAMPLES_DIR
 
@@ -131,7 +134,7 @@ def start_loading(context: Any, task: Any) -> Any:
     )
 
 
-def score_catalog(catalog: Catalog, task: Any, weights: Any = None) -> None:
+def score_catalog(catalog: Catalog, task: Task, weights: Any = None) -> None:
     """Fill robustness, score and rank of every usable entry (the session layer's scoring)."""
     usable = catalog.usable
     if not usable:

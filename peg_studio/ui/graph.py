@@ -36,6 +36,7 @@ from peg_studio.ui.widgets import (
 
 if TYPE_CHECKING:
     from peg_studio.learn.graph_render import GraphColours
+    from peg_studio.tasks import Task
 
 RANKING_WIDTH = 400
 TOOLBAR_HEIGHT = 46
@@ -82,7 +83,7 @@ class GraphPanel:
 
 
 def compute_session_graphs(
-    task: Any,
+    task: Task,
     table: Any,
     demos: list[str],
     size_px: tuple[int, int],

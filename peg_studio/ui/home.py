@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import getpass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pygame
 import pygame_gui
@@ -23,6 +23,9 @@ from peg_studio.ui.widgets import (
     draw_header,
     format_number,
 )
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 LEFT_WIDTH = 380
 PROGRESS_WIDTH = 260
@@ -87,7 +90,7 @@ class HomeScene(GuiScene):
     def task(self):
         return self.tasks[self.context.task_name]
 
-    def _columns(self, task) -> list[Column]:
+    def _columns(self, task: Task) -> list[Column]:
         columns = [
             Column("name", "Session", 3.0),
             Column("operator", "Operator", 1.3),

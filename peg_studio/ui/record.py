@@ -16,7 +16,7 @@ from __future__ import annotations
 import enum
 import logging
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pygame
 
@@ -34,6 +34,9 @@ from peg_studio.ui.widgets import (
     fit_text,
 )
 from peg_studio.ui.world_view import WorldView
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 _log = logging.getLogger(__name__)
 
@@ -64,7 +67,7 @@ STATE_LABELS = {
 class SpecMonitors:
     """One live prefix monitor per specification of the task; O(1) per step each."""
 
-    def __init__(self, task: Any, params: Any, dt: float | None = None) -> None:
+    def __init__(self, task: Task, params: Any, dt: float | None = None) -> None:
         from peg_studio.stl import PrefixMonitor
 
         self.dt = dt
@@ -87,7 +90,14 @@ class SpecMonitors:
 
 
 def open_take(
-    folder: Any, task: Any, env: Any, seed: int, operator: str, device: str, *, progress: Any = None
+    folder: Any,
+    task: Task,
+    env: Any,
+    seed: int,
+    operator: str,
+    device: str,
+    *,
+    progress: Any = None,
 ) -> Any:
     """Create a take's session file and reset the env with its seed (run in a job thread)."""
     from peg_studio.session import SessionRecorder

@@ -7,7 +7,7 @@ the arrow keys or a click on the plot scrub through it.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pygame
 import pygame_gui
@@ -31,12 +31,15 @@ from peg_studio.ui.widgets import (
 )
 from peg_studio.ui.world_view import DemoPlayback
 
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
+
 GRID_STEPS_PER_S = 4.0
 CAPTION_HEIGHT = 22
 """The replay panel's caption strip (step counter, divergence note), above the world view."""
 
 
-def prepare_review(task: Any, session: Any, *, progress: Any = None) -> tuple:
+def prepare_review(task: Task, session: Any, *, progress: Any = None) -> tuple:
     """Every spec's robustness signal and the playback of one session (a job thread)."""
     from peg_studio import stl
 
@@ -50,7 +53,7 @@ def prepare_review(task: Any, session: Any, *, progress: Any = None) -> tuple:
 
 
 def draw_robustness(
-    task: Any, session: Any, curves: dict, size_px: tuple[int, int], *, progress: Any = None
+    task: Task, session: Any, curves: dict, size_px: tuple[int, int], *, progress: Any = None
 ):
     """The robustness-over-time plot at `size_px` (a job thread: matplotlib is slow)."""
     hard = {spec.name: spec.hard for spec in task.specs}
@@ -58,7 +61,7 @@ def draw_robustness(
     return robustness_plot(curves, hard, size_px, dt=session.dt, title=title)
 
 
-def session_columns(task: Any) -> list[Column]:
+def session_columns(task: Task) -> list[Column]:
     """Session, operator, outcome, one robustness column per spec, satisfied count, score, rank."""
     columns = [
         Column("name", "Session", 2.6),

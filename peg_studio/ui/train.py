@@ -8,7 +8,7 @@ curve and the result come back through the job.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pygame
@@ -29,6 +29,9 @@ from peg_studio.ui.widgets import (
     fit_text,
     image_surface,
 )
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 LEFT_WIDTH = 320
 SOURCES = {
@@ -51,7 +54,7 @@ def draw_curve(points: list, size_px: tuple[int, int], x_label: str, *, progress
 
 
 def reward_heatmap(
-    task: Any, paths: list[str], source: str, size_px: tuple[int, int], *, progress: Any = None
+    task: Task, paths: list[str], source: str, size_px: tuple[int, int], *, progress: Any = None
 ):
     """The grid's inferred rewards, plotted (a job)."""
     data = grid_reward_preview(task, paths, source)
@@ -60,7 +63,7 @@ def reward_heatmap(
 
 
 def car_reward_heatmap(
-    task: Any, policy_path: str, size_px: tuple[int, int], *, progress: Any = None
+    task: Task, policy_path: str, size_px: tuple[int, int], *, progress: Any = None
 ):
     """The learned car reward over the workspace (when it is a function of x and y), plotted."""
     from peg_studio.learn.car_reward import CarRewardModel

@@ -10,12 +10,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from peg_studio.errors import PegError
 from peg_studio.learn.curve import LearningCurve
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 CURVE_POINTS = 200
 GRID_TRIALS = 100
@@ -61,7 +64,7 @@ def grid_sessions_on_one_map(sessions: Sequence[Any]) -> list[Any]:
 
 
 def grid_reward_preview(
-    task: Any, paths: Sequence[str | Path], source: str, *, progress: Any = None
+    task: Task, paths: Sequence[str | Path], source: str, *, progress: Any = None
 ) -> dict:
     """The LfD-STL ramp reward of every cell for `source` ("learned" or "manual").
 
@@ -205,7 +208,7 @@ def live_curve(progress: Any, episodes: int) -> LearningCurve | None:
     return LearningCurve.with_points(progress.point, episodes, CURVE_POINTS)
 
 
-def find_policy(sessions_dir: Path, task: Any, source: str | None = None) -> Path | None:
+def find_policy(sessions_dir: Path, task: Task, source: str | None = None) -> Path | None:
     """The trained policy of `task` for `source`, else the newest one of any source."""
     folders = [source] if source else list(("learned", "manual", "expert"))
     pattern = "policy.npz" if task.kind == "grid" else "ppo_*.zip"
@@ -220,7 +223,7 @@ def find_policy(sessions_dir: Path, task: Any, source: str | None = None) -> Pat
 
 
 def grid_rollouts(
-    task: Any, policy_path: str | Path, episodes: int, seed: int, *, progress: Any = None
+    task: Task, policy_path: str | Path, episodes: int, seed: int, *, progress: Any = None
 ) -> dict:
     """Greedy episodes of a saved grid policy, each step's drawing captured for the replay."""
     from peg_studio.learn.rl.double_q import QPolicy

@@ -8,7 +8,7 @@ from its seed and actions so any step can be shown while scrubbing.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pygame
@@ -24,6 +24,9 @@ from peg_studio.ui.canvas import (
     interpolate,
     split_static,
 )
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 GRID_MOVE_S = 0.12
 """How long a grid move takes on screen (turn-based worlds animate each step)."""
@@ -103,7 +106,7 @@ class DemoPlayback:
     `diverges_at` is the first step where they differ (None: faithful).
     """
 
-    def __init__(self, task: Any, session: Any, *, progress: Any = None) -> None:
+    def __init__(self, task: Task, session: Any, *, progress: Any = None) -> None:
         config = dict(session.header["env"]["config"])
         env = task.make_env(**config)
         self.bounds = tuple(float(v) for v in env.unwrapped.world_bounds)

@@ -14,13 +14,16 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from peg_studio.errors import Cancelled, ConfigError, PegError
 from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.progress import ProgressCallback, report
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = [
     "REWARD_SOURCES",
@@ -370,7 +373,7 @@ class CarTrainingConfig:
 
 
 def make_car_env(
-    task: Any,
+    task: Task,
     reward: str,
     *,
     reward_model: Any = None,
@@ -418,7 +421,7 @@ def _check_reward_source(reward: str, reward_model: Any) -> None:
 
 
 def train_car_policy(
-    task: Any,
+    task: Task,
     reward: str = "learned",
     *,
     reward_model: Any = None,
@@ -490,7 +493,7 @@ def train_car_policy(
 
 def rollout_policy(
     model_path: str | Path,
-    task: Any,
+    task: Task,
     *,
     episodes: int,
     seed: int,
