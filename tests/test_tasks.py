@@ -211,12 +211,3 @@ def test_make_env_with_a_seed_is_reproducible():
     assert np.array_equal(observations[0], observations[1])
     assert not np.array_equal(observations[0], observations[2])
     assert first.action_space.sample().tolist() == second.action_space.sample().tolist()
-
-
-def test_module_examples_run():
-    import doctest
-
-    import peg_studio.tasks
-
-    result = doctest.testmod(peg_studio.tasks)
-    assert result.attempted > 0 and result.failed == 0

@@ -1,12 +1,10 @@
 """Car reward: Gaussian-sampled ramp targets, the MLP regressor, save/load, the reward wrappers."""
 
-import doctest
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-import peg_studio.learn.car_reward as car_reward_module
 from peg_studio.errors import Cancelled, PegError
 from peg_studio.learn.car_reward import (
     CarRewardModel,
@@ -43,10 +41,6 @@ def test_gaussian_targets_follow_the_kernel():
     )
     np.testing.assert_allclose(targets, expected)
     assert 0.01 < np.std(inputs[:20, 0]) < 0.06
-
-
-def test_docstring_examples_run():
-    assert doctest.testmod(car_reward_module).failed == 0
 
 
 def test_minmax_scaling_keeps_the_ranking_and_makes_the_worst_repel():

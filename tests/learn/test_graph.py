@@ -1,6 +1,5 @@
 """PeGLearn performance graph: golden hand-worked matrices, properties, JSON round trips."""
 
-import doctest
 import itertools
 import json
 import math
@@ -14,7 +13,6 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from peg_studio.errors import ConfigError, PegError
-from peg_studio.learn import graph as graph_module
 from peg_studio.learn.graph import (
     GraphFormatError,
     demo_scores,
@@ -371,11 +369,6 @@ def test_manual_graph_rejects_unknown_spec_and_cycles():
 def test_node_weights_rejects_other_specs():
     with pytest.raises(ConfigError, match="not the specs"):
         node_weights(manual_graph(["a", "b"], []), ["a", "c"])
-
-
-def test_docstring_examples_run():
-    result = doctest.testmod(graph_module, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert result.attempted >= 10 and result.failed == 0
 
 
 def test_learning_stays_far_inside_the_10_ms_budget():

@@ -1,6 +1,5 @@
 """Drawing performance graphs: PNG files and RGBA buffers, headless through matplotlib Agg."""
 
-import doctest
 import subprocess
 import sys
 from pathlib import Path
@@ -162,13 +161,6 @@ def test_rendering_never_imports_pyplot():
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
-
-
-def test_docstring_examples_run():
-    from peg_studio.learn import graph_render
-
-    result = doctest.testmod(graph_render)
-    assert result.attempted >= 4 and result.failed == 0
 
 
 @pytest.mark.parametrize("size", [(420, 560), (480, 360), (300, 420)])

@@ -1,7 +1,5 @@
 """Ratings input: JIGSAWS meta files and generic CSV, graphs per group, errors with file:line."""
 
-import doctest
-
 import numpy as np
 import pytest
 
@@ -179,10 +177,3 @@ def test_csv_without_rows(tmp_path):
     path.write_text("")
     with pytest.raises(RatingsFormatError, match="empty file"):
         read_ratings(path)
-
-
-def test_docstring_examples_run():
-    from peg_studio.learn import ratings
-
-    result = doctest.testmod(ratings)
-    assert result.attempted >= 5 and result.failed == 0

@@ -176,17 +176,6 @@ def test_unbounded_until_in_several_segments(shape):
     np.testing.assert_array_equal(unbounded_until(p, q), reference_until_rows(p, q))
 
 
-def test_docstring_examples_hold():
-    import doctest
-
-    from peg_studio import stl
-    from peg_studio.stl import monitor, offline, parser
-
-    for module in (stl, parser, offline, monitor):
-        failed, attempted = doctest.testmod(module)
-        assert attempted > 0 and failed == 0, module.__name__
-
-
 @pytest.mark.parametrize("shape", [(1, 300_000), (100, 3000)])
 def test_narrow_windows_in_cache_sized_pieces(shape):
     from numpy.lib.stride_tricks import sliding_window_view

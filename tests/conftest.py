@@ -1,7 +1,0 @@
-"""Shared test setup: headless SDL before anything can import pygame."""
-
-import os
-
-os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
-os.environ.setdefault("MPLBACKEND", "Agg")
