@@ -1,5 +1,10 @@
 """Small golden screenshots of every scene, compared with a tolerance.
 
+Text is rendered by the SDL_ttf/FreeType inside pygame-ce, whose version is not pinned, so no
+comparison is pixel-exact: the whole screenshot may differ a little on average, and each tile
+(48 window pixels square) that has content in the golden image (text, lines, a plot) must still
+have some: a panel whose content disappears fails even when the average hardly moves.
+
 Regenerate deliberately with `PEG_STUDIO_REGENERATE_GOLDEN=1` after a visual
 change, look at the new PNGs, and commit them.
 """
@@ -13,12 +18,21 @@ import pytest
 
 from peg_studio.input.fake import FakeBackend, FakeJoystick
 from peg_studio.ui.jobs import JobState
+from peg_studio.ui.widgets import Table
 
 GOLDEN_DIR = Path(__file__).parent / "golden"
 GOLDEN_SIZE = (320, 213)
 WINDOW = (960, 640)
 MEAN_TOLERANCE = 3.0
 """Mean absolute difference per channel (0..255) allowed: text such as dates may change."""
+TILE = 16
+"""Side of a tile of the small screenshot, in its pixels."""
+CONTENT_CONTRAST = 4.0
+FLAT_CONTRAST = 1.5
+"""A tile has content when its luminance varies (standard deviation, 0..255) by at least
+CONTENT_CONTRAST; it is blank below FLAT_CONTRAST. A tile with content in the golden image
+must not be blank: fonts of another version or a shifted glyph keep a tile's contrast, an
+empty table does not."""
 
 FLOWS = {
     "home": [],
@@ -33,6 +47,44 @@ FLOWS = {
 def _small(surface):
     scaled = pygame.transform.smoothscale(surface, GOLDEN_SIZE)
     return np.asarray(pygame.surfarray.array3d(scaled), dtype=np.float64)
+
+
+def _golden(name):
+    image = pygame.image.load(str(GOLDEN_DIR / f"{name}.png"))
+    return np.asarray(pygame.surfarray.array3d(image), dtype=np.float64)
+
+
+def _tile_contrast(image):
+    """Luminance standard deviation of each TILE x TILE tile, indexed [column, row]."""
+    luminance = image @ np.array([0.299, 0.587, 0.114])
+    width, height = luminance.shape
+    return np.array(
+        [
+            [luminance[x : x + TILE, y : y + TILE].std() for y in range(0, height, TILE)]
+            for x in range(0, width, TILE)
+        ]
+    )
+
+
+def _blanked_tiles(actual, expected):
+    """Window rects of the tiles that have content in `expected` and none in `actual`."""
+    scale = WINDOW[0] // GOLDEN_SIZE[0]
+    lost = (_tile_contrast(expected) >= CONTENT_CONTRAST) & (_tile_contrast(actual) < FLAT_CONTRAST)
+    side = TILE * scale
+    return [pygame.Rect(x * side, y * side, side, side) for x, y in np.argwhere(lost)]
+
+
+def _differences(actual, expected):
+    """What makes `actual` (a small screenshot) differ from `expected` too much; empty if none."""
+    problems = []
+    difference = np.abs(actual - expected).mean()
+    if difference > MEAN_TOLERANCE:
+        problems.append(f"differs by {difference:.2f} on average (at most {MEAN_TOLERANCE})")
+    problems += [
+        f"content is gone from the window region {tuple(rect)}"
+        for rect in _blanked_tiles(actual, expected)
+    ]
+    return problems
 
 
 def _train_policy(sessions_dir):
@@ -76,13 +128,30 @@ def _assert_matches_golden(driver, name):
     if os.environ.get("PEG_STUDIO_REGENERATE_GOLDEN"):
         GOLDEN_DIR.mkdir(exist_ok=True)
         pygame.image.save(pygame.transform.smoothscale(driver.app.window, GOLDEN_SIZE), str(golden))
-    expected = np.asarray(
-        pygame.surfarray.array3d(pygame.image.load(str(golden))), dtype=np.float64
-    )
-    difference = np.abs(actual - expected).mean()
-    assert difference <= MEAN_TOLERANCE, (
-        f"{name} differs from {golden} by {difference:.2f} on average"
-    )
+    problems = _differences(actual, _golden(name))
+    assert not problems, f"{name} does not match {golden}: " + "; ".join(problems)
+
+
+@pytest.mark.parametrize("blanking", ["rows", "whole table"])
+def test_a_panel_whose_content_disappears_fails_the_comparison(studio, monkeypatch, blanking):
+    # Home with no rows in its session table differs from the golden image by about 2 on
+    # average, within MEAN_TOLERANCE: only the tiles' contrast catches it
+    driver = studio("grid-5x5", size=WINDOW)
+    driver.settle()
+    table = driver.scene.table
+    assert table.rows  # the golden image shows the bundled example sessions
+    if blanking == "rows":
+        monkeypatch.setattr(table, "rows", [])
+    else:
+        monkeypatch.setattr(Table, "draw", lambda self, surface: None)
+    driver.app.draw(0.0)
+    actual = _small(driver.app.window)
+    if blanking == "rows":
+        assert np.abs(actual - _golden("home")).mean() <= MEAN_TOLERANCE
+    assert _differences(actual, _golden("home"))
+    blanked = _blanked_tiles(actual, _golden("home"))
+    assert len(blanked) >= 4
+    assert all(rect.colliderect(table.rect) for rect in blanked)
 
 
 def test_training_from_the_train_scene_runs_in_a_worker_and_saves_a_policy(studio, tmp_path):
