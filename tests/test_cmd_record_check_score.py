@@ -7,8 +7,8 @@ import io
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import networkx as nx
 import pytest
@@ -17,6 +17,7 @@ from peg_studio.cli import main
 from peg_studio.learn.graph import save_graph
 from peg_studio.paths import EXAMPLES_DIR, REPO_ROOT
 from peg_studio.session import iter_session_paths, read_session
+from peg_studio.tasks import load_task
 
 
 def _record(capsys, *args: str) -> Path:
@@ -78,11 +79,26 @@ def test_record_a_script_with_pause_and_discard(capsys, tmp_path):
     assert discarded.outcome == "discarded" and discarded.steps == 1
 
 
-def test_record_realtime_paces_at_the_env_rate(capsys, tmp_path):
-    started = time.monotonic()
+def test_record_realtime_paces_at_the_env_rate(capsys, tmp_path, monkeypatch):
+    # the command's clock only moves when it sleeps, so the pacing is checked without waiting
+    from peg_studio.commands import record as record_command
+
+    now = [0.0]
+    sleeps = []
+
+    def sleep(seconds):
+        sleeps.append(seconds)
+        now[0] += seconds
+
+    monkeypatch.setattr(
+        record_command, "time", SimpleNamespace(monotonic=lambda: now[0], sleep=sleep)
+    )
     args = ["--task", "car-2d", "--input", "bot:good", "--out", str(tmp_path), "--max-steps", "4"]
+    _record(capsys, *args)
+    assert sleeps == []
     _record(capsys, *args, "--realtime")
-    assert time.monotonic() - started >= 0.4
+    step_seconds = load_task("car-2d").make_env().unwrapped.step_seconds
+    assert sleeps == pytest.approx([step_seconds] * 4)
 
 
 def test_record_refuses_interactive_inputs(capsys, tmp_path):

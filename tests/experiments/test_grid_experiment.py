@@ -39,8 +39,12 @@ def test_every_method_is_measured_on_the_same_map(small_run):
     assert list(summary) == list(METHODS)
     for method, row in summary.items():
         assert set(row) == {"success_rate", "violation_rate", "mean_steps", "seconds"}, method
-        assert 0.0 <= row["success_rate"] <= 1.0 and 0.0 <= row["violation_rate"] <= 1.0
-        assert row["success_rate"] + row["violation_rate"] <= 1.0
+        evaluation = small_run.methods[method].evaluation
+        assert len(evaluation.successes) == SMALL["trials"]
+        assert row["success_rate"] == pytest.approx(np.mean(evaluation.successes))
+        assert row["violation_rate"] == pytest.approx(np.mean(evaluation.violations))
+        assert row["mean_steps"] == pytest.approx(np.mean(evaluation.steps))
+        assert not any(np.logical_and(evaluation.successes, evaluation.violations)), method
         assert row["seconds"] > 0
     json.dumps(summary)  # plain Python numbers
     assert len(small_run.demo_outcomes) == 3
@@ -48,8 +52,29 @@ def test_every_method_is_measured_on_the_same_map(small_run):
     # The optimum's evaluation agrees with its planned probability within sampling noise.
     assert abs(summary["optimal"]["success_rate"] - small_run.optimal_probability) < 0.35
     exact = {name: result.exact_success for name, result in small_run.methods.items()}
-    assert all(0.0 <= p <= 1.0 for p in exact.values())
+    # the planned optimum's Markov chain gives back the planner's own success probability
+    assert exact["optimal"] == pytest.approx(small_run.optimal_probability, abs=1e-9)
     assert max(exact.values()) <= exact["optimal"] + 1e-9  # nothing beats the optimum
+    # on this small, nearly deterministic map PeGLearn learns the optimum's route
+    assert exact["peglearn"] >= 0.99 * exact["optimal"]
+
+
+HEADLINE_MAPS = range(8)
+"""Seeds of the 8x8 maps of docs/results/grid.md's setting on which the headline is checked."""
+
+
+def test_peglearn_reaches_nine_tenths_of_the_optimum_exactly():
+    # The headline grid result (docs/results/grid.md) with its own settings (8x8, slip 0.2,
+    # 5 careful demonstrations, the default Double-Q budget), on a fixed set of maps. The
+    # exact success probabilities need no trials: one per method only keeps the run short.
+    runs = [
+        run_grid_experiment(seed=seed, methods=("peglearn", "optimal"), trials=1)
+        for seed in HEADLINE_MAPS
+    ]
+    learned = np.array([run.methods["peglearn"].exact_success for run in runs])
+    optimum = np.array([run.methods["optimal"].exact_success for run in runs])
+    assert learned.mean() >= 0.9 * optimum.mean(), (learned, optimum)
+    assert np.all(learned >= 0.85 * optimum), (learned, optimum)  # no map falls far behind
 
 
 def test_the_table_names_every_method_and_phase(small_run):
@@ -153,7 +178,7 @@ def test_sweep_report_writes_table_plot_and_json(tmp_path):
     assert "| 5 | 0.1 | 3 |" in text and "peglearn" in text
     assert "demonstrations by the careful clicker" in text
     rows = json.loads((tmp_path / "grid-sweep.json").read_text())
-    assert len(rows) == 4 and rows[0]["methods"]["optimal"]["success_rate"] >= 0
+    assert [row["methods"] for row in rows] == [result.to_json() for result in results]
     assert {row["demonstrator"] for row in rows} == {"careful"}
     assert set(rows[0]["exact_success"]) == {"peglearn", "optimal"}
     assert "Exact success probability" in text

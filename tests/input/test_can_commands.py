@@ -5,6 +5,7 @@ import sys
 import threading
 import time
 import uuid
+from types import SimpleNamespace
 
 import can
 import cantools
@@ -109,11 +110,19 @@ def test_replay_keeps_order_data_and_timing(tmp_path, channel, suffix, capsys):
     assert snapshot.control.throttle == pytest.approx(0.4)
 
 
-def test_replay_ignore_timing_and_errors(tmp_path, channel, capsys):
+def test_replay_ignore_timing_and_errors(tmp_path, channel, capsys, monkeypatch):
     log = write_log(tmp_path / "drive.asc", recorded_frames(count=20))
-    started = time.monotonic()
+    # python-can's player on a clock of its own that only moves when it sleeps
+    now = [0.0]
+
+    def sleep(seconds):
+        now[0] += seconds
+
+    monkeypatch.setattr(
+        can.io.player, "time", SimpleNamespace(perf_counter=lambda: now[0], sleep=sleep)
+    )
     assert main(["can-replay", str(log), "--channel", channel, "--ignore-timing"]) == 0
-    assert time.monotonic() - started < 0.8  # 20 x 50 ms would take a second
+    assert now[0] < 0.05  # with the log's timing the 20 frames 50 ms apart would wait 0.95 s
     assert main(["can-replay", str(tmp_path / "none.asc"), "--channel", channel]) == 1
     (tmp_path / "notes.xyz").write_text("hello")
     assert main(["can-replay", str(tmp_path / "notes.xyz"), "--channel", channel]) == 1

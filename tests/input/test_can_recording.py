@@ -87,24 +87,24 @@ def test_recording_from_the_can_source_matches_what_was_sent(tmp_path):
     done = threading.Event()
     sender = threading.Thread(target=send_phases, args=(channel, done), daemon=True)
     sender.start()
-    started = time.monotonic()
     try:
         while (
             frame := source.next_frame(recorder.last_observation, recorder.last_info)
         ) is not None:
             _, _, terminated, truncated, _ = recorder.step(frame.action, raw=frame.raw)
             assert not (terminated or truncated)
-            assert time.monotonic() - started < 5, "the source never finished"
+            assert recorder.steps < 100, "the source never finished"
         session = recorder.close()
     finally:
         source.close()
         sender.join(timeout=5)
-    elapsed = time.monotonic() - started
     assert done.is_set()
     session = read_session(session.path)
     assert session.input_device == "can:rig.toml"
-    # paced at the car's 10 Hz control rate: 1.2 s of frames + 0.25 s of silence
-    assert 8 <= session.steps <= 20 and 1.3 < elapsed < 4.0
+    # paced at the car's 10 Hz control rate: 1.2 s of frames + 0.25 s of silence; a tick
+    # never comes before its time (the first step may be written a little after its tick)
+    assert 8 <= session.steps <= 20
+    assert session.host_time[-1] - session.host_time[0] >= (session.steps - 2) * source.seconds
     assert recorded_phases(session) == [controls_of(*phase) for phase in PHASES]
     assert all(raw["bus_timestamp"] for raw in session.raw if not raw["stale"])
     host = [raw["host_monotonic_ns"] for raw in session.raw]

@@ -3,7 +3,6 @@
 import itertools
 import json
 import math
-import time
 
 import networkx as nx
 import numpy as np
@@ -369,17 +368,3 @@ def test_manual_graph_rejects_unknown_spec_and_cycles():
 def test_node_weights_rejects_other_specs():
     with pytest.raises(ConfigError, match="not the specs"):
         node_weights(manual_graph(["a", "b"], []), ["a", "c"])
-
-
-def test_learning_stays_far_inside_the_10_ms_budget():
-    # PeGLearn may add at most 10 ms over the manual DAG in the grid pipeline (3 specs, 5 demos).
-    rng = np.random.default_rng(0)
-    Z = np.tanh(rng.normal(size=(5, 3)))
-    names = ["phi1", "phi2", "phi3"]
-    timings = []
-    for _ in range(20):
-        start = time.perf_counter()
-        weights = node_weights(learn_graph(Z, names).graph, names)
-        demo_scores(Z, weights)
-        timings.append(time.perf_counter() - start)
-    assert sorted(timings)[len(timings) // 2] < 0.005

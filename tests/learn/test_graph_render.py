@@ -142,8 +142,20 @@ def test_node_fill_needs_a_colormap_or_two_colours():
 
 
 def test_edgeless_and_single_node_graphs_render():
-    render_graph_rgba(manual_graph(["TR", "SNH", "TM", "FO", "P", "Q"], []))
-    render_graph_rgba(manual_graph(["only"], []))
+    six = manual_graph(["TR", "SNH", "TM", "FO", "P", "Q"], [])
+    positions = layered_layout(six)
+    assert [positions[n][1] for n in six] == [0.0] * 6  # one row, one unit apart
+    assert sorted(positions[n][0] for n in six) == [-2.5, -1.5, -0.5, 0.5, 1.5, 2.5]
+    drawn = {
+        count: pixels(render_graph_rgba(graph, colours=DARK, size_px=(480, 360)))
+        for count, graph in ((6, six), (1, manual_graph(["only"], [])))
+    }
+    background = np.array([0x21, 0x25, 0x2D])
+    ink = {
+        count: int((image[:, :, :3] != background).any(axis=2).sum())
+        for count, image in drawn.items()
+    }
+    assert 0 < ink[1] < ink[6]  # every node is drawn, not only the first
 
 
 def test_graph_without_weights_is_rejected():

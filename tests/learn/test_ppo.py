@@ -138,7 +138,11 @@ def test_rollouts_are_reproducible_and_report_each_episode(tiny_car_policies, ca
         np.testing.assert_array_equal(first.returns, again.returns)
         assert np.all(first.steps <= 50) and np.all(first.steps >= 1)
         assert not np.any(first.success & first.violations)
-        assert 0.0 <= first.summary()["success_rate"] <= 1.0
+        summary = first.summary()
+        assert summary["episodes"] == 3
+        assert summary["success_rate"] == pytest.approx(np.mean(first.success))
+        assert summary["violation_rate"] == pytest.approx(np.mean(first.violations))
+        assert summary["mean_return"] == pytest.approx(np.mean(first.returns))
 
 
 def test_rollout_frames_draw_every_step(tiny_car_policies, car_task):
