@@ -10,24 +10,21 @@ reward from the features with MSE and Adam on standardized inputs.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
-import gymnasium
 import numpy as np
 
 from peg_studio.errors import ConfigError, PegError
+from peg_studio.learn.car_reward_model import CarRewardModel, build_network
 from peg_studio.learn.rewards import ramp
 from peg_studio.progress import ProgressCallback, report
 
 __all__ = [
     "DEFAULT_FEATURES",
-    "CarRewardModel",
     "RewardFitConfig",
     "demo_signals",
     "feature_ranges",
@@ -37,8 +34,6 @@ __all__ = [
 ]
 
 DEFAULT_FEATURES: tuple[str, ...] = ("x", "y")
-MODEL_FORMAT = "peg-studio-car-reward"
-MODEL_VERSION = 1
 SCORE_SCALINGS = ("minmax", "none")
 
 
@@ -269,7 +264,7 @@ def fit_car_reward(
     std[std < 1e-12] = 1.0
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        network = _build_network(len(config.features), config.hidden)
+        network = build_network(len(config.features), config.hidden)
     x = torch.as_tensor((inputs - mean) / std, dtype=torch.float32)
     y = torch.as_tensor(targets, dtype=torch.float32).unsqueeze(1)
     optimizer = torch.optim.Adam(network.parameters(), lr=config.learning_rate)
@@ -317,132 +312,6 @@ def fit_car_reward(
     )
 
 
-def _build_network(inputs: int, hidden: Sequence[int]) -> Any:
-    import torch
-
-    layers: list[Any] = []
-    width = inputs
-    for size in hidden:
-        layers += [torch.nn.Linear(width, size), torch.nn.ReLU()]
-        width = size
-    layers.append(torch.nn.Linear(width, 1))
-    return torch.nn.Sequential(*layers)
-
-
-@dataclass
-class CarRewardModel:
-    """A fitted reward over car features; `predict` takes raw (unnormalized) features.
-
-    `features` names the signals in column order; `low`/`high` normalize them
-    to [0, 1]; `input_mean`/`input_std` standardize before the network.
-    """
-
-    features: tuple[str, ...]
-    low: np.ndarray
-    high: np.ndarray
-    input_mean: np.ndarray
-    input_std: np.ndarray
-    hidden: tuple[int, ...]
-    network: Any
-    fit_info: dict[str, Any] = field(default_factory=dict)
-    _layers: list[tuple[np.ndarray, np.ndarray]] | None = field(default=None, repr=False)
-
-    def predict(self, features: np.ndarray | Sequence[float]) -> np.ndarray:
-        """Reward of each row of `features` (shape (n, d) or (d,)); float64 array of n."""
-        values = np.asarray(features, dtype=float)
-        single = values.ndim == 1
-        values = np.atleast_2d(values)
-        if values.shape[1] != len(self.features):
-            raise PegError(
-                f"reward model takes {len(self.features)} features "
-                f"({', '.join(self.features)}), got {values.shape[1]}"
-            )
-        hidden = ((values - self.low) / (self.high - self.low) - self.input_mean) / self.input_std
-        # A numpy forward pass: the env calls this once per step with one row,
-        # where torch's per-call overhead would dominate the step time.
-        layers = self._numpy_layers()
-        for weight, bias in layers[:-1]:
-            hidden = np.maximum(hidden @ weight + bias, 0.0)
-        weight, bias = layers[-1]
-        out = (hidden @ weight + bias)[:, 0]
-        return out[:1] if single else out
-
-    def predict_signals(self, signals: Mapping[str, float]) -> float:
-        """Reward of one step given its `info["signals"]`."""
-        return float(self.predict([signals[name] for name in self.features])[0])
-
-    def _numpy_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        if self._layers is None:
-            import torch
-
-            linear = [m for m in self.network if isinstance(m, torch.nn.Linear)]
-            self._layers = [
-                (
-                    m.weight.detach().numpy().astype(float).T.copy(),
-                    m.bias.detach().numpy().astype(float),
-                )
-                for m in linear
-            ]
-        return self._layers
-
-    def save(self, path: str | Path) -> Path:
-        """Write the model as a torch file of tensors and plain values (safe to load)."""
-        import torch
-
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        torch.save(
-            {
-                "format": MODEL_FORMAT,
-                "version": MODEL_VERSION,
-                "features": list(self.features),
-                "low": self.low.tolist(),
-                "high": self.high.tolist(),
-                "input_mean": self.input_mean.tolist(),
-                "input_std": self.input_std.tolist(),
-                "hidden": list(self.hidden),
-                "fit_info": json.dumps(self.fit_info),
-                "state_dict": self.network.state_dict(),
-            },
-            path,
-        )
-        return path
-
-    @classmethod
-    def load(cls, path: str | Path) -> CarRewardModel:
-        """Read a model written by `save`; only tensors and plain values are unpickled."""
-        import torch
-
-        path = Path(path)
-        try:
-            data = torch.load(path, map_location="cpu", weights_only=True)
-        except FileNotFoundError:
-            raise PegError(f"{path}: no such reward model file") from None
-        except Exception as error:
-            raise PegError(f"{path}: not a PeG Studio car reward model ({error})") from None
-        if not isinstance(data, dict) or data.get("format") != MODEL_FORMAT:
-            raise PegError(f"{path}: not a PeG Studio car reward model")
-        if data.get("version") != MODEL_VERSION:
-            raise PegError(
-                f"{path}: car reward model version {data.get('version')} is not supported "
-                f"(this PeG Studio reads version {MODEL_VERSION}); fit it again"
-            )
-        hidden = tuple(int(h) for h in data["hidden"])
-        network = _build_network(len(data["features"]), hidden)
-        network.load_state_dict(data["state_dict"])
-        network.eval()
-        return cls(
-            features=tuple(data["features"]),
-            low=np.array(data["low"], dtype=float),
-            high=np.array(data["high"], dtype=float),
-            input_mean=np.array(data["input_mean"], dtype=float),
-            input_std=np.array(data["input_std"], dtype=float),
-            hidden=hidden,
-            network=network,
-            fit_info=json.loads(data["fit_info"]),
-        )
-
-
 class SpecJudge:
     """Live verdicts of a task's specs over one episode, from per-step signals.
 
@@ -467,147 +336,3 @@ class SpecJudge:
         violated = any(m.update(signals) < 0 for m in self._hard)
         reached = bool(self._soft) and all([m.update(signals) >= 0 for m in self._soft])
         return violated, reached
-
-
-class _SpecRewardWrapper(gymnasium.Wrapper):
-    """Replaces the env's reward; ends an episode on a hard violation (with `-penalty`)
-    or on the goal; marks `info["hard_violation"]` and `info["goal_reached"]`.
-
-    `step_cost` is taken every step, so that standing still short of the goal
-    costs something and PPO does not settle there (ours)."""
-
-    def __init__(self, env: Any, judge: Any, penalty: float, step_cost: float = 0.0) -> None:
-        super().__init__(env)
-        if penalty < 0 or step_cost < 0:
-            raise ConfigError(
-                f"the penalty and the step cost must be >= 0, got {penalty} and {step_cost}"
-            )
-        self.judge = judge
-        self.penalty = float(penalty)
-        self.step_cost = float(step_cost)
-
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        observation, info = self.env.reset(**kwargs)
-        self.judge.reset(info.get("params"))
-        signals = info.get("signals")
-        if signals is not None:
-            self.judge.update(signals)
-        self._start(signals)
-        return observation, info
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        observation, _, terminated, truncated, info = self.env.step(action)
-        signals = info["signals"]
-        violated, reached = self.judge.update(signals)
-        reward = self._reward(signals, reached) - self.step_cost
-        if violated:
-            reward += self._violation_reward()
-        info["hard_violation"] = violated
-        info["goal_reached"] = reached and not violated
-        return observation, float(reward), terminated or violated or reached, truncated, info
-
-    def _start(self, signals: Mapping[str, float] | None) -> None:
-        raise NotImplementedError
-
-    def _reward(self, signals: Mapping[str, float], reached: bool) -> float:
-        raise NotImplementedError
-
-    def _violation_reward(self) -> float:
-        return -self.penalty
-
-
-class LearnedRewardWrapper(_SpecRewardWrapper):
-    """Reward per step = `scale` x progress in the learned reward, `R(s') - R(s)`,
-    minus `penalty` on a hard violation; the episode ends on the violation or the goal.
-
-    An episode's return is then `scale * (R(s_T) - R(s_0))`, minus `penalty` if
-    it violated a hard spec, plus `goal_bonus` if it reached the goal. With
-    `forfeit=True` a violation also takes back the progress made so far, so
-    every violating episode returns exactly `-penalty`. The goal bonus (the
-    soft spec's counterpart of the hard specs' penalty) makes ending in the
-    goal beat stopping where the regressed reward peaks a little short of it.
-    `scale` sizes the learned reward (about [-1, 1]) against the penalty. All
-    three are ours; on the car task (docs/results/car.md) scale 100 with
-    forfeit made PPO stop short of the goal (0 % success); scale 300 without
-    forfeit reached it in one tuning run (100 %) and parked at a bump left by
-    the bad drives in the measured run (0 %).
-    """
-
-    def __init__(
-        self,
-        env: Any,
-        model: CarRewardModel,
-        penalty: float = 50.0,
-        *,
-        task: Any = None,
-        judge: Any = None,
-        scale: float = 300.0,
-        forfeit: bool = False,
-        goal_bonus: float = 50.0,
-        step_cost: float = 0.0,
-    ) -> None:
-        judge = judge if judge is not None else SpecJudge(_need_task(task))
-        super().__init__(env, judge, penalty, step_cost)
-        self.model = model
-        self.scale = float(scale)
-        self.forfeit = forfeit
-        self.goal_bonus = float(goal_bonus)
-        self._start_value = self._previous = 0.0
-
-    def _start(self, signals: Mapping[str, float] | None) -> None:
-        value = self.model.predict_signals(signals) if signals is not None else 0.0
-        self._start_value = self._previous = value
-
-    def _reward(self, signals: Mapping[str, float], reached: bool) -> float:
-        current = self.model.predict_signals(signals)
-        progress, self._previous = current - self._previous, current
-        return self.scale * progress + (self.goal_bonus if reached else 0.0)
-
-    def _violation_reward(self) -> float:
-        taken_back = self.scale * (self._previous - self._start_value) if self.forfeit else 0.0
-        return -self.penalty - taken_back
-
-
-class ExpertRewardWrapper(_SpecRewardWrapper):
-    """A hand-written car reward, as the paper's expert reward on the MiR100 robot:
-    progress in distance to the goal, a penalty for coming closer to obstacles than
-    `clearance` (beyond the hard margin), a bonus on reaching the goal, and the same
-    `-penalty` and termination on a hard violation as the learned reward.
-    """
-
-    def __init__(
-        self,
-        env: Any,
-        penalty: float = 50.0,
-        *,
-        task: Any = None,
-        judge: Any = None,
-        progress_weight: float = 1.0,
-        clearance: float = 4.0,
-        clearance_weight: float = 0.5,
-        goal_bonus: float = 50.0,
-        step_cost: float = 0.0,
-    ) -> None:
-        judge = judge if judge is not None else SpecJudge(_need_task(task))
-        super().__init__(env, judge, penalty, step_cost)
-        self.progress_weight = progress_weight
-        self.clearance = clearance
-        self.clearance_weight = clearance_weight
-        self.goal_bonus = goal_bonus
-        self._previous = 0.0
-
-    def _start(self, signals: Mapping[str, float] | None) -> None:
-        self._previous = float(signals["d_goal"]) if signals is not None else 0.0
-
-    def _reward(self, signals: Mapping[str, float], reached: bool) -> float:
-        d_goal = float(signals["d_goal"])
-        reward = self.progress_weight * (self._previous - d_goal)
-        self._previous = d_goal
-        reward -= self.clearance_weight * max(0.0, self.clearance - float(signals["d_obs"]))
-        return reward + (self.goal_bonus if reached else 0.0)
-
-
-def _need_task(task: Any) -> Any:
-    if task is None:
-        raise ConfigError("a reward wrapper needs the task (its hard specs end episodes)")
-    return task

@@ -63,7 +63,7 @@ def car_reward_heatmap(
     task: Any, policy_path: str, size_px: tuple[int, int], *, progress: Any = None
 ):
     """The learned car reward over the workspace (when it is a function of x and y), plotted."""
-    from peg_studio.learn.car_reward import CarRewardModel
+    from peg_studio.learn.car_reward_model import CarRewardModel
 
     model = CarRewardModel.load(Path(policy_path).parent / "car_reward.pt")
     if set(model.features) != {"x", "y"}:

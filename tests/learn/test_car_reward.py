@@ -1,4 +1,4 @@
-"""Car reward: Gaussian-sampled ramp targets, the MLP regressor, save/load, the reward wrappers."""
+"""Car reward fitting: Gaussian-sampled ramp targets and the MLP regressor."""
 
 import doctest
 from dataclasses import replace
@@ -9,7 +9,6 @@ import pytest
 import peg_studio.learn.car_reward as car_reward_module
 from peg_studio.errors import Cancelled, PegError
 from peg_studio.learn.car_reward import (
-    CarRewardModel,
     RewardFitConfig,
     fit_car_reward,
     gaussian_reward_samples,
@@ -93,42 +92,6 @@ def test_fit_is_deterministic_in_its_seed():
     assert not np.array_equal(first.predict(points), other.predict(points))
 
 
-def test_numpy_prediction_matches_the_torch_network():
-    import torch
-
-    demos, scores = straight_demos()
-    model = fit_car_reward(demos, scores, None, seed=0, ranges=RANGES, config=SMALL)
-    points = np.random.default_rng(0).uniform([0, 0], [30, 25], size=(50, 2))
-    standardized = ((points - model.low) / (model.high - model.low) - model.input_mean) / (
-        model.input_std
-    )
-    with torch.no_grad():
-        expected = model.network(torch.as_tensor(standardized, dtype=torch.float32))
-    np.testing.assert_allclose(model.predict(points), expected.numpy()[:, 0], atol=1e-5)
-    assert model.predict_signals({"x": 3.0, "y": 4.0, "v": 1.0}) == pytest.approx(
-        float(model.predict([3.0, 4.0])[0])
-    )
-
-
-def test_save_and_load_round_trip(tmp_path):
-    demos, scores = straight_demos()
-    model = fit_car_reward(demos, scores, None, seed=0, ranges=RANGES, config=SMALL)
-    path = model.save(tmp_path / "reward" / "car_reward.pt")
-    loaded = CarRewardModel.load(path)
-    points = np.array([[4.0, 5.0], [26.0, 21.0]])
-    np.testing.assert_array_equal(loaded.predict(points), model.predict(points))
-    assert loaded.features == ("x", "y") and loaded.fit_info == model.fit_info
-
-
-def test_load_rejects_other_files(tmp_path):
-    with pytest.raises(PegError, match="no such reward model"):
-        CarRewardModel.load(tmp_path / "missing.pt")
-    junk = tmp_path / "junk.pt"
-    junk.write_text("not a model")
-    with pytest.raises(PegError, match="not a PeG Studio car reward model"):
-        CarRewardModel.load(junk)
-
-
 def test_progress_reports_each_epoch_and_cancels():
     demos, scores = straight_demos()
     calls = []
@@ -162,90 +125,3 @@ def test_bad_input_is_a_clear_error():
         RewardFitConfig(sigma=0.0)
     with pytest.raises(PegError, match="unknown score_scaling 'rank'"):
         RewardFitConfig(score_scaling="rank")
-
-
-# --- the reward wrappers on the real car task ---------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def car_task():
-    from peg_studio.tasks import load_task
-
-    return load_task("car-2d")
-
-
-@pytest.fixture(scope="module")
-def car_model(car_task):
-    """A small reward model fitted to three recorded-style drives of the car task."""
-    from peg_studio.sim.demonstrators import make_demonstrator, run_demonstrator
-
-    env = car_task.make_env()
-    drives = [
-        run_demonstrator(env, make_demonstrator(name, env, seed), seed=seed)
-        for seed, name in enumerate(["good", "good", "bad"])
-    ]
-    return fit_car_reward(drives, [0.9, 0.9, -0.5], car_task, seed=0, config=SMALL)
-
-
-def drive(env, name, seed):
-    """Run a synthetic driver through a (wrapped) env; returns rewards and the last info."""
-    from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
-
-    driver = make_demonstrator(name, env, seed)
-    observation, info = env.reset(seed=seed)
-    driver.reset(observation, info)
-    rewards, first = [], info
-    while True:
-        action = intent_to_action(env, driver.act(observation, info))
-        observation, reward, terminated, truncated, info = env.step(action)
-        rewards.append(reward)
-        if terminated or truncated:
-            return np.array(rewards), first, info
-
-
-def test_learned_reward_telescopes_to_the_gain_in_learned_reward(car_task, car_model):
-    from peg_studio.learn.car_reward import LearnedRewardWrapper
-
-    env = LearnedRewardWrapper(car_task.make_env(), car_model, task=car_task, scale=10.0)
-    rewards, first, last = drive(env, "good", seed=7)
-    assert last["goal_reached"] and not last["hard_violation"]
-    gain = car_model.predict_signals(last["signals"]) - car_model.predict_signals(first["signals"])
-    assert rewards.sum() == pytest.approx(10.0 * gain + 50.0), "progress plus the goal bonus"
-    assert gain > 0.2
-
-
-def test_hard_violation_ends_the_episode_at_the_safety_margin(car_task, car_model):
-    from peg_studio.learn.car_reward import LearnedRewardWrapper
-
-    env = LearnedRewardWrapper(
-        car_task.make_env(), car_model, task=car_task, penalty=50.0, forfeit=True
-    )
-    rewards, _, last = drive(env, "bad-close", seed=3)
-    assert last["hard_violation"] and not last["goal_reached"]
-    assert 1.0 < last["signals"]["d_obs"] < 3.0, "ends at the 3 m margin, before the collision"
-    assert rewards.sum() == pytest.approx(-50.0), "a violation forfeits the progress made"
-    kept = LearnedRewardWrapper(
-        car_task.make_env(), car_model, task=car_task, penalty=50.0, forfeit=False, scale=30.0
-    )
-    rewards, first, last = drive(kept, "bad-close", seed=3)
-    gain = car_model.predict_signals(last["signals"]) - car_model.predict_signals(first["signals"])
-    assert rewards.sum() == pytest.approx(30.0 * gain - 50.0)
-
-
-def test_expert_reward_pays_progress_and_the_goal_bonus(car_task):
-    from peg_studio.learn.car_reward import ExpertRewardWrapper
-
-    env = ExpertRewardWrapper(car_task.make_env(), task=car_task, goal_bonus=50.0)
-    rewards, first, last = drive(env, "good", seed=2)
-    assert last["goal_reached"] and rewards[-1] > 50.0
-    progress = first["signals"]["d_goal"] - last["signals"]["d_goal"]
-    assert rewards.sum() == pytest.approx(progress + 50.0, abs=1e-6), "4.5 m clearance: no penalty"
-    rewards, _, last = drive(env, "bad", seed=2)
-    assert last["hard_violation"] and rewards[-1] < -49.0
-
-
-def test_wrappers_need_the_task_to_know_the_hard_specs(car_task, car_model):
-    from peg_studio.learn.car_reward import LearnedRewardWrapper
-
-    with pytest.raises(PegError, match="needs the task"):
-        LearnedRewardWrapper(car_task.make_env(), car_model)

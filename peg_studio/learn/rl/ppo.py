@@ -19,7 +19,10 @@ from typing import Any
 import numpy as np
 
 from peg_studio.errors import Cancelled, ConfigError, PegError
+from peg_studio.learn.car_reward_model import CarRewardModel
+from peg_studio.learn.car_reward_wrappers import ExpertRewardWrapper, LearnedRewardWrapper
 from peg_studio.learn.curve import EpisodeCallback
+from peg_studio.learn.rl.car_wrappers import CarObservation, ForwardGear
 from peg_studio.progress import ProgressCallback, report
 
 __all__ = [
@@ -29,7 +32,6 @@ __all__ = [
     "RolloutReport",
     "library_versions",
     "make_car_env",
-    "make_progress_callback",
     "read_metadata",
     "rollout_policy",
     "train_car_policy",
@@ -90,62 +92,6 @@ class PPOConfig:
         }
 
 
-def make_progress_callback(
-    progress: ProgressCallback | None,
-    total_timesteps: int,
-    *,
-    every: int = 1000,
-    on_episode: EpisodeCallback | None = None,
-) -> Any:
-    """An SB3 `BaseCallback` that calls `progress(done, total, message)`; False stops training.
-
-    With `on_episode`, it also sums each environment's rewards (those PPO
-    learns from, before its time-limit bootstrap) and calls
-    `on_episode(episode, episode_return)` for every training episode that ends.
-    """
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class _Adapter(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.cancelled = False
-            self._next_report = 0
-            self._episodes = 0
-            self._returns: np.ndarray | None = None
-
-        def _on_training_start(self) -> None:
-            self._next_report = self.num_timesteps
-
-        def _on_step(self) -> bool:
-            if on_episode is not None:
-                self._report_episodes(self.locals["rewards"], self.locals["dones"])
-            if progress is None or self.num_timesteps < self._next_report:
-                return True
-            self._next_report = self.num_timesteps + every
-            done = min(self.num_timesteps, total_timesteps)
-            if progress(done, total_timesteps, "training PPO") is False:
-                self.cancelled = True
-                return False
-            return True
-
-        def _report_episodes(self, rewards: np.ndarray, dones: np.ndarray) -> None:
-            if self._returns is None:
-                self._returns = np.zeros(len(rewards))
-            self._returns += rewards
-            for index in np.flatnonzero(dones):
-                on_episode(self._episodes, float(self._returns[index]))
-                self._episodes += 1
-                self._returns[index] = 0.0
-
-        def _on_training_end(self) -> None:
-            if progress is not None and not self.cancelled:
-                done = min(self.num_timesteps, total_timesteps)
-                if progress(done, total_timesteps, "training PPO") is False:
-                    self.cancelled = True
-
-    return _Adapter()
-
-
 def train_ppo(
     make_env: Callable[[int], Any],
     *,
@@ -165,6 +111,8 @@ def train_ppo(
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
 
+    from peg_studio.learn.rl.callbacks import TrainingProgressCallback
+
     config = config or PPOConfig()
     if total_timesteps < 1:
         raise ConfigError(f"total_timesteps must be >= 1, got {total_timesteps}")
@@ -173,7 +121,7 @@ def train_ppo(
         lambda: make_env(0), n_envs=config.n_envs, seed=seed, vec_env_cls=DummyVecEnv
     )
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **config.sb3_kwargs())
-    callback = make_progress_callback(progress, total_timesteps, on_episode=on_episode)
+    callback = TrainingProgressCallback(progress, total_timesteps, on_episode=on_episode)
     model.learn(total_timesteps=total_timesteps, callback=callback)
     env.close()
     if callback.cancelled:
@@ -267,63 +215,6 @@ def _elapsed(started: float) -> float:
     return round(time.perf_counter() - started, 3)
 
 
-def _car_observation_wrapper() -> type:
-    import gymnasium
-
-    class CarObservation(gymnasium.ObservationWrapper):
-        """The car's observation scaled for a policy network: x and y to [-1, 1] over the
-        workspace, the heading as (cos, sin), speed and steering angle as fractions of
-        their limits, range readings as fractions of the sensor range (ours)."""
-
-        def __init__(self, env: Any) -> None:
-            super().__init__(env)
-            base = env.unwrapped
-            config = base.config
-            extra = config.n_rays if config.sensors else 0
-            self._width, self._height = float(base.width), float(base.height)
-            self._speed = max(config.max_speed_m_s, config.max_reverse_speed_m_s)
-            self._steer = config.max_steer_rad
-            self._range = config.sensor_range_m
-            self.observation_space = gymnasium.spaces.Box(
-                -1.5, 1.5, shape=(6 + extra,), dtype=np.float32
-            )
-
-        def observation(self, observation: np.ndarray) -> np.ndarray:
-            x, y, theta, v = observation[:4]
-            psi = observation[8]
-            values = [
-                2.0 * x / self._width - 1.0,
-                2.0 * y / self._height - 1.0,
-                np.cos(theta),
-                np.sin(theta),
-                v / self._speed,
-                psi / self._steer,
-            ]
-            scaled = np.concatenate([values, observation[9:] / self._range])
-            return np.clip(scaled, -1.5, 1.5).astype(np.float32)
-
-    return CarObservation
-
-
-def _forward_gear_wrapper() -> type:
-    import gymnasium
-
-    class ForwardGear(gymnasium.ActionWrapper):
-        """The policy controls [longitudinal, steering] and the gear stays forward: a
-        random gear axis would reverse the car on half of PPO's exploratory steps, and
-        no demonstration of the car task reverses (ours)."""
-
-        def __init__(self, env: Any) -> None:
-            super().__init__(env)
-            self.action_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-
-        def action(self, action: np.ndarray) -> np.ndarray:
-            longitudinal, steering = np.clip(action, -1.0, 1.0)
-            return np.array([longitudinal, steering, 1.0], dtype=np.float32)
-
-    return ForwardGear
-
-
 @dataclass(frozen=True)
 class CarTrainingConfig:
     """Everything besides the reward model that decides how a car policy is trained.
@@ -377,10 +268,9 @@ def make_car_env(
     config: CarTrainingConfig | None = None,
     seed: int | None = None,
 ) -> Any:
-    """The car env as PPO sees it: the task's env, capped, with the chosen reward wrapper
-    and the scaled observation. `info` carries `hard_violation` and `goal_reached`."""
-    from peg_studio.learn.car_reward import ExpertRewardWrapper, LearnedRewardWrapper
-
+    """The car env as PPO sees it: the task's env, capped, inside the chosen reward wrapper
+    (`LearnedRewardWrapper` or `ExpertRewardWrapper`), `ForwardGear` when `forward_only`,
+    and `CarObservation` outermost. `info` carries `hard_violation` and `goal_reached`."""
     config = config or CarTrainingConfig()
     _check_reward_source(reward, reward_model)
     if getattr(task, "kind", "car") != "car":
@@ -406,8 +296,8 @@ def make_car_env(
             step_cost=config.step_cost,
         )
     if config.forward_only:
-        env = _forward_gear_wrapper()(env)
-    return _car_observation_wrapper()(env)
+        env = ForwardGear(env)
+    return CarObservation(env)
 
 
 def _check_reward_source(reward: str, reward_model: Any) -> None:
@@ -445,8 +335,6 @@ def train_car_policy(
     config : `CarTrainingConfig` (PPO hyperparameters, penalty, episode cap).
     on_episode : `on_episode(episode, episode_return)` per finished training episode.
     """
-    from peg_studio.learn.car_reward import CarRewardModel
-
     config = config or CarTrainingConfig()
     _check_reward_source(reward, reward_model)
     out_dir = Path(out_dir)
@@ -503,7 +391,6 @@ def rollout_policy(
     """
     from stable_baselines3 import PPO
 
-    from peg_studio.learn.car_reward import CarRewardModel
     from peg_studio.sim.canvas import RecordingCanvas
 
     if episodes < 1:

@@ -1,0 +1,59 @@
+"""The car's observation and action as a policy network sees them: gym wrappers that
+scale the observation to about [-1, 1] and keep the gear forward.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+__all__ = ["CarObservation", "ForwardGear"]
+
+
+class CarObservation(gymnasium.ObservationWrapper):
+    """The car's observation scaled for a policy network: x and y to [-1, 1] over the
+    workspace, the heading as (cos, sin), speed and steering angle as fractions of
+    their limits, range readings as fractions of the sensor range (ours)."""
+
+    def __init__(self, env: Any) -> None:
+        super().__init__(env)
+        base = env.unwrapped
+        config = base.config
+        extra = config.n_rays if config.sensors else 0
+        self._width, self._height = float(base.width), float(base.height)
+        self._speed = max(config.max_speed_m_s, config.max_reverse_speed_m_s)
+        self._steer = config.max_steer_rad
+        self._range = config.sensor_range_m
+        self.observation_space = gymnasium.spaces.Box(
+            -1.5, 1.5, shape=(6 + extra,), dtype=np.float32
+        )
+
+    def observation(self, observation: np.ndarray) -> np.ndarray:
+        x, y, theta, v = observation[:4]
+        psi = observation[8]
+        values = [
+            2.0 * x / self._width - 1.0,
+            2.0 * y / self._height - 1.0,
+            np.cos(theta),
+            np.sin(theta),
+            v / self._speed,
+            psi / self._steer,
+        ]
+        scaled = np.concatenate([values, observation[9:] / self._range])
+        return np.clip(scaled, -1.5, 1.5).astype(np.float32)
+
+
+class ForwardGear(gymnasium.ActionWrapper):
+    """The policy controls [longitudinal, steering] and the gear stays forward: a
+    random gear axis would reverse the car on half of PPO's exploratory steps, and
+    no demonstration of the car task reverses (ours)."""
+
+    def __init__(self, env: Any) -> None:
+        super().__init__(env)
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        longitudinal, steering = np.clip(action, -1.0, 1.0)
+        return np.array([longitudinal, steering, 1.0], dtype=np.float32)
