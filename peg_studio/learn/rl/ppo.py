@@ -1,9 +1,10 @@
 """PPO (stable-baselines3) on the car, trained on the learned or on the expert reward.
 
-Training reports through the project's progress convention (an SB3 callback
-adapts it; returning False cancels), runs on one torch thread so that it can
-share the machine with a UI, and saves an SB3 zip beside a JSON that says what
-the policy was trained on. `rollout_policy` replays a saved policy headless.
+Training reports through the project's progress convention (the SB3 callback
+`TrainingProgressCallback` adapts it; returning False cancels), runs on one torch
+thread so that it can share the machine with a UI, and saves an SB3 zip beside a
+JSON that says what the policy was trained on. `rollout_policy` replays a saved
+policy headless.
 """
 
 from __future__ import annotations
