@@ -80,7 +80,7 @@ def mypy_errors(tmp_path_factory: pytest.TempPathFactory) -> list[tuple[str, str
     ini = tmp_path_factory.mktemp("mypy") / "mypy.ini"
     ini.write_text(_ini_without_allowances(config, overrides))
     run = subprocess.run(
-        [sys.executable, "-m", "mypy", "--config-file", str(ini), "--no-error-summary"],
+        [sys.executable, "-m", "mypy", "--config-file", str(ini)],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -93,7 +93,8 @@ def mypy_errors(tmp_path_factory: pytest.TempPathFactory) -> list[tuple[str, str
             errors.append((_module(match["path"]), match["code"], line))
         elif ": error:" in line:
             pytest.fail(f"mypy printed an error this test cannot read: {line}")
-    assert run.returncode in (0, 1), run.stdout + run.stderr
+    summary = run.stdout.strip().splitlines()[-1] if run.stdout.strip() else run.stderr
+    assert re.search(r"\b\d+ source files", summary), summary  # mypy ran over the package
     return errors
 
 
