@@ -53,5 +53,9 @@ class DeviceError(PegError):
     """An input device that is missing, unplugged or cannot be read."""
 
 
+class TakeError(PegError):
+    """A take (one recording) asked for a transition its state does not allow."""
+
+
 class Cancelled(PegError):
     """A long job stopped because its progress callback asked it to."""

@@ -3,7 +3,15 @@
 import subprocess
 import sys
 
-CORE_MODULES = ["peg_studio.sim", "peg_studio.learn", "peg_studio.stl", "peg_studio.cli"]
+CORE_MODULES = [
+    "peg_studio.sim",
+    "peg_studio.learn",
+    "peg_studio.stl",
+    "peg_studio.cli",
+    "peg_studio.task_monitor",
+    "peg_studio.session.take",
+    "peg_studio.recording",
+]
 
 
 def test_core_imports_with_pygame_blocked():

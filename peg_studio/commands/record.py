@@ -1,10 +1,11 @@
 """`peg-studio record`: a headless recording from a synthetic demonstrator, a script or a CAN log.
 
-The session is written by the same `SessionRecorder` the studio uses. Input
-buttons act as in the studio: "pause" toggles pausing (frames are not stepped
-while paused), "discard" ends the take marked discarded. The recording ends
-when the episode ends, the input finishes, or `--max-steps` is reached; the
-outcome is derived from the env's termination and the task's hard specs.
+The take is recorded by the same `peg_studio.recording.Recording` the studio's
+Record scene runs, so input buttons act as in the studio: "pause" toggles
+pausing (frames are not stepped while paused), "confirm" stops and saves,
+"discard" ends the take marked discarded. The recording ends when the episode
+ends, the input finishes, or `--max-steps` is reached; the outcome is derived
+from the env's termination and the task's hard specs.
 """
 
 from __future__ import annotations
@@ -52,8 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from peg_studio.errors import ConfigError
     from peg_studio.input import open_source
-    from peg_studio.input.sources import tick_seconds
-    from peg_studio.session import SessionRecorder
+    from peg_studio.recording import Recording
     from peg_studio.tasks import load_task
 
     kind = args.input.partition(":")[0]
@@ -65,50 +65,30 @@ def run(args: argparse.Namespace) -> int:
     task = load_task(args.task)
     env = task.make_env()
     source = open_source(args.input, task=task, env=env, seed=args.seed)
+    operator = args.operator or (source.name if kind == "bot" else "scripted")
+    recording = Recording(task, env, source, args.out, seed=args.seed, operator=operator)
     try:
-        operator = args.operator or (source.name if kind == "bot" else "scripted")
-        recorder = SessionRecorder.create(
-            args.out,
-            task=task,
-            env=env,
-            seed=args.seed,
-            operator=operator,
-            input_device=source.name,
-        )
-        seconds = tick_seconds(env) or 1.0 / env.metadata.get("render_fps", 4)
-        outcome = _drive(recorder, source, args.max_steps, seconds if args.realtime else None)
-        recorder.close(outcome)
+        recording.start()
+        seconds = recording.step_seconds or 1.0 / env.metadata.get("render_fps", 4)
+        _drive(recording, args.max_steps, seconds if args.realtime else None)
     finally:
-        source.close()
-        env.close()
-    print(recorder.path)
+        recording.close()  # saves a take still recording (max steps, Ctrl+C)
+    print(recording.take.path)
     return 0
 
 
-def _drive(recorder, source, max_steps: int | None, seconds_per_step: float | None) -> str | None:
-    """Step the recorder from the source until the take ends; the outcome when it is not derived."""
-    source.reset(recorder.last_observation, recorder.last_info)
+def _drive(recording, max_steps: int | None, seconds_per_step: float | None) -> None:
+    """Tick the recording until its take ends, `max_steps` are recorded or the input is stuck."""
     started = time.monotonic()
     idle = 0
-    try:
-        while not recorder.episode_over and (max_steps is None or recorder.steps < max_steps):
-            frame = source.next_frame(recorder.last_observation, recorder.last_info)
-            if frame is None:
-                break
-            if "discard" in frame.buttons:
-                return "discarded"
-            if "pause" in frame.buttons:
-                (recorder.resume if recorder.paused else recorder.pause)()
-            if recorder.paused or frame.action is None:
-                idle += 1
-                if idle > MAX_IDLE_FRAMES:
-                    break
-                continue
-            idle = 0
-            recorder.step(frame.action, raw=frame.raw)
-            if seconds_per_step is not None:
-                time.sleep(max(0.0, started + recorder.steps * seconds_per_step - time.monotonic()))
-    except KeyboardInterrupt:
-        recorder.close("stopped")
-        raise
-    return None
+    while recording.active and (max_steps is None or recording.steps < max_steps):
+        steps = recording.steps
+        recording.tick()
+        if recording.steps == steps:
+            idle += 1
+            if idle > MAX_IDLE_FRAMES:
+                return
+            continue
+        idle = 0
+        if seconds_per_step is not None:
+            time.sleep(max(0.0, started + recording.steps * seconds_per_step - time.monotonic()))

@@ -24,6 +24,7 @@ import numpy as np
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.learn.rewards import ramp
 from peg_studio.progress import ProgressCallback, report
+from peg_studio.task_monitor import TaskMonitor
 
 __all__ = [
     "DEFAULT_FEATURES",
@@ -443,32 +444,6 @@ class CarRewardModel:
         )
 
 
-class SpecJudge:
-    """Live verdicts of a task's specs over one episode, from per-step signals.
-
-    A hard violation is a hard spec whose prefix robustness went below 0; the
-    goal is reached once every soft spec's prefix robustness is >= 0 (for the
-    car: `F(d_goal < delta)`) *(ours)*. Prefix monitors make each step O(1).
-    """
-
-    def __init__(self, task: Any) -> None:
-        self.task = task
-        self._hard: list[Any] = []
-        self._soft: list[Any] = []
-
-    def reset(self, params: Mapping[str, float] | None) -> None:
-        from peg_studio.stl import PrefixMonitor
-
-        self._hard = [PrefixMonitor(s.parsed, params) for s in self.task.specs if s.hard]
-        self._soft = [PrefixMonitor(s.parsed, params) for s in self.task.specs if not s.hard]
-
-    def update(self, signals: Mapping[str, float]) -> tuple[bool, bool]:
-        """(hard spec violated so far, goal reached) after one more step."""
-        violated = any(m.update(signals) < 0 for m in self._hard)
-        reached = bool(self._soft) and all([m.update(signals) >= 0 for m in self._soft])
-        return violated, reached
-
-
 class _SpecRewardWrapper(gymnasium.Wrapper):
     """Replaces the env's reward; ends an episode on a hard violation (with `-penalty`)
     or on the goal; marks `info["hard_violation"]` and `info["goal_reached"]`.
@@ -546,7 +521,7 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
         goal_bonus: float = 50.0,
         step_cost: float = 0.0,
     ) -> None:
-        judge = judge if judge is not None else SpecJudge(_need_task(task))
+        judge = judge if judge is not None else TaskMonitor(_need_task(task))
         super().__init__(env, judge, penalty, step_cost)
         self.model = model
         self.scale = float(scale)
@@ -588,7 +563,7 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         goal_bonus: float = 50.0,
         step_cost: float = 0.0,
     ) -> None:
-        judge = judge if judge is not None else SpecJudge(_need_task(task))
+        judge = judge if judge is not None else TaskMonitor(_need_task(task))
         super().__init__(env, judge, penalty, step_cost)
         self.progress_weight = progress_weight
         self.clearance = clearance

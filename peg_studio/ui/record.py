@@ -1,19 +1,18 @@
 """Record: the world drawn large, a HUD, the live specification panel, and recording controls.
 
-The scene steps the env at its own rate (grid: one step per click; car: the
-env's control period) through the input layer: pygame events go through the
-one event adapter to the chosen `InputSource`, whose frames are recorded by
-the session layer's `SessionRecorder`. Each specification has a
-`PrefixMonitor` updated once per step, and the trail is drawn incrementally,
-so a frame costs the same after an hour of driving as after a minute. Memory
-grows by a few hundred bytes per step: the recorder keeps its columns as flat
-arrays of numbers, the trail layer its points likewise, and values that change
-every step are rendered uncached (bench/bench_record_memory.py measures it).
+The scene draws and routes events; the recording itself (stepping the env at
+its rate, the take, the live spec monitors, the HUD's values) is a
+`peg_studio.recording.Recording`, the same code `peg-studio record` runs.
+Pygame events go through the one event adapter to the chosen `InputSource`.
+The trail is drawn incrementally, so a frame costs the same after an hour of
+driving as after a minute. Memory grows by a few hundred bytes per step: the
+recorder keeps its columns as flat arrays of numbers, the trail layer its
+points likewise, and values that change every step are rendered uncached
+(bench/bench_record_memory.py measures it).
 """
 
 from __future__ import annotations
 
-import enum
 import logging
 import math
 from typing import Any
@@ -21,6 +20,7 @@ from typing import Any
 import pygame
 
 from peg_studio.errors import PegError
+from peg_studio.session.take import TakeState
 from peg_studio.ui import theme
 from peg_studio.ui.dialogs import ConfirmDialog, FailureDialog
 from peg_studio.ui.failures import describe_failure
@@ -39,73 +39,17 @@ _log = logging.getLogger(__name__)
 
 SIDE_WIDTH = 340
 HUD_HEIGHT = 46
-NOTICE_S = 4.0
 
-
-class TakeState(enum.Enum):
-    READY = "ready"
-    STARTING = "starting"
-    RECORDING = "recording"
-    PAUSED = "paused"
-    SAVED = "saved"
-    DISCARDED = "discarded"
-
-
+STARTING_LABEL = ("STARTING", theme.WARN)
 STATE_LABELS = {
     TakeState.READY: ("READY", theme.TEXT_DIM),
-    TakeState.STARTING: ("STARTING", theme.WARN),
     TakeState.RECORDING: ("REC", theme.BAD),
     TakeState.PAUSED: ("PAUSED", theme.WARN),
+    TakeState.DEVICE_LOST: ("PAUSED", theme.WARN),
+    TakeState.EPISODE_OVER: ("ENDED", theme.TEXT_DIM),
     TakeState.SAVED: ("SAVED", theme.GOOD),
     TakeState.DISCARDED: ("DISCARDED", theme.TEXT_DIM),
 }
-
-
-class SpecMonitors:
-    """One live prefix monitor per specification of the task; O(1) per step each."""
-
-    def __init__(self, task: Any, params: Any, dt: float | None = None) -> None:
-        from peg_studio.stl import PrefixMonitor
-
-        self.dt = dt
-        self.specs = task.specs
-        self.formulas = [spec.parsed for spec in task.specs]  # parsed once, not per take
-        self.params = dict(params or {})
-        self._monitor_class = PrefixMonitor
-        self.reset(self.params)
-
-    def reset(self, params: Any) -> None:
-        self.params = dict(params or {})
-        self.monitors = [
-            self._monitor_class(formula, params=self.params, dt=self.dt)
-            for formula in self.formulas
-        ]
-        self.values: list[float | None] = [None] * len(self.specs)
-
-    def update(self, signals: Any) -> None:
-        self.values = [monitor.update(signals) for monitor in self.monitors]
-
-
-def open_take(
-    folder: Any, task: Any, env: Any, seed: int, operator: str, device: str, *, progress: Any = None
-) -> Any:
-    """Create a take's session file and reset the env with its seed (run in a job thread)."""
-    from peg_studio.session import SessionRecorder
-
-    return SessionRecorder.create(
-        folder, task=task, env=env, seed=seed, operator=operator, input_device=device
-    )
-
-
-def close_take(recorder: Any, discard: bool, why: str, *, progress: Any = None) -> str:
-    """Close a finished take's file (run in a job thread); returns the message to show."""
-    if discard:
-        session = recorder.discard()
-        return f"Discarded: {session.path.name} (kept, marked discarded)"
-    if recorder.paused:
-        recorder.resume()
-    session = recorder.close()
-    return f"Saved {session.path.name}: {session.outcome.replace('_', ' ')} ({why})"
 
 
 class RecordScene(GuiScene):
@@ -115,46 +59,48 @@ class RecordScene(GuiScene):
         from peg_studio.input import open_source
         from peg_studio.input.keymap import load_keymap
         from peg_studio.input.pygame_events import EventAdapter
+        from peg_studio.recording import Recording
         from peg_studio.tasks import load_task
 
         self.task = load_task(context.task_name)
         self.kind = self.task.kind
-        self.env = self.task.make_env(seed=context.seed)
-        self.observation, self.info = self.env.reset(seed=context.seed)
-        self.view = WorldView(self.env)
-        self.step_seconds = getattr(self.env.unwrapped, "step_seconds", None)
-        self.step_dt = self.step_seconds if self.kind == "car" and self.step_seconds else 1 / 60
+        env = self.task.make_env(seed=context.seed)
         self.keymap = load_keymap()
-        self.source = open_source(
-            context.input_spec, task=self.task, env=self.env, seed=context.seed
+        source = open_source(context.input_spec, task=self.task, env=env, seed=context.seed)
+        self.recording = Recording(
+            self.task,
+            env,
+            source,
+            context.sessions_dir / self.task.name,
+            seed=context.seed,
+            operator=_operator(source.name, context.operator),
+            background=self._in_background,
+            on_env_change=self._env_changed,
         )
-        self.source.reset(self.observation, self.info)
+        self.env, self.source = env, source
+        self.view = WorldView(env)
+        self.step_dt = self.recording.step_seconds or 1 / 60
         backend = getattr(context, "joystick_backend", None)
         self.adapter = EventAdapter(
             backend, screen_to_world=lambda pos: self.view.camera.to_world(*pos)
         )
-        self.monitors = SpecMonitors(self.task, self.info.get("params"), self.step_seconds)
-        self.monitors.update(self.info["signals"])
-        self.recorder = None
-        self.state = TakeState.READY
         self.pending: list[Any] = [  # devices plugged in before this screen opened
             pygame.event.Event(pygame.JOYDEVICEADDED, device_index=index)
             for index in range(pygame.joystick.get_count())
         ]
         self.scene_buttons: set[str] = set()
-        self.control = None
-        self.notice = ""
-        self.notice_left = 0.0
-        self.paused_by_device = False
-        self.last_path = None
-        self.last_steps = 0
-        self.closing: list[Any] = []
-        self.take_seconds = 0.0
-        self.starting: Any = None
-        self.first_frame: Any = None
         self.pointer = (-1, -1)
         self.after_dialog: str | None = None
+        self.shown: tuple[TakeState, bool] | None = None
         super().enter(context)
+
+    def _in_background(self, doing: str, work: Any) -> Any:
+        return self.context.jobs.start_thread("take", doing, lambda progress: work())
+
+    def _env_changed(self, reset: bool) -> None:
+        if reset:
+            self.view.trail.clear()
+        self.view.snapshot(continuous=not reset)
 
     # --- layout ------------------------------------------------------------------------------
 
@@ -197,12 +143,19 @@ class RecordScene(GuiScene):
                 "record.calibrate",
                 button(self.manager, pygame.Rect(x + third + 8, y + 46, third, 38), "Calibrate"),
             )
+        self.shown = None  # new widgets: enable them for the current state
         self._update_buttons()
 
     def _update_buttons(self) -> None:
-        active = self.state in (TakeState.RECORDING, TakeState.PAUSED)
+        """Enable the buttons that apply now (only when the take's state changed)."""
+        recording = self.recording
+        shown = (recording.status, recording.starting)
+        if shown == self.shown:
+            return
+        self.shown = shown
+        active = recording.active
         for name, enabled in (
-            ("record.start", not active and self.state is not TakeState.STARTING),
+            ("record.start", not active and not recording.starting),
             ("record.pause", active),
             ("record.save", active),
             ("record.discard", active),
@@ -212,7 +165,7 @@ class RecordScene(GuiScene):
                 element.enable() if enabled else element.disable()
         pause = self.named.get("record.pause")
         if pause is not None:
-            pause.set_text("Resume" if self.state is TakeState.PAUSED else "Pause")
+            pause.set_text("Resume" if recording.status is TakeState.PAUSED else "Pause")
 
     @property
     def hints(self):  # type: ignore[override]
@@ -288,207 +241,61 @@ class RecordScene(GuiScene):
     def _calibrate(self) -> Transition | None:
         from peg_studio.ui.calibrate import CalibrationScene
 
-        if self.state is TakeState.RECORDING:
-            self._pause()
+        self.recording.hold()
         return Push(CalibrationScene(self.source, self.adapter))
 
     # --- simulation --------------------------------------------------------------------------
 
     def update(self, dt: float) -> Transition | None:
-        if self.state is TakeState.STARTING:
+        recording = self.recording
+        if recording.starting:
             return None  # events wait in `pending` until the take's file is open
         events, self.pending = self.adapter.process(self.pending), []
-        for notice in self.source.handle(events):
-            self._show(notice.message)
-            if notice.pause and self.state is TakeState.RECORDING:
-                self._pause()
-                self.paused_by_device = True
-            elif notice.resume and self.paused_by_device and self.state is TakeState.PAUSED:
-                self._resume()
-        frame = self.source.next_frame(self.observation, self.info)
-        buttons = set(self.scene_buttons) | (set(frame.buttons) if frame is not None else set())
-        self.scene_buttons.clear()
-        if frame is not None:
-            self.control = frame.control
-        transition = self._apply_buttons(buttons, frame)
-        if transition is not None or self.state is TakeState.STARTING:
-            return transition
-        if frame is None:
-            if self.state in (TakeState.RECORDING, TakeState.PAUSED):
-                self._save("the input finished")
-            return None
-        if self.state is TakeState.READY and self._wants_to_move(frame):
-            self._start(first=frame)
-        elif frame.has_action and self.state is TakeState.RECORDING:
-            self._step(frame)
+        recording.handle(events)
+        buttons, self.scene_buttons = self.scene_buttons, set()
+        pressed = recording.tick(buttons)
+        self.context.seed = recording.seed
+        self._update_buttons()
+        if "back" in pressed:
+            return self._back()
         return None
 
-    def _wants_to_move(self, frame: Any) -> bool:
-        """A first move starts the recording: a grid click, or a car control leaving rest."""
-        if not frame.has_action:
-            return False
-        if self.kind == "grid":
-            return True
-        control = frame.control
-        return control.throttle > 0.02 or control.brake > 0.02 or abs(control.steering) > 0.02
-
-    def _apply_buttons(self, buttons: set[str], frame: Any = None) -> Transition | None:
-        if "back" in buttons:
-            if self.state in (TakeState.RECORDING, TakeState.PAUSED):
-                self._pause()
-                self.after_dialog = "back"
-                return Push(
-                    ConfirmDialog(
-                        "Leave recording", "Save this recording before leaving?", "Save", "Discard"
-                    )
+    def _back(self) -> Transition:
+        if self.recording.active:
+            self.recording.hold()
+            self.after_dialog = "back"
+            return Push(
+                ConfirmDialog(
+                    "Leave recording", "Save this recording before leaving?", "Save", "Discard"
                 )
-            return Pop()
-        if "record" in buttons and self.state not in (TakeState.RECORDING, TakeState.PAUSED):
-            self._start(first=frame if frame is not None and self._wants_to_move(frame) else None)
-        elif "pause" in buttons:
-            if self.state is TakeState.RECORDING:
-                self._pause()
-            elif self.state is TakeState.PAUSED:
-                self._resume()
-        elif "confirm" in buttons and self.state in (TakeState.RECORDING, TakeState.PAUSED):
-            self._save("stopped")
-        elif "discard" in buttons and self.state in (TakeState.RECORDING, TakeState.PAUSED):
-            self._discard()
-        return None
-
-    def _start(self, first: Any = None) -> None:
-        """Open a new take's file in a job thread (it syncs to disk); `first` is applied then."""
-        context = self.context
-        self.state = TakeState.STARTING
-        self.first_frame = first if first is not None and first.has_action else None
-        self.starting = context.jobs.start_thread(
-            "start",
-            "starting the recording",
-            open_take,
-            context.sessions_dir / self.task.name,
-            self.task,
-            self.env,
-            context.seed,
-            self._operator(),
-            self.source.name,
-        )
-        self._update_buttons()
-
-    def _operator(self) -> str:
-        """Who demonstrates: a synthetic demonstrator is always labelled as such."""
-        if self.source.name.startswith("synthetic:"):
-            return self.source.name
-        return self.context.operator or "anonymous"
-
-    def _started(self, recorder: Any) -> None:
-        self.recorder = recorder
-        self.observation, self.info = recorder.last_observation, recorder.last_info
-        self.source.reset(self.observation, self.info)
-        self.monitors.reset(self.info.get("params"))
-        self.monitors.update(self.info["signals"])
-        self.view.trail.clear()
-        self.view.snapshot(continuous=False)
-        self.state = TakeState.RECORDING
-        self.take_seconds = 0.0
-        self.paused_by_device = False
-        self._show(f"Recording to {recorder.path.parent}")
-        self._update_buttons()
-        first, self.first_frame = self.first_frame, None
-        if first is not None:
-            self._step(first)
-
-    def _step(self, frame: Any) -> None:
-        self.observation, _, _, _, self.info = self.recorder.step(frame.action, raw=frame.raw)
-        self.monitors.update(self.info["signals"])
-        self.view.snapshot()
-        if self.recorder.episode_over:
-            self._save("the episode ended")
-
-    def _pause(self) -> None:
-        if self.recorder is not None and self.state is TakeState.RECORDING:
-            self.recorder.pause()
-            self.state = TakeState.PAUSED
-            self._update_buttons()
-
-    def _resume(self) -> None:
-        if self.recorder is not None and self.state is TakeState.PAUSED:
-            self.recorder.resume()
-            self.state = TakeState.RECORDING
-            self.paused_by_device = False
-            self._update_buttons()
-
-    def _save(self, why: str) -> None:
-        self._finish_take(TakeState.SAVED, why)
-
-    def _discard(self) -> None:
-        self._finish_take(TakeState.DISCARDED, "discarded")
-
-    def _finish_take(self, state: TakeState, why: str) -> None:
-        """End the take now; the file is closed (footer, fsync, cache) in a job thread."""
-        recorder, self.recorder = self.recorder, None
-        self.last_path = recorder.path
-        self.last_steps = recorder.steps
-        self.state = state
-        self.context.seed += 1
-        discard = state is TakeState.DISCARDED
-        self.closing.append(
-            self.context.jobs.start_thread(
-                "save", "saving the recording", close_take, recorder, discard, why
             )
-        )
-        self._show(f"Saving {recorder.path.name}…")
-        self._update_buttons()
-
-    def _show(self, message: str) -> None:
-        self.notice = message
-        self.notice_left = NOTICE_S
+        return Pop()
 
     def resume(self, result: object = None) -> None:
         if self.after_dialog == "back":
             self.after_dialog = None
-            if result is True:
-                self._save("stopped")
-            elif self.recorder is not None:
-                self._discard()
+            if self.recording.active:
+                (self.recording.stop if result is True else self.recording.discard)()
             self.scene_buttons.add("back")
 
     def pause(self) -> None:
-        self._pause()
+        self.recording.hold()
 
     def exit(self) -> None:
-        if self.starting is not None:
-            self.starting.wait(10.0)
-            if self.starting.result is not None:
-                self.starting.result.discard()  # a take that never began
-        for job in self.closing:  # the files must be complete before Home reads them
-            job.wait(10.0)
         try:
-            if self.recorder is not None:
-                self.recorder.close()
+            self.recording.close()  # the files must be complete before Home reads them
         except PegError as error:
             describe_failure(error, "closing the recording")
-        finally:
-            self.source.close()
-            self.env.close()
 
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
         self.view.advance(elapsed)
-        if self.state is TakeState.RECORDING:
-            self.take_seconds += elapsed
-        if self.starting is not None and not self.starting.running:
-            job, self.starting = self.starting, None
-            if job.failure is not None:
-                self.state = TakeState.READY
-                self._update_buttons()
-                return Push(FailureDialog(job.failure))
-            self._started(job.result)
-        for job in [job for job in self.closing if not job.running]:
-            self.closing.remove(job)
-            if job.failure is not None:
-                return Push(FailureDialog(job.failure))
-            self._show(job.result)
-        self.notice_left = max(self.notice_left - elapsed, 0.0)
+        self.recording.advance(elapsed)
+        failure = self.recording.poll()
+        self.context.seed = self.recording.seed
+        self._update_buttons()
+        if failure is not None:
+            return Push(FailureDialog(failure))
         return None
 
     # --- drawing -----------------------------------------------------------------------------
@@ -498,7 +305,7 @@ class RecordScene(GuiScene):
         blend = (
             self.view.move_progress
             if self.kind == "grid"
-            else (alpha if self.state is TakeState.RECORDING else 1.0)
+            else (alpha if self.recording.status is TakeState.RECORDING else 1.0)
         )
         self.view.draw(surface, blend)
         if self.kind == "grid":
@@ -509,8 +316,11 @@ class RecordScene(GuiScene):
     def _draw_grid_targets(self, surface: pygame.Surface) -> None:
         unwrapped = self.env.unwrapped
         camera = self.view.camera
-        if self.state not in (TakeState.READY, TakeState.RECORDING) or unwrapped.is_terminal(
-            unwrapped.state
+        recording = self.recording
+        if (
+            recording.starting
+            or recording.status not in (TakeState.READY, TakeState.RECORDING)
+            or unwrapped.is_terminal(unwrapped.state)
         ):
             return
         row, col = unwrapped.state_to_cell(unwrapped.state)
@@ -527,17 +337,13 @@ class RecordScene(GuiScene):
 
     def _draw_hud(self, surface: pygame.Surface) -> None:
         viewport = self.view.camera.viewport
-        label, colour = STATE_LABELS[self.state]
-        steps = self.recorder.steps if self.recorder is not None else self.last_steps
-        if self.kind == "car" and self.step_seconds:
-            elapsed = f"{steps * self.step_seconds:6.1f} s"
-        else:  # turn-based: the person's time, since the take started
-            elapsed = f"{self.take_seconds:6.1f} s"
+        recording = self.recording
+        label, colour = STARTING_LABEL if recording.starting else STATE_LABELS[recording.status]
         box = self.hud
         pygame.draw.rect(surface, theme.PANEL, box, border_radius=6)
         pygame.draw.rect(surface, theme.BORDER, box, width=1, border_radius=6)
         dot = (box.x + 18, box.centery)
-        if self.state is TakeState.RECORDING:
+        if recording.status is TakeState.RECORDING:
             pygame.draw.circle(surface, colour, dot, 7)
         else:
             pygame.draw.circle(surface, colour, dot, 7, width=2)
@@ -552,7 +358,7 @@ class RecordScene(GuiScene):
         )
         counts = theme.draw_text(
             surface,
-            f"{elapsed}   ·   {steps} steps",
+            f"{recording.elapsed_s:6.1f} s   ·   {recording.steps} steps",
             (state.right + 24, box.centery),
             size=theme.FONT_BODY,
             anchor="midleft",
@@ -568,7 +374,7 @@ class RecordScene(GuiScene):
             colour=theme.WARN if self.source.warning else theme.TEXT_DIM,
             anchor="midright",
         )
-        if self.state is TakeState.READY:
+        if recording.status is TakeState.READY and not recording.starting:
             tip = (
                 "Click a highlighted cell to start recording"
                 if self.kind == "grid"
@@ -593,21 +399,14 @@ class RecordScene(GuiScene):
                 surface.blit(rendered, rendered.get_rect(center=banner.center))
 
     def banners(self) -> tuple[tuple[str, Any], tuple[str, Any]]:
-        """(standing warning, passing notice) over the world; "" where there is none.
-
-        A device lost mid-take keeps saying so after its notice fades, once: the
-        source's own warning says it when it has one.
-        """
-        warning = self.source.warning
-        message = self.notice if self.notice_left > 0 else ""
-        if self.paused_by_device and not message and not warning:
-            message = "Input device lost: recording paused. Plug it back in to resume."
+        """(standing warning, passing notice) over the world, with their tones."""
+        warning, message = self.recording.banners()
         return (warning, theme.WARN), (message, theme.TEXT)
 
     def _draw_side(self, surface: pygame.Surface) -> None:
         inner = theme.draw_panel(surface, self.side, title="Specifications")
         y = inner.y
-        for spec, value in zip(self.task.specs, self.monitors.values, strict=True):
+        for spec, value in zip(self.task.specs, self.recording.monitor.values, strict=True):
             colour = theme.TEXT_DIM if value is None else theme.robustness_colour(value)
             pygame.draw.circle(surface, colour, (inner.x + 7, y + 11), 6)
             theme.draw_text(surface, spec.name, (inner.x + 20, y), size=theme.FONT_BODY, bold=True)
@@ -669,7 +468,7 @@ class RecordScene(GuiScene):
         )
         theme.draw_text(
             surface,
-            fit_text(self._operator(), inner.right - (inner.x + 80), theme.FONT_SMALL),
+            fit_text(self.recording.operator, inner.right - (inner.x + 80), theme.FONT_SMALL),
             (inner.x + 80, y),
             size=theme.FONT_SMALL,
         )
@@ -678,7 +477,7 @@ class RecordScene(GuiScene):
             self._draw_controls(surface, inner, y)
 
     def _draw_controls(self, surface: pygame.Surface, inner: pygame.Rect, y: int) -> None:
-        control = self.control
+        control = self.recording.control
         steering = control.steering if control is not None else 0.0
         throttle = control.throttle if control is not None else 0.0
         brake = control.brake if control is not None else 0.0
@@ -702,7 +501,7 @@ class RecordScene(GuiScene):
             size=theme.FONT_SMALL,
             bold=True,
         )
-        speed = self.info.get("signals", {}).get("v")
+        speed = self.recording.info.get("signals", {}).get("v")
         if speed is not None:
             theme.draw_text(
                 surface,
@@ -712,6 +511,13 @@ class RecordScene(GuiScene):
                 anchor="topright",
                 cache=False,
             )
+
+
+def _operator(source_name: str, operator: str) -> str:
+    """Who demonstrates: a synthetic demonstrator is always labelled as such."""
+    if source_name.startswith("synthetic:"):
+        return source_name
+    return operator or "anonymous"
 
 
 def _format_rho(value: float) -> str:

@@ -4,7 +4,8 @@ from peg_studio.input.fake import FakeBackend, FakeJoystick
 from peg_studio.session import read_session
 from peg_studio.ui.graph import GraphScene
 from peg_studio.ui.home import HomeScene
-from peg_studio.ui.record import RecordScene, TakeState
+from peg_studio.session.take import TakeState
+from peg_studio.ui.record import RecordScene
 from peg_studio.ui.review import ReviewScene
 
 
@@ -51,26 +52,27 @@ def test_grid_recorded_by_clicking_is_saved_scored_reviewed_and_graphed(studio):
     driver.play([{"key": "r", "after": 2}])
     record = driver.scene
     assert isinstance(record, RecordScene)
+    recording = record.recording
     for _ in range(3):
-        if record.state not in (TakeState.READY, TakeState.RECORDING):
+        if recording.status not in (TakeState.READY, TakeState.RECORDING):
             break
         driver.play([{"cell": list(_safe_neighbour(record.env))}], tail_frames=8)
         driver.settle()  # the first click opens the take's file in a job
-    assert record.state in (TakeState.RECORDING, TakeState.SAVED)
-    assert record.monitors.values[0] is not None
-    if record.state is TakeState.RECORDING:
+    assert recording.status in (TakeState.RECORDING, TakeState.SAVED)
+    assert recording.monitor.values[0] is not None
+    if recording.status is TakeState.RECORDING:
         driver.play([{"key": "return"}])
-    assert record.state is TakeState.SAVED
+    assert recording.status is TakeState.SAVED
     driver.settle()  # the file is closed in a job thread
-    assert record.notice.startswith("Saved ")
-    saved = read_session(record.last_path)
+    assert recording.notice.startswith("Saved ")
+    saved = read_session(recording.take.path)
     assert saved.steps >= 1 and saved.operator == "tester" and saved.input_device == "keyboard"
 
     driver.play([{"key": "escape"}])
     driver.settle()
     home = driver.scene
     assert isinstance(home, HomeScene)
-    mine = [row for row in home.table.rows if row["entry"].path == record.last_path]
+    mine = [row for row in home.table.rows if row["entry"].path == recording.take.path]
     assert len(mine) == 1 and mine[0]["score"] is not None and mine[0]["rank"] >= 1
     assert any(row["entry"].example for row in home.table.rows)  # the bundled examples show too
 
@@ -83,21 +85,21 @@ def test_car_driven_by_keyboard_is_recorded_with_ramped_throttle_reviewed_and_gr
     # let the job that opens the take's file finish before driving on
     driver.play([{"key": "r", "after": 2}, {"hold": "up", "frames": 12, "after": 2}])
     driver.settle()
-    assert driver.scene.state is TakeState.RECORDING
+    assert driver.scene.recording.status is TakeState.RECORDING
     driver.play(
         [
             {"hold": "up", "frames": 45, "after": 2},
             {"hold": "left", "frames": 20},
         ]
     )
-    record = driver.scene
-    assert record.state is TakeState.RECORDING
+    recording = driver.scene.recording
+    assert recording.status is TakeState.RECORDING
     driver.play([{"key": "p"}])
-    assert record.state is TakeState.PAUSED
+    assert recording.status is TakeState.PAUSED
     driver.play([{"key": "p"}, {"key": "return", "after": 10}])
-    assert record.state is TakeState.SAVED
+    assert recording.status is TakeState.SAVED
     driver.settle()
-    session = read_session(record.last_path)
+    session = read_session(recording.take.path)
     throttle = [raw["throttle"] for raw in session.raw]
     assert session.steps >= 5
     assert 0 < throttle[0] < max(throttle) <= 1  # the keyboard ramps, it does not jump
@@ -112,32 +114,33 @@ def test_a_fake_wheel_records_and_unplugging_pauses_until_it_returns(studio):
     driver = studio("car-2d", input_spec="wheel", backend=FakeBackend(FakeJoystick()))
     driver.play([{"key": "r", "after": 2}, {"device": "added", "after": 2}])
     record = driver.scene
+    recording = record.recording
     assert record.source.connection.connected
     axes = record.source.connection.reader.mapping.axes
     throttle = axes["throttle"]
     driver.play([{"axis": throttle.axis, "value": throttle.active_end, "after": 2}], tail_frames=20)
     driver.settle()  # pressing the pedal opened the take's file in a job
-    assert record.state is TakeState.RECORDING
+    assert recording.status is TakeState.RECORDING
     driver.play([{"device": "removed"}])
-    assert record.state is TakeState.PAUSED and record.paused_by_device
-    assert "unplugged: recording paused" in record.notice and record.notice_left > 0
+    assert recording.status is TakeState.DEVICE_LOST
+    assert "unplugged: recording paused" in recording.notice and recording.notice_left > 0
     assert "unplugged" in record.source.warning  # the standing banner, after the notice fades
-    record.notice_left = 0.0
+    recording.notice_left = 0.0
     assert [text for text, _ in record.banners() if text] == [record.source.warning]  # once
-    steps = record.recorder.steps
+    steps = recording.steps
     driver.play([{"device": "added", "after": 5}])
-    assert record.state is TakeState.RECORDING
+    assert recording.status is TakeState.RECORDING
     driver.play([{"axis": throttle.axis, "value": throttle.active_end}], tail_frames=12)
-    assert record.recorder.steps > steps
+    assert recording.steps > steps
     confirm = next(
         b
         for b, action in record.source.connection.reader.mapping.buttons.items()
         if action == "confirm"
     )
     driver.play([{"button": confirm}])  # the wheel's own button stops and saves
-    assert record.state is TakeState.SAVED
+    assert recording.status is TakeState.SAVED
     driver.settle()
-    session = read_session(record.last_path)
+    session = read_session(recording.take.path)
     assert session.input_device.startswith("wheel:")
     assert session.raw[-1]["throttle"] > 0.9
     assert len(session.pauses) == 1

@@ -1,0 +1,366 @@
+"""Recording takes from an input source, one tick at a time: the studio's Record scene and
+``peg-studio record`` both run this, so the same input writes the same session.
+
+Each `tick` reads the source's next frame; its virtual buttons act on the take
+("record" starts one, "pause" toggles, "confirm" stops and saves, "discard"
+discards it) and then its action steps the take while it records. Before the
+first take, a frame that moves (a grid click, a pedal pressed, the wheel
+turned) starts one. Device notices pause the take until the device is back.
+The take itself is the state machine of `peg_studio.session.take`.
+
+Opening and closing a take's file sync to disk: `background` runs them off the
+caller's thread (the studio's job threads); without it they run at once. The
+values a HUD shows (the state, the take's time, each spec's live robustness,
+notices) are kept here too, so the studio only draws them. This module sits
+above input and session and below ui and commands; it never imports pygame.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Collection, Iterable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol
+
+from peg_studio.input.sources import tick_seconds
+from peg_studio.session.take import Take, TakeState
+from peg_studio.task_monitor import TaskMonitor
+
+if TYPE_CHECKING:
+    import gymnasium
+
+    from peg_studio.input.base import InputSource
+    from peg_studio.input.control import ControlFrame, ControlState
+    from peg_studio.input.events import InputEvent
+    from peg_studio.tasks import Task
+
+__all__ = ["Recording", "moves"]
+
+NOTICE_S = 4.0
+"""Wall seconds a notice stays on screen."""
+REST = 0.02
+"""Steering, throttle or brake beyond this leaves the controls' rest: the first move."""
+CLOSE_WAIT_S = 10.0
+"""Wall seconds `close` waits for a take's file to be opened or closed in the background."""
+DEVICE_LOST_MESSAGE = "Input device lost: recording paused. Plug it back in to resume."
+
+
+class Job(Protocol):
+    """Work running in the background, as the studio's job runner reports it."""
+
+    @property
+    def running(self) -> bool: ...
+
+    result: Any
+    failure: Any
+
+    def wait(self, timeout_s: float = ...) -> None: ...
+
+
+Background = Callable[[str, Callable[[], Any]], Job]
+"""Starts `work` off the caller's thread, `doing` saying what for (shown if it fails)."""
+
+
+def moves(frame: ControlFrame) -> bool:
+    """Does this frame start a take? An action away from rest: a grid move, a pedal, the wheel."""
+    if not frame.has_action:
+        return False
+    control: ControlState = frame.control
+    return (
+        control.clicked_cell is not None
+        or control.direction is not None
+        or control.throttle > REST
+        or control.brake > REST
+        or abs(control.steering) > REST
+    )
+
+
+class Recording:
+    """Takes of `task` on `env` from `source`, saved in `folder`, one after another.
+
+    The env is reset with `seed` at once (the first take starts from what is
+    shown); each take that ends moves `seed` on by one for the next. `take` is
+    the current or last take. `on_env_change(reset)` is called after the env
+    was reset for a take (True) or stepped (False), for a view that draws it.
+    `close` releases the source and the env.
+    """
+
+    def __init__(
+        self,
+        task: Task,
+        env: gymnasium.Env,
+        source: InputSource,
+        folder: str | os.PathLike[str],
+        *,
+        seed: int,
+        operator: str,
+        background: Background | None = None,
+        on_env_change: Callable[[bool], None] | None = None,
+    ) -> None:
+        self.task = task
+        self.env = env
+        self.source = source
+        self.folder = Path(folder)
+        self.seed = seed
+        self.operator = operator
+        self.background = background
+        self.on_env_change = on_env_change
+        self.step_seconds: float | None = tick_seconds(env)
+        """Sim seconds per step (the car's control period); None for turn-based worlds."""
+        self.monitor = TaskMonitor(task, dt=self.step_seconds)
+        self.take: Take | None = None
+        self.control: ControlState | None = None
+        self.notice = ""
+        self.notice_left = 0.0
+        self.take_seconds = 0.0
+        """Wall seconds the current take has been recording (the person's time)."""
+        self._jobs: list[tuple[Job, Callable[[Any], None], Callable[[], None]]] = []
+        self._starting = False
+        self._ending: TakeState | None = None
+        self._first: ControlFrame | None = None
+        self.observation, self.info = env.reset(seed=seed)
+        source.reset(self.observation, self.info)
+        self._watch(self.info)
+        self._fresh = True
+        """The env and the source are where the next take starts: no reset needed."""
+
+    # --- what a HUD shows ---------------------------------------------------------------------
+
+    @property
+    def starting(self) -> bool:
+        """A take's file is being opened; the ticks wait for it."""
+        return self._starting
+
+    @property
+    def status(self) -> TakeState:
+        """The take's state as shown: READY until one has started, its end as soon as asked."""
+        if self.take is None or self._starting:
+            return TakeState.READY
+        return self._ending or self.take.state
+
+    @property
+    def active(self) -> bool:
+        """A take is recording, paused or waiting for its device (not opening or closing)."""
+        return self.status in (TakeState.RECORDING, TakeState.PAUSED, TakeState.DEVICE_LOST)
+
+    @property
+    def steps(self) -> int:
+        return self.take.steps if self.take is not None else 0
+
+    @property
+    def elapsed_s(self) -> float:
+        """The take's time: sim time where steps have a period, else the person's time."""
+        if self.step_seconds:
+            return self.steps * self.step_seconds
+        return self.take_seconds
+
+    def banners(self) -> tuple[str, str]:
+        """(standing warning, passing notice) to show over the world; "" where there is none.
+
+        A device lost mid-take keeps saying so after its notice fades, once: the
+        source's own warning says it when it has one.
+        """
+        warning = self.source.warning
+        message = self.notice if self.notice_left > 0 else ""
+        if self.status is TakeState.DEVICE_LOST and not message and not warning:
+            message = DEVICE_LOST_MESSAGE
+        return warning, message
+
+    def show(self, message: str) -> None:
+        self.notice = message
+        self.notice_left = NOTICE_S
+
+    # --- the loop -----------------------------------------------------------------------------
+
+    def handle(self, events: Iterable[InputEvent]) -> None:
+        """Device events for the source; its notices are shown, and lost devices pause the take."""
+        for notice in self.source.handle(events):
+            self.show(notice.message)
+            if self.take is not None and self.active:
+                if notice.pause:
+                    self.take.device_lost()
+                elif notice.resume:
+                    self.take.device_back()
+
+    def tick(self, buttons: Collection[str] = ()) -> frozenset[str]:
+        """One tick of input: the frame's buttons (and `buttons`) act, then its action steps.
+
+        Returns every button pressed. On "back" nothing else happens that tick:
+        the caller decides where to go.
+        """
+        if self._starting:
+            return frozenset()
+        frame = self.source.next_frame(self.observation, self.info)
+        pressed = frozenset(buttons) | (frame.buttons if frame is not None else frozenset())
+        if frame is not None:
+            self.control = frame.control
+        if "back" not in pressed and not self._press(pressed, frame) and not self._starting:
+            self._play(frame)
+        return pressed
+
+    def _press(self, pressed: frozenset[str], frame: ControlFrame | None) -> bool:
+        """Let the buttons act on the take; True when one started a take (it took the frame)."""
+        take = self.take
+        if "record" in pressed and not self.active:
+            self.start(first=frame)
+            return True
+        if take is not None and self.active:
+            if "pause" in pressed:
+                take.toggle_pause()
+            elif "confirm" in pressed:
+                self.stop("stopped")
+            elif "discard" in pressed:
+                self.discard()
+        return False
+
+    def _play(self, frame: ControlFrame | None) -> None:
+        """The frame's action: it starts the first take, or steps a recording one."""
+        if frame is None:
+            if self.active:
+                self.stop("the input finished")
+        elif self.status is TakeState.READY and moves(frame):
+            self.start(first=frame)
+        elif frame.has_action and self.status is TakeState.RECORDING:
+            self._step(frame)
+
+    def advance(self, elapsed: float) -> None:
+        """Move the take's time and the notice on by `elapsed` wall seconds."""
+        if self.status is TakeState.RECORDING:
+            self.take_seconds += elapsed
+        self.notice_left = max(self.notice_left - elapsed, 0.0)
+
+    def poll(self) -> Any:
+        """Finish the background work that ended; the first failure (to show), else None."""
+        for job, done, cleanup in list(self._jobs):
+            if job.running:
+                continue
+            self._jobs.remove((job, done, cleanup))
+            cleanup()
+            if job.failure is not None:
+                return job.failure
+            done(job.result)
+        return None
+
+    # --- takes --------------------------------------------------------------------------------
+
+    def start(self, first: ControlFrame | None = None) -> None:
+        """Start a new take (its file opened, maybe in the background); `first` is its first step.
+
+        `first` counts only when it was read where the take starts (before any take).
+        """
+        take = Take(
+            self.folder,
+            task=self.task,
+            env=self.env,
+            seed=self.seed,
+            operator=self.operator,
+            input_device=self.source.name,
+        )
+        self.take = take
+        self._ending = None
+        self._first = first if first is not None and self._fresh and moves(first) else None
+        self._starting = True
+
+        def cleanup() -> None:
+            self._starting = False
+
+        self._run("starting the recording", take.start, lambda _: self._started(take), cleanup)
+
+    def _started(self, take: Take) -> None:
+        self.observation, self.info = take.observation, take.info
+        if not self._fresh:  # the env was reset again: the source starts over too
+            self.source.reset(self.observation, self.info)
+        self._fresh = False
+        self._watch(self.info)
+        self.take_seconds = 0.0
+        self.show(f"Recording to {take.path.parent if take.path else self.folder}")
+        if self.on_env_change is not None:
+            self.on_env_change(True)
+        first, self._first = self._first, None
+        if first is not None:
+            self._step(first)
+
+    def _step(self, frame: ControlFrame) -> None:
+        take = self.take
+        assert take is not None  # only called while a take records
+        self.observation, _, _, _, self.info = take.step(frame.action, raw=frame.raw)
+        self.monitor.update(self.info["signals"])
+        if self.on_env_change is not None:
+            self.on_env_change(False)
+        if take.state is TakeState.EPISODE_OVER:
+            self.stop("the episode ended")
+
+    def _watch(self, info: Mapping[str, Any]) -> None:
+        """A new episode for the spec monitors, from the env's reset info."""
+        self.monitor.reset(info.get("params"))
+        self.monitor.update(info["signals"])
+
+    def stop(self, why: str = "stopped") -> None:
+        """Save the take (outcome derived from the recording); `why` is said when it is saved."""
+        self._end(TakeState.SAVED, why)
+
+    def discard(self) -> None:
+        """End the take marked discarded (the file is kept)."""
+        self._end(TakeState.DISCARDED, "discarded")
+
+    def _end(self, state: TakeState, why: str) -> None:
+        take = self.take
+        assert take is not None  # the callers check that a take is active or over
+        self._ending = state
+        self.seed += 1
+        name = take.path.name if take.path else "the take"
+        self.show(f"Saving {name}…")
+        work = take.stop if state is TakeState.SAVED else take.discard
+
+        def done(session: Any) -> None:
+            if state is TakeState.DISCARDED:
+                self.show(f"Discarded: {session.path.name} (kept, marked discarded)")
+            else:
+                self.show(f"Saved {session.path.name}: {session.outcome.replace('_', ' ')} ({why})")
+
+        def cleanup() -> None:
+            if take is self.take:
+                self._ending = None
+
+        self._run("saving the recording", work, done, cleanup)
+
+    def hold(self) -> None:
+        """Pause a recording take while the person is elsewhere (a dialog, calibration)."""
+        if self.take is not None and self.status is TakeState.RECORDING:
+            self.take.pause()
+
+    def close(self) -> None:
+        """Let background work finish, save a take still recording, release the source and env.
+
+        A take whose file was still being opened never began: it is discarded.
+        """
+        try:
+            for job, _, _ in self._jobs:
+                job.wait(CLOSE_WAIT_S)
+            take = self.take
+            if take is not None and take.active:
+                if self._starting:
+                    take.discard()
+                elif self._ending is None:
+                    take.stop()
+        finally:
+            self._jobs.clear()
+            self.source.close()
+            self.env.close()
+
+    def _run(
+        self,
+        doing: str,
+        work: Callable[[], Any],
+        done: Callable[[Any], None],
+        cleanup: Callable[[], None],
+    ) -> None:
+        """`work` in the background (then `done` with its result) or now; `cleanup` either way."""
+        if self.background is None:
+            try:
+                result = work()
+            finally:
+                cleanup()
+            done(result)
+            return
+        self._jobs.append((self.background(doing, work), done, cleanup))
