@@ -192,30 +192,31 @@ def library_take(folder: Path, task_file: Path, checkpoints: list[int], top: int
 
 def studio_take(folder: Path, task_file: Path, checkpoints: list[int], top: int) -> list[dict]:
     from peg_studio.input.bots import BotSource
-    from peg_studio.ui.record import TakeState
+    from peg_studio.session.take import TakeState
 
     app = record_app(folder / "studio", task_file)
     scene = app.stack.top
+    recording = scene.recording
     if scene.kind == "car":
         hold_circle_keys()
     else:
-        scene.source = BotSource(Pacer(scene.env), scene.source.controller)
-        scene.source.reset(scene.observation, scene.info)
+        recording.source = BotSource(Pacer(scene.env), recording.source.controller)
+        recording.source.reset(recording.observation, recording.info)
         scene.scene_buttons.add("record")
-    while scene.recorder is None:  # the take's file is opened in a job thread
-        if scene.state not in (TakeState.READY, TakeState.STARTING):
-            raise RuntimeError(f"the take did not start: {scene.state}")
+    while recording.take is None or recording.starting:  # the file is opened in a job thread
+        if recording.status is not TakeState.READY:
+            raise RuntimeError(f"the take did not start: {recording.status}")
         app.frame(scene.step_dt)
 
     def step() -> None:
         app.frame(scene.step_dt)
         if app.stack.top is not scene:  # a failure dialog: the log says why
             raise RuntimeError(f"the Record scene failed: {app.stack.top.name}")
-        if scene.state is not TakeState.RECORDING:
-            raise RuntimeError(f"the take ended early ({scene.state}, {scene.notice})")
+        if recording.status is not TakeState.RECORDING:
+            raise RuntimeError(f"the take ended early ({recording.status}, {recording.notice})")
 
     try:
-        return measure(step, lambda: scene.recorder.steps, checkpoints, top)
+        return measure(step, lambda: recording.steps, checkpoints, top)
     finally:
         app.close()
 

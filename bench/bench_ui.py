@@ -39,8 +39,9 @@ import numpy as np
 import pygame
 
 from peg_studio.paths import TASKS_DIR
+from peg_studio.session.take import TakeState
 from peg_studio.ui.app import App, StudioContext
-from peg_studio.ui.record import RecordScene, TakeState
+from peg_studio.ui.record import RecordScene
 
 P99_TARGET_MS = 8.0
 FPS_TARGET = 30.0
@@ -109,15 +110,14 @@ def bench_car(folder: Path, minutes: float) -> dict:
     steps = int(minutes * 60 * 10)
     app = record_app(folder, long_task_file(folder, "car-2d", steps))
     scene = app.stack.top
+    recording = scene.recording
     step_s = scene.step_dt
     hold_circle_keys()
     times: list[tuple[float, float]] = []
-    while scene.state in (TakeState.READY, TakeState.STARTING, TakeState.RECORDING) and (
-        scene.recorder is None or scene.recorder.steps < steps
-    ):
+    while recording.status in (TakeState.READY, TakeState.RECORDING) and recording.steps < steps:
         times.append(_timed_frame(app, step_s))
-    recorded = scene.recorder.steps if scene.recorder is not None else scene.last_steps
-    state = scene.state.value
+    recorded = recording.steps
+    state = recording.status.value
     app.close()
     minute = 600
     warm = times[30:]
@@ -136,18 +136,19 @@ def bench_grid(folder: Path, takes: int) -> dict:
     """Paced at 60 frames per second like the real loop, so the recorder's threads get time."""
     app = record_app(folder, "grid-15x15", "bot:good")
     scene = app.stack.top
+    recording = scene.recording
     times: list[tuple[float, float]] = []
     stepping: list[tuple[float, float]] = []
     done = steps = 0
     while done < takes:
-        before = scene.recorder.steps if scene.recorder is not None else 0
+        before = recording.steps if recording.active else 0
         started = time.perf_counter()
         times.append(_timed_frame(app, 1 / 60))
-        if scene.recorder is not None and scene.recorder.steps > before:
+        if recording.active and recording.steps > before:
             stepping.append(times[-1])
-        if scene.state is TakeState.SAVED:
+        if recording.status is TakeState.SAVED:
             done += 1
-            steps += scene.last_steps
+            steps += recording.steps
             scene.scene_buttons.add("record")
         time.sleep(max(0.0, 1 / 60 - (time.perf_counter() - started)))
     app.close()
