@@ -6,10 +6,23 @@ from pathlib import Path
 
 import numpy as np
 
+from peg_studio.paths import TASKS_DIR
 from peg_studio.session import Session, SessionRecorder
 from peg_studio.session.model import thaw
 from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
-from peg_studio.tasks import load_task
+from peg_studio.tasks import Task, load_task
+
+STILL_GRID_TO_GOAL = [(0, 1), (0, 2), (0, 3), (0, 4), (1, 4), (2, 4), (3, 4), (4, 4)]
+"""From the start of `still_grid_task` (map SFFFF / FFFFF / FFHFF / HFFHF / FFFFG) to the goal."""
+STILL_GRID_INTO_HOLE = [(1, 0), (2, 0), (3, 0)]
+
+
+def still_grid_task(folder: Path) -> Task:
+    """grid-5x5 without slip, so that every move goes where it is meant to."""
+    text = (TASKS_DIR / "grid-5x5.toml").read_text(encoding="utf-8")
+    path = folder / "grid-still.toml"
+    path.write_text(text.replace("slip = 0.2", "slip = 0.0"), encoding="utf-8")
+    return load_task(path)
 
 
 def record_grid_session(
