@@ -1,4 +1,4 @@
-"""The live task monitor: each spec's value is the offline robustness of the prefix, step by step."""
+"""The live task monitor: each value is the offline robustness of the prefix, step by step."""
 
 from __future__ import annotations
 

@@ -13,7 +13,6 @@ points likewise, and values that change every step are rendered uncached
 
 from __future__ import annotations
 
-import logging
 import math
 from typing import Any
 
@@ -34,8 +33,6 @@ from peg_studio.ui.widgets import (
     fit_text,
 )
 from peg_studio.ui.world_view import WorldView
-
-_log = logging.getLogger(__name__)
 
 SIDE_WIDTH = 340
 HUD_HEIGHT = 46
@@ -77,7 +74,6 @@ class RecordScene(GuiScene):
             background=self._in_background,
             on_env_change=self._env_changed,
         )
-        self.env, self.source = env, source
         self.view = WorldView(env)
         self.step_dt = self.recording.step_seconds or 1 / 60
         backend = getattr(context, "joystick_backend", None)
@@ -93,6 +89,14 @@ class RecordScene(GuiScene):
         self.after_dialog: str | None = None
         self.shown: tuple[TakeState, bool] | None = None
         super().enter(context)
+
+    @property
+    def env(self) -> Any:
+        return self.recording.env
+
+    @property
+    def source(self) -> Any:
+        return self.recording.source
 
     def _in_background(self, doing: str, work: Any) -> Any:
         return self.context.jobs.start_thread("take", doing, lambda progress: work())
@@ -244,7 +248,7 @@ class RecordScene(GuiScene):
         self.recording.hold()
         return Push(CalibrationScene(self.source, self.adapter))
 
-    # --- simulation --------------------------------------------------------------------------
+    # --- the recording -----------------------------------------------------------------------
 
     def update(self, dt: float) -> Transition | None:
         recording = self.recording

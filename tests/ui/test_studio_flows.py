@@ -2,9 +2,9 @@
 
 from peg_studio.input.fake import FakeBackend, FakeJoystick
 from peg_studio.session import read_session
+from peg_studio.session.take import TakeState
 from peg_studio.ui.graph import GraphScene
 from peg_studio.ui.home import HomeScene
-from peg_studio.session.take import TakeState
 from peg_studio.ui.record import RecordScene
 from peg_studio.ui.review import ReviewScene
 
