@@ -22,6 +22,7 @@ from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
+from peg_studio.errors import TakeError
 from peg_studio.input.sources import tick_seconds
 from peg_studio.session.take import Take, TakeState
 from peg_studio.task_monitor import TaskMonitor
@@ -118,6 +119,8 @@ class Recording:
         self._starting = False
         self._ending: TakeState | None = None
         self._first: ControlFrame | None = None
+        self.observation: Any
+        self.info: Mapping[str, Any]
         self.observation, self.info = env.reset(seed=seed)
         source.reset(self.observation, self.info)
         self._watch(self.info)
@@ -220,8 +223,8 @@ class Recording:
                 self.stop("the input finished")
         elif self.status is TakeState.READY and moves(frame):
             self.start(first=frame)
-        elif frame.has_action and self.status is TakeState.RECORDING:
-            self._step(frame)
+        elif self.take is not None and frame.has_action and self.status is TakeState.RECORDING:
+            self._step(self.take, frame)
 
     def advance(self, elapsed: float) -> None:
         """Move the take's time and the notice on by `elapsed` wall seconds."""
@@ -243,10 +246,11 @@ class Recording:
 
     # --- takes --------------------------------------------------------------------------------
 
-    def start(self, first: ControlFrame | None = None) -> None:
+    def start(self, first: ControlFrame | None = None) -> Take:
         """Start a new take (its file opened, maybe in the background); `first` is its first step.
 
         `first` counts only when it was read where the take starts (before any take).
+        Returns the new take.
         """
         take = Take(
             self.folder,
@@ -265,6 +269,7 @@ class Recording:
             self._starting = False
 
         self._run("starting the recording", take.start, lambda _: self._started(take), cleanup)
+        return take
 
     def _started(self, take: Take) -> None:
         self.observation, self.info = take.observation, take.info
@@ -273,16 +278,14 @@ class Recording:
         self._fresh = False
         self._watch(self.info)
         self.take_seconds = 0.0
-        self.show(f"Recording to {take.path.parent if take.path else self.folder}")
+        self.show(f"Recording to {self.folder}")
         if self.on_env_change is not None:
             self.on_env_change(True)
         first, self._first = self._first, None
         if first is not None:
-            self._step(first)
+            self._step(take, first)
 
-    def _step(self, frame: ControlFrame) -> None:
-        take = self.take
-        assert take is not None  # only called while a take records
+    def _step(self, take: Take, frame: ControlFrame) -> None:
         self.observation, _, _, _, self.info = take.step(frame.action, raw=frame.raw)
         self.monitor.update(self.info["signals"])
         if self.on_env_change is not None:
@@ -305,11 +308,14 @@ class Recording:
 
     def _end(self, state: TakeState, why: str) -> None:
         take = self.take
-        assert take is not None  # the callers check that a take is active or over
+        if take is None or self._starting or self._ending is not None or not take.endable:
+            raise TakeError(
+                f"no take to {'save' if state is TakeState.SAVED else 'discard'}: "
+                "start one (F5 or the record button) first"
+            )
         self._ending = state
         self.seed += 1
-        name = take.path.name if take.path else "the take"
-        self.show(f"Saving {name}…")
+        self.show(f"Saving {take.path.name}…")
         work = take.stop if state is TakeState.SAVED else take.discard
 
         def done(session: Any) -> None:

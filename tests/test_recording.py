@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from session_helpers import STILL_GRID_INTO_HOLE, STILL_GRID_TO_GOAL, still_grid_task
 
-from peg_studio.errors import PegError
+from peg_studio.errors import PegError, TakeError
 from peg_studio.input.base import InputSource
 from peg_studio.input.control import ControlState
 from peg_studio.input.controllers import make_controller
@@ -282,3 +282,14 @@ def test_close_saves_a_recording_take_and_discards_one_still_opening(make):
     run(opening, 1)
     opening.close()  # the file gets opened, but the take never began
     assert opening.take.state is TakeState.DISCARDED
+
+
+def test_saving_or_discarding_without_a_take_is_refused(make):
+    recording = make(click((0, 1)), press("confirm"))
+    with pytest.raises(TakeError, match="no take to save: start one"):
+        recording.stop()
+    run(recording)
+    assert recording.status is TakeState.SAVED and recording.seed == 1
+    with pytest.raises(TakeError, match="no take to discard"):
+        recording.discard()
+    assert recording.seed == 1  # a refused end moves nothing on

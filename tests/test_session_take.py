@@ -33,7 +33,7 @@ def walk(take, cells):
 
 
 def test_a_take_starts_records_and_stops_with_the_outcome_derived(take):
-    assert take.state is TakeState.READY and take.steps == 0 and take.path is None
+    assert take.state is TakeState.READY and take.steps == 0
     take.start()
     assert take.state is TakeState.RECORDING and take.active and take.path.exists()
     walk(take, BACK_AND_FORTH)
@@ -194,9 +194,10 @@ def test_a_transition_the_state_does_not_allow_is_refused_and_changes_nothing(
     assert take.state.value == state and take.steps == steps
 
 
-def test_a_take_that_has_not_started_has_no_observation(take):
-    with pytest.raises(TakeError, match="has not started: start"):
-        take.observation  # noqa: B018 - the property is what is tested
+def test_a_take_that_has_not_started_has_no_observation_nor_file(take):
+    for name in ("observation", "info", "path"):
+        with pytest.raises(TakeError, match="has not started: start"):
+            getattr(take, name)
     take.start()
     assert take.env.unwrapped.state_to_cell(int(take.observation)) == (0, 0)
     assert take.info["params"] == {"T_goal": 8.0}

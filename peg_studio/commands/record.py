@@ -13,8 +13,12 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from peg_studio.commands import whole_number
+
+if TYPE_CHECKING:
+    from peg_studio.recording import Recording
 
 HELP = "record a session headless from bot:NAME, script:FILE or can:FILE input"
 HEADLESS_INPUTS = ("bot", "script", "can")
@@ -68,16 +72,16 @@ def run(args: argparse.Namespace) -> int:
     operator = args.operator or (source.name if kind == "bot" else "scripted")
     recording = Recording(task, env, source, args.out, seed=args.seed, operator=operator)
     try:
-        recording.start()
+        take = recording.start()
         seconds = recording.step_seconds or 1.0 / env.metadata.get("render_fps", 4)
         _drive(recording, args.max_steps, seconds if args.realtime else None)
     finally:
         recording.close()  # saves a take still recording (max steps, Ctrl+C)
-    print(recording.take.path)
+    print(take.path)
     return 0
 
 
-def _drive(recording, max_steps: int | None, seconds_per_step: float | None) -> None:
+def _drive(recording: Recording, max_steps: int | None, seconds_per_step: float | None) -> None:
     """Tick the recording until its take ends, `max_steps` are recorded or the input is stuck."""
     started = time.monotonic()
     idle = 0

@@ -113,13 +113,18 @@ class Take:
         return self.state in ACTIVE
 
     @property
+    def endable(self) -> bool:
+        """Active, or its episode is over: it can be stopped or discarded."""
+        return self.state in _ENDABLE
+
+    @property
     def steps(self) -> int:
         return self._recorder.steps if self._recorder is not None else 0
 
     @property
-    def path(self) -> Path | None:
-        """The session file (None before `start`)."""
-        return self._recorder.path if self._recorder is not None else None
+    def path(self) -> Path:
+        """The session file."""
+        return self._started("name the file of").path
 
     @property
     def observation(self) -> Any:
