@@ -7,7 +7,9 @@ script finishes at an entry with `"stop": true`, or else one tick after its
 last entry took effect. Grid script entries: `{"click": [row, col]}` or
 `{"move": "left" | "down" | "right" | "up"}` (optionally with "buttons"),
 one step per entry; a click that is not a neighbour (after a slip) is
-skipped with a warning.
+skipped with a warning. Buttons act on the take as the studio's keys do
+("pause" toggles, "confirm" stops and saves, "discard" discards; see
+`peg_studio.recording`).
 """
 
 from __future__ import annotations

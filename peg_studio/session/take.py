@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 
 from peg_studio.errors import TakeError
 from peg_studio.session.model import Session
-from peg_studio.session.writer import SYNC_INTERVAL_S, SessionRecorder
+from peg_studio.session.writer import SessionRecorder
 
 if TYPE_CHECKING:
     import gymnasium
@@ -59,13 +59,12 @@ class TakeState(enum.Enum):
     DISCARDED = "discarded"
 
 
-ACTIVE = frozenset({TakeState.RECORDING, TakeState.PAUSED, TakeState.DEVICE_LOST})
-"""The states in which a take is being recorded (and can be paused, stopped or discarded)."""
-_ENDABLE = ACTIVE | {TakeState.EPISODE_OVER}
+_ACTIVE = frozenset({TakeState.RECORDING, TakeState.PAUSED, TakeState.DEVICE_LOST})
+_ENDABLE = _ACTIVE | {TakeState.EPISODE_OVER}
 
 _INSTEAD = {
     TakeState.READY: "start() it first",
-    TakeState.RECORDING: "it is recording",
+    TakeState.RECORDING: "it records already",
     TakeState.PAUSED: "resume() it first",
     TakeState.DEVICE_LOST: "plug the input device back in, or stop or discard the take",
     TakeState.EPISODE_OVER: "its episode ended: stop() saves it",
@@ -91,7 +90,6 @@ class Take:
         seed: int | None,
         operator: str,
         input_device: str,
-        sync_interval_s: float = SYNC_INTERVAL_S,
     ) -> None:
         self.folder = Path(folder)
         self.task = task
@@ -99,7 +97,6 @@ class Take:
         self.seed = seed
         self.operator = operator
         self.input_device = input_device
-        self.sync_interval_s = sync_interval_s
         self.state = TakeState.READY
         self.device_present = True
         self.session: Session | None = None
@@ -110,7 +107,7 @@ class Take:
     @property
     def active(self) -> bool:
         """Recording, paused or waiting for its device: it can be paused, stopped, discarded."""
-        return self.state in ACTIVE
+        return self.state in _ACTIVE
 
     @property
     def endable(self) -> bool:
@@ -148,7 +145,6 @@ class Take:
             seed=self.seed,
             operator=self.operator,
             input_device=self.input_device,
-            sync_interval_s=self.sync_interval_s,
         )
         self.state = TakeState.RECORDING
         if not self.device_present:

@@ -4,8 +4,8 @@ The file is created exclusively under a generated name (never overwriting; user
 text in the name is sanitized), each record is one ``os.write`` of a whole line
 (flushed: a killed process loses at most the record being written), a
 background thread fsyncs at least once a second while there is unsynced data,
-and pause and close fsync at once. The same `SessionRecorder` serves the studio
-and ``peg-studio record``.
+and pause and close fsync at once. The studio and ``peg-studio record`` both
+drive a `SessionRecorder` through one `peg_studio.session.take.Take`.
 """
 
 from __future__ import annotations
