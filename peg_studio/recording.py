@@ -35,11 +35,11 @@ if TYPE_CHECKING:
     from peg_studio.input.events import InputEvent
     from peg_studio.tasks import Task
 
-__all__ = ["Recording", "moves"]
+__all__ = ["Background", "Job", "Recording"]
 
 NOTICE_S = 4.0
 """Wall seconds a notice stays on screen."""
-REST = 0.02
+REST_TOLERANCE = 0.02
 """Steering, throttle or brake beyond this leaves the controls' rest: the first move."""
 CLOSE_WAIT_S = 10.0
 """Wall seconds `close` waits for a take's file to be opened or closed in the background."""
@@ -62,7 +62,7 @@ Background = Callable[[str, Callable[[], Any]], Job]
 """Starts `work` off the caller's thread, `doing` saying what for (shown if it fails)."""
 
 
-def moves(frame: ControlFrame) -> bool:
+def _moves(frame: ControlFrame) -> bool:
     """Does this frame start a take? An action away from rest: a grid move, a pedal, the wheel."""
     if not frame.has_action:
         return False
@@ -70,17 +70,19 @@ def moves(frame: ControlFrame) -> bool:
     return (
         control.clicked_cell is not None
         or control.direction is not None
-        or control.throttle > REST
-        or control.brake > REST
-        or abs(control.steering) > REST
+        or control.throttle > REST_TOLERANCE
+        or control.brake > REST_TOLERANCE
+        or abs(control.steering) > REST_TOLERANCE
     )
 
 
 class Recording:
     """Takes of `task` on `env` from `source`, saved in `folder`, one after another.
 
-    The env is reset with `seed` at once (the first take starts from what is
-    shown); each take that ends moves `seed` on by one for the next. `take` is
+    The env and the source are reset with `seed` at once, so the first take
+    starts from what is shown and the move that starts it is its first step;
+    each later take resets both again. Each take that ends moves `seed` on by
+    one for the next. `take` is
     the current or last take. `on_env_change(reset)` is called after the env
     was reset for a take (True) or stepped (False), for a view that draws it.
     `close` releases the source and the env.
@@ -221,7 +223,7 @@ class Recording:
         if frame is None:
             if self.active:
                 self.stop("the input finished")
-        elif self.status is TakeState.READY and moves(frame):
+        elif self.status is TakeState.READY and _moves(frame):
             self.start(first=frame)
         elif self.take is not None and frame.has_action and self.status is TakeState.RECORDING:
             self._step(self.take, frame)
@@ -262,7 +264,7 @@ class Recording:
         )
         self.take = take
         self._ending = None
-        self._first = first if first is not None and self._fresh and moves(first) else None
+        self._first = first if first is not None and self._fresh and _moves(first) else None
         self._starting = True
 
         def cleanup() -> None:
