@@ -10,7 +10,7 @@ slip is 0, so the walk below never falls into an obstacle):
 
 - library: `SessionRecorder` (peg_studio.session) steps the env and writes the
   `.pegs` file, driven by a synthetic demonstrator through the demonstrators'
-  own `intent_to_action` / `intent_raw`: the car circles (full left steering,
+  own `to_action` / `raw`: the car circles (full left steering,
   some throttle), the grid clicker walks back and forth between two safe
   cells (the bundled demonstrators reach the goal within a few hundred steps,
   which would end the take).
@@ -51,8 +51,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_ui import hold_circle_keys, long_task_file, record_app
 
-from peg_studio.sim.car import CarControls
-from peg_studio.sim.demonstrators import intent_raw, intent_to_action
+from peg_studio.worlds import world_of
+from peg_studio.worlds.car.env import CarControls
 
 CIRCLE = CarControls(-1.0, 0.6, 0.0, 1)
 
@@ -61,6 +61,10 @@ class Circler:
     """A synthetic car demonstrator that circles in the open for as long as it is asked."""
 
     label = "synthetic:circle"
+
+    def __init__(self, env: Any) -> None:
+        self.driver = world_of(env).make_demonstrator("good", env, 0)  # its intent -> action
+        self.to_action, self.raw = self.driver.to_action, self.driver.raw
 
     def reset(self, observation: Any, info: Mapping[str, Any]) -> None:
         pass
@@ -76,6 +80,8 @@ class Pacer:
 
     def __init__(self, env: Any) -> None:
         self.env = env.unwrapped
+        clicker = world_of(env).make_demonstrator("good", env, 0)  # its intent -> action
+        self.to_action, self.raw = clicker.to_action, clicker.raw
 
     def reset(self, observation: Any, info: Mapping[str, Any]) -> None:
         env = self.env
@@ -159,7 +165,7 @@ def _short(filename: str) -> str:
 
 
 def walker(task: Any, env: Any) -> Any:
-    return Circler() if task.kind == "car" else Pacer(env)
+    return Circler(env) if world_of(task).name == "car" else Pacer(env)
 
 
 def library_take(folder: Path, task_file: Path, checkpoints: list[int], top: int) -> list[dict]:
@@ -181,7 +187,7 @@ def library_take(folder: Path, task_file: Path, checkpoints: list[int], top: int
 
     def step() -> None:
         intent = demonstrator.act(recorder.last_observation, recorder.last_info)
-        recorder.step(intent_to_action(env, intent), raw=intent_raw(intent))
+        recorder.step(demonstrator.to_action(intent), raw=demonstrator.raw(intent))
 
     try:
         return measure(step, lambda: recorder.steps, checkpoints, top)

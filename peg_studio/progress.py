@@ -45,3 +45,21 @@ class TerminalProgress:
                 self.stream.write("\n")
             self.stream.flush()
         return True
+
+
+class PhaseProgress:
+    """One phase of a longer job: maps the phase's `progress(done, total)` onto
+    [start, end] of the whole job (reported per mille), its message prefixed by `label`."""
+
+    def __init__(
+        self, progress: ProgressCallback | None, start: float, end: float, label: str
+    ) -> None:
+        self.progress, self.start, self.end, self.label = progress, start, end, label
+
+    def __call__(self, done: int, total: int, message: str = "") -> bool | None:
+        if self.progress is None:
+            return True
+        fraction = self.start + (self.end - self.start) * (done / total if total else 1.0)
+        return self.progress(
+            round(1000 * fraction), 1000, f"{self.label}: {message}" if message else self.label
+        )

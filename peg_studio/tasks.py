@@ -32,13 +32,15 @@ from typing import Any
 import gymnasium
 import networkx as nx
 
-import peg_studio.sim as sim
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.paths import TASKS_DIR
 from peg_studio.sim.config import config_from_mapping
 from peg_studio.stl import Formula, param_names, parse, signal_names
+from peg_studio.worlds import env_ids, register_envs
 
 __all__ = ["DEFAULT_TASK", "TASKS_DIR", "Spec", "Task", "list_tasks", "load_task"]
+
+register_envs()
 
 DEFAULT_TASK = "grid-8x8"
 TASK_KEYS = ("description", "env_id", "env_config", "specs", "manual_dag")
@@ -75,8 +77,6 @@ class Task:
     env_config: Mapping[str, Any]
     specs: tuple[Spec, ...]
     manual_dag: tuple[tuple[str, str], ...]
-    kind: str
-    """"grid" or "car": which demonstrators, learners and views apply."""
 
     @property
     def spec_names(self) -> tuple[str, ...]:
@@ -140,9 +140,9 @@ def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
     where = path.name
     _check_keys(table, TASK_KEYS, where)
     env_id = _require(table, "env_id", str, where)
-    if env_id not in sim.ENV_KINDS:
+    if env_id not in env_ids():
         raise ConfigError(
-            f"{where}: env_id: unknown env {env_id!r}; valid env ids: {', '.join(sim.ENV_KINDS)}"
+            f"{where}: env_id: unknown env {env_id!r}; valid env ids: {', '.join(env_ids())}"
         )
     env_config = _require(table, "env_config", dict, where, default={})
     env_class = _env_class(env_id)
@@ -172,7 +172,6 @@ def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
         env_config=_freeze(env_config),
         specs=specs,
         manual_dag=manual_dag,
-        kind=sim.ENV_KINDS[env_id],
     )
 
 

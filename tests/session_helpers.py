@@ -8,8 +8,8 @@ import numpy as np
 
 from peg_studio.session import Session, SessionRecorder
 from peg_studio.session.model import thaw
-from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
 from peg_studio.tasks import load_task
+from peg_studio.worlds import world_of
 
 
 def record_grid_session(
@@ -26,11 +26,11 @@ def record_grid_session(
         operator=f"synthetic:{bot}",
         input_device=f"bot:{bot}",
     )
-    demonstrator = make_demonstrator(bot, env, seed)
+    demonstrator = world_of(task).make_demonstrator(bot, env, seed)
     demonstrator.reset(recorder.last_observation, recorder.last_info)
     while not recorder.episode_over:
         intent = demonstrator.act(recorder.last_observation, recorder.last_info)
-        recorder.step(intent_to_action(env, intent), raw={"clicked_cell": list(intent)})
+        recorder.step(demonstrator.to_action(intent), raw=demonstrator.raw(intent))
     return recorder.close(outcome)
 
 

@@ -12,8 +12,8 @@ from peg_studio.learn.graph import load_graph
 from peg_studio.learn.ratings import JIGSAWS_CRITERIA
 from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.session import SessionRecorder
-from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
 from peg_studio.tasks import load_task
+from peg_studio.worlds import world_of
 
 META = (
     "Knot_Tying_E001\tE\t27\t4\t5\t5\t4\t4\t5\n"
@@ -118,11 +118,11 @@ def record_session(out_dir, task_name, bot, seed):
     recorder = SessionRecorder.create(
         out_dir, task=task, env=env, seed=seed, operator=f"synthetic:{bot}", input_device="bot"
     )
-    demonstrator = make_demonstrator(bot, env, seed)
+    demonstrator = world_of(task).make_demonstrator(bot, env, seed)
     demonstrator.reset(recorder.last_observation, recorder.last_info)
     while not recorder.episode_over:
         intent = demonstrator.act(recorder.last_observation, recorder.last_info)
-        recorder.step(intent_to_action(env, intent))
+        recorder.step(demonstrator.to_action(intent))
     return recorder.close()
 
 

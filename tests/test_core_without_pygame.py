@@ -3,15 +3,15 @@
 import subprocess
 import sys
 
-CORE_MODULES = ["peg_studio.sim", "peg_studio.learn", "peg_studio.stl", "peg_studio.cli"]
+CORE_PACKAGES = ["peg_studio.sim", "peg_studio.learn", "peg_studio.stl", "peg_studio.worlds"]
+CORE_MODULES = [*CORE_PACKAGES, "peg_studio.tasks", "peg_studio.cli"]
 
 
 def test_core_imports_with_pygame_blocked():
     code = (
         "import sys, pkgutil, importlib\n"
         "sys.modules['pygame'] = None\n"
-        "import peg_studio.sim, peg_studio.learn, peg_studio.stl\n"
-        "for pkg in (peg_studio.sim, peg_studio.learn, peg_studio.stl):\n"
+        f"for pkg in map(importlib.import_module, {CORE_PACKAGES!r}):\n"
         "    for info in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + '.'):\n"
         "        importlib.import_module(info.name)\n"
         f"for name in {CORE_MODULES!r}:\n"

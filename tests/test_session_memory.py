@@ -8,9 +8,9 @@ import gc
 import tracemalloc
 
 from peg_studio.session import SessionRecorder
-from peg_studio.sim.car import CarControls
-from peg_studio.sim.demonstrators import intent_raw, intent_to_action
 from peg_studio.tasks import load_task
+from peg_studio.worlds import world_of
+from peg_studio.worlds.car.env import CarControls
 
 WARM_UP = 200
 STEPS = 2000
@@ -24,7 +24,8 @@ def test_a_car_take_keeps_a_few_hundred_bytes_per_step(tmp_path):
     task = load_task("car-2d")
     env = task.make_env(max_steps=WARM_UP + STEPS + 10)
     circle = CarControls(-1.0, 0.6, 0.0, 1)  # circles in the open for as long as it is asked
-    action, raw = intent_to_action(env, circle), intent_raw(circle)
+    driver = world_of(task).make_demonstrator("good", env, 0)
+    action, raw = driver.to_action(circle), driver.raw(circle)
     tracing = tracemalloc.is_tracing()
     if not tracing:
         tracemalloc.start()

@@ -10,6 +10,7 @@ from peg_studio.errors import ConfigError
 from peg_studio.paths import TASKS_DIR
 from peg_studio.stl import robustness
 from peg_studio.tasks import DEFAULT_TASK, Spec, list_tasks, load_task
+from peg_studio.worlds import world_of
 
 TASK_FILES = sorted(TASKS_DIR.glob("*.toml"))
 
@@ -70,7 +71,7 @@ def test_grid_tasks_have_the_papers_specs():
         ("avoid_obstacles", "reach_goal_fast"),
         ("reach_goal", "reach_goal_fast"),
     )
-    assert task.kind == "grid"
+    assert world_of(task).name == "grid"
     assert task.spec("reach_goal").formula == "F(d_goal < 1)"
     with pytest.raises(ConfigError, match="no spec 'nope'; its specs: avoid_obstacles"):
         task.spec("nope")
@@ -197,7 +198,9 @@ def test_every_spec_evaluates_on_a_real_rollout(path):
         rho = robustness(spec.formula, signals, params=params)
         assert rho.shape == (len(samples),) and np.isfinite(rho[0]), spec.name
     hard = min(robustness(s.formula, signals, params=params)[0] for s in task.specs if s.hard)
-    violated = (task.kind == "grid" and signals["d_obs"][-1] == 0) or info.get("event") in (
+    violated = (world_of(task).name == "grid" and signals["d_obs"][-1] == 0) or info.get(
+        "event"
+    ) in (
         "collision",
         "left_workspace",
     )

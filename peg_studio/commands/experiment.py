@@ -86,7 +86,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     car.add_argument(
         "--timesteps",
         type=whole_number(1),
-        help="PPO timesteps per policy (default: the car experiment's DEFAULT_TIMESTEPS)",
+        help="PPO timesteps per policy (default: the car recipe's, 1,200,000)",
     )
     car.add_argument(
         "--episodes", type=whole_number(1), default=100, help="test episodes (default 100)"
@@ -106,11 +106,11 @@ def _add_demonstrator(parser: argparse.ArgumentParser) -> None:
 
 def _grid_clicker(name: str) -> str:
     """Checked when given, so that building the parser stays free of numpy and the sim."""
-    from peg_studio.sim.demonstrators import DEMONSTRATORS
+    from peg_studio.worlds.grid import WORLD
 
-    if name not in DEMONSTRATORS["grid"]:
+    if name not in WORLD.demonstrators:
         raise argparse.ArgumentTypeError(
-            f"unknown grid clicker {name!r}; choose {', '.join(DEMONSTRATORS['grid'])}"
+            f"unknown grid clicker {name!r}; choose {', '.join(WORLD.demonstrators)}"
         )
     return name
 

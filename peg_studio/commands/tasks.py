@@ -17,6 +17,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from peg_studio.tasks import list_tasks, load_task
+    from peg_studio.worlds import world_of
 
     tasks = [load_task(name) for name in args.tasks] if args.tasks else list_tasks()
     if args.json:
@@ -25,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     for index, task in enumerate(tasks):
         if index:
             print()
-        print(f"{task.name}  ({task.kind}, {task.env_id})")
+        print(f"{task.name}  ({world_of(task).name}, {task.env_id})")
         if task.description:
             print(f"  {task.description}")
         width = max(len(spec.name) for spec in task.specs)
@@ -38,10 +39,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _as_dict(task) -> dict:
+    from peg_studio.worlds import world_of
+
     return {
         "name": task.name,
         "path": str(task.path),
-        "kind": task.kind,
+        "kind": world_of(task).name,
         "env_id": task.env_id,
         "env_config": {
             k: list(v) if isinstance(v, tuple) else v for k, v in task.env_config.items()

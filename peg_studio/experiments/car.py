@@ -22,10 +22,10 @@ from peg_studio.learn import scoring
 from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
 from peg_studio.learn.rl.ppo import CarTrainingConfig, rollout_policy, train_car_policy
 from peg_studio.progress import ProgressCallback, report
+from peg_studio.worlds.car import DEFAULT_TIMESTEPS
 
 __all__ = [
     "CAR_TASK",
-    "DEFAULT_TIMESTEPS",
     "TEST_SEED_OFFSET",
     "record_car_demonstrations",
     "run_car_experiment",
@@ -33,7 +33,6 @@ __all__ = [
 ]
 
 CAR_TASK = "car-2d"
-DEFAULT_TIMESTEPS = 1_200_000
 TEST_SEED_OFFSET = 10_000
 """Test episodes start at seed + TEST_SEED_OFFSET, away from the demonstrations' seeds."""
 

@@ -18,11 +18,11 @@ def record_synthetic(
     run is reproducible and every demonstration differs.
     """
     from peg_studio.session import SessionRecorder, read_session
-    from peg_studio.sim.demonstrators import intent_raw, intent_to_action, make_demonstrator
+    from peg_studio.worlds import world_of
 
     sessions = []
     for index, name in enumerate(demonstrators):
-        demonstrator = make_demonstrator(name, env, seed + index)
+        demonstrator = world_of(task).make_demonstrator(name, env, seed + index)
         recorder = SessionRecorder.create(
             out_dir,
             task=task,
@@ -37,7 +37,7 @@ def record_synthetic(
         while not (terminated or truncated):
             intent = demonstrator.act(observation, info)
             observation, _, terminated, truncated, info = recorder.step(
-                intent_to_action(recorder, intent), raw=intent_raw(intent)
+                demonstrator.to_action(intent), raw=demonstrator.raw(intent)
             )
         recorder.close()
         sessions.append(read_session(recorder.path))

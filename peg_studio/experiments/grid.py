@@ -21,7 +21,6 @@ import numpy as np
 
 from peg_studio.errors import ConfigError
 from peg_studio.experiments.demonstrations import record_synthetic
-from peg_studio.learn.grid_policy import GRID_AGGREGATE, demo_states, train_grid_policy
 from peg_studio.learn.rl.double_q import DoubleQConfig, train_double_q
 from peg_studio.learn.rl.evaluation import Evaluation, evaluate_policy, success_probability
 from peg_studio.learn.rl.irl import maxent_irl, mce_irl
@@ -29,6 +28,7 @@ from peg_studio.learn.rl.model import TabularModel
 from peg_studio.learn.rl.planning import plan_safe_reach
 from peg_studio.learn.scoring import robustness_matrix
 from peg_studio.progress import ProgressCallback, report
+from peg_studio.worlds.grid.recipe import GRID_AGGREGATE, demo_states, train_grid_policy
 
 __all__ = [
     "DEMONSTRATOR",

@@ -30,11 +30,6 @@ class InputSource:
         self.controller = controller
         self.warning = ""
 
-    @property
-    def kind(self) -> str:
-        """ "grid" or "car": the kind of env this source drives."""
-        return self.controller.kind
-
     def reset(self, observation: Any, info: Mapping[str, Any]) -> None:
         """A new episode began."""
 

@@ -1,4 +1,4 @@
-"""`bot:NAME`: the synthetic demonstrators (`peg_studio.sim.demonstrators`) as an input source."""
+"""`bot:NAME`: a world's synthetic demonstrators (`World.make_demonstrator`) as an input source."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from peg_studio.input.base import InputSource
-from peg_studio.input.control import ControlFrame, ControlState
+from peg_studio.input.control import ControlFrame
 from peg_studio.input.controllers import Controller
 
 
@@ -21,16 +21,11 @@ class BotSource(InputSource):
         self.demonstrator.reset(observation, info)
 
     def next_frame(self, observation: Any, info: Mapping[str, Any]) -> ControlFrame | None:
-        intent = self.demonstrator.act(observation, info)
-        if self.controller.kind == "grid":
-            control = ControlState(clicked_cell=tuple(intent))
-        else:
-            steering, throttle, brake, gear = intent
-            control = ControlState(steering, throttle, brake, int(gear))
+        control = self.controller.control_for(self.demonstrator.act(observation, info))
         return self.frame(control, control.to_raw())
 
 
 def make_bot(name: str, env: Any, controller: Controller, seed: int) -> BotSource:
-    from peg_studio.sim.demonstrators import make_demonstrator
+    from peg_studio.worlds import world_of
 
-    return BotSource(make_demonstrator(name, env, seed), controller)
+    return BotSource(world_of(env).make_demonstrator(name, env, seed), controller)

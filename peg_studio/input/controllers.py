@@ -16,6 +16,7 @@ from gymnasium import spaces
 
 from peg_studio.errors import ConfigError
 from peg_studio.input.control import DIRECTIONS, FORWARD, REVERSE, ControlState
+from peg_studio.input.mouse import cell_at
 
 
 def _env_name(env: Any) -> str:
@@ -27,6 +28,10 @@ class GridController:
     """Clicks and arrow keys -> Discrete move actions (None: no move this tick)."""
 
     kind = "grid"
+    takes_clicks = True
+    """A click on a cell is an input (the keyboard source queues them)."""
+    steers = False
+    """Wheels, pedals and CAN cannot drive it."""
 
     def __init__(self, env: Any) -> None:
         self.env = env
@@ -39,6 +44,15 @@ class GridController:
         for name in ("action_towards", "state_to_cell", "state"):
             if not hasattr(unwrapped, name):
                 raise ConfigError(f"{_env_name(env)}: a grid env must provide {name!r}")
+
+    def control_for(self, intent: Any) -> ControlState:
+        """The control state of a demonstrator's intent: the clicked cell."""
+        return ControlState(clicked_cell=(int(intent[0]), int(intent[1])))
+
+    def cell_at(self, world: tuple[float, float]) -> tuple[int, int] | None:
+        """The cell under a point in world units (None: outside the grid)."""
+        unwrapped = self.env.unwrapped
+        return cell_at(*world, unwrapped.nrow, unwrapped.ncol)
 
     def target_cell(self, control: ControlState) -> tuple[int, int] | None:
         if control.clicked_cell is not None:
@@ -68,6 +82,8 @@ class CarController:
     """Steering, throttle, brake and gear -> the car's continuous action box."""
 
     kind = "car"
+    takes_clicks = False
+    steers = True
 
     def __init__(self, env: Any) -> None:
         self.env = env
@@ -84,6 +100,15 @@ class CarController:
             (1.0, 1.0, 0.0, FORWARD),
         ):
             self.action(ControlState(steering, throttle, brake, gear))
+
+    def control_for(self, intent: Any) -> ControlState:
+        """The control state of a demonstrator's intent: (steering, throttle, brake, gear)."""
+        steering, throttle, brake, gear = intent
+        return ControlState(steering, throttle, brake, int(gear))
+
+    def cell_at(self, world: tuple[float, float]) -> None:
+        """Clicks do not drive a car."""
+        return None
 
     def action(self, control: ControlState) -> np.ndarray:
         action = np.asarray(

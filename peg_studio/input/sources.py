@@ -33,7 +33,7 @@ from peg_studio.input.hid import DeviceMapping, load_profiles, mapping_for, save
 from peg_studio.input.hotplug import DeviceNotice, WheelConnection
 from peg_studio.input.keyboard import KeyboardControls
 from peg_studio.input.keymap import KeyMap, load_keymap
-from peg_studio.input.mouse import cell_at
+from peg_studio.worlds import world_of
 
 SOURCE_KINDS = ("keyboard", "mouse", "bot", "script", "can", "wheel")
 
@@ -65,22 +65,20 @@ class KeyboardSource(InputSource):
         for event in events:
             if isinstance(event, KeyPressed | KeyReleased):
                 self.keyboard.handle(event)
-            elif isinstance(event, CellClicked):
+            elif isinstance(event, CellClicked) and self.controller.takes_clicks:
                 self._clicks.append(event.cell)
             elif isinstance(event, MouseClicked) and event.world is not None and event.button == 1:
                 self._click_world(event.world)
         return []
 
     def _click_world(self, world: tuple[float, float]) -> None:
-        if self.kind == "grid":
-            env = self.controller.env.unwrapped
-            cell = cell_at(*world, env.nrow, env.ncol)
-            if cell is not None:
-                self._clicks.append(cell)
+        cell = self.controller.cell_at(world)
+        if cell is not None:
+            self._clicks.append(cell)
 
     def next_frame(self, observation: Any, info: Mapping[str, Any]) -> ControlFrame:
         control = self.keyboard.tick(self.seconds)
-        if self.kind == "grid" and self._clicks and control.direction is None:
+        if self.controller.takes_clicks and self._clicks and control.direction is None:
             control = ControlState(buttons=control.buttons, clicked_cell=self._clicks.popleft())
         raw = control.to_raw()
         raw["keys"] = sorted(self.keyboard.held)
@@ -217,11 +215,11 @@ class CanSource(InputSource):
         self.input.close()
 
 
-def _require_car(controller: Controller, spec: str) -> None:
-    if controller.kind != "car":
+def _require_steering(controller: Controller, spec: str) -> None:
+    if not controller.steers:
         raise ConfigError(
-            f"input {spec!r} drives the car tasks; for a grid task use keyboard, mouse, "
-            "bot:NAME or script:FILE"
+            f"input {spec!r} steers a vehicle (the car tasks); for this task use keyboard, "
+            "mouse, bot:NAME or script:FILE"
         )
 
 
@@ -247,10 +245,10 @@ def open_source(
             "bot:NAME, script:FILE, can:FILE, wheel[:GUID]"
         )
     controller = make_controller(env)
-    task_kind = getattr(task, "kind", None)
-    if task_kind is not None and task_kind != controller.kind:
+    if task is not None and world_of(task) is not world_of(env):
         raise ConfigError(
-            f"task {task.name!r} is a {task_kind} task but its env is a {controller.kind} env"
+            f"task {task.name!r} is a {world_of(task).name} task "
+            f"but its env is a {world_of(env).name} env"
         )
     if kind in ("bot", "script", "can") and not argument:
         raise ConfigError(
@@ -268,7 +266,7 @@ def open_source(
         from peg_studio.input.script import ScriptSource
 
         return ScriptSource(argument, controller, tick_seconds(env))
-    _require_car(controller, spec)
+    _require_steering(controller, spec)
     if kind == "can":
         return CanSource(load_can_config(argument), controller, tick_seconds(env) or 0.1, pace=pace)
     profiles = load_profiles()

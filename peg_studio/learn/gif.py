@@ -1,8 +1,8 @@
 """Animated GIFs of rollouts, drawn headless through the sim's canvas protocol with Pillow.
 
 An env's `draw(canvas)` describes a frame in world units; `ImageCanvas` is a
-`Canvas` that rasterizes those calls onto a Pillow image (Pillow ships with
-matplotlib), so `peg-studio replay --gif` works without a display and without
+`Canvas` that rasterizes those calls onto a Pillow image (Pillow is a declared
+dependency), so `peg-studio replay --gif` works without a display and without
 pygame. Recorded frames (`RecordingCanvas`) can be replayed onto it too.
 """
 
@@ -10,12 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from peg_studio.errors import PegError
 from peg_studio.sim.canvas import DrawCall, Point, RecordingCanvas, check_role
 
-__all__ = ["PALETTE", "GifWriter", "ImageCanvas", "replay_calls"]
+__all__ = ["PALETTE", "GifWriter", "ImageCanvas", "SavedGif", "replay_calls"]
 
 PALETTE: dict[str, tuple[int, int, int]] = {
     "background": (245, 245, 240),
@@ -107,6 +107,13 @@ def replay_calls(calls: Iterable[DrawCall] | RecordingCanvas, canvas: Any) -> No
         getattr(canvas, call.kind)(*call.args, call.role, **dict(call.options))
 
 
+class SavedGif(NamedTuple):
+    """A written GIF and the number of frames it holds."""
+
+    path: Path
+    frames: int
+
+
 class GifWriter:
     """Collects frames of a rollout (`capture(env)`) and writes them as one animated GIF."""
 
@@ -136,19 +143,34 @@ class GifWriter:
         replay_calls(recording, canvas)
         self.frames.append(canvas.image)
 
-    def save(self, path: str | Path) -> Path:
-        """Write the GIF (looping forever); raises PegError when nothing was captured."""
+    def save(self, path: str | Path) -> SavedGif:
+        """Write the GIF (looping forever); raises PegError when nothing was captured.
+
+        Consecutive identical frames become one frame shown for their summed time
+        (GIF encoders merge them anyway), so `SavedGif.frames` is the number of
+        frames the file really has.
+        """
         if not self.frames:
             raise PegError("no frames to write: the rollout drew nothing")
+        step_ms = round(1000 / self.fps)
+        frames, durations, previous = [], [], None
+        for image in self.frames:
+            pixels = image.tobytes()
+            if pixels == previous:
+                durations[-1] += step_ms
+                continue
+            frames.append(image)
+            durations.append(step_ms)
+            previous = pixels
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        first, *rest = self.frames
+        first, *rest = frames
         first.save(
             path,
             save_all=True,
             append_images=rest,
-            duration=round(1000 / self.fps),
+            duration=durations if len(durations) > 1 else durations[0],
             loop=0,
             optimize=False,
         )
-        return path
+        return SavedGif(path, len(frames))

@@ -23,6 +23,7 @@ from peg_studio.ui.widgets import (
     draw_header,
     format_number,
 )
+from peg_studio.worlds import world_of
 
 LEFT_WIDTH = 380
 PROGRESS_WIDTH = 260
@@ -35,7 +36,7 @@ NAVIGATION = (
 )
 
 
-def input_choices(task_kind: str) -> list[tuple[str, str]]:
+def input_choices(task: Any) -> list[tuple[str, str]]:
     """(label, input spec) pairs: keyboard/mouse, connected wheels, CAN files, the task's bots."""
     choices = [("Keyboard & mouse", "keyboard")]
     for index in range(pygame.joystick.get_count()):
@@ -47,9 +48,8 @@ def input_choices(task_kind: str) -> list[tuple[str, str]]:
     for path in sorted(DEVICES_DIR.glob("*.toml")):
         if path.read_text(encoding="utf-8", errors="replace").lstrip().startswith('kind = "can"'):
             choices.append((f"CAN: {path.stem}", f"can:{path}"))
-    from peg_studio.sim.demonstrators import DEMONSTRATORS
-
-    choices += [(f"Bot: {name} demonstrator", f"bot:{name}") for name in DEMONSTRATORS[task_kind]]
+    demonstrators = world_of(task).demonstrators
+    choices += [(f"Bot: {name} demonstrator", f"bot:{name}") for name in demonstrators]
     return choices
 
 
@@ -141,7 +141,7 @@ class HomeScene(GuiScene):
                 pygame.Rect(x, self.operator_y + 24, inner, 34), self.manager
             ),
         ).set_text(self.context.operator)
-        self.choices = input_choices(self.task.kind)
+        self.choices = input_choices(self.task)
         labels = [label for label, _ in self.choices]
         current = next(
             (label for label, spec in self.choices if spec == self.context.input_spec), None

@@ -34,6 +34,7 @@ from peg_studio.ui.widgets import (
     fit_text,
 )
 from peg_studio.ui.world_view import WorldView
+from peg_studio.worlds import world_of
 
 _log = logging.getLogger(__name__)
 
@@ -118,7 +119,7 @@ class RecordScene(GuiScene):
         from peg_studio.tasks import load_task
 
         self.task = load_task(context.task_name)
-        self.kind = self.task.kind
+        self.kind = world_of(self.task).name
         self.env = self.task.make_env(seed=context.seed)
         self.observation, self.info = self.env.reset(seed=context.seed)
         self.view = WorldView(self.env)

@@ -1,8 +1,9 @@
 """Replay: the trained policy's rollouts animated, beside a human demonstration of the task.
 
 Seed controls re-run the rollouts; counters add up successes and hard
-violations over the episodes shown. Rollouts are computed in a job (the car's
-in a worker process, since it loads the PPO model) and drawn frame by frame.
+violations over the episodes shown. Rollouts are computed by the world's recipe
+in a worker process (a learner such as PPO loads its model there, not in the
+window's process) and drawn frame by frame.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from peg_studio.ui.catalog import start_loading
 from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.scenes import Pop, Push, Transition
-from peg_studio.ui.training import car_rollouts, find_policy, grid_rollouts
+from peg_studio.ui.training import find_policy, policy_rollouts
 from peg_studio.ui.widgets import GuiScene, button, draw_header
 from peg_studio.ui.world_view import DemoPlayback, WorldDrawing
 
@@ -78,27 +79,15 @@ class ReplayScene(GuiScene):
         """Compute a new set of rollouts for the current seed."""
         if self.policy_path is None:
             return
-        jobs = self.context.jobs
-        if self.task.kind == "grid":
-            self.jobs["rollouts"] = jobs.start_thread(
-                "rollouts",
-                "running the policy",
-                grid_rollouts,
-                self.task,
-                self.policy_path,
-                EPISODES,
-                self.seed,
-            )
-        else:
-            self.jobs["rollouts"] = jobs.start_process(
-                "rollouts",
-                "running the policy",
-                car_rollouts,
-                self.task.name,
-                str(self.policy_path),
-                EPISODES,
-                self.seed,
-            )
+        self.jobs["rollouts"] = self.context.jobs.start_process(
+            "rollouts",
+            "running the policy",
+            policy_rollouts,
+            self.task.name,
+            str(self.policy_path),
+            EPISODES,
+            self.seed,
+        )
 
     def _load_demo(self) -> None:
         self.demo_entry = best_human_demo(self.catalog)

@@ -1,8 +1,8 @@
 """Train: choose the reward source, see the grid's inferred rewards, train with progress and Cancel.
 
-Training runs in a worker process (Double-Q for the grid, PPO for the car)
-so the window keeps drawing at full rate; the progress bar, the learning
-curve and the result come back through the job.
+Training runs the one training pipeline (the world's recipe: Double-Q for the
+grid, PPO for the car) in a worker process, so the window keeps drawing at full
+rate; the progress bar, the learning curve and the result come back through the job.
 """
 
 from __future__ import annotations
@@ -10,7 +10,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pygame
 import pygame_gui
 
@@ -20,7 +19,7 @@ from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.plots import heatmap_plot, learning_curve_plot
 from peg_studio.ui.scenes import Pop, Push, Transition
-from peg_studio.ui.training import grid_reward_preview, policy_folder, train_car_job, train_grid_job
+from peg_studio.ui.training import policy_folder, reward_preview, train_job
 from peg_studio.ui.widgets import (
     GuiScene,
     button,
@@ -29,20 +28,15 @@ from peg_studio.ui.widgets import (
     fit_text,
     image_surface,
 )
+from peg_studio.worlds import world_of
 
 LEFT_WIDTH = 320
 SOURCES = {
     "learned": "Learned graph (PeGLearn)",
     "manual": "Manual DAG (task file)",
-    "expert": "Expert reward (car only)",
-}
-BUDGETS = {
-    "quick (10k steps)": 10_000,
-    "standard (50k steps)": 50_000,
-    "long (200k steps)": 200_000,
+    "expert": "Expert reward (hand-written)",
 }
 CURVE_REDRAW_S = 0.5
-CAR_HEATMAP_CELLS = (60, 50)
 
 
 def draw_curve(points: list, size_px: tuple[int, int], x_label: str, *, progress: Any = None):
@@ -53,29 +47,19 @@ def draw_curve(points: list, size_px: tuple[int, int], x_label: str, *, progress
 def reward_heatmap(
     task: Any, paths: list[str], source: str, size_px: tuple[int, int], *, progress: Any = None
 ):
-    """The grid's inferred rewards, plotted (a job)."""
-    data = grid_reward_preview(task, paths, source)
-    title = f"Inferred rewards ({source}, {data['demos']} demos)"
-    return heatmap_plot(data["rewards"], size_px, title=title, marks=data["marks"])
+    """The inferred rewards training will use, plotted (a job)."""
+    data = reward_preview(task, paths, source)
+    title = f"Inferred rewards ({source}, {data.demos} demos)"
+    return heatmap_plot(data.rewards, size_px, title=title, marks=data.marks)
 
 
-def car_reward_heatmap(
+def trained_reward_heatmap(
     task: Any, policy_path: str, size_px: tuple[int, int], *, progress: Any = None
 ):
-    """The learned car reward over the workspace (when it is a function of x and y), plotted."""
-    from peg_studio.learn.car_reward import CarRewardModel
-
-    model = CarRewardModel.load(Path(policy_path).parent / "car_reward.pt")
-    if set(model.features) != {"x", "y"}:
+    """The reward a policy was trained on, plotted, when its world can map it (else None)."""
+    values = world_of(task).recipe.trained_reward_map(task, Path(policy_path))
+    if values is None:
         return None
-    env = task.make_env()
-    xmin, ymin, xmax, ymax = env.unwrapped.world_bounds
-    env.close()
-    xs = np.linspace(xmin, xmax, CAR_HEATMAP_CELLS[0])
-    ys = np.linspace(ymax, ymin, CAR_HEATMAP_CELLS[1])  # the top row is the far side, y up
-    points = {"x": np.tile(xs, len(ys)), "y": np.repeat(ys, len(xs))}
-    features = np.column_stack([points[name] for name in model.features])
-    values = model.predict(features).reshape(len(ys), len(xs))
     return heatmap_plot(values, size_px, title="Learned reward over the workspace (x, y)")
 
 
@@ -90,9 +74,11 @@ class TrainScene(GuiScene):
         from peg_studio.tasks import load_task
 
         self.task = load_task(context.task_name)
-        self.sources = [key for key in SOURCES if self.task.kind == "car" or key != "expert"]
+        self.world = world_of(self.task)
+        self.sources = [key for key in SOURCES if key in self.world.reward_sources]
         self.source = "learned"
-        self.budget = next(iter(BUDGETS))
+        self.budgets = self.world.budget.presets
+        self.budget = next(iter(self.budgets), None)
         self.catalog_job: Job | None = None
         self.preview_job: Job | None = None
         self.train_job: Job | None = None
@@ -117,8 +103,8 @@ class TrainScene(GuiScene):
         )
 
     def preview(self) -> None:
-        """The grid's inferred rewards for the chosen source (car: nothing to preview)."""
-        if self.task.kind != "grid" or not self.session_paths:
+        """The inferred rewards for the chosen source, in a world that can show them first."""
+        if not self.world.previews_rewards or not self.session_paths:
             self.heatmap = None
             return
         self.preview_job = self.context.jobs.start_thread(
@@ -153,11 +139,11 @@ class TrainScene(GuiScene):
             ),
         )
         y += 76
-        if self.task.kind == "car":
+        if self.budgets:
             self.add(
                 "train.budget",
                 pygame_gui.elements.UIDropDownMenu(
-                    list(BUDGETS), self.budget, pygame.Rect(x, y, inner, 34), self.manager
+                    list(self.budgets), self.budget, pygame.Rect(x, y, inner, 34), self.manager
                 ),
             )
         self.controls_y = y
@@ -240,30 +226,17 @@ class TrainScene(GuiScene):
             self.status = "No demonstrations of this task yet: record some first."
             return
         folder = str(policy_folder(self.context.sessions_dir, self.task.name, self.source))
-        jobs = self.context.jobs
-        if self.task.kind == "grid":
-            self.train_job = jobs.start_process(
-                "train",
-                "training Double-Q",
-                train_grid_job,
-                self.task.name,
-                self.session_paths,
-                self.source,
-                self.context.seed,
-                folder,
-            )
-        else:
-            self.train_job = jobs.start_process(
-                "train",
-                "training PPO",
-                train_car_job,
-                self.task.name,
-                self.session_paths,
-                self.source,
-                self.context.seed,
-                BUDGETS[self.budget],
-                folder,
-            )
+        self.train_job = self.context.jobs.start_process(
+            "train",
+            f"training {self.world.learner}",
+            train_job,
+            self.task.name,
+            self.session_paths,
+            self.source,
+            self.context.seed,
+            self.budgets.get(self.budget),
+            folder,
+        )
         self.curve_source = self.train_job
         self.result = None
         self.curve = None
@@ -321,11 +294,11 @@ class TrainScene(GuiScene):
                     f"violations {summary['violation_rate']:.0%}. Saved {self.result['policy']}"
                 )
                 self.since_curve = CURVE_REDRAW_S
-                if self.task.kind == "car" and self.source != "expert":
+                if not self.world.previews_rewards and self.source != "expert":
                     self.preview_job = self.context.jobs.start_thread(
                         "preview",
                         "drawing the learned reward",
-                        car_reward_heatmap,
+                        trained_reward_heatmap,
                         self.task,
                         self.result["policy"],
                         self.heatmap_rect.size,
@@ -334,11 +307,10 @@ class TrainScene(GuiScene):
         return None
 
     def draw_content(self, surface: pygame.Surface, alpha: float) -> None:
-        algorithm = "Double-Q" if self.task.kind == "grid" else "PPO"
         draw_header(
             surface,
             f"Train · {self.task.name}",
-            f"{algorithm} on rewards inferred from the ranked demonstrations",
+            f"{self.world.learner} on rewards inferred from the ranked demonstrations",
         )
         height = surface.get_height()
         left = pygame.Rect(
@@ -353,7 +325,7 @@ class TrainScene(GuiScene):
             colour=theme.TEXT_DIM,
             bold=True,
         )
-        if self.task.kind == "car":
+        if self.budgets:
             theme.draw_text(
                 surface,
                 "Training budget",
@@ -383,9 +355,9 @@ class TrainScene(GuiScene):
             (
                 self.heatmap_rect,
                 self.heatmap,
-                "Reward heatmap (grid tasks)"
-                if self.task.kind == "grid"
-                else "The car's reward is fitted during training",
+                "Reward heatmap"
+                if self.world.previews_rewards
+                else "The reward is fitted during training",
             ),
             (self.curve_rect, self.curve, "The learning curve appears here"),
         ):

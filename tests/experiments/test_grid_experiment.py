@@ -16,15 +16,15 @@ from peg_studio.experiments.grid import (
 )
 from peg_studio.learn.gif import GifWriter, ImageCanvas, replay_calls
 from peg_studio.learn.graph import load_graph
-from peg_studio.learn.grid_policy import (
+from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy
+from peg_studio.sim.canvas import RecordingCanvas
+from peg_studio.worlds.grid.env import GridWorldEnv
+from peg_studio.worlds.grid.recipe import (
     grid_env_for_sessions,
     grid_rewards,
     save_grid_policy,
     train_grid_policy,
 )
-from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy
-from peg_studio.sim.canvas import RecordingCanvas
-from peg_studio.sim.grid_world import GridWorldEnv
 
 SMALL = {"size": 5, "slip": 0.1, "demos": 3, "trials": 10, "config": DoubleQConfig(episodes=300)}
 
@@ -195,7 +195,7 @@ def test_recorded_frames_replay_identically_and_save_as_gif(tmp_path):
     gif.capture(env)
     env.step(2)
     gif.capture(env)
-    path = gif.save(tmp_path / "run.gif")
+    path = gif.save(tmp_path / "run.gif").path
     from PIL import Image
 
     with Image.open(path) as loaded:

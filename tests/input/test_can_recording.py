@@ -15,8 +15,8 @@ from peg_studio.cli import main
 from peg_studio.input import open_source
 from peg_studio.paths import DEVICES_DIR
 from peg_studio.session import SESSION_SUFFIX, SessionRecorder, read_session
-from peg_studio.sim.car import CarEnv
 from peg_studio.tasks import load_task
+from peg_studio.worlds.car.env import CarEnv
 
 DATABASE = cantools.database.load_file(str(DEVICES_DIR / "example-vehicle.dbc"))
 #: (steering angle deg, throttle %, brake %, DBC gear: 3 D, 1 R) held for PHASE_S each.

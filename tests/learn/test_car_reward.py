@@ -177,11 +177,12 @@ def car_task():
 @pytest.fixture(scope="module")
 def car_model(car_task):
     """A small reward model fitted to three recorded-style drives of the car task."""
-    from peg_studio.sim.demonstrators import make_demonstrator, run_demonstrator
+    from peg_studio.sim.demonstrators import run_demonstrator
+    from peg_studio.worlds import world_of
 
     env = car_task.make_env()
     drives = [
-        run_demonstrator(env, make_demonstrator(name, env, seed), seed=seed)
+        run_demonstrator(env, world_of(env).make_demonstrator(name, env, seed), seed=seed)
         for seed, name in enumerate(["good", "good", "bad"])
     ]
     return fit_car_reward(drives, [0.9, 0.9, -0.5], car_task, seed=0, config=SMALL)
@@ -189,14 +190,14 @@ def car_model(car_task):
 
 def drive(env, name, seed):
     """Run a synthetic driver through a (wrapped) env; returns rewards and the last info."""
-    from peg_studio.sim.demonstrators import intent_to_action, make_demonstrator
+    from peg_studio.worlds import world_of
 
-    driver = make_demonstrator(name, env, seed)
+    driver = world_of(env).make_demonstrator(name, env, seed)
     observation, info = env.reset(seed=seed)
     driver.reset(observation, info)
     rewards, first = [], info
     while True:
-        action = intent_to_action(env, driver.act(observation, info))
+        action = driver.to_action(driver.act(observation, info))
         observation, reward, terminated, truncated, info = env.step(action)
         rewards.append(reward)
         if terminated or truncated:

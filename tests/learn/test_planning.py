@@ -7,7 +7,7 @@ from peg_studio.errors import ConfigError
 from peg_studio.learn.rl.evaluation import evaluate_policy, success_probability
 from peg_studio.learn.rl.model import TabularModel
 from peg_studio.learn.rl.planning import plan_safe_reach
-from peg_studio.sim.grid_world import GridWorldEnv
+from peg_studio.worlds.grid.env import GridWorldEnv
 
 
 def test_a_patient_action_beats_a_direct_gamble():

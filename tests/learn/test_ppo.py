@@ -87,11 +87,12 @@ def tiny_car_policies(car_task, tmp_path_factory):
     """One tiny policy per reward source, trained for a few hundred steps."""
     from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
     from peg_studio.learn.rl.ppo import CarTrainingConfig, train_car_policy
-    from peg_studio.sim.demonstrators import make_demonstrator, run_demonstrator
+    from peg_studio.sim.demonstrators import run_demonstrator
+    from peg_studio.worlds import world_of
 
     env = car_task.make_env()
     drives = [
-        run_demonstrator(env, make_demonstrator(name, env, seed), seed=seed)
+        run_demonstrator(env, world_of(env).make_demonstrator(name, env, seed), seed=seed)
         for seed, name in enumerate(["good", "bad"])
     ]
     model = fit_car_reward(

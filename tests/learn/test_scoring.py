@@ -22,6 +22,7 @@ from peg_studio.learn.scoring import (
 )
 from peg_studio.session import read_session
 from peg_studio.tasks import load_task
+from peg_studio.worlds import world_of
 
 
 @pytest.fixture(scope="module")
@@ -179,7 +180,7 @@ def test_the_bundled_examples_score_as_rtamt_does(task_name):
     for line in lines:
         session = read_session(line.path)
         for spec in task.specs:
-            text = RTAMT_TEXT[spec.name][task.kind].format(
+            text = RTAMT_TEXT[spec.name][world_of(task).name].format(
                 T_goal=int(session.params.get("T_goal", 0))
             )
             monitor = rtamt.StlDiscreteTimeSpecification()

@@ -3,9 +3,9 @@
 import numpy as np
 
 from peg_studio.experiments.demonstrations import record_synthetic
-from peg_studio.sim.car import CarControls
-from peg_studio.sim.demonstrators import intent_raw
 from peg_studio.tasks import load_task
+from peg_studio.worlds import world_of
+from peg_studio.worlds.car.env import CarControls
 
 
 def test_grid_and_car_sessions_keep_each_intent_as_raw_device_values(tmp_path):
@@ -21,14 +21,17 @@ def test_grid_and_car_sessions_keep_each_intent_as_raw_device_values(tmp_path):
         assert first.operator == "synthetic:good" and second.operator == "synthetic:bad"
         assert first.input_device == "bot:good" and first.header["seed"] == 3
         assert second.header["seed"] == 4 and first.steps == len(first.raw) >= 1
-        keys = (
-            {"clicked_cell"} if task.kind == "grid" else {"steering", "throttle", "brake", "gear"}
-        )
+        intent = world_of(task).make_demonstrator("good", env, 0).act(*env.reset(seed=0))
+        keys = set(world_of(task).make_demonstrator("good", env, 0).raw(intent))
+        assert keys in ({"clicked_cell"}, {"steering", "throttle", "brake", "gear"})
         assert all(set(raw) == keys for raw in first.raw)
 
 
-def test_intent_raw_is_json_ready():
-    assert intent_raw((np.int64(2), np.int64(3))) == {"clicked_cell": [2, 3]}
-    raw = intent_raw(CarControls(np.float32(-0.5), 0.25, 0.0, -1))
+def test_raw_device_values_are_json_ready():
+    grid, car = load_task("grid-5x5"), load_task("car-2d")
+    clicker = world_of(grid).make_demonstrator("good", grid.make_env(), 0)
+    assert clicker.raw((np.int64(2), np.int64(3))) == {"clicked_cell": [2, 3]}
+    driver = world_of(car).make_demonstrator("good", car.make_env(), 0)
+    raw = driver.raw(CarControls(np.float32(-0.5), 0.25, 0.0, -1))
     assert raw == {"steering": -0.5, "throttle": 0.25, "brake": 0.0, "gear": -1}
     assert all(type(value) in (float, int) for value in raw.values())

@@ -5,6 +5,7 @@ import json
 import pygame
 
 from peg_studio.input.fake import FakeBackend, FakeJoystick
+from peg_studio.tasks import load_task
 from peg_studio.ui.calibrate import CalibrationScene
 from peg_studio.ui.graph import GraphScene
 from peg_studio.ui.home import input_choices
@@ -100,6 +101,6 @@ def test_drop_down_options_are_clickable_by_name(studio):
     assert "home.input.option.Bot: good demonstrator" in driver.scene.widgets()
     driver.play([{"click": "home.input.option.Bot: good demonstrator"}])
     assert driver.scene.context.input_spec == "bot:good"
-    bots = [spec for _, spec in input_choices("grid") if spec.startswith("bot:")]
+    bots = [spec for _, spec in input_choices(load_task("grid-5x5")) if spec.startswith("bot:")]
     assert bots == ["bot:good", "bot:careful", "bot:noisy", "bot:bad"]
-    assert "bot:bad-close" in [spec for _, spec in input_choices("car")]
+    assert "bot:bad-close" in [spec for _, spec in input_choices(load_task("car-2d"))]

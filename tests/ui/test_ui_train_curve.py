@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from peg_studio.learn.grid_policy import grid_env_for_sessions, train_grid_policy
 from peg_studio.learn.rl.double_q import DoubleQConfig
 from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.session import iter_session_paths
@@ -14,6 +13,7 @@ from peg_studio.ui.training import (
     grid_sessions_on_one_map,
     read_usable_sessions,
 )
+from peg_studio.worlds.grid.recipe import grid_env_for_sessions, train_grid_policy
 
 MAX_FRAMES = 3000
 

@@ -127,7 +127,7 @@ def success_probability(model: TabularModel, actions: Sequence[int], max_steps: 
 
     Examples
     --------
-    >>> from peg_studio.sim.grid_world import GridWorldEnv
+    >>> from peg_studio.worlds.grid.env import GridWorldEnv
     >>> model = TabularModel.from_env(GridWorldEnv(desc=("SG", "HF"), slip=0.4))
     >>> round(success_probability(model, [2, 0, 0, 0], max_steps=200), 6)  # (1-0.3)/(1-0.2)
     0.875

@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import ConfigError
-from peg_studio.sim.grid_maps import bfs_distances, generate_map, hole_weighted_costs, validate_desc
+from peg_studio.worlds.grid.maps import (
+    bfs_distances,
+    generate_map,
+    hole_weighted_costs,
+    validate_desc,
+)
 
 
 @pytest.mark.parametrize("nrow,ncol", [(2, 2), (3, 7), (5, 5), (8, 8), (15, 15), (4, 12)])

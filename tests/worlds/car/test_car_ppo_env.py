@@ -6,7 +6,10 @@ import gymnasium
 import numpy as np
 import pytest
 
-import peg_studio.sim as sim
+from peg_studio.worlds import register_envs
+
+register_envs()
+CAR_ENV_ID = "peg_studio/Car2D-v0"
 
 
 @pytest.mark.parametrize("sensors", [False, True])
@@ -17,7 +20,7 @@ def test_ppo_runs_a_few_hundred_steps_without_warnings(sensors):
     torch.set_num_threads(1)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        env = gymnasium.make(sim.CAR_ENV_ID, sensors=sensors, max_steps=100)
+        env = gymnasium.make(CAR_ENV_ID, sensors=sensors, max_steps=100)
         model = PPO(
             "MlpPolicy",
             env,

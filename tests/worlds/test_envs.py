@@ -7,11 +7,14 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import peg_studio.sim as sim
+from peg_studio.worlds import env_ids, register_envs
 
-ENV_IDS = sorted(sim.ENV_KINDS)
+register_envs()
+CAR_ENV_ID = "peg_studio/Car2D-v0"
+
+ENV_IDS = list(env_ids())
 # Every registered env with its defaults, plus the configurations that change its spaces.
-ENV_CASES = [(env_id, {}) for env_id in ENV_IDS] + [(sim.CAR_ENV_ID, {"sensors": True})]
+ENV_CASES = [(env_id, {}) for env_id in ENV_IDS] + [(CAR_ENV_ID, {"sensors": True})]
 CASE_IDS = [f"{env_id}{'-' + '-'.join(config) if config else ''}" for env_id, config in ENV_CASES]
 
 

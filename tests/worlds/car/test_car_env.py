@@ -7,7 +7,7 @@ import pytest
 
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import RecordingCanvas
-from peg_studio.sim.car import CarControls, CarEnv, CarState
+from peg_studio.worlds.car.env import CarControls, CarEnv, CarState
 
 EXACT = {"noise_std_m_s": 0.0, "start_jitter_m": 0.0, "start_jitter_rad": 0.0}
 COAST = [0.0, 0.0, 1.0]

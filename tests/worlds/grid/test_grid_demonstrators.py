@@ -4,15 +4,15 @@ import pytest
 
 from peg_studio.errors import ConfigError
 from peg_studio.sim.demonstrators import (
-    DEMONSTRATORS,
-    intent_to_action,
-    make_demonstrator,
     run_demonstrator,
 )
-from peg_studio.sim.grid_maps import neighbours
 from peg_studio.tasks import list_tasks, load_task
+from peg_studio.worlds import world_of
+from peg_studio.worlds.grid import WORLD
+from peg_studio.worlds.grid.maps import neighbours
 
-GRID_TASKS = [task for task in list_tasks() if task.kind == "grid"]
+GRID_TASKS = [task for task in list_tasks() if world_of(task) is WORLD]
+make_demonstrator = WORLD.make_demonstrator
 SEEDS = range(20)
 
 
@@ -85,7 +85,7 @@ def test_same_seed_same_demonstration():
 
 def test_names_labels_and_errors():
     env = GRID_TASKS[0].make_env()
-    assert set(DEMONSTRATORS["grid"]) >= {"good", "bad", "noisy"}
+    assert set(WORLD.demonstrators) >= {"good", "bad", "noisy"}
     assert make_demonstrator("bad", env, 0).label == "synthetic:bad"
     with pytest.raises(ConfigError, match="unknown grid demonstrator 'great'; valid names: good"):
         make_demonstrator("great", env, 0)
@@ -93,7 +93,7 @@ def test_names_labels_and_errors():
         make_demonstrator("good", env, 0, random_click_prob=2.0)
     env.reset(seed=0)
     with pytest.raises(ConfigError, match="not a neighbour"):
-        intent_to_action(env, (3, 3))
+        make_demonstrator("good", env, 0).to_action((3, 3))
     obstacle_free = GRID_TASKS[0].make_env(desc=["SF", "FG"])
     with pytest.raises(ConfigError, match="at least one obstacle"):
         make_demonstrator("bad", obstacle_free, 0)

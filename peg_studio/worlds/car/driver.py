@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from peg_studio.errors import ConfigError
-from peg_studio.sim.car import CarControls, CarEnv
+from peg_studio.worlds.car.env import CarControls, CarEnv
 
 __all__ = ["PurePursuit", "plan_path", "segment_is_clear"]
 

@@ -56,8 +56,8 @@ from gymnasium import spaces
 
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
-from peg_studio.sim.car_layouts import BoxObstacle, CarLayout, CircleObstacle, get_layout
 from peg_studio.sim.config import config_from_mapping
+from peg_studio.worlds.car.layouts import BoxObstacle, CarLayout, CircleObstacle, get_layout
 
 __all__ = ["CarConfig", "CarControls", "CarEnv", "CarState"]
 
@@ -75,7 +75,7 @@ class CarConfig:
     """Car settings; a task file's `env_config` table holds these keys."""
 
     layout: str = "paper"
-    """Workspace layout name (see `peg_studio.sim.car_layouts.LAYOUTS`)."""
+    """Workspace layout name (see `peg_studio.worlds.car.layouts.LAYOUTS`)."""
     sim_hz: float = 20.0
     """Physics steps per second of simulated time."""
     control_hz: float = 10.0

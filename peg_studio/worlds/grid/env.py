@@ -33,7 +33,7 @@ from gymnasium import spaces
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
-from peg_studio.sim.grid_maps import (
+from peg_studio.worlds.grid.maps import (
     MOVES,
     Cell,
     bfs_distances,

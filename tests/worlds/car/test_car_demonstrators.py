@@ -3,12 +3,15 @@
 import pytest
 
 from peg_studio.errors import ConfigError
-from peg_studio.sim.car import CarControls
-from peg_studio.sim.demonstrators import DEMONSTRATORS, make_demonstrator, run_demonstrator
+from peg_studio.sim.demonstrators import run_demonstrator
 from peg_studio.stl import robustness
 from peg_studio.tasks import list_tasks, load_task
+from peg_studio.worlds import world_of
+from peg_studio.worlds.car import WORLD
+from peg_studio.worlds.car.env import CarControls
 
-CAR_TASKS = [task for task in list_tasks() if task.kind == "car"]
+CAR_TASKS = [task for task in list_tasks() if world_of(task) is WORLD]
+make_demonstrator = WORLD.make_demonstrator
 SEEDS = range(6)
 
 
@@ -72,7 +75,7 @@ def test_same_seed_same_drive():
 
 def test_names_labels_and_errors():
     env = load_task("car-2d").make_env()
-    assert set(DEMONSTRATORS["car"]) >= {"good", "bad", "noisy"}
+    assert set(WORLD.demonstrators) >= {"good", "bad", "noisy"}
     assert make_demonstrator("bad-exit", env, 0).label == "synthetic:bad-exit"
     with pytest.raises(ConfigError, match="unknown car demonstrator 'fast'; valid names: good"):
         make_demonstrator("fast", env, 0)

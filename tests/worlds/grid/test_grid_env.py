@@ -6,7 +6,7 @@ import pytest
 
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import RecordingCanvas
-from peg_studio.sim.grid_world import GridWorldEnv
+from peg_studio.worlds.grid.env import GridWorldEnv
 
 # States: row-major, 4 columns. Obstacles at 5 (1, 1), 11 (2, 3), 12 (3, 0); goal 15.
 DESC = ("SFFF", "FHFF", "FFFH", "HFFG")

@@ -1,0 +1,421 @@
+"""The grid world's learning recipe: a performance graph, ramp rewards, Double-Q, greedy trials.
+
+The path behind `peg-studio train`, the studio's Train scene and the grid
+experiment's PeGLearn and manual-DAG methods: score the sessions with the
+task's STL specs, weigh the specs with a performance graph, turn each
+demonstration's score into ramp rewards on its states, train modified Double
+Q-learning on the map the sessions were recorded on, and evaluate the greedy
+policy in seeded trials.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import networkx as nx
+import numpy as np
+
+from peg_studio.errors import ConfigError, PegError
+from peg_studio.learn import graph as pg
+from peg_studio.learn.curve import EpisodeCallback
+from peg_studio.learn.rewards import ramp_rewards
+from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy, default_episodes, train_double_q
+from peg_studio.learn.rl.evaluation import evaluate_policy
+from peg_studio.learn.rl.model import TabularModel
+from peg_studio.learn.scoring import performance_graph, robustness_matrix
+from peg_studio.progress import PhaseProgress, ProgressCallback
+from peg_studio.sim.canvas import RecordingCanvas
+from peg_studio.worlds.training import CurveFactory, Rollouts, TrainedPolicy, TrainRequest
+
+__all__ = [
+    "GRID_AGGREGATE",
+    "GRID_TRIALS",
+    "RECIPE",
+    "GridRecipe",
+    "GridRewards",
+    "GridTraining",
+    "demo_states",
+    "grid_env_for_sessions",
+    "grid_rewards",
+    "save_grid_policy",
+    "train_grid_policy",
+]
+
+GRID_AGGREGATE = "max"
+"""How grid training combines the demonstrations through a state (`ramp_rewards`' aggregate).
+
+The best demonstration's ramp, *ours, measured* (docs/results/grid.md):
+ALGORITHMS §4's mean lets a weaker demonstration through the goal pull the
+goal's reward below the cells before it. Everything that trains or previews
+grid rewards (train, the experiment, the studio) defaults to this one value.
+"""
+
+
+GRID_TRIALS = 100
+"""Greedy evaluation trials after training (trial i from seed + i)."""
+
+
+def demo_states(sessions: Sequence[Any]) -> list[np.ndarray]:
+    """The visited grid states of each session, start state first."""
+    return [np.asarray(session.observations, dtype=np.int64).reshape(-1) for session in sessions]
+
+
+def grid_env_for_sessions(task: Any, sessions: Sequence[Any]) -> Any:
+    """A new env on the map the sessions were recorded on (they must share one map)."""
+    check_one_map(sessions)
+    config = dict(sessions[0].header.get("env_config", {}))
+    config["desc"] = list(sessions[0].header["map"])
+    return task.make_env(**config)
+
+
+def check_one_map(sessions: Sequence[Any]) -> None:
+    """PegError naming the maps when the sessions were recorded on more than one.
+
+    A grid policy is a table over one map's cells: training on the sessions of
+    several maps has no meaning, and picking some of them silently would train
+    on demonstrations the person did not choose.
+    """
+    if not sessions:
+        raise ConfigError("no sessions to train on; record some with peg-studio record")
+    maps: dict[tuple[str, ...], list[Any]] = {}
+    for session in sessions:
+        maps.setdefault(tuple(session.header["map"]), []).append(session)
+    if len(maps) == 1:
+        return
+    described = "; ".join(
+        f"map {_map_name(rows)} ({len(group)}: {', '.join(Path(s.path).name for s in group)})"
+        for rows, group in sorted(maps.items(), key=lambda item: -len(item[1]))
+    )
+    raise PegError(
+        f"the {len(sessions)} sessions were recorded on {len(maps)} different maps: {described}; "
+        "a grid policy is for one map: train on the sessions of one map (give only their "
+        "files, or move the others out of the task's sessions folder)"
+    )
+
+
+def _map_name(rows: Sequence[str]) -> str:
+    """A short, stable name for a map: its size and a digest of its rows."""
+    digest = hashlib.sha256("/".join(rows).encode()).hexdigest()[:6]
+    return f"{len(rows)}x{len(rows[0]) if rows else 0}-{digest}"
+
+
+@dataclass(frozen=True, eq=False)
+class GridTraining:
+    """A trained policy and everything that went into it."""
+
+    policy: QPolicy
+    graph: nx.DiGraph
+    scores: np.ndarray
+    rewards: np.ndarray
+    phases: dict[str, float]
+
+    @property
+    def warning(self) -> str | None:
+        """Why this policy cannot have learned to reach the goal, when the rewards say so.
+
+        Ramp rewards end at each demonstration's score; when no score is above 0
+        (e.g. every demonstration hit an obstacle) no state is worth going to, and
+        Double-Q learns only to stay clear of obstacles (docs/results/grid.md).
+        """
+        if self.rewards.size and float(np.max(self.rewards)) > 0:
+            return None
+        return (
+            "no demonstration scores above 0, so no state is rewarded and the policy will not "
+            "seek the goal; record a demonstration that reaches it"
+        )
+
+
+def _timed(phases: dict[str, float], name: str, work: Callable[[], Any]) -> Any:
+    start = time.perf_counter()
+    value = work()
+    phases[name] = phases.get(name, 0.0) + time.perf_counter() - start
+    return value
+
+
+class GridRewards(NamedTuple):
+    """The performance graph, the demonstrations' scores and the ramp reward of every state."""
+
+    graph: nx.DiGraph
+    scores: np.ndarray
+    rewards: np.ndarray
+
+
+def grid_rewards(
+    task: Any,
+    sessions: Sequence[Any],
+    n_states: int,
+    *,
+    graph: nx.DiGraph | str = "learned",
+    rho: np.ndarray | None = None,
+    aggregate: str = GRID_AGGREGATE,
+    phases: dict[str, float] | None = None,
+) -> GridRewards:
+    """Score, weigh and reward; the parameters are those of `train_grid_policy`.
+
+    `phases`, when given, collects the wall time of each step.
+    """
+    phases = {} if phases is None else phases
+    if rho is None:
+        rho = _timed(phases, "score", lambda: robustness_matrix(sessions, task))
+    z = pg.z_matrix(rho, [spec.scale for spec in task.specs])
+    if isinstance(graph, str):
+        source = graph
+        graph = _timed(phases, "graph", lambda: performance_graph(task, z, source))
+    else:
+        performance_graph(task, z, graph)  # checks that it weighs every spec of the task
+    names = task.spec_names
+    scores = _timed(phases, "scores", lambda: pg.demo_scores(z, pg.node_weights(graph, names)))
+    states = demo_states(sessions)
+    rewards = _timed(
+        phases, "rewards", lambda: ramp_rewards(states, scores, n_states, aggregate=aggregate)
+    )
+    return GridRewards(graph, np.asarray(scores), rewards)
+
+
+def train_grid_policy(
+    task: Any,
+    sessions: Sequence[Any],
+    *,
+    env: Any,
+    graph: nx.DiGraph | str = "learned",
+    seed: int | np.random.Generator = 0,
+    config: DoubleQConfig | None = None,
+    rho: np.ndarray | None = None,
+    aggregate: str = GRID_AGGREGATE,
+    progress: ProgressCallback | None = None,
+    on_episode: EpisodeCallback | None = None,
+) -> GridTraining:
+    """Score, weigh, reward and train; `phases` holds the wall time of each step.
+
+    Parameters
+    ----------
+    task : Task
+        A grid task; its specs score the sessions.
+    sessions : sequence of Session
+        The demonstrations (all on `env`'s map).
+    env : gymnasium.Env
+        The grid env the policy is for (see `grid_env_for_sessions`).
+    graph : nx.DiGraph, "learned" or "manual"
+        A performance graph to use as is, PeGLearn's graph learned from these
+        sessions, or the task's manual DAG.
+    seed : int or numpy Generator
+        Training randomness.
+    config : DoubleQConfig, optional
+        `max_steps` defaults to the env's own step cap.
+    rho : ndarray, optional
+        The sessions' robustness matrix when the caller already has it.
+    aggregate : {"max", "mean"}
+        How `ramp_rewards` combines demonstrations through one state; default
+        `GRID_AGGREGATE` ("max"), "mean" is ALGORITHMS §4's.
+    progress, on_episode : callable, optional
+        Passed to `train_double_q`: progress and cancel, each episode's return.
+    """
+    phases: dict[str, float] = {}
+    grid = env.unwrapped
+    model = TabularModel.from_env(grid)
+    config = config or DoubleQConfig()
+    if config.max_steps is None:
+        config = replace(config, max_steps=grid.max_steps)
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    graph, scores, rewards = grid_rewards(
+        task, sessions, model.n_states, graph=graph, rho=rho, aggregate=aggregate, phases=phases
+    )
+    policy = _timed(
+        phases,
+        "training",
+        lambda: train_double_q(
+            model, rewards, rng=rng, config=config, progress=progress, on_episode=on_episode
+        ),
+    )
+    return GridTraining(policy, graph, scores, rewards, phases)
+
+
+def save_grid_policy(
+    training: GridTraining,
+    folder: str | Path,
+    *,
+    task: Any,
+    env: Any,
+    sessions: Sequence[Any],
+    graph: str,
+    seed: int,
+    **details: Any,
+) -> Path:
+    """Write ``policy.npz``/``policy.json`` and ``graph.json`` into `folder`; return the npz.
+
+    The JSON records what the policy was trained on (task, map, graph, seed,
+    sessions and their scores) so that replay can rebuild the env; `graph`
+    names the graph's source ("learned", "manual" or a file) and `details`
+    adds entries (evaluation, timings, ...).
+    """
+    grid = env.unwrapped
+    metadata = {
+        "task": task.name,
+        "task_file_hash": task.file_hash,
+        "env_id": task.env_id,
+        "env_config": {**dict(grid.config.__dict__), "desc": list(grid.desc)},
+        "graph": graph,
+        "graph_edges": [list(edge) for edge in training.graph.edges],
+        "seed": seed,
+        "sessions": [str(Path(session.path).resolve()) for session in sessions],
+        "scores": [float(score) for score in training.scores],
+        **details,
+    }
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = replace(training.policy, metadata=metadata).save(folder / "policy")
+    pg.save_graph(training.graph, folder / "graph.json")
+    return path
+
+
+@dataclass(frozen=True)
+class RewardPreview:
+    """The ramp reward of every cell (rows x cols), the cells to mark, the demonstrations used."""
+
+    rewards: np.ndarray
+    marks: dict[tuple[int, int], str]
+    demos: int
+
+
+class GridRecipe:
+    """The grid world's recipe, as `peg_studio.worlds.training` calls it."""
+
+    options: tuple[str, ...] = ("reward_mode", "aggregate")
+
+    def check_sessions(self, task: Any, sessions: Sequence[Any]) -> None:
+        check_one_map(sessions)
+
+    def train(
+        self,
+        task: Any,
+        sessions: Sequence[Any],
+        request: TrainRequest,
+        out_dir: Path,
+        *,
+        progress: ProgressCallback | None = None,
+        curve: CurveFactory | None = None,
+    ) -> TrainedPolicy:
+        """Double-Q on the ramp rewards, then `GRID_TRIALS` greedy trials; saves the policy."""
+        env = grid_env_for_sessions(task, sessions)
+        config = DoubleQConfig(
+            episodes=request.budget, reward_mode=request.options.get("reward_mode", "progress")
+        )
+        aggregate = request.options.get("aggregate") or GRID_AGGREGATE
+        episodes = config.episodes or default_episodes(env.unwrapped.n_states)
+        on_episode = curve(episodes) if curve is not None else None
+        training = train_grid_policy(
+            task,
+            sessions,
+            env=env,
+            graph=pg.load_graph(request.graph_file) if request.graph_file else request.source,
+            seed=request.seed,
+            config=config,
+            aggregate=aggregate,
+            progress=PhaseProgress(progress, 0.0, 0.9, "Double-Q"),
+            on_episode=on_episode,
+        )
+        if on_episode is not None and hasattr(on_episode, "flush"):
+            on_episode.flush()
+        evaluation = evaluate_policy(
+            env,
+            training.policy.actions,
+            trials=GRID_TRIALS,
+            seed=request.seed,
+            progress=PhaseProgress(progress, 0.9, 1.0, "evaluation"),
+        ).summary()
+        path = save_grid_policy(
+            training,
+            out_dir,
+            task=task,
+            env=env,
+            sessions=sessions,
+            graph=request.graph_name,
+            seed=request.seed,
+            aggregate=aggregate,
+            evaluation=evaluation,
+        )
+        env.close()
+        return TrainedPolicy(
+            path=path,
+            written=(path.name, path.with_suffix(".json").name, "graph.json"),
+            evaluation=evaluation,
+            episodes=len(training.policy.episode_returns),
+            graph_edges=tuple(training.graph.edges),
+            warning=training.warning,
+        )
+
+    def rollouts(
+        self,
+        task: Any,
+        policy_path: str | Path,
+        *,
+        episodes: int,
+        seed: int,
+        frames: bool = False,
+        progress: ProgressCallback | None = None,
+    ) -> Rollouts:
+        """Greedy episodes of a saved policy on the map it was trained on; trial i from seed + i."""
+        policy = QPolicy.load(policy_path)
+        trained_for = policy.metadata.get("task")
+        if trained_for not in (None, task.name):
+            raise PegError(
+                f"{policy_path} was trained for task {trained_for!r}, not {task.name!r}; "
+                f"replay it with --task {trained_for}"
+            )
+        env = task.make_env(**policy.metadata.get("env_config", {}))
+        drawings: list[list[tuple[Any, ...]]] = []
+
+        def keep(env_: Any, trial: int, step: int) -> None:
+            if step == 0:
+                drawings.append([])
+            canvas = RecordingCanvas()
+            env_.unwrapped.draw(canvas)
+            drawings[trial].append(tuple(canvas.calls))
+
+        evaluation = evaluate_policy(
+            env,
+            policy.actions,
+            trials=episodes,
+            seed=seed,
+            frame_hook=keep if frames else None,
+            progress=progress,
+        )
+        bounds = tuple(float(v) for v in env.unwrapped.world_bounds)
+        env.close()
+        return Rollouts(
+            success=evaluation.successes,
+            violations=evaluation.violations,
+            steps=evaluation.steps,
+            returns=evaluation.returns,
+            frames=drawings if frames else None,
+            bounds=bounds,
+            y_up=False,
+            step_seconds=None,
+        )
+
+    def reward_preview(self, task: Any, sessions: Sequence[Any], source: str) -> RewardPreview:
+        """The ramp reward of every cell for `source`: exactly what `train` will train on."""
+        env = grid_env_for_sessions(task, sessions)
+        grid = env.unwrapped
+        rewards = grid_rewards(task, sessions, grid.n_states, graph=source).rewards
+        marks = {
+            grid.state_to_cell(grid.start_state): "S",
+            grid.state_to_cell(grid.goal_state): "G",
+        }
+        marks.update({grid.state_to_cell(s): "X" for s in grid.obstacle_states})
+        env.close()
+        return RewardPreview(
+            np.asarray(rewards).reshape(grid.nrow, grid.ncol), marks, len(sessions)
+        )
+
+    def trained_reward_map(self, task: Any, policy_path: Path) -> None:
+        """Nothing new after training: `reward_preview` showed the rewards it trained on."""
+        return None
+
+
+RECIPE = GridRecipe()

@@ -1,0 +1,183 @@
+"""One training pipeline, from session files to a saved, evaluated policy, for every world.
+
+`peg-studio train` and the studio's Train scene both call `read_training_sessions`
+and then `train_policy`, so the same sessions meet the same checks, the same
+errors and give the same policy files. What differs between worlds (how
+rewards are inferred, which learner, how a policy is evaluated and saved) is
+the world's recipe, looked up in the registry.
+
+A recipe (`peg_studio/worlds/<name>/recipe.py`, `RECIPE`) provides:
+
+- `options`: the names of the world-specific settings `TrainRequest.options` may hold;
+- `check_sessions(task, sessions)`: raise a PegError when these sessions cannot
+  train one policy together (e.g. grid sessions recorded on different maps);
+- `train(task, sessions, request, out_dir, *, progress, curve)` -> `TrainedPolicy`;
+- `rollouts(task, policy_path, *, episodes, seed, frames, progress)` -> `Rollouts`;
+- `reward_preview(task, sessions, source)`: the inferred rewards to show before
+  training, when `World.previews_rewards`.
+- `trained_reward_map(task, policy_path)`: the reward a saved policy was trained on
+  as an image-like array, when the world can draw it after training (else None).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from peg_studio.errors import PegError
+from peg_studio.learn.curve import EpisodeCallback
+from peg_studio.progress import ProgressCallback
+from peg_studio.worlds import world_of
+
+__all__ = [
+    "CurveFactory",
+    "Rollouts",
+    "TrainRequest",
+    "TrainedPolicy",
+    "TrainingSessions",
+    "read_training_sessions",
+    "train_policy",
+]
+
+CurveFactory = Callable[[int], EpisodeCallback | None]
+"""Given the number of training episodes to expect, the callback that receives each one's return."""
+
+
+@dataclass(frozen=True)
+class TrainRequest:
+    """What to train: the reward source, the seed, the budget and world-specific options."""
+
+    source: str = "learned"
+    """"learned" (PeGLearn's graph), "manual" (the task's DAG) or "expert" (the world's own
+    reward, where it has one)."""
+    graph_file: Path | None = None
+    """A saved performance graph (graph.json) to use as is instead of `source`'s."""
+    seed: int = 0
+    budget: int | None = None
+    """In the world's `Budget.unit`; None: the world's default."""
+    options: Mapping[str, Any] = field(default_factory=dict)
+    """World-specific settings (the grid's `reward_mode` and `aggregate`)."""
+
+    @property
+    def graph_name(self) -> str:
+        """How the policy file names the rewards' graph: "learned", "manual" or the file."""
+        return str(self.graph_file) if self.graph_file is not None else self.source
+
+
+@dataclass(frozen=True)
+class TrainedPolicy:
+    """A saved policy and what to tell the person who trained it."""
+
+    path: Path
+    """The policy file Replay and `peg-studio replay` take."""
+    written: tuple[str, ...]
+    """Names of every file written beside it."""
+    evaluation: dict[str, float]
+    """The evaluation summary (success_rate, violation_rate, mean_steps, mean_return)."""
+    episodes: int
+    """Training episodes run."""
+    graph_edges: tuple[tuple[str, str], ...] | None = None
+    """The performance graph the rewards came from; None for the expert reward."""
+    warning: str | None = None
+    """Why the policy cannot be good, when the rewards already say so."""
+
+
+@dataclass(frozen=True)
+class Rollouts:
+    """Test episodes of a saved policy; `frames[i][t]` is the drawing of episode i at step t."""
+
+    success: tuple[bool, ...]
+    violations: tuple[bool, ...]
+    steps: tuple[int, ...]
+    returns: tuple[float, ...]
+    frames: list[list[tuple[Any, ...]]] | None
+    bounds: tuple[float, float, float, float]
+    y_up: bool
+    step_seconds: float | None
+    """Sim seconds per step (real-time worlds); None for a turn-based world."""
+
+    def summary(self) -> dict[str, float]:
+        count = len(self.success)
+        return {
+            "success_rate": sum(self.success) / count,
+            "violation_rate": sum(self.violations) / count,
+            "mean_steps": sum(self.steps) / count,
+            "mean_return": sum(self.returns) / count,
+        }
+
+
+@dataclass(frozen=True)
+class TrainingSessions:
+    """The demonstrations to train on, and one line per file that was left out and why."""
+
+    sessions: list[Any]
+    errors: list[str]
+    """Files that could not be read: the input was bad."""
+    skipped: list[str]
+    """Readable files that are not demonstrations (discarded takes, takes without a step)."""
+
+
+def read_training_sessions(paths: Sequence[str | Path]) -> TrainingSessions:
+    """Read session files and folders; PegError when none of them is a usable demonstration."""
+    from peg_studio.session import iter_session_paths, read_session
+
+    sessions, errors, skipped = [], [], []
+    for path in iter_session_paths(paths):
+        try:
+            session = read_session(path)
+        except PegError as error:
+            errors.append(str(error))
+            continue
+        if session.outcome == "discarded":
+            skipped.append(f"{path}: discarded")
+        elif session.steps == 0:
+            skipped.append(f"{path}: no steps")
+        else:
+            sessions.append(session)
+    if not sessions:
+        raise PegError(
+            "no usable demonstration to train on: record some "
+            "(peg-studio record, or Home -> Record in the studio)"
+        )
+    return TrainingSessions(sessions, errors, skipped)
+
+
+def train_policy(
+    task: Any,
+    sessions: Sequence[Any],
+    request: TrainRequest,
+    out_dir: str | Path,
+    *,
+    progress: ProgressCallback | None = None,
+    curve: CurveFactory | None = None,
+) -> TrainedPolicy:
+    """Check the sessions against the task and its world, then train with the world's recipe.
+
+    Raises PegError naming the problem and the fix: sessions of another task, a
+    reward source the world has not, sessions that cannot train together.
+    """
+    others = sorted({s.task_name for s in sessions if s.task_name != task.name})
+    if others:
+        raise PegError(
+            f"sessions of tasks {others} given for task {task.name!r}; train one task at a time"
+        )
+    world = world_of(task)
+    if request.source not in world.reward_sources:
+        raise PegError(
+            f"the {world.name} world has no {request.source!r} reward; "
+            f"choose one of {', '.join(world.reward_sources)}"
+        )
+    recipe = world.recipe
+    unknown = sorted(set(request.options) - set(recipe.options))
+    if unknown:
+        flag = unknown[0].replace("_", "-")
+        raise PegError(
+            f"--{flag} does not apply to {world.name} tasks"
+            + (f"; its options: {', '.join(recipe.options)}" if recipe.options else "")
+        )
+    recipe.check_sessions(task, sessions)
+    return recipe.train(
+        task, list(sessions), request, Path(out_dir), progress=progress, curve=curve
+    )
