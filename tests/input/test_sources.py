@@ -92,7 +92,7 @@ def test_open_source_rejects_bad_specs(grid, car):
         open_source("keybaord", task=task, env=env)
     with pytest.raises(ConfigError, match="needs a value"):
         open_source("bot", task=task, env=env)
-    with pytest.raises(ConfigError, match="drives the car tasks"):
+    with pytest.raises(ConfigError, match="steers a vehicle"):
         open_source("wheel", task=task, env=env)
     with pytest.raises(ConfigError, match="grid task but its env is a car env"):
         open_source("keyboard", task=task, env=car[1])

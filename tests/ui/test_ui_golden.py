@@ -39,12 +39,11 @@ def _train_policy(sessions_dir):
     """A real grid policy for the Replay scene, trained on the bundled examples."""
     from peg_studio.paths import EXAMPLES_DIR
     from peg_studio.session import iter_session_paths
-    from peg_studio.ui.training import policy_folder, train_grid_job
+    from peg_studio.ui.training import policy_folder, train_job
 
     paths = [str(p) for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("grid-5x5-")]
-    train_grid_job(
-        "grid-5x5", paths, "learned", 0, str(policy_folder(sessions_dir, "grid-5x5", "learned"))
-    )
+    folder = policy_folder(sessions_dir, "grid-5x5", "learned")
+    train_job("grid-5x5", paths, "learned", 0, None, str(folder))
 
 
 @pytest.mark.parametrize("scene", list(FLOWS))

@@ -8,11 +8,8 @@ from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.session import iter_session_paths
 from peg_studio.tasks import load_task
 from peg_studio.ui.jobs import JobState
-from peg_studio.ui.training import (
-    grid_reward_preview,
-    grid_sessions_on_one_map,
-    read_usable_sessions,
-)
+from peg_studio.ui.training import reward_preview
+from peg_studio.worlds.training import read_training_sessions
 from peg_studio.worlds.grid.recipe import grid_env_for_sessions, train_grid_policy
 
 MAX_FRAMES = 3000
@@ -44,14 +41,14 @@ def test_the_curve_has_points_while_training_runs_and_cancel_keeps_them(studio):
 def test_the_reward_heatmap_is_the_reward_training_uses(source):
     task = load_task("grid-5x5")
     paths = [p for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("grid-5x5-")]
-    preview = grid_reward_preview(task, paths, source)
-    sessions = grid_sessions_on_one_map(read_usable_sessions(paths))
+    preview = reward_preview(task, paths, source)
+    sessions = read_training_sessions(paths).sessions
     env = grid_env_for_sessions(task, sessions)
     training = train_grid_policy(
         task, sessions, env=env, graph=source, config=DoubleQConfig(episodes=1)
     )
     env.close()
-    np.testing.assert_array_equal(preview["rewards"].ravel(), training.rewards)
+    np.testing.assert_array_equal(preview.rewards.ravel(), training.rewards)
 
 
 def test_failed_demonstrations_only_say_why_the_policy_will_not_go(studio, tmp_path, monkeypatch):

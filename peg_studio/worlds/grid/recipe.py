@@ -74,7 +74,7 @@ def grid_env_for_sessions(task: Any, sessions: Sequence[Any]) -> Any:
 
 
 def check_one_map(sessions: Sequence[Any]) -> None:
-    """PegError naming the maps when the sessions were recorded on more than one.
+    """ConfigError naming the maps when the sessions were recorded on more than one.
 
     A grid policy is a table over one map's cells: training on the sessions of
     several maps has no meaning, and picking some of them silently would train
@@ -91,7 +91,7 @@ def check_one_map(sessions: Sequence[Any]) -> None:
         f"map {_map_name(rows)} ({len(group)}: {', '.join(Path(s.path).name for s in group)})"
         for rows, group in sorted(maps.items(), key=lambda item: -len(item[1]))
     )
-    raise PegError(
+    raise ConfigError(
         f"the {len(sessions)} sessions were recorded on {len(maps)} different maps: {described}; "
         "a grid policy is for one map: train on the sessions of one map (give only their "
         "files, or move the others out of the task's sessions folder)"
