@@ -1,6 +1,7 @@
 """`peg-studio train`, `replay` and `experiment` through the CLI, on small grids."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -80,7 +81,36 @@ def test_replay_reports_and_draws_a_gif(trained, tmp_path, capsys):
     out = capsys.readouterr().out
     assert code == 0
     assert "4 episodes: success" in out and "episode 3 (seed 3)" in out
-    assert gif.stat().st_size > 0
+    from PIL import Image
+
+    reported = int(re.search(r"wrote .*replay\.gif \((\d+) frames\)", out).group(1))
+    with Image.open(gif) as written:
+        assert written.n_frames == reported
+
+
+def test_train_help_states_the_defaults_the_code_uses(capsys, monkeypatch, tmp_path):
+    assert main(["train", "--help"]) == 0
+    help_text = " ".join(capsys.readouterr().out.split())
+    stated = re.search(r"--timesteps TIMESTEPS car: PPO timesteps \(default ([\d,]+)\)", help_text)
+    assert stated is not None, help_text
+    assert "--episodes EPISODES grid: Double-Q episodes (default 50 per state)" in help_text
+    used = {}
+
+    def fake_train(task, reward, **options):
+        used.update(options)
+        raise PegError("stopped before PPO")
+
+    from peg_studio.errors import PegError
+    from peg_studio.experiments.demonstrations import record_synthetic
+    from peg_studio.learn.rl import ppo
+    from peg_studio.tasks import load_task
+
+    car = load_task("car-2d")
+    record_synthetic(car, car.make_env(), ["good"], seed=0, out_dir=tmp_path)
+    monkeypatch.setattr(ppo, "train_car_policy", fake_train)
+    assert main(["train", str(tmp_path), "--expert", "--out", str(tmp_path / "out")]) == 1
+    assert "stopped before PPO" in capsys.readouterr().err
+    assert used["total_timesteps"] == int(stated.group(1).replace(",", ""))
 
 
 def test_replay_refuses_a_policy_of_another_task(trained, capsys):

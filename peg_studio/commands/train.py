@@ -32,13 +32,18 @@ def _budget_help() -> dict[str, str]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from peg_studio.worlds import all_worlds
+
     parser.add_argument("paths", nargs="+", metavar="PATH", help="session files or folders")
     parser.add_argument("--task", metavar="T", help="task name or file (default: the sessions')")
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--graph", metavar="FILE", type=Path, help="use this graph.json as is")
     which.add_argument("--manual", action="store_true", help="use the task's manual DAG")
+    experts = [world.name for world in all_worlds() if "expert" in world.reward_sources]
     which.add_argument(
-        "--expert", action="store_true", help="the world's hand-written reward (car only)"
+        "--expert",
+        action="store_true",
+        help=f"the world's hand-written reward ({', '.join(experts)} tasks)",
     )
     parser.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
     parser.add_argument("--seed", type=whole_number(0), default=0, help="training seed (default 0)")

@@ -195,11 +195,14 @@ def test_recorded_frames_replay_identically_and_save_as_gif(tmp_path):
     gif.capture(env)
     env.step(2)
     gif.capture(env)
-    path = gif.save(tmp_path / "run.gif").path
+    gif.capture(env)  # a step that changed nothing (a move into a wall): the same picture
+    saved = gif.save(tmp_path / "run.gif")
     from PIL import Image
 
-    with Image.open(path) as loaded:
-        assert loaded.n_frames == 2
+    with Image.open(saved.path) as loaded:
+        assert loaded.n_frames == saved.frames == 2
+        loaded.seek(1)
+        assert loaded.info["duration"] == 400  # shown for both steps
     with pytest.raises(Exception, match="no frames"):
         GifWriter().save(tmp_path / "empty.gif")
 

@@ -66,3 +66,21 @@ def test_failed_demonstrations_only_say_why_the_policy_will_not_go(studio, tmp_p
     assert train.name == "train" and train.result is not None
     assert train.result["warning"].startswith("no demonstration scores above 0")
     assert train.status.startswith("Done: success")
+
+
+def test_sessions_on_two_maps_are_refused_on_the_train_screen(studio, tmp_path, monkeypatch):
+    from peg_studio import paths
+    from peg_studio.experiments.grid import record_grid_demonstrations
+
+    monkeypatch.setattr(paths, "EXAMPLES_DIR", tmp_path / "no-examples")
+    task = load_task("grid-5x5")
+    folder = tmp_path / "sessions" / "grid-5x5"
+    record_grid_demonstrations(task, task.make_env(), 2, seed=0, out_dir=folder)
+    record_grid_demonstrations(task, task.make_env(map_seed=9), 1, seed=5, out_dir=folder)
+    driver = studio("grid-5x5")
+    driver.settle()
+    driver.play([{"key": "t"}, {"wait": "jobs"}, {"after": 10, "wait": "jobs"}], tail_frames=4)
+    dialog = driver.scene
+    assert dialog.name == "failure", "the Train scene trained on part of the sessions"
+    text = " ".join(dialog.body())
+    assert "recorded on 2 different maps" in text and "train on the sessions of one map" in text

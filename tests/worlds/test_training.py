@@ -1,0 +1,68 @@
+"""One training pipeline: `peg-studio train` and the studio's training job see the same
+checks, the same errors and write the same policy files."""
+
+import re
+
+import pytest
+
+from peg_studio.cli import main
+from peg_studio.errors import ConfigError
+from peg_studio.experiments.grid import grid_task, record_grid_demonstrations
+from peg_studio.learn.rl.double_q import QPolicy
+from peg_studio.ui.training import train_job
+
+POLICY_FILES = ("policy.npz", "policy.json", "graph.json")
+
+
+@pytest.fixture(scope="module")
+def one_map(tmp_path_factory):
+    """Two grid-5x5 sessions on the task's own map."""
+    folder = tmp_path_factory.mktemp("one-map")
+    task = grid_task(5)
+    sessions = record_grid_demonstrations(task, task.make_env(), 2, seed=0, out_dir=folder)
+    return [str(session.path) for session in sessions]
+
+
+@pytest.fixture(scope="module")
+def two_maps(one_map, tmp_path_factory):
+    """The two sessions above and one more recorded on another map of the same task."""
+    folder = tmp_path_factory.mktemp("other-map")
+    task = grid_task(5)
+    other = record_grid_demonstrations(task, task.make_env(map_seed=9), 1, seed=5, out_dir=folder)
+    return [*one_map, str(other[0].path)]
+
+
+def test_the_cli_and_the_studio_write_byte_identical_grid_policies(one_map, tmp_path, capsys):
+    cli, studio = tmp_path / "cli", tmp_path / "studio"
+    assert main(["train", *one_map, "--task", "grid-5x5", "--out", str(cli)]) == 0
+    result = train_job("grid-5x5", one_map, "learned", 0, None, str(studio))
+    assert result["policy"] == str(studio / "policy.npz")
+    for name in POLICY_FILES:
+        assert (cli / name).read_bytes() == (studio / name).read_bytes(), name
+    out = capsys.readouterr().out
+    success = re.search(r"success (\d+)%", out).group(1)
+    assert f"{result['evaluation']['success_rate']:.0%}" == f"{success}%"
+    # The default budget the help states (50 episodes per state) is the one used.
+    assert len(QPolicy.load(cli / "policy.npz").episode_returns) == 50 * 25
+
+
+def test_sessions_on_two_maps_are_refused_the_same_way_by_both(two_maps, tmp_path, capsys):
+    assert main(["train", *two_maps, "--task", "grid-5x5", "--out", str(tmp_path / "a")]) == 1
+    cli_error = capsys.readouterr().err.strip()
+    with pytest.raises(ConfigError) as studio_error:
+        train_job("grid-5x5", two_maps, "learned", 0, None, str(tmp_path / "b"))
+    assert cli_error.endswith(f"error: {studio_error.value}")
+    assert len(cli_error.splitlines()) == 1
+    message = str(studio_error.value)
+    assert "3 sessions were recorded on 2 different maps" in message
+    assert re.search(r"map 5x5-[0-9a-f]{6} \(2: .*\); map 5x5-[0-9a-f]{6} \(1: ", message)
+    assert "train on the sessions of one map" in message
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_options_of_another_world_are_refused(one_map, tmp_path, capsys):
+    out = str(tmp_path / "x")
+    assert main(["train", *one_map, "--out", out, "--timesteps", "10"]) == 1
+    assert "--timesteps does not apply to grid tasks" in capsys.readouterr().err
+    assert main(["train", *one_map, "--out", out, "--expert"]) == 1
+    assert "no 'expert' reward" in capsys.readouterr().err
