@@ -23,7 +23,7 @@ from peg_studio.ui.widgets import GuiScene, button, draw_header
 from peg_studio.ui.world_view import DemoPlayback, WorldDrawing
 
 EPISODES = 10
-GRID_STEPS_PER_S = 6.0
+TURN_STEPS_PER_S = 6.0
 END_PAUSE_S = 0.8
 
 
@@ -314,4 +314,4 @@ class ReplayScene(GuiScene):
 
 def _steps_per_second(step_seconds: float | None) -> float:
     """Real time for a world with a control period; a steady pace for a turn-based one."""
-    return 1.0 / step_seconds if step_seconds else GRID_STEPS_PER_S
+    return 1.0 / step_seconds if step_seconds else TURN_STEPS_PER_S

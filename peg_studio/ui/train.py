@@ -1,4 +1,4 @@
-"""Train: choose the reward source, see the grid's inferred rewards, train with progress and Cancel.
+"""Train: choose the reward source, see the inferred rewards, train with progress and Cancel.
 
 Training runs the one training pipeline (the world's recipe: Double-Q for the
 grid, PPO for the car) in a worker process, so the window keeps drawing at full

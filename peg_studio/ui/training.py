@@ -63,7 +63,6 @@ def train_job(
     return {
         "policy": str(trained.path),
         "evaluation": trained.evaluation,
-        "episodes": trained.episodes,
         "warning": "; ".join(warnings) or None,
     }
 

@@ -25,8 +25,8 @@ from peg_studio.ui.canvas import (
     split_static,
 )
 
-GRID_MOVE_S = 0.12
-"""How long a grid move takes on screen (turn-based worlds animate each step)."""
+TURN_MOVE_S = 0.12
+"""How long one move of a turn-based world takes on screen (each step is animated)."""
 
 
 class WorldView:
@@ -56,7 +56,7 @@ class WorldView:
 
     def advance(self, elapsed: float) -> None:
         """Turn-based worlds: move the animation of the last step on by `elapsed` seconds."""
-        self.move_progress = min(self.move_progress + elapsed / GRID_MOVE_S, 1.0)
+        self.move_progress = min(self.move_progress + elapsed / TURN_MOVE_S, 1.0)
 
     def draw(self, surface: pygame.Surface, alpha: float) -> None:
         self.drawing.draw(surface, self.camera, self.previous, self.current, alpha, self.trail)

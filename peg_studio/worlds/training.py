@@ -76,8 +76,6 @@ class TrainedPolicy:
     """Names of every file written beside it."""
     evaluation: dict[str, float]
     """The evaluation summary (success_rate, violation_rate, mean_steps, mean_return)."""
-    episodes: int
-    """Training episodes run."""
     graph_edges: tuple[tuple[str, str], ...] | None = None
     """The performance graph the rewards came from; None for the expert reward."""
     warning: str | None = None

@@ -9,8 +9,8 @@ from peg_studio.session import iter_session_paths
 from peg_studio.tasks import load_task
 from peg_studio.ui.jobs import JobState
 from peg_studio.ui.training import reward_preview
-from peg_studio.worlds.training import read_training_sessions
 from peg_studio.worlds.grid.recipe import grid_env_for_sessions, train_grid_policy
+from peg_studio.worlds.training import read_training_sessions
 
 MAX_FRAMES = 3000
 

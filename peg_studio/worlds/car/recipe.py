@@ -105,7 +105,6 @@ class CarRecipe:
             path=path,
             written=tuple(written),
             evaluation=report.summary(),
-            episodes=CAR_TEST_EPISODES,
             graph_edges=edges,
         )
 

@@ -344,7 +344,6 @@ class GridRecipe:
             path=path,
             written=(path.name, path.with_suffix(".json").name, "graph.json"),
             evaluation=evaluation,
-            episodes=len(training.policy.episode_returns),
             graph_edges=tuple(training.graph.edges),
             warning=training.warning,
         )
