@@ -96,7 +96,8 @@ def test_the_recipe_trains_evaluates_and_replays_on_a_tiny_budget(world, session
     assert trained.evaluation["mean_steps"] >= 1 and trained.graph_edges is not None
     rollouts = world.recipe.rollouts(task, trained.path, episodes=2, seed=0, frames=True)
     assert len(rollouts.success) == len(rollouts.frames) == 2
-    assert all(len(frames) == steps + 1 for frames, steps in zip(rollouts.frames, rollouts.steps))
+    drawn = [len(frames) - 1 for frames in rollouts.frames]
+    assert drawn == list(rollouts.steps)  # the start and every step
     assert rollouts.y_up == bool(getattr(task.make_env().unwrapped, "world_y_up", False))
     preview = world.recipe.reward_preview(task, recorded, "learned")
     assert (preview is not None) == world.previews_rewards
