@@ -30,11 +30,11 @@ REWARD_MAP_CELLS = (60, 50)
 def _learners() -> Any:
     """The car's learners: torch and stable-baselines3 come with them, so they load on demand."""
     try:
-        from peg_studio.learn import car_reward, scoring
+        from peg_studio.learn import car_reward, car_reward_model, scoring
         from peg_studio.learn.rl import ppo
     except ImportError as error:
         raise PegError(f"car training is not available in this build: {error}") from None
-    return car_reward, scoring, ppo
+    return car_reward, car_reward_model, scoring, ppo
 
 
 class CarRecipe:
@@ -55,7 +55,7 @@ class CarRecipe:
         progress: ProgressCallback | None = None,
         curve: CurveFactory | None = None,
     ) -> TrainedPolicy:
-        car_reward, scoring, ppo = _learners()
+        car_reward, _, scoring, ppo = _learners()
         from peg_studio.learn.graph import load_graph
 
         timesteps = request.budget or DEFAULT_TIMESTEPS
@@ -119,7 +119,7 @@ class CarRecipe:
         progress: ProgressCallback | None = None,
     ) -> Rollouts:
         """Deterministic episodes of a saved car policy; episode i from seed + i."""
-        _, _, ppo = _learners()
+        *_, ppo = _learners()
         report = ppo.rollout_policy(
             policy_path, task, episodes=episodes, seed=seed, frames=frames, progress=progress
         )
@@ -147,11 +147,11 @@ class CarRecipe:
     def trained_reward_map(self, task: Any, policy_path: Path) -> np.ndarray | None:
         """The learned reward over the workspace (rows from the far side, y up), when the
         reward model is a function of x and y only; None otherwise or for the expert reward."""
-        car_reward, _, _ = _learners()
+        _, car_reward_model, _, _ = _learners()
         model_path = Path(policy_path).parent / "car_reward.pt"
         if not model_path.is_file():
             return None
-        model = car_reward.CarRewardModel.load(model_path)
+        model = car_reward_model.CarRewardModel.load(model_path)
         if set(model.features) != {"x", "y"}:
             return None
         env = task.make_env()
