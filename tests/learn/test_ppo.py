@@ -166,3 +166,9 @@ def test_car_training_rejects_bad_requests(car_task, tmp_path):
         train_car_policy(car_task, "manual", seed=0, total_timesteps=10, out_dir=tmp_path)
     with pytest.raises(ConfigError, match="needs a reward model"):
         train_car_policy(car_task, "learned", seed=0, total_timesteps=10, out_dir=tmp_path)
+    from peg_studio.tasks import load_task
+
+    with pytest.raises(ConfigError, match="'grid-5x5' is not a driving task"):
+        train_car_policy(
+            load_task("grid-5x5"), "expert", seed=0, total_timesteps=10, out_dir=tmp_path
+        )

@@ -54,6 +54,8 @@ def test_its_envs_are_registered_and_pass_the_checker(world):
             env = gymnasium.make(env_id)
             check_env(env.unwrapped)
         assert world_of(env) is world and world_of(env.unwrapped) is world
+        real_time = getattr(env.unwrapped, "step_seconds", None) is not None
+        assert world.turn_based != real_time, "turn-based worlds have no control period"
         env.close()
 
 

@@ -274,9 +274,12 @@ def make_car_env(
     and `CarObservation` outermost. `info` carries `hard_violation` and `goal_reached`."""
     config = config or CarTrainingConfig()
     _check_reward_source(reward, reward_model)
-    if getattr(task, "kind", "car") != "car":
-        raise ConfigError(f"task {task.name!r} is a {task.kind} task; PPO here trains car tasks")
     env = task.make_env(seed=seed, max_steps=config.max_episode_steps)
+    if not hasattr(env.unwrapped, "action_from_controls"):
+        env.close()
+        raise ConfigError(
+            f"task {task.name!r} is not a driving task; PPO here trains the car's tasks"
+        )
     if reward == "learned":
         env = LearnedRewardWrapper(
             env,
