@@ -19,6 +19,8 @@ HELP = "run the paper's experiments (grid world, sweep, car) and print their tab
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from peg_studio.worlds.car import DEFAULT_TIMESTEPS
+
     sub = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
 
     grid = sub.add_parser("grid", help="one grid-world map: every method, one table")
@@ -86,7 +88,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     car.add_argument(
         "--timesteps",
         type=whole_number(1),
-        help="PPO timesteps per policy (default: the car recipe's, 1,200,000)",
+        help=f"PPO timesteps per policy (default {DEFAULT_TIMESTEPS:,}, the car recipe's)",
     )
     car.add_argument(
         "--episodes", type=whole_number(1), default=100, help="test episodes (default 100)"
