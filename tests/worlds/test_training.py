@@ -66,3 +66,27 @@ def test_options_of_another_world_are_refused(one_map, tmp_path, capsys):
     assert "--timesteps does not apply to grid tasks" in capsys.readouterr().err
     assert main(["train", *one_map, "--out", out, "--expert"]) == 1
     assert "no 'expert' reward" in capsys.readouterr().err
+
+
+def test_the_cli_and_the_studio_train_the_same_car_policy(tmp_path, capsys):
+    """PPO on a tiny budget: the network weights in the zip are byte-identical (the zip's
+    other members and the JSON record wall-clock times, so the files as a whole differ)."""
+    import zipfile
+
+    from peg_studio.experiments.demonstrations import record_synthetic
+    from peg_studio.tasks import load_task
+    from peg_studio.worlds import world_of
+
+    task = load_task("car-2d")
+    recorded = record_synthetic(task, task.make_env(), ["good", "bad"], seed=0, out_dir=tmp_path)
+    paths = [str(session.path) for session in recorded]
+    cli, studio = tmp_path / "cli", tmp_path / "studio"
+    assert main(["train", *paths, "--out", str(cli), "--timesteps", "128"]) == 0
+    result = train_job("car-2d", paths, "learned", 0, 128, str(studio))
+    with zipfile.ZipFile(cli / "ppo_learned.zip") as a, zipfile.ZipFile(result["policy"]) as b:
+        assert a.read("policy.pth") == b.read("policy.pth")
+    recipe = world_of(task).recipe
+    again = [
+        recipe.rollouts(task, p / "ppo_learned.zip", episodes=2, seed=0) for p in (cli, studio)
+    ]
+    assert again[0] == again[1]
