@@ -23,7 +23,7 @@ from peg_studio.errors import ConfigError
 from peg_studio.worlds.car.driver import PurePursuit, plan_path, segment_is_clear
 from peg_studio.worlds.car.env import CarControls, CarEnv
 
-__all__ = ["CAR_STYLES", "DEMONSTRATORS", "CarDriver", "DriverStyle", "make_demonstrator"]
+__all__ = ["CAR_STYLES", "CarDriver", "DriverStyle", "make_demonstrator"]
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class DriverStyle:
     lookahead_m: float = 2.5
 
 
-CAR_STYLES: Mapping[str, DriverStyle] = {
+CAR_STYLES: Mapping[str, DriverStyle] = {  # one per name in the car WORLD's demonstrators
     "good": DriverStyle(clearance_m=4.5),
     "noisy": DriverStyle(
         clearance_m=4.5, cruise_m_s=(3.0, 6.0), steering_noise=0.08, waypoint_jitter_m=0.6
@@ -51,7 +51,6 @@ CAR_STYLES: Mapping[str, DriverStyle] = {
     "bad-exit": DriverStyle(clearance_m=None, target="outside", waypoint_jitter_m=0.0),
     "bad-close": DriverStyle(clearance_m=2.0, waypoint_jitter_m=0.0),
 }
-DEMONSTRATORS = tuple(CAR_STYLES)
 STEERING_NOISE_MEMORY = 0.8
 
 

@@ -20,9 +20,8 @@ from peg_studio.errors import ConfigError
 from peg_studio.worlds.grid.env import GridWorldEnv
 from peg_studio.worlds.grid.maps import Cell, bfs_distances, hole_weighted_costs, neighbours
 
-__all__ = ["DEMONSTRATORS", "GridClicker", "make_demonstrator"]
+__all__ = ["GridClicker", "make_demonstrator"]
 
-DEMONSTRATORS = ("good", "careful", "noisy", "bad")
 NOISY_CLICK_PROB = 0.25
 CAREFUL_HOLE_COST = 1.0
 """Extra steps the `careful` clicker pays per obstacle beside a cell it enters."""

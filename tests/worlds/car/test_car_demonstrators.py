@@ -8,6 +8,7 @@ from peg_studio.stl import robustness
 from peg_studio.tasks import list_tasks, load_task
 from peg_studio.worlds import world_of
 from peg_studio.worlds.car import WORLD
+from peg_studio.worlds.car.demonstrators import CAR_STYLES
 from peg_studio.worlds.car.env import CarControls
 
 CAR_TASKS = [task for task in list_tasks() if world_of(task) is WORLD]
@@ -76,6 +77,7 @@ def test_same_seed_same_drive():
 def test_names_labels_and_errors():
     env = load_task("car-2d").make_env()
     assert set(WORLD.demonstrators) >= {"good", "bad", "noisy"}
+    assert set(WORLD.demonstrators) == set(CAR_STYLES), "a style per name, a name per style"
     assert make_demonstrator("bad-exit", env, 0).label == "synthetic:bad-exit"
     with pytest.raises(ConfigError, match="unknown car demonstrator 'fast'; valid names: good"):
         make_demonstrator("fast", env, 0)
