@@ -100,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"graph: {', '.join(f'{a} -> {b}' for a, b in trained.graph_edges) or 'none'}")
     summary = trained.evaluation
     print(
-        f"trained {world.learner} on {len(found.sessions)} sessions; evaluation: "
+        f"trained {world.learner} on {len(found.sessions)} session"
+        f"{'' if len(found.sessions) == 1 else 's'}; evaluation: "
         f"success {summary['success_rate']:.0%}, hard violations {summary['violation_rate']:.0%}"
     )
     print(f"wrote {trained.path} and {', '.join(trained.written[1:])}")
