@@ -33,6 +33,7 @@ from peg_studio.ui.widgets import (
     fit_text,
 )
 from peg_studio.ui.world_view import WorldView
+from peg_studio.worlds import world_of
 
 SIDE_WIDTH = 340
 HUD_HEIGHT = 46
@@ -60,10 +61,11 @@ class RecordScene(GuiScene):
         from peg_studio.tasks import load_task
 
         self.task = load_task(context.task_name)
-        self.kind = self.task.kind
+        self.world = world_of(self.task)
         env = self.task.make_env(seed=context.seed)
         self.keymap = load_keymap()
         source = open_source(context.input_spec, task=self.task, env=env, seed=context.seed)
+        self.controller = source.controller
         self.recording = Recording(
             self.task,
             env,
@@ -188,7 +190,7 @@ class RecordScene(GuiScene):
 
         drive = (
             [("Click", "move to a neighbour cell")]
-            if self.kind == "grid"
+            if self.controller.takes_clicks
             else [("Arrows", "steer / throttle / brake"), ("G", "gear")]
         )
         return [
@@ -202,7 +204,7 @@ class RecordScene(GuiScene):
 
     def cell_position(self, row: int, col: int) -> tuple[int, int] | None:
         """Pixel centre of a grid cell (for scripted clicks)."""
-        if self.kind != "grid":
+        if not self.controller.takes_clicks:
             return None
         return self.view.camera.cell_center(row, col)
 
@@ -308,11 +310,11 @@ class RecordScene(GuiScene):
         draw_header(surface, f"Record · {self.task.name}", self.task.description)
         blend = (
             self.view.move_progress
-            if self.kind == "grid"
+            if self.world.turn_based
             else (alpha if self.recording.status is TakeState.RECORDING else 1.0)
         )
         self.view.draw(surface, blend)
-        if self.kind == "grid":
+        if self.controller.takes_clicks:
             self._draw_grid_targets(surface)
         self._draw_hud(surface)
         self._draw_side(surface)
@@ -381,7 +383,7 @@ class RecordScene(GuiScene):
         if recording.status is TakeState.READY and not recording.starting:
             tip = (
                 "Click a highlighted cell to start recording"
-                if self.kind == "grid"
+                if self.controller.takes_clicks
                 else "Press the throttle (Up) or F5 to start recording"
             )
             theme.draw_text(
@@ -477,7 +479,7 @@ class RecordScene(GuiScene):
             size=theme.FONT_SMALL,
         )
         y += 30
-        if self.kind == "car":
+        if self.controller.steers:
             self._draw_controls(surface, inner, y)
 
     def _draw_controls(self, surface: pygame.Surface, inner: pygame.Rect, y: int) -> None:
