@@ -48,7 +48,7 @@ _REQUIRED = object()
 
 @dataclass(frozen=True)
 class Spec:
-    """One STL specification of a task; `scale` is the tanh scale c_j of ALGORITHMS §2."""
+    """One STL specification of a task; `scale` is the tanh scale c_j of docs/method.md §2."""
 
     name: str
     formula: str

@@ -1,4 +1,4 @@
-"""The core layers must import and work with pygame absent (DESIGN: layers)."""
+"""The core layers must import and work with pygame absent (docs/architecture.md, the layers)."""
 
 import subprocess
 import sys

@@ -1,6 +1,6 @@
 """A plain (non-editable) install ships every bundled asset: tasks, devices, examples, UI theme.
 
-The repository keeps them in the top-level assets/ (DESIGN's layout); pyproject maps that folder
+The repository keeps them in the top-level assets/ (docs/architecture.md); pyproject maps it
 to the package `peg_studio.assets`. The files a wheel gets are selected by the package-data
 globs minus exclude-package-data; this test applies them the way setuptools' build_py does
 (glob with recursive=True from the package's folder, then fnmatch on the joined path), so it

@@ -1,5 +1,5 @@
 """Learned car reward: LfD-STL ramp rewards on demonstration states, spread by
-Gaussian sampling and regressed by a small MLP (ALGORITHMS §4, the car part).
+Gaussian sampling and regressed by a small MLP (docs/method.md §4.3).
 
 Each demonstration state gets its ramp reward `r_i * (t + 1) / L`; each state,
 in features normalized to [0, 1] by the workspace, is the mean of

@@ -6,7 +6,7 @@ The graph turns into one weight per specification, the weights into one score
 per demonstration, the scores into a ranking. The manual baseline is the same
 computation on a hand-written DAG. Graphs save to and load from networkx
 node-link JSON. The method, with every decision the paper leaves open, is in
-``ALGORITHMS.md`` §2-3.
+``docs/method.md`` §2-3.
 
 References
 ----------
@@ -612,7 +612,7 @@ def rank(scores: object) -> np.ndarray:
 
 
 def z_matrix(rho: object, scales: Sequence[float] | None = None) -> np.ndarray:
-    """Bound robustness with ``Z[i, j] = tanh(rho[i, j] / scale_j)`` (ALGORITHMS §2).
+    """Bound robustness with ``Z[i, j] = tanh(rho[i, j] / scale_j)`` (docs/method.md §2).
 
     Parameters
     ----------

@@ -42,7 +42,7 @@ GRID_AGGREGATE = "max"
 """How grid training combines the demonstrations through a state (`ramp_rewards`' aggregate).
 
 The best demonstration's ramp, *ours, measured* (docs/results/grid.md):
-ALGORITHMS §4's mean lets a weaker demonstration through the goal pull the
+the mean (docs/method.md §4.2) lets a weaker demonstration through the goal pull the
 goal's reward below the cells before it. Everything that trains or previews
 grid rewards (train, the experiment, the studio) defaults to this one value.
 """
@@ -177,7 +177,7 @@ def train_grid_policy(
         The sessions' robustness matrix when the caller already has it.
     aggregate : {"max", "mean"}
         How `ramp_rewards` combines demonstrations through one state; default
-        `GRID_AGGREGATE` ("max"), "mean" is ALGORITHMS §4's.
+        `GRID_AGGREGATE` ("max"); "mean" is the alternative of docs/method.md §4.2.
     progress, on_episode : callable, optional
         Passed to `train_double_q`: progress and cancel, each episode's return.
     """

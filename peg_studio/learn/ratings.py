@@ -2,7 +2,7 @@
 
 Where a task has no formal specification, ratings on a Likert scale (1..5)
 stand in for STL robustness: each criterion is a node of the performance
-graph and ``Z`` is the ratings mapped affinely to [0, 1] (ALGORITHMS §2-3).
+graph and ``Z`` is the ratings mapped affinely to [0, 1] (docs/method.md §2-3).
 A graph is learned per group (JIGSAWS: the self-claimed skill N, I or E) and
 for all demonstrations together, as [1]_ does for the JIGSAWS knot-tying task.
 
@@ -92,7 +92,7 @@ class Ratings:
 
 
 def ratings_z(values: object, scale: tuple[float, float] = LIKERT_RANGE) -> np.ndarray:
-    """Map ratings affinely to [0, 1]: ``(r - low) / (high - low)`` (ALGORITHMS §2, no tanh).
+    """Map ratings affinely to [0, 1]: ``(r - low) / (high - low)`` (docs/method.md §2, no tanh).
 
     Examples
     --------

@@ -2,7 +2,7 @@
 
 A demonstration of length L with score r gives its t-th state the reward
 `r * (t + 1) / L`, so the reward grows along the demonstration and ends at its
-score (ALGORITHMS §4, read from the CoRL 2020 figure). The grid learners use
+score (docs/method.md §4.1, read from the CoRL 2020 figure). The grid learners use
 `ramp_rewards` (one reward per state); the car reuses `ramp` per state sample.
 """
 
@@ -48,7 +48,7 @@ def ramp_rewards(
     the last visit, i.e. how far along the demonstration the state was when it
     was left for good *(ours)*. States no demonstration visits get 0.
     `aggregate="max"` keeps the best demonstration's value instead of the mean
-    (ALGORITHMS §4's mean lets a weaker demonstration through the goal pull the
+    (the mean, docs/method.md §4.2, lets a weaker demonstration through the goal pull the
     goal's reward below that of the cells before it).
 
     Parameters

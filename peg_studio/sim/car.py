@@ -1,6 +1,6 @@
 """The paper's 2D kinematic car in a 30 x 25 m workspace, as a gymnasium env.
 
-Id `peg_studio/Car2D-v0` (ALGORITHMS §5). The model, with process noise
+Id `peg_studio/Car2D-v0` (docs/method.md §7.2). The model, with process noise
 n ~ N(0, s^2) drawn from the env's seeded generator:
 
     x' = v cos(theta) + n_x,  y' = v sin(theta) + n_y,

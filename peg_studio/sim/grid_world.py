@@ -1,6 +1,6 @@
 """A slippery FrozenLake-like grid world in which a person demonstrates by clicking cells.
 
-Id `peg_studio/GridWorld-v0` (ALGORITHMS §5). Actions follow FrozenLake:
+Id `peg_studio/GridWorld-v0` (docs/method.md §7.1). Actions follow FrozenLake:
 0 left, 1 down, 2 right, 3 up. With probability `slip` a move goes to a
 uniformly random one of the four neighbours instead (possibly the intended
 one); a move off the grid stays put; obstacles (H) and the goal (G) end the

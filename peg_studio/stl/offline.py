@@ -5,7 +5,7 @@ the demonstration's score); `robustness_batch` scores many traces of
 different lengths for one formula in a few vectorized passes (traces are
 grouped by length and padded; every temporal operator sees its operands'
 neutral value past each trace's end, which is exactly end-of-trace
-clipping). See ALGORITHMS.md §1 and `kernels.py` for the operators.
+clipping). See docs/method.md §1 and `kernels.py` for the operators.
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def _is_real(value: object) -> bool:
 
 
 def normalize(rho, scale: float = 1.0):
-    """tanh(rho / scale), mapping +-inf to +-1 (ALGORITHMS.md §2); scalars stay scalars."""
+    """tanh(rho / scale), mapping +-inf to +-1 (docs/method.md §2); scalars stay scalars."""
     if not (_is_real(scale) and math.isfinite(scale) and scale > 0):
         raise SpecError(f"normalization scale must be a positive number, got {scale!r}")
     result = np.tanh(np.asarray(rho, dtype=np.float64) / float(scale))

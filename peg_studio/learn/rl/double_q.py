@@ -1,6 +1,6 @@
 """Modified Double Q-learning (van Hasselt 2010) on per-state rewards, as LfD-STL uses it.
 
-Two changes to the textbook learner ([S], ALGORITHMS §4): an episode ends on a
+Two changes to the textbook learner (docs/method.md §5.1): an episode ends on a
 hard-spec violation (entering an obstacle, which costs `-penalty`), on the
 goal, or at a step cap; and the reward is reshaped so that the learner cannot
 farm demonstration rewards by circling. How the state rewards R are paid:
@@ -9,7 +9,7 @@ farm demonstration rewards by circling. How the state rewards R are paid:
   in demonstration reward, as the car's PPO reward does. Circling earns
   nothing (with discounting, less than nothing), and the steps along a
   demonstration pay their ramp increments.
-- `"first_visit"` (ALGORITHMS §4's choice): `R(s')` on the first visit of s'
+- `"first_visit"` (the paper's learner): `R(s')` on the first visit of s'
   in an episode, 0 after. The Q table cannot see which states were visited,
   so bootstrapped values around the goal inflate and the greedy policy can
   loop there; measured weaker and far less stable (docs/results/grid.md).
