@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterator
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -66,6 +67,7 @@ def github_anchor(heading: str) -> str:
     return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
 
 
+@cache
 def headings(path: Path) -> tuple[set[str], set[str]]:
     """The anchors and the section numbers (`4`, `4.2`) of a markdown file's headings."""
     anchors: set[str] = set()
