@@ -22,13 +22,13 @@ from peg_studio.learn import scoring
 from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
 from peg_studio.learn.rl.ppo import CarTrainingConfig, rollout_policy, train_car_policy
 from peg_studio.progress import ProgressCallback, report
+from peg_studio.worlds.car import DEFAULT_TIMESTEPS
 
 if TYPE_CHECKING:
     from peg_studio.tasks import Task
 
 __all__ = [
     "CAR_TASK",
-    "DEFAULT_TIMESTEPS",
     "TEST_SEED_OFFSET",
     "record_car_demonstrations",
     "run_car_experiment",
@@ -36,7 +36,6 @@ __all__ = [
 ]
 
 CAR_TASK = "car-2d"
-DEFAULT_TIMESTEPS = 1_200_000
 TEST_SEED_OFFSET = 10_000
 """Test episodes start at seed + TEST_SEED_OFFSET, away from the demonstrations' seeds."""
 

@@ -1,5 +1,5 @@
 """Learned car reward: LfD-STL ramp rewards on demonstration states, spread by
-Gaussian sampling and regressed by a small MLP (ALGORITHMS §4, the car part).
+Gaussian sampling and regressed by a small MLP (docs/method.md §4.3).
 
 Each demonstration state gets its ramp reward `r_i * (t + 1) / L`; each state,
 in features normalized to [0, 1] by the workspace, is the mean of
@@ -313,29 +313,3 @@ def fit_car_reward(
         network=network,
         fit_info=fit_info,
     )
-
-
-class SpecJudge:
-    """Live verdicts of a task's specs over one episode, from per-step signals.
-
-    A hard violation is a hard spec whose prefix robustness went below 0; the
-    goal is reached once every soft spec's prefix robustness is >= 0 (for the
-    car: `F(d_goal < delta)`) *(ours)*. Prefix monitors make each step O(1).
-    """
-
-    def __init__(self, task: Task) -> None:
-        self.task = task
-        self._hard: list[Any] = []
-        self._soft: list[Any] = []
-
-    def reset(self, params: Mapping[str, float] | None) -> None:
-        from peg_studio.stl import PrefixMonitor
-
-        self._hard = [PrefixMonitor(s.parsed, params) for s in self.task.specs if s.hard]
-        self._soft = [PrefixMonitor(s.parsed, params) for s in self.task.specs if not s.hard]
-
-    def update(self, signals: Mapping[str, float]) -> tuple[bool, bool]:
-        """(hard spec violated so far, goal reached) after one more step."""
-        violated = any(m.update(signals) < 0 for m in self._hard)
-        reached = bool(self._soft) and all([m.update(signals) >= 0 for m in self._soft])
-        return violated, reached

@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, Any
 import gymnasium
 
 from peg_studio.errors import ConfigError
-from peg_studio.learn.car_reward import SpecJudge
 from peg_studio.learn.car_reward_model import CarRewardModel
+from peg_studio.task_monitor import TaskMonitor
 
 if TYPE_CHECKING:
     from peg_studio.tasks import Task
@@ -96,7 +96,7 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
         goal_bonus: float = 50.0,
         step_cost: float = 0.0,
     ) -> None:
-        judge = judge if judge is not None else SpecJudge(_need_task(task))
+        judge = judge if judge is not None else TaskMonitor(_need_task(task))
         super().__init__(env, judge, penalty, step_cost)
         self.model = model
         self.scale = float(scale)
@@ -138,7 +138,7 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         goal_bonus: float = 50.0,
         step_cost: float = 0.0,
     ) -> None:
-        judge = judge if judge is not None else SpecJudge(_need_task(task))
+        judge = judge if judge is not None else TaskMonitor(_need_task(task))
         super().__init__(env, judge, penalty, step_cost)
         self.progress_weight = progress_weight
         self.clearance = clearance
