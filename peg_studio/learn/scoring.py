@@ -24,7 +24,6 @@ import threading
 from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any
 
 import networkx as nx
@@ -275,13 +274,39 @@ class _Result:
     path: str
     task: str
     task_key: str
-    """What `_task` loads the task from (its file), in any process."""
+    """The task file's path: sessions naming one task in different ways are ranked together."""
     steps: int
     truncated: bool
     rho: tuple[float, ...]
 
 
-@lru_cache(maxsize=32)
+class _BatchTasks:
+    """The tasks of one batch, each read and validated once.
+
+    Loading a task checks its env config (a grid task builds its env, ~10 ms),
+    so loading it per session would cost more than reading and scoring the
+    session. A task is found again by the name or path it was asked for and by
+    its file's path. Kept for one batch only: a task file edited between two
+    batches (the studio stays open) is read again.
+    """
+
+    def __init__(self) -> None:
+        self._tasks: dict[str, Task] = {}
+
+    def __call__(self, name_or_path: str) -> Task:
+        task = self._tasks.get(name_or_path)
+        if task is None:
+            task = load_task(name_or_path)
+            task = self._tasks.setdefault(task.path.as_posix(), task)
+            self._tasks[name_or_path] = task
+        return task
+
+    def __reduce__(self) -> tuple[type[_BatchTasks], tuple[()]]:
+        """A spawned worker starts with none (tasks hold mapping proxies, which do not pickle);
+        a forked one inherits those already loaded."""
+        return (_BatchTasks, ())
+
+
 def _check_same_world(session: Session, task: Task) -> None:
     """A session can be scored against another task only if it was recorded in the same env."""
     recorded_env = session.header.get("env", {}).get("id")
@@ -292,12 +317,23 @@ def _check_same_world(session: Session, task: Task) -> None:
         )
 
 
-def _task(name_or_path: str) -> Task:
-    return load_task(name_or_path)
+_worker_tasks = _BatchTasks()
+"""A pool worker's tasks; the pool lives for one batch (see `_start_worker`)."""
+
+
+def _start_worker(tasks: _BatchTasks) -> None:
+    global _worker_tasks
+    _worker_tasks = tasks
+
+
+def _score_chunk_in_worker(
+    paths: Sequence[str], task_ref: str | None, include_discarded: bool
+) -> list[_Result | ScoreError | str]:
+    return _score_chunk(paths, task_ref, include_discarded, _worker_tasks)
 
 
 def _score_chunk(
-    paths: Sequence[str], task_ref: str | None, include_discarded: bool
+    paths: Sequence[str], task_ref: str | None, include_discarded: bool, tasks: _BatchTasks
 ) -> list[_Result | ScoreError | str]:
     """Read and score one chunk of files; a str in the result is a skipped (discarded) path."""
     results: list[_Result | ScoreError | str | None] = [None] * len(paths)
@@ -308,16 +344,14 @@ def _score_chunk(
             if session.outcome == "discarded" and not include_discarded:
                 results[index] = path
                 continue
-            task = _task(task_ref or session.task_name)
+            task = tasks(task_ref or session.task_name)
             _check_same_world(session, task)
         except PegError as error:
             results[index] = ScoreError(path, str(error))
             continue
-        by_task.setdefault(task.path.as_posix() if task_ref is None else task_ref, []).append(
-            (index, session)
-        )
+        by_task.setdefault(task.path.as_posix(), []).append((index, session))
     for task_key, members in by_task.items():
-        task = _task(task_key)
+        task = tasks(task_key)
         try:
             rho = robustness_matrix([session for _, session in members], task)
             rows = list(rho)
@@ -376,10 +410,11 @@ def score_paths(
     """
     if workers < 1:
         raise ConfigError(f"workers must be at least 1, got {workers}")
+    tasks = _BatchTasks()
     task_ref = None
     if task is not None:
         task_ref = task.path.as_posix() if isinstance(task, Task) else str(task)
-        _task(task_ref)
+        tasks(task_ref)
     files = [str(path) for path in iter_session_paths(paths)]
     size = max(1, min(MAX_CHUNK, math.ceil(len(files) / (4 * workers))))
     chunks = [files[start : start + size] for start in range(0, len(files), size)]
@@ -387,13 +422,19 @@ def score_paths(
     report(progress, 0, len(files), "scoring")
     if workers == 1 or len(chunks) <= 1:
         for chunk in chunks:
-            results.extend(_score_chunk(chunk, task_ref, include_discarded))
+            results.extend(_score_chunk(chunk, task_ref, include_discarded, tasks))
             report(progress, len(results), len(files), chunk[-1])
     else:
-        _warm_task_cache(files, task_ref)
-        with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
+        _load_first_task(files, task_ref, tasks)
+        with ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=_pool_context(),
+            initializer=_start_worker,
+            initargs=(tasks,),
+        ) as pool:
             futures = [
-                pool.submit(_score_chunk, chunk, task_ref, include_discarded) for chunk in chunks
+                pool.submit(_score_chunk_in_worker, chunk, task_ref, include_discarded)
+                for chunk in chunks
             ]
             try:
                 for future, chunk in zip(futures, chunks, strict=True):
@@ -402,19 +443,21 @@ def score_paths(
             except BaseException:
                 pool.shutdown(wait=True, cancel_futures=True)
                 raise
-    return _rank(results, graph)
+    return _rank(results, graph, tasks)
 
 
-def _warm_task_cache(files: Sequence[str], task_ref: str | None) -> None:
+def _load_first_task(files: Sequence[str], task_ref: str | None, tasks: _BatchTasks) -> None:
     """Load the (first) task before forking: forked workers inherit it and its env module.
 
     A file that fails here fails again, reported, when its chunk is scored.
     """
     with contextlib.suppress(PegError):
-        _task(task_ref or read_session(files[0]).task_name)
+        tasks(task_ref or read_session(files[0]).task_name)
 
 
-def _rank(results: list[_Result | ScoreError | str], graph: nx.DiGraph | None) -> BatchScores:
+def _rank(
+    results: list[_Result | ScoreError | str], graph: nx.DiGraph | None, tasks: _BatchTasks
+) -> BatchScores:
     """Turn the workers' robustness rows into z, scores and ranks, per task, in input order."""
     scored = [r for r in results if isinstance(r, _Result)]
     rows_of: dict[str, list[int]] = {}
@@ -422,7 +465,7 @@ def _rank(results: list[_Result | ScoreError | str], graph: nx.DiGraph | None) -
         rows_of.setdefault(result.task_key, []).append(index)
     tables: dict[str, ScoreTable] = {}
     for task_key, rows in rows_of.items():
-        task = _task(task_key)
+        task = tasks(task_key)
         rho = np.array([scored[i].rho for i in rows], dtype=np.float64)
         try:
             weights = spec_weights(task, graph)

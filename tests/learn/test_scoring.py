@@ -12,6 +12,7 @@ from session_helpers import record_grid_session
 
 from peg_studio import stl
 from peg_studio.errors import Cancelled, ConfigError
+from peg_studio.learn import scoring
 from peg_studio.learn.graph import learn_graph, manual_graph, node_weights
 from peg_studio.learn.scoring import (
     graph_scores,
@@ -113,6 +114,31 @@ def test_batch_scoring_reports_bad_files_and_scores_the_rest(recorded, tmp_path)
         "rank",
     }
     assert set(as_json["sessions"][0]["specs"]["reach_goal"]) == {"rho", "z", "satisfied"}
+
+
+def test_a_batch_loads_each_task_file_once(recorded, tmp_path, monkeypatch):
+    """Loading a task validates its env config (a grid builds its env): once per batch, not
+    once per session; with --task, by name or by path, too."""
+    _, good, bad = recorded
+    many = tmp_path / "many"
+    many.mkdir()
+    for copy in range(8):  # more sessions than a chunk holds, so several chunks share the task
+        for session in good + bad:
+            for path in (session.path, session.path.with_suffix(".pegc")):
+                (many / f"{copy}-{path.name}").write_bytes(path.read_bytes())
+    loads = []
+
+    def counting_load_task(name_or_path):
+        loads.append(str(name_or_path))
+        return load_task(name_or_path)
+
+    monkeypatch.setattr(scoring, "load_task", counting_load_task)
+    assert len(score_paths([many]).sessions) == 8 * len(good + bad) > scoring.MAX_CHUNK
+    assert loads == ["grid-5x5"]
+    loads.clear()
+    task_file = load_task("grid-5x5").path
+    assert len(score_paths([many], task=str(task_file)).sessions) == 40
+    assert loads == [str(task_file)]
 
 
 def test_a_graph_for_another_task_is_refused(recorded):
