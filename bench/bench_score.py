@@ -152,10 +152,10 @@ def rtamt_seconds_per_session(paths: list[Path]) -> tuple[float, float]:
     """rtamt's time per session for the three specs, and its largest difference from ours."""
     import rtamt
 
-    from peg_studio.learn.scoring import score_sessions
+    from peg_studio.learn.scoring import robustness_matrix
 
     task = load_task("car-2d")
-    ours = score_sessions([read_session(path) for path in paths], task).rho
+    ours = robustness_matrix([read_session(path) for path in paths], task)
     difference = 0.0
     started = time.perf_counter()
     for row, path in enumerate(paths):

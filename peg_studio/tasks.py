@@ -26,6 +26,7 @@ import tomllib
 import types
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -56,9 +57,9 @@ class Spec:
     scale: float = 1.0
     description: str = ""
 
-    @property
+    @cached_property
     def parsed(self) -> Formula:
-        """The formula's AST."""
+        """The formula's AST, parsed once (scoring asks for it per batch of sessions)."""
         return parse(self.formula)
 
 

@@ -66,6 +66,7 @@ def _usage(message: str) -> int:
 
 
 def _learn_from_ratings(args: argparse.Namespace) -> int:
+    from peg_studio.learn.graph import ranking
     from peg_studio.learn.ratings import learn_rating_graphs, ratings_z, read_ratings
     from peg_studio.session import safe_name_part
 
@@ -77,16 +78,23 @@ def _learn_from_ratings(args: argparse.Namespace) -> int:
         if stem in extra:
             raise _name_clash(group, extra[stem][0])
         extra[stem] = (group, learned)
-    graphs.overall.graph.graph["ratings"] = ratings.path.name
-    _write_graph(args.out / "graph", graphs.overall.graph, f"{ratings.path.name}: all")
+    graph = graphs.overall.graph
+    graph.graph["ratings"] = ratings.path.name
+    _write_graph(args.out / "graph", graph, f"{ratings.path.name}: all")
     for stem, (group, learned) in extra.items():
         learned.graph.graph.update(ratings=ratings.path.name, group=group)
         _write_graph(args.out / stem, learned.graph, f"{ratings.path.name}: group {group}")
         print(f"group {group}: {_weights_line(learned.graph)}")
+    z = ratings_z(ratings.values, ratings.scale)
+    _, scores, ranks = ranking(z, graph, ratings.criteria)
     _report(
         args.out,
-        graphs.overall,
-        ratings_z(ratings.values, ratings.scale),
+        graphs.overall.dropped_edges,
+        graph,
+        ratings.criteria,
+        z,
+        scores,
+        ranks,
         list(ratings.demos),
         ratings.groups,
     )
@@ -102,43 +110,44 @@ def _name_clash(group: str, other: str):
 
 
 def _learn_from_sessions(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from peg_studio.errors import PegError
-    from peg_studio.learn.graph import learn_graph
     from peg_studio.learn.scoring import score_paths
     from peg_studio.progress import TerminalProgress
-    from peg_studio.tasks import load_task
 
-    batch = score_paths(args.paths, task=args.task, progress=TerminalProgress())
+    batch = score_paths(
+        args.paths,
+        task=args.task,
+        graph="learned",
+        aggregate=args.aggregate,
+        hard_above_soft=args.hard_above_soft,
+        progress=TerminalProgress(),
+    )
     for error in batch.errors:
         print(f"peg-studio learn: error: {error.error}", file=sys.stderr)
     for path in batch.skipped:
         print(f"peg-studio learn: skipped {path}: discarded", file=sys.stderr)
     if not batch.sessions:
         raise PegError("no session could be read and scored; nothing to learn from")
-    tasks = sorted({session.task for session in batch.sessions})
-    if len(tasks) > 1:
+    if len(batch.tables) > 1:
         raise PegError(
-            f"the sessions belong to several tasks ({', '.join(tasks)}); learn each task's "
-            "sessions separately, or pass --task to score them all against one"
+            f"the sessions belong to several tasks ({', '.join(sorted(batch.tables))}); learn "
+            "each task's sessions separately, or pass --task to score them all against one"
         )
-    task = load_task(args.task or tasks[0])
-    # The batch scorer's z = tanh(rho / scale): specs[name] is (rho, z, satisfied).
-    Z = np.array(
-        [[session.specs[name][1] for name in task.spec_names] for session in batch.sessions]
-    )
-    learned = learn_graph(
-        Z,
-        task.spec_names,
-        hard=[spec.hard for spec in task.specs],
-        aggregate=args.aggregate,
-        hard_above_soft=args.hard_above_soft,
-    )
-    learned.graph.graph["task"] = task.name
+    (table,) = batch.tables.values()
+    table.graph.graph["task"] = table.task
     demos = [session.path for session in batch.sessions]
-    _write_graph(args.out / "graph", learned.graph, f"{task.name}: {len(demos)} sessions")
-    _report(args.out, learned, Z, demos, None)
+    _write_graph(args.out / "graph", table.graph, f"{table.task}: {len(demos)} sessions")
+    _report(
+        args.out,
+        table.dropped_edges,
+        table.graph,
+        table.spec_names,
+        table.z,
+        table.scores,
+        table.ranks,
+        demos,
+        None,
+    )
     return EXIT_BAD_INPUT if batch.errors else 0
 
 
@@ -154,13 +163,18 @@ def _weights_line(graph) -> str:
     return ", ".join(f"{name} {data['weight']:.3f}" for name, data in graph.nodes(data=True))
 
 
-def _report(out: Path, learned, Z, demos: Sequence[str], groups: Sequence[str] | None) -> None:
+def _report(
+    out: Path,
+    dropped: Sequence[tuple[str, str, float]],
+    graph,
+    names: Sequence[str],
+    Z,
+    scores,
+    ranks,
+    demos: Sequence[str],
+    groups: Sequence[str] | None,
+) -> None:
     """Write scores.csv (best first) and print the weights, dropped edges and ranking."""
-    from peg_studio.learn.graph import demo_scores, node_weights, rank
-
-    names = list(learned.graph.nodes)
-    scores = demo_scores(Z, node_weights(learned.graph, names))
-    ranks = rank(scores)
     order = sorted(range(len(demos)), key=lambda i: (ranks[i], i))
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "scores.csv", "w", newline="", encoding="utf-8") as handle:
@@ -176,15 +190,15 @@ def _report(out: Path, learned, Z, demos: Sequence[str], groups: Sequence[str] |
                     *(f"{z:.6g}" for z in Z[i]),
                 ]
             )
-    print(f"weights: {_weights_line(learned.graph)}")
+    print(f"weights: {_weights_line(graph)}")
     edges = ", ".join(
         f"{u} -> {v} ({'hard>soft' if data.get('imposed') else format(data['weight'], '.3g')})"
-        for u, v, data in learned.graph.edges(data=True)
+        for u, v, data in graph.edges(data=True)
     )
     print(f"edges: {edges or 'none (all specifications tie)'}")
-    if learned.dropped_edges:
-        dropped = ", ".join(f"{u} -> {v} ({w:.3g})" for u, v, w in learned.dropped_edges)
-        print(f"dropped edges: {dropped}")
+    if dropped:
+        listed = ", ".join(f"{u} -> {v} ({w:.3g})" for u, v, w in dropped)
+        print(f"dropped edges: {listed}")
     width = max(len(str(len(demos))), 4)
     print(f"{'rank':>{width}}  {'score':>8}  demo")
     for i in order:

@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from peg_studio.learn.scoring import score_paths
     from peg_studio.progress import TerminalProgress
 
-    graph = load_graph(args.graph) if args.graph else None
+    graph = load_graph(args.graph) if args.graph else "manual"
     result = score_paths(
         args.paths,
         task=args.task,
@@ -93,7 +93,10 @@ def _print_table(result) -> None:
     for index, (task, lines) in enumerate(by_task.items()):
         if index:
             print()
-        weights = ", ".join(f"{name} {w:.3f}" for name, w in result.weights[task].items())
+        table = result.tables[task]
+        weights = ", ".join(
+            f"{name} {w:.3f}" for name, w in zip(table.spec_names, table.weights, strict=True)
+        )
         print(f"{task}: {len(lines)} session{'s' * (len(lines) != 1)}; weights {weights}")
         names = list(lines[0].specs)
         widths = [max(len(name), 8) for name in names]

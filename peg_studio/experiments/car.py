@@ -89,11 +89,8 @@ def run_car_experiment(
         steps.advance(demos, "demonstrations recorded")
 
         started = time.perf_counter()
-        rho = scoring.robustness_matrix(sessions, task)
-        Z = pg.z_matrix(rho, [spec.scale for spec in task.specs])
-        graph = scoring.performance_graph(task, Z, "learned")
-        weights = pg.node_weights(graph, task.spec_names)
-        scores = scoring.score_matrix(rho, task, weights).scores
+        table = scoring.graph_scores(sessions, task, "learned")
+        graph, weights, scores = table.graph, table.weights, table.scores
         graph_seconds = time.perf_counter() - started
         pg.save_graph(graph, root / "graph.json")
 

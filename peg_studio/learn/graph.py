@@ -25,6 +25,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import combinations
 from pathlib import Path
+from typing import NamedTuple
 
 import networkx as nx
 import numpy as np
@@ -37,6 +38,7 @@ __all__ = [
     "EXACT_FEEDBACK_ARC_SET_LIMIT",
     "GraphFormatError",
     "LearnedGraph",
+    "Ranking",
     "demo_scores",
     "learn_graph",
     "load_graph",
@@ -45,6 +47,7 @@ __all__ = [
     "minimum_feedback_arc_set",
     "node_weights",
     "rank",
+    "ranking",
     "save_graph",
     "z_matrix",
 ]
@@ -609,6 +612,56 @@ def rank(scores: object) -> np.ndarray:
     ascending = np.sort(values)
     higher = values.size - np.searchsorted(ascending, values, side="right")
     return (higher + 1).astype(np.int64)
+
+
+class Ranking(NamedTuple):
+    """Demonstrations weighed by a performance graph (see :func:`ranking`)."""
+
+    weights: np.ndarray
+    """shape (n,): the specifications' weights, in the order asked for."""
+    scores: np.ndarray
+    """shape (m,): ``Z @ weights``."""
+    ranks: np.ndarray
+    """shape (m,): 1 is the best; equal scores share a rank."""
+
+
+def ranking(Z: object, graph: nx.DiGraph, spec_names: Sequence[str]) -> Ranking:
+    """The weights of `graph`, and the scores and ranks they give the demonstrations of `Z`.
+
+    Parameters
+    ----------
+    Z : array_like, shape (m, n)
+        Normalized scores, columns in the order of `spec_names`.
+    graph : nx.DiGraph
+        A performance graph over the specifications.
+    spec_names : sequence of str
+        The columns of `Z`.
+
+    Returns
+    -------
+    Ranking
+        ``(weights, scores, ranks)``, from :func:`node_weights`, :func:`demo_scores`
+        and :func:`rank`.
+
+    Raises
+    ------
+    ConfigError
+        If the graph's nodes are not the specifications, or the shapes do not match.
+
+    Examples
+    --------
+    >>> G = manual_graph(["a", "b"], [("a", "b")])
+    >>> weights, scores, ranks = ranking([[0.0, 1.0], [1.0, 0.0], [0.0, 1.0]], G, ["a", "b"])
+    >>> scores.round(4), ranks
+    (array([0.2689, 0.7311, 0.2689]), array([2, 1, 2]))
+
+    Notes
+    -----
+    ``O(n (n + e) + m n + m log m)``.
+    """
+    weights = node_weights(graph, spec_names)
+    scores = demo_scores(Z, weights)
+    return Ranking(weights, scores, rank(scores))
 
 
 def z_matrix(rho: object, scales: Sequence[float] | None = None) -> np.ndarray:

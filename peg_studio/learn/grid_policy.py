@@ -24,7 +24,7 @@ from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.learn.rewards import ramp_rewards
 from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy, train_double_q
 from peg_studio.learn.rl.model import TabularModel
-from peg_studio.learn.scoring import performance_graph, robustness_matrix
+from peg_studio.learn.scoring import graph_scores, robustness_matrix
 from peg_studio.progress import ProgressCallback
 
 __all__ = [
@@ -128,19 +128,12 @@ def grid_rewards(
     phases = {} if phases is None else phases
     if rho is None:
         rho = _timed(phases, "score", lambda: robustness_matrix(sessions, task))
-    z = pg.z_matrix(rho, [spec.scale for spec in task.specs])
-    if isinstance(graph, str):
-        source = graph
-        graph = _timed(phases, "graph", lambda: performance_graph(task, z, source))
-    else:
-        performance_graph(task, z, graph)  # checks that it weighs every spec of the task
-    names = task.spec_names
-    scores = _timed(phases, "scores", lambda: pg.demo_scores(z, pg.node_weights(graph, names)))
+    table = _timed(phases, "graph", lambda: graph_scores(rho, task, graph))
     states = demo_states(sessions)
     rewards = _timed(
-        phases, "rewards", lambda: ramp_rewards(states, scores, n_states, aggregate=aggregate)
+        phases, "rewards", lambda: ramp_rewards(states, table.scores, n_states, aggregate=aggregate)
     )
-    return GridRewards(graph, np.asarray(scores), rewards)
+    return GridRewards(table.graph, table.scores, rewards)
 
 
 def train_grid_policy(

@@ -3,8 +3,11 @@
 Per session and spec: the robustness ``rho`` at t = 0, ``z = tanh(rho / scale)``,
 ``satisfied = rho >= 0``; per session the weighted score ``z @ w`` and its rank
 (1 = best, ties share a rank) among the sessions of the same task. The weights
-``w`` come from a performance graph when one is given, else from the task's
-manual DAG, else they are uniform (``spec_weights``).
+``w`` are those of a performance graph: one given, PeGLearn's graph learned
+from the sessions' z ("learned"), or the task's manual DAG ("manual"; without
+one, every spec weighs the same). `graph_scores` is the one place where this
+happens: the CLI's `score` and `learn`, the studio's scenes and the trainers
+all call it.
 
 Batch re-scoring (`score_paths`) streams: sessions are read a chunk at a time
 (from their columnar cache when valid), scored with the batched STL engine, and
@@ -31,14 +34,7 @@ import numpy as np
 
 from peg_studio import stl
 from peg_studio.errors import ConfigError, PegError, SpecError
-from peg_studio.learn.graph import (
-    demo_scores,
-    learn_graph,
-    manual_graph,
-    node_weights,
-    rank,
-    z_matrix,
-)
+from peg_studio.learn.graph import learn_graph, manual_graph, ranking, z_matrix
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.session import Session, iter_session_paths, read_session
 from peg_studio.tasks import Task, load_task
@@ -49,12 +45,8 @@ __all__ = [
     "ScoreTable",
     "ScoredSession",
     "graph_scores",
-    "performance_graph",
     "robustness_matrix",
-    "score_matrix",
     "score_paths",
-    "score_sessions",
-    "spec_weights",
 ]
 
 MAX_CHUNK = 32
@@ -71,7 +63,9 @@ class ScoreTable:
         rho: shape (m, n), robustness at t = 0.
         z: shape (m, n), ``tanh(rho / scale)`` in [-1, 1].
         satisfied: shape (m, n), ``rho >= 0``.
-        weights: shape (n,), the spec weights used (sum to 1).
+        graph: the performance graph that weighs the specs (its ``dropped_edges``
+            attribute lists the edges PeGLearn removed, if any).
+        weights: shape (n,), the spec weights of `graph` (sum to 1).
         scores: shape (m,), ``z @ weights``.
         ranks: shape (m,), 1 = best; equal scores share a rank.
     """
@@ -81,40 +75,54 @@ class ScoreTable:
     rho: np.ndarray
     z: np.ndarray
     satisfied: np.ndarray
+    graph: nx.DiGraph
     weights: np.ndarray
     scores: np.ndarray
     ranks: np.ndarray
 
-
-def spec_weights(task: Task, graph: nx.DiGraph | None = None) -> np.ndarray:
-    """The weights of the task's specs: from `graph`, else the manual DAG, else uniform.
-
-    Raises ConfigError when the graph's nodes are not the task's specs.
-    """
-    names = task.spec_names
-    if graph is not None:
-        return node_weights(graph, names)
-    if task.manual_dag:
-        hard = [spec.hard for spec in task.specs]
-        return node_weights(manual_graph(names, task.manual_dag, hard=hard), names)
-    return np.full(len(names), 1.0 / len(names))
+    @property
+    def dropped_edges(self) -> tuple[tuple[str, str, float], ...]:
+        """The edges PeGLearn removed from `graph` (to break cycles, or to put hard specs
+        above soft ones) with their weights; empty for a manual DAG."""
+        return tuple((u, v, w) for u, v, w in self.graph.graph.get("dropped_edges", ()))
 
 
-def performance_graph(task: Task, z: np.ndarray, graph: nx.DiGraph | str = "learned") -> nx.DiGraph:
-    """The graph weighing the specs: `graph` itself, PeGLearn's from `z`, or the task's manual DAG.
+def graph_scores(
+    sessions: Sequence[Session] | np.ndarray,
+    task: Task,
+    graph: nx.DiGraph | str = "learned",
+    *,
+    aggregate: str = "sum",
+    hard_above_soft: bool = False,
+) -> ScoreTable:
+    """Score demonstrations against `task` and weigh the specs with a performance graph.
 
     Args:
-        task: whose specs are weighed.
-        z: shape (m, n), the demonstrations' normalized robustness (for "learned").
-        graph: a performance graph, "learned" (PeGLearn on `z`) or "manual" (the task's DAG).
+        sessions: the demonstrations, or their robustness matrix (rows demonstrations,
+            columns the task's specs) when it is already known: a batch streamed
+            from files, a sweep that scores once for several methods.
+        task: whose specs score the sessions.
+        graph: a performance graph used as is, "learned" (PeGLearn's graph from
+            these demonstrations) or "manual" (the task's DAG; without one, every
+            spec weighs the same).
+        aggregate, hard_above_soft: how PeGLearn learns the graph (see `learn_graph`).
 
     Raises:
         ConfigError: another string, or a graph without a node for some spec of the task.
+        SpecError: a session that cannot be scored (named).
     """
-    names, hard = task.spec_names, [spec.hard for spec in task.specs]
+    names = task.spec_names
+    if isinstance(sessions, np.ndarray):
+        rho = np.asarray(sessions, dtype=np.float64).reshape(-1, len(names))
+    else:
+        rho = robustness_matrix(sessions, task)
+    z = z_matrix(rho, [spec.scale for spec in task.specs])
+    hard = [spec.hard for spec in task.specs]
     if isinstance(graph, str):
         if graph == "learned":
-            graph = learn_graph(z, names, hard=hard).graph
+            graph = learn_graph(
+                z, names, hard=hard, aggregate=aggregate, hard_above_soft=hard_above_soft
+            ).graph
         elif graph == "manual":
             graph = manual_graph(names, task.manual_dag, hard)
         else:
@@ -125,11 +133,18 @@ def performance_graph(task: Task, z: np.ndarray, graph: nx.DiGraph | str = "lear
             f"the performance graph has no node for specs {missing} of task {task.name!r}; "
             "was it learned for another task?"
         )
-    return graph
-
-
-def _traces(sessions: Sequence[Session]) -> list[Any]:
-    return [session.signals for session in sessions]
+    weights, scores, ranks = ranking(z, graph, names)
+    return ScoreTable(
+        task=task.name,
+        spec_names=names,
+        rho=rho,
+        z=z,
+        satisfied=rho >= 0,
+        graph=graph,
+        weights=weights,
+        scores=scores,
+        ranks=ranks,
+    )
 
 
 def robustness_matrix(sessions: Sequence[Session], task: Task) -> np.ndarray:
@@ -142,10 +157,11 @@ def robustness_matrix(sessions: Sequence[Session], task: Task) -> np.ndarray:
     for group in _groups_by_dt(sessions):
         members = [sessions[i] for i in group]
         params = [session.params for session in members]
+        traces = [session.signals for session in members]
         for j, spec in enumerate(task.specs):
             try:
                 rho[group, j] = stl.robustness_at_start_batch(
-                    spec.parsed, _traces(members), params=params, dt=members[0].dt
+                    spec.parsed, traces, params=params, dt=members[0].dt
                 )
             except SpecError:
                 for i, session in zip(group, members, strict=True):
@@ -166,43 +182,6 @@ def _session_rho(session: Session, spec: Any) -> float:
     except SpecError as error:
         raise SpecError(f"{session.path}: spec {spec.name}: {error}") from None
     return float(signal[0])
-
-
-def score_matrix(rho: np.ndarray, task: Task, weights: np.ndarray | None = None) -> ScoreTable:
-    """The `ScoreTable` of a robustness matrix (rows demonstrations, columns the task's specs)."""
-    rho = np.asarray(rho, dtype=np.float64).reshape(-1, len(task.specs))
-    w = spec_weights(task) if weights is None else np.asarray(weights, dtype=np.float64)
-    if w.shape != (len(task.specs),):
-        raise ConfigError(f"need {len(task.specs)} weights for the specs of {task.name}, got {w}")
-    z = z_matrix(rho, [spec.scale for spec in task.specs])
-    scores = demo_scores(z, w)
-    return ScoreTable(
-        task=task.name,
-        spec_names=task.spec_names,
-        rho=rho,
-        z=z,
-        satisfied=rho >= 0,
-        weights=w,
-        scores=scores,
-        ranks=rank(scores) if len(scores) else np.zeros(0, dtype=np.int64),
-    )
-
-
-def score_sessions(
-    sessions: Sequence[Session], task: Task, weights: np.ndarray | None = None
-) -> ScoreTable:
-    """Score in-memory sessions (the studio's takes) against `task`; see the module doc."""
-    return score_matrix(robustness_matrix(sessions, task), task, weights)
-
-
-def graph_scores(
-    sessions: Sequence[Session], task: Task, graph: nx.DiGraph | str = "learned"
-) -> ScoreTable:
-    """Score sessions with the weights of a performance graph (see `performance_graph`)."""
-    rho = robustness_matrix(sessions, task)
-    z = z_matrix(rho, [spec.scale for spec in task.specs])
-    weights = node_weights(performance_graph(task, z, graph), task.spec_names)
-    return score_matrix(rho, task, weights)
 
 
 # --- batch re-scoring of files ------------------------------------------------------------------
@@ -251,8 +230,9 @@ class BatchScores:
     errors: tuple[ScoreError, ...]
     skipped: tuple[str, ...]
     """Discarded sessions left out (see `score_paths`)."""
-    weights: dict[str, dict[str, float]]
-    """The spec weights used, per task name."""
+    tables: dict[str, ScoreTable]
+    """Per task name, the `ScoreTable` of its sessions (in the order of `sessions`): the
+    graph and weights used, every rho, z, score and rank."""
 
     def as_json(self) -> dict[str, Any]:
         """The `score --format json` shape: ``{"sessions": [...], "errors": [...]}``."""
@@ -372,7 +352,7 @@ def _score_chunk(
                     task_key,
                     session.steps,
                     session.truncated,
-                    tuple(float(value) for value in row),
+                    tuple(row.tolist()),
                 )
     return results
 
@@ -388,7 +368,9 @@ def score_paths(
     paths: Iterable[str | os.PathLike[str]],
     *,
     task: Task | str | None = None,
-    graph: nx.DiGraph | None = None,
+    graph: nx.DiGraph | str = "manual",
+    aggregate: str = "sum",
+    hard_above_soft: bool = False,
     workers: int = 1,
     include_discarded: bool = False,
     progress: ProgressCallback | None = None,
@@ -399,7 +381,10 @@ def score_paths(
         paths: files and folders; folders contribute their ``*.pegs`` files.
         task: score every session against this task (object, name or path);
             by default each session against the task named in its header.
-        graph: weights for the specs (a performance graph over the task's specs).
+        graph: what weighs each task's specs (see `graph_scores`): a performance
+            graph, "learned" (PeGLearn's, one per task from its sessions) or
+            "manual" (each task's DAG, else uniform weights).
+        aggregate, hard_above_soft: how PeGLearn learns a graph (see `learn_graph`).
         workers: processes to use; 1 scores in this process.
         include_discarded: score discarded sessions too.
         progress: ``progress(done, total, message)``; returning False cancels.
@@ -443,7 +428,7 @@ def score_paths(
             except BaseException:
                 pool.shutdown(wait=True, cancel_futures=True)
                 raise
-    return _rank(results, graph, tasks)
+    return _rank(results, tasks, graph, aggregate=aggregate, hard_above_soft=hard_above_soft)
 
 
 def _load_first_task(files: Sequence[str], task_ref: str | None, tasks: _BatchTasks) -> None:
@@ -456,55 +441,56 @@ def _load_first_task(files: Sequence[str], task_ref: str | None, tasks: _BatchTa
 
 
 def _rank(
-    results: list[_Result | ScoreError | str], graph: nx.DiGraph | None, tasks: _BatchTasks
+    results: list[_Result | ScoreError | str],
+    tasks: _BatchTasks,
+    graph: nx.DiGraph | str,
+    **learning: Any,
 ) -> BatchScores:
-    """Turn the workers' robustness rows into z, scores and ranks, per task, in input order."""
+    """Weigh, score and rank the workers' robustness rows per task (`graph_scores`), in
+    input order."""
     scored = [r for r in results if isinstance(r, _Result)]
     rows_of: dict[str, list[int]] = {}
     for index, result in enumerate(scored):
         rows_of.setdefault(result.task_key, []).append(index)
+    lines: list[ScoredSession | None] = [None] * len(scored)
     tables: dict[str, ScoreTable] = {}
     for task_key, rows in rows_of.items():
         task = tasks(task_key)
         rho = np.array([scored[i].rho for i in rows], dtype=np.float64)
         try:
-            weights = spec_weights(task, graph)
+            table = graph_scores(rho, task, graph, **learning)
         except ConfigError as error:
+            if isinstance(graph, str):
+                raise
             raise ConfigError(
                 f"the graph does not fit task {task.name}: {error}; score each task's "
                 "sessions separately"
             ) from None
-        tables[task_key] = score_matrix(rho, task, weights)
-    position = dict.fromkeys(tables, 0)
-    lines = []
-    for result in scored:
-        table = tables[result.task_key]
-        row = position[result.task_key]
-        position[result.task_key] += 1
-        lines.append(
-            ScoredSession(
+        tables[table.task] = table
+        names = table.spec_names
+        # Python numbers from whole arrays at once: element by element costs more than scoring.
+        for i, rho_row, z_row, ok_row, score, rank in zip(
+            rows,
+            table.rho.tolist(),
+            table.z.tolist(),
+            table.satisfied.tolist(),
+            table.scores.tolist(),
+            table.ranks.tolist(),
+            strict=True,
+        ):
+            result = scored[i]
+            lines[i] = ScoredSession(
                 path=result.path,
                 task=result.task,
                 steps=result.steps,
                 truncated=result.truncated,
-                specs={
-                    name: (
-                        float(table.rho[row, j]),
-                        float(table.z[row, j]),
-                        bool(table.satisfied[row, j]),
-                    )
-                    for j, name in enumerate(table.spec_names)
-                },
-                score=float(table.scores[row]),
-                rank=int(table.ranks[row]),
+                specs=dict(zip(names, zip(rho_row, z_row, ok_row, strict=True), strict=True)),
+                score=score,
+                rank=rank,
             )
-        )
     return BatchScores(
-        sessions=tuple(lines),
+        sessions=tuple(line for line in lines if line is not None),
         errors=tuple(r for r in results if isinstance(r, ScoreError)),
         skipped=tuple(r for r in results if isinstance(r, str)),
-        weights={
-            table.task: dict(zip(table.spec_names, map(float, table.weights), strict=True))
-            for table in tables.values()
-        },
+        tables=tables,
     )

@@ -16,6 +16,7 @@ cache) is ignored and the text is read instead; the cache never causes an error.
 from __future__ import annotations
 
 import json
+import math
 import mmap
 import os
 import struct
@@ -32,6 +33,8 @@ CACHE_SUFFIX = ".pegc"
 MAGIC = b"PEGC"
 CACHE_VERSION = 1
 TAIL_BYTES = 256
+READ_WHOLE_BYTES = 1 << 20
+"""Caches up to this size are read at once: mapping a small file costs more than reading it."""
 _PREFIX = struct.Struct("<4sIQ")
 _ARRAYS = ("observations", "actions", "rewards", "sim_time", "host_time")
 
@@ -105,11 +108,12 @@ def write(session: Session, data_tail: bytes, stat: os.stat_result) -> None:
 def load(path: Path, stat: os.stat_result) -> Session | None:
     """The cached session of `path` (with `stat`), or None when there is no valid cache."""
     try:
-        with open(cache_path(path), "rb") as cached:
-            buffer = mmap.mmap(cached.fileno(), 0, access=mmap.ACCESS_READ)
-        with open(path, "rb") as source:
-            source.seek(max(0, stat.st_size - TAIL_BYTES))
-            tail = source.read(TAIL_BYTES)
+        source = os.open(path, os.O_RDONLY)
+        try:
+            tail = os.pread(source, TAIL_BYTES, max(0, stat.st_size - TAIL_BYTES))
+        finally:
+            os.close(source)
+        buffer = _contents(cache_path(path))
         magic, version, meta_length = _PREFIX.unpack_from(buffer)
         if magic != MAGIC or version != CACHE_VERSION:
             return None
@@ -117,20 +121,19 @@ def load(path: Path, stat: os.stat_result) -> Session | None:
         meta = json.loads(buffer[_PREFIX.size : start])
         if meta["source"] != _identity(stat, tail):
             return None
-
-        def view(spec: dict[str, Any]) -> np.ndarray:
-            dtype = np.dtype(spec["dtype"])
-            count = int(np.prod(spec["shape"], dtype=np.int64))
-            return np.frombuffer(buffer, dtype, count, start + spec["offset"]).reshape(
-                spec["shape"]
-            )
-
-        arrays = {name: view(spec) for name, spec in meta["arrays"].items()}
-        signal_matrix = arrays.pop("signals")
         raw = meta["raw"]
         raw_start = start + raw["offset"]
         if len(buffer) != raw_start + raw["length"]:
             return None
+
+        def view(spec: dict[str, Any]) -> np.ndarray:
+            shape = spec["shape"]
+            return np.frombuffer(
+                buffer, np.dtype(spec["dtype"]), math.prod(shape), start + spec["offset"]
+            ).reshape(shape)
+
+        arrays = {name: view(spec) for name, spec in meta["arrays"].items()}
+        signal_matrix = arrays.pop("signals")
         return Session(
             path=path,
             header=freeze(meta["header"]),
@@ -145,3 +148,12 @@ def load(path: Path, stat: os.stat_result) -> Session | None:
         )
     except (OSError, ValueError, KeyError, TypeError, struct.error):
         return None
+
+
+def _contents(path: Path) -> bytes | mmap.mmap:
+    """The cache's bytes: read when small (a few system calls), else mapped (pages read on use)."""
+    with open(path, "rb") as cached:
+        size = os.fstat(cached.fileno()).st_size
+        if size <= READ_WHOLE_BYTES:
+            return cached.read()
+        return mmap.mmap(cached.fileno(), 0, access=mmap.ACCESS_READ)

@@ -249,22 +249,38 @@ def iter_session_paths(paths: Iterable[str | os.PathLike[str]]) -> Iterator[Path
     yielded once, so that no demonstration is scored or ranked against itself.
     """
     seen: set[str] = set()
-
-    def first_time(path: Path) -> bool:
-        real = os.path.realpath(path)
-        if real in seen:
-            return False
-        seen.add(real)
-        return True
-
     for given in paths:
         path = Path(given)
-        if not path.is_dir():
-            if first_time(path):
-                yield path
+        if path.is_dir():
+            yield from _walk(path, os.path.realpath(path), seen)
             continue
-        for folder, subfolders, files in os.walk(path):
-            subfolders.sort()
-            for name in sorted(files):
-                if name.endswith(SESSION_SUFFIX) and first_time(Path(folder) / name):
-                    yield Path(folder) / name
+        real = os.path.realpath(path)
+        if real not in seen:
+            seen.add(real)
+            yield path
+
+
+def _walk(folder: Path, real_folder: str, seen: set[str]) -> Iterator[Path]:
+    """`folder`'s session files, then its subfolders' (each sorted by name), not following
+    links to folders; `real_folder` is its real path, so only links need resolving (resolving
+    every file's path cost more than reading its cache)."""
+    try:
+        with os.scandir(folder) as scan:
+            entries = sorted(scan, key=lambda entry: entry.name)
+    except OSError:
+        return
+    subfolders = []
+    for entry in entries:
+        if entry.is_dir():
+            if not entry.is_symlink():
+                subfolders.append(entry.name)
+        elif entry.name.endswith(SESSION_SUFFIX):
+            if entry.is_symlink():
+                real = os.path.realpath(entry.path)
+            else:
+                real = os.path.join(real_folder, entry.name)
+            if real not in seen:
+                seen.add(real)
+                yield folder / entry.name
+    for name in subfolders:
+        yield from _walk(folder / name, os.path.join(real_folder, name), seen)

@@ -131,18 +131,18 @@ def start_loading(context: Any, task: Any) -> Any:
     )
 
 
-def score_catalog(catalog: Catalog, task: Any, weights: Any = None) -> None:
-    """Fill robustness, score and rank of every usable entry (the session layer's scoring)."""
+def score_catalog(catalog: Catalog, task: Any) -> None:
+    """Fill robustness, score and rank of every usable entry: the task's manual DAG weighs the
+    specs (uniform weights without one), as in `peg-studio score`."""
     usable = catalog.usable
     if not usable:
         return
-    from peg_studio.learn.scoring import score_sessions
+    from peg_studio.learn.scoring import graph_scores
 
-    table = score_sessions([entry.session for entry in usable], task, weights=weights)
+    table = graph_scores([entry.session for entry in usable], task, "manual")
     catalog.table = table
+    rho, scores, ranks = table.rho.tolist(), table.scores.tolist(), table.ranks.tolist()
     for index, entry in enumerate(usable):
-        entry.robustness = {
-            name: float(table.rho[index, column]) for column, name in enumerate(table.spec_names)
-        }
-        entry.score = float(table.scores[index])
-        entry.rank = int(table.ranks[index])
+        entry.robustness = dict(zip(table.spec_names, rho[index], strict=True))
+        entry.score = scores[index]
+        entry.rank = ranks[index]

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import pygame
 import pygame_gui
 
@@ -90,14 +89,12 @@ def compute_session_graphs(
     *,
     progress: Any = None,
 ) -> dict:
-    """Learned and manual graphs of the scored sessions, and the ranking each gives."""
-    from peg_studio.learn.graph import demo_scores, learn_graph, manual_graph, node_weights, rank
+    """Learned and manual graphs of the scored sessions (`table`: the catalog's), and the
+    ranking each gives."""
     from peg_studio.learn.graph_render import render_graph_rgba
+    from peg_studio.learn.scoring import graph_scores
 
-    names = task.spec_names
-    hard = [spec.hard for spec in task.specs]
-    z = np.asarray(table.z)
-    learned = learn_graph(z, names, hard=hard, aggregate=aggregate)
+    learned = graph_scores(table.rho, task, "learned", aggregate=aggregate)
     colours = graph_colours()
     panels = [
         GraphPanel(
@@ -112,24 +109,26 @@ def compute_session_graphs(
             learned.dropped_edges,
         )
     ]
-    scores = {"learned": demo_scores(z, node_weights(learned.graph, names))}
+    manual_ranks = None
     if task.manual_dag:
-        manual = manual_graph(names, task.manual_dag, hard=hard)
+        manual = graph_scores(table.rho, task, "manual")
         panels.append(
             GraphPanel(
                 "Manual DAG (task file)",
-                manual,
-                render_graph_rgba(manual, title="Manual DAG", size_px=size_px, colours=colours),
+                manual.graph,
+                render_graph_rgba(
+                    manual.graph, title="Manual DAG", size_px=size_px, colours=colours
+                ),
             )
         )
-        scores["manual"] = demo_scores(z, node_weights(manual, names))
-    ranks = {key: rank(values) for key, values in scores.items()}
+        manual_ranks = manual.ranks.tolist()
+    scores, ranks = learned.scores.tolist(), learned.ranks.tolist()
     rows = [
         {
             "name": demo,
-            "score": float(scores["learned"][index]),
-            "rank": int(ranks["learned"][index]),
-            "manual_rank": int(ranks["manual"][index]) if "manual" in ranks else None,
+            "score": scores[index],
+            "rank": ranks[index],
+            "manual_rank": manual_ranks[index] if manual_ranks is not None else None,
         }
         for index, demo in enumerate(demos)
     ]
@@ -138,7 +137,7 @@ def compute_session_graphs(
 
 def compute_rating_graphs(path: Path, size_px: tuple[int, int], *, progress: Any = None) -> dict:
     """One graph per group of a ratings file and one for all of them."""
-    from peg_studio.learn.graph import demo_scores, node_weights, rank
+    from peg_studio.learn.graph import ranking
     from peg_studio.learn.graph_render import render_graph_rgba
     from peg_studio.learn.ratings import learn_rating_graphs, ratings_z, read_ratings
 
@@ -161,8 +160,7 @@ def compute_rating_graphs(path: Path, size_px: tuple[int, int], *, progress: Any
         for name, learned in groups.items()
     }
     z = ratings_z(ratings.values, ratings.scale)
-    scores = demo_scores(z, node_weights(graphs.overall.graph, ratings.criteria))
-    ranks = rank(scores)
+    _, scores, ranks = ranking(z, graphs.overall.graph, ratings.criteria)
     rows = [
         {"name": demo, "score": float(scores[i]), "rank": int(ranks[i]), "manual_rank": None}
         for i, demo in enumerate(ratings.demos)

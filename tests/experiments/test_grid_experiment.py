@@ -94,7 +94,7 @@ def test_training_from_recorded_sessions_uses_their_map(tmp_path):
     training = train_grid_policy(
         task, sessions, env=rebuilt, graph="manual", config=DoubleQConfig(episodes=100)
     )
-    assert set(training.phases) >= {"graph", "scores", "rewards", "training"}
+    assert set(training.phases) >= {"graph", "rewards", "training"}
     assert training.rewards.shape == (25,)
     assert training.rewards.max() > 0 and training.warning is None
     assert list(training.graph.edges) == [tuple(e) for e in task.manual_dag]

@@ -14,13 +14,7 @@ from peg_studio import stl
 from peg_studio.errors import Cancelled, ConfigError
 from peg_studio.learn import scoring
 from peg_studio.learn.graph import learn_graph, manual_graph, node_weights
-from peg_studio.learn.scoring import (
-    graph_scores,
-    performance_graph,
-    score_paths,
-    score_sessions,
-    spec_weights,
-)
+from peg_studio.learn.scoring import graph_scores, score_paths
 from peg_studio.session import read_session
 from peg_studio.tasks import load_task
 
@@ -38,14 +32,15 @@ def test_scores_follow_the_definitions(recorded):
     _, good, bad = recorded
     task = load_task("grid-5x5")
     sessions = good + bad
-    table = score_sessions(sessions, task)
-    assert table.spec_names == task.spec_names
+    table = graph_scores(sessions, task, "manual")
+    assert table.spec_names == task.spec_names and table.task == "grid-5x5"
     for i, session in enumerate(sessions):
         for j, spec in enumerate(task.specs):
             expected = stl.robustness(spec.formula, session.signals, params=session.params)[0]
             assert table.rho[i, j] == expected
     assert np.allclose(table.z, np.tanh(table.rho / [s.scale for s in task.specs]))
     assert np.array_equal(table.satisfied, table.rho >= 0)
+    assert sorted(table.graph.edges) == sorted(task.manual_dag) and not table.dropped_edges
     weights = node_weights(manual_graph(task.spec_names, task.manual_dag), task.spec_names)
     assert np.allclose(table.weights, weights) and np.isclose(table.weights.sum(), 1)
     assert np.allclose(table.scores, table.z @ weights)
@@ -56,37 +51,63 @@ def test_scores_follow_the_definitions(recorded):
     assert all(session.outcome == "hard_violation" for session in bad)
 
 
-def test_weights_come_from_the_graph_else_the_manual_dag_else_uniform():
+def test_a_given_graph_is_used_as_is_and_the_manual_one_is_uniform_without_a_dag(recorded):
+    _, good, _ = recorded
     task = load_task("grid-5x5")
     chain = nx.DiGraph([("reach_goal_fast", "reach_goal"), ("reach_goal", "avoid_obstacles")])
-    from_graph = spec_weights(task, chain)
-    assert from_graph[2] > from_graph[1] > from_graph[0]
+    table = graph_scores(good, task, chain)
+    assert table.graph is chain
+    assert table.weights[2] > table.weights[1] > table.weights[0]
+    assert np.allclose(table.scores, table.z @ table.weights)
     no_dag = dataclasses.replace(task, manual_dag=())
-    assert np.allclose(spec_weights(no_dag), 1 / 3)
-    with pytest.raises(ConfigError, match="are not the specs"):
-        spec_weights(task, nx.DiGraph([("a", "b")]))
+    uniform = graph_scores(good, no_dag, "manual")
+    assert np.allclose(uniform.weights, 1 / 3) and not list(uniform.graph.edges)
 
 
-def test_graph_scores_weigh_with_the_learned_or_the_manual_graph(recorded):
+def test_the_learned_graph_is_peglearns_on_the_sessions_z(recorded):
     _, good, bad = recorded
     task = load_task("grid-5x5")
     sessions = good + bad
-    plain = score_sessions(sessions, task)
-    learned = learn_graph(plain.z, task.spec_names, hard=[s.hard for s in task.specs]).graph
-    by_learned = graph_scores(sessions, task)
-    assert np.allclose(by_learned.weights, node_weights(learned, task.spec_names))
-    assert np.allclose(by_learned.scores, plain.z @ by_learned.weights)
-    assert np.allclose(graph_scores(sessions, task, "manual").scores, plain.scores)
-    assert performance_graph(task, plain.z, learned) is learned
+    hard = [s.hard for s in task.specs]
+    table = graph_scores(sessions, task)
+    learned = learn_graph(table.z, task.spec_names, hard=hard).graph
+    assert sorted(table.graph.edges) == sorted(learned.edges) and table.graph.edges
+    assert np.allclose(table.weights, node_weights(learned, task.spec_names))
+    assert np.allclose(table.scores, table.z @ table.weights)
+    for aggregate, hard_above_soft in (("votes", False), ("sum", True)):
+        options = {"aggregate": aggregate, "hard_above_soft": hard_above_soft}
+        expected = learn_graph(table.z, task.spec_names, hard=hard, **options)
+        other = graph_scores(sessions, task, **options)
+        assert sorted(other.graph.edges) == sorted(expected.graph.edges)
+        assert other.dropped_edges == expected.dropped_edges
 
 
-def test_a_performance_graph_must_weigh_every_spec_of_the_task():
+def test_a_robustness_matrix_scores_as_its_sessions_do(recorded):
+    _, good, bad = recorded
     task = load_task("grid-5x5")
-    z = np.zeros((1, len(task.specs)))
+    from_sessions = graph_scores(good + bad, task)
+    from_rho = graph_scores(from_sessions.rho, task)
+    for name in ("rho", "z", "weights", "scores", "ranks"):
+        assert np.array_equal(getattr(from_rho, name), getattr(from_sessions, name)), name
+
+
+def test_ties_share_a_rank(recorded):
+    _, good, bad = recorded
+    task = load_task("grid-5x5")
+    table = graph_scores([good[0], bad[0], good[0]], task, "manual")
+    assert table.scores[0] == table.scores[2] > table.scores[1]
+    assert table.ranks.tolist() == [1, 3, 1]
+    nobody = graph_scores(np.zeros((0, len(task.specs))), task, "manual")
+    assert nobody.scores.shape == nobody.ranks.shape == (0,)
+
+
+def test_a_performance_graph_must_weigh_every_spec_of_the_task(recorded):
+    _, good, _ = recorded
+    task = load_task("grid-5x5")
     with pytest.raises(ConfigError, match="'learned' or 'manual'"):
-        performance_graph(task, z, "expert")
+        graph_scores(good, task, "expert")
     with pytest.raises(ConfigError, match="no node for specs"):
-        performance_graph(task, z, nx.DiGraph([("reach_goal", "avoid_obstacles")]))
+        graph_scores(good, task, nx.DiGraph([("reach_goal", "avoid_obstacles")]))
 
 
 def test_batch_scoring_reports_bad_files_and_scores_the_rest(recorded, tmp_path):
@@ -98,7 +119,9 @@ def test_batch_scoring_reports_bad_files_and_scores_the_rest(recorded, tmp_path)
     assert "not a PeG Studio session" in result.errors[0].error
     assert "no such file" in result.errors[1].error
     assert len(result.sessions) == len(good) + len(bad)
-    table = score_sessions([read_session(s.path) for s in result.sessions], load_task("grid-5x5"))
+    table = graph_scores(
+        [read_session(s.path) for s in result.sessions], load_task("grid-5x5"), "manual"
+    )
     for line, score, rank in zip(result.sessions, table.scores, table.ranks, strict=True):
         assert line.score == score and line.rank == rank and line.task == "grid-5x5"
         assert line.steps == read_session(line.path).steps and not line.truncated
