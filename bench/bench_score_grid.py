@@ -11,7 +11,8 @@
    operating system's file cache): cold, every ``.pegc`` cache removed first
    (each file's text is parsed and validated, and its cache written), and
    warm (the caches valid, as the recorder leaves them). The clock starts
-   once the interpreter is up and stops when the ranking is done; the import
+   once the interpreter is up and stops when the ranking is done (wall and CPU
+   time: the machine may be shared); the import
    of the scoring module is timed apart, and so is the whole `peg-studio
    score --format json` command from its launch.
 3. Scores the same sessions with rtamt (the reference STL implementation, pure
@@ -78,8 +79,10 @@ def _score_child(folder: str) -> None:
     from peg_studio.learn.scoring import score_paths
 
     imported = time.perf_counter()
+    cpu = time.process_time()
     result = score_paths([folder], workers=1)
     done = time.perf_counter()
+    cpu = time.process_time() - cpu
     if result.errors:
         raise SystemExit(f"scoring failed: {result.errors[0]}")
     print(
@@ -87,6 +90,7 @@ def _score_child(folder: str) -> None:
             {
                 "import_s": imported - started,
                 "score_s": done - imported,
+                "cpu_s": cpu,
                 "sessions": len(result.sessions),
                 "steps": sum(line.steps for line in result.sessions),
             }
@@ -110,6 +114,7 @@ def measure(folder: Path, repeats: int, *, cold: bool) -> dict:
         runs.append(json.loads(completed.stdout))
     best = min(runs, key=lambda run: run["score_s"])
     best["median_score_s"] = float(np.median([run["score_s"] for run in runs]))
+    best["best_cpu_s"] = min(run["cpu_s"] for run in runs)
     return best
 
 
@@ -159,11 +164,14 @@ def rtamt_rate(paths: list[Path]) -> tuple[float, float]:
 
 
 def report(label: str, run: dict) -> float:
+    """Print one measurement; returns its rate (sessions per second of wall time)."""
     rate = run["sessions"] / run["score_s"]
     print(
         f"{label}: {run['sessions']} sessions ({run['steps']:,} steps) read and scored in "
-        f"{1e3 * run['score_s']:.0f} ms (median {1e3 * run['median_score_s']:.0f} ms) = "
-        f"{rate:,.0f} sessions/s; import {1e3 * run['import_s']:.0f} ms; "
+        f"{1e3 * run['score_s']:.0f} ms (median {1e3 * run['median_score_s']:.0f} ms; "
+        f"{1e3 * run['best_cpu_s']:.0f} ms of CPU) = {rate:,.0f} sessions/s "
+        f"({run['sessions'] / run['best_cpu_s']:,.0f} per CPU second); import "
+        f"{1e3 * run['import_s']:.0f} ms; "
         f"{'meets' if rate >= TARGET_PER_S else 'MISSES'} the {TARGET_PER_S:,}/s target"
     )
     return rate

@@ -225,6 +225,21 @@ def test_iter_session_paths_yields_a_file_reached_twice_once(tmp_path):
     assert list(iter_session_paths(given)) == [tmp_path / "a/b/2.pegs", tmp_path / "a/1.pegs"]
 
 
+def test_iter_session_paths_resolves_links_and_does_not_follow_linked_folders(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    (tmp_path / "a/1.pegs").write_text("")
+    (tmp_path / "b/link.pegs").symlink_to(tmp_path / "a/1.pegs")
+    (tmp_path / "b/own.pegs").write_text("")
+    (tmp_path / "b/folder").symlink_to(tmp_path / "a", target_is_directory=True)
+    found = list(iter_session_paths([tmp_path / "a", tmp_path / "b"]))
+    assert found == [tmp_path / "a/1.pegs", tmp_path / "b/own.pegs"]
+    assert list(iter_session_paths([tmp_path / "b"])) == [
+        tmp_path / "b/link.pegs",
+        tmp_path / "b/own.pegs",
+    ]
+
+
 def test_recover_finishes_a_dead_recorders_session_but_not_a_live_one(tmp_path):
     writer = _writer(tmp_path)
     for step in range(1, 4):

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         progress=TerminalProgress(sys.stderr),
     )
     if args.format == "json":
-        print(json.dumps(result.as_json(), indent=2))
+        _print_json(result.as_json())
     else:
         (_print_csv if args.format == "csv" else _print_table)(result)
         for error in result.errors:
@@ -66,6 +66,18 @@ def run(args: argparse.Namespace) -> int:
         count = len(result.skipped)
         print(f"skipped {count} discarded session{'s' * (count != 1)}", file=sys.stderr)
     return 1 if result.errors else 0
+
+
+def _print_json(document: dict) -> None:
+    """One session (and one error) a line: as easy to read as indented JSON, and written by
+    the C encoder (indenting takes the pure-Python one, slower than scoring the sessions)."""
+    parts = []
+    for key, items in document.items():
+        body = ",\n".join(f"    {json.dumps(item)}" for item in items)
+        parts.append(
+            f"  {json.dumps(key)}: [\n{body}\n  ]" if items else f"  {json.dumps(key)}: []"
+        )
+    print("{\n" + ",\n".join(parts) + "\n}")
 
 
 def _spec_columns(result) -> list[str]:

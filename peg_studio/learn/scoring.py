@@ -157,8 +157,15 @@ def robustness_matrix(sessions: Sequence[Session], task: Task) -> np.ndarray:
     for group in _groups_by_dt(sessions):
         members = [sessions[i] for i in group]
         params = [session.params for session in members]
-        traces = [session.signals for session in members]
         for j, spec in enumerate(task.specs):
+            # Only the signals the spec reads: the engine checks every signal it is given.
+            # A session it cannot score is scored alone below, with all its signals, so
+            # that the error names what the session does have.
+            used = stl.signal_names(spec.parsed)
+            traces = [
+                {name: values for name, values in session.signals.items() if name in used}
+                for session in members
+            ]
             try:
                 rho[group, j] = stl.robustness_at_start_batch(
                     spec.parsed, traces, params=params, dt=members[0].dt

@@ -152,8 +152,11 @@ def load(path: Path, stat: os.stat_result) -> Session | None:
 
 def _contents(path: Path) -> bytes | mmap.mmap:
     """The cache's bytes: read when small (a few system calls), else mapped (pages read on use)."""
-    with open(path, "rb") as cached:
-        size = os.fstat(cached.fileno()).st_size
+    descriptor = os.open(path, os.O_RDONLY)
+    try:
+        size = os.fstat(descriptor).st_size
         if size <= READ_WHOLE_BYTES:
-            return cached.read()
-        return mmap.mmap(cached.fileno(), 0, access=mmap.ACCESS_READ)
+            return os.read(descriptor, size)
+        return mmap.mmap(descriptor, 0, access=mmap.ACCESS_READ)
+    finally:
+        os.close(descriptor)

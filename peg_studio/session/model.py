@@ -13,13 +13,21 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+_LEAVES = frozenset({str, int, float, bool, type(None)})
+
 
 def freeze(value: Any) -> Any:
-    """A deep read-only copy of decoded JSON: objects become mappings, arrays tuples."""
+    """A deep read-only copy of decoded JSON: objects become mappings, arrays tuples.
+
+    Numbers and strings are kept without a call each: a header holds dozens, and
+    freezing it is a sizeable part of reading a short session from its cache.
+    """
     if isinstance(value, dict):
-        return MappingProxyType({key: freeze(item) for key, item in value.items()})
+        return MappingProxyType(
+            {key: item if type(item) in _LEAVES else freeze(item) for key, item in value.items()}
+        )
     if isinstance(value, list | tuple):
-        return tuple(freeze(item) for item in value)
+        return tuple([item if type(item) in _LEAVES else freeze(item) for item in value])
     return value
 
 

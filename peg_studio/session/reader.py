@@ -6,6 +6,7 @@ import json
 import os
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from stat import S_ISDIR
 from typing import Any
 
 from peg_studio.errors import SessionFormatError
@@ -46,7 +47,7 @@ def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Ses
         raise SessionFormatError(path, "no such file") from None
     except OSError as error:
         raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
-    if path.is_dir():
+    if S_ISDIR(stat.st_mode):
         raise SessionFormatError(
             path,
             f"is a folder, not a session file; pass it to read the {SESSION_SUFFIX} files inside",
