@@ -14,6 +14,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 _LEAVES = frozenset({str, int, float, bool, type(None)})
+_COMPACT_JSON = json.JSONEncoder(separators=(",", ":"))
+"""One encoder for every step's raw values (`json.dumps` with options builds one per call)."""
 
 
 def freeze(value: Any) -> Any:
@@ -146,7 +148,10 @@ class _Column:
 
     def append(self, value: Any) -> None:
         """Add one row: a number, or nested lists of `shape` (checked by the caller)."""
-        _flatten_into(self.values, value, len(self.shape))
+        if self.shape:
+            _flatten_into(self.values, value, len(self.shape))
+        else:  # most columns: a call less per number read
+            self.values.append(value)
         self.count += 1
 
     def to_numpy(self) -> np.ndarray:
@@ -234,7 +239,7 @@ class SessionBuilder:
         else:
             if self.steps > 1:
                 self._raw_json += b","
-            self._raw_json += json.dumps(raw, separators=(",", ":")).encode()
+            self._raw_json += _COMPACT_JSON.encode(raw).encode()
         self.rewards.append(reward)
         self.add_sample(sim_time, host_time, observation, signals)
 

@@ -111,7 +111,8 @@ def parse_session(path: Path, data: bytes) -> Session:
         )
     version = upgrade(path, header, records[1:])
     check_header(path, header)
-    builder = SessionBuilder(header, version)
+    # The raw values stay JSON text until asked for: scoring never looks, the cache stores it.
+    builder = SessionBuilder(header, version, raw_as_json=True)
     names = builder.signal_names
     obs_space, action_space = header["observation_space"], header["action_space"]
 
