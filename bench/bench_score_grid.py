@@ -103,6 +103,12 @@ def remove_caches(folder: Path) -> None:
         cached.unlink()
 
 
+def child_environment() -> dict[str, str]:
+    """This environment, but with bytecode caching on, as a user's interpreter has it: without,
+    every fresh interpreter compiles each module it imports before doing anything."""
+    return {key: value for key, value in os.environ.items() if key != "PYTHONDONTWRITEBYTECODE"}
+
+
 def measure(folder: Path, repeats: int, *, cold: bool) -> dict:
     """The fastest of `repeats` fresh-interpreter runs (the machine is shared), and the median."""
     runs = []
@@ -110,7 +116,9 @@ def measure(folder: Path, repeats: int, *, cold: bool) -> dict:
         if cold:
             remove_caches(folder)
         command = [sys.executable, __file__, "_score", str(folder)]
-        completed = subprocess.run(command, check=True, capture_output=True, text=True)
+        completed = subprocess.run(
+            command, check=True, capture_output=True, text=True, env=child_environment()
+        )
         runs.append(json.loads(completed.stdout))
     best = min(runs, key=lambda run: run["score_s"])
     best["median_score_s"] = float(np.median([run["score_s"] for run in runs]))
@@ -125,7 +133,9 @@ def time_cli(folder: Path, repeats: int) -> float:
     for _ in range(repeats):
         started = time.perf_counter()
         # Run from the folder: `-m` puts the working directory first on the path.
-        subprocess.run(command, check=True, capture_output=True, cwd=folder)
+        subprocess.run(
+            command, check=True, capture_output=True, cwd=folder, env=child_environment()
+        )
         best = min(best, time.perf_counter() - started)
     return best
 

@@ -49,8 +49,12 @@ __all__ = [
     "score_paths",
 ]
 
-MAX_CHUNK = 32
-"""Sessions per unit of work: enough to amortize the batched STL passes, small enough to stream."""
+MAX_CHUNK = 256
+"""Sessions per unit of work at most: enough to amortize the batched STL passes (each costs
+about as much as scoring a short session), small enough to stream."""
+MAX_CHUNK_BYTES = 8 << 20
+"""Session text per unit of work at most: long sessions come a few at a time, so that a chunk
+read from its text stays small in memory and a cancel is seen soon."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -408,8 +412,7 @@ def score_paths(
         task_ref = task.path.as_posix() if isinstance(task, Task) else str(task)
         tasks(task_ref)
     files = [str(path) for path in iter_session_paths(paths)]
-    size = max(1, min(MAX_CHUNK, math.ceil(len(files) / (4 * workers))))
-    chunks = [files[start : start + size] for start in range(0, len(files), size)]
+    chunks = _chunks(files, workers)
     results: list[_Result | ScoreError | str] = []
     report(progress, 0, len(files), "scoring")
     if workers == 1 or len(chunks) <= 1:
@@ -436,6 +439,28 @@ def score_paths(
                 pool.shutdown(wait=True, cancel_futures=True)
                 raise
     return _rank(results, tasks, graph, aggregate=aggregate, hard_above_soft=hard_above_soft)
+
+
+def _chunks(files: Sequence[str], workers: int) -> list[list[str]]:
+    """Consecutive files, at most `MAX_CHUNK` of them and `MAX_CHUNK_BYTES` of text (a larger
+    file alone), and four chunks per worker or more, so progress moves and workers share."""
+    most = max(1, min(MAX_CHUNK, math.ceil(len(files) / (4 * workers))))
+    chunks: list[list[str]] = []
+    chunk: list[str] = []
+    size = 0
+    for file in files:
+        try:
+            length = os.stat(file).st_size
+        except OSError:  # reported when the chunk reads it
+            length = 0
+        if chunk and (len(chunk) == most or size + length > MAX_CHUNK_BYTES):
+            chunks.append(chunk)
+            chunk, size = [], 0
+        chunk.append(file)
+        size += length
+    if chunk:
+        chunks.append(chunk)
+    return chunks
 
 
 def _load_first_task(files: Sequence[str], task_ref: str | None, tasks: _BatchTasks) -> None:

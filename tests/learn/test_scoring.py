@@ -145,7 +145,7 @@ def test_a_batch_loads_each_task_file_once(recorded, tmp_path, monkeypatch):
     _, good, bad = recorded
     many = tmp_path / "many"
     many.mkdir()
-    for copy in range(8):  # more sessions than a chunk holds, so several chunks share the task
+    for copy in range(8):
         for session in good + bad:
             for path in (session.path, session.path.with_suffix(".pegc")):
                 (many / f"{copy}-{path.name}").write_bytes(path.read_bytes())
@@ -156,7 +156,8 @@ def test_a_batch_loads_each_task_file_once(recorded, tmp_path, monkeypatch):
         return load_task(name_or_path)
 
     monkeypatch.setattr(scoring, "load_task", counting_load_task)
-    assert len(score_paths([many]).sessions) == 8 * len(good + bad) > scoring.MAX_CHUNK
+    monkeypatch.setattr(scoring, "MAX_CHUNK", 4)  # several chunks share the task
+    assert len(score_paths([many]).sessions) == 8 * len(good + bad)
     assert loads == ["grid-5x5"]
     loads.clear()
     task_file = load_task("grid-5x5").path
@@ -205,6 +206,17 @@ def test_progress_is_reported_and_can_cancel(recorded):
         score_paths([folder], progress=lambda done, total, message: done == 0)
     with pytest.raises(ConfigError, match="workers"):
         score_paths([folder], workers=0)
+
+
+def test_long_sessions_are_read_a_few_at_a_time(recorded, monkeypatch):
+    folder, _, _ = recorded
+    seen = []
+    score_paths([folder], progress=lambda done, total, message: seen.append(done))
+    assert seen == [0, 2, 4, 5]  # four chunks a worker, at most
+    monkeypatch.setattr(scoring, "MAX_CHUNK_BYTES", 1)  # every file is longer
+    seen.clear()
+    score_paths([folder], progress=lambda done, total, message: seen.append(done))
+    assert seen == [0, 1, 2, 3, 4, 5]
 
 
 RTAMT_TEXT = {
