@@ -7,7 +7,9 @@ script finishes at an entry with `"stop": true`, or else one tick after its
 last entry took effect. Grid script entries: `{"click": [row, col]}` or
 `{"move": "left" | "down" | "right" | "up"}` (optionally with "buttons"),
 one step per entry; a click that is not a neighbour (after a slip) is
-skipped with a warning.
+skipped with a warning. Buttons act on the take as the studio's keys do
+("pause" toggles, "confirm" stops and saves, "discard" discards; see
+`peg_studio.recording`).
 """
 
 from __future__ import annotations
@@ -33,15 +35,15 @@ def _entry_error(where: str, index: int, message: str) -> ConfigError:
     return ConfigError(f"{where}: entry {index}: {message}")
 
 
-def _check_entry(entry: Any, index: int, kind: str, where: str) -> dict[str, Any]:
+def _check_entry(entry: Any, index: int, timed: bool, where: str) -> dict[str, Any]:
     if not isinstance(entry, dict):
         raise _entry_error(where, index, f"must be an object, got {entry!r}")
-    check_keys(entry, CAR_KEYS if kind == "car" else GRID_KEYS, f"{where}: entry {index}")
+    check_keys(entry, CAR_KEYS if timed else GRID_KEYS, f"{where}: entry {index}")
     buttons = entry.get("buttons", [])
     if not isinstance(buttons, list) or any(b not in BUTTONS for b in buttons):
         bad = [b for b in buttons if b not in BUTTONS] if isinstance(buttons, list) else buttons
         raise _entry_error(where, index, f"unknown button(s) {bad!r}; valid: {', '.join(BUTTONS)}")
-    if kind == "car":
+    if timed:
         t = entry.get("t")
         if isinstance(t, bool) or not isinstance(t, int | float) or t < 0:
             raise _entry_error(
@@ -74,8 +76,8 @@ def _check_entry(entry: Any, index: int, kind: str, where: str) -> dict[str, Any
     return entry
 
 
-def load_script(path: Path | str, kind: str) -> list[dict[str, Any]]:
-    """Read and validate a script for a "car" or "grid" env."""
+def load_script(path: Path | str, timed: bool) -> list[dict[str, Any]]:
+    """Read and validate a script: timed control values for a driven controller, else moves."""
     path = Path(path)
     try:
         entries = json.loads(path.read_text(encoding="utf-8"))
@@ -85,8 +87,8 @@ def load_script(path: Path | str, kind: str) -> list[dict[str, Any]]:
         raise ConfigError(f"{path}: not a JSON script: {error}") from None
     if not isinstance(entries, list) or not entries:
         raise ConfigError(f"{path}: a script is a non-empty JSON list of entries")
-    entries = [_check_entry(e, i, kind, str(path)) for i, e in enumerate(entries)]
-    if kind == "car":
+    entries = [_check_entry(e, i, timed, str(path)) for i, e in enumerate(entries)]
+    if timed:
         times = [float(e["t"]) for e in entries]
         if any(b < a for a, b in itertools.pairwise(times)):
             raise ConfigError(f"{path}: entry times must not decrease")
@@ -107,9 +109,11 @@ class ScriptSource(InputSource):
     ) -> None:
         super().__init__(f"script:{Path(path).name}", controller)
         self.path = Path(path)
-        self.entries = list(entries) if entries is not None else load_script(path, controller.kind)
-        if controller.kind == "car" and not tick_seconds:
-            raise ConfigError("a car script needs the env's control period (step_seconds)")
+        self.entries = (
+            list(entries) if entries is not None else load_script(path, controller.steers)
+        )
+        if controller.steers and not tick_seconds:
+            raise ConfigError("a driving script needs the env's control period (step_seconds)")
         self.tick_seconds = tick_seconds
         self.reset(None, {})
 
@@ -121,7 +125,7 @@ class ScriptSource(InputSource):
         self.warning = ""
 
     def next_frame(self, observation: Any, info: Mapping[str, Any]) -> ControlFrame | None:
-        if self.controller.kind == "grid":
+        if self.controller.takes_clicks:
             return self._grid_frame()
         return self._car_frame()
 

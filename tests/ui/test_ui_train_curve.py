@@ -3,17 +3,14 @@
 import numpy as np
 import pytest
 
-from peg_studio.learn.grid_policy import grid_env_for_sessions, train_grid_policy
 from peg_studio.learn.rl.double_q import DoubleQConfig
 from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.session import iter_session_paths
 from peg_studio.tasks import load_task
 from peg_studio.ui.jobs import JobState
-from peg_studio.ui.training import (
-    grid_reward_preview,
-    grid_sessions_on_one_map,
-    read_usable_sessions,
-)
+from peg_studio.ui.training import reward_preview
+from peg_studio.worlds.grid.recipe import grid_env_for_sessions, train_grid_policy
+from peg_studio.worlds.training import read_training_sessions
 
 MAX_FRAMES = 3000
 
@@ -44,14 +41,14 @@ def test_the_curve_has_points_while_training_runs_and_cancel_keeps_them(studio):
 def test_the_reward_heatmap_is_the_reward_training_uses(source):
     task = load_task("grid-5x5")
     paths = [p for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("grid-5x5-")]
-    preview = grid_reward_preview(task, paths, source)
-    sessions = grid_sessions_on_one_map(read_usable_sessions(paths))
+    preview = reward_preview(task, paths, source)
+    sessions = read_training_sessions(paths).sessions
     env = grid_env_for_sessions(task, sessions)
     training = train_grid_policy(
         task, sessions, env=env, graph=source, config=DoubleQConfig(episodes=1)
     )
     env.close()
-    np.testing.assert_array_equal(preview["rewards"].ravel(), training.rewards)
+    np.testing.assert_array_equal(preview.rewards.ravel(), training.rewards)
 
 
 def test_failed_demonstrations_only_say_why_the_policy_will_not_go(studio, tmp_path, monkeypatch):
@@ -69,3 +66,21 @@ def test_failed_demonstrations_only_say_why_the_policy_will_not_go(studio, tmp_p
     assert train.name == "train" and train.result is not None
     assert train.result["warning"].startswith("no demonstration scores above 0")
     assert train.status.startswith("Done: success")
+
+
+def test_sessions_on_two_maps_are_refused_on_the_train_screen(studio, tmp_path, monkeypatch):
+    from peg_studio import paths
+    from peg_studio.experiments.grid import record_grid_demonstrations
+
+    monkeypatch.setattr(paths, "EXAMPLES_DIR", tmp_path / "no-examples")
+    task = load_task("grid-5x5")
+    folder = tmp_path / "sessions" / "grid-5x5"
+    record_grid_demonstrations(task, task.make_env(), 2, seed=0, out_dir=folder)
+    record_grid_demonstrations(task, task.make_env(map_seed=9), 1, seed=5, out_dir=folder)
+    driver = studio("grid-5x5")
+    driver.settle()
+    driver.play([{"key": "t"}, {"wait": "jobs"}, {"after": 10, "wait": "jobs"}], tail_frames=4)
+    dialog = driver.scene
+    assert dialog.name == "failure", "the Train scene trained on part of the sessions"
+    text = " ".join(dialog.body())
+    assert "recorded on 2 different maps" in text and "train on the sessions of one map" in text

@@ -1,6 +1,6 @@
 """A slippery FrozenLake-like grid world in which a person demonstrates by clicking cells.
 
-Id `peg_studio/GridWorld-v0` (ALGORITHMS §5). Actions follow FrozenLake:
+Id `peg_studio/GridWorld-v0` (docs/method.md §7.1). Actions follow FrozenLake:
 0 left, 1 down, 2 right, 3 up. With probability `slip` a move goes to a
 uniformly random one of the four neighbours instead (possibly the intended
 one); a move off the grid stays put; obstacles (H) and the goal (G) end the
@@ -33,7 +33,7 @@ from gymnasium import spaces
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
-from peg_studio.sim.grid_maps import (
+from peg_studio.worlds.grid.maps import (
     MOVES,
     Cell,
     bfs_distances,

@@ -1,6 +1,6 @@
 """The paper's 2D kinematic car in a 30 x 25 m workspace, as a gymnasium env.
 
-Id `peg_studio/Car2D-v0` (ALGORITHMS §5). The model, with process noise
+Id `peg_studio/Car2D-v0` (docs/method.md §7.2). The model, with process noise
 n ~ N(0, s^2) drawn from the env's seeded generator:
 
     x' = v cos(theta) + n_x,  y' = v sin(theta) + n_y,
@@ -56,8 +56,8 @@ from gymnasium import spaces
 
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
-from peg_studio.sim.car_layouts import BoxObstacle, CarLayout, CircleObstacle, get_layout
 from peg_studio.sim.config import config_from_mapping
+from peg_studio.worlds.car.layouts import BoxObstacle, CarLayout, CircleObstacle, get_layout
 
 __all__ = ["CarConfig", "CarControls", "CarEnv", "CarState"]
 
@@ -75,7 +75,7 @@ class CarConfig:
     """Car settings; a task file's `env_config` table holds these keys."""
 
     layout: str = "paper"
-    """Workspace layout name (see `peg_studio.sim.car_layouts.LAYOUTS`)."""
+    """Workspace layout name (see `peg_studio.worlds.car.layouts.LAYOUTS`)."""
     sim_hz: float = 20.0
     """Physics steps per second of simulated time."""
     control_hz: float = 10.0
