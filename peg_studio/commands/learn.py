@@ -89,14 +89,14 @@ def _learn_from_ratings(args: argparse.Namespace) -> int:
     _, scores, ranks = ranking(z, graph, ratings.criteria)
     _report(
         args.out,
-        graphs.overall.dropped_edges,
         graph,
-        ratings.criteria,
-        z,
-        scores,
-        ranks,
-        list(ratings.demos),
-        ratings.groups,
+        dropped=graphs.overall.dropped_edges,
+        columns=ratings.criteria,
+        Z=z,
+        scores=scores,
+        ranks=ranks,
+        demos=list(ratings.demos),
+        groups=ratings.groups,
     )
     return 0
 
@@ -139,14 +139,14 @@ def _learn_from_sessions(args: argparse.Namespace) -> int:
     _write_graph(args.out / "graph", table.graph, f"{table.task}: {len(demos)} sessions")
     _report(
         args.out,
-        table.dropped_edges,
         table.graph,
-        table.spec_names,
-        table.z,
-        table.scores,
-        table.ranks,
-        demos,
-        None,
+        dropped=table.dropped_edges,
+        columns=table.spec_names,
+        Z=table.z,
+        scores=table.scores,
+        ranks=table.ranks,
+        demos=demos,
+        groups=None,
     )
     return EXIT_BAD_INPUT if batch.errors else 0
 
@@ -165,21 +165,24 @@ def _weights_line(graph) -> str:
 
 def _report(
     out: Path,
-    dropped: Sequence[tuple[str, str, float]],
     graph,
-    names: Sequence[str],
+    *,
+    dropped: Sequence[tuple[str, str, float]],
+    columns: Sequence[str],
     Z,
     scores,
     ranks,
     demos: Sequence[str],
     groups: Sequence[str] | None,
 ) -> None:
-    """Write scores.csv (best first) and print the weights, dropped edges and ranking."""
+    """Write scores.csv (best first) and print the weights, dropped edges and ranking.
+
+    `Z`, `scores` and `ranks` have a row per demonstration; `columns` names Z's columns."""
     order = sorted(range(len(demos)), key=lambda i: (ranks[i], i))
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "scores.csv", "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["rank", "demo", *(["group"] if groups else []), "score", *names])
+        writer.writerow(["rank", "demo", *(["group"] if groups else []), "score", *columns])
         for i in order:
             writer.writerow(
                 [

@@ -112,12 +112,18 @@ def graph_scores(
         aggregate, hard_above_soft: how PeGLearn learns the graph (see `learn_graph`).
 
     Raises:
-        ConfigError: another string, or a graph without a node for some spec of the task.
+        ConfigError: another string, a graph without a node for some spec of the task,
+            or a robustness matrix of another shape.
         SpecError: a session that cannot be scored (named).
     """
     names = task.spec_names
     if isinstance(sessions, np.ndarray):
-        rho = np.asarray(sessions, dtype=np.float64).reshape(-1, len(names))
+        rho = np.asarray(sessions, dtype=np.float64)
+        if rho.ndim != 2 or rho.shape[1] != len(names):
+            raise ConfigError(
+                f"a robustness matrix for task {task.name} has one column per spec "
+                f"({len(names)}), got shape {rho.shape}"
+            )
     else:
         rho = robustness_matrix(sessions, task)
     z = z_matrix(rho, [spec.scale for spec in task.specs])

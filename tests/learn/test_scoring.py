@@ -109,6 +109,8 @@ def test_a_performance_graph_must_weigh_every_spec_of_the_task(recorded):
         graph_scores(good, task, "expert")
     with pytest.raises(ConfigError, match="no node for specs"):
         graph_scores(good, task, nx.DiGraph([("reach_goal", "avoid_obstacles")]))
+    with pytest.raises(ConfigError, match=r"one column per spec \(3\), got shape \(3,\)"):
+        graph_scores(np.zeros(3), task)
 
 
 def test_batch_scoring_reports_bad_files_and_scores_the_rest(recorded, tmp_path):
