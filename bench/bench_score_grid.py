@@ -221,7 +221,7 @@ def main() -> None:
         rate, difference = rtamt_rate(sample)
         print(
             f"rtamt on {len(sample)} of them (warm reads): {rate:,.0f} sessions/s; ours is "
-            f"{warm / rate:,.0f}x that warm, {cold / rate:,.0f}x cold; largest |rho difference| "
+            f"{warm / rate:.2g}x that warm, {cold / rate:.2g}x cold; largest |rho difference| "
             f"{difference:.1e}"
         )
     finally:

@@ -207,6 +207,20 @@ def test_unsynced_data_is_synced_within_the_interval(tmp_path, monkeypatch):
     writer.close("stopped")
 
 
+@pytest.mark.parametrize(
+    ("name", "cached"),
+    [
+        ("a/take.pegs", "a/take.pegc"),
+        ("a/take.txt", "a/take.txt.pegc"),
+        ("a/take.pegs.txt", "a/take.pegs.txt.pegc"),
+        ("a/.pegs", "a/.pegs.pegc"),  # a dot file has no suffix
+        ("a.b/take", "a.b/take.pegc"),
+    ],
+)
+def test_the_cache_sits_beside_its_session(name, cached):
+    assert cache_path(Path(name)) == Path(cached)
+
+
 def test_iter_session_paths_walks_folders_and_keeps_named_files(tmp_path):
     (tmp_path / "a" / "b").mkdir(parents=True)
     for name in ("a/2.pegs", "a/b/1.pegs", "a/notes.txt", "a/2.pegc"):

@@ -41,9 +41,17 @@ _ARRAYS = ("observations", "actions", "rewards", "sim_time", "host_time")
 
 def cache_path(path: Path) -> Path:
     """``NAME.pegs`` -> ``NAME.pegc``; a file with another suffix keeps it: ``NAME.txt.pegc``."""
-    if path.suffix == SESSION_SUFFIX:
-        return path.with_suffix(CACHE_SUFFIX)
-    return path.with_name(path.name + CACHE_SUFFIX)
+    return Path(_cache_name(os.fspath(path)))
+
+
+def _cache_name(name: str) -> str:
+    """`cache_path` on a path's text, suffixes as pathlib finds them (building `Path` objects
+    costs a batch read a few percent)."""
+    base = os.path.basename(name)
+    dot = base.rfind(".")
+    if 0 < dot < len(base) - 1 and base[dot:] == SESSION_SUFFIX:
+        return name[: -len(SESSION_SUFFIX)] + CACHE_SUFFIX
+    return name + CACHE_SUFFIX
 
 
 def _identity(stat: os.stat_result, tail: bytes) -> dict[str, Any]:
@@ -108,12 +116,13 @@ def write(session: Session, data_tail: bytes, stat: os.stat_result) -> None:
 def load(path: Path, stat: os.stat_result) -> Session | None:
     """The cached session of `path` (with `stat`), or None when there is no valid cache."""
     try:
-        source = os.open(path, os.O_RDONLY)
+        name = os.fspath(path)
+        source = os.open(name, os.O_RDONLY)
         try:
             tail = os.pread(source, TAIL_BYTES, max(0, stat.st_size - TAIL_BYTES))
         finally:
             os.close(source)
-        buffer = _contents(cache_path(path))
+        buffer = _contents(_cache_name(name))
         magic, version, meta_length = _PREFIX.unpack_from(buffer)
         if magic != MAGIC or version != CACHE_VERSION:
             return None
@@ -150,7 +159,7 @@ def load(path: Path, stat: os.stat_result) -> Session | None:
         return None
 
 
-def _contents(path: Path) -> bytes | mmap.mmap:
+def _contents(path: str) -> bytes | mmap.mmap:
     """The cache's bytes: read when small (a few system calls), else mapped (pages read on use)."""
     descriptor = os.open(path, os.O_RDONLY)
     try:
