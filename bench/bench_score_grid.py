@@ -11,14 +11,15 @@
    operating system's file cache): cold, every ``.pegc`` cache removed first
    (each file's text is parsed and validated, and its cache written), and
    warm (the caches valid, as the recorder leaves them). The clock starts
-   once the interpreter is up and stops when the ranking is done (wall and CPU
-   time: the machine may be shared); the import
-   of the scoring module is timed apart, and so is the whole `peg-studio
-   score --format json` command from its launch.
+   once the interpreter is up and the scoring module imported (that import is
+   timed apart) and stops when the ranking is done; wall and CPU time both,
+   as the machine may be shared. The whole `peg-studio score --format json`
+   command is timed too, from its launch.
 3. Scores the same sessions with rtamt (the reference STL implementation, pure
-   Python; each spec parsed once per ``T_goal``, the sessions read from their
-   caches) on `--rtamt-sessions` of them, checks that both give the same
-   robustness, and prints the ratio of the two rates.
+   Python; each spec parsed once per ``T_goal``; the sessions read by our
+   reader, from their text and from their caches) on `--rtamt-sessions` of
+   them, checks that both give the same robustness, and prints the ratio of
+   the rates, cold to cold and warm to warm.
 
 Target: >= 5,000 sessions per second on one core, warm.
 """
@@ -140,9 +141,9 @@ def time_cli(folder: Path, repeats: int) -> float:
     return best
 
 
-def rtamt_rate(paths: list[Path]) -> tuple[float, float]:
-    """rtamt's sessions per second (reading included, from the caches) and its largest
-    difference from our robustness on the same sessions."""
+def rtamt_rates(paths: list[Path]) -> tuple[float, float, float]:
+    """rtamt's sessions per second reading the sessions from their text and from their caches
+    (with our reader: rtamt has none), and its largest difference from our robustness."""
     import rtamt
 
     from peg_studio.learn.scoring import score_paths
@@ -153,24 +154,27 @@ def rtamt_rate(paths: list[Path]) -> tuple[float, float]:
     ours = {line.path: line.specs for line in score_paths(paths).sessions}
     monitors: dict[tuple[str, int], object] = {}
     difference = 0.0
-    started = time.perf_counter()
-    for path in paths:
-        session = read_session(path)
-        t_goal = int(session.params.get("T_goal", 0))
-        data = {"time": list(range(len(session.sim_time)))}
-        data.update({name: session.signals[name].tolist() for name in ("d_obs", "d_goal")})
-        for spec in task.specs:
-            monitor = monitors.get((spec.name, t_goal))
-            if monitor is None:
-                monitor = rtamt.StlDiscreteTimeSpecification()
-                for name in ("d_obs", "d_goal"):
-                    monitor.declare_var(name, "float")
-                monitor.spec = RTAMT_TEXT[spec.name].format(T_goal=t_goal)
-                monitor.parse()
-                monitors[spec.name, t_goal] = monitor
-            value = monitor.evaluate(data)[0][1]
-            difference = max(difference, abs(value - ours[str(path)][spec.name][0]))
-    return len(paths) / (time.perf_counter() - started), difference
+    rates = []
+    for use_cache in (False, True):
+        started = time.perf_counter()
+        for path in paths:
+            session = read_session(path, use_cache=use_cache)
+            t_goal = int(session.params.get("T_goal", 0))
+            data = {"time": list(range(len(session.sim_time)))}
+            data.update({name: session.signals[name].tolist() for name in ("d_obs", "d_goal")})
+            for spec in task.specs:
+                monitor = monitors.get((spec.name, t_goal))
+                if monitor is None:
+                    monitor = rtamt.StlDiscreteTimeSpecification()
+                    for name in ("d_obs", "d_goal"):
+                        monitor.declare_var(name, "float")
+                    monitor.spec = RTAMT_TEXT[spec.name].format(T_goal=t_goal)
+                    monitor.parse()
+                    monitors[spec.name, t_goal] = monitor
+                value = monitor.evaluate(data)[0][1]
+                difference = max(difference, abs(value - ours[str(path)][spec.name][0]))
+        rates.append(len(paths) / (time.perf_counter() - started))
+    return rates[0], rates[1], difference
 
 
 def report(label: str, run: dict) -> float:
@@ -218,10 +222,11 @@ def main() -> None:
             f"{len(files) / cli:,.0f} sessions/s"
         )
         sample = files[: args.rtamt_sessions]
-        rate, difference = rtamt_rate(sample)
+        rtamt_cold, rtamt_warm, difference = rtamt_rates(sample)
         print(
-            f"rtamt on {len(sample)} of them (warm reads): {rate:,.0f} sessions/s; ours is "
-            f"{warm / rate:.2g}x that warm, {cold / rate:.2g}x cold; largest |rho difference| "
+            f"rtamt on {len(sample)} of them, read by our reader: {rtamt_cold:,.0f} sessions/s "
+            f"from the text, {rtamt_warm:,.0f} from the caches; ours is {cold / rtamt_cold:.2g}x "
+            f"that cold and {warm / rtamt_warm:.2g}x warm; largest |rho difference| "
             f"{difference:.1e}"
         )
     finally:
