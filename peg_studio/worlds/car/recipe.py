@@ -66,7 +66,7 @@ class CarRecipe:
         if request.source != "expert":
             graph = load_graph(request.graph_file) if request.graph_file else request.source
             table = scoring.graph_scores(sessions, task, graph)
-            edges = tuple(scoring.performance_graph(task, table.z, graph).edges)
+            edges = tuple(table.graph.edges)
             reward = "learned"
             model = car_reward.fit_car_reward(
                 sessions,
