@@ -172,6 +172,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
 
 
 def _run_car(args: argparse.Namespace) -> int:
+    from peg_studio.compute import use_one_compute_thread
     from peg_studio.errors import PegError
 
     try:
@@ -187,6 +188,7 @@ def _run_car(args: argparse.Namespace) -> int:
         )
         return 2
     options = {"timesteps": args.timesteps} if args.timesteps is not None else {}
+    use_one_compute_thread()
     result = run_car_experiment(
         demos=args.demos,
         bad=args.bad,

@@ -62,12 +62,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from peg_studio.compute import use_one_compute_thread
     from peg_studio.errors import PegError
     from peg_studio.progress import TerminalProgress
     from peg_studio.tasks import load_task
     from peg_studio.worlds import all_worlds, world_of
     from peg_studio.worlds.training import TrainRequest, read_training_sessions, train_policy
 
+    use_one_compute_thread()
     found = read_training_sessions(args.paths)
     for line in found.errors:
         print(f"peg-studio train: error: {line}", file=sys.stderr)

@@ -230,7 +230,6 @@ def fit_car_reward(
                 f"its signals are {', '.join(sorted(signals))}"
             )
     started = time.perf_counter()
-    torch.set_num_threads(1)
     rng = np.random.default_rng(seed)
     feature_range = dict(ranges) if ranges else feature_ranges(task, config.features, signal_sets)
     low = np.array([feature_range[n][0] for n in config.features], dtype=float)

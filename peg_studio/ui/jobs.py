@@ -14,7 +14,6 @@ from __future__ import annotations
 import enum
 import logging
 import multiprocessing
-import os
 import queue
 import threading
 import time
@@ -22,6 +21,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
+from peg_studio.compute import use_one_compute_thread
 from peg_studio.errors import Cancelled, PegError
 from peg_studio.ui.failures import Failure, describe_failure
 
@@ -186,8 +186,7 @@ class _ThreadJob(Job):
 
 def _worker_main(fn, args, kwargs, outbox, cancel_event) -> None:
     """Entry point of a worker process: one compute thread (the UI needs the other core)."""
-    for variable in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ[variable] = "1"
+    use_one_compute_thread()
     progress = JobProgress(outbox.put, cancel_event.is_set)
     outbox.put(_outcome(fn, args, kwargs, progress))
 

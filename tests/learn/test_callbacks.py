@@ -10,10 +10,8 @@ from peg_studio.learn.rl.callbacks import TrainingProgressCallback
 
 
 def tiny_ppo():
-    import torch
     from stable_baselines3 import PPO
 
-    torch.set_num_threads(1)
     return PPO(
         "MlpPolicy",
         gym.make("Pendulum-v1"),

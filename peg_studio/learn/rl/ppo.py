@@ -110,7 +110,6 @@ def train_ppo(
     Raises `Cancelled` when `progress` returned False. `on_episode(episode,
     episode_return)` hears every finished training episode (a live learning curve).
     """
-    import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -120,7 +119,6 @@ def train_ppo(
     config = config or PPOConfig()
     if total_timesteps < 1:
         raise ConfigError(f"total_timesteps must be >= 1, got {total_timesteps}")
-    torch.set_num_threads(1)
     env = make_vec_env(
         lambda: make_env(0), n_envs=config.n_envs, seed=seed, vec_env_cls=DummyVecEnv
     )

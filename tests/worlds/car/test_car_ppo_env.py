@@ -14,10 +14,8 @@ CAR_ENV_ID = "peg_studio/Car2D-v0"
 
 @pytest.mark.parametrize("sensors", [False, True])
 def test_ppo_runs_a_few_hundred_steps_without_warnings(sensors):
-    import torch
     from stable_baselines3 import PPO
 
-    torch.set_num_threads(1)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         env = gymnasium.make(CAR_ENV_ID, sensors=sensors, max_steps=100)
