@@ -119,18 +119,19 @@ def test_every_allowance_is_still_needed(mypy_errors):
     )
 
 
+CORE = ("peg_studio.stl", "peg_studio.session", "peg_studio.sim", "peg_studio.learn")
+
+
 def test_the_core_layers_are_checked_strictly():
-    """stl and session have every strict flag on, and no allowance."""
+    """stl, session, sim and learn have every strict flag on, and no allowance."""
     _, overrides = _config()
     strict = [o for o in overrides if "peg_studio.stl.*" in o["module"]]
     assert len(strict) == 1
-    assert set(strict[0]["module"]) == {"peg_studio.stl.*", "peg_studio.session.*"}
+    assert set(strict[0]["module"]) == {f"{package}.*" for package in CORE}
     for flag in ("disallow_untyped_defs", "disallow_any_generics", "warn_return_any"):
         assert strict[0][flag] is True
     allowed = _allowances(overrides)
-    assert not [
-        module for module in allowed if module.startswith(("peg_studio.stl", "peg_studio.session"))
-    ]
+    assert not [module for module in allowed if module.startswith(CORE)]
 
 
 def _task_parameters(tree: ast.Module):

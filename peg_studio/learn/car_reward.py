@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.learn.car_reward_model import CarRewardModel, build_network
@@ -93,7 +94,7 @@ class RewardFitConfig:
             raise ConfigError(f"hidden layer sizes must be >= 1, got {self.hidden}")
 
 
-def demo_signals(demo: Any) -> Mapping[str, np.ndarray]:
+def demo_signals(demo: Any) -> Mapping[str, NDArray[np.float64]]:
     """The per-step signals of a demonstration: a `Session` or a mapping of arrays."""
     signals = getattr(demo, "signals", demo)
     if not isinstance(signals, Mapping):
@@ -132,19 +133,20 @@ def feature_ranges(
 def _world_bounds(task: Task) -> tuple[float, float, float, float]:
     env = task.make_env()
     try:
-        return tuple(float(b) for b in env.unwrapped.world_bounds)
+        xmin, ymin, xmax, ymax = (float(b) for b in env.unwrapped.world_bounds)
+        return xmin, ymin, xmax, ymax
     finally:
         env.close()
 
 
 def gaussian_reward_samples(
-    states: np.ndarray,
-    rewards: np.ndarray,
+    states: NDArray[np.float64],
+    rewards: NDArray[np.float64],
     *,
     sigma: float,
     samples_per_state: int,
     rng: np.random.Generator,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """`k` samples of `N(s, sigma^2 I)` per state, each with `r(s) exp(-|s'-s|^2 / 2 sigma^2)`.
 
     Returns inputs of shape (n * k, d) and targets of shape (n * k,).
@@ -162,8 +164,8 @@ def gaussian_reward_samples(
 
 
 def _background_points(
-    states: np.ndarray, count: int, clearance: float, rng: np.random.Generator
-) -> np.ndarray:
+    states: NDArray[np.float64], count: int, clearance: float, rng: np.random.Generator
+) -> NDArray[np.float64]:
     """Uniform points in [0, 1]^d that lie farther than `clearance` from every state."""
     candidates = rng.uniform(0.0, 1.0, size=(count, states.shape[1]))
     keep = np.ones(count, dtype=bool)
@@ -174,7 +176,7 @@ def _background_points(
     return candidates[keep]
 
 
-def scale_scores(scores: np.ndarray, scaling: str) -> np.ndarray:
+def scale_scores(scores: NDArray[np.float64], scaling: str) -> NDArray[np.float64]:
     """The scores the ramps use (see `RewardFitConfig.score_scaling`); equal scores stay.
 
     >>> scale_scores(np.array([0.9, 0.8, 0.3]), "minmax").round(3).tolist()
@@ -188,7 +190,7 @@ def scale_scores(scores: np.ndarray, scaling: str) -> np.ndarray:
 
 def fit_car_reward(
     demos: Sequence[Any],
-    scores: Sequence[float] | np.ndarray,
+    scores: Sequence[float] | NDArray[np.float64],
     task: Task,
     *,
     seed: int,

@@ -11,10 +11,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import PegError
 
 __all__ = ["MODEL_FORMAT", "MODEL_VERSION", "CarRewardModel", "build_network"]
+
+_Layer = tuple[NDArray[np.float64], NDArray[np.float64]]
+"""One dense layer of the numpy forward pass: (weight, bias)."""
 
 MODEL_FORMAT = "peg-studio-car-reward"
 MODEL_VERSION = 1
@@ -42,16 +46,16 @@ class CarRewardModel:
     """
 
     features: tuple[str, ...]
-    low: np.ndarray
-    high: np.ndarray
-    input_mean: np.ndarray
-    input_std: np.ndarray
+    low: NDArray[np.float64]
+    high: NDArray[np.float64]
+    input_mean: NDArray[np.float64]
+    input_std: NDArray[np.float64]
     hidden: tuple[int, ...]
     network: Any
     fit_info: dict[str, Any] = field(default_factory=dict)
-    _layers: list[tuple[np.ndarray, np.ndarray]] | None = field(default=None, repr=False)
+    _layers: list[_Layer] | None = field(default=None, repr=False)
 
-    def predict(self, features: np.ndarray | Sequence[float]) -> np.ndarray:
+    def predict(self, features: NDArray[np.float64] | Sequence[float]) -> NDArray[np.float64]:
         """Reward of each row of `features` (shape (n, d) or (d,)); float64 array of n."""
         values = np.asarray(features, dtype=float)
         single = values.ndim == 1
@@ -75,7 +79,7 @@ class CarRewardModel:
         """Reward of one step given its `info["signals"]`."""
         return float(self.predict([signals[name] for name in self.features])[0])
 
-    def _numpy_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
+    def _numpy_layers(self) -> list[_Layer]:
         if self._layers is None:
             import torch
 

@@ -10,10 +10,13 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, cast
 
 from peg_studio.errors import PegError
-from peg_studio.sim.canvas import DrawCall, Point, RecordingCanvas, check_role
+from peg_studio.sim.canvas import Canvas, DrawCall, Point, RecordingCanvas, check_role
+
+if TYPE_CHECKING:
+    from PIL import Image
 
 __all__ = ["PALETTE", "GifWriter", "ImageCanvas", "SavedGif", "replay_calls"]
 
@@ -101,7 +104,7 @@ class ImageCanvas:
         self._draw.text(self._px(x, y), str(text), fill=PALETTE[check_role(role)])
 
 
-def replay_calls(calls: Iterable[DrawCall] | RecordingCanvas, canvas: Any) -> None:
+def replay_calls(calls: Iterable[DrawCall] | RecordingCanvas, canvas: Canvas) -> None:
     """Draw recorded canvas calls (e.g. a rollout's saved frames) onto another canvas."""
     for call in calls.calls if isinstance(calls, RecordingCanvas) else calls:
         getattr(canvas, call.kind)(*call.args, call.role, **dict(call.options))
@@ -114,6 +117,15 @@ class SavedGif(NamedTuple):
     frames: int
 
 
+class DrawnWorld(Protocol):
+    """What `GifWriter.capture` needs of an (unwrapped) env: its extent and how it is drawn."""
+
+    @property
+    def world_bounds(self) -> tuple[float, float, float, float]: ...
+
+    def draw(self, canvas: Canvas) -> None: ...
+
+
 class GifWriter:
     """Collects frames of a rollout (`capture(env)`) and writes them as one animated GIF."""
 
@@ -122,11 +134,11 @@ class GifWriter:
             raise PegError(f"a GIF needs a positive frame rate, got {fps}")
         self.fps = fps
         self.pixels_per_unit = pixels_per_unit
-        self.frames: list[Any] = []
+        self.frames: list[Image.Image] = []
 
-    def capture(self, env: Any) -> None:
+    def capture(self, env: object) -> None:
         """Draw the env's current state as the next frame."""
-        base = getattr(env, "unwrapped", env)
+        base = cast(DrawnWorld, getattr(env, "unwrapped", env))
         canvas = ImageCanvas(
             base.world_bounds,
             pixels_per_unit=self.pixels_per_unit,
@@ -136,7 +148,11 @@ class GifWriter:
         self.frames.append(canvas.image)
 
     def add_recording(
-        self, recording: RecordingCanvas, bounds: tuple[float, ...], *, y_up: bool = False
+        self,
+        recording: RecordingCanvas,
+        bounds: tuple[float, float, float, float],
+        *,
+        y_up: bool = False,
     ) -> None:
         """Add a frame from recorded canvas calls."""
         canvas = ImageCanvas(bounds, pixels_per_unit=self.pixels_per_unit, y_up=y_up)
@@ -153,7 +169,9 @@ class GifWriter:
         if not self.frames:
             raise PegError("no frames to write: the rollout drew nothing")
         step_ms = round(1000 / self.fps)
-        frames, durations, previous = [], [], None
+        frames: list[Image.Image] = []
+        durations: list[int] = []
+        previous: bytes | None = None
         for image in self.frames:
             pixels = image.tobytes()
             if pixels == previous:

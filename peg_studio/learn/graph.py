@@ -29,6 +29,7 @@ from typing import NamedTuple
 
 import networkx as nx
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.stl import normalize
@@ -102,7 +103,7 @@ def _hard_flags(hard: Sequence[bool] | None, names: tuple[str, ...]) -> tuple[bo
     return flags
 
 
-def _z_array(Z: object, n_specs: int) -> np.ndarray:
+def _z_array(Z: object, n_specs: int) -> NDArray[np.float64]:
     matrix = np.asarray(Z, dtype=np.float64)
     if matrix.ndim == 1 and matrix.size == 0:
         matrix = matrix.reshape(0, n_specs)
@@ -120,7 +121,7 @@ def _z_array(Z: object, n_specs: int) -> np.ndarray:
     return matrix
 
 
-def _margins(Z: np.ndarray, eps: float) -> np.ndarray:
+def _margins(Z: NDArray[np.float64], eps: float) -> NDArray[np.float64]:
     """``D[i, a, b] = Z[i, a] - Z[i, b]`` where that exceeds eps, else 0 (local edge weights)."""
     differences = Z[:, :, None] - Z[:, None, :]
     return np.where(differences > eps, differences, 0.0)
@@ -174,7 +175,7 @@ def local_graphs(Z: object, spec_names: Sequence[str], *, eps: float = 1e-9) -> 
     return graphs
 
 
-def _ordering_exact(weights: np.ndarray) -> list[int]:
+def _ordering_exact(weights: NDArray[np.float64]) -> list[int]:
     """The node ordering with the least total weight on backward edges, by DP over subsets."""
     n = len(weights)
     full = (1 << n) - 1
@@ -201,7 +202,7 @@ def _ordering_exact(weights: np.ndarray) -> list[int]:
     return order[::-1]
 
 
-def _ordering_greedy(weights: np.ndarray) -> list[int]:
+def _ordering_greedy(weights: NDArray[np.float64]) -> list[int]:
     """Eades-Lin-Smyth (sinks back, sources front, else the largest surplus), then local moves."""
     remaining = list(range(len(weights)))
     front: list[int] = []
@@ -227,7 +228,7 @@ def _ordering_greedy(weights: np.ndarray) -> list[int]:
     return _improved_by_moves(weights, front + back)
 
 
-def _improved_by_moves(weights: np.ndarray, order: list[int]) -> list[int]:
+def _improved_by_moves(weights: NDArray[np.float64], order: list[int]) -> list[int]:
     """Local search: move single nodes to their best position while that lowers the cost.
 
     With v taken out, putting it at position p of the rest makes backward the edges
@@ -298,7 +299,7 @@ def minimum_feedback_arc_set(
     if any(u == v for u, v in graph.edges):
         loops = [u for u, v in graph.edges if u == v]
         raise ConfigError(f"the graph has self-loops at {loops!r}; remove them first")
-    backward = set()
+    backward: set[tuple[object, object]] = set()
     for component in nx.strongly_connected_components(graph):
         if len(component) < 2:
             continue
@@ -313,17 +314,17 @@ def minimum_feedback_arc_set(
     return [edge for edge in graph.edges if edge in backward]
 
 
-def _softmax(values: np.ndarray) -> np.ndarray:
+def _softmax(values: NDArray[np.float64]) -> NDArray[np.float64]:
     shifted = np.exp(values - values.max()) if values.size else values
     return shifted / shifted.sum() if values.size else shifted
 
 
-def _raw_weights(graph: nx.DiGraph, names: Sequence[str]) -> np.ndarray:
+def _raw_weights(graph: nx.DiGraph, names: Sequence[str]) -> NDArray[np.float64]:
     n = graph.number_of_nodes()
     return np.array([n - len(nx.ancestors(graph, name)) for name in names], dtype=np.float64)
 
 
-def node_weights(graph: nx.DiGraph, spec_names: Sequence[str] | None = None) -> np.ndarray:
+def node_weights(graph: nx.DiGraph, spec_names: Sequence[str] | None = None) -> NDArray[np.float64]:
     """The softmax-normalized weight of every specification (step 5 of PeGLearn).
 
     Parameters
@@ -462,7 +463,7 @@ def learn_graph(
         (names[a], names[b], float(net[a, b])) for a, b in zip(sources, targets, strict=True)
     )
 
-    dropped = []
+    dropped: list[tuple[str, str, float]] = []
     if hard_above_soft:
         for (a, flag_a), (b, flag_b) in combinations(zip(names, flags, strict=True), 2):
             if flag_a != flag_b:
@@ -475,7 +476,7 @@ def learn_graph(
     # Cycles now lie inside the hard or inside the soft specs (nothing leads from soft back
     # to hard), so the component-wise arc set below never touches a hard -> soft edge.
     cycle_breakers = minimum_feedback_arc_set(graph)
-    dropped.extend((u, v, graph.edges[u, v]["weight"]) for u, v in cycle_breakers)
+    dropped.extend((str(u), str(v), graph.edges[u, v]["weight"]) for u, v in cycle_breakers)
     graph.remove_edges_from(cycle_breakers)
     graph.graph["dropped_edges"] = [[u, v, w] for u, v, w in dropped]
     _annotate(graph, names)
@@ -542,7 +543,7 @@ def manual_graph(
     return graph
 
 
-def demo_scores(Z: object, weights: object) -> np.ndarray:
+def demo_scores(Z: object, weights: object) -> NDArray[np.float64]:
     """Each demonstration's score ``r = Z @ w`` (step 5 of PeGLearn).
 
     Parameters
@@ -577,10 +578,11 @@ def demo_scores(Z: object, weights: object) -> np.ndarray:
         raise ConfigError(f"weights must be one number per spec, got shape {w.shape}")
     # Row by row with one summation order for every row (not BLAS, whose kernels may treat
     # rows differently), so that a row >= another everywhere never scores lower, even by an ulp.
-    return np.ascontiguousarray(_z_array(Z, w.size) * w).sum(axis=1)
+    scores: NDArray[np.float64] = np.ascontiguousarray(_z_array(Z, w.size) * w).sum(axis=1)
+    return scores
 
 
-def rank(scores: object) -> np.ndarray:
+def rank(scores: object) -> NDArray[np.int64]:
     """Rank demonstrations by descending score: 1 is the best; equal scores share a rank.
 
     Parameters
@@ -617,11 +619,11 @@ def rank(scores: object) -> np.ndarray:
 class Ranking(NamedTuple):
     """Demonstrations weighed by a performance graph (see :func:`ranking`)."""
 
-    weights: np.ndarray
+    weights: NDArray[np.float64]
     """shape (n,): the specifications' weights, in the order asked for."""
-    scores: np.ndarray
+    scores: NDArray[np.float64]
     """shape (m,): ``Z @ weights``."""
-    ranks: np.ndarray
+    ranks: NDArray[np.int64]
     """shape (m,): 1 is the best; equal scores share a rank."""
 
 
@@ -664,7 +666,7 @@ def ranking(Z: object, graph: nx.DiGraph, spec_names: Sequence[str]) -> Ranking:
     return Ranking(weights, scores, rank(scores))
 
 
-def z_matrix(rho: object, scales: Sequence[float] | None = None) -> np.ndarray:
+def z_matrix(rho: object, scales: Sequence[float] | None = None) -> NDArray[np.float64]:
     """Bound robustness with ``Z[i, j] = tanh(rho[i, j] / scale_j)`` (docs/method.md §2).
 
     Parameters

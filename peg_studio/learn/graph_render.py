@@ -15,11 +15,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import networkx as nx
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+Colour = tuple[float, float, float, float]
+"""An RGBA colour, each channel in [0, 1]."""
 
 __all__ = [
     "GraphColours",
@@ -98,7 +106,7 @@ class RGBAImage:
     size: tuple[int, int]
 
 
-def layered_layout(graph: nx.DiGraph) -> dict[object, np.ndarray]:
+def layered_layout(graph: nx.DiGraph) -> dict[object, NDArray[np.float64]]:
     """Positions with one row per topological generation, roots on top.
 
     Row ``d`` is at ``y = -d``; nodes in a row are one unit apart, centred on
@@ -114,7 +122,7 @@ def layered_layout(graph: nx.DiGraph) -> dict[object, np.ndarray]:
     if not nx.is_directed_acyclic_graph(graph):
         raise ConfigError("only an acyclic performance graph can be drawn in layers")
     order = {node: i for i, node in enumerate(graph.nodes)}
-    positions: dict[object, np.ndarray] = {}
+    positions: dict[object, NDArray[np.float64]] = {}
     for depth, generation in enumerate(nx.topological_generations(graph)):
         row = sorted(
             generation,
@@ -128,7 +136,7 @@ def layered_layout(graph: nx.DiGraph) -> dict[object, np.ndarray]:
     return positions
 
 
-def _to_box_edge(direction: np.ndarray, half_size: np.ndarray) -> float:
+def _to_box_edge(direction: NDArray[np.float64], half_size: NDArray[np.float64]) -> float:
     """Distance from a box's centre to its edge along ``direction`` (display pixels)."""
     unit = np.abs(direction) / np.linalg.norm(direction)
     with np.errstate(divide="ignore"):
@@ -140,13 +148,13 @@ LABEL_SPOTS = (0.5, 0.35, 0.65, 0.25, 0.75)
 
 
 def _label_spot(
-    a: np.ndarray,
-    b: np.ndarray,
-    bulge: np.ndarray,
-    centres_px: dict,
-    half_size_px: dict,
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    bulge: NDArray[np.float64],
+    centres_px: dict[object, NDArray[np.float64]],
+    half_size_px: dict[object, NDArray[np.float64]],
     margin_px: float,
-) -> np.ndarray:
+) -> NDArray[np.float64]:
     """The first point of `LABEL_SPOTS` on the edge's curve clear of every node box (display px).
 
     An edge that skips a row bends past the node in between, and its middle can sit under that
@@ -164,7 +172,7 @@ def _label_spot(
     return spots[0]
 
 
-def _node_fill(colours: GraphColours, fraction: float):
+def _node_fill(colours: GraphColours, fraction: float) -> tuple[Colour, bool]:
     """The fill of a node of ``fraction`` of the top weight, and whether it counts as heavy."""
     from matplotlib import colormaps
     from matplotlib.colors import LinearSegmentedColormap
@@ -192,7 +200,7 @@ def graph_figure(
     size_px: tuple[int, int] = DEFAULT_SIZE_PX,
     dpi: int = DEFAULT_DPI,
     colours: GraphColours | None = None,
-):
+) -> Figure:
     """Draw ``graph`` on a new matplotlib ``Figure`` with an Agg canvas attached.
 
     Parameters
@@ -232,7 +240,7 @@ def graph_figure(
     figure = Figure(
         figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi, facecolor=colours.background
     )
-    FigureCanvasAgg(figure)
+    canvas = FigureCanvasAgg(figure)
     axes = figure.add_axes((0.02, 0.08, 0.96, 0.82))
     axes.set_axis_off()
     figure.suptitle(
@@ -258,8 +266,10 @@ def graph_figure(
         label = f"{node}\nw={data['weight']:.2f} ({data['raw_weight']})" + (
             "\nhard" if hard else ""
         )
+        x, y = positions[node]
         boxes[node] = axes.text(
-            *positions[node],
+            x,
+            y,
             label,
             fontsize=font_size,
             ha="center",
@@ -274,11 +284,13 @@ def graph_figure(
                 "linewidth": 3.0 if hard else 1.2,
             },
         )
-    renderer = figure.canvas.get_renderer()
+    renderer = canvas.get_renderer()  # type: ignore[no-untyped-call]  # unannotated in matplotlib
     half_size_px = {}
     for node, box in boxes.items():
         box.update_bbox_position_size(renderer)
-        extent = box.get_bbox_patch().get_window_extent(renderer)
+        patch = box.get_bbox_patch()
+        assert patch is not None  # every node's text was given a bbox above
+        extent = patch.get_window_extent(renderer)
         half_size_px[node] = np.array([extent.width / 2, extent.height / 2])
     points_per_px = 72 / dpi
 
@@ -317,8 +329,10 @@ def graph_figure(
         )
         spot = _label_spot(a, b, bulge, centres_px, half_size_px, font_size / points_per_px)
         label = "hard>soft" if data.get("imposed") else f"{data.get('weight', 1.0):.2f}"
+        x, y = to_data(spot)
         axes.text(
-            *to_data(spot),
+            x,
+            y,
             label,
             fontsize=font_size * (0.8 if direct else 0.65),
             ha="center",
@@ -347,7 +361,7 @@ def render_graph(
     size_px: tuple[int, int] = DEFAULT_SIZE_PX,
     dpi: int = DEFAULT_DPI,
     colours: GraphColours | None = None,
-):
+) -> Figure:
     """Draw ``graph`` and, when ``path`` is given, write it as a PNG there.
 
     ``colours`` defaults to ``GraphColours()``, dark on white.
@@ -399,4 +413,6 @@ def render_graph_rgba(
     figure = graph_figure(graph, title=title, size_px=size_px, dpi=dpi, colours=colours)
     canvas = figure.canvas
     canvas.draw()
-    return RGBAImage(data=bytes(canvas.buffer_rgba()), size=canvas.get_width_height())
+    # graph_figure attached a FigureCanvasAgg; matplotlib types `figure.canvas` as the base class
+    pixels = canvas.buffer_rgba()  # type: ignore[attr-defined]
+    return RGBAImage(data=bytes(pixels), size=canvas.get_width_height())

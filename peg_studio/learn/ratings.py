@@ -144,7 +144,9 @@ def read_jigsaws_meta(path: str | Path) -> Ratings:
     """
     source = Path(path)
     expected = 3 + len(JIGSAWS_CRITERIA)
-    demos, groups, values = [], [], []
+    demos: list[str] = []
+    groups: list[str] = []
+    values: list[list[float]] = []
     for number, line in enumerate(_read_lines(source), start=1):
         fields = line.split()
         if not fields:
@@ -239,7 +241,9 @@ def read_ratings_csv(path: str | Path, *, scale: tuple[float, float] = LIKERT_RA
         raise RatingsFormatError(
             source, 1, "the header needs named criterion columns besides demo and group"
         )
-    demos, groups, values = [], [], []
+    demos: list[str] = []
+    groups: list[str] = []
+    values: list[list[float]] = []
     for row in reader:
         number = reader.line_num
         if not any(cell.strip() for cell in row):

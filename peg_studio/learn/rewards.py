@@ -11,13 +11,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError
 
 __all__ = ["AGGREGATES", "ramp", "ramp_rewards"]
 
 
-def ramp(score: float, length: int) -> np.ndarray:
+def ramp(score: float, length: int) -> NDArray[np.float64]:
     """The ramp `score * (t + 1) / length` for t = 0..length-1.
 
     Examples
@@ -36,12 +37,12 @@ AGGREGATES = ("mean", "max")
 
 
 def ramp_rewards(
-    demo_states: Sequence[Sequence[int]],
+    demo_states: Sequence[Sequence[int] | NDArray[np.integer]],
     scores: Sequence[float],
     n_states: int,
     *,
     aggregate: str = "mean",
-) -> np.ndarray:
+) -> NDArray[np.float64]:
     """Per-state rewards: the mean (or max) over demonstrations through a state of their ramp.
 
     A demonstration that visits a state more than once contributes its ramp at
@@ -78,8 +79,8 @@ def ramp_rewards(
     total = np.zeros(n_states)
     best = np.full(n_states, -np.inf)
     count = np.zeros(n_states)
-    for index, (states, score) in enumerate(zip(demo_states, scores, strict=True)):
-        states = np.asarray(states, dtype=np.int64)
+    for index, (demo, score) in enumerate(zip(demo_states, scores, strict=True)):
+        states = np.asarray(demo, dtype=np.int64)
         values = ramp(score, len(states))
         if states.min() < 0 or states.max() >= n_states:
             raise ConfigError(

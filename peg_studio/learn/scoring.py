@@ -333,7 +333,7 @@ def _score_chunk(
     paths: Sequence[str], task_ref: str | None, include_discarded: bool, tasks: _BatchTasks
 ) -> list[_Result | ScoreError | str]:
     """Read and score one chunk of files; a str in the result is a skipped (discarded) path."""
-    results: list[_Result | ScoreError | str | None] = [None] * len(paths)
+    results: dict[int, _Result | ScoreError | str] = {}
     by_task: dict[str, list[tuple[int, Session]]] = {}
     for index, path in enumerate(paths):
         try:
@@ -371,7 +371,7 @@ def _score_chunk(
                     session.truncated,
                     tuple(row.tolist()),
                 )
-    return results
+    return [results[index] for index in range(len(paths))]
 
 
 def _pool_context() -> multiprocessing.context.BaseContext:

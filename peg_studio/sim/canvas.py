@@ -18,6 +18,8 @@ from peg_studio.errors import PegError
 __all__ = ["ROLES", "Canvas", "DrawCall", "Point", "RecordingCanvas", "check_role"]
 
 Point = tuple[float, float]
+DrawArg = float | str | tuple[Point, ...]
+"""One positional value of a recorded call: a coordinate or size, a text, a point list."""
 
 ROLES = (
     "background",  # the whole world area
@@ -70,7 +72,7 @@ class DrawCall:
 
     kind: str
     role: str
-    args: tuple
+    args: tuple[DrawArg, ...]
     options: tuple[tuple[str, object], ...] = ()
 
 
@@ -80,7 +82,7 @@ class RecordingCanvas:
 
     calls: list[DrawCall] = field(default_factory=list)
 
-    def _record(self, kind: str, role: str, args: tuple, **options: object) -> None:
+    def _record(self, kind: str, role: str, args: tuple[DrawArg, ...], **options: object) -> None:
         self.calls.append(DrawCall(kind, check_role(role), args, tuple(sorted(options.items()))))
 
     def rect(

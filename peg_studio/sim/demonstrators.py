@@ -13,9 +13,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    import gymnasium
 
 __all__ = ["Demonstrator", "Rollout", "run_demonstrator"]
 
@@ -49,12 +53,12 @@ class Rollout:
     """
 
     label: str
-    signals: Mapping[str, np.ndarray]
+    signals: Mapping[str, NDArray[np.float64]]
     params: Mapping[str, float]
     observations: tuple[Any, ...]
     actions: tuple[Any, ...]
     intents: tuple[Any, ...]
-    rewards: np.ndarray
+    rewards: NDArray[np.float64]
     final_info: Mapping[str, Any]
     outcome: str
 
@@ -64,14 +68,21 @@ class Rollout:
 
 
 def run_demonstrator(
-    env: Any, demonstrator: Demonstrator, *, seed: int, max_steps: int | None = None
+    env: gymnasium.Env[Any, Any],
+    demonstrator: Demonstrator,
+    *,
+    seed: int,
+    max_steps: int | None = None,
 ) -> Rollout:
     """Play one episode of `env` from `reset(seed=seed)` with `demonstrator`."""
     observation, info = env.reset(seed=seed)
     demonstrator.reset(observation, info)
     params = dict(info.get("params", {}))
     samples = [info["signals"]]
-    observations, actions, intents, rewards = [observation], [], [], []
+    observations: list[Any] = [observation]
+    actions: list[Any] = []
+    intents: list[Any] = []
+    rewards: list[float] = []
     outcome = "stopped"
     while max_steps is None or len(actions) < max_steps:
         intent = demonstrator.act(observation, info)

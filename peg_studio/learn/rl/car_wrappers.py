@@ -8,6 +8,7 @@ from typing import Any
 
 import gymnasium
 import numpy as np
+from numpy.typing import NDArray
 
 __all__ = ["CarObservation", "ForwardGear"]
 
@@ -30,7 +31,7 @@ class CarObservation(gymnasium.ObservationWrapper):
             -1.5, 1.5, shape=(6 + extra,), dtype=np.float32
         )
 
-    def observation(self, observation: np.ndarray) -> np.ndarray:
+    def observation(self, observation: NDArray[np.float32]) -> NDArray[np.float32]:
         x, y, theta, v = observation[:4]
         psi = observation[8]
         values = [
@@ -42,7 +43,8 @@ class CarObservation(gymnasium.ObservationWrapper):
             psi / self._steer,
         ]
         scaled = np.concatenate([values, observation[9:] / self._range])
-        return np.clip(scaled, -1.5, 1.5).astype(np.float32)
+        clipped: NDArray[np.float32] = np.clip(scaled, -1.5, 1.5).astype(np.float32)
+        return clipped
 
 
 class ForwardGear(gymnasium.ActionWrapper):
@@ -54,6 +56,6 @@ class ForwardGear(gymnasium.ActionWrapper):
         super().__init__(env)
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
-    def action(self, action: np.ndarray) -> np.ndarray:
+    def action(self, action: NDArray[np.float32]) -> NDArray[np.float32]:
         longitudinal, steering = np.clip(action, -1.0, 1.0)
         return np.array([longitudinal, steering, 1.0], dtype=np.float32)

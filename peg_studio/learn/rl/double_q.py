@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.learn.curve import EpisodeCallback
@@ -126,21 +127,22 @@ class DoubleQConfig:
 class QPolicy:
     """A trained tabular policy: both Q tables, the greedy actions and what it was trained on."""
 
-    q_a: np.ndarray
-    q_b: np.ndarray
+    q_a: NDArray[np.float64]
+    q_b: NDArray[np.float64]
     config: DoubleQConfig
-    episode_returns: np.ndarray
-    episode_lengths: np.ndarray
+    episode_returns: NDArray[np.float64]
+    episode_lengths: NDArray[np.int64]
     metadata: dict[str, Any] = field(default_factory=dict)
 
     @property
-    def q(self) -> np.ndarray:
+    def q(self) -> NDArray[np.float64]:
         return self.q_a + self.q_b
 
     @property
-    def actions(self) -> np.ndarray:
+    def actions(self) -> NDArray[np.intp]:
         """The greedy action of every state (lowest index on ties)."""
-        return np.argmax(self.q, axis=1)
+        greedy: NDArray[np.intp] = np.argmax(self.q, axis=1)
+        return greedy
 
     def save(self, path: str | Path) -> Path:
         """Write `<path>.npz` (tables) and `<path>.json` (config and metadata); return the npz."""
@@ -183,7 +185,7 @@ class QPolicy:
 
 def train_double_q(
     model: TabularModel,
-    state_rewards: np.ndarray,
+    state_rewards: NDArray[np.float64],
     *,
     rng: np.random.Generator,
     config: DoubleQConfig | None = None,
@@ -232,7 +234,8 @@ def train_double_q(
         largest = best if best > 0 else float(np.max(np.abs(state_rewards)))
         if largest > 0:
             state_rewards = state_rewards * (config.reward_scale / largest)
-    max_steps = config.max_steps
+    episodes, max_steps = config.episodes, config.max_steps
+    assert episodes is not None and max_steps is not None  # filled in by resolved()
     n_actions = model.n_actions
     outcomes = model.outcomes()
     rewards = state_rewards.tolist()
@@ -242,11 +245,11 @@ def train_double_q(
     mode = config.reward_mode
     q_a = [[0.0] * n_actions for _ in range(model.n_states)]
     q_b = [[0.0] * n_actions for _ in range(model.n_states)]
-    returns = np.zeros(config.episodes)
-    lengths = np.zeros(config.episodes, dtype=np.int64)
-    report_every = max(1, config.episodes // 100)
+    returns = np.zeros(episodes)
+    lengths = np.zeros(episodes, dtype=np.int64)
+    report_every = max(1, episodes // 100)
 
-    for episode in range(config.episodes):
+    for episode in range(episodes):
         epsilon = config.epsilon(episode)
         # Four uniforms per step: explore?, which action/tie, slip outcome, which table.
         uniforms = rng.random((max_steps, 4)).tolist()
@@ -299,8 +302,8 @@ def train_double_q(
         lengths[episode] = steps
         if on_episode is not None:
             on_episode(episode, total)
-        if episode % report_every == 0 or episode == config.episodes - 1:
-            report(progress, episode + 1, config.episodes, "Double-Q episodes")
+        if episode % report_every == 0 or episode == episodes - 1:
+            report(progress, episode + 1, episodes, "Double-Q episodes")
 
     return QPolicy(
         q_a=np.array(q_a),

@@ -9,12 +9,14 @@ that results can be compared without the trials' sampling noise.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol, cast
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.spaces import Discrete
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError
 from peg_studio.learn.rl.model import TabularModel
@@ -24,6 +26,14 @@ __all__ = ["Evaluation", "evaluate_policy", "success_probability"]
 
 FrameHook = Callable[[gym.Env, int, int], None]
 """Called as `hook(env, trial, step)` after every reset and step (step 0 = after reset)."""
+
+
+class GridEnv(Protocol):
+    """What an evaluation reads from a grid env (unwrapped): its states, goal and obstacles."""
+
+    observation_space: Discrete
+    goal_state: int
+    obstacle_states: Collection[int]
 
 
 @dataclass(frozen=True)
@@ -65,7 +75,7 @@ class Evaluation:
 
 def evaluate_policy(
     env: gym.Env,
-    actions: Sequence[int] | np.ndarray | Callable[[Any], int],
+    actions: Sequence[int] | NDArray[np.integer] | Callable[[Any], int],
     *,
     trials: int = 100,
     seed: int = 0,
@@ -87,7 +97,7 @@ def evaluate_policy(
     """
     if trials < 1:
         raise ConfigError(f"trials must be at least 1, got {trials}")
-    grid = env.unwrapped
+    grid = cast(GridEnv, env.unwrapped)
     policy = actions if callable(actions) else np.asarray(actions, dtype=np.int64)
     if not callable(policy) and policy.shape != (grid.observation_space.n,):
         raise ConfigError(
@@ -118,7 +128,9 @@ def evaluate_policy(
     return Evaluation(tuple(successes), tuple(violations), tuple(steps), tuple(returns))
 
 
-def success_probability(model: TabularModel, actions: Sequence[int], max_steps: int) -> float:
+def success_probability(
+    model: TabularModel, actions: Sequence[int] | NDArray[np.integer], max_steps: int
+) -> float:
     """The exact probability that `actions` reach the goal, obstacle-free, within `max_steps`.
 
     The distribution over states is pushed through the policy's Markov chain
@@ -132,14 +144,14 @@ def success_probability(model: TabularModel, actions: Sequence[int], max_steps: 
     >>> round(success_probability(model, [2, 0, 0, 0], max_steps=200), 6)  # (1-0.3)/(1-0.2)
     0.875
     """
-    actions = np.asarray(actions, dtype=np.int64)
-    if actions.shape != (model.n_states,):
+    table = np.asarray(actions, dtype=np.int64)
+    if table.shape != (model.n_states,):
         raise ConfigError(
-            f"the policy has {actions.size} actions but the model has {model.n_states} states"
+            f"the policy has {table.size} actions but the model has {model.n_states} states"
         )
     if max_steps < 1:
         raise ConfigError(f"max_steps must be at least 1, got {max_steps}")
-    chain = model.transitions[np.arange(model.n_states), actions]
+    chain = model.transitions[np.arange(model.n_states), table]
     ends = np.zeros(model.n_states, dtype=bool)
     ends[list(model.obstacle_states)] = True
     ends[model.goal_state] = True

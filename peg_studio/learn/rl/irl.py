@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError
 from peg_studio.learn.rl.model import TabularModel
@@ -46,9 +47,12 @@ def grid_features(model: TabularModel) -> np.ndarray:
     return np.hstack([np.eye(n), free[:, None], obstacle[:, None], goal[:, None]])
 
 
-def _logsumexp(x: np.ndarray, axis: int) -> np.ndarray:
+def _logsumexp(x: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
     peak = np.max(x, axis=axis, keepdims=True)
-    return np.squeeze(peak, axis=axis) + np.log(np.sum(np.exp(x - peak), axis=axis))
+    total: NDArray[np.float64] = np.squeeze(peak, axis=axis) + np.log(
+        np.sum(np.exp(x - peak), axis=axis)
+    )
+    return total
 
 
 def _sparse_transitions(model: TabularModel) -> tuple[np.ndarray, np.ndarray]:

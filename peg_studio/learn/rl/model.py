@@ -8,14 +8,27 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Protocol, cast
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError
 
 __all__ = ["TabularModel"]
 
-Transitions = Mapping[int, Mapping[int, Sequence[tuple[float, int, float, bool]]]] | Sequence
+Outcome = tuple[float, int, float, bool]
+"""(probability, next state, reward, done), as FrozenLake's `P[s][a]` lists them."""
+Transitions = Mapping[int, Mapping[int, Sequence[Outcome]]] | Sequence[Sequence[Sequence[Outcome]]]
+
+
+class TabularEnv(Protocol):
+    """What `TabularModel.from_env` reads from a grid env (unwrapped)."""
+
+    P: Transitions
+    start_state: int
+    goal_state: int
+    obstacle_states: Iterable[int]
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,7 +44,7 @@ class TabularModel:
         Entering one violates the hard spec and ends the episode.
     """
 
-    transitions: np.ndarray
+    transitions: NDArray[np.float64]
     start_state: int
     goal_state: int
     obstacle_states: frozenset[int]
@@ -88,7 +101,7 @@ class TabularModel:
     @classmethod
     def from_env(cls, env: object) -> TabularModel:
         """Read the true model of a grid env (`peg_studio/GridWorld-v0` or any FrozenLake-like)."""
-        grid = getattr(env, "unwrapped", env)
+        grid = cast(TabularEnv, getattr(env, "unwrapped", env))
         missing = [
             name
             for name in ("P", "start_state", "goal_state", "obstacle_states")
@@ -115,7 +128,7 @@ class TabularModel:
         return int(self.transitions.shape[1])
 
     @property
-    def terminal(self) -> np.ndarray:
+    def terminal(self) -> NDArray[np.bool_]:
         """Boolean mask of the states that end an episode: the goal and every obstacle."""
         mask = np.zeros(self.n_states, dtype=bool)
         mask[self.goal_state] = True
