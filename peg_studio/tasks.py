@@ -91,7 +91,7 @@ class Task:
             f"task {self.name!r} has no spec {name!r}; its specs: {', '.join(self.spec_names)}"
         )
 
-    def make_env(self, seed: int | None = None, **config_overrides: Any):
+    def make_env(self, seed: int | None = None, **config_overrides: Any) -> gymnasium.Env[Any, Any]:
         """A new `gymnasium.make` env with this task's config (overrides win).
 
         With a seed, the env and its action space are seeded (one `reset(seed=seed)`),

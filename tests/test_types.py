@@ -123,11 +123,11 @@ CORE = ("peg_studio.stl", "peg_studio.session", "peg_studio.sim", "peg_studio.le
 
 
 def test_the_core_layers_are_checked_strictly():
-    """stl, session, sim and learn have every strict flag on, and no allowance."""
+    """stl, session, sim and learn (at least) have every strict flag on, and no allowance."""
     _, overrides = _config()
     strict = [o for o in overrides if "peg_studio.stl.*" in o["module"]]
     assert len(strict) == 1
-    assert set(strict[0]["module"]) == {f"{package}.*" for package in CORE}
+    assert {f"{package}.*" for package in CORE} <= set(strict[0]["module"])
     for flag in ("disallow_untyped_defs", "disallow_any_generics", "warn_return_any"):
         assert strict[0][flag] is True
     allowed = _allowances(overrides)

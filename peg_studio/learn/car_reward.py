@@ -23,6 +23,7 @@ from peg_studio.errors import ConfigError, PegError
 from peg_studio.learn.car_reward_model import CarRewardModel, build_network
 from peg_studio.learn.rewards import ramp
 from peg_studio.progress import ProgressCallback, report
+from peg_studio.sim.canvas import WorldBounds, world_bounds
 
 if TYPE_CHECKING:
     from peg_studio.tasks import Task
@@ -130,11 +131,10 @@ def feature_ranges(
     return ranges
 
 
-def _world_bounds(task: Task) -> tuple[float, float, float, float]:
+def _world_bounds(task: Task) -> WorldBounds:
     env = task.make_env()
     try:
-        xmin, ymin, xmax, ymax = (float(b) for b in env.unwrapped.world_bounds)
-        return xmin, ymin, xmax, ymax
+        return world_bounds(env)
     finally:
         env.close()
 

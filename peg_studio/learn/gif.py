@@ -10,10 +10,18 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, cast
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from peg_studio.errors import PegError
-from peg_studio.sim.canvas import Canvas, DrawCall, Point, RecordingCanvas, check_role
+from peg_studio.sim.canvas import (
+    Canvas,
+    DrawCall,
+    Point,
+    RecordingCanvas,
+    WorldBounds,
+    check_role,
+    drawn_world,
+)
 
 if TYPE_CHECKING:
     from PIL import Image
@@ -45,7 +53,7 @@ class ImageCanvas:
 
     def __init__(
         self,
-        bounds: tuple[float, float, float, float],
+        bounds: WorldBounds,
         *,
         pixels_per_unit: float = 48.0,
         max_side: int = 640,
@@ -117,15 +125,6 @@ class SavedGif(NamedTuple):
     frames: int
 
 
-class DrawnWorld(Protocol):
-    """What `GifWriter.capture` needs of an (unwrapped) env: its extent and how it is drawn."""
-
-    @property
-    def world_bounds(self) -> tuple[float, float, float, float]: ...
-
-    def draw(self, canvas: Canvas) -> None: ...
-
-
 class GifWriter:
     """Collects frames of a rollout (`capture(env)`) and writes them as one animated GIF."""
 
@@ -138,7 +137,7 @@ class GifWriter:
 
     def capture(self, env: object) -> None:
         """Draw the env's current state as the next frame."""
-        base = cast(DrawnWorld, getattr(env, "unwrapped", env))
+        base = drawn_world(env)
         canvas = ImageCanvas(
             base.world_bounds,
             pixels_per_unit=self.pixels_per_unit,
@@ -150,7 +149,7 @@ class GifWriter:
     def add_recording(
         self,
         recording: RecordingCanvas,
-        bounds: tuple[float, float, float, float],
+        bounds: WorldBounds,
         *,
         y_up: bool = False,
     ) -> None:

@@ -11,13 +11,26 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Protocol, cast, runtime_checkable
 
 from peg_studio.errors import PegError
 
-__all__ = ["ROLES", "Canvas", "DrawCall", "Point", "RecordingCanvas", "check_role"]
+__all__ = [
+    "ROLES",
+    "Canvas",
+    "DrawCall",
+    "DrawnWorld",
+    "Point",
+    "RecordingCanvas",
+    "WorldBounds",
+    "check_role",
+    "drawn_world",
+    "world_bounds",
+]
 
 Point = tuple[float, float]
+WorldBounds = tuple[float, float, float, float]
+"""A world's extent in world units: (xmin, ymin, xmax, ymax)."""
 DrawArg = float | str | tuple[Point, ...]
 """One positional value of a recorded call: a coordinate or size, a text, a point list."""
 
@@ -64,6 +77,26 @@ class Canvas(Protocol):
 
     def text(self, x: float, y: float, text: str, role: str = "text", *, size: float = 0.5) -> None:
         """Text anchored at its top-left corner (x, y); `size` is the line height in world units."""
+
+
+class DrawnWorld(Protocol):
+    """What drawing needs of a world's env (behind gymnasium's wrappers): extent and picture."""
+
+    @property
+    def world_bounds(self) -> WorldBounds: ...
+
+    def draw(self, canvas: Canvas) -> None: ...
+
+
+def drawn_world(env: object) -> DrawnWorld:
+    """The world's own env behind `env`'s gymnasium wrappers; every world's env draws itself."""
+    return cast(DrawnWorld, getattr(env, "unwrapped", env))
+
+
+def world_bounds(env: object) -> WorldBounds:
+    """The extent of `env`'s world, as floats (its wrappers looked through)."""
+    xmin, ymin, xmax, ymax = (float(v) for v in drawn_world(env).world_bounds)
+    return xmin, ymin, xmax, ymax
 
 
 @dataclass(frozen=True)

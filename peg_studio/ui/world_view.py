@@ -14,7 +14,7 @@ import numpy as np
 import pygame
 from gymnasium import spaces
 
-from peg_studio.sim.canvas import DrawCall
+from peg_studio.sim.canvas import DrawCall, world_bounds
 from peg_studio.ui.canvas import (
     Camera,
     PygameCanvas,
@@ -38,7 +38,7 @@ class WorldView:
     def __init__(self, env: Any) -> None:
         self.env = env
         unwrapped = env.unwrapped
-        self.bounds = tuple(float(v) for v in unwrapped.world_bounds)
+        self.bounds = world_bounds(unwrapped)
         self.y_up = bool(getattr(unwrapped, "world_y_up", False))
         self.trail = TrailLayer()
         self.current: Sequence[DrawCall] = capture(unwrapped, self.trail)
@@ -109,7 +109,7 @@ class DemoPlayback:
     def __init__(self, task: Task, session: Any, *, progress: Any = None) -> None:
         config = dict(session.header["env"]["config"])
         env = task.make_env(**config)
-        self.bounds = tuple(float(v) for v in env.unwrapped.world_bounds)
+        self.bounds = world_bounds(env)
         self.y_up = bool(getattr(env.unwrapped, "world_y_up", False))
         self.trail_points: list[tuple[float, float]] = []
         self.trail_width = 0.1

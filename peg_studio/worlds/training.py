@@ -179,6 +179,7 @@ def train_policy(
             + (f"; its options: {', '.join(recipe.options)}" if recipe.options else "")
         )
     recipe.check_sessions(task, sessions)
-    return recipe.train(
+    trained: TrainedPolicy = recipe.train(
         task, list(sessions), request, Path(out_dir), progress=progress, curve=curve
     )
+    return trained

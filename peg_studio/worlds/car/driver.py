@@ -15,6 +15,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError
 from peg_studio.worlds.car.env import CarControls, CarEnv
@@ -161,13 +162,13 @@ class PurePursuit:
         if len(waypoints) < 2:
             raise ConfigError("a path needs at least two waypoints")
         self.env = env
-        self.waypoints = np.asarray(waypoints, dtype=np.float64)
+        self.waypoints: NDArray[np.float64] = np.asarray(waypoints, dtype=np.float64)
         self.cruise_m_s = cruise_m_s
         self.lookahead_m = lookahead_m
         self.speed_gain = speed_gain
         self.segment = 0
 
-    def lookahead_point(self, x: float, y: float) -> np.ndarray:
+    def lookahead_point(self, x: float, y: float) -> NDArray[np.float64]:
         """The path point `lookahead_m` beyond the car's projection (never moving backwards)."""
         points, position = self.waypoints, np.array([x, y])
         best, best_distance, best_t = self.segment, math.inf, 0.0
@@ -181,15 +182,16 @@ class PurePursuit:
         self.segment = best
         remaining = self.lookahead_m
         a, b = points[best], points[best + 1]
-        here = a + best_t * (b - a)
+        here: NDArray[np.float64] = a + best_t * (b - a)
         for index in range(best, len(points) - 1):
-            end = points[index + 1]
+            end: NDArray[np.float64] = points[index + 1]
             length = float(np.linalg.norm(end - here))
             if length >= remaining:
                 return here + (end - here) * (remaining / length)
             remaining -= length
             here = end
-        return points[-1]
+        last: NDArray[np.float64] = points[-1]
+        return last
 
     def controls(self, x: float, y: float, theta: float, v: float) -> CarControls:
         config = self.env.config

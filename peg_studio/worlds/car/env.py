@@ -46,6 +46,7 @@ World drawing coordinates are the workspace's, with y up (`world_y_up`).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -161,7 +162,7 @@ class CarControls:
     brake: float
     gear: int = 1
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[float]:
         return iter((self.steering, self.throttle, self.brake, self.gear))
 
 
@@ -190,7 +191,8 @@ def _wrap_angle(angle: float) -> float:
 class CarEnv(gym.Env):
     """The kinematic car; keyword arguments are CarConfig fields (see the module doc)."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 10}
+    # gymnasium declares `metadata` on instances, but reads and documents it as a class attribute
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 10}  # type: ignore[misc]
     CONFIG = CarConfig
     SIGNALS = SIGNALS
     PARAMS = PARAMS
@@ -219,7 +221,7 @@ class CarEnv(gym.Env):
         self._ray_filter = pymunk.ShapeFilter(mask=OBSTACLE_CATEGORY | WALL_CATEGORY)
         self._diagonal = math.hypot(self.width, self.height)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
-        self.observation_space = self._observation_space()
+        self.observation_space: spaces.Box = self._observation_space()
         self.state = CarState(*self.layout.start, v=0.0)
         self.t = 0
         self.trail: list[tuple[float, float]] = []
@@ -379,7 +381,8 @@ class CarEnv(gym.Env):
         if self.config.sensors:
             values = np.concatenate([values, self.ranges()])
         space = self.observation_space
-        return np.clip(values, space.low, space.high).astype(np.float32)
+        clipped: np.ndarray = np.clip(values, space.low, space.high).astype(np.float32)
+        return clipped
 
     def _info(self) -> dict[str, Any]:
         return {"signals": self.signals(), "event": self.event}

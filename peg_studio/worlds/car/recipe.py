@@ -10,17 +10,19 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from peg_studio.errors import PegError
 from peg_studio.progress import PhaseProgress, ProgressCallback
+from peg_studio.sim.canvas import world_bounds
 from peg_studio.worlds.car import DEFAULT_TIMESTEPS
 from peg_studio.worlds.training import CurveFactory, Rollouts, TrainedPolicy, TrainRequest
 
 if TYPE_CHECKING:
     from peg_studio.tasks import Task
+    from peg_studio.worlds.car.env import CarEnv
 
 __all__ = ["CAR_TEST_EPISODES", "RECIPE", "CarRecipe"]
 
@@ -127,8 +129,8 @@ class CarRecipe:
             policy_path, task, episodes=episodes, seed=seed, frames=frames, progress=progress
         )
         env = task.make_env()
-        bounds = tuple(float(v) for v in env.unwrapped.world_bounds)
-        step_seconds = float(env.unwrapped.step_seconds)
+        bounds = world_bounds(env)
+        step_seconds = float(cast("CarEnv", env.unwrapped).step_seconds)
         env.close()
         return Rollouts(
             success=tuple(bool(x) for x in report.success),
@@ -158,13 +160,14 @@ class CarRecipe:
         if set(model.features) != {"x", "y"}:
             return None
         env = task.make_env()
-        xmin, ymin, xmax, ymax = env.unwrapped.world_bounds
+        xmin, ymin, xmax, ymax = world_bounds(env)
         env.close()
         xs = np.linspace(xmin, xmax, REWARD_MAP_CELLS[0])
         ys = np.linspace(ymax, ymin, REWARD_MAP_CELLS[1])
         points = {"x": np.tile(xs, len(ys)), "y": np.repeat(ys, len(xs))}
         features = np.column_stack([points[name] for name in model.features])
-        return model.predict(features).reshape(len(ys), len(xs))
+        rewards: np.ndarray = model.predict(features).reshape(len(ys), len(xs))
+        return rewards
 
 
 RECIPE = CarRecipe()

@@ -15,6 +15,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError
 from peg_studio.worlds.grid.env import GridWorldEnv
@@ -76,6 +77,7 @@ class GridClicker:
         self.rng = rng
         self.random_click_prob = random_click_prob
         self.label = f"synthetic:{label}"
+        self._distance: NDArray[np.float64] | NDArray[np.int64]
         if target == "goal":
             goal = env.state_to_cell(env.goal_state)
             self._distance = hole_weighted_costs(env.desc, goal, hole_cost)

@@ -29,6 +29,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
@@ -83,7 +84,8 @@ class GridConfig:
 class GridWorldEnv(gym.Env):
     """The slippery grid world; keyword arguments are GridConfig fields (see the module doc)."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 4}
+    # gymnasium declares `metadata` on instances, but reads and documents it as a class attribute
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 4}  # type: ignore[misc]
     CONFIG = GridConfig
     world_y_up = False
     """Drawing: y grows downward (row index), like the screen."""
@@ -162,14 +164,15 @@ class GridWorldEnv(gym.Env):
         offset = (int(cell[0]) - row, int(cell[1]) - col)
         return MOVES.index(offset) if offset in MOVES else None
 
-    def _obstacle_distances(self) -> np.ndarray:
+    def _obstacle_distances(self) -> NDArray[np.float64]:
         obstacles = [self.state_to_cell(s) for s in sorted(self.obstacle_states)]
         if not obstacles:
             return np.full(self.n_states, float(self.nrow + self.ncol))
         rows, cols = np.divmod(np.arange(self.n_states), self.ncol)
         obs = np.array(obstacles)
         dist = np.abs(rows[:, None] - obs[None, :, 0]) + np.abs(cols[:, None] - obs[None, :, 1])
-        return dist.min(axis=1).astype(np.float64)
+        nearest: NDArray[np.float64] = dist.min(axis=1).astype(np.float64)
+        return nearest
 
     def _transition_table(self) -> dict[int, dict[int, list[Transition]]]:
         """Exact P[s][a]: the intended move with 1 - slip, each neighbour with slip / 4, merged."""

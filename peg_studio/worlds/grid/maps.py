@@ -11,8 +11,10 @@ from __future__ import annotations
 import heapq
 from collections import deque
 from collections.abc import Iterable, Sequence
+from typing import cast
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError
 
@@ -73,7 +75,7 @@ def neighbours(cell: Cell, nrow: int, ncol: int) -> list[Cell]:
     ]
 
 
-def bfs_distances(desc: Sequence[str], sources: Cell | Iterable[Cell]) -> np.ndarray:
+def bfs_distances(desc: Sequence[str], sources: Cell | Iterable[Cell]) -> NDArray[np.int64]:
     """Steps from the nearest of `sources` to every cell through non-obstacle cells; -1 if none.
 
     `sources` is one (row, col) cell or several; a source may itself be an
@@ -81,7 +83,8 @@ def bfs_distances(desc: Sequence[str], sources: Cell | Iterable[Cell]) -> np.nda
     passes through one. O(rows * cols).
     """
     nrow, ncol = len(desc), len(desc[0])
-    cells = [sources] if isinstance(sources, tuple) and isinstance(sources[0], int) else sources
+    one = isinstance(sources, tuple) and isinstance(sources[0], int)
+    cells = cast("Iterable[Cell]", [sources] if one else sources)
     dist = np.full((nrow, ncol), -1, dtype=np.int64)
     queue: deque[Cell] = deque()
     for cell in cells:
@@ -98,7 +101,7 @@ def bfs_distances(desc: Sequence[str], sources: Cell | Iterable[Cell]) -> np.nda
     return dist
 
 
-def hole_weighted_costs(desc: Sequence[str], target: Cell, hole_cost: float) -> np.ndarray:
+def hole_weighted_costs(desc: Sequence[str], target: Cell, hole_cost: float) -> NDArray[np.float64]:
     """Cheapest way to `target`; entering a cell costs 1 + `hole_cost` per hole beside it.
 
     A path past a hole risks a slip into it, so a careful walker pays for

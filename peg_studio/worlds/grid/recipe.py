@@ -29,7 +29,7 @@ from peg_studio.learn.rl.evaluation import evaluate_policy
 from peg_studio.learn.rl.model import TabularModel
 from peg_studio.learn.scoring import graph_scores, robustness_matrix
 from peg_studio.progress import PhaseProgress, ProgressCallback
-from peg_studio.sim.canvas import RecordingCanvas
+from peg_studio.sim.canvas import RecordingCanvas, world_bounds
 from peg_studio.worlds.training import CurveFactory, Rollouts, TrainedPolicy, TrainRequest
 
 if TYPE_CHECKING:
@@ -380,7 +380,7 @@ class GridRecipe:
             frame_hook=keep if frames else None,
             progress=progress,
         )
-        bounds = tuple(float(v) for v in env.unwrapped.world_bounds)
+        bounds = world_bounds(env)
         env.close()
         return Rollouts(
             success=evaluation.successes,
