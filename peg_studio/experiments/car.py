@@ -32,7 +32,8 @@ __all__ = [
     "summarize",
 ]
 
-CAR_TASK = "car-2d"
+CAR_TASK = "car-2d-paper"
+"""The paper's kinematics (no rolling resistance): the results in docs/results/car.md are its."""
 TEST_SEED_OFFSET = 10_000
 """Test episodes start at seed + TEST_SEED_OFFSET, away from the demonstrations' seeds."""
 

@@ -12,8 +12,8 @@ from peg_studio.session import read_session
 from peg_studio.session.take import TakeState
 from peg_studio.ui.record import RecordScene
 
-STOPPING_TIME_S = 4.0
-"""The car-2d task's promise: a released pedal brings the car to rest within this (s)."""
+STOPPING_TIME_S = 3.5
+"""car-2d's promise: a released pedal brings the car to rest from 4.5 m/s within this (s)."""
 
 
 class ScreenHeading:
@@ -83,3 +83,23 @@ def test_a_fake_wheel_turned_right_turns_the_car_clockwise_on_screen(studio):
     assert heading.turn_since(straight) > 0.5, "the wheel turned right, the car turned left"
     session = save(driver, recording)
     assert session.raw[-1]["steering"] == 1.0
+
+
+def test_a_released_throttle_brings_the_car_to_rest_within_seconds(studio):
+    driver = studio("car-2d")
+    recording, _ = start_take(driver, [{"hold": "up", "frames": 12, "after": 2}])
+    # 3.5 s of throttle, bending right along the bottom of the workspace, clear of the box
+    driver.play(
+        [{"hold": "up", "frames": 210}, {"hold": "right", "frames": 40, "after": 70}],
+        tail_frames=0,
+    )
+    car = driver.scene.env.unwrapped
+    assert car.state.v > 4.5
+    driver.play([{"wait": "jobs"}], tail_frames=round(STOPPING_TIME_S * 60))
+    assert car.state.v == 0.0 and car.event is None
+    assert recording.status is TakeState.RECORDING
+    resting = (car.state.x, car.state.y)
+    driver.play([{"wait": "jobs"}], tail_frames=30)
+    assert car.state.v == 0.0 and math.dist((car.state.x, car.state.y), resting) < 0.1  # noise
+    session = save(driver, recording)
+    assert session.signals["v"][-1] == 0.0

@@ -194,9 +194,9 @@ class PurePursuit:
     def controls(self, x: float, y: float, theta: float, v: float) -> CarControls:
         config = self.env.config
         tx, ty = self.lookahead_point(x, y)
-        alpha = math.atan2(ty - y, tx - x) - theta
+        alpha = math.atan2(ty - y, tx - x) - theta  # > 0: the point is to the left
         distance = max(math.hypot(tx - x, ty - y), 1e-6)
-        psi = math.atan2(2.0 * config.wheelbase_m * math.sin(alpha), distance)
+        psi = -math.atan2(2.0 * config.wheelbase_m * math.sin(alpha), distance)  # + is right
         steering = float(np.clip(psi / config.max_steer_rad, -1.0, 1.0))
         error = self.cruise_m_s - v
         throttle = float(np.clip(self.speed_gain * error, 0.0, 1.0))

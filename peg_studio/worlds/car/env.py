@@ -4,20 +4,31 @@ Id `peg_studio/Car2D-v0` (docs/method.md §7.2). The model, with process noise
 n ~ N(0, s^2) drawn from the env's seeded generator:
 
     x' = v cos(theta) + n_x,  y' = v sin(theta) + n_y,
-    v' = u1 * u2 (acceleration times gear +-1),  theta' = v tan(psi) / L,  psi' = u3.
+    v' = u1 * u2 - r sign(v) (acceleration times gear +-1, rolling resistance),
+    theta' = -v tan(psi) / L,  psi' = u3.
 
-L is `wheelbase_m` (1 m gives the paper's theta' = v tan(psi)). Each env step
+L is `wheelbase_m` (1 m gives the paper's |theta'| = v tan|psi|); r is
+`rolling_resistance_m_s2` (0, the paper's model, coasts forever). Each env step
 integrates `sim_hz / control_hz` physics steps of `dt = 1 / sim_hz` s, so the
 motion never depends on a frame rate. Within a physics step the inputs are
 constant and the arc is integrated exactly, so a fixed steering angle drives a
-circle of radius L / tan(psi).
+circle of radius L / tan|psi|.
+
+Steering sign, one convention for every steering value in the project (the
+action, a person's `ControlState`, wheel profiles, CAN files, demonstrators)
+and for psi: **positive is the driver's right**, clockwise seen from above
+(with y up, as the workspace is drawn). The heading theta is counted
+counter-clockwise from +x, so steering right lowers it, hence the minus sign
+in theta' (the paper writes theta' = v tan(psi), counting psi the other way).
 
 Action: Box([-1, 1]^3), float32, `[longitudinal, steering, gear]`:
 - longitudinal > 0 is throttle, u1 = longitudinal * max_accel_m_s2 in the
   gear's direction; < 0 is the brake, slowing the car by
   -longitudinal * max_brake_m_s2 towards standstill (never reversing it);
-- steering is the commanded steering angle as a fraction of max_steer_rad;
-  the wheels turn towards it at most max_steer_rate_rad_s (u3);
+  rolling resistance slows it by rolling_resistance_m_s2 towards standstill
+  whatever the pedals;
+- steering is the commanded steering angle as a fraction of max_steer_rad,
+  +1 full right; the wheels turn towards it at most max_steer_rate_rad_s (u3);
 - gear >= 0 is forward (+1), < 0 is reverse (-1).
 `action_from_controls(steering, throttle, brake, gear)` builds it from a
 person's controls.
@@ -81,7 +92,7 @@ class CarConfig:
     control_hz: float = 10.0
     """Env steps (decisions, recorded samples) per second; sim_hz must be a whole multiple."""
     max_steer_rad: float = 0.6
-    """Largest steering angle psi (rad)."""
+    """Largest steering angle psi (rad), either way (positive psi is to the driver's right)."""
     max_steer_rate_rad_s: float = 3.0
     """Fastest change of the steering angle, |u3| (rad/s)."""
     max_speed_m_s: float = 6.0
@@ -92,6 +103,9 @@ class CarConfig:
     """Acceleration at full throttle, |u1| (m/s^2)."""
     max_brake_m_s2: float = 6.0
     """Deceleration at full brake (m/s^2)."""
+    rolling_resistance_m_s2: float = 0.0
+    """Deceleration from rolling resistance (m/s^2), towards standstill whatever the pedals:
+    a released pedal stops the car from v m/s in v / r s; 0 is the paper's model, which coasts."""
     wheelbase_m: float = 1.0
     """L in theta' = v tan(psi) / L; 1 m is the paper's model."""
     noise_std_m_s: float = 0.05
@@ -134,6 +148,7 @@ class CarConfig:
                 raise ConfigError(f"{prefix}{name} must be > 0, got {getattr(self, name)}")
         for name in (
             "max_reverse_speed_m_s",
+            "rolling_resistance_m_s2",
             "noise_std_m_s",
             "start_jitter_m",
             "start_jitter_rad",
@@ -154,7 +169,8 @@ class CarConfig:
 
 @dataclass(frozen=True)
 class CarControls:
-    """A person's (or a demonstrator's) controls: steering [-1, 1], pedals [0, 1], gear +-1."""
+    """A person's (or a demonstrator's) controls: steering [-1, 1] (+1 full right), pedals [0, 1],
+    gear +-1."""
 
     steering: float
     throttle: float
@@ -167,7 +183,8 @@ class CarControls:
 
 @dataclass(frozen=True)
 class CarState:
-    """The car's full state: pose (m, rad), speed (m/s), the last physics step's rates, steering."""
+    """The car's full state: pose (m, rad), speed (m/s), the last physics step's rates, and the
+    steering angle psi (rad, positive to the right)."""
 
     x: float
     y: float
@@ -319,9 +336,10 @@ class CarEnv(gym.Env):
         elif longitudinal < 0:
             slow = -longitudinal * c.max_brake_m_s2 * dt
             v = math.copysign(max(abs(v) - slow, 0.0), v)
+        v = math.copysign(max(abs(v) - c.rolling_resistance_m_s2 * dt, 0.0), v)
         v = min(max(v, -c.max_reverse_speed_m_s), c.max_speed_m_s)
         v_mean = 0.5 * (s.v + v)
-        omega = v_mean * math.tan(psi) / c.wheelbase_m
+        omega = -v_mean * math.tan(psi) / c.wheelbase_m  # steering right turns clockwise
         if abs(omega * dt) > 1e-9:
             radius = v_mean / omega
             forward_x = radius * (math.sin(s.theta + omega * dt) - math.sin(s.theta))

@@ -37,19 +37,34 @@ def test_fixed_steering_angle_drives_a_circle_of_radius_l_over_tan_psi(wheelbase
     env = exact_env(wheelbase_m=wheelbase, sim_hz=50.0, control_hz=10.0)
     start = CarState(x=15.0, y=12.5, theta=0.0, v=2.0, psi=psi)
     env.state = start
-    radius = wheelbase / math.tan(psi)
-    centre = (start.x - radius * math.sin(start.theta), start.y + radius * math.cos(start.theta))
+    radius = wheelbase / math.tan(psi)  # > 0: a right turn, the centre on the car's right
+    centre = (start.x + radius * math.sin(start.theta), start.y - radius * math.cos(start.theta))
     steering = psi / env.config.max_steer_rad
     for _ in range(40):
         env.step([0.0, steering, 1.0])
         s = env.state
         assert math.hypot(s.x - centre[0], s.y - centre[1]) == pytest.approx(abs(radius), abs=1e-9)
         assert s.psi == pytest.approx(psi) and s.dtheta == pytest.approx(
-            2.0 * math.tan(psi) / wheelbase
+            -2.0 * math.tan(psi) / wheelbase
         )
     travelled = 40 * env.step_seconds * 2.0
-    expected_heading = (travelled / radius + math.pi) % (2 * math.pi) - math.pi
+    expected_heading = (-travelled / radius + math.pi) % (2 * math.pi) - math.pi
     assert env.state.theta == pytest.approx(expected_heading, abs=1e-9)
+
+
+@pytest.mark.parametrize("gear", [1, -1])
+def test_positive_steering_is_the_drivers_right(gear):
+    """Forward, steering right turns clockwise (y up); in reverse the nose swings left."""
+    env = exact_env()
+    env.state = CarState(x=15.0, y=12.5, theta=0.0, v=0.0)
+    for _ in range(10):
+        env.step(env.action_from_controls(1.0, 0.5, 0.0, gear))
+    s = env.state
+    assert s.psi > 0
+    if gear == 1:
+        assert s.theta < -0.1 and s.y < 12.5  # clockwise: heading east, it bends south
+    else:
+        assert s.theta > 0.1 and s.y < 12.5  # backing up to the right, the nose turns left
 
 
 def test_full_throttle_from_rest_and_the_speed_limit():
@@ -84,6 +99,39 @@ def test_steering_rate_is_limited():
     env.step([0.0, 1.0, 1.0])
     rate = env.config.max_steer_rate_rad_s
     assert env.state.psi == pytest.approx(min(rate * env.step_seconds, env.config.max_steer_rad))
+
+
+@pytest.mark.parametrize("v0", [4.5, -1.8])
+def test_rolling_resistance_slows_a_coasting_car_at_a_constant_rate(v0):
+    """v(t) = v0 - r t until rest at v0 / r, x(t) = v0 t - r t^2 / 2; then it stays put."""
+    r, sign = 1.5, math.copysign(1.0, v0)
+    env = exact_env(rolling_resistance_m_s2=r)
+    env.state = CarState(x=15.0, y=12.5, theta=0.0, v=v0)
+    steps_to_rest = round(abs(v0) / r / env.step_seconds)  # 30 and 12 steps of 0.1 s
+    for step in range(1, steps_to_rest):
+        env.step(COAST)
+        t = step * env.step_seconds
+        assert env.state.v == pytest.approx(v0 - sign * r * t, abs=1e-9)
+        assert env.state.x == pytest.approx(15.0 + v0 * t - sign * r * t * t / 2, abs=1e-9)
+        assert env.state.dv == pytest.approx(-sign * r)
+    env.step(COAST)
+    assert env.state.v == pytest.approx(0.0, abs=1e-9)
+    assert env.state.x == pytest.approx(15.0 + sign * v0**2 / (2 * r), abs=1e-9)
+    for _ in range(10):
+        env.step(COAST)
+    assert env.state.v == 0.0
+    assert env.state.x == pytest.approx(15.0 + sign * v0**2 / (2 * r), abs=1e-9)
+
+
+def test_rolling_resistance_takes_its_share_of_the_throttle():
+    env = exact_env(rolling_resistance_m_s2=1.0)
+    env.state = CarState(x=5.0, y=5.0, theta=0.0, v=0.0)
+    for _ in range(10):  # 1 s at 3 - 1 m/s^2
+        env.step([1.0, 0.0, 1.0])
+    assert env.state.v == pytest.approx(2.0)
+    env.state = CarState(x=5.0, y=5.0, theta=0.0, v=0.0)
+    env.step([0.3, 0.0, 1.0])  # 0.9 m/s^2 of throttle does not overcome 1 m/s^2 of resistance
+    assert env.state.v == 0.0 and env.state.x == 5.0
 
 
 def test_process_noise_has_the_configured_spread():
@@ -189,6 +237,7 @@ def test_action_from_controls():
         ({"sim_hz": 25.0}, "whole multiple of control_hz"),
         ({"max_speed_m_s": 0}, "max_speed_m_s must be > 0"),
         ({"noise_std_m_s": -1.0}, "noise_std_m_s must be >= 0"),
+        ({"rolling_resistance_m_s2": -0.5}, "rolling_resistance_m_s2 must be >= 0"),
         ({"max_steer_rad": 2.0}, "below pi/2"),
         ({"sensor": True}, "unknown key 'sensor'; valid keys: layout"),
     ],
