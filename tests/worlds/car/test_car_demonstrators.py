@@ -1,5 +1,6 @@
 """Car demonstrators, judged by the task's own STL specs: good ones satisfy every hard spec."""
 
+import numpy as np
 import pytest
 
 from peg_studio.errors import ConfigError
@@ -62,6 +63,17 @@ def test_bad_drivers_violate_a_hard_spec(name, event, broken):
         assert rollout.final_info["event"] == event
         assert rho[broken] < 0 and task.spec(broken).hard
     assert rho["reach_goal"] >= 0 if name == "bad-close" else rho["reach_goal"] < 0
+
+
+@pytest.mark.parametrize("name", ["good", "noisy"])
+def test_a_drivers_steering_has_the_sign_of_its_turns(name):
+    """Positive steering is the driver's right: the heading falls (clockwise) while it is held."""
+    rollout, _ = drive(load_task("car-2d"), name, 1)
+    theta = np.unwrap(rollout.signals["theta"])
+    steering = np.array([intent.steering for intent in rollout.intents])
+    turns = np.diff(theta)[: len(steering)]
+    assert np.sum(steering[: len(turns)] * turns) < 0
+    assert steering.max() > 0.2 and steering.min() < -0.2  # it turns both ways round the box
 
 
 def test_same_seed_same_drive():
