@@ -2,11 +2,11 @@
 
 Every task gets good and bad takes (and a noisy one), recorded headless exactly as
 `peg-studio record` records them, so each file's operator says "synthetic:NAME".
-Run from the repository root:
+Run from the repository root, for every task or only the tasks named:
 
-    .venv/bin/python tools/make_examples.py
+    .venv/bin/python tools/make_examples.py [TASK ...]
 
-The old example sessions (and their caches) are removed first.
+The old example sessions of those tasks (and their caches) are removed first.
 """
 
 from __future__ import annotations
@@ -25,11 +25,17 @@ TAKES = (("good", 1), ("good", 2), ("noisy", 3), ("bad", 4))
 """(demonstrator, seed) recorded for every task."""
 
 
-def make_examples() -> list[str]:
-    for old in [*EXAMPLES_DIR.glob(f"*{SESSION_SUFFIX}"), *EXAMPLES_DIR.glob(f"*{CACHE_SUFFIX}")]:
-        old.unlink()
+def make_examples(task_names: list[str] | None = None) -> list[str]:
+    tasks = [task for task in list_tasks() if not task_names or task.name in task_names]
+    unknown = sorted(set(task_names or ()) - {task.name for task in tasks})
+    if unknown:
+        sys.exit(f"unknown task(s) {', '.join(unknown)}; see `peg-studio tasks`")
+    for task in tasks:
+        for suffix in (SESSION_SUFFIX, CACHE_SUFFIX):
+            for old in EXAMPLES_DIR.glob(f"{task.name}-synthetic_*{suffix}"):
+                old.unlink()
     written = []
-    for task in list_tasks():
+    for task in tasks:
         for bot, seed in TAKES:
             args = ["record", "--task", task.name, "--input", f"bot:{bot}", "--seed", str(seed)]
             printed = io.StringIO()
@@ -44,5 +50,5 @@ def make_examples() -> list[str]:
 
 
 if __name__ == "__main__":
-    for path in make_examples():
+    for path in make_examples(sys.argv[1:]):
         print(path)
