@@ -36,7 +36,8 @@ def _clip(value: float, low: float, high: float) -> float:
 class ControlState:
     """What the person asks for on one tick.
 
-    steering: -1 full left .. +1 full right; throttle and brake: 0 released ..
+    steering: -1 full left .. +1 full right (the car turns clockwise seen from
+    above: the sign of `peg_studio.worlds.car.env`); throttle and brake: 0 released ..
     1 fully pressed; gear: +1 forward, -1 reverse. `buttons` are the virtual
     buttons pressed since the previous tick (edge-triggered: each press reaches
     exactly one tick). `clicked_cell` (row, col) and `direction` (a key of

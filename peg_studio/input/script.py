@@ -1,6 +1,6 @@
 """`script:FILE`: a JSON list of timed control states (car) or grid clicks, as an input source.
 
-Car script entries: `{"t": seconds, "steering": .., "throttle": .., "brake": ..,
+Car script entries: `{"t": seconds, "steering": .. (+1 full right), "throttle": .., "brake": ..,
 "gear": 1 | -1, "buttons": [..], "stop": true}`; each field holds from its
 entry's sim time until an entry changes it; buttons fire on one tick. The
 script finishes at an entry with `"stop": true`, or else one tick after its

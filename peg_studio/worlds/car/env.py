@@ -19,7 +19,7 @@ action, a person's `ControlState`, wheel profiles, CAN files, demonstrators)
 and for psi: **positive is the driver's right**, clockwise seen from above
 (with y up, as the workspace is drawn). The heading theta is counted
 counter-clockwise from +x, so steering right lowers it, hence the minus sign
-in theta' (the paper writes theta' = v tan(psi), counting psi the other way).
+in theta' (the paper's theta' = v tan(psi) is the same car with psi counted to the left).
 
 Action: Box([-1, 1]^3), float32, `[longitudinal, steering, gear]`:
 - longitudinal > 0 is throttle, u1 = longitudinal * max_accel_m_s2 in the
