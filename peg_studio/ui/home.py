@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import getpass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pygame
 import pygame_gui
@@ -25,6 +25,9 @@ from peg_studio.ui.widgets import (
 )
 from peg_studio.worlds import world_of
 
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
+
 LEFT_WIDTH = 380
 PROGRESS_WIDTH = 260
 NAVIGATION = (
@@ -36,7 +39,7 @@ NAVIGATION = (
 )
 
 
-def input_choices(task: Any) -> list[tuple[str, str]]:
+def input_choices(task: Task) -> list[tuple[str, str]]:
     """(label, input spec) pairs: keyboard/mouse, connected wheels, CAN files, the task's bots."""
     choices = [("Keyboard & mouse", "keyboard")]
     for index in range(pygame.joystick.get_count()):
@@ -87,7 +90,7 @@ class HomeScene(GuiScene):
     def task(self):
         return self.tasks[self.context.task_name]
 
-    def _columns(self, task) -> list[Column]:
+    def _columns(self, task: Task) -> list[Column]:
         columns = [
             Column("name", "Session", 3.0),
             Column("operator", "Operator", 1.3),

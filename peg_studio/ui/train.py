@@ -8,7 +8,7 @@ rate; the progress bar, the learning curve and the result come back through the 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pygame
 import pygame_gui
@@ -30,6 +30,9 @@ from peg_studio.ui.widgets import (
 )
 from peg_studio.worlds import world_of
 
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
+
 LEFT_WIDTH = 320
 SOURCES = {
     "learned": "Learned graph (PeGLearn)",
@@ -45,7 +48,7 @@ def draw_curve(points: list, size_px: tuple[int, int], x_label: str, *, progress
 
 
 def reward_heatmap(
-    task: Any, paths: list[str], source: str, size_px: tuple[int, int], *, progress: Any = None
+    task: Task, paths: list[str], source: str, size_px: tuple[int, int], *, progress: Any = None
 ):
     """The inferred rewards training will use, plotted (a job)."""
     data = reward_preview(task, paths, source)
@@ -54,7 +57,7 @@ def reward_heatmap(
 
 
 def trained_reward_heatmap(
-    task: Any, policy_path: str, size_px: tuple[int, int], *, progress: Any = None
+    task: Task, policy_path: str, size_px: tuple[int, int], *, progress: Any = None
 ):
     """The reward a policy was trained on, plotted, when its world can map it (else None)."""
     values = world_of(task).recipe.trained_reward_map(task, Path(policy_path))

@@ -24,12 +24,15 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from peg_studio.errors import PegError
 from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.progress import ProgressCallback
 from peg_studio.worlds import world_of
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = [
     "CurveFactory",
@@ -143,7 +146,7 @@ def read_training_sessions(paths: Sequence[str | Path]) -> TrainingSessions:
 
 
 def train_policy(
-    task: Any,
+    task: Task,
     sessions: Sequence[Any],
     request: TrainRequest,
     out_dir: str | Path,

@@ -15,7 +15,7 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,6 +25,9 @@ from peg_studio.learn.car_reward_wrappers import ExpertRewardWrapper, LearnedRew
 from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.learn.rl.car_wrappers import CarObservation, ForwardGear
 from peg_studio.progress import ProgressCallback, report
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = [
     "REWARD_SOURCES",
@@ -262,7 +265,7 @@ class CarTrainingConfig:
 
 
 def make_car_env(
-    task: Any,
+    task: Task,
     reward: str,
     *,
     reward_model: Any = None,
@@ -312,7 +315,7 @@ def _check_reward_source(reward: str, reward_model: Any) -> None:
 
 
 def train_car_policy(
-    task: Any,
+    task: Task,
     reward: str = "learned",
     *,
     reward_model: Any = None,
@@ -382,7 +385,7 @@ def train_car_policy(
 
 def rollout_policy(
     model_path: str | Path,
-    task: Any,
+    task: Task,
     *,
     episodes: int,
     seed: int,

@@ -15,7 +15,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import networkx as nx
 import numpy as np
@@ -31,6 +31,9 @@ from peg_studio.learn.scoring import graph_scores, robustness_matrix
 from peg_studio.progress import PhaseProgress, ProgressCallback
 from peg_studio.sim.canvas import RecordingCanvas
 from peg_studio.worlds.training import CurveFactory, Rollouts, TrainedPolicy, TrainRequest
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = [
     "GRID_AGGREGATE",
@@ -65,7 +68,7 @@ def demo_states(sessions: Sequence[Any]) -> list[np.ndarray]:
     return [np.asarray(session.observations, dtype=np.int64).reshape(-1) for session in sessions]
 
 
-def grid_env_for_sessions(task: Any, sessions: Sequence[Any]) -> Any:
+def grid_env_for_sessions(task: Task, sessions: Sequence[Any]) -> Any:
     """A new env on the map the sessions were recorded on (they must share one map)."""
     check_one_map(sessions)
     config = dict(sessions[0].header.get("env_config", {}))
@@ -146,7 +149,7 @@ class GridRewards(NamedTuple):
 
 
 def grid_rewards(
-    task: Any,
+    task: Task,
     sessions: Sequence[Any],
     n_states: int,
     *,
@@ -171,7 +174,7 @@ def grid_rewards(
 
 
 def train_grid_policy(
-    task: Any,
+    task: Task,
     sessions: Sequence[Any],
     *,
     env: Any,
@@ -232,7 +235,7 @@ def save_grid_policy(
     training: GridTraining,
     folder: str | Path,
     *,
-    task: Any,
+    task: Task,
     env: Any,
     sessions: Sequence[Any],
     graph: str,
@@ -280,12 +283,12 @@ class GridRecipe:
 
     options: tuple[str, ...] = ("reward_mode", "aggregate")
 
-    def check_sessions(self, task: Any, sessions: Sequence[Any]) -> None:
+    def check_sessions(self, task: Task, sessions: Sequence[Any]) -> None:
         check_one_map(sessions)
 
     def train(
         self,
-        task: Any,
+        task: Task,
         sessions: Sequence[Any],
         request: TrainRequest,
         out_dir: Path,
@@ -343,7 +346,7 @@ class GridRecipe:
 
     def rollouts(
         self,
-        task: Any,
+        task: Task,
         policy_path: str | Path,
         *,
         episodes: int,
@@ -390,7 +393,7 @@ class GridRecipe:
             step_seconds=None,
         )
 
-    def reward_preview(self, task: Any, sessions: Sequence[Any], source: str) -> RewardPreview:
+    def reward_preview(self, task: Task, sessions: Sequence[Any], source: str) -> RewardPreview:
         """The ramp reward of every cell for `source`: exactly what `train` will train on."""
         env = grid_env_for_sessions(task, sessions)
         grid = env.unwrapped
@@ -405,7 +408,7 @@ class GridRecipe:
             np.asarray(rewards).reshape(grid.nrow, grid.ncol), marks, len(sessions)
         )
 
-    def trained_reward_map(self, task: Any, policy_path: Path) -> None:
+    def trained_reward_map(self, task: Task, policy_path: Path) -> None:
         """Nothing new after training: `reward_preview` showed the rewards it trained on."""
         return None
 
