@@ -7,7 +7,8 @@ import pytest
 
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import RecordingCanvas
-from peg_studio.worlds.car.env import CarControls, CarEnv, CarState
+from peg_studio.tasks import load_task
+from peg_studio.worlds.car.env import CarConfig, CarControls, CarEnv, CarState
 
 EXACT = {"noise_std_m_s": 0.0, "start_jitter_m": 0.0, "start_jitter_rad": 0.0}
 COAST = [0.0, 0.0, 1.0]
@@ -277,3 +278,18 @@ def test_draw_describes_the_scene():
     xs = [x for x, _ in car.args[0]]
     assert max(xs) - min(xs) == pytest.approx(2.0, abs=0.2)
     assert canvas.by_role("trail")
+
+
+def test_car_2d_paper_is_car_2d_with_the_papers_frictionless_car():
+    studio, paper = load_task("car-2d"), load_task("car-2d-paper")
+    assert studio.env_config["rolling_resistance_m_s2"] > 0
+    assert CarConfig().rolling_resistance_m_s2 == 0.0  # the env's own default is the paper's
+    without = {k: v for k, v in studio.env_config.items() if k != "rolling_resistance_m_s2"}
+    assert dict(paper.env_config) == without
+    assert paper.specs == studio.specs and paper.manual_dag == studio.manual_dag
+    coasting = paper.make_env(noise_std_m_s=0.0).unwrapped
+    coasting.reset(seed=0)
+    coasting.state = CarState(x=5.0, y=5.0, theta=0.0, v=3.0)
+    for _ in range(20):
+        coasting.step(COAST)
+    assert coasting.state.v == 3.0
