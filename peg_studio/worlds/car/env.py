@@ -107,7 +107,7 @@ class CarConfig:
     """Deceleration from rolling resistance (m/s^2), towards standstill whatever the pedals:
     a released pedal stops the car from v m/s in v / r s; 0 is the paper's model, which coasts."""
     wheelbase_m: float = 1.0
-    """L in theta' = v tan(psi) / L; 1 m is the paper's model."""
+    """L in theta' = -v tan(psi) / L (m); 1 m is the paper's model."""
     noise_std_m_s: float = 0.05
     """Standard deviation s of the process noise on x' and y' (m/s)."""
     car_radius_m: float = 1.0
