@@ -53,5 +53,9 @@ class DeviceError(PegError):
     """An input device that is missing, unplugged or cannot be read."""
 
 
+class ConvergenceError(PegError, RuntimeError):
+    """An iterative fit that reached its step cap (or could not make progress) before its tolerance."""
+
+
 class Cancelled(PegError):
     """A long job stopped because its progress callback asked it to."""

@@ -9,21 +9,37 @@ sum_s' T(s, a, s') V(s'))` (an expectation of a log). On a deterministic MDP
 the two coincide. Trajectories are finite: they end on entering a terminal
 state (goal, obstacle) or after `horizon` states; every visited state's
 reward counts, the first one included.
+
+Both fits maximise one concave objective, `theta @ demo_counts - E_start[V_0]
+- l2 / 2 * |theta|^2` (`V_0` = MaxEnt's `log Z_0` or MCE's soft value): the
+demonstrations' mean log-likelihood for MaxEnt, the dual of the causal-entropy
+program for MCE. Its gradient is `demo_counts - expected_counts - l2 * theta`.
+For MaxEnt the expected counts are taken under the trajectory distribution
+`P(path) ~ prod T * exp(sum r)` itself, where an action and its outcome are
+drawn together in proportion to `T(s, a, s') Z(s')`; Ziebart 2008's Algorithm 1
+instead runs the local action probabilities on the true dynamics, which on
+stochastic dynamics is not the gradient of any objective (an L-BFGS line
+search on it fails within a few steps). `l2 > 0` makes the optimum unique: the
+indicator features are sums of one-hot ones, and states no demonstration can
+reach carry no signal. The fit runs L-BFGS until the gradient's max-norm is at
+most `tolerance`; as the objective is `l2`-strongly concave, `theta` is then
+within `sqrt(k) * tolerance / l2` of the optimum (2-norm, k features).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
-from peg_studio.errors import ConfigError
+from peg_studio.errors import ConfigError, ConvergenceError
 from peg_studio.learn.rl.model import TabularModel
 from peg_studio.progress import ProgressCallback, report
 
 __all__ = [
+    "IRLObjective",
     "IRLResult",
     "expected_state_visits",
     "grid_features",
@@ -113,36 +129,202 @@ def soft_policy(
     return policies, values
 
 
-def expected_state_visits(
-    model: TabularModel, policies: np.ndarray, start_distribution: np.ndarray
+def _forward(
+    model: TabularModel,
+    sparse: tuple[np.ndarray, np.ndarray],
+    method: Method,
+    policies: np.ndarray,
+    values: np.ndarray,
+    start_distribution: np.ndarray,
 ) -> np.ndarray:
-    """The forward pass: expected visits of every state over a trajectory, shape (n_states,)."""
-    flat = model.transitions.reshape(-1, model.n_states)  # (state, action) -> next state
+    """Expected visits of every state under the fitted model's own trajectory distribution."""
+    successors, log_probs = sparse
+    n = model.n_states
     alive = ~model.terminal
     occupancy = np.asarray(start_distribution, dtype=np.float64).copy()
     visits = occupancy.copy()
-    for step in range(policies.shape[0] - 1):
-        moving = (occupancy * alive)[:, None] * policies[step]
-        occupancy = moving.reshape(-1) @ flat
+    for step in range(values.shape[0] - 1):
+        if method == "maxent":
+            # Action and outcome together, in proportion to T(s, a, s') Z_{t+1}(s').
+            joint = log_probs + values[step + 1][successors]
+            moves = np.exp(joint - _logsumexp(joint.reshape(n, -1), axis=1)[:, None, None])
+        else:
+            moves = policies[step][:, :, None] * np.exp(log_probs)
+        flow = (occupancy * alive)[:, None, None] * moves
+        occupancy = np.bincount(successors.ravel(), weights=flow.ravel(), minlength=n)
         visits += occupancy
     return visits
+
+
+def expected_state_visits(
+    model: TabularModel,
+    rewards: np.ndarray,
+    horizon: int,
+    method: Method,
+    start_distribution: np.ndarray,
+) -> np.ndarray:
+    """Expected visits of every state under the soft-optimal model, shape (n_states,).
+
+    MCE: the soft policy on the true dynamics. MaxEnt: the trajectory
+    distribution `P(path) ~ prod T * exp(sum r)`, whose expected feature counts
+    are the gradient of `log Z`.
+    """
+    sparse = _sparse_transitions(model)
+    policies, values = soft_policy(model, rewards, horizon, method, sparse=sparse)
+    return _forward(model, sparse, method, policies, values, start_distribution)
+
+
+class IRLObjective:
+    """The regularised objective of both fits and its gradient, for one model and demo set.
+
+    `value_and_gradient(theta)` costs one backward and one forward pass,
+    O(horizon * n_states * n_actions * outcomes).
+    """
+
+    def __init__(
+        self,
+        method: Method,
+        model: TabularModel,
+        demo_states: Sequence[Sequence[int]],
+        *,
+        features: np.ndarray | None = None,
+        horizon: int | None = None,
+        l2: float = 0.01,
+    ) -> None:
+        if method not in ("maxent", "mce"):
+            raise ConfigError(f"unknown IRL method {method!r}; choose maxent or mce")
+        if not demo_states:
+            raise ConfigError("IRL needs at least one demonstration")
+        if l2 < 0:
+            raise ConfigError(f"l2 must be at least 0, got {l2}")
+        features = grid_features(model) if features is None else np.asarray(features, float)
+        if features.shape[0] != model.n_states:
+            raise ConfigError(
+                f"features have {features.shape[0]} rows but the model has {model.n_states} states"
+            )
+        demos = [np.asarray(states, dtype=np.int64) for states in demo_states]
+        for index, states in enumerate(demos):
+            if states.size == 0 or states.min() < 0 or states.max() >= model.n_states:
+                raise ConfigError(
+                    f"demonstration {index} is empty or visits a state outside "
+                    f"0..{model.n_states - 1}"
+                )
+        self.method: Method = method
+        self.model = model
+        self.features = features
+        self.horizon = horizon or max(len(states) for states in demos)
+        self.l2 = l2
+        self.demo_counts = np.mean(
+            [features[states[: self.horizon]].sum(axis=0) for states in demos], axis=0
+        )
+        self.start = np.bincount([states[0] for states in demos], minlength=model.n_states) / len(
+            demos
+        )
+        self.sparse = _sparse_transitions(model)
+
+    def expected_counts(self, theta: np.ndarray) -> tuple[np.ndarray, float]:
+        """Expected feature counts at `theta` and `E_start[V_0]`."""
+        policies, values = soft_policy(
+            self.model, self.features @ theta, self.horizon, self.method, sparse=self.sparse
+        )
+        visits = _forward(self.model, self.sparse, self.method, policies, values, self.start)
+        return visits @ self.features, float(self.start @ values[0])
+
+    def value_and_gradient(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
+        expected, start_value = self.expected_counts(theta)
+        value = float(theta @ self.demo_counts) - start_value - 0.5 * self.l2 * float(theta @ theta)
+        return value, self.demo_counts - expected - self.l2 * theta
 
 
 @dataclass(frozen=True, eq=False)
 class IRLResult:
     """A fitted reward and how the fit ended.
 
-    `feature_gap` is the max-norm of (demo - expected) feature counts at the
-    returned `theta`: near 0 means the soft-optimal policy reproduces the
-    demonstrations' statistics.
+    `iterations` are L-BFGS steps and `evaluations` objective evaluations (a
+    backward and a forward pass each); `gradient_norm` is the max-norm of the
+    regularised objective's gradient at `theta` (at most the tolerance).
+    `feature_gap` is the max-norm of (demo - expected) feature counts, which at
+    the optimum equals `l2 * max|theta|`, not 0.
     """
 
     method: str
     rewards: np.ndarray
     theta: np.ndarray
+    objective: float
     iterations: int
+    evaluations: int
+    gradient_norm: float
     feature_gap: float
     horizon: int
+
+
+def maximize_lbfgs(
+    value_and_gradient: Callable[[np.ndarray], tuple[float, np.ndarray]],
+    theta: np.ndarray,
+    *,
+    tolerance: float,
+    max_iterations: int,
+    memory: int = 10,
+    progress: ProgressCallback | None = None,
+    label: str = "L-BFGS",
+) -> tuple[np.ndarray, float, np.ndarray, int, int]:
+    """L-BFGS ascent with a backtracking (Armijo) line search until max|gradient| <= tolerance.
+
+    Returns `(theta, value, gradient, iterations, evaluations)`. Raises
+    `ConvergenceError` when `max_iterations` pass first or no step makes progress.
+    Nocedal & Wright, *Numerical Optimization*, 2nd ed., Algorithm 7.4 and 3.1.
+    """
+    theta = np.asarray(theta, dtype=np.float64).copy()
+    value, gradient = value_and_gradient(theta)
+    evaluations = 1
+    steps: list[np.ndarray] = []
+    changes: list[np.ndarray] = []
+    iterations = 0
+    while (norm := float(np.max(np.abs(gradient)))) > tolerance:
+        if iterations == max_iterations:
+            raise ConvergenceError(
+                f"{label}: gradient max-norm {norm:.2e} after {max_iterations} steps, above the "
+                f"tolerance {tolerance:g}; raise max_iterations or loosen the tolerance"
+            )
+        # Two-loop recursion: direction = (approximate inverse Hessian) @ gradient, uphill.
+        direction = gradient.copy()
+        alphas = []
+        for s, y in zip(reversed(steps), reversed(changes), strict=True):
+            alpha = float(s @ direction) / float(s @ y)
+            direction -= alpha * y
+            alphas.append(alpha)
+        if steps:
+            direction *= float(steps[-1] @ changes[-1]) / float(changes[-1] @ changes[-1])
+        else:
+            direction /= float(np.linalg.norm(gradient))
+        for (s, y), alpha in zip(zip(steps, changes, strict=True), reversed(alphas), strict=True):
+            direction += s * (alpha - float(y @ direction) / float(s @ y))
+        slope = float(gradient @ direction)
+        size = 1.0
+        for _ in range(60):
+            trial = theta + size * direction
+            trial_value, trial_gradient = value_and_gradient(trial)
+            evaluations += 1
+            if np.isfinite(trial_value) and trial_value >= value + 1e-4 * size * slope:
+                break
+            size /= 2
+        else:
+            raise ConvergenceError(
+                f"{label}: no step improves the objective at gradient max-norm {norm:.2e} "
+                f"(tolerance {tolerance:g}); loosen the tolerance"
+            )
+        step, change = trial - theta, gradient - trial_gradient
+        # The curvature condition: keep only pairs that keep the inverse Hessian positive.
+        if float(step @ change) > 1e-12 * float(np.linalg.norm(step) * np.linalg.norm(change)):
+            steps.append(step)
+            changes.append(change)
+            if len(steps) > memory:
+                steps.pop(0)
+                changes.pop(0)
+        theta, value, gradient = trial, trial_value, trial_gradient
+        iterations += 1
+        report(progress, iterations, max_iterations, label)
+    return theta, value, gradient, iterations, evaluations
 
 
 def _fit(
@@ -152,60 +334,30 @@ def _fit(
     *,
     features: np.ndarray | None,
     horizon: int | None,
-    iterations: int,
-    learning_rate: float,
     l2: float,
     tolerance: float,
+    max_iterations: int,
     progress: ProgressCallback | None,
 ) -> IRLResult:
-    if not demo_states:
-        raise ConfigError("IRL needs at least one demonstration")
-    features = grid_features(model) if features is None else np.asarray(features, float)
-    if features.shape[0] != model.n_states:
-        raise ConfigError(
-            f"features have {features.shape[0]} rows but the model has {model.n_states} states"
-        )
-    demos = [np.asarray(states, dtype=np.int64) for states in demo_states]
-    for index, states in enumerate(demos):
-        if states.size == 0 or states.min() < 0 or states.max() >= model.n_states:
-            raise ConfigError(
-                f"demonstration {index} is empty or visits a state outside 0..{model.n_states - 1}"
-            )
-    horizon = horizon or max(len(states) for states in demos)
-    demo_counts = np.mean([features[states[:horizon]].sum(axis=0) for states in demos], axis=0)
-    start = np.bincount([states[0] for states in demos], minlength=model.n_states) / len(demos)
-
-    sparse = _sparse_transitions(model)
-    theta = np.zeros(features.shape[1])
-    # Adam (Kingma & Ba 2015): the feature-count gradient's scale grows with the horizon.
-    first, second = np.zeros_like(theta), np.zeros_like(theta)
-    beta1, beta2 = 0.9, 0.999
-    gap = np.inf
-    done = 0
-    for done in range(1, iterations + 1):
-        rewards = features @ theta
-        policies, _ = soft_policy(model, rewards, horizon, method, sparse=sparse)
-        expected = expected_state_visits(model, policies, start) @ features
-        gradient = demo_counts - expected - l2 * theta
-        gap = float(np.max(np.abs(demo_counts - expected)))
-        if gap < tolerance:
-            break
-        first = beta1 * first + (1 - beta1) * gradient
-        second = beta2 * second + (1 - beta2) * gradient**2
-        step = (
-            learning_rate
-            * (first / (1 - beta1**done))
-            / (np.sqrt(second / (1 - beta2**done)) + 1e-8)
-        )
-        theta = theta + step
-        report(progress, done, iterations, f"{method} IRL")
+    objective = IRLObjective(method, model, demo_states, features=features, horizon=horizon, l2=l2)
+    theta, value, gradient, iterations, evaluations = maximize_lbfgs(
+        objective.value_and_gradient,
+        np.zeros(objective.features.shape[1]),
+        tolerance=tolerance,
+        max_iterations=max_iterations,
+        progress=progress,
+        label=f"{method} IRL",
+    )
     return IRLResult(
         method=method,
-        rewards=features @ theta,
+        rewards=objective.features @ theta,
         theta=theta,
-        iterations=done,
-        feature_gap=gap,
-        horizon=horizon,
+        objective=value,
+        iterations=iterations,
+        evaluations=evaluations,
+        gradient_norm=float(np.max(np.abs(gradient))),
+        feature_gap=float(np.max(np.abs(gradient + l2 * theta))),
+        horizon=objective.horizon,
     )
 
 
@@ -215,13 +367,45 @@ def maxent_irl(
     *,
     features: np.ndarray | None = None,
     horizon: int | None = None,
-    iterations: int = 200,
-    learning_rate: float = 0.1,
     l2: float = 0.01,
-    tolerance: float = 1e-3,
+    tolerance: float = 1e-6,
+    max_iterations: int = 5000,
     progress: ProgressCallback | None = None,
 ) -> IRLResult:
     """Maximum-entropy IRL: the reward under which the demonstrations are most likely.
+
+    Parameters are those of `mce_irl`.
+
+    References
+    ----------
+    B. D. Ziebart et al., "Maximum entropy inverse reinforcement learning", AAAI 2008
+    (the stochastic-dynamics model, eq. 4, maximised exactly).
+    """
+    return _fit(
+        "maxent",
+        model,
+        demo_states,
+        features=features,
+        horizon=horizon,
+        l2=l2,
+        tolerance=tolerance,
+        max_iterations=max_iterations,
+        progress=progress,
+    )
+
+
+def mce_irl(
+    model: TabularModel,
+    demo_states: Sequence[Sequence[int]],
+    *,
+    features: np.ndarray | None = None,
+    horizon: int | None = None,
+    l2: float = 0.01,
+    tolerance: float = 1e-6,
+    max_iterations: int = 5000,
+    progress: ProgressCallback | None = None,
+) -> IRLResult:
+    """Maximum-causal-entropy IRL: the soft-optimal policy that matches the demonstrations' counts.
 
     Parameters
     ----------
@@ -233,45 +417,12 @@ def maxent_irl(
         Default `grid_features(model)`.
     horizon : int, optional
         Trajectory length in states; default the longest demonstration.
-    iterations, learning_rate, l2, tolerance
-        Adam steps on the log-likelihood with an L2 penalty on theta;
-        stops early when the feature gap is below `tolerance`.
-
-    Notes
-    -----
-    Each iteration costs O(horizon * n_states^2 * n_actions).
-
-    References
-    ----------
-    B. D. Ziebart et al., "Maximum entropy inverse reinforcement learning", AAAI 2008.
-    """
-    return _fit(
-        "maxent",
-        model,
-        demo_states,
-        features=features,
-        horizon=horizon,
-        iterations=iterations,
-        learning_rate=learning_rate,
-        l2=l2,
-        tolerance=tolerance,
-        progress=progress,
-    )
-
-
-def mce_irl(
-    model: TabularModel,
-    demo_states: Sequence[Sequence[int]],
-    *,
-    features: np.ndarray | None = None,
-    horizon: int | None = None,
-    iterations: int = 200,
-    learning_rate: float = 0.1,
-    l2: float = 0.01,
-    tolerance: float = 1e-3,
-    progress: ProgressCallback | None = None,
-) -> IRLResult:
-    """Maximum-causal-entropy IRL; the parameters are those of `maxent_irl`.
+    l2 : float
+        L2 penalty `l2 / 2 * |theta|^2`; above 0 it makes the optimum unique.
+    tolerance : float
+        Stop when the gradient's max-norm is at most this.
+    max_iterations : int
+        L-BFGS step cap; reaching it raises `ConvergenceError`.
 
     References
     ----------
@@ -284,9 +435,8 @@ def mce_irl(
         demo_states,
         features=features,
         horizon=horizon,
-        iterations=iterations,
-        learning_rate=learning_rate,
         l2=l2,
         tolerance=tolerance,
+        max_iterations=max_iterations,
         progress=progress,
     )
