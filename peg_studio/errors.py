@@ -54,7 +54,7 @@ class DeviceError(PegError):
 
 
 class ConvergenceError(PegError, RuntimeError):
-    """An iterative fit that reached its step cap (or could not make progress) before its tolerance."""
+    """An iterative fit that hit its step cap, or could not improve, before its tolerance."""
 
 
 class Cancelled(PegError):

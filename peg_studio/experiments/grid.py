@@ -24,7 +24,7 @@ from peg_studio.experiments.demonstrations import record_synthetic
 from peg_studio.learn.grid_policy import GRID_AGGREGATE, demo_states, train_grid_policy
 from peg_studio.learn.rl.double_q import DoubleQConfig, train_double_q
 from peg_studio.learn.rl.evaluation import Evaluation, evaluate_policy, success_probability
-from peg_studio.learn.rl.irl import maxent_irl, mce_irl
+from peg_studio.learn.rl.irl import IRL_TOLERANCE, maxent_irl, mce_irl
 from peg_studio.learn.rl.model import TabularModel
 from peg_studio.learn.rl.planning import plan_safe_reach
 from peg_studio.learn.scoring import robustness_matrix
@@ -81,12 +81,16 @@ def record_grid_demonstrations(
 
 @dataclass(frozen=True)
 class MethodResult:
-    """One method's greedy evaluation, its exact success probability, and phase wall times (s)."""
+    """One method's greedy evaluation, its exact success probability, and phase wall times (s).
+
+    `fit_steps`: the optimizer steps an IRL baseline took to converge (None for the others).
+    """
 
     name: str
     evaluation: Evaluation
     phases: dict[str, float]
     exact_success: float
+    fit_steps: int | None = None
 
     @property
     def seconds(self) -> float:
@@ -152,6 +156,11 @@ class GridExperimentResult:
         ]
         lines.insert(1, "  ".join("-" * w for w in widths))
         shared = ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in self.shared_phases.items())
+        shared += "".join(
+            f"; {name} converged in {m.fit_steps} L-BFGS steps"
+            for name, m in self.methods.items()
+            if m.fit_steps is not None
+        )
         outcomes = ", ".join(self.demo_outcomes)
         return "\n".join(
             [
@@ -248,6 +257,7 @@ def run_grid_experiment(
     peglearn_scores = np.zeros(len(sessions))
     for index, method in enumerate(methods):
         clock = _Clock()
+        fit_steps = None
         rng = np.random.default_rng([seed, index])
         if method in ("peglearn", "manual"):
             training = train_grid_policy(
@@ -268,6 +278,7 @@ def run_grid_experiment(
         elif method in ("maxent_irl", "mce_irl"):
             fit = maxent_irl if method == "maxent_irl" else mce_irl
             fitted = clock.run("rewards", lambda f=fit: f(model, states))
+            fit_steps = fitted.iterations
             policy = clock.run(
                 "training",
                 lambda r=fitted.rewards, g=rng: train_double_q(model, r, rng=g, config=irl_config),
@@ -281,7 +292,7 @@ def run_grid_experiment(
             lambda a=actions: evaluate_policy(env, a, trials=trials, seed=evaluation_seed),
         )
         exact = success_probability(model, actions, grid.max_steps)
-        results[method] = MethodResult(method, evaluation, clock.phases, exact)
+        results[method] = MethodResult(method, evaluation, clock.phases, exact, fit_steps)
         report(progress, 3 + index, total_steps, method)
 
     optimum = plan_safe_reach(model).success_probability[model.start_state]
@@ -372,6 +383,9 @@ def run_record(result: GridExperimentResult) -> dict[str, Any]:
         "demo_outcomes": list(result.demo_outcomes),
         "methods": result.to_json(),
         "exact_success": {name: m.exact_success for name, m in result.methods.items()},
+        "fit_steps": {
+            name: m.fit_steps for name, m in result.methods.items() if m.fit_steps is not None
+        },
     }
 
 
@@ -469,6 +483,18 @@ def write_sweep_report(
             lines.append(
                 f"| {row['size']} | {row['slip']:g} | {row['demos']} | " + " | ".join(cells) + " |"
             )
+    fitted = [m for m in methods if all(m in run.get("fit_steps", {}) for run in runs)]
+    if fitted:
+        steps = ", ".join(
+            f"{m} {np.median([run['fit_steps'][m] for run in runs]):g} / "
+            f"{max(run['fit_steps'][m] for run in runs)}"
+            for m in fitted
+        )
+        lines += [
+            "",
+            f"L-BFGS steps to converge (gradient max-norm <= {IRL_TOLERANCE:g}), median / max "
+            f"over the {len(runs)} runs: {steps}.",
+        ]
     markdown = out / f"{name}.md"
     markdown.write_text("\n".join(lines) + "\n", encoding="utf-8")
 

@@ -58,6 +58,17 @@ def test_the_table_names_every_method_and_phase(small_run):
         assert word in table
 
 
+def test_the_irl_baselines_report_their_steps_to_converge(small_run):
+    steps = {name: result.fit_steps for name, result in small_run.methods.items()}
+    assert steps["maxent_irl"] > 0 and steps["mce_irl"] > 0
+    assert {name for name, value in steps.items() if value is None} == {
+        "peglearn",
+        "manual",
+        "optimal",
+    }
+    assert f"mce_irl converged in {steps['mce_irl']} L-BFGS steps" in small_run.table()
+
+
 def test_the_clicker_is_chosen_and_recorded(small_run, tmp_path):
     assert small_run.demonstrator == "careful"
     result = run_grid_experiment(

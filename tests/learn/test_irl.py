@@ -1,12 +1,14 @@
-"""MaxEnt and MCE IRL against values worked out by brute-force enumeration of trajectories."""
+"""MaxEnt and MCE IRL against brute-force enumeration of trajectories and an independent L-BFGS."""
 
 import itertools
 
 import numpy as np
 import pytest
+from scipy.optimize import minimize
 
-from peg_studio.errors import ConfigError
+from peg_studio.errors import ConfigError, ConvergenceError
 from peg_studio.learn.rl.irl import (
+    IRLObjective,
     expected_state_visits,
     grid_features,
     maxent_irl,
@@ -14,6 +16,7 @@ from peg_studio.learn.rl.irl import (
     soft_policy,
 )
 from peg_studio.learn.rl.model import TabularModel
+from peg_studio.sim.grid_world import GridWorldEnv
 
 
 def small_mdp() -> TabularModel:
@@ -58,27 +61,28 @@ def test_maxent_log_partition_sums_over_all_trajectories():
     np.testing.assert_allclose(log_z[0, 0], np.log(partition), rtol=1e-12)
 
 
-def test_maxent_visits_follow_the_local_action_probabilities():
-    """Ziebart 2008, Algorithm 1: P(a | s, t) is the share of action a in the partition of the
-    continuations from s at step t; the forward pass then runs that policy on the true dynamics."""
+def test_maxent_visits_are_those_of_the_trajectory_distribution():
+    """P(path) ~ prod T * exp(sum r) (Ziebart 2008, eq. 4): the visits whose feature counts are the
+    gradient of log Z; not the local action probabilities run on the true dynamics."""
     model = small_mdp()
-
-    def local_policy(t, s):
-        weights = np.zeros(model.n_actions)
-        for states, actions, prob in enumerate_trajectories(model, HORIZON - t, s):
-            if actions:
-                weights[actions[0]] += prob * np.exp(REWARDS[list(states[1:])].sum())
-        return weights / weights.sum()
-
+    paths = enumerate_trajectories(model, HORIZON, 0)
+    weights = np.array([p * np.exp(REWARDS[list(s)].sum()) for s, _, p in paths])
     expected = np.zeros(4)
-    for states, actions, _ in enumerate_trajectories(model, HORIZON, 0):
-        prob = 1.0
-        for t, a in enumerate(actions):
-            prob *= local_policy(t, states[t])[a] * model.transitions[states[t], a, states[t + 1]]
-        np.add.at(expected, list(states), prob)
+    for (states, _, _), weight in zip(paths, weights / weights.sum(), strict=True):
+        np.add.at(expected, list(states), weight)
+    visits = expected_state_visits(model, REWARDS, HORIZON, "maxent", np.eye(4)[0])
+    np.testing.assert_allclose(visits, expected, rtol=1e-10)
 
-    policies, _ = soft_policy(model, REWARDS, HORIZON, "maxent")
-    visits = expected_state_visits(model, policies, np.eye(4)[0])
+
+def test_mce_visits_follow_the_soft_policy_on_the_true_dynamics():
+    model = small_mdp()
+    policies, _ = soft_policy(model, REWARDS, HORIZON, "mce")
+    expected = np.zeros(4)
+    for states, actions, prob in enumerate_trajectories(model, HORIZON, 0):
+        for t, a in enumerate(actions):
+            prob *= policies[t, states[t], a]
+        np.add.at(expected, list(states), prob)
+    visits = expected_state_visits(model, REWARDS, HORIZON, "mce", np.eye(4)[0])
     np.testing.assert_allclose(visits, expected, rtol=1e-10)
 
 
@@ -131,38 +135,60 @@ def deterministic_mdp() -> TabularModel:
     return TabularModel(t, 0, 2, frozenset({3}))
 
 
-def test_maxent_gradient_is_the_derivative_of_the_demo_log_likelihood():
-    # Exact on deterministic dynamics, where the trajectory distribution is a policy's.
-    model = deterministic_mdp()
-    features = np.eye(4)
-    demos = [(0, 1, 2), (0, 0, 1, 2)]
+def test_maxent_objective_is_the_demonstrations_mean_log_likelihood():
+    """Up to the dynamics' own log-probabilities, which do not depend on theta."""
+    model = small_mdp()
+    demos = [(0, 1, 2), (0, 0, 3), (0, 1, 1, 2)]
+    theta = np.array([0.1, -0.2, 0.3, 0.7])
+    objective = IRLObjective("maxent", model, demos, features=np.eye(4), horizon=HORIZON, l2=0.0)
+    paths = enumerate_trajectories(model, HORIZON, 0)
+    partition = sum(p * np.exp(theta[list(s)].sum()) for s, _, p in paths)
 
-    def log_likelihood(theta):
-        rewards = features @ theta
-        _, log_z = soft_policy(model, rewards, HORIZON, "maxent")
-        return sum(rewards[list(d)].sum() - log_z[0, 0] for d in demos) / len(demos)
+    def likelihood(demo):
+        return sum(p * np.exp(theta[list(s)].sum()) for s, _, p in paths if s == demo) / partition
 
-    theta = np.array([0.1, -0.2, 0.3, 0.0])
-    policies, _ = soft_policy(model, features @ theta, HORIZON, "maxent")
-    demo_counts = np.mean([features[list(d)].sum(axis=0) for d in demos], axis=0)
-    analytic = demo_counts - expected_state_visits(model, policies, np.eye(4)[0]) @ features
+    log_likelihood = np.mean([np.log(likelihood(d)) for d in demos])
+    dynamics = np.mean([np.log(sum(p for s, _, p in paths if s == d)) for d in demos])
+    value, _ = objective.value_and_gradient(theta)
+    np.testing.assert_allclose(value, log_likelihood - dynamics, rtol=1e-12)
+
+
+@pytest.mark.parametrize("method", ["maxent", "mce"])
+def test_the_gradient_is_the_derivative_of_the_objective_on_stochastic_dynamics(method):
+    model = small_mdp()
+    demos = [(0, 1, 2), (0, 0, 1, 2), (0, 3)]
+    objective = IRLObjective(method, model, demos, horizon=HORIZON, l2=0.01)
+    theta = np.random.default_rng(3).normal(size=7)
+    _, analytic = objective.value_and_gradient(theta)
     step = 1e-6
     numeric = [
-        (log_likelihood(theta + step * e) - log_likelihood(theta - step * e)) / (2 * step)
-        for e in np.eye(4)
+        (
+            objective.value_and_gradient(theta + step * e)[0]
+            - objective.value_and_gradient(theta - step * e)[0]
+        )
+        / (2 * step)
+        for e in np.eye(7)
     ]
     np.testing.assert_allclose(analytic, numeric, atol=1e-7)
 
 
-def sample_demos(model, policies, count, rng):
+def sample_demos(model, rewards, horizon, method, count, rng):
+    """Paths drawn from the model each method fits: MCE's soft policy on the true dynamics;
+    MaxEnt's action and outcome together in proportion to T(s, a, s') Z(s')."""
+    policies, values = soft_policy(model, rewards, horizon, method)
     demos = []
     for _ in range(count):
         states = [model.start_state]
-        for t in range(policies.shape[0] - 1):
-            if model.terminal[states[-1]]:
+        for t in range(horizon - 1):
+            s = states[-1]
+            if model.terminal[s]:
                 break
-            a = rng.choice(model.n_actions, p=policies[t, states[-1]])
-            states.append(int(rng.choice(model.n_states, p=model.transitions[states[-1], a])))
+            if method == "mce":
+                joint = policies[t, s][:, None] * model.transitions[s]
+            else:
+                joint = model.transitions[s] * np.exp(values[t + 1])[None, :]
+            pick = rng.choice(joint.size, p=joint.ravel() / joint.sum())
+            states.append(int(pick % model.n_states))
         demos.append(states)
     return demos
 
@@ -170,16 +196,61 @@ def sample_demos(model, policies, count, rng):
 @pytest.mark.parametrize(("fit", "method"), [(maxent_irl, "maxent"), (mce_irl, "mce")])
 def test_fitting_recovers_the_behaviour_that_made_the_demonstrations(fit, method):
     model = small_mdp()
-    true_policies, _ = soft_policy(model, REWARDS, HORIZON, method)
-    demos = sample_demos(model, true_policies, 3000, np.random.default_rng(1))
-    result = fit(model, demos, features=np.eye(4), horizon=HORIZON, iterations=500, l2=0.0)
-    fitted, _ = soft_policy(model, result.rewards, HORIZON, method)
+    demos = sample_demos(model, REWARDS, HORIZON, method, 3000, np.random.default_rng(1))
+    result = fit(model, demos, features=np.eye(4), horizon=HORIZON, l2=1e-3)
     start = np.eye(4)[0]
-    true_visits = expected_state_visits(model, true_policies, start)
+    true_visits = expected_state_visits(model, REWARDS, HORIZON, method, start)
+    fitted_visits = expected_state_visits(model, result.rewards, HORIZON, method, start)
     assert result.feature_gap < 0.05
-    np.testing.assert_allclose(expected_state_visits(model, fitted, start), true_visits, atol=0.05)
-    again = fit(model, demos, features=np.eye(4), horizon=HORIZON, iterations=500, l2=0.0)
+    np.testing.assert_allclose(fitted_visits, true_visits, atol=0.05)
+    again = fit(model, demos, features=np.eye(4), horizon=HORIZON, l2=1e-3)
     np.testing.assert_array_equal(result.rewards, again.rewards)
+
+
+def grid_problem():
+    """A 5x5 map with two holes at slip 0.2, and 20 demonstrations sampled from a soft policy."""
+    env = GridWorldEnv(desc=("SFFFF", "FHFFF", "FFFHF", "FFFFF", "FFFFG"), slip=0.2)
+    model = TabularModel.from_env(env)
+    steer = np.where(model.terminal, 0.0, -0.1)
+    steer[model.goal_state] = 2.0
+    return model, sample_demos(model, steer, 12, "mce", 20, np.random.default_rng(4))
+
+
+@pytest.mark.parametrize(("fit", "method"), [(maxent_irl, "maxent"), (mce_irl, "mce")])
+def test_the_fit_reaches_an_independent_lbfgs_optimum(fit, method):
+    """scipy's L-BFGS-B on the same objective, run far tighter: with l2 > 0 the objective is
+    l2-strongly concave, so a gradient max-norm <= tol puts theta within sqrt(k) * tol / l2."""
+    model, demos = grid_problem()
+    l2, tolerance = 0.01, 1e-6
+    objective = IRLObjective(method, model, demos, l2=l2)
+
+    def negated(theta):
+        value, gradient = objective.value_and_gradient(theta)
+        return -value, -gradient
+
+    k = objective.features.shape[1]
+    reference = minimize(
+        negated,
+        np.zeros(k),
+        jac=True,
+        method="L-BFGS-B",
+        options={"gtol": 1e-10, "ftol": 1e-16, "maxiter": 10_000, "maxfun": 20_000},
+    )
+    reference_norm = np.max(np.abs(reference.jac))
+    assert reference_norm <= 1e-7
+    result = fit(model, demos, l2=l2, tolerance=tolerance)
+    assert 0 < result.iterations < result.evaluations and result.gradient_norm <= tolerance
+    bound = np.sqrt(k) * (tolerance + reference_norm) / l2
+    assert np.linalg.norm(result.theta - reference.x) <= bound
+    np.testing.assert_allclose(result.objective, -reference.fun, rtol=1e-9)
+    # Far from where it started: the fit did not stop short.
+    assert np.max(np.abs(reference.x)) > 100 * bound
+
+
+def test_hitting_the_step_cap_is_an_error():
+    model, demos = grid_problem()
+    with pytest.raises(ConvergenceError, match=r"after 3 steps.*raise max_iterations"):
+        mce_irl(model, demos, max_iterations=3)
 
 
 def test_grid_features_are_one_hot_plus_indicators():
@@ -196,3 +267,5 @@ def test_bad_demonstrations_are_clear_errors():
         mce_irl(small_mdp(), [(0, 9)])
     with pytest.raises(ConfigError, match="choose maxent or mce"):
         soft_policy(small_mdp(), REWARDS, 3, "bayes")
+    with pytest.raises(ConfigError, match="l2 must be at least 0"):
+        maxent_irl(small_mdp(), [(0, 2)], l2=-1.0)

@@ -39,6 +39,7 @@ from peg_studio.learn.rl.model import TabularModel
 from peg_studio.progress import ProgressCallback, report
 
 __all__ = [
+    "IRL_TOLERANCE",
     "IRLObjective",
     "IRLResult",
     "expected_state_visits",
@@ -49,6 +50,8 @@ __all__ = [
 ]
 
 Method = Literal["maxent", "mce"]
+IRL_TOLERANCE = 1e-6
+"""The fits' default stopping point: max-norm of the objective's gradient."""
 
 
 def grid_features(model: TabularModel) -> np.ndarray:
@@ -368,7 +371,7 @@ def maxent_irl(
     features: np.ndarray | None = None,
     horizon: int | None = None,
     l2: float = 0.01,
-    tolerance: float = 1e-6,
+    tolerance: float = IRL_TOLERANCE,
     max_iterations: int = 5000,
     progress: ProgressCallback | None = None,
 ) -> IRLResult:
@@ -401,7 +404,7 @@ def mce_irl(
     features: np.ndarray | None = None,
     horizon: int | None = None,
     l2: float = 0.01,
-    tolerance: float = 1e-6,
+    tolerance: float = IRL_TOLERANCE,
     max_iterations: int = 5000,
     progress: ProgressCallback | None = None,
 ) -> IRLResult:
