@@ -211,8 +211,8 @@ def grid_problem():
     """A 5x5 map with two holes at slip 0.2, and 20 demonstrations sampled from a soft policy."""
     env = GridWorldEnv(desc=("SFFFF", "FHFFF", "FFFHF", "FFFFF", "FFFFG"), slip=0.2)
     model = TabularModel.from_env(env)
-    steer = np.where(model.terminal, 0.0, -0.1)
-    steer[model.goal_state] = 2.0
+    steer = np.where(model.terminal, 0.0, -1.0)
+    steer[model.goal_state] = 10.0
     return model, sample_demos(model, steer, 12, "mce", 20, np.random.default_rng(4))
 
 
@@ -243,8 +243,8 @@ def test_the_fit_reaches_an_independent_lbfgs_optimum(fit, method):
     bound = np.sqrt(k) * (tolerance + reference_norm) / l2
     assert np.linalg.norm(result.theta - reference.x) <= bound
     np.testing.assert_allclose(result.objective, -reference.fun, rtol=1e-9)
-    # Far from where it started: the fit did not stop short.
-    assert np.max(np.abs(reference.x)) > 100 * bound
+    # Far from where it started (200 Adam steps, the old fit, stopped 0.16 away for MCE).
+    assert np.max(np.abs(reference.x)) > 1000 * bound
 
 
 def test_hitting_the_step_cap_is_an_error():
