@@ -32,6 +32,7 @@ from peg_studio.progress import ProgressCallback, report
 
 __all__ = [
     "DEMONSTRATOR",
+    "IRL_REWARD_SCALE",
     "METHODS",
     "GridExperimentResult",
     "MethodResult",
@@ -51,6 +52,14 @@ DEMONSTRATOR = "careful"
 shortest-path `good` clicker every learner copies routes that squeeze between
 obstacles, and PeGLearn reaches 79.3 % against the optimum's 84.1 %; with
 `careful`, 81.4 %.
+"""
+IRL_REWARD_SCALE = 50.0
+"""The IRL rewards go through the ramp rewards' learner and payment, their best state worth this.
+
+*Measured* (docs/results/grid.md, 8x8, slip 0.2, seeds 0-19, converged fits): at their own
+scale, a few units against the hard-violation penalty of 50, the learner mostly hovers (exact
+success MaxEnt 14.8 %, MCE 34.7 %); best state worth 50: 41.9 % and 46.6 %; 100 or 200: 35-36 %
+and 43-46 %; 400 (the ramp's): 36 % and 37 % (seeds 0-9).
 """
 SUMMARY_KEYS = ("success_rate", "violation_rate", "mean_steps", "seconds")
 
@@ -230,10 +239,7 @@ def run_grid_experiment(
     base_config = config or DoubleQConfig()
     if base_config.max_steps is None:
         base_config = replace(base_config, max_steps=grid.max_steps)
-    # The IRL rewards go through the same learner and payment as the ramp rewards, at their
-    # own scale: theirs is meaningful (log-likelihood units), the ramp's is not. Rescaled to
-    # the ramp's, or paid at every visit, they did worse (docs/results/grid.md).
-    irl_config = replace(base_config, reward_scale=None)
+    irl_config = replace(base_config, reward_scale=IRL_REWARD_SCALE)
     evaluation_seed = 1_000_000 + 1000 * seed
     shared = _Clock()
     total_steps = 2 + len(methods)
