@@ -39,6 +39,7 @@ from peg_studio.learn.rl.model import TabularModel
 from peg_studio.progress import ProgressCallback, report
 
 __all__ = [
+    "IRL_L2",
     "IRL_TOLERANCE",
     "IRLObjective",
     "IRLResult",
@@ -52,6 +53,8 @@ __all__ = [
 Method = Literal["maxent", "mce"]
 IRL_TOLERANCE = 1e-6
 """The fits' default stopping point: max-norm of the objective's gradient."""
+IRL_L2 = 0.01
+"""The fits' default L2 penalty; on the 8x8 grid 0.001-10 was tried and 0.01 did best."""
 
 
 def grid_features(model: TabularModel) -> np.ndarray:
@@ -67,7 +70,7 @@ def grid_features(model: TabularModel) -> np.ndarray:
 
 def _logsumexp(x: np.ndarray, axis: int) -> np.ndarray:
     peak = np.max(x, axis=axis, keepdims=True)
-    return np.squeeze(peak, axis=axis) + np.log(np.sum(np.exp(x - peak), axis=axis))
+    return np.asarray(np.squeeze(peak, axis=axis) + np.log(np.sum(np.exp(x - peak), axis=axis)))
 
 
 def _sparse_transitions(model: TabularModel) -> tuple[np.ndarray, np.ndarray]:
@@ -144,7 +147,7 @@ def _forward(
     successors, log_probs = sparse
     n = model.n_states
     alive = ~model.terminal
-    occupancy = np.asarray(start_distribution, dtype=np.float64).copy()
+    occupancy: np.ndarray = np.asarray(start_distribution, dtype=np.float64).copy()
     visits = occupancy.copy()
     for step in range(values.shape[0] - 1):
         if method == "maxent":
@@ -192,7 +195,7 @@ class IRLObjective:
         *,
         features: np.ndarray | None = None,
         horizon: int | None = None,
-        l2: float = 0.01,
+        l2: float = IRL_L2,
     ) -> None:
         if method not in ("maxent", "mce"):
             raise ConfigError(f"unknown IRL method {method!r}; choose maxent or mce")
@@ -234,6 +237,7 @@ class IRLObjective:
         return visits @ self.features, float(self.start @ values[0])
 
     def value_and_gradient(self, theta: np.ndarray) -> tuple[float, np.ndarray]:
+        """The objective at `theta` (to maximise) and its gradient."""
         expected, start_value = self.expected_counts(theta)
         value = float(theta @ self.demo_counts) - start_value - 0.5 * self.l2 * float(theta @ theta)
         return value, self.demo_counts - expected - self.l2 * theta
@@ -291,7 +295,7 @@ def maximize_lbfgs(
             )
         # Two-loop recursion: direction = (approximate inverse Hessian) @ gradient, uphill.
         direction = gradient.copy()
-        alphas = []
+        alphas: list[float] = []
         for s, y in zip(reversed(steps), reversed(changes), strict=True):
             alpha = float(s @ direction) / float(s @ y)
             direction -= alpha * y
@@ -370,7 +374,7 @@ def maxent_irl(
     *,
     features: np.ndarray | None = None,
     horizon: int | None = None,
-    l2: float = 0.01,
+    l2: float = IRL_L2,
     tolerance: float = IRL_TOLERANCE,
     max_iterations: int = 5000,
     progress: ProgressCallback | None = None,
@@ -403,7 +407,7 @@ def mce_irl(
     *,
     features: np.ndarray | None = None,
     horizon: int | None = None,
-    l2: float = 0.01,
+    l2: float = IRL_L2,
     tolerance: float = IRL_TOLERANCE,
     max_iterations: int = 5000,
     progress: ProgressCallback | None = None,
