@@ -57,5 +57,9 @@ class ConvergenceError(PegError, RuntimeError):
     """An iterative fit that hit its step cap, or could not improve, before its tolerance."""
 
 
+class TakeError(PegError):
+    """A take (one recording) asked for a transition its state does not allow."""
+
+
 class Cancelled(PegError):
     """A long job stopped because its progress callback asked it to."""

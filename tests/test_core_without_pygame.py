@@ -1,17 +1,24 @@
-"""The core layers must import and work with pygame absent (DESIGN: layers)."""
+"""The core layers must import and work with pygame absent (docs/architecture.md, the layers)."""
 
 import subprocess
 import sys
 
-CORE_MODULES = ["peg_studio.sim", "peg_studio.learn", "peg_studio.stl", "peg_studio.cli"]
+CORE_PACKAGES = ["peg_studio.sim", "peg_studio.learn", "peg_studio.stl", "peg_studio.worlds"]
+CORE_MODULES = [
+    *CORE_PACKAGES,
+    "peg_studio.tasks",
+    "peg_studio.cli",
+    "peg_studio.task_monitor",
+    "peg_studio.session.take",
+    "peg_studio.recording",
+]
 
 
 def test_core_imports_with_pygame_blocked():
     code = (
         "import sys, pkgutil, importlib\n"
         "sys.modules['pygame'] = None\n"
-        "import peg_studio.sim, peg_studio.learn, peg_studio.stl\n"
-        "for pkg in (peg_studio.sim, peg_studio.learn, peg_studio.stl):\n"
+        f"for pkg in map(importlib.import_module, {CORE_PACKAGES!r}):\n"
         "    for info in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + '.'):\n"
         "        importlib.import_module(info.name)\n"
         f"for name in {CORE_MODULES!r}:\n"

@@ -207,6 +207,20 @@ def test_unsynced_data_is_synced_within_the_interval(tmp_path, monkeypatch):
     writer.close("stopped")
 
 
+@pytest.mark.parametrize(
+    ("name", "cached"),
+    [
+        ("a/take.pegs", "a/take.pegc"),
+        ("a/take.txt", "a/take.txt.pegc"),
+        ("a/take.pegs.txt", "a/take.pegs.txt.pegc"),
+        ("a/.pegs", "a/.pegs.pegc"),  # a dot file has no suffix
+        ("a.b/take", "a.b/take.pegc"),
+    ],
+)
+def test_the_cache_sits_beside_its_session(name, cached):
+    assert cache_path(Path(name)) == Path(cached)
+
+
 def test_iter_session_paths_walks_folders_and_keeps_named_files(tmp_path):
     (tmp_path / "a" / "b").mkdir(parents=True)
     for name in ("a/2.pegs", "a/b/1.pegs", "a/notes.txt", "a/2.pegc"):
@@ -223,6 +237,21 @@ def test_iter_session_paths_yields_a_file_reached_twice_once(tmp_path):
         (tmp_path / name).write_text("")
     given = [tmp_path / "a/b/2.pegs", tmp_path / "a", tmp_path / "a/b", tmp_path / "a/./1.pegs"]
     assert list(iter_session_paths(given)) == [tmp_path / "a/b/2.pegs", tmp_path / "a/1.pegs"]
+
+
+def test_iter_session_paths_resolves_links_and_does_not_follow_linked_folders(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    (tmp_path / "a/1.pegs").write_text("")
+    (tmp_path / "b/link.pegs").symlink_to(tmp_path / "a/1.pegs")
+    (tmp_path / "b/own.pegs").write_text("")
+    (tmp_path / "b/folder").symlink_to(tmp_path / "a", target_is_directory=True)
+    found = list(iter_session_paths([tmp_path / "a", tmp_path / "b"]))
+    assert found == [tmp_path / "a/1.pegs", tmp_path / "b/own.pegs"]
+    assert list(iter_session_paths([tmp_path / "b"])) == [
+        tmp_path / "b/link.pegs",
+        tmp_path / "b/own.pegs",
+    ]
 
 
 def test_recover_finishes_a_dead_recorders_session_but_not_a_live_one(tmp_path):

@@ -6,6 +6,7 @@ import json
 import os
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from stat import S_ISDIR
 from typing import Any
 
 from peg_studio.errors import SessionFormatError
@@ -46,7 +47,7 @@ def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Ses
         raise SessionFormatError(path, "no such file") from None
     except OSError as error:
         raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
-    if path.is_dir():
+    if S_ISDIR(stat.st_mode):
         raise SessionFormatError(
             path,
             f"is a folder, not a session file; pass it to read the {SESSION_SUFFIX} files inside",
@@ -110,7 +111,8 @@ def parse_session(path: Path, data: bytes) -> Session:
         )
     version = upgrade(path, header, records[1:])
     check_header(path, header)
-    builder = SessionBuilder(header, version)
+    # The raw values stay JSON text until asked for: scoring never looks, the cache stores it.
+    builder = SessionBuilder(header, version, raw_as_json=True)
     names = builder.signal_names
     obs_space, action_space = header["observation_space"], header["action_space"]
 
@@ -249,22 +251,38 @@ def iter_session_paths(paths: Iterable[str | os.PathLike[str]]) -> Iterator[Path
     yielded once, so that no demonstration is scored or ranked against itself.
     """
     seen: set[str] = set()
-
-    def first_time(path: Path) -> bool:
-        real = os.path.realpath(path)
-        if real in seen:
-            return False
-        seen.add(real)
-        return True
-
     for given in paths:
         path = Path(given)
-        if not path.is_dir():
-            if first_time(path):
-                yield path
+        if path.is_dir():
+            yield from _walk(path, os.path.realpath(path), seen)
             continue
-        for folder, subfolders, files in os.walk(path):
-            subfolders.sort()
-            for name in sorted(files):
-                if name.endswith(SESSION_SUFFIX) and first_time(Path(folder) / name):
-                    yield Path(folder) / name
+        real = os.path.realpath(path)
+        if real not in seen:
+            seen.add(real)
+            yield path
+
+
+def _walk(folder: Path, real_folder: str, seen: set[str]) -> Iterator[Path]:
+    """`folder`'s session files, then its subfolders' (each sorted by name), not following
+    links to folders; `real_folder` is its real path, so only links need resolving (resolving
+    every file's path cost more than reading its cache)."""
+    try:
+        with os.scandir(folder) as scan:
+            entries = sorted(scan, key=lambda entry: entry.name)
+    except OSError:
+        return
+    subfolders = []
+    for entry in entries:
+        if entry.is_dir():
+            if not entry.is_symlink():
+                subfolders.append(entry.name)
+        elif entry.name.endswith(SESSION_SUFFIX):
+            if entry.is_symlink():
+                real = os.path.realpath(entry.path)
+            else:
+                real = os.path.join(real_folder, entry.name)
+            if real not in seen:
+                seen.add(real)
+                yield folder / entry.name
+    for name in subfolders:
+        yield from _walk(folder / name, os.path.join(real_folder, name), seen)
