@@ -57,7 +57,7 @@ IRL_REWARD_SCALE = 50.0
 """The IRL rewards go through the ramp rewards' learner and payment, their best state worth this.
 
 *Measured* (docs/results/grid.md, 8x8, slip 0.2, seeds 0-19, converged fits): at their own
-scale, a few units against the hard-violation penalty of 50, the learner mostly hovers (exact
+scale (best state worth 7-13 for MaxEnt, 20-80 for MCE) the learner mostly hovers (exact
 success MaxEnt 14.8 %, MCE 34.7 %); best state worth 50: 41.9 % and 46.6 %; 100 or 200: 35-36 %
 and 43-46 %; 400 (the ramp's): 36 % and 37 % (seeds 0-9).
 """

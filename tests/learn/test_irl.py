@@ -16,7 +16,7 @@ from peg_studio.learn.rl.irl import (
     soft_policy,
 )
 from peg_studio.learn.rl.model import TabularModel
-from peg_studio.sim.grid_world import GridWorldEnv
+from peg_studio.worlds.grid.env import GridWorldEnv
 
 
 def small_mdp() -> TabularModel:

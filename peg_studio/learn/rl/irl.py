@@ -54,7 +54,7 @@ Method = Literal["maxent", "mce"]
 IRL_TOLERANCE = 1e-6
 """The fits' default stopping point: max-norm of the objective's gradient."""
 IRL_L2 = 0.01
-"""The fits' default L2 penalty; on the 8x8 grid 0.001-10 was tried and 0.01 did best."""
+"""The fits' default L2 penalty; of 0.001-10 on the 8x8 grid, best for MCE, near it for MaxEnt."""
 
 
 def grid_features(model: TabularModel) -> np.ndarray:
