@@ -14,7 +14,7 @@ import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +22,9 @@ from peg_studio.errors import ConfigError, PegError
 from peg_studio.learn.car_reward_model import CarRewardModel, build_network
 from peg_studio.learn.rewards import ramp
 from peg_studio.progress import ProgressCallback, report
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = [
     "DEFAULT_FEATURES",
@@ -102,7 +105,7 @@ def demo_signals(demo: Any) -> Mapping[str, np.ndarray]:
 
 
 def feature_ranges(
-    task: Any, features: Sequence[str], demos: Sequence[Any] = ()
+    task: Task, features: Sequence[str], demos: Sequence[Any] = ()
 ) -> dict[str, tuple[float, float]]:
     """[low, high] per feature for normalization to [0, 1].
 
@@ -126,7 +129,7 @@ def feature_ranges(
     return ranges
 
 
-def _world_bounds(task: Any) -> tuple[float, float, float, float]:
+def _world_bounds(task: Task) -> tuple[float, float, float, float]:
     env = task.make_env()
     try:
         return tuple(float(b) for b in env.unwrapped.world_bounds)
@@ -186,7 +189,7 @@ def scale_scores(scores: np.ndarray, scaling: str) -> np.ndarray:
 def fit_car_reward(
     demos: Sequence[Any],
     scores: Sequence[float] | np.ndarray,
-    task: Any,
+    task: Task,
     *,
     seed: int,
     progress: ProgressCallback | None = None,

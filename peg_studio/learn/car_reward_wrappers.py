@@ -5,13 +5,16 @@ on a hard-spec violation or on the goal, judged live from each step's STL signal
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium
 
 from peg_studio.errors import ConfigError
 from peg_studio.learn.car_reward_model import CarRewardModel
 from peg_studio.task_monitor import TaskMonitor
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = ["ExpertRewardWrapper", "LearnedRewardWrapper"]
 
@@ -86,7 +89,7 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
         model: CarRewardModel,
         penalty: float = 50.0,
         *,
-        task: Any = None,
+        task: Task | None = None,
         judge: Any = None,
         scale: float = 300.0,
         forfeit: bool = False,
@@ -127,7 +130,7 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         env: Any,
         penalty: float = 50.0,
         *,
-        task: Any = None,
+        task: Task | None = None,
         judge: Any = None,
         progress_weight: float = 1.0,
         clearance: float = 4.0,
@@ -154,7 +157,7 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         return reward + (self.goal_bonus if reached else 0.0)
 
 
-def _need_task(task: Any) -> Any:
+def _need_task(task: Task | None) -> Task:
     if task is None:
         raise ConfigError("a reward wrapper needs the task (its hard specs end episodes)")
     return task

@@ -10,10 +10,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from peg_studio.learn.curve import LearningCurve
 from peg_studio.worlds import world_of
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 CURVE_POINTS = 200
 
@@ -22,7 +25,7 @@ def policy_folder(sessions_dir: Path, task_name: str, source: str) -> Path:
     return Path(sessions_dir) / task_name / "policies" / source
 
 
-def reward_preview(task: Any, paths: Sequence[str | Path], source: str) -> Any:
+def reward_preview(task: Task, paths: Sequence[str | Path], source: str) -> Any:
     """The rewards training on these sessions with `source` will use (the world's recipe)."""
     from peg_studio.worlds.training import read_training_sessions
 
@@ -74,7 +77,7 @@ def live_curve(progress: Any, episodes: int) -> LearningCurve | None:
     return LearningCurve.with_points(progress.point, episodes, CURVE_POINTS)
 
 
-def find_policy(sessions_dir: Path, task: Any, source: str | None = None) -> Path | None:
+def find_policy(sessions_dir: Path, task: Task, source: str | None = None) -> Path | None:
     """The trained policy of `task` for `source`, else the newest one of any source."""
     world = world_of(task)
     folders = [source] if source else list(world.reward_sources)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,6 +18,9 @@ from peg_studio.errors import PegError
 from peg_studio.progress import PhaseProgress, ProgressCallback
 from peg_studio.worlds.car import DEFAULT_TIMESTEPS
 from peg_studio.worlds.training import CurveFactory, Rollouts, TrainedPolicy, TrainRequest
+
+if TYPE_CHECKING:
+    from peg_studio.tasks import Task
 
 __all__ = ["CAR_TEST_EPISODES", "RECIPE", "CarRecipe"]
 
@@ -42,12 +45,12 @@ class CarRecipe:
 
     options: tuple[str, ...] = ()
 
-    def check_sessions(self, task: Any, sessions: Sequence[Any]) -> None:
+    def check_sessions(self, task: Task, sessions: Sequence[Any]) -> None:
         """Any drives of the task train together: the reward model is fitted on all of them."""
 
     def train(
         self,
-        task: Any,
+        task: Task,
         sessions: Sequence[Any],
         request: TrainRequest,
         out_dir: Path,
@@ -110,7 +113,7 @@ class CarRecipe:
 
     def rollouts(
         self,
-        task: Any,
+        task: Task,
         policy_path: str | Path,
         *,
         episodes: int,
@@ -140,11 +143,11 @@ class CarRecipe:
             step_seconds=step_seconds,
         )
 
-    def reward_preview(self, task: Any, sessions: Sequence[Any], source: str) -> None:
+    def reward_preview(self, task: Task, sessions: Sequence[Any], source: str) -> None:
         """Nothing before training: the car's reward is fitted as training's first phase."""
         return None
 
-    def trained_reward_map(self, task: Any, policy_path: Path) -> np.ndarray | None:
+    def trained_reward_map(self, task: Task, policy_path: Path) -> np.ndarray | None:
         """The learned reward over the workspace (rows from the far side, y up), when the
         reward model is a function of x and y only; None otherwise or for the expert reward."""
         _, car_reward_model, _, _ = _learners()
