@@ -22,6 +22,9 @@ GRID_DAG = [("phi1", "phi2"), ("phi1", "phi3"), ("phi2", "phi3")]
 DEFAULT_LOOK = Path(__file__).parent / "golden" / "graph-default.png"
 """`everything_graph()` at 480 x 360, drawn before the colours became a parameter: the look of
 exported PNGs and `peg-studio learn`'s graph.png. Redraw it only to change that look on purpose."""
+DEFAULT_LOOK_RENDERER = ("3.11.2", "2.14.3")
+"""The matplotlib and FreeType versions that drew DEFAULT_LOOK: only they must redraw it exactly
+(matplotlib is not pinned, and another version may place a glyph a pixel apart)."""
 DARK = GraphColours(
     background="#21252d",
     text="#e6e9ee",
@@ -105,6 +108,38 @@ def everything_graph():
     ).graph
 
 
+def renderer_versions():
+    import matplotlib
+    from matplotlib import ft2font
+
+    return matplotlib.__version__, ft2font.__freetype_version__
+
+
+def look_differences(drawn, expected, *, exact):
+    """Why `drawn` is not the look of `expected` (RGBA floats in [0, 1]); empty if it is.
+
+    Exact (the renderer that drew `expected`): a colour changed anywhere moves at least 0.08% of
+    the pixels by more than 8/255. Tolerant (another renderer): the average moves little and each
+    of the image's colours covers about as many pixels as before.
+    """
+    changed = (np.abs(drawn - expected).max(axis=2) > 8 / 255).mean()
+    if exact:
+        return [f"{changed:.2%} of the pixels differ"] if changed >= 0.0005 else []
+    problems = []
+    mean = np.abs(drawn - expected)[:, :, :3].mean()
+    if mean > 0.03:
+        problems.append(f"differs by {mean:.4f} on average (at most 0.03)")
+    for colour in np.unique(np.round(expected[:, :, :3], 1).reshape(-1, 3), axis=0):
+
+        def area(image, colour=colour):
+            return int((np.abs(image[:, :, :3] - colour).max(axis=2) < 0.05).sum())
+
+        before, after = area(expected), area(drawn)
+        if before >= 100 and abs(after - before) > 0.1 * before:
+            problems.append(f"colour {colour} covers {after} pixels instead of {before}")
+    return problems
+
+
 def test_default_colours_draw_exactly_what_they_drew_before(tmp_path):
     from matplotlib.image import imread
 
@@ -113,12 +148,34 @@ def test_default_colours_draw_exactly_what_they_drew_before(tmp_path):
     render_graph(graph, path, size_px=(480, 360))
     drawn, expected = imread(path), imread(DEFAULT_LOOK)
     assert drawn.shape == expected.shape == (360, 480, 4)
-    # a colour changed anywhere moves at least 0.08% of the pixels by more than 8/255
-    changed = (np.abs(drawn - expected).max(axis=2) > 8 / 255).mean()
-    assert changed < 0.0005, f"{changed:.2%} of the pixels differ from {DEFAULT_LOOK.name}"
+    exact = renderer_versions() == DEFAULT_LOOK_RENDERER
+    assert look_differences(drawn, expected, exact=exact) == [], DEFAULT_LOOK.name
     assert (drawn[0, 0] == 1.0).all()  # white paper
     explicit = render_graph_rgba(graph, size_px=(480, 360), colours=GraphColours())
     assert explicit == render_graph_rgba(graph, size_px=(480, 360))
+
+
+@pytest.mark.parametrize("exact", [True, False])
+def test_the_look_comparison_catches_a_changed_colour(exact):
+    from matplotlib.image import imread
+
+    expected = imread(DEFAULT_LOOK)
+    assert look_differences(expected.copy(), expected, exact=exact) == []
+    recoloured = expected.copy()
+    hard = np.array([int(HARD_COLOUR[i : i + 2], 16) / 255 for i in (1, 3, 5)])
+    ring = np.abs(expected[:, :, :3] - hard).max(axis=2) < 0.1
+    assert ring.sum() > 100  # the hard node's ring is drawn in the golden image
+    recoloured[ring, :3] = (0.0, 0.6, 0.0)
+    assert look_differences(recoloured, expected, exact=exact)
+
+
+def test_another_renderer_may_place_the_drawing_a_pixel_apart():
+    from matplotlib.image import imread
+
+    expected = imread(DEFAULT_LOOK)
+    shifted = np.roll(expected, 1, axis=1)
+    assert look_differences(shifted, expected, exact=True)
+    assert look_differences(shifted, expected, exact=False) == []
 
 
 def test_a_colour_scheme_changes_the_background_and_the_hard_frames():
