@@ -53,6 +53,10 @@ class DeviceError(PegError):
     """An input device that is missing, unplugged or cannot be read."""
 
 
+class ConvergenceError(PegError, RuntimeError):
+    """An iterative fit that hit its step cap, or could not improve, before its tolerance."""
+
+
 class TakeError(PegError):
     """A take (one recording) asked for a transition its state does not allow."""
 
