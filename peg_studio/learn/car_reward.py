@@ -14,7 +14,7 @@ import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,7 +26,11 @@ from peg_studio.progress import ProgressCallback, report
 from peg_studio.sim.canvas import WorldBounds, world_bounds
 
 if TYPE_CHECKING:
+    from peg_studio.session import Session
     from peg_studio.tasks import Task
+
+    Demonstration = Session | Mapping[str, NDArray[np.float64]]
+    """A recorded session, or its signals: name -> one float per step."""
 
 __all__ = [
     "DEFAULT_FEATURES",
@@ -95,7 +99,7 @@ class RewardFitConfig:
             raise ConfigError(f"hidden layer sizes must be >= 1, got {self.hidden}")
 
 
-def demo_signals(demo: Any) -> Mapping[str, NDArray[np.float64]]:
+def demo_signals(demo: Demonstration) -> Mapping[str, NDArray[np.float64]]:
     """The per-step signals of a demonstration: a `Session` or a mapping of arrays."""
     signals = getattr(demo, "signals", demo)
     if not isinstance(signals, Mapping):
@@ -107,7 +111,7 @@ def demo_signals(demo: Any) -> Mapping[str, NDArray[np.float64]]:
 
 
 def feature_ranges(
-    task: Task, features: Sequence[str], demos: Sequence[Any] = ()
+    task: Task, features: Sequence[str], demos: Sequence[Demonstration] = ()
 ) -> dict[str, tuple[float, float]]:
     """[low, high] per feature for normalization to [0, 1].
 
@@ -189,7 +193,7 @@ def scale_scores(scores: NDArray[np.float64], scaling: str) -> NDArray[np.float6
 
 
 def fit_car_reward(
-    demos: Sequence[Any],
+    demos: Sequence[Demonstration],
     scores: Sequence[float] | NDArray[np.float64],
     task: Task,
     *,

@@ -8,12 +8,15 @@ import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from peg_studio.errors import PegError
+
+if TYPE_CHECKING:
+    import torch
 
 __all__ = ["MODEL_FORMAT", "MODEL_VERSION", "CarRewardModel", "build_network"]
 
@@ -24,11 +27,11 @@ MODEL_FORMAT = "peg-studio-car-reward"
 MODEL_VERSION = 1
 
 
-def build_network(inputs: int, hidden: Sequence[int]) -> Any:
+def build_network(inputs: int, hidden: Sequence[int]) -> torch.nn.Sequential:
     """A torch MLP from `inputs` features through ReLU layers of sizes `hidden` to one reward."""
     import torch
 
-    layers: list[Any] = []
+    layers: list[torch.nn.Module] = []
     width = inputs
     for size in hidden:
         layers += [torch.nn.Linear(width, size), torch.nn.ReLU()]
@@ -51,7 +54,7 @@ class CarRewardModel:
     input_mean: NDArray[np.float64]
     input_std: NDArray[np.float64]
     hidden: tuple[int, ...]
-    network: Any
+    network: torch.nn.Sequential
     fit_info: dict[str, Any] = field(default_factory=dict)
     _layers: list[_Layer] | None = field(default=None, repr=False)
 

@@ -26,7 +26,13 @@ class _SpecRewardWrapper(gymnasium.Wrapper):
     `step_cost` is taken every step, so that standing still short of the goal
     costs something and PPO does not settle there (ours)."""
 
-    def __init__(self, env: Any, judge: Any, penalty: float, step_cost: float = 0.0) -> None:
+    def __init__(
+        self,
+        env: gymnasium.Env[Any, Any],
+        judge: TaskMonitor,
+        penalty: float,
+        step_cost: float = 0.0,
+    ) -> None:
         super().__init__(env)
         if penalty < 0 or step_cost < 0:
             raise ConfigError(
@@ -85,12 +91,12 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
 
     def __init__(
         self,
-        env: Any,
+        env: gymnasium.Env[Any, Any],
         model: CarRewardModel,
         penalty: float = 50.0,
         *,
         task: Task | None = None,
-        judge: Any = None,
+        judge: TaskMonitor | None = None,
         scale: float = 300.0,
         forfeit: bool = False,
         goal_bonus: float = 50.0,
@@ -127,11 +133,11 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
 
     def __init__(
         self,
-        env: Any,
+        env: gymnasium.Env[Any, Any],
         penalty: float = 50.0,
         *,
         task: Task | None = None,
-        judge: Any = None,
+        judge: TaskMonitor | None = None,
         progress_weight: float = 1.0,
         clearance: float = 4.0,
         clearance_weight: float = 0.5,

@@ -37,7 +37,7 @@ from peg_studio.errors import ConfigError, PegError, SpecError
 from peg_studio.learn.graph import learn_graph, manual_graph, ranking, z_matrix
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.session import Session, iter_session_paths, read_session
-from peg_studio.tasks import Task, load_task
+from peg_studio.tasks import Spec, Task, load_task
 
 __all__ = [
     "BatchScores",
@@ -193,7 +193,7 @@ def _groups_by_dt(sessions: Sequence[Session]) -> list[list[int]]:
     return list(groups.values())
 
 
-def _session_rho(session: Session, spec: Any) -> float:
+def _session_rho(session: Session, spec: Spec) -> float:
     try:
         signal = stl.robustness(spec.parsed, session.signals, params=session.params, dt=session.dt)
     except SpecError as error:

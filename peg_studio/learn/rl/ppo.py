@@ -27,6 +27,9 @@ from peg_studio.learn.rl.car_wrappers import CarObservation, ForwardGear
 from peg_studio.progress import ProgressCallback, report
 
 if TYPE_CHECKING:
+    import gymnasium
+    from stable_baselines3 import PPO
+
     from peg_studio.tasks import Task
 
 __all__ = [
@@ -97,14 +100,14 @@ class PPOConfig:
 
 
 def train_ppo(
-    make_env: Callable[[int], Any],
+    make_env: Callable[[int], gymnasium.Env[Any, Any]],
     *,
     seed: int,
     total_timesteps: int,
     config: PPOConfig | None = None,
     progress: ProgressCallback | None = None,
     on_episode: EpisodeCallback | None = None,
-) -> Any:
+) -> PPO:
     """Train SB3 PPO on `config.n_envs` copies of `make_env(env_seed)`; returns the model.
 
     Raises `Cancelled` when `progress` returned False. `on_episode(episode,
@@ -269,7 +272,7 @@ def make_car_env(
     reward_model: Any = None,
     config: CarTrainingConfig | None = None,
     seed: int | None = None,
-) -> Any:
+) -> CarObservation:
     """The car env as PPO sees it: the task's env, capped, inside the chosen reward wrapper
     (`LearnedRewardWrapper` or `ExpertRewardWrapper`), `ForwardGear` when `forward_only`,
     and `CarObservation` outermost. `info` carries `hard_violation` and `goal_reached`."""
@@ -305,7 +308,7 @@ def make_car_env(
     return CarObservation(env)
 
 
-def _check_reward_source(reward: str, reward_model: Any) -> None:
+def _check_reward_source(reward: str, reward_model: object) -> None:
     if reward not in REWARD_SOURCES:
         raise ConfigError(f"unknown reward {reward!r}; valid rewards: {', '.join(REWARD_SOURCES)}")
     if reward == "learned" and reward_model is None:
@@ -427,7 +430,7 @@ def rollout_policy(
         while True:
             action, _ = policy.predict(observation, deterministic=True)
             observation, reward_value, terminated, truncated, info = env.step(action)
-            total += reward_value
+            total += float(reward_value)
             count += 1
             violated = violated or info["hard_violation"]
             reached = reached or info["goal_reached"]
