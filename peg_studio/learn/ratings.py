@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import FileFormatError
 from peg_studio.learn.graph import LearnedGraph, learn_graph
@@ -79,19 +80,19 @@ class Ratings:
     criteria: tuple[str, ...]
     demos: tuple[str, ...]
     groups: tuple[str, ...] | None
-    values: np.ndarray = field(repr=False)
+    values: NDArray[np.float64] = field(repr=False)
     scale: tuple[float, float] = LIKERT_RANGE
 
     def group_names(self) -> tuple[str, ...]:
         """The distinct groups in order of first appearance (empty without groups)."""
         return tuple(dict.fromkeys(self.groups or ()))
 
-    def rows_of(self, group: str) -> np.ndarray:
+    def rows_of(self, group: str) -> NDArray[np.float64]:
         """Indices of the demonstrations in ``group``."""
         return np.array([i for i, g in enumerate(self.groups or ()) if g == group], dtype=int)
 
 
-def ratings_z(values: object, scale: tuple[float, float] = LIKERT_RANGE) -> np.ndarray:
+def ratings_z(values: object, scale: tuple[float, float] = LIKERT_RANGE) -> NDArray[np.float64]:
     """Map ratings affinely to [0, 1]: ``(r - low) / (high - low)`` (docs/method.md §2, no tanh).
 
     Examples
@@ -103,7 +104,7 @@ def ratings_z(values: object, scale: tuple[float, float] = LIKERT_RANGE) -> np.n
     return (np.asarray(values, dtype=np.float64) - low) / (high - low)
 
 
-def _frozen(values: list[list[float]], n: int) -> np.ndarray:
+def _frozen(values: list[list[float]], n: int) -> NDArray[np.float64]:
     array = np.array(values, dtype=np.float64).reshape(len(values), n)
     array.setflags(write=False)
     return array

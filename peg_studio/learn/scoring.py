@@ -31,6 +31,7 @@ from typing import Any
 
 import networkx as nx
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio import stl
 from peg_studio.errors import ConfigError, PegError, SpecError
@@ -76,13 +77,13 @@ class ScoreTable:
 
     task: str
     spec_names: tuple[str, ...]
-    rho: np.ndarray
-    z: np.ndarray
-    satisfied: np.ndarray
+    rho: NDArray[np.float64]
+    z: NDArray[np.float64]
+    satisfied: NDArray[np.bool_]
     graph: nx.DiGraph
-    weights: np.ndarray
-    scores: np.ndarray
-    ranks: np.ndarray
+    weights: NDArray[np.float64]
+    scores: NDArray[np.float64]
+    ranks: NDArray[np.int64]
 
     @property
     def dropped_edges(self) -> tuple[tuple[str, str, float], ...]:
@@ -92,7 +93,7 @@ class ScoreTable:
 
 
 def graph_scores(
-    sessions: Sequence[Session] | np.ndarray,
+    sessions: Sequence[Session] | NDArray[np.float64],
     task: Task,
     graph: nx.DiGraph | str = "learned",
     *,
@@ -157,7 +158,7 @@ def graph_scores(
     )
 
 
-def robustness_matrix(sessions: Sequence[Session], task: Task) -> np.ndarray:
+def robustness_matrix(sessions: Sequence[Session], task: Task) -> NDArray[np.float64]:
     """``rho[i, j]``: session i's robustness at t = 0 for the task's spec j, batched per spec.
 
     Each session's own recorded params (``T_goal``, ...) and step length are used.

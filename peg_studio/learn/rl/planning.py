@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.learn.rl.model import TabularModel
 
@@ -33,9 +34,9 @@ class SafeReachPlan:
     iterations : int
     """
 
-    success_probability: np.ndarray
-    expected_steps: np.ndarray
-    actions: np.ndarray
+    success_probability: NDArray[np.float64]
+    expected_steps: NDArray[np.float64]
+    actions: NDArray[np.intp]
     iterations: int
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import Cancelled, ConfigError, PegError
 from peg_studio.learn.car_reward_model import CarRewardModel
@@ -144,10 +145,10 @@ class RolloutReport:
     `frames`: per-episode lists of `RecordingCanvas` when asked for.
     """
 
-    success: np.ndarray
-    violations: np.ndarray
-    returns: np.ndarray
-    steps: np.ndarray
+    success: NDArray[np.bool_]
+    violations: NDArray[np.bool_]
+    returns: NDArray[np.float64]
+    steps: NDArray[np.int64]
     frames: list[list[Any]] | None = None
     seeds: list[int] = field(default_factory=list)
 
