@@ -218,7 +218,7 @@ class ReviewScene(GuiScene):
             self._toggle_play()
         elif name == "review.timeline" and event.type == pygame_gui.UI_HORIZONTAL_SLIDER_MOVED:
             self.position = float(event.value)
-            self.playing = False
+            self._set_playing(False)
         elif name == "review.graph":
             return self._open_graph()
         return None
@@ -236,7 +236,7 @@ class ReviewScene(GuiScene):
         elif key == pygame.K_SPACE:
             self._toggle_play()
         elif key in (pygame.K_LEFT, pygame.K_RIGHT) and self.playback is not None:
-            self.playing = False
+            self._set_playing(False)
             self.position = min(
                 max(round(self.position) + (1 if key == pygame.K_RIGHT else -1), 0),
                 self.playback.steps,
@@ -262,7 +262,7 @@ class ReviewScene(GuiScene):
             if area is not None and area.collidepoint(event.pos):
                 fraction = (event.pos[0] - area.x) / max(area.width, 1)
                 self.position = round(fraction * self.playback.steps)
-                self.playing = False
+                self._set_playing(False)
         self.extra_targets = self._targets()
         return None
 
@@ -271,10 +271,14 @@ class ReviewScene(GuiScene):
             return
         if not self.playing and self.position >= self.playback.steps:
             self.position = 0.0
-        self.playing = not self.playing
+        self._set_playing(not self.playing)
+
+    def _set_playing(self, playing: bool) -> None:
+        """Play or stop, and the button says what pressing it will do next."""
+        self.playing = playing
         play = self.named.get("review.play")
         if play is not None:
-            play.set_text("Pause" if self.playing else "Play")
+            play.set_text("Pause" if playing else "Play")
 
     def _open_graph(self) -> Transition | None:
         from peg_studio.ui.graph import GraphScene
@@ -289,7 +293,7 @@ class ReviewScene(GuiScene):
         self.selected_entry = entry
         if self.detail_job is not None and self.detail_job.running:
             self.detail_job.cancel()
-        self.playing = False
+        self._set_playing(False)
         self.detail_job = self.context.jobs.start_thread(
             "review",
             "preparing the replay",
