@@ -26,9 +26,15 @@ def still_grid_task(folder: Path) -> Task:
 
 
 def record_grid_session(
-    out_dir: Path, *, seed: int = 0, bot: str = "good", outcome: str | None = "stopped"
+    out_dir: Path,
+    *,
+    seed: int = 0,
+    bot: str = "good",
+    outcome: str | None = "stopped",
+    stop_after: int | None = None,
 ) -> Session:
-    """Record one real grid-5x5 episode driven by a synthetic demonstrator."""
+    """Record one real grid-5x5 episode driven by a synthetic demonstrator (stopped after
+    `stop_after` steps, before the episode ends, when given)."""
     task = load_task("grid-5x5")
     env = task.make_env()
     recorder = SessionRecorder.create(
@@ -41,7 +47,7 @@ def record_grid_session(
     )
     demonstrator = world_of(task).make_demonstrator(bot, env, seed)
     demonstrator.reset(recorder.last_observation, recorder.last_info)
-    while not recorder.episode_over:
+    while not recorder.episode_over and recorder.steps != stop_after:
         intent = demonstrator.act(recorder.last_observation, recorder.last_info)
         recorder.step(demonstrator.to_action(intent), raw=demonstrator.raw(intent))
     return recorder.close(outcome)
@@ -60,4 +66,9 @@ def assert_same_session(a: Session, b: Session) -> None:
         assert np.array_equal(a.signals[name], b.signals[name], equal_nan=True), name
     assert thaw(a.raw) == thaw(b.raw)
     assert a.pauses == b.pauses
-    assert (a.outcome, a.truncated, a.duration_s) == (b.outcome, b.truncated, b.duration_s)
+    assert (a.outcome, a.truncated, a.duration_s, a.episode_over) == (
+        b.outcome,
+        b.truncated,
+        b.duration_s,
+        b.episode_over,
+    )

@@ -150,7 +150,17 @@ def test_score_json_has_the_documented_shape(capsys, folder):
     assert [e["path"] for e in result["errors"]] == [str(folder / "damaged.pegs")]
     assert len(result["sessions"]) == 3
     for line in result["sessions"]:
-        assert set(line) == {"path", "task", "steps", "truncated", "specs", "score", "rank"}
+        assert set(line) == {
+            "path",
+            "task",
+            "steps",
+            "truncated",
+            "specs",
+            "score",
+            "weighting",
+            "rank",
+        }
+        assert line["weighting"] == "manual DAG"
         assert set(line["specs"]) == {"avoid_obstacles", "reach_goal", "reach_goal_fast"}
         for spec in line["specs"].values():
             assert set(spec) == {"rho", "z", "satisfied"} and spec["satisfied"] == (
@@ -164,7 +174,7 @@ def test_score_table_csv_graph_and_workers(capsys, folder, tmp_path):
     session_files = [str(p) for p in iter_session_paths([folder]) if p.name != "damaged.pegs"]
     assert main(["score", *session_files]) == 0
     table = capsys.readouterr().out
-    assert "grid-5x5: 3 sessions; weights avoid_obstacles 0.665" in table and "-1.000!" in table
+    assert "grid-5x5: 3 sessions; weights (manual DAG) avoid_obstacles 0.665" in table and "-1.000!" in table
     assert main(["score", *session_files, "--format", "csv"]) == 0
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
     assert len(rows) == 3 and {"reach_goal.rho", "score", "rank"} <= set(rows[0])

@@ -43,14 +43,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="put every hard specification above every soft one",
     )
+    parser.add_argument(
+        "--include-incomplete",
+        action="store_true",
+        help="learn from incomplete sessions too (stopped before the episode ended)",
+    )
     parser.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
 
 
 def run(args: argparse.Namespace) -> int:
     if bool(args.paths) == bool(args.ratings):
         return _usage("give session PATHs or --ratings FILE (exactly one of them)")
-    if args.ratings and (args.task or args.hard_above_soft):
-        return _usage("--task and --hard-above-soft apply to sessions, not to --ratings")
+    if args.ratings and (args.task or args.hard_above_soft or args.include_incomplete):
+        return _usage(
+            "--task, --hard-above-soft and --include-incomplete apply to sessions, "
+            "not to --ratings"
+        )
     try:
         return _learn_from_ratings(args) if args.ratings else _learn_from_sessions(args)
     except OSError as error:
@@ -120,12 +128,13 @@ def _learn_from_sessions(args: argparse.Namespace) -> int:
         graph="learned",
         aggregate=args.aggregate,
         hard_above_soft=args.hard_above_soft,
+        include_incomplete=args.include_incomplete,
         progress=TerminalProgress(),
     )
     for error in batch.errors:
         print(f"peg-studio learn: error: {error.error}", file=sys.stderr)
-    for path in batch.skipped:
-        print(f"peg-studio learn: skipped {path}: discarded", file=sys.stderr)
+    for skipped in batch.skipped:
+        print(f"peg-studio learn: skipped {skipped.path}: {skipped.reason}", file=sys.stderr)
     if not batch.sessions:
         raise PegError("no session could be read and scored; nothing to learn from")
     if len(batch.tables) > 1:

@@ -5,7 +5,8 @@ Each session gets every spec's robustness ``rho``, ``z = tanh(rho / scale)`` and
 DAG, else uniform) and its rank among the sessions of its task (1 = best). A
 file that cannot be read or scored is reported and the rest is scored; the
 exit status is then 1. Discarded sessions are skipped unless
-``--include-discarded``.
+``--include-discarded``, incomplete ones (stopped before the episode ended)
+unless ``--include-incomplete``. The output names the weights behind the scores.
 """
 
 from __future__ import annotations
@@ -39,6 +40,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--include-discarded", action="store_true", help="score discarded sessions too"
     )
+    parser.add_argument(
+        "--include-incomplete",
+        action="store_true",
+        help="score incomplete sessions too (stopped before the episode ended)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
         graph=graph,
         workers=args.workers,
         include_discarded=args.include_discarded,
+        include_incomplete=args.include_incomplete,
         progress=TerminalProgress(sys.stderr),
     )
     if args.format == "json":
@@ -62,9 +69,12 @@ def run(args: argparse.Namespace) -> int:
         for error in result.errors:
             where = "" if error.error.startswith(error.path) else f"{error.path}: "
             print(f"error: {where}{error.error}", file=sys.stderr)
-    if result.skipped:
-        count = len(result.skipped)
-        print(f"skipped {count} discarded session{'s' * (count != 1)}", file=sys.stderr)
+    reasons: dict[str, int] = {}
+    for skipped in result.skipped:
+        kind = skipped.reason.split(":")[0]
+        reasons[kind] = reasons.get(kind, 0) + 1
+    for kind, count in reasons.items():
+        print(f"skipped {count} {kind} session{'s' * (count != 1)}", file=sys.stderr)
     return 1 if result.errors else 0
 
 
@@ -88,13 +98,24 @@ def _print_csv(result) -> None:
     names = _spec_columns(result)
     writer = csv.writer(sys.stdout, lineterminator="\n")
     fields = [f"{name}.{part}" for name in names for part in ("rho", "z", "satisfied")]
-    writer.writerow(["path", "task", "steps", "truncated", *fields, "score", "rank"])
+    writer.writerow(
+        ["path", "task", "steps", "truncated", *fields, "score", "weighting", "rank"]
+    )
     for line in result.sessions:
         cells = []
         for name in names:
             cells.extend(line.specs.get(name, ("", "", "")))
         writer.writerow(
-            [line.path, line.task, line.steps, line.truncated, *cells, line.score, line.rank]
+            [
+                line.path,
+                line.task,
+                line.steps,
+                line.truncated,
+                *cells,
+                line.score,
+                line.weighting,
+                line.rank,
+            ]
         )
 
 
@@ -109,7 +130,10 @@ def _print_table(result) -> None:
         weights = ", ".join(
             f"{name} {w:.3f}" for name, w in zip(table.spec_names, table.weights, strict=True)
         )
-        print(f"{task}: {len(lines)} session{'s' * (len(lines) != 1)}; weights {weights}")
+        print(
+            f"{task}: {len(lines)} session{'s' * (len(lines) != 1)}; "
+            f"weights ({table.weighting}) {weights}"
+        )
         names = list(lines[0].specs)
         widths = [max(len(name), 8) for name in names]
         spec_header = [f"{name:>{width}}" for name, width in zip(names, widths, strict=True)]

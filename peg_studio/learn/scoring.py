@@ -13,8 +13,9 @@ Batch re-scoring (`score_paths`) streams: sessions are read a chunk at a time
 (from their columnar cache when valid), scored with the batched STL engine, and
 only the per-session robustness is kept; ``workers > 1`` spreads the chunks over
 a process pool. A file that cannot be read or scored becomes an error entry and
-the rest is scored. Discarded sessions (the person threw the take away) are
-skipped unless asked for.
+the rest is scored. Discarded sessions (the person threw the take away) and
+incomplete ones (stopped before the episode ended: a parked car scores well on
+what it never attempted) are skipped unless asked for.
 """
 
 from __future__ import annotations
@@ -44,9 +45,11 @@ __all__ = [
     "ScoreError",
     "ScoreTable",
     "ScoredSession",
+    "Skipped",
     "graph_scores",
     "robustness_matrix",
     "score_paths",
+    "weighting_name",
 ]
 
 MAX_CHUNK = 256
@@ -72,6 +75,9 @@ class ScoreTable:
         weights: shape (n,), the spec weights of `graph` (sum to 1).
         scores: shape (m,), ``z @ weights``.
         ranks: shape (m,), 1 = best; equal scores share a rank.
+        weighting: which weights produced the scores, as people are told: "learned graph",
+            "manual DAG", "uniform" (a "manual" request for a task without a DAG) or
+            "given graph".
     """
 
     task: str
@@ -83,6 +89,7 @@ class ScoreTable:
     weights: np.ndarray
     scores: np.ndarray
     ranks: np.ndarray
+    weighting: str
 
     @property
     def dropped_edges(self) -> tuple[tuple[str, str, float], ...]:
@@ -128,6 +135,7 @@ def graph_scores(
         rho = robustness_matrix(sessions, task)
     z = z_matrix(rho, [spec.scale for spec in task.specs])
     hard = [spec.hard for spec in task.specs]
+    weighting = weighting_name(task, graph)
     if isinstance(graph, str):
         if graph == "learned":
             graph = learn_graph(
@@ -154,7 +162,23 @@ def graph_scores(
         weights=weights,
         scores=scores,
         ranks=ranks,
+        weighting=weighting,
     )
+
+
+def weighting_name(task: Task, graph: nx.DiGraph | str) -> str:
+    """How a score weighed with `graph` is labelled: "learned graph", "manual DAG", "uniform"
+    (the manual weights of a task without a DAG) or "given graph".
+
+    >>> from peg_studio.tasks import load_task
+    >>> weighting_name(load_task("grid-5x5"), "learned")
+    'learned graph'
+    """
+    if not isinstance(graph, str):
+        return "given graph"
+    if graph == "manual":
+        return "manual DAG" if task.manual_dag else "uniform"
+    return "learned graph" if graph == "learned" else graph
 
 
 def robustness_matrix(sessions: Sequence[Session], task: Task) -> np.ndarray:
@@ -215,6 +239,8 @@ class ScoredSession:
     specs: dict[str, tuple[float, float, bool]]
     score: float
     rank: int
+    weighting: str
+    """Which weights produced `score` (`ScoreTable.weighting`)."""
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -227,6 +253,7 @@ class ScoredSession:
                 for name, (rho, z, ok) in self.specs.items()
             },
             "score": self.score,
+            "weighting": self.weighting,
             "rank": self.rank,
         }
 
@@ -240,13 +267,29 @@ class ScoreError:
 
 
 @dataclass(frozen=True)
+class Skipped:
+    """A readable session left out of a batch, and why ("discarded", "incomplete: ...")."""
+
+    path: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class _Include:
+    """Which sessions a batch scores that it would leave out by default."""
+
+    discarded: bool
+    incomplete: bool
+
+
+@dataclass(frozen=True)
 class BatchScores:
     """The result of `score_paths`: scored sessions in input order, errors, skipped files."""
 
     sessions: tuple[ScoredSession, ...]
     errors: tuple[ScoreError, ...]
-    skipped: tuple[str, ...]
-    """Discarded sessions left out (see `score_paths`)."""
+    skipped: tuple[Skipped, ...]
+    """Sessions left out: discarded or incomplete (see `score_paths`)."""
     tables: dict[str, ScoreTable]
     """Per task name, the `ScoreTable` of its sessions (in the order of `sessions`): the
     graph and weights used, every rho, z, score and rank."""
@@ -324,22 +367,25 @@ def _start_worker(tasks: _BatchTasks) -> None:
 
 
 def _score_chunk_in_worker(
-    paths: Sequence[str], task_ref: str | None, include_discarded: bool
-) -> list[_Result | ScoreError | str]:
-    return _score_chunk(paths, task_ref, include_discarded, _worker_tasks)
+    paths: Sequence[str], task_ref: str | None, include: _Include
+) -> list[_Result | ScoreError | Skipped]:
+    return _score_chunk(paths, task_ref, include, _worker_tasks)
 
 
 def _score_chunk(
-    paths: Sequence[str], task_ref: str | None, include_discarded: bool, tasks: _BatchTasks
-) -> list[_Result | ScoreError | str]:
+    paths: Sequence[str], task_ref: str | None, include: _Include, tasks: _BatchTasks
+) -> list[_Result | ScoreError | Skipped]:
     """Read and score one chunk of files; a str in the result is a skipped (discarded) path."""
-    results: list[_Result | ScoreError | str | None] = [None] * len(paths)
+    results: list[_Result | ScoreError | Skipped | None] = [None] * len(paths)
     by_task: dict[str, list[tuple[int, Session]]] = {}
     for index, path in enumerate(paths):
         try:
             session = read_session(path)
-            if session.outcome == "discarded" and not include_discarded:
-                results[index] = path
+            reason = session.left_out_because(
+                include_discarded=include.discarded, include_incomplete=include.incomplete
+            )
+            if reason is not None:
+                results[index] = Skipped(path, reason)
                 continue
             task = tasks(task_ref or session.task_name)
             _check_same_world(session, task)
@@ -390,6 +436,7 @@ def score_paths(
     hard_above_soft: bool = False,
     workers: int = 1,
     include_discarded: bool = False,
+    include_incomplete: bool = False,
     progress: ProgressCallback | None = None,
 ) -> BatchScores:
     """Re-score session files and folders (recursively); see the module doc.
@@ -404,6 +451,7 @@ def score_paths(
         aggregate, hard_above_soft: how PeGLearn learns a graph (see `learn_graph`).
         workers: processes to use; 1 scores in this process.
         include_discarded: score discarded sessions too.
+        include_incomplete: score incomplete ones too (stopped before their episode ended).
         progress: ``progress(done, total, message)``; returning False cancels.
 
     Raises:
@@ -419,11 +467,12 @@ def score_paths(
         tasks(task_ref)
     files = [str(path) for path in iter_session_paths(paths)]
     chunks = _chunks(files, workers)
-    results: list[_Result | ScoreError | str] = []
+    include = _Include(include_discarded, include_incomplete)
+    results: list[_Result | ScoreError | Skipped] = []
     report(progress, 0, len(files), "scoring")
     if workers == 1 or len(chunks) <= 1:
         for chunk in chunks:
-            results.extend(_score_chunk(chunk, task_ref, include_discarded, tasks))
+            results.extend(_score_chunk(chunk, task_ref, include, tasks))
             report(progress, len(results), len(files), chunk[-1])
     else:
         _load_first_task(files, task_ref, tasks)
@@ -434,7 +483,7 @@ def score_paths(
             initargs=(tasks,),
         ) as pool:
             futures = [
-                pool.submit(_score_chunk_in_worker, chunk, task_ref, include_discarded)
+                pool.submit(_score_chunk_in_worker, chunk, task_ref, include)
                 for chunk in chunks
             ]
             try:
@@ -479,7 +528,7 @@ def _load_first_task(files: Sequence[str], task_ref: str | None, tasks: _BatchTa
 
 
 def _rank(
-    results: list[_Result | ScoreError | str],
+    results: list[_Result | ScoreError | Skipped],
     tasks: _BatchTasks,
     graph: nx.DiGraph | str,
     **learning: Any,
@@ -525,10 +574,11 @@ def _rank(
                 specs=dict(zip(names, zip(rho_row, z_row, ok_row, strict=True), strict=True)),
                 score=score,
                 rank=rank,
+                weighting=table.weighting,
             )
     return BatchScores(
         sessions=tuple(line for line in lines if line is not None),
         errors=tuple(r for r in results if isinstance(r, ScoreError)),
-        skipped=tuple(r for r in results if isinstance(r, str)),
+        skipped=tuple(r for r in results if isinstance(r, Skipped)),
         tables=tables,
     )

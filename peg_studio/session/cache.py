@@ -93,6 +93,7 @@ def write(session: Session, data_tail: bytes, stat: os.stat_result) -> None:
         "outcome": session.outcome,
         "truncated": session.truncated,
         "duration_s": session.duration_s,
+        "episode_over": session.episode_over,
         "pauses": [list(pause) for pause in session.pauses],
         "signal_names": names,
         "arrays": arrays,
@@ -152,6 +153,7 @@ def load(path: Path, stat: os.stat_result) -> Session | None:
             outcome=meta["outcome"],
             truncated=meta["truncated"],
             duration_s=meta["duration_s"],
+            episode_over=meta["episode_over"],
             raw_source=memoryview(buffer)[raw_start : raw_start + raw["length"]],
             **arrays,
         )

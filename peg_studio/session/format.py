@@ -22,7 +22,10 @@ Records, in order:
    may sit between steps.
 4. ``footer`` (absent when the recorder was killed): ``outcome`` (one of
    `OUTCOMES`), ``steps``, ``duration_s`` (host seconds from start to close, pauses
-   included), ``end_time``. The recorder derives the outcome unless told one:
+   included), ``end_time``, and ``episode_over`` (whether the env had ended the
+   episode: goal, hard failure or time limit; absent in files written before it was
+   recorded). A "stopped" take whose episode had not ended is *incomplete*
+   (`Session.incomplete`). The recorder derives the outcome unless told one:
    "hard_violation" when a hard spec of the task has negative robustness on the
    recording (whether or not the env terminated), else "goal_reached" when the
    env terminated the episode, else "stopped" (time limit, input finished, the

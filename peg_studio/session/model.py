@@ -78,6 +78,9 @@ class Session:
         truncated: the file ended without a footer (the recorder stopped or was killed);
             every committed step was read.
         duration_s: host seconds from start to close; None when truncated.
+        episode_over: whether the episode had ended (goal, hard failure, time limit) when
+            the take was closed; None when the file does not say (written before it was
+            recorded, or recovered).
     """
 
     path: Path
@@ -93,6 +96,7 @@ class Session:
     outcome: str
     truncated: bool
     duration_s: float | None
+    episode_over: bool | None
     raw_source: tuple[Mapping[str, Any], ...] | memoryview = field(repr=False)
     """The raw values, or their JSON text when read from the cache (decoded on first use)."""
 
@@ -107,6 +111,23 @@ class Session:
     @property
     def steps(self) -> int:
         return len(self.actions)
+
+    @property
+    def incomplete(self) -> bool:
+        """Stopped before its episode ended: the person (or the input) gave up half-way, so
+        its score does not say how well the task was done. Learning leaves it out unless asked."""
+        return self.outcome == "stopped" and self.episode_over is False
+
+    def left_out_because(
+        self, *, include_discarded: bool = False, include_incomplete: bool = False
+    ) -> str | None:
+        """Why scoring, learning and training leave this session out unless asked to include
+        it ("discarded", "incomplete: ..."), or None when it counts as a demonstration."""
+        if self.outcome == "discarded" and not include_discarded:
+            return "discarded"
+        if self.incomplete and not include_incomplete:
+            return "incomplete: stopped before the episode ended"
+        return None
 
     @property
     def task_name(self) -> str:
@@ -269,7 +290,13 @@ class SessionBuilder:
         self.pauses[-1] = self.pauses[-1]._replace(resumed_at=host_time)
 
     def build(
-        self, path: Path, *, outcome: str, truncated: bool, duration_s: float | None
+        self,
+        path: Path,
+        *,
+        outcome: str,
+        truncated: bool,
+        duration_s: float | None,
+        episode_over: bool | None = None,
     ) -> Session:
         if self._raw_json is None:
             raw_source: tuple[Mapping[str, Any], ...] | memoryview = freeze(self.raw)
@@ -294,5 +321,6 @@ class SessionBuilder:
             outcome=outcome,
             truncated=truncated,
             duration_s=duration_s,
+            episode_over=episode_over,
             raw_source=raw_source,
         )

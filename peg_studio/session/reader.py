@@ -193,13 +193,21 @@ def parse_session(path: Path, data: bytes) -> Session:
                 path, line, "duration_s", require(path, line, record, "duration_s", (int, float))
             )
             require(path, line, record, "end_time", str)
+            if "episode_over" in record:
+                require(path, line, record, "episode_over", bool)
         else:
             raise SessionFormatError(path, f"unknown record type {kind!r}", line)
     if footer is not None and torn:
         raise SessionFormatError(path, "data after the footer", len(records) + 1)
     if footer is None:
         return builder.build(path, outcome="recovered", truncated=True, duration_s=None)
-    return builder.build(path, outcome=footer["outcome"], truncated=False, duration_s=duration)
+    return builder.build(
+        path,
+        outcome=footer["outcome"],
+        truncated=False,
+        duration_s=duration,
+        episode_over=footer.get("episode_over"),
+    )
 
 
 def _plain_value_check(space: dict[str, Any]) -> Callable[[Any], bool]:

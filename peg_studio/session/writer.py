@@ -255,8 +255,10 @@ class SessionWriter:
             self._write({"type": "resume", "i": self.steps + 1, "host_time": now})
             self.builder.resume(now)
 
-    def close(self, outcome: str) -> Session:
-        """Write the footer, sync and close the file, write the cache; return the session."""
+    def close(self, outcome: str, *, episode_over: bool | None = None) -> Session:
+        """Write the footer, sync and close the file, write the cache; return the session.
+
+        `episode_over` says whether the episode had ended (None: not known, not written)."""
         self._check_open()
         if outcome not in OUTCOMES:
             raise PegError(
@@ -270,6 +272,8 @@ class SessionWriter:
             "duration_s": duration,
             "end_time": iso_utc(datetime.now(UTC)),
         }
+        if episode_over is not None:
+            footer["episode_over"] = episode_over
         self._write(footer)
         self._stop_syncing.set()
         with self._fd_lock:
@@ -283,7 +287,11 @@ class SessionWriter:
         if self._syncer.is_alive():
             self._syncer.join()
         session = self.builder.build(
-            self.path, outcome=outcome, truncated=False, duration_s=duration
+            self.path,
+            outcome=outcome,
+            truncated=False,
+            duration_s=duration,
+            episode_over=episode_over,
         )
         try:
             cache.write(session, self._tail, os.stat(self.path))
@@ -562,13 +570,16 @@ class SessionRecorder(gymnasium.Wrapper):
 
     def discard(self) -> Session:
         """Close the session marked "discarded": the file stays, scoring and learning skip it."""
-        return self.writer.close("discarded")
+        return self.writer.close("discarded", episode_over=self.episode_over)
 
     def close(self, outcome: str | None = None) -> Session:  # type: ignore[override]
         """Finish the session (outcome derived when None, see the class doc) and return it."""
         if self.writer.closed:
             raise PegError(f"the session {self.path.name} is already closed; start a new one")
-        return self.writer.close(outcome if outcome is not None else self.derived_outcome())
+        return self.writer.close(
+            outcome if outcome is not None else self.derived_outcome(),
+            episode_over=self.episode_over,
+        )
 
     def derived_outcome(self) -> str:
         if self._hard_spec_violated():

@@ -128,6 +128,7 @@ def test_batch_scoring_reports_bad_files_and_scores_the_rest(recorded, tmp_path)
     for line, score, rank in zip(result.sessions, table.scores, table.ranks, strict=True):
         assert line.score == score and line.rank == rank and line.task == "grid-5x5"
         assert line.steps == read_session(line.path).steps and not line.truncated
+        assert line.weighting == table.weighting == "manual DAG"
     as_json = result.as_json()
     assert set(as_json) == {"sessions", "errors"}
     assert set(as_json["sessions"][0]) == {
@@ -137,6 +138,7 @@ def test_batch_scoring_reports_bad_files_and_scores_the_rest(recorded, tmp_path)
         "truncated",
         "specs",
         "score",
+        "weighting",
         "rank",
     }
     assert set(as_json["sessions"][0]["specs"]["reach_goal"]) == {"rho", "z", "satisfied"}
@@ -196,8 +198,20 @@ def test_discarded_sessions_are_skipped_unless_asked_for(tmp_path):
     thrown = record_grid_session(tmp_path, seed=1, outcome="discarded")
     result = score_paths([tmp_path])
     assert [s.path for s in result.sessions] == [str(kept.path)]
-    assert result.skipped == (str(thrown.path),)
+    assert [(s.path, s.reason) for s in result.skipped] == [(str(thrown.path), "discarded")]
     assert len(score_paths([tmp_path], include_discarded=True).sessions) == 2
+
+
+def test_incomplete_sessions_are_skipped_unless_asked_for(tmp_path):
+    # a take stopped after one step scores well on what it never attempted
+    finished = record_grid_session(tmp_path, seed=0, outcome=None)
+    parked = record_grid_session(tmp_path, seed=0, outcome=None, stop_after=1)
+    assert parked.outcome == "stopped" and parked.incomplete and not finished.incomplete
+    result = score_paths([tmp_path])
+    assert [s.path for s in result.sessions] == [str(finished.path)]
+    assert [s.reason for s in result.skipped] == ["incomplete: stopped before the episode ended"]
+    both = score_paths([tmp_path], include_incomplete=True)
+    assert {s.path for s in both.sessions} == {str(finished.path), str(parked.path)}
 
 
 def test_progress_is_reported_and_can_cancel(recorded):
