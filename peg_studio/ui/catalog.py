@@ -21,6 +21,9 @@ if TYPE_CHECKING:
 
 _log = logging.getLogger(__name__)
 
+CATALOG_WEIGHTS = "manual"
+"""What weighs the specs in the studio's tables: the task's DAG, else uniform (as `score`)."""
+
 
 @dataclass
 class CatalogEntry:
@@ -39,6 +42,18 @@ class CatalogEntry:
     def name(self) -> str:
         return self.path.stem
 
+    @property
+    def incomplete(self) -> bool:
+        """Stopped before its episode ended: shown and scored, but not ranked or learned from."""
+        return self.session is not None and self.session.incomplete
+
+    @property
+    def outcome(self) -> str:
+        """How the take ended, as the tables say it."""
+        if self.session is None:
+            return f"unreadable: {self.error}"
+        return "incomplete (stopped)" if self.incomplete else self.session.outcome
+
     def row(self) -> dict[str, Any]:
         """The table row: file, operator, input, steps, outcome, robustness per spec, score."""
         session = self.session
@@ -48,7 +63,7 @@ class CatalogEntry:
             "operator": session.operator if session is not None else "",
             "input": session.input_device if session is not None else "",
             "steps": session.steps if session is not None else None,
-            "outcome": (session.outcome if session is not None else f"unreadable: {self.error}"),
+            "outcome": self.outcome,
             "score": self.score,
             "rank": self.rank,
         }
@@ -63,18 +78,29 @@ class Catalog:
     task_name: str
     entries: list[CatalogEntry]
     folders: tuple[Path, ...]
+    weighting: str
+    """Which weights the scores of every entry come from (`ScoreTable.weighting`)."""
     table: Any = None
     """The scoring layer's `ScoreTable` of `usable`, in that order (None: nothing to score)."""
 
     @property
     def usable(self) -> list[CatalogEntry]:
-        """Sessions that count as demonstrations (readable, not discarded)."""
+        """Sessions that count as demonstrations: readable, with steps, not discarded, not
+        incomplete (`Session.left_out_because`). They are ranked and learned from."""
+        return self._with_steps(include_incomplete=False)
+
+    @property
+    def incomplete(self) -> list[CatalogEntry]:
+        """Takes stopped before their episode ended: scored with the same weights, not ranked."""
+        return [entry for entry in self._with_steps(include_incomplete=True) if entry.incomplete]
+
+    def _with_steps(self, *, include_incomplete: bool) -> list[CatalogEntry]:
         return [
             entry
             for entry in self.entries
             if entry.session is not None
-            and entry.session.outcome != "discarded"
             and entry.session.steps > 0
+            and entry.session.left_out_because(include_incomplete=include_incomplete) is None
         ]
 
 
@@ -86,6 +112,7 @@ def load_catalog(
     progress: ProgressCallback | None = None,
 ) -> Catalog:
     """Read every session of `task` in `folders` (and examples) and score the usable ones."""
+    from peg_studio.learn.scoring import weighting_name
     from peg_studio.session import iter_session_paths, read_session
 
     sources = [(Path(folder), False) for folder in folders] + [
@@ -112,11 +139,23 @@ def load_catalog(
             continue
         if session.task_name == task.name:
             entries.append(CatalogEntry(path, example, session=session))
-    catalog = Catalog(task.name, entries, tuple(folder for folder, _ in sources))
+    catalog = Catalog(
+        task.name,
+        entries,
+        tuple(folder for folder, _ in sources),
+        weighting=weighting_name(task, CATALOG_WEIGHTS),
+    )
     report(progress, len(paths), len(paths) + 1, "scoring")
     score_catalog(catalog, task)
     report(progress, len(paths) + 1, len(paths) + 1, f"{len(catalog.usable)} sessions")
     return catalog
+
+
+def score_title(task: Task) -> str:
+    """The tables' score column says which weights produced it: "Score (manual DAG)"."""
+    from peg_studio.learn.scoring import weighting_name
+
+    return f"Score ({weighting_name(task, CATALOG_WEIGHTS)})"
 
 
 def start_loading(context: Any, task: Task) -> Any:
@@ -136,16 +175,25 @@ def start_loading(context: Any, task: Task) -> Any:
 
 def score_catalog(catalog: Catalog, task: Task) -> None:
     """Fill robustness, score and rank of every usable entry: the task's manual DAG weighs the
-    specs (uniform weights without one), as in `peg-studio score`."""
+    specs (uniform weights without one), as in `peg-studio score`. Incomplete entries get
+    their robustness and a score with the same weights, and no rank."""
     usable = catalog.usable
     if not usable:
         return
     from peg_studio.learn.scoring import graph_scores
 
-    table = graph_scores([entry.session for entry in usable], task, "manual")
+    table = graph_scores([entry.session for entry in usable], task, CATALOG_WEIGHTS)
     catalog.table = table
+    _fill(usable, table, ranked=True)
+    incomplete = catalog.incomplete
+    if incomplete:
+        unranked = graph_scores([entry.session for entry in incomplete], task, table.graph)
+        _fill(incomplete, unranked, ranked=False)
+
+
+def _fill(entries: list[CatalogEntry], table: Any, *, ranked: bool) -> None:
     rho, scores, ranks = table.rho.tolist(), table.scores.tolist(), table.ranks.tolist()
-    for index, entry in enumerate(usable):
+    for index, entry in enumerate(entries):
         entry.robustness = dict(zip(table.spec_names, rho[index], strict=True))
         entry.score = scores[index]
-        entry.rank = ranks[index]
+        entry.rank = ranks[index] if ranked else None

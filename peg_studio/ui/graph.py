@@ -9,7 +9,7 @@ Export writes PNGs, dark on white.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -133,7 +133,12 @@ def compute_session_graphs(
         }
         for index, demo in enumerate(demos)
     ]
-    return {"panels": panels, "rows": rows, "groups": None}
+    return {
+        "panels": panels,
+        "rows": rows,
+        "groups": None,
+        "score_title": f"Score ({learned.weighting}, {aggregate})",
+    }
 
 
 def compute_rating_graphs(path: Path, size_px: tuple[int, int], *, progress: Any = None) -> dict:
@@ -166,7 +171,12 @@ def compute_rating_graphs(path: Path, size_px: tuple[int, int], *, progress: Any
         {"name": demo, "score": float(scores[i]), "rank": int(ranks[i]), "manual_rank": None}
         for i, demo in enumerate(ratings.demos)
     ]
-    return {"panels": list(panels.values()), "rows": rows, "groups": list(panels)}
+    return {
+        "panels": list(panels.values()),
+        "rows": rows,
+        "groups": list(panels),
+        "score_title": "Score (ratings graph)",
+    }
 
 
 def export_graphs(
@@ -211,8 +221,10 @@ class GraphScene(GuiScene):
             [
                 Column("rank", "#", 0.5, fmt=lambda v: "–" if v is None else str(v)),
                 Column("name", "Demonstration", 2.6),
-                Column("score", "Score", 0.9, fmt=format_number),
-                Column("manual_rank", "DAG #", 0.8, fmt=lambda v: "–" if v is None else str(v)),
+                Column("score", "Score (learned graph)", 1.6, fmt=format_number),
+                Column(
+                    "manual_rank", "# (manual DAG)", 1.1, fmt=lambda v: "–" if v is None else str(v)
+                ),
             ],
             sort_key="rank",
         )
@@ -411,6 +423,12 @@ class GraphScene(GuiScene):
                 self.surfaces = [
                     image_surface(panel.image.data, panel.image.size)
                     for panel in self.result["panels"]
+                ]
+                self.table.columns = [
+                    replace(column, title=self.result["score_title"])
+                    if column.key == "score"
+                    else column
+                    for column in self.table.columns
                 ]
                 self.table.set_rows(self.result["rows"])
                 self.extra_targets = self.table.targets("graph.ranking")

@@ -10,7 +10,7 @@ import pygame_gui
 
 from peg_studio.paths import DEVICES_DIR
 from peg_studio.ui import theme
-from peg_studio.ui.catalog import Catalog, start_loading
+from peg_studio.ui.catalog import Catalog, score_title, start_loading
 from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.scenes import Push, Quit, Transition
@@ -92,12 +92,12 @@ class HomeScene(GuiScene):
 
     def _columns(self, task: Task) -> list[Column]:
         columns = [
-            Column("name", "Session", 3.0),
-            Column("operator", "Operator", 1.3),
-            Column("steps", "Steps", 0.7, fmt=lambda v: "–" if v is None else str(v)),
-            Column("outcome", "Outcome", 1.4),
+            Column("name", "Session", 2.7),
+            Column("operator", "Operator", 1.1),
+            Column("steps", "Steps", 0.6, fmt=lambda v: "–" if v is None else str(v)),
+            Column("outcome", "Outcome", 1.5),
         ]
-        columns.append(Column("score", "Score", 0.9, fmt=format_number))
+        columns.append(Column("score", score_title(task), 1.5, fmt=format_number))
         columns.append(Column("rank", "Rank", 0.6, fmt=lambda v: "–" if v is None else str(v)))
         return columns
 

@@ -13,7 +13,7 @@ import pygame
 import pygame_gui
 
 from peg_studio.ui import theme
-from peg_studio.ui.catalog import start_loading
+from peg_studio.ui.catalog import score_title, start_loading
 from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.plots import robustness_plot
@@ -77,7 +77,7 @@ def session_columns(task: Task) -> list[Column]:
         )
     columns += [
         Column("satisfied", "Sat.", 0.5, fmt=lambda v: "–" if v is None else v),
-        Column("score", "Score", 0.8, fmt=format_number),
+        Column("score", score_title(task), 1.4, fmt=format_number),
         Column("rank", "Rank", 0.5, fmt=lambda v: "–" if v is None else str(v)),
     ]
     return columns
@@ -120,7 +120,7 @@ class ReviewScene(GuiScene):
 
     def _show_catalog(self) -> None:
         rows = []
-        for entry in self.catalog.usable:
+        for entry in [*self.catalog.usable, *self.catalog.incomplete]:
             row = entry.row()
             satisfied = sum(1 for value in entry.robustness.values() if value >= 0)
             row["satisfied"] = f"{satisfied}/{len(self.task.specs)}" if entry.robustness else None

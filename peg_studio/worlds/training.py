@@ -117,10 +117,13 @@ class TrainingSessions:
     errors: list[str]
     """Files that could not be read: the input was bad."""
     skipped: list[str]
-    """Readable files that are not demonstrations (discarded takes, takes without a step)."""
+    """Readable files left out: discarded takes, takes without a step and, unless included,
+    incomplete takes (stopped before their episode ended)."""
 
 
-def read_training_sessions(paths: Sequence[str | Path]) -> TrainingSessions:
+def read_training_sessions(
+    paths: Sequence[str | Path], *, include_incomplete: bool = False
+) -> TrainingSessions:
     """Read session files and folders; PegError when none of them is a usable demonstration."""
     from peg_studio.session import iter_session_paths, read_session
 
@@ -131,16 +134,19 @@ def read_training_sessions(paths: Sequence[str | Path]) -> TrainingSessions:
         except PegError as error:
             errors.append(str(error))
             continue
-        if session.outcome == "discarded":
-            skipped.append(f"{path}: discarded")
+        reason = session.left_out_because(include_incomplete=include_incomplete)
+        if reason is not None:
+            skipped.append(f"{path}: {reason}")
         elif session.steps == 0:
             skipped.append(f"{path}: no steps")
         else:
             sessions.append(session)
     if not sessions:
+        incomplete = any("incomplete" in line for line in skipped)
         raise PegError(
             "no usable demonstration to train on: record some "
             "(peg-studio record, or Home -> Record in the studio)"
+            + ("; incomplete takes count with --include-incomplete" if incomplete else "")
         )
     return TrainingSessions(sessions, errors, skipped)
 
