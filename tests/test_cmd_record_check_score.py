@@ -174,7 +174,8 @@ def test_score_table_csv_graph_and_workers(capsys, folder, tmp_path):
     session_files = [str(p) for p in iter_session_paths([folder]) if p.name != "damaged.pegs"]
     assert main(["score", *session_files]) == 0
     table = capsys.readouterr().out
-    assert "grid-5x5: 3 sessions; weights (manual DAG) avoid_obstacles 0.665" in table and "-1.000!" in table
+    assert "grid-5x5: 3 sessions; weights (manual DAG) avoid_obstacles 0.665" in table
+    assert "-1.000!" in table
     assert main(["score", *session_files, "--format", "csv"]) == 0
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
     assert len(rows) == 3 and {"reach_goal.rho", "score", "rank"} <= set(rows[0])

@@ -56,8 +56,7 @@ def run(args: argparse.Namespace) -> int:
         return _usage("give session PATHs or --ratings FILE (exactly one of them)")
     if args.ratings and (args.task or args.hard_above_soft or args.include_incomplete):
         return _usage(
-            "--task, --hard-above-soft and --include-incomplete apply to sessions, "
-            "not to --ratings"
+            "--task, --hard-above-soft and --include-incomplete apply to sessions, not to --ratings"
         )
     try:
         return _learn_from_ratings(args) if args.ratings else _learn_from_sessions(args)

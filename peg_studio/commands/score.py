@@ -98,9 +98,7 @@ def _print_csv(result) -> None:
     names = _spec_columns(result)
     writer = csv.writer(sys.stdout, lineterminator="\n")
     fields = [f"{name}.{part}" for name in names for part in ("rho", "z", "satisfied")]
-    writer.writerow(
-        ["path", "task", "steps", "truncated", *fields, "score", "weighting", "rank"]
-    )
+    writer.writerow(["path", "task", "steps", "truncated", *fields, "score", "weighting", "rank"])
     for line in result.sessions:
         cells = []
         for name in names:

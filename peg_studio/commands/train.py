@@ -4,7 +4,9 @@ The task's world decides how (its recipe: `peg_studio.worlds.<name>.recipe`):
 the grid trains Double-Q on ramp rewards from PeGLearn's graph (or `--graph
 FILE`, or `--manual` for the task's DAG) and writes `policy.npz`,
 `policy.json` and `graph.json`; the car fits its reward model and trains PPO.
-Either way the policy is evaluated and the result printed.
+Either way the policy is evaluated, the result printed, and `run.json` (the
+run's configuration and result) written beside the policy. Incomplete takes
+(stopped before the episode ended) are left out unless `--include-incomplete`.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ def _budget_help() -> dict[str, str]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from peg_studio.worlds import all_worlds
+    from peg_studio.worlds.training import GRAPH_AGGREGATES
 
     parser.add_argument("paths", nargs="+", metavar="PATH", help="session files or folders")
     parser.add_argument("--task", metavar="T", help="task name or file (default: the sessions')")
@@ -59,6 +62,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=("max", "mean"),
         help="grid: combine demonstrations through a state by max or mean (default max)",
     )
+    parser.add_argument(
+        "--graph-aggregate",
+        choices=GRAPH_AGGREGATES,
+        default=GRAPH_AGGREGATES[0],
+        help="how PeGLearn combines the demonstrations' local graphs (default sum)",
+    )
+    parser.add_argument(
+        "--hard-above-soft",
+        action="store_true",
+        help="put every hard specification above every soft one in the learned graph",
+    )
+    parser.add_argument(
+        "--include-incomplete",
+        action="store_true",
+        help="train on incomplete sessions too (stopped before the episode ended)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -66,9 +85,14 @@ def run(args: argparse.Namespace) -> int:
     from peg_studio.progress import TerminalProgress
     from peg_studio.tasks import load_task
     from peg_studio.worlds import all_worlds, world_of
-    from peg_studio.worlds.training import TrainRequest, read_training_sessions, train_policy
+    from peg_studio.worlds.training import (
+        RUN_RECORD,
+        TrainRequest,
+        read_training_sessions,
+        train_policy,
+    )
 
-    found = read_training_sessions(args.paths)
+    found = read_training_sessions(args.paths, include_incomplete=args.include_incomplete)
     for line in found.errors:
         print(f"peg-studio train: error: {line}", file=sys.stderr)
     for line in found.skipped:
@@ -87,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
         graph_file=args.graph,
         seed=args.seed,
         budget=getattr(args, world.budget.unit),
+        graph_aggregate=args.graph_aggregate,
+        hard_above_soft=args.hard_above_soft,
         options={
             name: value
             for name, value in (("reward_mode", args.reward_mode), ("aggregate", args.aggregate))
@@ -104,5 +130,5 @@ def run(args: argparse.Namespace) -> int:
         f"{'' if len(found.sessions) == 1 else 's'}; evaluation: "
         f"success {summary['success_rate']:.0%}, hard violations {summary['violation_rate']:.0%}"
     )
-    print(f"wrote {trained.path} and {', '.join(trained.written[1:])}")
+    print(f"wrote {trained.path} and {', '.join([*trained.written[1:], RUN_RECORD])}")
     return 1 if found.errors else 0

@@ -483,8 +483,7 @@ def score_paths(
             initargs=(tasks,),
         ) as pool:
             futures = [
-                pool.submit(_score_chunk_in_worker, chunk, task_ref, include)
-                for chunk in chunks
+                pool.submit(_score_chunk_in_worker, chunk, task_ref, include) for chunk in chunks
             ]
             try:
                 for future, chunk in zip(futures, chunks, strict=True):

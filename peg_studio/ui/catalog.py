@@ -94,6 +94,25 @@ class Catalog:
         """Takes stopped before their episode ended: scored with the same weights, not ranked."""
         return [entry for entry in self._with_steps(include_incomplete=True) if entry.incomplete]
 
+    @property
+    def operators(self) -> list[str]:
+        """Who recorded the user's own demonstrations (not the bundled examples), sorted."""
+        own = self._with_steps(include_incomplete=True)
+        return sorted({entry.session.operator for entry in own if not entry.example})
+
+    def chosen(self, which: str, *, include_incomplete: bool = False) -> list[CatalogEntry]:
+        """The demonstrations Train uses: `which` is "all", "own" (the user's folders),
+        "examples" (the bundled ones) or "operator:NAME"; incomplete takes only if included."""
+        entries = self._with_steps(include_incomplete=include_incomplete)
+        if which == "all":
+            return entries
+        if which in ("own", "examples"):
+            return [entry for entry in entries if entry.example == (which == "examples")]
+        if which.startswith("operator:"):
+            name = which.removeprefix("operator:")
+            return [e for e in entries if not e.example and e.session.operator == name]
+        raise ValueError(f"unknown choice of sessions {which!r}")
+
     def _with_steps(self, *, include_incomplete: bool) -> list[CatalogEntry]:
         return [
             entry

@@ -5,8 +5,9 @@ runs training in a spawned worker process (torch and stable-baselines3 stay out
 of the UI process and off its core). Either way the job function receives a
 `progress(done, total, message)` callable; it returns False once Cancel was
 pressed, so the learn layer raises `Cancelled` and the job ends cleanly. The
-scene reads `job.fraction`, `job.message`, `job.points` (a live curve) and
-`job.state` every frame; nothing ever blocks the loop.
+scene reads `job.fraction`, `job.message`, `job.points` (a live curve),
+`job.partials` (pieces of the result sent as they are done) and `job.state`
+every frame; nothing ever blocks the loop.
 """
 
 from __future__ import annotations
@@ -52,6 +53,10 @@ class JobProgress:
         """One point of the job's live curve (e.g. episode, mean return)."""
         self._send(("point", float(x), float(y)))
 
+    def partial(self, item: Any) -> None:
+        """One finished piece of the result (e.g. an episode), for the scene to show now."""
+        self._send(("partial", item))
+
 
 class Job:
     """One long operation as the UI sees it."""
@@ -64,6 +69,7 @@ class Job:
         self.total = 0
         self.message = "starting…"
         self.points: list[tuple[float, float]] = []
+        self.partials: list[Any] = []
         self.result: Any = None
         self.failure: Failure | None = None
         self.started = time.monotonic()
@@ -99,6 +105,8 @@ class Job:
             self.message = text or self.message
         elif kind == "point":
             self.points.append((message[1], message[2]))
+        elif kind == "partial":
+            self.partials.append(message[1])
         elif kind == "result":
             self.result = message[1]
             self.state = JobState.DONE

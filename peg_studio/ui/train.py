@@ -1,5 +1,9 @@
-"""Train: choose the reward source, see the inferred rewards, train with progress and Cancel.
+"""Train: choose what to train on and how, see the inferred rewards, train with progress and Cancel.
 
+The choices: the reward source, the budget, which sessions (own, the bundled
+examples, one operator's; complete takes only unless included), the seed, and
+how PeGLearn learns the graph (aggregate, hard specifications above soft ones).
+Every run is kept in a folder of its own with its configuration and result.
 Training runs the one training pipeline (the world's recipe: Double-Q for the
 grid, PPO for the car) in a worker process, so the window keeps drawing at full
 rate; the progress bar, the learning curve and the result come back through the job.
@@ -19,7 +23,7 @@ from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.plots import heatmap_plot, learning_curve_plot
 from peg_studio.ui.scenes import Pop, Push, Transition
-from peg_studio.ui.training import policy_folder, reward_preview, train_job
+from peg_studio.ui.training import new_run_folder, reward_preview, train_job
 from peg_studio.ui.widgets import (
     GuiScene,
     button,
@@ -29,6 +33,7 @@ from peg_studio.ui.widgets import (
     image_surface,
 )
 from peg_studio.worlds import world_of
+from peg_studio.worlds.training import GRAPH_AGGREGATES, TrainRequest
 
 if TYPE_CHECKING:
     from peg_studio.tasks import Task
@@ -40,6 +45,13 @@ SOURCES = {
     "expert": "Expert reward (hand-written)",
 }
 CURVE_REDRAW_S = 0.5
+SESSION_CHOICES = {
+    "all": "Own sessions and examples",
+    "own": "Own sessions only",
+    "examples": "Bundled examples only",
+}
+"""Which sessions to train on; each operator of the own sessions is a choice too."""
+CONTROL_GAP = 44
 
 
 def draw_curve(points: list, size_px: tuple[int, int], x_label: str, *, progress: Any = None):
@@ -48,11 +60,17 @@ def draw_curve(points: list, size_px: tuple[int, int], x_label: str, *, progress
 
 
 def reward_heatmap(
-    task: Task, paths: list[str], source: str, size_px: tuple[int, int], *, progress: Any = None
+    task: Task,
+    paths: list[str],
+    request: TrainRequest,
+    include_incomplete: bool,
+    size_px: tuple[int, int],
+    *,
+    progress: Any = None,
 ):
     """The inferred rewards training will use, plotted (a job)."""
-    data = reward_preview(task, paths, source)
-    title = f"Inferred rewards ({source}, {data.demos} demos)"
+    data = reward_preview(task, paths, request, include_incomplete)
+    title = f"Inferred rewards ({request.source}, {data.demos} demos)"
     return heatmap_plot(data.rewards, size_px, title=title, marks=data.marks)
 
 
@@ -68,7 +86,13 @@ def trained_reward_heatmap(
 
 class TrainScene(GuiScene):
     name = "train"
-    hints = (("S", "start"), ("Tab", "reward source"), ("Esc", "cancel / back"), ("P", "replay"))
+    hints = (
+        ("S", "start"),
+        ("Tab", "reward source"),
+        ("[ ]", "seed"),
+        ("Esc", "cancel / back"),
+        ("P", "replay"),
+    )
 
     def __init__(self, catalog: Any = None) -> None:
         self.catalog = catalog
@@ -82,6 +106,12 @@ class TrainScene(GuiScene):
         self.source = "learned"
         self.budgets = self.world.budget.presets
         self.budget = next(iter(self.budgets), None)
+        self.which = "all"
+        self.complete_only = True
+        self.seed = context.seed
+        self.graph_aggregate = GRAPH_AGGREGATES[0]
+        self.hard_above_soft = False
+        self.last_run: Any = None
         self.catalog_job: Job | None = None
         self.preview_job: Job | None = None
         self.train_job: Job | None = None
@@ -101,8 +131,30 @@ class TrainScene(GuiScene):
 
     @property
     def session_paths(self) -> list[str]:
-        return (
-            [str(entry.path) for entry in self.catalog.usable] if self.catalog is not None else []
+        """The chosen sessions' files."""
+        if self.catalog is None:
+            return []
+        chosen = self.catalog.chosen(self.which, include_incomplete=not self.complete_only)
+        return [str(entry.path) for entry in chosen]
+
+    @property
+    def session_choices(self) -> dict[str, str]:
+        """Choice key -> label: the fixed ones and one per operator of the own sessions."""
+        operators = self.catalog.operators if self.catalog is not None else []
+        return {
+            **SESSION_CHOICES,
+            **{f"operator:{name}": f"Operator: {name}" for name in operators},
+        }
+
+    @property
+    def request(self) -> TrainRequest:
+        """The choices as the training pipeline takes them."""
+        return TrainRequest(
+            source=self.source,
+            seed=self.seed,
+            budget=self.budgets.get(self.budget),
+            graph_aggregate=self.graph_aggregate,
+            hard_above_soft=self.hard_above_soft,
         )
 
     def preview(self) -> None:
@@ -116,7 +168,8 @@ class TrainScene(GuiScene):
             reward_heatmap,
             self.task,
             self.session_paths,
-            self.source,
+            self.request,
+            not self.complete_only,
             self.heatmap_rect.size,
         )
 
@@ -141,7 +194,8 @@ class TrainScene(GuiScene):
                 self.manager,
             ),
         )
-        y += 76
+        self.labels_at: list[tuple[str, int]] = [("Reward source", y - 22)]
+        y += 62
         if self.budgets:
             self.add(
                 "train.budget",
@@ -149,6 +203,58 @@ class TrainScene(GuiScene):
                     list(self.budgets), self.budget, pygame.Rect(x, y, inner, 34), self.manager
                 ),
             )
+            self.labels_at.append(("Training budget", y - 22))
+            y += 62
+        choices = self.session_choices
+        if self.which not in choices:
+            self.which = "all"
+        self.add(
+            "train.sessions",
+            pygame_gui.elements.UIDropDownMenu(
+                list(choices.values()),
+                choices[self.which],
+                pygame.Rect(x, y, inner, 34),
+                self.manager,
+            ),
+        )
+        self.labels_at.append(("Sessions", y - 22))
+        y += CONTROL_GAP
+        self.add(
+            "train.complete",
+            button(
+                self.manager,
+                pygame.Rect(x, y, inner, 34),
+                "Complete takes only" if self.complete_only else "Incomplete takes included",
+                tooltip="Takes stopped before the episode ended are left out unless included",
+            ),
+        )
+        y += CONTROL_GAP
+        self.add("train.seed_down", button(self.manager, pygame.Rect(x, y, 40, 34), "-"))
+        self.add("train.seed_up", button(self.manager, pygame.Rect(x + inner - 40, y, 40, 34), "+"))
+        self.seed_centre = (x + inner // 2, y + 17)
+        y += CONTROL_GAP
+        half = (inner - 8) // 2
+        learned = self.source == "learned"
+        self.add(
+            "train.aggregate",
+            button(
+                self.manager,
+                pygame.Rect(x, y, half, 34),
+                f"Aggregate: {self.graph_aggregate}",
+                tooltip="How PeGLearn combines the demonstrations' graphs (learned graph)",
+            ),
+        )
+        self.add(
+            "train.hard_above_soft",
+            button(
+                self.manager,
+                pygame.Rect(x + half + 8, y, half, 34),
+                f"Hard > soft: {'on' if self.hard_above_soft else 'off'}",
+                tooltip="Put every hard specification above every soft one (learned graph)",
+            ),
+        )
+        for name in ("train.aggregate", "train.hard_above_soft"):
+            self.named[name].enable() if learned else self.named[name].disable()
         self.controls_y = y
         running = self.train_job is not None and self.train_job.running
         self.add(
@@ -193,6 +299,21 @@ class TrainScene(GuiScene):
             self.preview()
         elif name == "train.budget" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
             self.budget = event.text
+        elif name == "train.sessions" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
+            self.which = next(k for k, label in self.session_choices.items() if label == event.text)
+            self.preview()
+        elif name == "train.complete":
+            self.complete_only = not self.complete_only
+            self._changed()
+        elif name in ("train.seed_down", "train.seed_up"):
+            self.seed = max(self.seed + (1 if name == "train.seed_up" else -1), 0)
+        elif name == "train.aggregate":
+            index = GRAPH_AGGREGATES.index(self.graph_aggregate)
+            self.graph_aggregate = GRAPH_AGGREGATES[(index + 1) % len(GRAPH_AGGREGATES)]
+            self._changed()
+        elif name == "train.hard_above_soft":
+            self.hard_above_soft = not self.hard_above_soft
+            self._changed()
         elif name == "train.start":
             self.start()
         elif name == "train.cancel":
@@ -211,16 +332,22 @@ class TrainScene(GuiScene):
             self.start()
         elif key == pygame.K_TAB:
             self.source = self.sources[(self.sources.index(self.source) + 1) % len(self.sources)]
-            self.resize(self.context.window_size)
-            self.preview()
+            self._changed()
+        elif key in (pygame.K_LEFTBRACKET, pygame.K_RIGHTBRACKET):
+            self.seed = max(self.seed + (1 if key == pygame.K_RIGHTBRACKET else -1), 0)
         elif key == pygame.K_p:
             return self._replay()
         return None
 
+    def _changed(self) -> None:
+        """A choice that changes the rewards: the buttons say it, the preview follows."""
+        self.resize(self.context.window_size)
+        self.preview()
+
     def _replay(self) -> Transition:
         from peg_studio.ui.replay import ReplayScene
 
-        return Push(ReplayScene(self.catalog, source=self.source))
+        return Push(ReplayScene(self.catalog, run=self.last_run))
 
     def start(self) -> None:
         if self.train_job is not None and self.train_job.running:
@@ -228,17 +355,17 @@ class TrainScene(GuiScene):
         if not self.session_paths:
             self.status = "No demonstrations of this task yet: record some first."
             return
-        folder = str(policy_folder(self.context.sessions_dir, self.task.name, self.source))
+        folder = new_run_folder(self.context.sessions_dir, self.task.name)
+        self.last_run = folder
         self.train_job = self.context.jobs.start_process(
             "train",
             f"training {self.world.learner}",
             train_job,
             self.task.name,
             self.session_paths,
-            self.source,
-            self.context.seed,
-            self.budgets.get(self.budget),
-            folder,
+            self.request,
+            str(folder),
+            not self.complete_only,
         )
         self.curve_source = self.train_job
         self.result = None
@@ -284,7 +411,7 @@ class TrainScene(GuiScene):
                 return Push(FailureDialog(finished.failure))
             if attribute == "catalog_job":
                 self.catalog = finished.result
-                self.preview()
+                self._changed()
             elif attribute == "preview_job" and finished.result is not None:
                 self.heatmap = image_surface(finished.result.data, finished.result.size)
             elif attribute == "curve_job":
@@ -294,7 +421,7 @@ class TrainScene(GuiScene):
                 summary = self.result["evaluation"]
                 self.status = (
                     f"Done: success {summary['success_rate']:.0%}, "
-                    f"violations {summary['violation_rate']:.0%}. Saved {self.result['policy']}"
+                    f"violations {summary['violation_rate']:.0%}. Run kept in {self.last_run}"
                 )
                 self.since_curve = CURVE_REDRAW_S
                 if not self.world.previews_rewards and self.source != "expert":
@@ -320,26 +447,26 @@ class TrainScene(GuiScene):
             theme.PADDING, theme.HEADER_HEIGHT + 10, LEFT_WIDTH, height - theme.HEADER_HEIGHT - 52
         )
         inner = theme.draw_panel(surface, left)
-        theme.draw_text(
-            surface,
-            "Reward source",
-            inner.topleft,
-            size=theme.FONT_SMALL,
-            colour=theme.TEXT_DIM,
-            bold=True,
-        )
-        if self.budgets:
+        for label, label_y in self.labels_at:
             theme.draw_text(
                 surface,
-                "Training budget",
-                (inner.x, self.controls_y - 22),
+                label,
+                (inner.x, label_y),
                 size=theme.FONT_SMALL,
                 colour=theme.TEXT_DIM,
                 bold=True,
             )
+        theme.draw_text(
+            surface,
+            f"seed {self.seed}",
+            self.seed_centre,
+            size=theme.FONT_BODY,
+            bold=True,
+            anchor="center",
+        )
         count = len(self.session_paths)
-        lines = [f"{count} demonstrations", f"seed {self.context.seed}"]
-        y = self.controls_y + 60
+        lines = [f"{count} demonstrations"]
+        y = self.controls_y + CONTROL_GAP
         for line in lines:
             theme.draw_text(
                 surface, line, (inner.x, y), size=theme.FONT_SMALL, colour=theme.TEXT_DIM

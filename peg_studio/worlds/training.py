@@ -13,7 +13,7 @@ A recipe (`peg_studio/worlds/<name>/recipe.py`, `RECIPE`) provides:
   train one policy together (e.g. grid sessions recorded on different maps);
 - `train(task, sessions, request, out_dir, *, progress, curve)` -> `TrainedPolicy`;
 - `rollouts(task, policy_path, *, episodes, seed, frames, progress)` -> `Rollouts`;
-- `reward_preview(task, sessions, source)`: the inferred rewards to show before
+- `reward_preview(task, sessions, request)`: the inferred rewards to show before
   training, when `World.previews_rewards`.
 - `trained_reward_map(task, policy_path)`: the reward a saved policy was trained on
   as an image-like array, when the world can draw it after training (else None).
@@ -21,6 +21,7 @@ A recipe (`peg_studio/worlds/<name>/recipe.py`, `RECIPE`) provides:
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +36,8 @@ if TYPE_CHECKING:
     from peg_studio.tasks import Task
 
 __all__ = [
+    "GRAPH_AGGREGATES",
+    "RUN_RECORD",
     "CurveFactory",
     "Rollouts",
     "TrainRequest",
@@ -42,7 +45,13 @@ __all__ = [
     "TrainingSessions",
     "read_training_sessions",
     "train_policy",
+    "write_run_record",
 ]
+
+GRAPH_AGGREGATES = ("sum", "votes")
+"""How PeGLearn may combine the demonstrations' local graphs (see `learn_graph`)."""
+RUN_RECORD = "run.json"
+"""The file in a training run's folder with its configuration and result."""
 
 CurveFactory = Callable[[int], EpisodeCallback | None]
 """Given the number of training episodes to expect, the callback that receives each one's return."""
@@ -62,11 +71,47 @@ class TrainRequest:
     """In the world's `Budget.unit`; None: the world's default."""
     options: Mapping[str, Any] = field(default_factory=dict)
     """World-specific settings (the grid's `reward_mode` and `aggregate`)."""
+    graph_aggregate: str = "sum"
+    """How PeGLearn combines the demonstrations' local graphs ("sum" or "votes"), for the
+    learned graph."""
+    hard_above_soft: bool = False
+    """Put every hard specification above every soft one in the learned graph."""
 
     @property
     def graph_name(self) -> str:
         """How the policy file names the rewards' graph: "learned", "manual" or the file."""
         return str(self.graph_file) if self.graph_file is not None else self.source
+
+    def scores(self, sessions: Sequence[Any] | Any, task: Task) -> Any:
+        """The sessions' `ScoreTable` under this request's graph: the one a recipe trains on.
+
+        `sessions` may be their robustness matrix (see `graph_scores`)."""
+        from peg_studio.learn.scoring import graph_scores
+
+        return graph_scores(sessions, task, self.graph, **self.graph_learning)
+
+    @property
+    def graph(self) -> Any:
+        """The graph to weigh the specs with: the loaded `graph_file`, else `source`."""
+        from peg_studio.learn.graph import load_graph
+
+        return load_graph(self.graph_file) if self.graph_file is not None else self.source
+
+    @property
+    def graph_learning(self) -> dict[str, Any]:
+        """`graph_scores`' settings for learning the graph."""
+        return {"aggregate": self.graph_aggregate, "hard_above_soft": self.hard_above_soft}
+
+    def as_json(self) -> dict[str, Any]:
+        """The request as a run's configuration records it."""
+        return {
+            "source": self.graph_name,
+            "seed": self.seed,
+            "budget": self.budget,
+            "options": dict(self.options),
+            "graph_aggregate": self.graph_aggregate,
+            "hard_above_soft": self.hard_above_soft,
+        }
 
 
 @dataclass(frozen=True)
@@ -184,7 +229,37 @@ def train_policy(
             f"--{flag} does not apply to {world.name} tasks"
             + (f"; its options: {', '.join(recipe.options)}" if recipe.options else "")
         )
+    if request.graph_aggregate not in GRAPH_AGGREGATES:
+        raise PegError(
+            f"unknown graph aggregate {request.graph_aggregate!r}; "
+            f"choose one of {', '.join(GRAPH_AGGREGATES)}"
+        )
     recipe.check_sessions(task, sessions)
-    return recipe.train(
+    trained = recipe.train(
         task, list(sessions), request, Path(out_dir), progress=progress, curve=curve
     )
+    write_run_record(Path(out_dir), task, sessions, request, trained)
+    return trained
+
+
+def write_run_record(
+    folder: Path, task: Task, sessions: Sequence[Any], request: TrainRequest, trained: TrainedPolicy
+) -> Path:
+    """`run.json` beside the policy: what was trained on, with which choices, and the result,
+    so that a run folder says what it holds (Replay lists runs by it)."""
+    record = {
+        "task": task.name,
+        "configuration": {
+            **request.as_json(),
+            "sessions": [str(Path(session.path).resolve()) for session in sessions],
+        },
+        "result": {
+            "policy": trained.path.name,
+            "evaluation": trained.evaluation,
+            "graph_edges": [list(edge) for edge in trained.graph_edges or ()],
+            "warning": trained.warning,
+        },
+    }
+    path = folder / RUN_RECORD
+    path.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    return path

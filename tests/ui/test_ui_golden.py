@@ -91,11 +91,12 @@ def _train_policy(sessions_dir):
     """A real grid policy for the Replay scene, trained on the bundled examples."""
     from peg_studio.paths import EXAMPLES_DIR
     from peg_studio.session import iter_session_paths
-    from peg_studio.ui.training import policy_folder, train_job
+    from peg_studio.ui.training import new_run_folder, train_job
+    from peg_studio.worlds.training import TrainRequest
 
     paths = [str(p) for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("grid-5x5-")]
-    folder = policy_folder(sessions_dir, "grid-5x5", "learned")
-    train_job("grid-5x5", paths, "learned", 0, None, str(folder))
+    folder = new_run_folder(sessions_dir, "grid-5x5")
+    train_job("grid-5x5", paths, TrainRequest(), str(folder))
 
 
 @pytest.mark.parametrize("scene", list(FLOWS))

@@ -10,7 +10,7 @@ from peg_studio.tasks import load_task
 from peg_studio.ui.jobs import JobState
 from peg_studio.ui.training import reward_preview
 from peg_studio.worlds.grid.recipe import grid_env_for_sessions, train_grid_policy
-from peg_studio.worlds.training import read_training_sessions
+from peg_studio.worlds.training import TrainRequest, read_training_sessions
 
 MAX_FRAMES = 3000
 
@@ -41,7 +41,7 @@ def test_the_curve_has_points_while_training_runs_and_cancel_keeps_them(studio):
 def test_the_reward_heatmap_is_the_reward_training_uses(source):
     task = load_task("grid-5x5")
     paths = [p for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("grid-5x5-")]
-    preview = reward_preview(task, paths, source)
+    preview = reward_preview(task, paths, TrainRequest(source=source), False)
     sessions = read_training_sessions(paths).sessions
     env = grid_env_for_sessions(task, sessions)
     training = train_grid_policy(

@@ -101,5 +101,5 @@ def test_the_recipe_trains_evaluates_and_replays_on_a_tiny_budget(world, session
     drawn = [len(frames) - 1 for frames in rollouts.frames]
     assert drawn == list(rollouts.steps)  # the start and every step
     assert rollouts.y_up == bool(getattr(task.make_env().unwrapped, "world_y_up", False))
-    preview = world.recipe.reward_preview(task, recorded, "learned")
+    preview = world.recipe.reward_preview(task, recorded, TrainRequest())
     assert (preview is not None) == world.previews_rewards

@@ -1,15 +1,18 @@
 """One training pipeline: `peg-studio train` and the studio's training job see the same
 checks, the same errors and write the same policy files."""
 
+import json
 import re
 
 import pytest
+from session_helpers import record_grid_session
 
 from peg_studio.cli import main
 from peg_studio.errors import ConfigError
 from peg_studio.experiments.grid import grid_task, record_grid_demonstrations
 from peg_studio.learn.rl.double_q import QPolicy
 from peg_studio.ui.training import train_job
+from peg_studio.worlds.training import TrainRequest
 
 POLICY_FILES = ("policy.npz", "policy.json", "graph.json")
 
@@ -35,7 +38,7 @@ def two_maps(one_map, tmp_path_factory):
 def test_the_cli_and_the_studio_write_byte_identical_grid_policies(one_map, tmp_path, capsys):
     cli, studio = tmp_path / "cli", tmp_path / "studio"
     assert main(["train", *one_map, "--task", "grid-5x5", "--out", str(cli)]) == 0
-    result = train_job("grid-5x5", one_map, "learned", 0, None, str(studio))
+    result = train_job("grid-5x5", one_map, TrainRequest(), str(studio))
     assert result["policy"] == str(studio / "policy.npz")
     for name in POLICY_FILES:
         assert (cli / name).read_bytes() == (studio / name).read_bytes(), name
@@ -50,7 +53,7 @@ def test_sessions_on_two_maps_are_refused_the_same_way_by_both(two_maps, tmp_pat
     assert main(["train", *two_maps, "--task", "grid-5x5", "--out", str(tmp_path / "a")]) == 1
     cli_error = capsys.readouterr().err.strip()
     with pytest.raises(ConfigError) as studio_error:
-        train_job("grid-5x5", two_maps, "learned", 0, None, str(tmp_path / "b"))
+        train_job("grid-5x5", two_maps, TrainRequest(), str(tmp_path / "b"))
     assert cli_error.endswith(f"error: {studio_error.value}")
     assert len(cli_error.splitlines()) == 1
     message = str(studio_error.value)
@@ -82,7 +85,7 @@ def test_the_cli_and_the_studio_train_the_same_car_policy(tmp_path, capsys):
     paths = [str(session.path) for session in recorded]
     cli, studio = tmp_path / "cli", tmp_path / "studio"
     assert main(["train", *paths, "--out", str(cli), "--timesteps", "128"]) == 0
-    result = train_job("car-2d", paths, "learned", 0, 128, str(studio))
+    result = train_job("car-2d", paths, TrainRequest(budget=128), str(studio))
     with zipfile.ZipFile(cli / "ppo_learned.zip") as a, zipfile.ZipFile(result["policy"]) as b:
         assert a.read("policy.pth") == b.read("policy.pth")
     recipe = world_of(task).recipe
@@ -90,3 +93,37 @@ def test_the_cli_and_the_studio_train_the_same_car_policy(tmp_path, capsys):
         recipe.rollouts(task, p / "ppo_learned.zip", episodes=2, seed=0) for p in (cli, studio)
     ]
     assert again[0] == again[1]
+
+
+def test_the_cli_and_the_studio_take_the_same_choices_and_keep_them(one_map, tmp_path, capsys):
+    cli, studio = tmp_path / "cli", tmp_path / "studio"
+    choices = ["--seed", "3", "--graph-aggregate", "votes", "--hard-above-soft"]
+    assert main(["train", *one_map, "--out", str(cli), "--episodes", "40", *choices]) == 0
+    request = TrainRequest(seed=3, budget=40, graph_aggregate="votes", hard_above_soft=True)
+    train_job("grid-5x5", one_map, request, str(studio))
+    for name in POLICY_FILES:
+        assert (cli / name).read_bytes() == (studio / name).read_bytes(), name
+    records = [json.loads((folder / "run.json").read_text()) for folder in (cli, studio)]
+    assert records[0] == records[1]
+    configuration = records[0]["configuration"]
+    assert configuration["seed"] == 3 and configuration["graph_aggregate"] == "votes"
+    assert configuration["hard_above_soft"] and len(configuration["sessions"]) == 2
+    assert records[0]["result"]["policy"] == "policy.npz"
+    # hard above soft: every hard specification is above every soft one in the graph
+    edges = [tuple(edge) for edge in records[0]["result"]["graph_edges"]]
+    task = grid_task(5)
+    hard = {spec.name for spec in task.specs if spec.hard}
+    soft = {spec.name for spec in task.specs} - hard
+    assert hard and soft and {(h, s) for h in hard for s in soft} <= set(edges)
+    assert not any(u in soft and v in hard for u, v in edges)
+
+
+def test_incomplete_sessions_train_only_when_included(tmp_path, capsys):
+    parked = record_grid_session(tmp_path / "takes", seed=0, outcome=None, stop_after=1)
+    assert parked.incomplete
+    out = str(tmp_path / "run")
+    assert main(["train", str(parked.path), "--out", out, "--episodes", "5"]) == 1
+    (error,) = capsys.readouterr().err.splitlines()
+    assert "no usable demonstration" in error and "--include-incomplete" in error
+    included = ["--episodes", "5", "--include-incomplete"]
+    assert main(["train", str(parked.path), "--out", out, *included]) == 0

@@ -33,11 +33,11 @@ REWARD_MAP_CELLS = (60, 50)
 def _learners() -> Any:
     """The car's learners: torch and stable-baselines3 come with them, so they load on demand."""
     try:
-        from peg_studio.learn import car_reward, car_reward_model, scoring
+        from peg_studio.learn import car_reward, car_reward_model
         from peg_studio.learn.rl import ppo
     except ImportError as error:
         raise PegError(f"car training is not available in this build: {error}") from None
-    return car_reward, car_reward_model, scoring, ppo
+    return car_reward, car_reward_model, ppo
 
 
 class CarRecipe:
@@ -58,14 +58,11 @@ class CarRecipe:
         progress: ProgressCallback | None = None,
         curve: CurveFactory | None = None,
     ) -> TrainedPolicy:
-        car_reward, _, scoring, ppo = _learners()
-        from peg_studio.learn.graph import load_graph
-
+        car_reward, _, ppo = _learners()
         timesteps = request.budget or DEFAULT_TIMESTEPS
         reward, model, edges = "expert", None, None
         if request.source != "expert":
-            graph = load_graph(request.graph_file) if request.graph_file else request.source
-            table = scoring.graph_scores(sessions, task, graph)
+            table = request.scores(sessions, task)
             edges = tuple(table.graph.edges)
             reward = "learned"
             model = car_reward.fit_car_reward(
@@ -143,14 +140,14 @@ class CarRecipe:
             step_seconds=step_seconds,
         )
 
-    def reward_preview(self, task: Task, sessions: Sequence[Any], source: str) -> None:
+    def reward_preview(self, task: Task, sessions: Sequence[Any], request: TrainRequest) -> None:
         """Nothing before training: the car's reward is fitted as training's first phase."""
         return None
 
     def trained_reward_map(self, task: Task, policy_path: Path) -> np.ndarray | None:
         """The learned reward over the workspace (rows from the far side, y up), when the
         reward model is a function of x and y only; None otherwise or for the expert reward."""
-        _, car_reward_model, _, _ = _learners()
+        _, car_reward_model, _ = _learners()
         model_path = Path(policy_path).parent / "car_reward.pt"
         if not model_path.is_file():
             return None

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -156,6 +156,7 @@ def grid_rewards(
     graph: nx.DiGraph | str = "learned",
     rho: np.ndarray | None = None,
     aggregate: str = GRID_AGGREGATE,
+    graph_learning: Mapping[str, Any] | None = None,
     phases: dict[str, float] | None = None,
 ) -> GridRewards:
     """Score, weigh and reward; the parameters are those of `train_grid_policy`.
@@ -165,7 +166,9 @@ def grid_rewards(
     phases = {} if phases is None else phases
     if rho is None:
         rho = _timed(phases, "score", lambda: robustness_matrix(sessions, task))
-    table = _timed(phases, "graph", lambda: graph_scores(rho, task, graph))
+    table = _timed(
+        phases, "graph", lambda: graph_scores(rho, task, graph, **(graph_learning or {}))
+    )
     states = demo_states(sessions)
     rewards = _timed(
         phases, "rewards", lambda: ramp_rewards(states, table.scores, n_states, aggregate=aggregate)
@@ -183,6 +186,7 @@ def train_grid_policy(
     config: DoubleQConfig | None = None,
     rho: np.ndarray | None = None,
     aggregate: str = GRID_AGGREGATE,
+    graph_learning: Mapping[str, Any] | None = None,
     progress: ProgressCallback | None = None,
     on_episode: EpisodeCallback | None = None,
 ) -> GridTraining:
@@ -208,6 +212,8 @@ def train_grid_policy(
     aggregate : {"max", "mean"}
         How `ramp_rewards` combines demonstrations through one state; default
         `GRID_AGGREGATE` ("max"); "mean" is the alternative of docs/method.md §4.2.
+    graph_learning : mapping, optional
+        How PeGLearn learns a "learned" graph (`graph_scores`' aggregate, hard_above_soft).
     progress, on_episode : callable, optional
         Passed to `train_double_q`: progress and cancel, each episode's return.
     """
@@ -219,7 +225,14 @@ def train_grid_policy(
         config = replace(config, max_steps=grid.max_steps)
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     graph, scores, rewards = grid_rewards(
-        task, sessions, model.n_states, graph=graph, rho=rho, aggregate=aggregate, phases=phases
+        task,
+        sessions,
+        model.n_states,
+        graph=graph,
+        rho=rho,
+        aggregate=aggregate,
+        graph_learning=graph_learning,
+        phases=phases,
     )
     policy = _timed(
         phases,
@@ -308,10 +321,11 @@ class GridRecipe:
             task,
             sessions,
             env=env,
-            graph=pg.load_graph(request.graph_file) if request.graph_file else request.source,
+            graph=request.graph,
             seed=request.seed,
             config=config,
             aggregate=aggregate,
+            graph_learning=request.graph_learning,
             progress=PhaseProgress(progress, 0.0, 0.9, "Double-Q"),
             on_episode=on_episode,
         )
@@ -393,11 +407,20 @@ class GridRecipe:
             step_seconds=None,
         )
 
-    def reward_preview(self, task: Task, sessions: Sequence[Any], source: str) -> RewardPreview:
-        """The ramp reward of every cell for `source`: exactly what `train` will train on."""
+    def reward_preview(
+        self, task: Task, sessions: Sequence[Any], request: TrainRequest
+    ) -> RewardPreview:
+        """The ramp reward of every cell for `request`: exactly what `train` will train on."""
         env = grid_env_for_sessions(task, sessions)
         grid = env.unwrapped
-        rewards = grid_rewards(task, sessions, grid.n_states, graph=source).rewards
+        rewards = grid_rewards(
+            task,
+            sessions,
+            grid.n_states,
+            graph=request.graph,
+            aggregate=request.options.get("aggregate") or GRID_AGGREGATE,
+            graph_learning=request.graph_learning,
+        ).rewards
         marks = {
             grid.state_to_cell(grid.start_state): "S",
             grid.state_to_cell(grid.goal_state): "G",
