@@ -24,7 +24,8 @@ def _safe_neighbour(env):
 
 
 def _find_in_review_and_graph(driver, saved):
-    """From Home: the saved take is scored in Review, replays faithfully, and is in the graph."""
+    """From Home: the saved take is scored in Review, replays faithfully, and is in the graph
+    (an incomplete take, stopped before its episode ended, is not learned from)."""
     driver.play([{"click": "home.review"}])
     driver.settle()
     review = driver.scene
@@ -44,7 +45,8 @@ def _find_in_review_and_graph(driver, saved):
     graph = driver.scene
     assert isinstance(graph, GraphScene)
     assert [panel.title.split(" ")[0] for panel in graph.result["panels"]] == ["Learned", "Manual"]
-    assert saved.path.stem in [row["name"] for row in graph.result["rows"]]
+    learned_from = [row["name"] for row in graph.result["rows"]]
+    assert (saved.path.stem in learned_from) != saved.incomplete
 
 
 def test_grid_recorded_by_clicking_is_saved_scored_reviewed_and_graphed(studio):
@@ -53,7 +55,7 @@ def test_grid_recorded_by_clicking_is_saved_scored_reviewed_and_graphed(studio):
     record = driver.scene
     assert isinstance(record, RecordScene)
     recording = record.recording
-    for _ in range(3):
+    for _ in range(12):  # towards the goal until the episode ends
         if recording.status not in (TakeState.READY, TakeState.RECORDING):
             break
         driver.play([{"cell": list(_safe_neighbour(record.env))}], tail_frames=8)

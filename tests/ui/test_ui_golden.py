@@ -168,8 +168,8 @@ def test_training_from_the_train_scene_runs_in_a_worker_and_saves_a_policy(studi
     assert len(job.points) > 10  # the learning curve
     driver.play([{"key": "p"}, {"wait": "jobs"}], tail_frames=30)
     replay = driver.scene
-    assert replay.name == "replay" and replay.rollouts is not None
-    assert len(replay.rollouts["frames"]) == 10 and replay.position > 0
+    assert replay.name == "replay" and replay.current_run.folder == train.last_run
+    assert len(replay.episodes) == 10 and replay.position > 0
 
 
 def test_cancel_stops_training_and_says_so(studio):
