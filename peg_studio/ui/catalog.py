@@ -170,11 +170,16 @@ def load_catalog(
     return catalog
 
 
+SHORT_WEIGHTING = {"manual DAG": "DAG", "learned graph": "learned", "given graph": "given"}
+"""Weighting names short enough for a column header ("uniform" is short already)."""
+
+
 def score_title(task: Task) -> str:
-    """The tables' score column says which weights produced it: "Score (manual DAG)"."""
+    """The tables' score column says which weights produced it: "Score (DAG)"."""
     from peg_studio.learn.scoring import weighting_name
 
-    return f"Score ({weighting_name(task, CATALOG_WEIGHTS)})"
+    weighting = weighting_name(task, CATALOG_WEIGHTS)
+    return f"Score ({SHORT_WEIGHTING.get(weighting, weighting)})"
 
 
 def start_loading(context: Any, task: Task) -> Any:

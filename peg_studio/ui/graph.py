@@ -137,7 +137,7 @@ def compute_session_graphs(
         "panels": panels,
         "rows": rows,
         "groups": None,
-        "score_title": f"Score ({learned.weighting}, {aggregate})",
+        "score_title": f"Score (learned, {aggregate})",
     }
 
 
@@ -175,7 +175,7 @@ def compute_rating_graphs(path: Path, size_px: tuple[int, int], *, progress: Any
         "panels": list(panels.values()),
         "rows": rows,
         "groups": list(panels),
-        "score_title": "Score (ratings graph)",
+        "score_title": "Score (ratings)",
     }
 
 
@@ -221,10 +221,8 @@ class GraphScene(GuiScene):
             [
                 Column("rank", "#", 0.5, fmt=lambda v: "–" if v is None else str(v)),
                 Column("name", "Demonstration", 2.6),
-                Column("score", "Score (learned graph)", 1.6, fmt=format_number),
-                Column(
-                    "manual_rank", "# (manual DAG)", 1.1, fmt=lambda v: "–" if v is None else str(v)
-                ),
+                Column("score", "Score (learned)", 1.4, fmt=format_number),
+                Column("manual_rank", "# (DAG)", 0.9, fmt=lambda v: "–" if v is None else str(v)),
             ],
             sort_key="rank",
         )

@@ -92,12 +92,12 @@ class HomeScene(GuiScene):
 
     def _columns(self, task: Task) -> list[Column]:
         columns = [
-            Column("name", "Session", 2.7),
+            Column("name", "Session", 2.6),
             Column("operator", "Operator", 1.1),
-            Column("steps", "Steps", 0.6, fmt=lambda v: "–" if v is None else str(v)),
+            Column("steps", "Steps", 0.7, fmt=lambda v: "–" if v is None else str(v)),
             Column("outcome", "Outcome", 1.5),
         ]
-        columns.append(Column("score", score_title(task), 1.5, fmt=format_number))
+        columns.append(Column("score", score_title(task), 1.2, fmt=format_number))
         columns.append(Column("rank", "Rank", 0.6, fmt=lambda v: "–" if v is None else str(v)))
         return columns
 
@@ -344,7 +344,8 @@ class HomeScene(GuiScene):
         folder = self.context.sessions_dir / task.name
         theme.draw_text(
             surface,
-            f"{count} usable · saved to {folder}",
+            f"{count} usable · scores weighted by the "
+            f"{self.catalog.weighting if self.catalog is not None else '…'} · saved to {folder}",
             (table.x, theme.HEADER_HEIGHT + 38),
             size=theme.FONT_SMALL,
             colour=theme.TEXT_DIM,

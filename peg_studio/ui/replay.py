@@ -145,6 +145,8 @@ class ReplayScene(GuiScene):
         if self.loop:
             self.episode = 0
             self.position = self.hold = 0.0
+        else:  # the last episode stays on its last step, under the totals
+            self.position = float(len(self.episodes[self.episode]["frames"]) - 1)
 
     def _waiting(self) -> bool:
         """The current episode has not arrived yet (the worker is still running it)."""
@@ -376,7 +378,7 @@ class ReplayScene(GuiScene):
         if not self.episodes:
             job = self.jobs.get("rollouts")
             text = (
-                f"Running episode 1 of {EPISODES}… ({job.message})"
+                f"Running episode 1 of {EPISODES}: {job.message}…"
                 if job is not None
                 else "Running the policy…"
             )

@@ -77,7 +77,7 @@ def session_columns(task: Task) -> list[Column]:
         )
     columns += [
         Column("satisfied", "Sat.", 0.5, fmt=lambda v: "–" if v is None else v),
-        Column("score", score_title(task), 1.4, fmt=format_number),
+        Column("score", score_title(task), 1.1, fmt=format_number),
         Column("rank", "Rank", 0.5, fmt=lambda v: "–" if v is None else str(v)),
     ]
     return columns
@@ -372,7 +372,8 @@ class ReviewScene(GuiScene):
         draw_header(
             surface,
             f"Review · {self.task.name}",
-            f"{count} sessions scored against {len(self.task.specs)} specifications",
+            f"{count} sessions scored against {len(self.task.specs)} specifications"
+            + (f", weighted by the {self.catalog.weighting}" if self.catalog is not None else ""),
         )
         self.table.draw(surface)
         pygame.draw.rect(surface, theme.PANEL, self.plot_rect, border_radius=6)

@@ -156,6 +156,7 @@ def policy_rollouts(
     task = load_task(task_name)
     recipe = world_of(task).recipe
     done: list[dict] = []
+    report(progress, 0, episodes, "loading the policy")
     for episode in range(episodes):
         rollouts = recipe.rollouts(task, policy_path, episodes=1, seed=seed + episode, frames=True)
         done.append(

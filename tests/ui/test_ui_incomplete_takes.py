@@ -24,7 +24,7 @@ def test_a_parked_car_stopped_after_a_second_is_incomplete_everywhere(studio):
     assert row["outcome"] == "incomplete (stopped)" and row["rank"] is None
     ranked = [row for row in home.table.rows if row["rank"] is not None]
     assert ranked and all(row["outcome"] != "incomplete (stopped)" for row in ranked)
-    assert home.table.columns[-2].title == "Score (manual DAG)"
+    assert home.table.columns[-2].title == "Score (DAG)"
 
     driver.play([{"key": "v"}, {"wait": "jobs"}])
     review = driver.scene

@@ -45,7 +45,8 @@ def test_rollouts_are_sent_one_episode_at_a_time(tmp_path):
     run = _trained_grid_run(tmp_path)
     progress = Progress()
     result = policy_rollouts("grid-5x5", str(run / "policy.npz"), 3, 0, progress=progress)
-    assert progress.calls == ["episode", "progress"] * 3  # each leaves as soon as it is done
+    # each episode leaves as soon as it is done
+    assert progress.calls == ["progress", *["episode", "progress"] * 3]
     assert len(result["episodes"]) == 3
 
 
@@ -63,6 +64,8 @@ def test_replay_stops_after_the_episodes_with_the_totals_and_loops_on_request(st
     violations = sum(e["violation"] for e in replay.episodes)
     assert replay.tally() == (10, successes, violations)
     assert replay.tally_text().startswith(f"Done: 10 episodes · success {successes}")
+    last = len(replay.episodes[-1]["frames"]) - 1
+    assert (replay.episode, replay.position) == (9, last)  # the last episode, at its end
     shown = (replay.episode, replay.position)
     driver.play([], tail_frames=120)  # two seconds later: still the totals, nothing restarts
     assert replay.finished and (replay.episode, replay.position) == shown
