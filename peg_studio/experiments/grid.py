@@ -23,7 +23,7 @@ from peg_studio.errors import ConfigError
 from peg_studio.experiments.demonstrations import record_synthetic
 from peg_studio.learn.rl.double_q import DoubleQConfig, train_double_q
 from peg_studio.learn.rl.evaluation import Evaluation, evaluate_policy, success_probability
-from peg_studio.learn.rl.irl import maxent_irl, mce_irl
+from peg_studio.learn.rl.irl import IRL_TOLERANCE, maxent_irl, mce_irl
 from peg_studio.learn.rl.model import TabularModel
 from peg_studio.learn.rl.planning import plan_safe_reach
 from peg_studio.learn.scoring import robustness_matrix
@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEMONSTRATOR",
+    "IRL_REWARD_SCALE",
     "METHODS",
     "GridExperimentResult",
     "MethodResult",
@@ -54,6 +55,14 @@ DEMONSTRATOR = "careful"
 shortest-path `good` clicker every learner copies routes that squeeze between
 obstacles, and PeGLearn reaches 79.3 % against the optimum's 84.1 %; with
 `careful`, 81.4 %.
+"""
+IRL_REWARD_SCALE = 50.0
+"""The IRL rewards go through the ramp rewards' learner and payment, their best state worth this.
+
+*Measured* (docs/results/grid.md, 8x8, slip 0.2, seeds 0-19, converged fits): at their own
+scale (best state worth 7-13 for MaxEnt, 20-80 for MCE) the learner mostly hovers (exact
+success MaxEnt 14.8 %, MCE 34.7 %); best state worth 50: 41.9 % and 46.6 %; 100 or 200: 35-36 %
+and 43-46 %; 400 (the ramp's): 36 % and 37 % (seeds 0-9).
 """
 SUMMARY_KEYS = ("success_rate", "violation_rate", "mean_steps", "seconds")
 
@@ -84,12 +93,16 @@ def record_grid_demonstrations(
 
 @dataclass(frozen=True)
 class MethodResult:
-    """One method's greedy evaluation, its exact success probability, and phase wall times (s)."""
+    """One method's greedy evaluation, its exact success probability, and phase wall times (s).
+
+    `fit_steps`: the optimizer steps an IRL baseline took to converge (None for the others).
+    """
 
     name: str
     evaluation: Evaluation
     phases: dict[str, float]
     exact_success: float
+    fit_steps: int | None = None
 
     @property
     def seconds(self) -> float:
@@ -155,6 +168,11 @@ class GridExperimentResult:
         ]
         lines.insert(1, "  ".join("-" * w for w in widths))
         shared = ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in self.shared_phases.items())
+        shared += "".join(
+            f"; {name} converged in {m.fit_steps} L-BFGS steps"
+            for name, m in self.methods.items()
+            if m.fit_steps is not None
+        )
         outcomes = ", ".join(self.demo_outcomes)
         return "\n".join(
             [
@@ -224,10 +242,7 @@ def run_grid_experiment(
     base_config = config or DoubleQConfig()
     if base_config.max_steps is None:
         base_config = replace(base_config, max_steps=grid.max_steps)
-    # The IRL rewards go through the same learner and payment as the ramp rewards, at their
-    # own scale: theirs is meaningful (log-likelihood units), the ramp's is not. Rescaled to
-    # the ramp's, or paid at every visit, they did worse (docs/results/grid.md).
-    irl_config = replace(base_config, reward_scale=None)
+    irl_config = replace(base_config, reward_scale=IRL_REWARD_SCALE)
     evaluation_seed = 1_000_000 + 1000 * seed
     shared = _Clock()
     total_steps = 2 + len(methods)
@@ -251,6 +266,7 @@ def run_grid_experiment(
     peglearn_scores = np.zeros(len(sessions))
     for index, method in enumerate(methods):
         clock = _Clock()
+        fit_steps = None
         rng = np.random.default_rng([seed, index])
         if method in ("peglearn", "manual"):
             training = train_grid_policy(
@@ -271,6 +287,7 @@ def run_grid_experiment(
         elif method in ("maxent_irl", "mce_irl"):
             fit = maxent_irl if method == "maxent_irl" else mce_irl
             fitted = clock.run("rewards", lambda f=fit: f(model, states))
+            fit_steps = fitted.iterations
             policy = clock.run(
                 "training",
                 lambda r=fitted.rewards, g=rng: train_double_q(model, r, rng=g, config=irl_config),
@@ -284,7 +301,7 @@ def run_grid_experiment(
             lambda a=actions: evaluate_policy(env, a, trials=trials, seed=evaluation_seed),
         )
         exact = success_probability(model, actions, grid.max_steps)
-        results[method] = MethodResult(method, evaluation, clock.phases, exact)
+        results[method] = MethodResult(method, evaluation, clock.phases, exact, fit_steps)
         report(progress, 3 + index, total_steps, method)
 
     optimum = plan_safe_reach(model).success_probability[model.start_state]
@@ -375,6 +392,9 @@ def run_record(result: GridExperimentResult) -> dict[str, Any]:
         "demo_outcomes": list(result.demo_outcomes),
         "methods": result.to_json(),
         "exact_success": {name: m.exact_success for name, m in result.methods.items()},
+        "fit_steps": {
+            name: m.fit_steps for name, m in result.methods.items() if m.fit_steps is not None
+        },
     }
 
 
@@ -472,6 +492,18 @@ def write_sweep_report(
             lines.append(
                 f"| {row['size']} | {row['slip']:g} | {row['demos']} | " + " | ".join(cells) + " |"
             )
+    fitted = [m for m in methods if all(m in run.get("fit_steps", {}) for run in runs)]
+    if fitted:
+        steps = ", ".join(
+            f"{m} {np.median([run['fit_steps'][m] for run in runs]):g} / "
+            f"{max(run['fit_steps'][m] for run in runs)}"
+            for m in fitted
+        )
+        lines += [
+            "",
+            f"L-BFGS steps to converge (gradient max-norm <= {IRL_TOLERANCE:g}), median / max "
+            f"over the {len(runs)} runs: {steps}.",
+        ]
     markdown = out / f"{name}.md"
     markdown.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
