@@ -64,7 +64,7 @@ def draw_robustness(
 def session_columns(task: Task) -> list[Column]:
     """Session, operator, outcome, one robustness column per spec, satisfied count, score, rank."""
     columns = [
-        Column("name", "Session", 2.6),
+        Column("name", "Session", 2.2),
         Column("operator", "Operator", 1.0),
         Column("outcome", "Outcome", 1.2),
     ]
@@ -77,7 +77,7 @@ def session_columns(task: Task) -> list[Column]:
         )
     columns += [
         Column("satisfied", "Sat.", 0.5, fmt=lambda v: "–" if v is None else v),
-        Column("score", score_title(task), 1.1, fmt=format_number),
+        Column("score", score_title(task), 1.3, fmt=format_number),
         Column("rank", "Rank", 0.5, fmt=lambda v: "–" if v is None else str(v)),
     ]
     return columns
