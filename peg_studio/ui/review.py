@@ -13,7 +13,7 @@ import pygame
 import pygame_gui
 
 from peg_studio.ui import theme
-from peg_studio.ui.catalog import start_loading
+from peg_studio.ui.catalog import score_title, start_loading
 from peg_studio.ui.dialogs import FailureDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.plots import robustness_plot
@@ -64,7 +64,7 @@ def draw_robustness(
 def session_columns(task: Task) -> list[Column]:
     """Session, operator, outcome, one robustness column per spec, satisfied count, score, rank."""
     columns = [
-        Column("name", "Session", 2.6),
+        Column("name", "Session", 2.2),
         Column("operator", "Operator", 1.0),
         Column("outcome", "Outcome", 1.2),
     ]
@@ -77,7 +77,7 @@ def session_columns(task: Task) -> list[Column]:
         )
     columns += [
         Column("satisfied", "Sat.", 0.5, fmt=lambda v: "–" if v is None else v),
-        Column("score", "Score", 0.8, fmt=format_number),
+        Column("score", score_title(task), 1.3, fmt=format_number),
         Column("rank", "Rank", 0.5, fmt=lambda v: "–" if v is None else str(v)),
     ]
     return columns
@@ -120,7 +120,7 @@ class ReviewScene(GuiScene):
 
     def _show_catalog(self) -> None:
         rows = []
-        for entry in self.catalog.usable:
+        for entry in [*self.catalog.usable, *self.catalog.incomplete]:
             row = entry.row()
             satisfied = sum(1 for value in entry.robustness.values() if value >= 0)
             row["satisfied"] = f"{satisfied}/{len(self.task.specs)}" if entry.robustness else None
@@ -218,7 +218,7 @@ class ReviewScene(GuiScene):
             self._toggle_play()
         elif name == "review.timeline" and event.type == pygame_gui.UI_HORIZONTAL_SLIDER_MOVED:
             self.position = float(event.value)
-            self.playing = False
+            self._set_playing(False)
         elif name == "review.graph":
             return self._open_graph()
         return None
@@ -236,7 +236,7 @@ class ReviewScene(GuiScene):
         elif key == pygame.K_SPACE:
             self._toggle_play()
         elif key in (pygame.K_LEFT, pygame.K_RIGHT) and self.playback is not None:
-            self.playing = False
+            self._set_playing(False)
             self.position = min(
                 max(round(self.position) + (1 if key == pygame.K_RIGHT else -1), 0),
                 self.playback.steps,
@@ -262,7 +262,7 @@ class ReviewScene(GuiScene):
             if area is not None and area.collidepoint(event.pos):
                 fraction = (event.pos[0] - area.x) / max(area.width, 1)
                 self.position = round(fraction * self.playback.steps)
-                self.playing = False
+                self._set_playing(False)
         self.extra_targets = self._targets()
         return None
 
@@ -271,10 +271,14 @@ class ReviewScene(GuiScene):
             return
         if not self.playing and self.position >= self.playback.steps:
             self.position = 0.0
-        self.playing = not self.playing
+        self._set_playing(not self.playing)
+
+    def _set_playing(self, playing: bool) -> None:
+        """Play or stop, and the button says what pressing it will do next."""
+        self.playing = playing
         play = self.named.get("review.play")
         if play is not None:
-            play.set_text("Pause" if self.playing else "Play")
+            play.set_text("Pause" if playing else "Play")
 
     def _open_graph(self) -> Transition | None:
         from peg_studio.ui.graph import GraphScene
@@ -289,7 +293,7 @@ class ReviewScene(GuiScene):
         self.selected_entry = entry
         if self.detail_job is not None and self.detail_job.running:
             self.detail_job.cancel()
-        self.playing = False
+        self._set_playing(False)
         self.detail_job = self.context.jobs.start_thread(
             "review",
             "preparing the replay",
@@ -368,7 +372,8 @@ class ReviewScene(GuiScene):
         draw_header(
             surface,
             f"Review · {self.task.name}",
-            f"{count} sessions scored against {len(self.task.specs)} specifications",
+            f"{count} sessions scored against {len(self.task.specs)} specifications"
+            + (f", weighted by the {self.catalog.weighting}" if self.catalog is not None else ""),
         )
         self.table.draw(surface)
         pygame.draw.rect(surface, theme.PANEL, self.plot_rect, border_radius=6)

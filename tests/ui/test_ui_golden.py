@@ -91,11 +91,12 @@ def _train_policy(sessions_dir):
     """A real grid policy for the Replay scene, trained on the bundled examples."""
     from peg_studio.paths import EXAMPLES_DIR
     from peg_studio.session import iter_session_paths
-    from peg_studio.ui.training import policy_folder, train_job
+    from peg_studio.ui.training import new_run_folder, train_job
+    from peg_studio.worlds.training import TrainRequest
 
     paths = [str(p) for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("grid-5x5-")]
-    folder = policy_folder(sessions_dir, "grid-5x5", "learned")
-    train_job("grid-5x5", paths, "learned", 0, None, str(folder))
+    folder = new_run_folder(sessions_dir, "grid-5x5")
+    train_job("grid-5x5", paths, TrainRequest(), str(folder))
 
 
 @pytest.mark.parametrize("scene", list(FLOWS))
@@ -167,8 +168,8 @@ def test_training_from_the_train_scene_runs_in_a_worker_and_saves_a_policy(studi
     assert len(job.points) > 10  # the learning curve
     driver.play([{"key": "p"}, {"wait": "jobs"}], tail_frames=30)
     replay = driver.scene
-    assert replay.name == "replay" and replay.rollouts is not None
-    assert len(replay.rollouts["frames"]) == 10 and replay.position > 0
+    assert replay.name == "replay" and replay.current_run.folder == train.last_run
+    assert len(replay.episodes) == 10 and replay.position > 0
 
 
 def test_cancel_stops_training_and_says_so(studio):
