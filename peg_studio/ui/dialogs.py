@@ -1,7 +1,9 @@
-"""Modal dialogs drawn over the scene below: a failure message, a yes/no question."""
+"""Modal dialogs drawn over the scene below: a failure message, a question with a few answers."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import pygame
@@ -76,42 +78,77 @@ class FailureDialog(Dialog):
         return Pop() if key in (pygame.K_RETURN, pygame.K_KP_ENTER, pygame.K_ESCAPE) else None
 
 
-class ConfirmDialog(Dialog):
-    """A yes/no question; pops with True (Enter/Y) or False (Esc/N)."""
+@dataclass(frozen=True)
+class Choice:
+    """One answer to a question: what `Pop` carries, the button's label and the key that picks it."""
 
-    name = "confirm"
-    hints = (("Y", "yes"), ("N", "no"))
+    answer: str
+    label: str
+    key: str
+    """A pygame key name ("return", "d", "escape"), shown on the button and in the footer."""
 
-    def __init__(self, title: str, question: str, yes: str = "Yes", no: str = "Cancel") -> None:
+
+class QuestionDialog(Dialog):
+    """A question with a few answers; pops with the chosen `Choice.answer`.
+
+    The first choice is the primary one; the last is what Esc means (Cancel),
+    so Esc never picks an answer that loses work. Buttons and the footer are
+    made from the same choices, so they always name the same keys.
+    """
+
+    name = "question"
+    waits_for_answer = True
+
+    def __init__(self, title: str, question: str, choices: Sequence[Choice]) -> None:
+        if len(choices) < 2 or choices[-1].key != "escape":
+            raise ValueError("a question needs at least two choices, the last one on Esc")
         self.title = title
         self.question = question
-        self.yes, self.no = yes, no
+        self.choices = tuple(choices)
+
+    @property
+    def hints(self):  # type: ignore[override]
+        return [(_key_label(choice.key), choice.label) for choice in self.choices]
 
     def body(self) -> list[str]:
         return [self.question]
 
     def build(self, size: tuple[int, int]) -> None:
         box = self.box(size)
-        self.add(
-            "confirm.yes",
-            button(
-                self.manager,
-                pygame.Rect(box.right - 132, box.bottom - 52, 112, 36),
-                self.yes,
-                primary=True,
-            ),
-        )
-        self.add(
-            "confirm.no",
-            button(self.manager, pygame.Rect(box.right - 256, box.bottom - 52, 112, 36), self.no),
-        )
+        right = box.right - 20
+        for index, choice in enumerate(reversed(self.choices)):
+            width = 150
+            self.add(
+                f"question.{choice.answer}",
+                button(
+                    self.manager,
+                    pygame.Rect(right - width, box.bottom - 52, width, 36),
+                    f"{choice.label}  [{_key_label(choice.key)}]",
+                    primary=index == len(self.choices) - 1,
+                ),
+            )
+            right -= width + 12
 
     def on_widget(self, name: str, event: Any) -> Transition | None:
-        return Pop(name == "confirm.yes") if name in ("confirm.yes", "confirm.no") else None
+        for choice in self.choices:
+            if name == f"question.{choice.answer}":
+                return Pop(choice.answer)
+        return None
 
     def on_key(self, key: int, event: Any) -> Transition | None:
-        if key in (pygame.K_RETURN, pygame.K_KP_ENTER, pygame.K_y):
-            return Pop(True)
-        if key in (pygame.K_ESCAPE, pygame.K_n):
-            return Pop(False)
+        pressed = pygame.key.name(key)
+        if key == pygame.K_KP_ENTER:
+            pressed = "return"
+        for choice in self.choices:
+            if pressed == choice.key:
+                return Pop(choice.answer)
         return None
+
+
+def _key_label(name: str) -> str:
+    """How a key is written on a button: Enter, Esc, or the letter in capitals."""
+    return {"return": "Enter", "escape": "Esc"}.get(name, name.upper() if len(name) == 1 else name)
+
+
+CANCEL = Choice("cancel", "Cancel", "escape")
+"""The answer that leaves everything as it was."""

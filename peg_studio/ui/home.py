@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import getpass
 from typing import TYPE_CHECKING, Any
 
 import pygame
@@ -11,7 +10,7 @@ import pygame_gui
 from peg_studio.paths import DEVICES_DIR
 from peg_studio.ui import theme
 from peg_studio.ui.catalog import Catalog, start_loading
-from peg_studio.ui.dialogs import FailureDialog
+from peg_studio.ui.dialogs import CANCEL, Choice, FailureDialog, QuestionDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.scenes import Push, Quit, Transition
 from peg_studio.ui.widgets import (
@@ -21,6 +20,7 @@ from peg_studio.ui.widgets import (
     button,
     draw_bar,
     draw_header,
+    fit_text,
     format_number,
 )
 from peg_studio.worlds import world_of
@@ -30,6 +30,11 @@ if TYPE_CHECKING:
 
 LEFT_WIDTH = 380
 PROGRESS_WIDTH = 260
+FIELD_LABEL_WIDTH = 96
+"""Room for "Operator" and "Input device" left of their fields."""
+SPEC_ROW_HEIGHT = 36
+OPERATOR_NEEDED = "Type a name or code to record."
+OPERATOR_HINT = "Required before recording."
 NAVIGATION = (
     ("record", "Record", pygame.K_r, "R"),
     ("review", "Review", pygame.K_v, "V"),
@@ -77,8 +82,9 @@ class HomeScene(GuiScene):
             task = load_task(context.task_name)
             self.tasks[task.name] = task
             context.task_name = task.name
-        if not context.operator:
-            context.operator = _default_operator()
+        self.operator_needed = False
+        self.leaving: Transition | None = None
+        self.asking = False
         self.table = Table(self._columns(self.tasks[context.task_name]), sort_key="rank")
         self.catalog: Catalog | None = None
         self.job: Job | None = None
@@ -123,7 +129,28 @@ class HomeScene(GuiScene):
             cancel.show() if self.job is not None and self.job.running else cancel.hide()
 
     def resume(self, result: object = None) -> None:
+        if self.asking:  # back from the quit question
+            self.asking = False
+            self.leaving = Quit() if result == "quit" else None
+            return
         self.refresh()
+
+    def close_requested(self) -> Transition | None:
+        """Quitting asks only when work would be lost: a job other than reading the sessions."""
+        running = [
+            job for job in self.context.jobs.jobs if job.running and job is not self.job
+        ]
+        if not running:
+            return None
+        self.asking = True
+        doing = "; ".join(job.doing for job in running)
+        return Push(
+            QuestionDialog(
+                "Quit PeG Studio?",
+                f"Still running: {doing}. Quitting stops it, and what it has done so far is lost.",
+                (Choice("quit", "Quit", "return"), CANCEL),
+            )
+        )
 
     def build(self, size: tuple[int, int]) -> None:
         width, height = size
@@ -137,13 +164,21 @@ class HomeScene(GuiScene):
                 names, self.context.task_name, pygame.Rect(x, y + 24, inner, 34), self.manager
             ),
         )
-        self.operator_y = y + 300
-        self.add(
+        # the fields and buttons sit at the bottom of the left panel, so they fit at the
+        # smallest window; the specification list above takes the room that is left
+        field_x = x + FIELD_LABEL_WIDTH
+        field_width = inner - FIELD_LABEL_WIDTH
+        nav_height = 44 + 2 * 50
+        self.operator_y = self.left_panel(size).bottom - theme.PADDING - nav_height - 122
+        operator = self.add(
             "home.operator",
             pygame_gui.elements.UITextEntryLine(
-                pygame.Rect(x, self.operator_y + 24, inner, 34), self.manager
+                pygame.Rect(field_x, self.operator_y, field_width, 34),
+                self.manager,
+                placeholder_text="name or participant code",
             ),
-        ).set_text(self.context.operator)
+        )
+        operator.set_text(self.context.operator)
         self.choices = input_choices(self.task)
         labels = [label for label, _ in self.choices]
         current = next(
@@ -153,14 +188,14 @@ class HomeScene(GuiScene):
             labels.append(self.context.input_spec)
             self.choices.append((self.context.input_spec, self.context.input_spec))
             current = self.context.input_spec
-        self.input_y = self.operator_y + 72
+        self.input_y = self.operator_y + 62
         self.add(
             "home.input",
             pygame_gui.elements.UIDropDownMenu(
-                labels, current, pygame.Rect(x, self.input_y + 24, inner, 34), self.manager
+                labels, current, pygame.Rect(field_x, self.input_y, field_width, 34), self.manager
             ),
         )
-        nav_y = self.input_y + 84
+        nav_y = self.input_y + 34 + 26
         half = (inner - 10) // 2
         for index, (key, label, _, shortcut) in enumerate(NAVIGATION):
             rect = (
@@ -204,20 +239,35 @@ class HomeScene(GuiScene):
         )
         self._show_cancel()
 
+    @staticmethod
+    def left_panel(size: tuple[int, int]) -> pygame.Rect:
+        """The panel of task, specifications, operator, input and navigation."""
+        return pygame.Rect(
+            theme.PADDING, theme.HEADER_HEIGHT + 10, LEFT_WIDTH, size[1] - theme.HEADER_HEIGHT - 52
+        )
+
     def on_widget(self, name: str, event: Any) -> Transition | None:
         if name == "home.task" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
             self.select_task(event.text)
         elif name == "home.input" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
             self.context.input_spec = dict(self.choices).get(event.text, self.context.input_spec)
-        elif name == "home.operator" and event.type == pygame_gui.UI_TEXT_ENTRY_CHANGED:
-            self.context.operator = event.text
+        elif name == "home.operator":
+            self.context.operator = event.text.strip()
+            if self.context.operator:
+                self.operator_needed = False
+            if event.type == pygame_gui.UI_TEXT_ENTRY_FINISHED:  # Enter confirms the name
+                self.manager.set_focus_set(None)
         elif name == "home.refresh":
             self.refresh()
         elif name == "home.cancel":
             self.cancel()
-        elif name.startswith("home."):
+        elif name.removeprefix("home.") in (target for target, *_ in NAVIGATION):
             return self.open(name.removeprefix("home."))
         return None
+
+    def needs_operator(self) -> bool:
+        """A person records under a name (a bot's takes are labelled with the bot)."""
+        return not self.context.operator and not self.context.input_spec.startswith("bot:")
 
     def select_task(self, name: str) -> None:
         if name == self.context.task_name or name not in self.tasks:
@@ -242,7 +292,7 @@ class HomeScene(GuiScene):
             if self.job is not None and self.job.running:
                 self.cancel()
                 return None
-            return Quit()
+            return self.close_requested() or Quit()
         elif key in (pygame.K_UP, pygame.K_DOWN):
             self.table.move_selection(1 if key == pygame.K_DOWN else -1)
         return None
@@ -258,10 +308,16 @@ class HomeScene(GuiScene):
         """The scene behind a navigation button."""
         from peg_studio.ui import scene_registry
 
+        if target == "record" and self.needs_operator():
+            self.operator_needed = True  # said under the field, where the cursor now waits
+            self.manager.set_focus_set(self.named["home.operator"])
+            return None
         return Push(scene_registry.make(target, self.context, self.catalog))
 
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
+        if self.leaving is not None:
+            return self.leaving
         job = self.job
         if job is None or job.running:
             return None
@@ -275,24 +331,58 @@ class HomeScene(GuiScene):
             self.extra_targets = self.table.targets("home.sessions")
         return Push(FailureDialog(job.failure)) if job.failure is not None else None
 
+    def _draw_specs(self, surface: pygame.Surface, x: int, top: int, bottom: int) -> None:
+        """As many specifications as fit between `top` and `bottom`, and how many did not."""
+        specs = self.task.specs
+        room = max((bottom - top) // SPEC_ROW_HEIGHT, 1)
+        shown = specs if len(specs) <= room else specs[: room - 1]
+        y = top
+        for spec in shown:
+            theme.draw_text(
+                surface,
+                "HARD" if spec.hard else "soft",
+                (x, y),
+                size=theme.FONT_SMALL - 2,
+                colour=theme.BAD if spec.hard else theme.TEXT_DIM,
+                bold=True,
+            )
+            theme.draw_text(surface, spec.name, (x + 44, y - 2), size=theme.FONT_SMALL, bold=True)
+            theme.draw_text(
+                surface,
+                fit_text(spec.formula, LEFT_WIDTH - 2 * theme.PADDING - 44, theme.FONT_SMALL - 1),
+                (x + 44, y + 15),
+                size=theme.FONT_SMALL - 1,
+                colour=theme.TEXT_DIM,
+            )
+            y += SPEC_ROW_HEIGHT
+        if len(shown) < len(specs):
+            theme.draw_text(
+                surface,
+                f"+{len(specs) - len(shown)} more (Review shows every one)",
+                (x, y),
+                size=theme.FONT_SMALL,
+                colour=theme.TEXT_DIM,
+            )
+
     def draw_content(self, surface: pygame.Surface, alpha: float) -> None:
-        height = surface.get_height()
         draw_header(surface, "PeG Studio", "learning performance graphs from demonstrations")
-        left = pygame.Rect(
-            theme.PADDING, theme.HEADER_HEIGHT + 10, LEFT_WIDTH, height - theme.HEADER_HEIGHT - 52
-        )
-        inner = theme.draw_panel(surface, left)
+        inner = theme.draw_panel(surface, self.left_panel(surface.get_size()))
         theme.draw_text(
             surface, "Task", inner.topleft, size=theme.FONT_SMALL, colour=theme.TEXT_DIM, bold=True
         )
         task = self.task
-        y = inner.y + 74
-        for line in theme.wrap_text(task.description, inner.width, theme.FONT_SMALL)[:3]:
+        y = inner.y + 64
+        lines = theme.wrap_text(task.description, inner.width, theme.FONT_SMALL)
+        needed = 3 * 19 + 28 + len(task.specs) * SPEC_ROW_HEIGHT + 8
+        fit = 3 if self.operator_y - y >= needed else 2  # the specifications come first
+        if len(lines) > fit:  # the last line shown ends with an ellipsis
+            lines[fit - 1] = fit_text(" ".join(lines[fit - 1 :]), inner.width, theme.FONT_SMALL)
+        for line in lines[:fit]:
             theme.draw_text(
                 surface, line, (inner.x, y), size=theme.FONT_SMALL, colour=theme.TEXT_DIM
             )
             y += 19
-        y += 8
+        y += 6
         theme.draw_text(
             surface,
             "Specifications",
@@ -301,39 +391,25 @@ class HomeScene(GuiScene):
             colour=theme.TEXT_DIM,
             bold=True,
         )
-        y += 24
-        for spec in task.specs[:6]:
-            badge = "HARD" if spec.hard else "soft"
-            colour = theme.BAD if spec.hard else theme.TEXT_DIM
-            tag = theme.draw_text(
-                surface, badge, (inner.x, y), size=theme.FONT_SMALL - 2, colour=colour, bold=True
-            )
-            theme.draw_text(
-                surface, spec.name, (inner.x + 44, y - 2), size=theme.FONT_SMALL, bold=True
-            )
+        y += 22
+        self._draw_specs(surface, inner.x, y, self.operator_y - 8)
+        for label, top in (("Operator", self.operator_y), ("Input device", self.input_y)):
             theme.draw_text(
                 surface,
-                spec.formula,
-                (inner.x + 44, y + 16),
-                size=theme.FONT_SMALL - 1,
+                label,
+                (inner.x, top + 17),
+                size=theme.FONT_SMALL,
                 colour=theme.TEXT_DIM,
+                bold=True,
+                anchor="midleft",
             )
-            y += max(tag.height, 40)
         theme.draw_text(
             surface,
-            "Operator",
-            (inner.x, self.operator_y),
+            OPERATOR_NEEDED if self.operator_needed else OPERATOR_HINT,
+            (inner.x + FIELD_LABEL_WIDTH, self.operator_y + 38),
             size=theme.FONT_SMALL,
-            colour=theme.TEXT_DIM,
-            bold=True,
-        )
-        theme.draw_text(
-            surface,
-            "Input device",
-            (inner.x, self.input_y),
-            size=theme.FONT_SMALL,
-            colour=theme.TEXT_DIM,
-            bold=True,
+            colour=theme.BAD if self.operator_needed else theme.TEXT_DIM,
+            bold=self.operator_needed,
         )
         table = self.table.rect
         count = len(self.catalog.usable) if self.catalog is not None else 0
@@ -371,9 +447,3 @@ class HomeScene(GuiScene):
                 anchor="midleft",
             )
 
-
-def _default_operator() -> str:
-    try:
-        return getpass.getuser()
-    except (KeyError, OSError):
-        return "operator"

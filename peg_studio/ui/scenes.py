@@ -25,6 +25,8 @@ class Scene:
     name = "scene"
     step_dt = 1 / 60
     opaque = True
+    waits_for_answer = False
+    """A question is on screen: closing the window waits for its answer."""
 
     def enter(self, context: Any) -> None:
         """Called once when pushed; `context` is the app's shared `StudioContext`."""
@@ -56,6 +58,14 @@ class Scene:
 
     def resize(self, size: tuple[int, int]) -> None:
         """The window changed size: lay out again."""
+
+    def close_requested(self) -> Transition | None:
+        """The person closed the window (or quits): what to do instead of quitting at once.
+
+        None when nothing here would be lost (the scenes below are asked next);
+        else a transition, usually a question whose answer decides.
+        """
+        return None
 
     def widgets(self) -> dict[str, Any]:
         """Named clickable places (`pygame.Rect` in window pixels) for scripts and tests."""
@@ -114,6 +124,20 @@ class SceneStack:
         while start > 0 and not self._scenes[start].opaque:
             start -= 1
         return self._scenes[max(start, 0) :]
+
+    def close_requested(self) -> Transition | None:
+        """What closing the window does: Quit, unless a scene would lose work and asks first.
+
+        Scenes are asked top first; the first that objects decides. None while a
+        question is already open (it is answered first).
+        """
+        for scene in reversed(self._scenes):
+            if scene.waits_for_answer:
+                return None
+            transition = scene.close_requested()
+            if transition is not None:
+                return transition
+        return Quit()
 
     def apply(self, transition: Transition | None) -> None:
         """Carry out one transition; None does nothing.

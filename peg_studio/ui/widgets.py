@@ -75,7 +75,30 @@ class GuiScene(Scene):
             for element in self.named.values()
         )
 
+    def open_drop_down(self) -> Any:
+        """The drop-down whose list is open, or None."""
+        for element in self.named.values():
+            if isinstance(element, pygame_gui.elements.UIDropDownMenu):
+                if element.current_state is element.menu_states.get("expanded"):
+                    return element
+        return None
+
+    def escape_widget(self) -> bool:
+        """Esc closes an open drop-down, or leaves a text field, before it means anything else.
+
+        True when it did (the key is used up).
+        """
+        drop_down = self.open_drop_down()
+        if drop_down is None and not self.typing():
+            return False
+        if drop_down is not None:
+            drop_down.unfocus()  # its list closes on the next update
+        self.manager.set_focus_set(None)
+        return True
+
     def handle_event(self, event: Any) -> Transition | None:
+        if event.type == pygame.KEYDOWN and event.key == pygame.K_ESCAPE and self.escape_widget():
+            return None
         self.manager.process_events(event)
         if event.type in (
             pygame_gui.UI_BUTTON_PRESSED,
