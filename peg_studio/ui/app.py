@@ -150,7 +150,7 @@ class App:
 
     def _dispatch(self, event: pygame.event.Event) -> None:
         if event.type == pygame.QUIT:
-            self._guard("closing the studio", self.stack.close_requested)
+            self._guard("closing the studio", self.stack.close)
             return
         if event.type == pygame.VIDEORESIZE and not self.headless:
             self.resize(event.size)

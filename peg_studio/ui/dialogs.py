@@ -80,7 +80,7 @@ class FailureDialog(Dialog):
 
 @dataclass(frozen=True)
 class Choice:
-    """One answer to a question: what `Pop` carries, the button's label and the key that picks it."""
+    """One answer to a question: what `Pop` carries, its button's label, the key that picks it."""
 
     answer: str
     label: str

@@ -30,7 +30,7 @@ if TYPE_CHECKING:
 
 LEFT_WIDTH = 380
 PROGRESS_WIDTH = 260
-FIELD_LABEL_WIDTH = 96
+FIELD_LABEL_WIDTH = 100
 """Room for "Operator" and "Input device" left of their fields."""
 SPEC_ROW_HEIGHT = 36
 OPERATOR_NEEDED = "Type a name or code to record."
@@ -137,9 +137,7 @@ class HomeScene(GuiScene):
 
     def close_requested(self) -> Transition | None:
         """Quitting asks only when work would be lost: a job other than reading the sessions."""
-        running = [
-            job for job in self.context.jobs.jobs if job.running and job is not self.job
-        ]
+        running = [job for job in self.context.jobs.jobs if job.running and job is not self.job]
         if not running:
             return None
         self.asking = True
@@ -446,4 +444,3 @@ class HomeScene(GuiScene):
                 colour=theme.TEXT_DIM,
                 anchor="midleft",
             )
-

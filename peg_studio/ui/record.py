@@ -21,9 +21,9 @@ import pygame
 from peg_studio.errors import PegError
 from peg_studio.session.take import TakeState
 from peg_studio.ui import theme
-from peg_studio.ui.dialogs import ConfirmDialog, FailureDialog
+from peg_studio.ui.dialogs import CANCEL, Choice, FailureDialog, QuestionDialog
 from peg_studio.ui.failures import describe_failure
-from peg_studio.ui.scenes import Pop, Push, Transition
+from peg_studio.ui.scenes import Pop, Push, Quit, Transition
 from peg_studio.ui.widgets import (
     GuiScene,
     button,
@@ -89,6 +89,7 @@ class RecordScene(GuiScene):
         self.scene_buttons: set[str] = set()
         self.pointer = (-1, -1)
         self.after_dialog: str | None = None
+        self.leaving: Transition | None = None
         self.shown: tuple[TakeState, bool] | None = None
         super().enter(context)
 
@@ -267,22 +268,33 @@ class RecordScene(GuiScene):
         return None
 
     def _back(self) -> Transition:
-        if self.recording.active:
-            self.recording.hold()
-            self.after_dialog = "back"
-            return Push(
-                ConfirmDialog(
-                    "Leave recording", "Save this recording before leaving?", "Save", "Discard"
-                )
+        return self._ask_before_leaving("back") or Pop()
+
+    def close_requested(self) -> Transition | None:
+        return self._ask_before_leaving("quit")
+
+    def _ask_before_leaving(self, then: str) -> Transition | None:
+        """A take still recording is paused and the person asked: Save, Discard or Cancel."""
+        if not self.recording.active:
+            return None
+        self.recording.hold()
+        self.after_dialog = then
+        return Push(
+            QuestionDialog(
+                "Save before leaving?",
+                "This take is still recording (paused now). Save it, discard it, "
+                "or cancel to stay and go on recording.",
+                (Choice("save", "Save", "return"), Choice("discard", "Discard", "d"), CANCEL),
             )
-        return Pop()
+        )
 
     def resume(self, result: object = None) -> None:
-        if self.after_dialog == "back":
-            self.after_dialog = None
-            if self.recording.active:
-                (self.recording.stop if result is True else self.recording.discard)()
-            self.scene_buttons.add("back")
+        then, self.after_dialog = self.after_dialog, None
+        if then is None or result == CANCEL.answer:
+            return
+        if self.recording.active:
+            (self.recording.stop if result == "save" else self.recording.discard)()
+        self.leaving = Pop() if then == "back" else Quit()
 
     def pause(self) -> None:
         self.recording.hold()
@@ -302,7 +314,7 @@ class RecordScene(GuiScene):
         self._update_buttons()
         if failure is not None:
             return Push(FailureDialog(failure))
-        return None
+        return self.leaving
 
     # --- drawing -----------------------------------------------------------------------------
 
@@ -523,7 +535,7 @@ def _operator(source_name: str, operator: str) -> str:
     """Who demonstrates: a synthetic demonstrator is always labelled as such."""
     if source_name.startswith("synthetic:"):
         return source_name
-    return operator or "anonymous"
+    return operator
 
 
 def _format_rho(value: float) -> str:

@@ -60,10 +60,11 @@ class Scene:
         """The window changed size: lay out again."""
 
     def close_requested(self) -> Transition | None:
-        """The person closed the window (or quits): what to do instead of quitting at once.
+        """The person closes the window while this scene is on top: may it be left?
 
-        None when nothing here would be lost (the scenes below are asked next);
-        else a transition, usually a question whose answer decides.
+        None when nothing here would be lost (it is left, and the scene below
+        is asked next); else what to do instead, usually a question whose
+        answer decides (the scene then leaves by itself, or stays).
         """
         return None
 
@@ -125,19 +126,22 @@ class SceneStack:
             start -= 1
         return self._scenes[max(start, 0) :]
 
-    def close_requested(self) -> Transition | None:
-        """What closing the window does: Quit, unless a scene would lose work and asks first.
+    def close(self) -> None:
+        """The window is being closed: leave the scenes top first, unless one would lose work.
 
-        Scenes are asked top first; the first that objects decides. None while a
-        question is already open (it is answered first).
+        A scene that would (a take still recording) answers `close_requested` with
+        a question and the closing stops there, the scenes above it already left;
+        nothing happens while a question is open (it is answered first).
         """
-        for scene in reversed(self._scenes):
-            if scene.waits_for_answer:
-                return None
-            transition = scene.close_requested()
+        while self._scenes:
+            top = self._scenes[-1]
+            if top.waits_for_answer:
+                return
+            transition = top.close_requested()
             if transition is not None:
-                return transition
-        return Quit()
+                self.apply(transition)
+                return
+            self.apply(Pop())
 
     def apply(self, transition: Transition | None) -> None:
         """Carry out one transition; None does nothing.

@@ -78,9 +78,10 @@ class GuiScene(Scene):
     def open_drop_down(self) -> Any:
         """The drop-down whose list is open, or None."""
         for element in self.named.values():
-            if isinstance(element, pygame_gui.elements.UIDropDownMenu):
-                if element.current_state is element.menu_states.get("expanded"):
-                    return element
+            if isinstance(
+                element, pygame_gui.elements.UIDropDownMenu
+            ) and element.current_state is element.menu_states.get("expanded"):
+                return element
         return None
 
     def escape_widget(self) -> bool:

@@ -12,12 +12,21 @@ MAX_SCRIPT_FRAMES = 3000
 class StudioDriver:
     """The real application on the dummy video driver; `play` runs a script to its end."""
 
-    def __init__(self, tmp_path, task, *, input_spec="keyboard", backend=None, size=(1280, 800)):
+    def __init__(
+        self,
+        tmp_path,
+        task,
+        *,
+        input_spec="keyboard",
+        backend=None,
+        size=(1280, 800),
+        operator="tester",
+    ):
         context = StudioContext(
             task_name=task,
             sessions_dir=tmp_path / "sessions",
             input_spec=input_spec,
-            operator="tester",
+            operator=operator,
             window_size=size,
         )
         context.joystick_backend = backend
