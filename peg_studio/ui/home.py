@@ -173,7 +173,6 @@ class HomeScene(GuiScene):
             pygame_gui.elements.UITextEntryLine(
                 pygame.Rect(field_x, self.operator_y, field_width, 34),
                 self.manager,
-                placeholder_text="name or participant code",
             ),
         )
         operator.set_text(self.context.operator)

@@ -23,12 +23,12 @@ PANEL: Colour = (33, 37, 45)
 PANEL_RAISED: Colour = (43, 48, 58)
 BORDER: Colour = (62, 68, 80)
 TEXT: Colour = (230, 233, 238)
-TEXT_DIM: Colour = (150, 157, 170)
-ACCENT: Colour = (86, 156, 245)
-GOOD: Colour = (84, 196, 122)
-BAD: Colour = (232, 92, 92)
+TEXT_DIM: Colour = (160, 167, 180)
+ACCENT: Colour = (104, 168, 250)
+GOOD: Colour = (92, 204, 132)
+BAD: Colour = (250, 130, 130)
 WARN: Colour = (238, 186, 74)
-SELECTION: Colour = (50, 72, 104)
+SELECTION: Colour = (38, 58, 88)
 PRIMARY: Colour = (63, 108, 176)
 """The primary button's fill (theme.json's `active_bg`): the strongest accent a label sits on."""
 
@@ -77,6 +77,28 @@ def world_colour(role: str) -> Colour:
 @cache
 def _warn_unknown_role(role: str) -> None:
     _log.warning("no theme colour for drawing role %r; add it to theme.WORLD_ROLES", role)
+
+
+def contrast_ratio(first: Colour, second: Colour) -> float:
+    """WCAG 2 contrast ratio of two sRGB colours, from 1 (none) to 21 (black on white).
+
+    Text needs at least 4.5 against its background (WCAG 1.4.3, level AA).
+
+    >>> round(contrast_ratio((0, 0, 0), (255, 255, 255)), 1)
+    21.0
+    >>> contrast_ratio(TEXT, BACKGROUND) >= 4.5
+    True
+    """
+
+    def luminance(colour: Colour) -> float:
+        linear = [
+            channel / 12.92 if channel <= 0.04045 else ((channel + 0.055) / 1.055) ** 2.4
+            for channel in (value / 255 for value in colour[:3])
+        ]
+        return 0.2126 * linear[0] + 0.7152 * linear[1] + 0.0722 * linear[2]
+
+    lighter, darker = sorted((luminance(first), luminance(second)), reverse=True)
+    return (lighter + 0.05) / (darker + 0.05)
 
 
 def robustness_colour(value: float) -> Colour:
