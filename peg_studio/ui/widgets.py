@@ -291,7 +291,9 @@ class Table:
     """A sortable, scrollable, selectable table drawn with pygame (pygame_gui has none).
 
     Click a header to sort by it (again to reverse); click a row to select it;
-    the wheel scrolls; `move_selection` follows arrow keys.
+    the wheel scrolls; `move_selection` follows arrow keys. A value too long for
+    its column loses its middle, not its end (names differ at the end: a take's
+    time and number), and is shown whole under the pointer or when selected.
     """
 
     columns: list[Column]
@@ -301,10 +303,18 @@ class Table:
     descending: bool = False
     selected: int | None = None
     scroll: int = 0
+    pointer: tuple[int, int] | None = None
+    """Where the mouse is, while it is over the table."""
+    telling: dict[str, dict[str, tuple[int, ...]]] = field(default_factory=dict, repr=False)
+    """Per column, per shown value: where it differs from the others (kept when it is cut)."""
 
     def set_rows(self, rows: list[dict[str, Any]]) -> None:
         keep = self.selected_row
         self.rows = list(rows)
+        self.telling = {
+            column.key: telling_positions([column.fmt(row.get(column.key)) for row in self.rows])
+            for column in self.columns
+        }
         self._sort()
         self.selected = next((i for i, row in enumerate(self.rows) if row is keep), None)
 
@@ -375,6 +385,8 @@ class Table:
 
     def handle_event(self, event: Any) -> bool:
         """Sorting, selection and scrolling; True when the selection changed."""
+        if event.type == pygame.MOUSEMOTION:
+            self.pointer = event.pos if self.rect.collidepoint(event.pos) else None
         if event.type == pygame.MOUSEWHEEL and self.rect.collidepoint(pygame.mouse.get_pos()):
             self.scroll_by(-event.y)
         if event.type != pygame.MOUSEBUTTONDOWN or event.button != 1:
@@ -409,6 +421,66 @@ class Table:
             self.scroll = self.selected - self.visible_rows + 1
         return before != self.selected
 
+    def shown_text(self, index: int, column: Column, width: int) -> str:
+        """Row `index`'s value in `column` as it fits a column `width` pixels wide."""
+        text = column.fmt(self.rows[index].get(column.key))
+        telling = self.telling.get(column.key, {}).get(text, ())
+        return fit_text(text, width - 10, theme.FONT_SMALL, middle=True, telling=telling)
+
+    def _colour(self, index: int, column: Column) -> theme.Colour:
+        value = self.rows[index].get(column.key)
+        return (
+            column.colour(value) if column.colour is not None and value is not None else theme.TEXT
+        )
+
+    def _cells(self, index: int) -> Iterator[tuple[Column, pygame.Rect]]:
+        row = self.row_rect(index)
+        if row is None:
+            return
+        x = row.x
+        for column, width in zip(self.columns, self._widths(), strict=True):
+            yield column, pygame.Rect(x, row.y, width, row.height)
+            x += width
+
+    def _cut(self, index: int, column: Column, rect: pygame.Rect) -> bool:
+        return self.shown_text(index, column, rect.width) != column.fmt(
+            self.rows[index].get(column.key)
+        )
+
+    def expanded_cell(self) -> tuple[int, Column, pygame.Rect] | None:
+        """The cut cell shown whole: the one under the pointer, else the selected row's first."""
+        visible = range(self.scroll, min(len(self.rows), self.scroll + self.visible_rows))
+        if self.pointer is not None:
+            for index in visible:
+                for column, rect in self._cells(index):
+                    if rect.collidepoint(self.pointer):
+                        return (index, column, rect) if self._cut(index, column, rect) else None
+        if self.selected is not None and self.selected in visible:
+            for column, rect in self._cells(self.selected):
+                if self._cut(self.selected, column, rect):
+                    return self.selected, column, rect
+        return None
+
+    def _draw_whole(
+        self, surface: pygame.Surface, index: int, column: Column, cell: pygame.Rect
+    ) -> None:
+        """The whole value over its cell, widened to the right (left near the window's edge)."""
+        text = column.fmt(self.rows[index].get(column.key))
+        width = theme.font(theme.FONT_SMALL).size(text)[0] + 12
+        box = pygame.Rect(cell.x, cell.y, max(width, cell.width), cell.height)
+        box.right = min(box.right, surface.get_width() - 2)
+        box.x = max(box.x, 2)
+        pygame.draw.rect(surface, theme.PANEL_RAISED, box)
+        pygame.draw.rect(surface, theme.ACCENT, box, width=1)
+        theme.draw_text(
+            surface,
+            fit_text(text, box.width - 12, theme.FONT_SMALL, middle=True),
+            (box.x + 6, box.centery),
+            size=theme.FONT_SMALL,
+            colour=self._colour(index, column),
+            anchor="midleft",
+        )
+
     def draw(self, surface: pygame.Surface) -> None:
         pygame.draw.rect(surface, theme.PANEL, self.rect)
         widths = self._widths()
@@ -431,29 +503,24 @@ class Table:
             rect = self.row_rect(index)
             if rect is None:
                 continue
-            row = self.rows[index]
             if index == self.selected:
                 pygame.draw.rect(surface, theme.SELECTION, rect)
             elif index % 2:
                 pygame.draw.rect(surface, theme.BACKGROUND, rect)
             x = rect.x
             for column, width in zip(self.columns, widths, strict=True):
-                value = row.get(column.key)
-                text = fit_text(column.fmt(value), width - 10, theme.FONT_SMALL, False)
-                colour = (
-                    column.colour(value)
-                    if column.colour is not None and value is not None
-                    else theme.TEXT
-                )
                 theme.draw_text(
                     surface,
-                    text,
+                    self.shown_text(index, column, width),
                     (x + 6, rect.centery),
                     size=theme.FONT_SMALL,
-                    colour=colour,
+                    colour=self._colour(index, column),
                     anchor="midleft",
                 )
                 x += width
+        expanded = self.expanded_cell()
+        if expanded is not None:
+            self._draw_whole(surface, *expanded)
         if not self.rows:
             theme.draw_placeholder(
                 surface, "nothing here yet", (self.rect.centerx, self.rect.y + 2 * theme.ROW_HEIGHT)
@@ -471,15 +538,79 @@ def _draw_sort_arrow(surface: pygame.Surface, centre: tuple[int, int], descendin
     pygame.draw.polygon(surface, theme.ACCENT, points)
 
 
+def telling_positions(texts: Sequence[str]) -> dict[str, tuple[int, ...]]:
+    """For each text, the characters that tell it apart from the others.
+
+    Where it first differs from its neighbours in sorted order, and from all
+    of them (their common prefix): session names share long prefixes and
+    differ in an operator and a number. Sorting makes this O(n log n).
+
+    >>> telling_positions(["run-a-1", "run-a-2", "run-b-1"])["run-a-2"]
+    (4, 6)
+    """
+    ordered = sorted(set(texts))
+    if not ordered:
+        return {}
+    common = _common_prefix(ordered[0], ordered[-1])
+    telling = {}
+    for index, text in enumerate(ordered):
+        positions = {common}
+        for other in ordered[max(index - 1, 0) : index + 2]:
+            if other != text:
+                positions.add(_common_prefix(text, other))
+        telling[text] = tuple(sorted(p for p in positions if p < len(text)))
+    return telling
+
+
+def _common_prefix(first: str, second: str) -> int:
+    """How many characters two texts share at their start."""
+    for index, (a, b) in enumerate(zip(first, second, strict=False)):
+        if a != b:
+            return index
+    return min(len(first), len(second))
+
+
 @lru_cache(maxsize=theme.TEXT_CACHE_SIZE)
-def fit_text(text: str, width: int, size: int, bold: bool = False) -> str:
-    """`text`, shortened with an ellipsis to fit `width` pixels."""
+def fit_text(
+    text: str,
+    width: int,
+    size: int,
+    bold: bool = False,
+    *,
+    middle: bool = False,
+    telling: tuple[int, ...] = (),
+) -> str:
+    """`text`, shortened with an ellipsis to fit `width` pixels.
+
+    The ellipsis replaces the end, or with `middle` a part in between, chosen
+    so that the `telling` characters (see `telling_positions`) stay in sight:
+    names that differ only in an operator and a number still look different.
+    """
     font = theme.font(size, bold=bold)
     if font.size(text)[0] <= width:
         return text
-    while text and font.size(text + "…")[0] > width:
-        text = text[:-1]
-    return text + "…"
+    low, high = 0, len(text) - 1  # characters kept: the most that fit, by bisection
+    while low < high:
+        keep = (low + high + 1) // 2
+        if font.size(_shortened(text, keep, middle, telling))[0] <= width:
+            low = keep
+        else:
+            high = keep - 1
+    return _shortened(text, low, middle, telling)
+
+
+def _shortened(text: str, keep: int, middle: bool, telling: tuple[int, ...]) -> str:
+    """`text` with `keep` of its characters and an ellipsis for the rest."""
+    if not middle:
+        return text[:keep] + "…"
+
+    def shown(head: int) -> int:
+        tail_start = len(text) - (keep - head)
+        return sum(1 for position in telling if position < head or position >= tail_start)
+
+    # the split showing the most telling characters; of those, the most even one
+    head = max(range(keep + 1), key=lambda head: (shown(head), -abs(head - keep // 2)))
+    return text[:head] + "…" + text[len(text) - (keep - head) :]
 
 
 def image_surface(data: bytes, size: tuple[int, int]) -> pygame.Surface:
