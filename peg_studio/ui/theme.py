@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import logging
 from functools import cache, lru_cache
-from importlib import resources
 from pathlib import Path
 
 import pygame
 
 from peg_studio.paths import ASSETS_DIR
+from peg_studio.ui import fonts
 
 Colour = tuple[int, int, int]
 
@@ -106,17 +106,18 @@ def robustness_colour(value: float) -> Colour:
     return GOOD if value >= 0 else BAD
 
 
-@cache
-def font(size: int = FONT_BODY, *, bold: bool = False, mono: bool = False) -> pygame.font.Font:
-    """The studio's font (pygame_gui's bundled Noto Sans), so text matches the widgets."""
-    name = (
-        "FiraCode-Regular.ttf"
-        if mono
-        else ("NotoSans-Bold.ttf" if bold else "NotoSans-Regular.ttf")
-    )
-    path = resources.files("pygame_gui.data").joinpath(name)
-    with resources.as_file(path) as file:
-        return pygame.font.Font(str(file), size)
+def font(size: int = FONT_BODY, *, bold: bool = False) -> pygame.font.Font:
+    """The studio's Latin font (pygame_gui's Noto Sans, so text matches the widgets).
+
+    It measures and draws text of its own characters; `draw_text` and
+    `text_size` take other faces where a text needs them (see `fonts`).
+    """
+    return fonts.face(0, size, bold)
+
+
+def text_size(text: str, size: int = FONT_BODY, *, bold: bool = False) -> tuple[int, int]:
+    """Width and height in pixels of `text` as `draw_text` draws it, in any script."""
+    return fonts.text_size(text, size, bold)
 
 
 TEXT_CACHE_SIZE = 1024
@@ -132,7 +133,7 @@ full of counts never shown again would still hold megabytes of surfaces.
 @lru_cache(maxsize=TEXT_CACHE_SIZE)
 def text_surface(text: str, size: int, colour: Colour, bold: bool = False) -> pygame.Surface:
     """Rendered text, cached: labels that do not change cost one blit per frame."""
-    return font(size, bold=bold).render(text, True, colour)
+    return fonts.render(text, size, colour, bold)
 
 
 def draw_text(
@@ -152,9 +153,7 @@ def draw_text(
     reading): it is rendered each time instead of filling the text cache.
     """
     rendered = (
-        text_surface(text, size, colour, bold)
-        if cache
-        else font(size, bold=bold).render(text, True, colour)
+        text_surface(text, size, colour, bold) if cache else fonts.render(text, size, colour, bold)
     )
     rect = rendered.get_rect(**{anchor: position})
     surface.blit(rendered, rect)
@@ -168,13 +167,12 @@ def draw_placeholder(surface: pygame.Surface, text: str, centre: tuple[int, int]
 
 def wrap_text(text: str, width: int, size: int = FONT_BODY) -> list[str]:
     """`text` broken into lines of at most `width` pixels (a word longer than that stays whole)."""
-    measure = font(size)
     lines: list[str] = []
     for paragraph in text.splitlines() or [""]:
         line = ""
         for word in paragraph.split(" "):
             candidate = f"{line} {word}".strip()
-            if measure.size(candidate)[0] <= width or not line:
+            if text_size(candidate, size)[0] <= width or not line:
                 line = candidate
             else:
                 lines.append(line)

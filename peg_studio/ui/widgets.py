@@ -16,7 +16,7 @@ from typing import Any
 import pygame
 import pygame_gui
 
-from peg_studio.ui import theme
+from peg_studio.ui import fonts, theme
 from peg_studio.ui.scenes import Scene, Transition
 
 
@@ -33,6 +33,7 @@ class GuiScene(Scene):
     def enter(self, context: Any) -> None:
         super().enter(context)
         self.manager = pygame_gui.UIManager(context.window_size, str(theme.THEME_FILE))
+        fonts.install(self.manager)  # before any widget takes a font
         self.named: dict[str, Any] = {}
         self.extra_targets: dict[str, pygame.Rect] = {}
         self.build(context.window_size)
@@ -466,7 +467,7 @@ class Table:
     ) -> None:
         """The whole value over its cell, widened to the right (left near the window's edge)."""
         text = column.fmt(self.rows[index].get(column.key))
-        width = theme.font(theme.FONT_SMALL).size(text)[0] + 12
+        width = theme.text_size(text, theme.FONT_SMALL)[0] + 12
         box = pygame.Rect(cell.x, cell.y, max(width, cell.width), cell.height)
         box.right = min(box.right, surface.get_width() - 2)
         box.x = max(box.x, 2)
@@ -586,13 +587,12 @@ def fit_text(
     so that the `telling` characters (see `telling_positions`) stay in sight:
     names that differ only in an operator and a number still look different.
     """
-    font = theme.font(size, bold=bold)
-    if font.size(text)[0] <= width:
+    if theme.text_size(text, size, bold=bold)[0] <= width:
         return text
     low, high = 0, len(text) - 1  # characters kept: the most that fit, by bisection
     while low < high:
         keep = (low + high + 1) // 2
-        if font.size(_shortened(text, keep, middle, telling))[0] <= width:
+        if theme.text_size(_shortened(text, keep, middle, telling), size, bold=bold)[0] <= width:
             low = keep
         else:
             high = keep - 1
