@@ -83,6 +83,9 @@ class HomeScene(GuiScene):
             self.tasks[task.name] = task
             context.task_name = task.name
         self.operator_needed = False
+        self.swallow = ""
+        """The character of the shortcut that put the cursor in the operator field: SDL sends
+        it as text right after the key, and it must not become the name's first letter."""
         self.leaving: Transition | None = None
         self.asking = False
         self.table = Table(self._columns(self.tasks[context.task_name]), sort_key="rank")
@@ -275,10 +278,19 @@ class HomeScene(GuiScene):
         self.resize(self.context.window_size)
         self.refresh()
 
+    def handle_event(self, event: Any) -> Transition | None:
+        if event.type == pygame.TEXTINPUT and self.swallow and event.text == self.swallow:
+            self.swallow = ""
+            return None
+        return super().handle_event(event)
+
     def on_key(self, key: int, event: Any) -> Transition | None:
         for target, _, shortcut_key, _ in NAVIGATION:
             if key == shortcut_key:
-                return self.open(target)
+                transition = self.open(target)
+                if self.typing():  # the field asks for a name now: not this key's letter
+                    self.swallow = getattr(event, "unicode", "")
+                return transition
         if key in (pygame.K_LEFTBRACKET, pygame.K_RIGHTBRACKET):
             names = list(self.tasks)
             step = 1 if key == pygame.K_RIGHTBRACKET else -1
@@ -313,6 +325,7 @@ class HomeScene(GuiScene):
 
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
+        self.swallow = ""  # its text came with the key, in the same frame, or never
         if self.leaving is not None:
             return self.leaving
         job = self.job

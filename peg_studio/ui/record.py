@@ -282,8 +282,8 @@ class RecordScene(GuiScene):
         return Push(
             QuestionDialog(
                 "Save before leaving?",
-                "This take is still recording (paused now). Save it, discard it, "
-                "or cancel to stay and go on recording.",
+                "This take is not saved yet; it is paused while you choose. Save it, "
+                "discard it, or Cancel to stay with it (it stays paused until you resume).",
                 (Choice("save", "Save", "return"), Choice("discard", "Discard", "d"), CANCEL),
             )
         )

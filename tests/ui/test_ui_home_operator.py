@@ -66,3 +66,20 @@ def test_a_bot_records_without_an_operator_name(studio):
     driver.play([{"key": "r", "after": 2}])
     assert isinstance(driver.scene, RecordScene)
     assert driver.scene.recording.operator.startswith("synthetic")
+
+
+def test_the_r_that_asked_for_a_name_is_not_typed_into_it(studio):
+    """SDL sends a key's text right after it: R (record) must not become the name "r"."""
+    driver = studio("grid-5x5", operator="")
+    driver.settle()
+    home = driver.scene
+    for event in (
+        pygame.event.Event(pygame.KEYDOWN, key=pygame.K_r, mod=0, unicode="r", scancode=21),
+        pygame.event.Event(pygame.TEXTINPUT, text="r"),
+    ):
+        pygame.event.post(event)
+    driver.play([], tail_frames=3)
+    assert home.named["home.operator"].is_focused and home.operator_needed
+    assert home.named["home.operator"].get_text() == "" and driver.app.context.operator == ""
+    driver.play([{"text": "rosa"}], tail_frames=3)  # typed next: an r is an r again
+    assert driver.app.context.operator == "rosa"
