@@ -105,10 +105,7 @@ class QuestionDialog(Dialog):
         self.title = title
         self.question = question
         self.choices = tuple(choices)
-
-    @property
-    def hints(self):  # type: ignore[override]
-        return [(_key_label(choice.key), choice.label) for choice in self.choices]
+        self.hints = [(_key_label(choice.key), choice.label) for choice in self.choices]
 
     def body(self) -> list[str]:
         return [self.question]
