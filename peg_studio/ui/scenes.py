@@ -25,6 +25,8 @@ class Scene:
     name = "scene"
     step_dt = 1 / 60
     opaque = True
+    waits_for_answer = False
+    """A question is on screen: closing the window waits for its answer."""
 
     def enter(self, context: Any) -> None:
         """Called once when pushed; `context` is the app's shared `StudioContext`."""
@@ -56,6 +58,15 @@ class Scene:
 
     def resize(self, size: tuple[int, int]) -> None:
         """The window changed size: lay out again."""
+
+    def close_requested(self) -> Transition | None:
+        """The person closes the window while this scene is on top: may it be left?
+
+        None when nothing here would be lost (it is left, and the scene below
+        is asked next); else what to do instead, usually a question whose
+        answer decides (the scene then leaves by itself, or stays).
+        """
+        return None
 
     def widgets(self) -> dict[str, Any]:
         """Named clickable places (`pygame.Rect` in window pixels) for scripts and tests."""
@@ -114,6 +125,23 @@ class SceneStack:
         while start > 0 and not self._scenes[start].opaque:
             start -= 1
         return self._scenes[max(start, 0) :]
+
+    def close(self) -> None:
+        """The window is being closed: leave the scenes top first, unless one would lose work.
+
+        A scene that would (a take still recording) answers `close_requested` with
+        a question and the closing stops there, the scenes above it already left;
+        nothing happens while a question is open (it is answered first).
+        """
+        while self._scenes:
+            top = self._scenes[-1]
+            if top.waits_for_answer:
+                return
+            transition = top.close_requested()
+            if transition is not None:
+                self.apply(transition)
+                return
+            self.apply(Pop())
 
     def apply(self, transition: Transition | None) -> None:
         """Carry out one transition; None does nothing.

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import logging
 from functools import cache, lru_cache
-from importlib import resources
 from pathlib import Path
 
 import pygame
 
 from peg_studio.paths import ASSETS_DIR
+from peg_studio.ui import fonts
 
 Colour = tuple[int, int, int]
 
@@ -23,12 +23,12 @@ PANEL: Colour = (33, 37, 45)
 PANEL_RAISED: Colour = (43, 48, 58)
 BORDER: Colour = (62, 68, 80)
 TEXT: Colour = (230, 233, 238)
-TEXT_DIM: Colour = (150, 157, 170)
-ACCENT: Colour = (86, 156, 245)
-GOOD: Colour = (84, 196, 122)
-BAD: Colour = (232, 92, 92)
+TEXT_DIM: Colour = (160, 167, 180)
+ACCENT: Colour = (104, 168, 250)
+GOOD: Colour = (92, 204, 132)
+BAD: Colour = (250, 130, 130)
 WARN: Colour = (238, 186, 74)
-SELECTION: Colour = (50, 72, 104)
+SELECTION: Colour = (38, 58, 88)
 PRIMARY: Colour = (63, 108, 176)
 """The primary button's fill (theme.json's `active_bg`): the strongest accent a label sits on."""
 
@@ -79,22 +79,45 @@ def _warn_unknown_role(role: str) -> None:
     _log.warning("no theme colour for drawing role %r; add it to theme.WORLD_ROLES", role)
 
 
+def contrast_ratio(first: Colour, second: Colour) -> float:
+    """WCAG 2 contrast ratio of two sRGB colours, from 1 (none) to 21 (black on white).
+
+    Text needs at least 4.5 against its background (WCAG 1.4.3, level AA).
+
+    >>> round(contrast_ratio((0, 0, 0), (255, 255, 255)), 1)
+    21.0
+    >>> contrast_ratio(TEXT, BACKGROUND) >= 4.5
+    True
+    """
+
+    def luminance(colour: Colour) -> float:
+        linear = [
+            channel / 12.92 if channel <= 0.04045 else ((channel + 0.055) / 1.055) ** 2.4
+            for channel in (value / 255 for value in colour[:3])
+        ]
+        return 0.2126 * linear[0] + 0.7152 * linear[1] + 0.0722 * linear[2]
+
+    lighter, darker = sorted((luminance(first), luminance(second)), reverse=True)
+    return (lighter + 0.05) / (darker + 0.05)
+
+
 def robustness_colour(value: float) -> Colour:
     """Green for a satisfied specification (robustness >= 0), red otherwise."""
     return GOOD if value >= 0 else BAD
 
 
-@cache
-def font(size: int = FONT_BODY, *, bold: bool = False, mono: bool = False) -> pygame.font.Font:
-    """The studio's font (pygame_gui's bundled Noto Sans), so text matches the widgets."""
-    name = (
-        "FiraCode-Regular.ttf"
-        if mono
-        else ("NotoSans-Bold.ttf" if bold else "NotoSans-Regular.ttf")
-    )
-    path = resources.files("pygame_gui.data").joinpath(name)
-    with resources.as_file(path) as file:
-        return pygame.font.Font(str(file), size)
+def font(size: int = FONT_BODY, *, bold: bool = False) -> pygame.font.Font:
+    """The studio's Latin font (pygame_gui's Noto Sans, so text matches the widgets).
+
+    It measures and draws text of its own characters; `draw_text` and
+    `text_size` take other faces where a text needs them (see `fonts`).
+    """
+    return fonts.face(0, size, bold)
+
+
+def text_size(text: str, size: int = FONT_BODY, *, bold: bool = False) -> tuple[int, int]:
+    """Width and height in pixels of `text` as `draw_text` draws it, in any script."""
+    return fonts.text_size(text, size, bold)
 
 
 TEXT_CACHE_SIZE = 1024
@@ -110,7 +133,7 @@ full of counts never shown again would still hold megabytes of surfaces.
 @lru_cache(maxsize=TEXT_CACHE_SIZE)
 def text_surface(text: str, size: int, colour: Colour, bold: bool = False) -> pygame.Surface:
     """Rendered text, cached: labels that do not change cost one blit per frame."""
-    return font(size, bold=bold).render(text, True, colour)
+    return fonts.render(text, size, colour, bold)
 
 
 def draw_text(
@@ -130,9 +153,7 @@ def draw_text(
     reading): it is rendered each time instead of filling the text cache.
     """
     rendered = (
-        text_surface(text, size, colour, bold)
-        if cache
-        else font(size, bold=bold).render(text, True, colour)
+        text_surface(text, size, colour, bold) if cache else fonts.render(text, size, colour, bold)
     )
     rect = rendered.get_rect(**{anchor: position})
     surface.blit(rendered, rect)
@@ -146,13 +167,12 @@ def draw_placeholder(surface: pygame.Surface, text: str, centre: tuple[int, int]
 
 def wrap_text(text: str, width: int, size: int = FONT_BODY) -> list[str]:
     """`text` broken into lines of at most `width` pixels (a word longer than that stays whole)."""
-    measure = font(size)
     lines: list[str] = []
     for paragraph in text.splitlines() or [""]:
         line = ""
         for word in paragraph.split(" "):
             candidate = f"{line} {word}".strip()
-            if measure.size(candidate)[0] <= width or not line:
+            if text_size(candidate, size)[0] <= width or not line:
                 line = candidate
             else:
                 lines.append(line)
