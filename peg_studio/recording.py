@@ -3,20 +3,27 @@
 
 Each `tick` reads the source's next frame; its virtual buttons act on the take
 ("record" starts one, "pause" toggles, "confirm" stops and saves, "discard"
-discards it) and then its action steps the take while it records. Before the
-first take, a frame that moves (a grid click, a pedal pressed, the wheel
-turned) starts one. Device notices pause the take until the device is back.
-The take itself is the state machine of `peg_studio.session.take`.
+discards it) and then its action steps the take while it records. Whenever no
+take is under way (before the first, after each one ends), "record" or a frame
+that moves (a grid click, a pedal pressed, the wheel turned) starts one, and
+the move is its first step: after a take ends, the env and the source are
+reset for the next one at the next tick. After a take, the controls must have
+been at rest once before a move starts the next (a pedal still held while the
+take was stopped does not start another at once). Device notices pause the take until
+the device is back. The take itself is the state machine of
+`peg_studio.session.take`.
 
 Opening and closing a take's file sync to disk: `background` runs them off the
 caller's thread (the studio's job threads); without it they run at once. The
 values a HUD shows (the state, the take's time, each spec's live robustness,
-notices) are kept here too, so the studio only draws them. This module sits
+the hard specs' first violations, how the last take ended, notices) are kept
+here too, so the studio only draws them. This module sits
 above input and session and below ui and commands; it never imports pygame.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
@@ -25,6 +32,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 from peg_studio.errors import TakeError
 from peg_studio.input.sources import tick_seconds
 from peg_studio.session.take import Take, TakeState
+from peg_studio.stl.ast import Always, And, Compare, Formula, Name, Number
 from peg_studio.task_monitor import TaskMonitor
 
 if TYPE_CHECKING:
@@ -33,9 +41,10 @@ if TYPE_CHECKING:
     from peg_studio.input.base import InputSource
     from peg_studio.input.control import ControlFrame, ControlState
     from peg_studio.input.events import InputEvent
+    from peg_studio.session.model import Session
     from peg_studio.tasks import Task
 
-__all__ = ["Background", "Job", "Recording"]
+__all__ = ["Background", "Job", "Limit", "Recording", "TakeEnd", "Violation", "spec_limits"]
 
 NOTICE_S = 4.0
 """Wall seconds a notice stays on screen."""
@@ -60,6 +69,83 @@ class Job(Protocol):
 
 Background = Callable[[str, Callable[[], Any]], Job]
 """Starts `work` off the caller's thread, `doing` saying what for (shown if it fails)."""
+
+ENDED_BY = ("episode", "time_limit", "operator", "input", "discarded")
+"""Why a take ended: the env ended the episode (goal or hard failure), its step limit,
+the person stopped it ("confirm"), the input finished, the person discarded it."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Limit:
+    """One bound a spec keeps at every sample: `signal` >= `level` (`keep_above`) or <= it."""
+
+    signal: str
+    level: float
+    keep_above: bool
+
+
+def spec_limits(formula: Formula, params: Mapping[str, float] | None = None) -> tuple[Limit, ...]:
+    """The bounds on single signals that `formula` asks to hold always, where it has them.
+
+    Only an unbounded always over comparisons of a signal with a number or a constant
+    (and conjunctions of them) has such a geometry; other conjuncts, or any other
+    formula, add nothing.
+
+    >>> from peg_studio.stl import parse
+    >>> [(limit.signal, limit.level, limit.keep_above)
+    ...  for limit in spec_limits(parse("G(d_obs >= 3 and x <= W)"), {"W": 30.0})]
+    [('d_obs', 3.0, True), ('x', 30.0, False)]
+    >>> spec_limits(parse("F(d_goal < 1)"))
+    ()
+    """
+    constants = dict(params or {})
+    if not isinstance(formula, Always) or formula.interval is not None:
+        return ()
+
+    def level(term: object) -> float | None:
+        if isinstance(term, Number):
+            return float(term.value)
+        if isinstance(term, Name) and term.name in constants:
+            return float(constants[term.name])
+        return None
+
+    def limits(node: Formula) -> list[Limit]:
+        if isinstance(node, And):
+            return limits(node.left) + limits(node.right)
+        if not isinstance(node, Compare) or node.op not in ("<", "<=", ">", ">="):
+            return []
+        above = node.op in (">", ">=")
+        for signal, bound, keep_above in (
+            (node.left, level(node.right), above),
+            (node.right, level(node.left), not above),
+        ):
+            if isinstance(signal, Name) and signal.name not in constants and bound is not None:
+                return [Limit(signal.name, bound, keep_above)]
+        return []
+
+    return tuple(limits(formula.operand))
+
+
+@dataclasses.dataclass(frozen=True)
+class Violation:
+    """The first sample at which a hard spec's live robustness fell below 0."""
+
+    spec: str
+    step: int
+    seconds: float
+    """The take's time then (`Recording.elapsed_s`)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TakeEnd:
+    """How a take ended, for the summary shown after it: its saved `session`, why it ended
+    (one of `ENDED_BY`), the hard specs it broke (first moments, in order) and the final
+    live robustness of every spec (the task's order)."""
+
+    session: Session
+    ended_by: str
+    violations: tuple[Violation, ...]
+    values: tuple[float | None, ...]
 
 
 def _moves(frame: ControlFrame) -> bool:
@@ -121,6 +207,13 @@ class Recording:
         self._starting = False
         self._ending: TakeState | None = None
         self._first: ControlFrame | None = None
+        self.violations: list[Violation] = []
+        """The current (or last) take's hard-spec violations, as the live monitor saw them."""
+        self.last_end: TakeEnd | None = None
+        """How the last take ended, once its file is closed (None before)."""
+        self._ended_by = ""
+        self._armed = True
+        """The controls were at rest since the last take ended: a move starts the next one."""
         self.observation: Any
         self.info: Mapping[str, Any]
         self.observation, self.info = env.reset(seed=seed)
@@ -147,6 +240,16 @@ class Recording:
     def active(self) -> bool:
         """A take is recording, paused or waiting for its device (not opening or closing)."""
         return self.status in (TakeState.RECORDING, TakeState.PAUSED, TakeState.DEVICE_LOST)
+
+    @property
+    def saving(self) -> bool:
+        """A take's file is being closed (saved or discarded)."""
+        return self._ending is not None
+
+    @property
+    def ready(self) -> bool:
+        """No take is under way: "record" or a move starts the next one."""
+        return not self.active and not self._starting and self._ending is None
 
     @property
     def steps(self) -> int:
@@ -195,6 +298,8 @@ class Recording:
         """
         if self._starting:
             return frozenset()
+        if self.ready and not self._fresh:
+            self._prepare()
         frame = self.source.next_frame(self.observation, self.info)
         pressed = frozenset(buttons) | (frame.buttons if frame is not None else frozenset())
         if frame is not None:
@@ -219,12 +324,16 @@ class Recording:
         return False
 
     def _play(self, frame: ControlFrame | None) -> None:
-        """The frame's action: it starts the first take, or steps a recording one."""
+        """The frame's action: it starts a take when none is under way, or steps a recording one."""
         if frame is None:
             if self.active:
+                self._ended_by = "input"
                 self.stop("the input finished")
-        elif self.status is TakeState.READY and _moves(frame):
-            self.start(first=frame)
+        elif self.ready:
+            if not _moves(frame):
+                self._armed = True
+            elif self._armed:
+                self.start(first=frame)
         elif self.take is not None and frame.has_action and self.status is TakeState.RECORDING:
             self._step(self.take, frame)
 
@@ -264,6 +373,9 @@ class Recording:
         )
         self.take = take
         self._ending = None
+        self._ended_by = "operator"
+        self._armed = False
+        self.violations = []
         self._first = first if first is not None and self._fresh and _moves(first) else None
         self._starting = True
 
@@ -272,6 +384,16 @@ class Recording:
 
         self._run("starting the recording", take.start, lambda _: self._started(take), cleanup)
         return take
+
+    def _prepare(self) -> None:
+        """Reset the env, the source and the monitors for the next take, so that its first move
+        is its first step (`Take.start` resets the env with the same seed again: the same
+        state). The last take's end stays in `last_end`."""
+        self.observation, self.info = self.env.reset(seed=self.seed)
+        self.source.reset(self.observation, self.info)
+        self._watch(self.info)
+        self.violations = []
+        self._fresh = True
 
     def _started(self, take: Take) -> None:
         self.observation, self.info = take.observation, take.info
@@ -288,11 +410,16 @@ class Recording:
             self._step(take, first)
 
     def _step(self, take: Take, frame: ControlFrame) -> None:
-        self.observation, _, _, _, self.info = take.step(frame.action, raw=frame.raw)
+        self.observation, _, terminated, _, self.info = take.step(frame.action, raw=frame.raw)
         self.monitor.update(self.info["signals"])
+        broken = {violation.spec for violation in self.violations}
+        for spec, value in zip(self.task.specs, self.monitor.values, strict=True):
+            if spec.hard and value is not None and value < 0 and spec.name not in broken:
+                self.violations.append(Violation(spec.name, take.steps, self.elapsed_s))
         if self.on_env_change is not None:
             self.on_env_change(False)
         if take.state is TakeState.EPISODE_OVER:
+            self._ended_by = "episode" if terminated else "time_limit"
             self.stop("the episode ended")
 
     def _watch(self, info: Mapping[str, Any]) -> None:
@@ -306,6 +433,7 @@ class Recording:
 
     def discard(self) -> None:
         """End the take marked discarded (the file is kept)."""
+        self._ended_by = "discarded"
         self._end(TakeState.DISCARDED, "discarded")
 
     def _end(self, state: TakeState, why: str) -> None:
@@ -319,8 +447,12 @@ class Recording:
         self.seed += 1
         self.show(f"Saving {take.path.name}…")
         work = take.stop if state is TakeState.SAVED else take.discard
+        ended_by, violations = self._ended_by, tuple(self.violations)
+        values = tuple(self.monitor.values)
 
-        def done(session: Any) -> None:
+        def done(session: Session) -> None:
+            if take is self.take:
+                self.last_end = TakeEnd(session, ended_by, violations, values)
             if state is TakeState.DISCARDED:
                 self.show(f"Discarded: {session.path.name} (kept, marked discarded)")
             else:

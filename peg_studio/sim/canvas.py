@@ -29,6 +29,7 @@ ROLES = (
     "trail",  # where the agent has been
     "sensor",  # range-sensor rays
     "grid",  # cell borders
+    "limit",  # where a hard specification is broken (a clearance band, a workspace edge)
     "text",
 )
 

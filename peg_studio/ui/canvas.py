@@ -13,6 +13,7 @@ import math
 from array import array
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import pygame
 
@@ -130,6 +131,9 @@ class StaticLayer:
 
     Each frame costs one opaque blit; a step adds only its new trail segment
     to the cached surface, so drawing does not slow down as the trail grows.
+    An `overlay` (anything with `draw(surface, camera)`, compared by value) is
+    drawn over the background and under the trail; it is re-rendered only when
+    it changes.
     """
 
     def __init__(self) -> None:
@@ -140,6 +144,7 @@ class StaticLayer:
         self._local: Camera | None = None
         self._trail_generation = -1
         self._trail_drawn = 0
+        self._overlay: object = None
 
     def draw(
         self,
@@ -147,19 +152,23 @@ class StaticLayer:
         camera: Camera,
         calls: tuple[DrawCall, ...],
         trail: TrailLayer | None = None,
+        overlay: Any = None,
     ) -> None:
         generation = trail.generation if trail is not None else 0
         if (
             self._clean is None
             or camera != self._camera
             or (calls is not self._calls and calls != self._calls)
+            or (overlay is not self._overlay and overlay != self._overlay)
         ):
             area = camera.viewport
             self._clean = pygame.Surface(area.size)
             self._clean.fill(theme.world_colour("background"))
             self._local = camera.moved_to(pygame.Rect((0, 0), area.size))
             PygameCanvas(self._clean, self._local).replay(calls)
-            self._calls, self._camera = calls, camera
+            if overlay is not None:
+                overlay.draw(self._clean, self._local)
+            self._calls, self._camera, self._overlay = calls, camera, overlay
             self._surface = None
         if (
             self._surface is None
@@ -320,11 +329,30 @@ def interpolate(
 
 
 class PygameCanvas:
-    """The sim's `Canvas` drawn on a pygame Surface through a `Camera`, colours from the theme."""
+    """The sim's `Canvas` drawn on a pygame Surface through a `Camera`, colours from the theme.
 
-    def __init__(self, surface: pygame.Surface, camera: Camera) -> None:
+    `colour` (RGB or RGBA) replaces every role's colour and `edge_px` the width of
+    outlines, for layers drawn in one style (a hard spec's band in its margin's colour).
+    """
+
+    def __init__(
+        self,
+        surface: pygame.Surface,
+        camera: Camera,
+        *,
+        colour: tuple[int, ...] | None = None,
+        edge_px: int | None = None,
+    ) -> None:
         self.surface = surface
         self.camera = camera
+        self.colour = colour
+        self.edge_px = edge_px
+
+    def _colour(self, role: str) -> tuple[int, ...]:
+        return self.colour if self.colour is not None else theme.world_colour(role)
+
+    def _edge(self, default: int) -> int:
+        return self.edge_px if self.edge_px is not None else default
 
     def _px(self, value: float) -> int:
         return max(1, round(value * self.camera.scale))
@@ -336,7 +364,9 @@ class PygameCanvas:
         x1, y1 = self.camera.to_screen(x + width, y + height)
         left, top = round(min(x0, x1)), round(min(y0, y1))
         shape = pygame.Rect(left, top, round(max(x0, x1)) - left, round(max(y0, y1)) - top)
-        pygame.draw.rect(self.surface, theme.world_colour(role), shape, width=1 if outline else 0)
+        pygame.draw.rect(
+            self.surface, self._colour(role), shape, width=self._edge(1) if outline else 0
+        )
 
     def circle(
         self, x: float, y: float, radius: float, role: str, *, outline: bool = False
@@ -344,10 +374,10 @@ class PygameCanvas:
         centre = self.camera.to_screen(x, y)
         pygame.draw.circle(
             self.surface,
-            theme.world_colour(role),
+            self._colour(role),
             centre,
             self._px(radius),
-            width=2 if outline else 0,
+            width=self._edge(2) if outline else 0,
         )
 
     def polygon(self, points: Sequence[Point], role: str, *, outline: bool = False) -> None:
@@ -355,14 +385,14 @@ class PygameCanvas:
             return
         pixels = [self.camera.to_screen(x, y) for x, y in points]
         pygame.draw.polygon(
-            self.surface, theme.world_colour(role), pixels, width=2 if outline else 0
+            self.surface, self._colour(role), pixels, width=self._edge(2) if outline else 0
         )
 
     def line(self, points: Sequence[Point], role: str, *, width: float = 0.05) -> None:
         if len(points) < 2:
             return
         pixels = [self.camera.to_screen(x, y) for x, y in points]
-        pygame.draw.lines(self.surface, theme.world_colour(role), False, pixels, self._px(width))
+        pygame.draw.lines(self.surface, self._colour(role), False, pixels, self._px(width))
 
     def text(self, x: float, y: float, text: str, role: str = "text", *, size: float = 0.5) -> None:
         pixel_size = min(max(self._px(size), 8), 96)

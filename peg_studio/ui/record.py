@@ -9,6 +9,14 @@ driving as after a minute. Memory grows by a few hundred bytes per step: the
 recorder keeps its columns as flat arrays of numbers, the trail layer its
 points likewise, and values that change every step are rendered uncached
 (bench/bench_record_memory.py measures it).
+
+What the person sees besides the world: the bands where the task's hard
+specs are broken (drawn by the env, coloured by the margin left), a flash of
+the world and a standing HUD alert naming the spec and the time when one is
+broken, the start hint in a strip under the world (never over it), and after
+each take a summary that stays until dismissed (Enter, Esc, a click; F5 or a
+move starts the next take from it) with the outcome, each spec's verdict and
+the score and rank that Home shows.
 """
 
 from __future__ import annotations
@@ -19,8 +27,10 @@ from typing import Any
 import pygame
 
 from peg_studio.errors import PegError
+from peg_studio.recording import TakeEnd, Violation
 from peg_studio.session.take import TakeState
 from peg_studio.ui import theme
+from peg_studio.ui.catalog import start_loading
 from peg_studio.ui.dialogs import ConfirmDialog, FailureDialog
 from peg_studio.ui.failures import describe_failure
 from peg_studio.ui.scenes import Pop, Push, Transition
@@ -32,11 +42,36 @@ from peg_studio.ui.widgets import (
     draw_header,
     fit_text,
 )
-from peg_studio.ui.world_view import WorldView
+from peg_studio.ui.world_view import (
+    BAND_STYLES,
+    BandOverlay,
+    Margin,
+    WorldView,
+    hard_spec_bands,
+    margin_of,
+)
 from peg_studio.worlds import world_of
 
 SIDE_WIDTH = 340
 HUD_HEIGHT = 46
+STRIP_HEIGHT = 40
+"""The strip under the world that holds the start hint and standing warnings."""
+FLASH_S = 1.2
+"""How long the world flashes when a hard spec is broken (two pulses: under 3 a second)."""
+FLASH_PULSES = 2
+FLASH_OPACITY = 150
+SUMMARY_WIDTH = 560
+PLATE = theme.BACKGROUND
+"""Text over the world sits on a plate of this colour: every text colour of the theme
+reads on it at 4.5:1 or better."""
+
+ENDED_TEXT = {
+    "episode": "the episode ended",
+    "time_limit": "the episode's time limit ran out",
+    "operator": "stopped by the operator before the episode ended",
+    "input": "the input finished",
+    "discarded": "discarded by the operator",
+}
 
 STARTING_LABEL = ("STARTING", theme.WARN)
 STATE_LABELS = {
@@ -77,6 +112,21 @@ class RecordScene(GuiScene):
             on_env_change=self._env_changed,
         )
         self.view = WorldView(env)
+        self.bands = hard_spec_bands(env, self.task, self.recording.info.get("params"))
+        self.band_scales = {spec.name: spec.scale for spec in self.task.specs}
+        self.view.overlay = BandOverlay(self.bands, tuple(Margin.CLEAR for _ in self.bands))
+        self.flash_left = 0.0
+        self.flashed = 0
+        """Violations of the current take already flashed."""
+        self.dismissed: TakeEnd | None = None
+        """The last take's end once the person closed its summary."""
+        self.stale_view = False
+        """The env was reset for the next take while the summary showed the last one's end."""
+        self.scored: TakeEnd | None = None
+        self.summary_job: Any = None
+        self.summary_entry: Any = None
+        """The Home catalog's entry of the summary's session (score, rank), once read."""
+        self.summary_count = 0
         self.step_dt = self.recording.step_seconds or 1 / 60
         backend = getattr(context, "joystick_backend", None)
         self.adapter = EventAdapter(
@@ -104,9 +154,28 @@ class RecordScene(GuiScene):
         return self.context.jobs.start_thread("take", doing, lambda progress: work())
 
     def _env_changed(self, reset: bool) -> None:
+        if reset and self.recording.ready and self.recording.last_end is not self.dismissed:
+            self.stale_view = True  # reset for the next take: the summary keeps the last end
+            return
         if reset:
             self.view.trail.clear()
+            self.bands = hard_spec_bands(self.env, self.task, self.recording.info.get("params"))
         self.view.snapshot(continuous=not reset)
+
+    @property
+    def summary(self) -> TakeEnd | None:
+        """The end of the last take, while its summary is shown (until dismissed or a new take)."""
+        end = self.recording.last_end
+        if end is None or end is self.dismissed or not self.recording.ready:
+            return None
+        return end
+
+    def dismiss_summary(self) -> None:
+        """Close the summary: the world shows where the next take starts."""
+        self.dismissed = self.recording.last_end
+        if self.stale_view:
+            self.stale_view = False
+            self._env_changed(True)
 
     # --- layout ------------------------------------------------------------------------------
 
@@ -118,7 +187,10 @@ class RecordScene(GuiScene):
             width - SIDE_WIDTH - 3 * theme.PADDING,
             height - theme.HEADER_HEIGHT - 2 * theme.PADDING - 30 - HUD_HEIGHT,
         )
-        self.view.layout(world)
+        self.view.layout(pygame.Rect(world.x, world.y, world.width, world.height - STRIP_HEIGHT))
+        self.strip = pygame.Rect(
+            world.x, world.bottom - STRIP_HEIGHT + 4, world.width, STRIP_HEIGHT - 4
+        )
         self.hud = pygame.Rect(world.x, world.y - HUD_HEIGHT, world.width, HUD_HEIGHT - 6)
         self.side = pygame.Rect(
             world.right + theme.PADDING, self.hud.y, SIDE_WIDTH, world.bottom - self.hud.y
@@ -226,7 +298,11 @@ class RecordScene(GuiScene):
 
     def on_key(self, key: int, event: Any) -> Transition | None:
         name = pygame.key.name(key)
-        for action in self.keymap.actions_for(name):
+        actions = self.keymap.actions_for(name)
+        if self.summary is not None and ("confirm" in actions or "back" in actions):
+            self.dismiss_summary()  # Enter and Esc close the summary, and do nothing else
+            return None
+        for action in actions:
             if action in ("record", "pause", "confirm", "discard", "back"):
                 self.scene_buttons.add(action)
         if key == pygame.K_c and self.source.name.startswith("wheel"):
@@ -238,8 +314,13 @@ class RecordScene(GuiScene):
         if event.type == pygame.MOUSEMOTION:
             self.pointer = event.pos
         if event.type in (pygame.MOUSEBUTTONDOWN, pygame.MOUSEBUTTONUP):
-            if self.view.camera.viewport.collidepoint(event.pos):
-                self.pending.append(event)
+            if not self.view.camera.viewport.collidepoint(event.pos):
+                return None
+            if self.summary is not None:
+                if event.type == pygame.MOUSEBUTTONDOWN:
+                    self.dismiss_summary()  # a click closes it; it is no move
+                return None
+            self.pending.append(event)
             return None
         self.pending.append(event)
         return None
@@ -300,9 +381,49 @@ class RecordScene(GuiScene):
         failure = self.recording.poll()
         self.context.seed = self.recording.seed
         self._update_buttons()
+        self._watch_margins(elapsed)
+        self._score_summary()
         if failure is not None:
             return Push(FailureDialog(failure))
         return None
+
+    def _watch_margins(self, elapsed: float) -> None:
+        """Colour the bands by the margin left; flash the world when a hard spec breaks."""
+        margins = tuple(
+            margin_of(
+                self.recording.monitor.values[self.task.spec_names.index(band.spec)],
+                self.band_scales[band.spec],
+            )
+            for band in self.bands
+        )
+        overlay = self.view.overlay
+        changed = overlay is None or overlay.bands is not self.bands or overlay.margins != margins
+        if changed and not self.stale_view:  # the summary keeps the last take's colours
+            self.view.overlay = BandOverlay(self.bands, margins)
+        broken = len(self.recording.violations)
+        if broken < self.flashed:
+            self.flashed = 0  # a new take
+        if broken > self.flashed:
+            self.flashed = broken
+            self.flash_left = FLASH_S
+        self.flash_left = max(self.flash_left - elapsed, 0.0)
+
+    def _score_summary(self) -> None:
+        """Read the task's sessions as Home does once a take ended, for its score and rank."""
+        end = self.recording.last_end
+        if end is not None and end is not self.scored:
+            self.scored, self.summary_entry = end, None
+            if end.session.outcome != "discarded":
+                self.summary_job = start_loading(self.context, self.task)
+        for _, job in self.ended_jobs("summary_job"):
+            if job.failure is not None or self.scored is None:
+                continue
+            target = self.scored.session.path.resolve()
+            catalog = job.result
+            self.summary_entry = next(
+                (entry for entry in catalog.entries if entry.path.resolve() == target), None
+            )
+            self.summary_count = sum(entry.rank is not None for entry in catalog.entries)
 
     # --- drawing -----------------------------------------------------------------------------
 
@@ -314,20 +435,20 @@ class RecordScene(GuiScene):
             else (alpha if self.recording.status is TakeState.RECORDING else 1.0)
         )
         self.view.draw(surface, blend)
-        if self.controller.takes_clicks:
+        summary = self.summary
+        if self.controller.takes_clicks and summary is None:
             self._draw_grid_targets(surface)
+        self._draw_alarm(surface)
         self._draw_hud(surface)
+        self._draw_strip(surface)
+        if summary is not None:
+            self._draw_summary(surface, summary)
         self._draw_side(surface)
 
     def _draw_grid_targets(self, surface: pygame.Surface) -> None:
         unwrapped = self.env.unwrapped
         camera = self.view.camera
-        recording = self.recording
-        if (
-            recording.starting
-            or recording.status not in (TakeState.READY, TakeState.RECORDING)
-            or unwrapped.is_terminal(unwrapped.state)
-        ):
+        if not self._awaiting_moves() or unwrapped.is_terminal(unwrapped.state):
             return
         row, col = unwrapped.state_to_cell(unwrapped.state)
         hovered = camera.cell_at(*self.pointer)
@@ -341,15 +462,50 @@ class RecordScene(GuiScene):
             width = 4 if cell == hovered else 2
             pygame.draw.rect(surface, theme.ACCENT, rect, width=width, border_radius=4)
 
-    def _draw_hud(self, surface: pygame.Surface) -> None:
-        viewport = self.view.camera.viewport
+    def _awaiting_moves(self) -> bool:
+        """A move now starts a take or steps the one recording."""
         recording = self.recording
-        label, colour = STARTING_LABEL if recording.starting else STATE_LABELS[recording.status]
+        return recording.ready or recording.status is TakeState.RECORDING
+
+    def _state_label(self) -> tuple[str, theme.Colour]:
+        """The HUD's state: the take's, or how the last one ended (a crash is not green)."""
+        recording = self.recording
+        if recording.starting:
+            return STARTING_LABEL
+        if recording.saving:
+            return ("SAVING", theme.TEXT_DIM)
+        end = recording.last_end
+        if recording.ready and end is not None:
+            return outcome_label(end)
+        return STATE_LABELS[recording.status]
+
+    def _draw_alarm(self, surface: pygame.Surface) -> None:
+        """The world flashes when a hard spec breaks and stays framed in red until the take ends."""
+        viewport = self.view.camera.viewport
+        if self.flash_left > 0:
+            phase = (1 - self.flash_left / FLASH_S) * FLASH_PULSES
+            strength = 0.5 * (1 + math.cos(2 * math.pi * phase)) * self.flash_left / FLASH_S
+            veil = pygame.Surface(viewport.size, pygame.SRCALPHA)
+            veil.fill((*theme.BAD, round(FLASH_OPACITY * strength)))
+            surface.blit(veil, viewport)
+        if self._shown_violations():
+            pygame.draw.rect(surface, theme.BAD, viewport, width=4)
+
+    def _shown_violations(self) -> tuple[Any, ...]:
+        """The hard specs broken by the take on screen (recording, or ended and summarised)."""
+        summary = self.summary
+        if summary is not None:
+            return summary.violations
+        return tuple(self.recording.violations)
+
+    def _draw_hud(self, surface: pygame.Surface) -> None:
+        recording = self.recording
+        label, colour = self._state_label()
         box = self.hud
         pygame.draw.rect(surface, theme.PANEL, box, border_radius=6)
         pygame.draw.rect(surface, theme.BORDER, box, width=1, border_radius=6)
         dot = (box.x + 18, box.centery)
-        if recording.status is TakeState.RECORDING:
+        if recording.status is TakeState.RECORDING and not recording.saving:
             pygame.draw.circle(surface, colour, dot, 7)
         else:
             pygame.draw.circle(surface, colour, dot, 7, width=2)
@@ -362,52 +518,169 @@ class RecordScene(GuiScene):
             bold=True,
             anchor="midleft",
         )
-        counts = theme.draw_text(
+        right = theme.draw_text(
             surface,
             f"{recording.elapsed_s:6.1f} s   ·   {recording.steps} steps",
             (state.right + 24, box.centery),
             size=theme.FONT_BODY,
             anchor="midleft",
             cache=False,  # a new count every step
-        )
-        status = self.source.warning or "input ok"
-        room = box.right - 12 - (counts.right + 24)  # a long device name must not cover the state
+        ).right
+        alert = self._alert()
+        if alert is not None:
+            text, tone = alert
+            right = draw_chip(surface, text, (right + 16, box.centery), tone).right
+        _, message = recording.banners()
+        status = message or f"{self.source.name}: {self.source.warning or 'input ok'}"
+        room = box.right - 12 - (right + 24)  # a long device name must not cover the state
         theme.draw_text(
             surface,
-            fit_text(f"{self.source.name}: {status}", room, theme.FONT_SMALL),
+            fit_text(status, room, theme.FONT_SMALL),
             (box.right - 12, box.centery),
             size=theme.FONT_SMALL,
-            colour=theme.WARN if self.source.warning else theme.TEXT_DIM,
+            colour=theme.WARN if self.source.warning and not message else theme.TEXT_DIM,
             anchor="midright",
         )
-        if recording.status is TakeState.READY and not recording.starting:
-            tip = (
-                "Click a highlighted cell to start recording"
-                if self.controller.takes_clicks
-                else "Press the throttle (Up) or F5 to start recording"
-            )
-            theme.draw_text(
-                surface,
-                tip,
-                (viewport.centerx, viewport.bottom - 24),
-                size=theme.FONT_BODY,
-                colour=theme.TEXT,
-                anchor="center",
-            )
-        for offset, (text, tone) in enumerate(self.banners()):
-            if text:
-                rendered = theme.text_surface(text, theme.FONT_BODY, tone)
-                banner = rendered.get_rect(
-                    midbottom=(viewport.centerx, viewport.bottom - 56 - offset * 40)
-                ).inflate(20, 10)
-                pygame.draw.rect(surface, theme.PANEL, banner, border_radius=6)
-                pygame.draw.rect(surface, tone, banner, width=1, border_radius=6)
-                surface.blit(rendered, rendered.get_rect(center=banner.center))
+
+    def _alert(self) -> tuple[str, theme.Colour] | None:
+        """The HUD's alert: the first broken hard spec and when, else one close to breaking."""
+        violations = self._shown_violations()
+        if violations:
+            first = violations[0]
+            more = f" (+{len(violations) - 1} more)" if len(violations) > 1 else ""
+            return f"BROKEN: {first.spec} at {_moment(first)}{more}", theme.BAD
+        if not self.recording.active:
+            return None
+        for band in self.bands:
+            value = self.recording.monitor.values[self.task.spec_names.index(band.spec)]
+            if margin_of(value, self.band_scales[band.spec]) is Margin.WARNING:
+                return f"CLOSE: {band.spec} {_format_rho(value or 0.0)}", theme.WARN
+        return None
+
+    def start_hint(self) -> str:
+        """What starts a take, as the strip under the world says before each one."""
+        record = self.keymap.keys_for("record")
+        key = record[0].upper() if record else "the record button"
+        if self.controller.takes_clicks:
+            return f"Click a highlighted cell, press an arrow key or {key} to start recording"
+        throttle = self.keymap.keys_for("throttle")
+        pedal = f" ({throttle[0].title()})" if throttle else ""
+        return f"Press the throttle{pedal} or {key} to start recording"
+
+    def strip_message(self) -> tuple[str, theme.Colour] | None:
+        """The strip under the world: a standing warning, else the start hint while ready."""
+        warning, _ = self.banners()[0]
+        if warning:
+            return warning, theme.WARN
+        if self.recording.ready and self.summary is None:
+            return self.start_hint(), theme.TEXT
+        return None
+
+    def _draw_strip(self, surface: pygame.Surface) -> None:
+        shown = self.strip_message()
+        if shown is None:
+            return
+        text, tone = shown
+        text = fit_text(text, self.strip.width - 24, theme.FONT_BODY)
+        rendered = theme.text_surface(text, theme.FONT_BODY, tone)
+        plate = rendered.get_rect(center=self.strip.center).inflate(24, 12)
+        pygame.draw.rect(surface, PLATE, plate, border_radius=6)
+        pygame.draw.rect(surface, tone, plate, width=1, border_radius=6)
+        surface.blit(rendered, rendered.get_rect(center=plate.center))
 
     def banners(self) -> tuple[tuple[str, Any], tuple[str, Any]]:
-        """(standing warning, passing notice) over the world, with their tones."""
+        """(standing warning, passing notice) with their tones: the first in the strip under
+        the world, the second in the HUD."""
         warning, message = self.recording.banners()
         return (warning, theme.WARN), (message, theme.TEXT)
+
+    def summary_lines(self, end: TakeEnd) -> list[tuple[str, theme.Colour, bool]]:
+        """The summary's lines (text, colour, bold) under its title, top to bottom."""
+        session = end.session
+        lines: list[tuple[str, theme.Colour, bool]] = []
+        for violation in end.violations:
+            lines.append((f"{violation.spec} broken at {_moment(violation)}", theme.BAD, True))
+        lines.append(
+            (
+                f"Ended: {ENDED_TEXT.get(end.ended_by, end.ended_by)}, after {session.steps} steps",
+                theme.TEXT,
+                False,
+            )
+        )
+        entry = self.summary_entry
+        robustness = entry.robustness if entry is not None else {}
+        for spec, live in zip(self.task.specs, end.values, strict=True):
+            value = robustness.get(spec.name, live)
+            if value is None:
+                verdict, tone = "not seen", theme.TEXT_DIM
+            else:
+                verdict = "satisfied" if value >= 0 else "violated"
+                tone = theme.robustness_colour(value)
+            hard = " (hard)" if spec.hard else ""
+            shown = "–" if value is None else _format_rho(value)
+            lines.append((f"{spec.name}{hard}: {verdict}, robustness {shown}", tone, False))
+        weights = "the task's manual DAG" if self.task.manual_dag else "uniform weights"
+        if session.outcome == "discarded":
+            lines.append(("Not scored: discarded takes do not count", theme.TEXT_DIM, False))
+        elif self.summary_job is not None:
+            lines.append(("Score: reading the task's sessions…", theme.TEXT_DIM, False))
+        elif entry is None or entry.score is None:
+            lines.append(("Not scored with the task's sessions", theme.TEXT_DIM, False))
+        else:
+            lines.append((f"Score {entry.score:+.3f} (weights: {weights})", theme.TEXT, True))
+            rank = (
+                f"Rank {entry.rank} of {self.summary_count} sessions of {self.task.name}"
+                if entry.rank is not None
+                else "Not ranked"
+            )
+            lines.append((rank, theme.TEXT, False))
+        lines.append((f"File: {session.path.name}", theme.TEXT_DIM, False))
+        return lines
+
+    def _draw_summary(self, surface: pygame.Surface, end: TakeEnd) -> None:
+        viewport = self.view.camera.viewport
+        title, tone = outcome_label(end)
+        lines = self.summary_lines(end)
+        width = min(SUMMARY_WIDTH, viewport.width - 24)
+        height = 56 + 24 * len(lines) + 40
+        plate = pygame.Rect(0, 0, width, height)
+        plate.center = viewport.center
+        pygame.draw.rect(surface, PLATE, plate, border_radius=8)
+        pygame.draw.rect(surface, tone, plate, width=2, border_radius=8)
+        theme.draw_text(
+            surface,
+            title,
+            (plate.x + 18, plate.y + 14),
+            size=theme.FONT_HEADING,
+            colour=tone,
+            bold=True,
+        )
+        y = plate.y + 52
+        for text, colour, bold in lines:
+            theme.draw_text(
+                surface,
+                fit_text(text, width - 36, theme.FONT_BODY, bold),
+                (plate.x + 18, y),
+                size=theme.FONT_BODY,
+                colour=colour,
+                bold=bold,
+            )
+            y += 24
+        pygame.draw.line(surface, theme.BORDER, (plate.x + 12, y + 6), (plate.right - 12, y + 6))
+        theme.draw_text(
+            surface,
+            fit_text(self.summary_footer(), width - 36, theme.FONT_SMALL),
+            (plate.centerx, y + 22),
+            size=theme.FONT_SMALL,
+            colour=theme.TEXT_DIM,
+            anchor="center",
+        )
+
+    def summary_footer(self) -> str:
+        record = self.keymap.keys_for("record")
+        key = record[0].upper() if record else "Record"
+        move = "an arrow key" if self.controller.takes_clicks else "the throttle"
+        return f"Enter, Esc or a click: close  ·  {key} or {move}: next take"
 
     def _draw_side(self, surface: pygame.Surface) -> None:
         inner = theme.draw_panel(surface, self.side, title="Specifications")
@@ -452,6 +725,23 @@ class RecordScene(GuiScene):
                 size=theme.FONT_SMALL - 1,
                 colour=theme.TEXT_DIM,
             )
+            band = next((band for band in self.bands if band.spec == spec.name), None)
+            if band is not None:
+                margin = (
+                    self.view.overlay.margins[self.bands.index(band)]
+                    if (self.view.overlay is not None and self.view.overlay.bands is self.bands)
+                    else Margin.CLEAR
+                )
+                swatch = pygame.Rect(inner.x + 20, y + 58, 12, 10)
+                pygame.draw.rect(surface, BAND_STYLES[margin][0], swatch, border_radius=2)
+                theme.draw_text(
+                    surface,
+                    fit_text(f"shown: {band.description}", inner.width - 40, theme.FONT_SMALL - 1),
+                    (inner.x + 38, y + 55),
+                    size=theme.FONT_SMALL - 1,
+                    colour=theme.TEXT_DIM,
+                )
+                y += 18
             y += 62
         y += 4
         theme.draw_text(
@@ -517,6 +807,39 @@ class RecordScene(GuiScene):
                 anchor="topright",
                 cache=False,
             )
+
+
+def outcome_label(end: TakeEnd) -> tuple[str, theme.Colour]:
+    """How a take ended, in a word or two and the colour that says it."""
+    outcome = end.session.outcome
+    if outcome == "discarded":
+        return "DISCARDED", theme.TEXT_DIM
+    if outcome == "hard_violation":
+        return "HARD VIOLATION", theme.BAD
+    if outcome == "goal_reached":
+        return "GOAL REACHED", theme.GOOD
+    if end.ended_by == "operator":
+        return "STOPPED · INCOMPLETE", theme.WARN
+    if end.ended_by == "time_limit":
+        return "TIME LIMIT", theme.WARN
+    return "ENDED", theme.WARN
+
+
+def draw_chip(
+    surface: pygame.Surface, text: str, midleft: tuple[int, int], tone: theme.Colour
+) -> pygame.Rect:
+    """Bold dark text on a plate of `tone`: an alert that reads at 4.5:1 on any background."""
+    rendered = theme.text_surface(text, theme.FONT_BODY, PLATE, True)
+    chip = rendered.get_rect(midleft=midleft).inflate(14, 8)
+    chip.midleft = midleft
+    pygame.draw.rect(surface, tone, chip, border_radius=5)
+    surface.blit(rendered, rendered.get_rect(center=chip.center))
+    return chip
+
+
+def _moment(violation: Violation) -> str:
+    """When a violation happened: the take's seconds and its step."""
+    return f"{violation.seconds:.1f} s (step {violation.step})"
 
 
 def _operator(source_name: str, operator: str) -> str:

@@ -42,6 +42,7 @@ WORLD_ROLES: dict[str, Colour] = {
     "trail": (232, 128, 36),
     "sensor": (150, 120, 220),
     "grid": (168, 176, 188),
+    "limit": (232, 92, 92),
     "text": (30, 33, 40),
 }
 UNKNOWN_ROLE: Colour = (200, 80, 200)

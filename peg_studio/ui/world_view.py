@@ -3,18 +3,25 @@
 `WorldView` captures the env's drawing once per simulation step and blends the
 last two captures every frame; `DemoPlayback` re-simulates a recorded session
 from its seed and actions so any step can be shown while scrubbing.
+`hard_spec_bands` asks the env to draw where each hard spec of a task is broken
+(a clearance band, a workspace edge) and `BandOverlay` shows them, coloured by
+how close the take is to breaking each one.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import enum
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pygame
 from gymnasium import spaces
 
-from peg_studio.sim.canvas import DrawCall
+from peg_studio.recording import spec_limits
+from peg_studio.sim.canvas import DrawCall, RecordingCanvas
+from peg_studio.ui import theme
 from peg_studio.ui.canvas import (
     Camera,
     PygameCanvas,
@@ -46,6 +53,8 @@ class WorldView:
         self.camera = Camera(self.bounds, pygame.Rect(0, 0, 100, 100), self.y_up)
         self.move_progress = 1.0
         self.drawing = WorldDrawing()
+        self.overlay: BandOverlay | None = None
+        """Drawn over the world's background (the hard specs' bands), when set."""
 
     def layout(self, rect: pygame.Rect) -> None:
         self.camera = Camera(self.bounds, pygame.Rect(rect), self.y_up)
@@ -62,7 +71,9 @@ class WorldView:
         self.move_progress = min(self.move_progress + elapsed / TURN_MOVE_S, 1.0)
 
     def draw(self, surface: pygame.Surface, alpha: float) -> None:
-        self.drawing.draw(surface, self.camera, self.previous, self.current, alpha, self.trail)
+        self.drawing.draw(
+            surface, self.camera, self.previous, self.current, alpha, self.trail, self.overlay
+        )
 
 
 class WorldDrawing:
@@ -79,16 +90,96 @@ class WorldDrawing:
         current: Sequence[DrawCall],
         alpha: float,
         trail: TrailLayer | None = None,
+        overlay: Any = None,
     ) -> None:
         static, moving = split_static(current)
         _, moving_before = split_static(previous)
-        self.background.draw(surface, camera, static, trail)
+        self.background.draw(surface, camera, static, trail, overlay)
         clip = surface.get_clip()
         surface.set_clip(camera.viewport)
         PygameCanvas(surface, camera).replay(
             interpolate(moving_before, moving, alpha), trail, alpha
         )
         surface.set_clip(clip)
+
+
+class Margin(enum.Enum):
+    """How close a take is to breaking a hard spec, as its band shows it."""
+
+    CLEAR = "clear"
+    WARNING = "warning"
+    """Within one tanh scale of breaking it (0 <= robustness < scale): the spec's unit."""
+    BROKEN = "broken"
+
+
+BAND_STYLES: dict[Margin, tuple[theme.Colour, int, int]] = {
+    Margin.CLEAR: (theme.BAD, 38, 2),
+    Margin.WARNING: (theme.WARN, 90, 3),
+    Margin.BROKEN: (theme.BAD, 120, 4),
+}
+"""(colour, fill opacity 0..255, edge width in pixels) of a band in each margin."""
+
+
+def margin_of(value: float | None, scale: float) -> Margin:
+    """The margin a hard spec's live robustness `value` leaves (None: nothing seen yet)."""
+    if value is None or value >= scale:
+        return Margin.CLEAR
+    return Margin.WARNING if value >= 0 else Margin.BROKEN
+
+
+@dataclass(frozen=True)
+class Band:
+    """Where one hard spec is broken, as the env drew it, and what that is in words."""
+
+    spec: str
+    description: str
+    calls: tuple[DrawCall, ...]
+
+
+def hard_spec_bands(env: Any, task: Task, params: Mapping[str, float] | None) -> tuple[Band, ...]:
+    """The bands of `task`'s hard specs that `env` can draw (its `draw_limit`), in task order."""
+    draw_limit = getattr(env.unwrapped, "draw_limit", None)
+    if draw_limit is None:
+        return ()
+    bands = []
+    for spec in task.specs:
+        if not spec.hard:
+            continue
+        canvas = RecordingCanvas()
+        described: list[str] = []
+        for limit in spec_limits(spec.parsed, params):
+            text = draw_limit(canvas, limit.signal, limit.level, keep_above=limit.keep_above)
+            if text is not None and text not in described:
+                described.append(text)
+        if canvas.calls:
+            bands.append(Band(spec.name, ", ".join(described), tuple(canvas.calls)))
+    return tuple(bands)
+
+
+@dataclass(frozen=True)
+class BandOverlay:
+    """The bands drawn translucent (their edges opaque), each in its margin's style."""
+
+    bands: tuple[Band, ...]
+    margins: tuple[Margin, ...]
+
+    def draw(self, surface: pygame.Surface, camera: Camera) -> None:
+        layer = pygame.Surface(surface.get_size(), pygame.SRCALPHA)
+        styled = [
+            (band, BAND_STYLES[margin])
+            for band, margin in zip(self.bands, self.margins, strict=True)
+        ]
+        for band, (colour, opacity, edge) in styled:
+            fill = PygameCanvas(layer, camera, colour=(*colour, opacity), edge_px=edge)
+            fill.replay([call for call in band.calls if not _is_edge(call)])
+        for band, (colour, _, edge) in styled:
+            edges = PygameCanvas(layer, camera, colour=colour, edge_px=edge)
+            edges.replay([call for call in band.calls if _is_edge(call)])
+        surface.blit(layer, (0, 0))
+
+
+def _is_edge(call: DrawCall) -> bool:
+    return call.kind == "line" or bool(dict(call.options).get("outline"))
 
 
 def env_action(env: Any, recorded: Any) -> Any:

@@ -68,6 +68,9 @@ def test_grid_recorded_by_clicking_is_saved_scored_reviewed_and_graphed(studio):
     saved = read_session(recording.take.path)
     assert saved.steps >= 1 and saved.operator == "tester" and saved.input_device == "keyboard"
 
+    assert record.summary is recording.last_end  # the first Esc closes the take's summary
+    driver.play([{"key": "escape"}])
+    assert driver.scene is record and record.summary is None
     driver.play([{"key": "escape"}])
     driver.settle()
     home = driver.scene
@@ -104,7 +107,7 @@ def test_car_driven_by_keyboard_is_recorded_with_ramped_throttle_reviewed_and_gr
     assert session.steps >= 5
     assert 0 < throttle[0] < max(throttle) <= 1  # the keyboard ramps, it does not jump
     assert session.signals["v"][-1] > 0
-    driver.play([{"key": "escape"}])
+    driver.play([{"key": "escape"}, {"key": "escape"}])  # the summary, then the scene
     driver.settle()
     _find_in_review_and_graph(driver, session)
     assert len(session.pauses) == 1

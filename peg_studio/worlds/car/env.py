@@ -183,6 +183,25 @@ class CarState:
         return np.array([getattr(self, name) for name in STATE_FIELDS], dtype=np.float64)
 
 
+def _rounded_box(box: BoxObstacle, margin: float, arc_points: int = 8) -> list[tuple[float, float]]:
+    """The points within `margin` of `box`: its rectangle grown by `margin`, corners rounded."""
+    if margin <= 0:
+        return list(box.vertices)
+    hw, hh = box.width / 2, box.height / 2
+    outline = []
+    for corner, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
+        start = corner * math.pi / 2
+        for k in range(arc_points + 1):
+            angle = start + k * (math.pi / 2) / arc_points
+            outline.append(
+                (
+                    box.x + sx * hw + margin * math.cos(angle),
+                    box.y + sy * hh + margin * math.sin(angle),
+                )
+            )
+    return outline
+
+
 def _wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
@@ -466,6 +485,44 @@ class CarEnv(gym.Env):
             s.y + CAR_LENGTH_M / 2 * math.sin(s.theta),
         )
         canvas.line([(s.x, s.y), nose], "text", width=0.1)
+
+    def draw_limit(
+        self, canvas: Canvas, signal: str, level: float, *, keep_above: bool
+    ) -> str | None:
+        """Draw where `signal` breaks a bound (below `level` when `keep_above`, else above it):
+        the region filled and its edge outlined, role "limit"; say what it is, in words.
+
+        `d_obs` >= level is a band of `level` m around every obstacle; a bound on `x` or `y`
+        is a half-plane edged by a line (at the workspace's edge for stay-inside bounds).
+        None (nothing drawn) for another signal or bound.
+        """
+        if signal == "d_obs" and keep_above and level >= 0 and self.layout.obstacles:
+            for obstacle in self.layout.obstacles:
+                if isinstance(obstacle, BoxObstacle):
+                    band = _rounded_box(obstacle, level)
+                    canvas.polygon(band, "limit")
+                    canvas.polygon(band, "limit", outline=True)
+                else:
+                    canvas.circle(obstacle.x, obstacle.y, obstacle.radius + level, "limit")
+                    canvas.circle(
+                        obstacle.x, obstacle.y, obstacle.radius + level, "limit", outline=True
+                    )
+            return f"within {level:g} m of an obstacle"
+        extent = {"x": self.width, "y": self.height}.get(signal)
+        if extent is None or not 0 <= level <= extent:
+            return None
+        low, high = (0.0, level) if keep_above else (level, extent)
+        if signal == "x":
+            if high > low:
+                canvas.rect(low, 0.0, high - low, self.height, "limit")
+            canvas.line([(level, 0.0), (level, self.height)], "limit", width=0.3)
+        else:
+            if high > low:
+                canvas.rect(0.0, low, self.width, high - low, "limit")
+            canvas.line([(0.0, level), (self.width, level)], "limit", width=0.3)
+        if level == (0.0 if keep_above else extent):
+            return "outside the workspace"
+        return f"{signal} {'<' if keep_above else '>'} {level:g} m"
 
     def car_outline(self) -> list[tuple[float, float]]:
         """The car's rectangle (CAR_LENGTH_M x CAR_WIDTH_M) around its centre, in world units."""

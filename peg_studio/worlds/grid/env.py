@@ -270,3 +270,21 @@ class GridWorldEnv(gym.Env):
             canvas.line(points, "trail", width=0.1)
         row, col = self.state_to_cell(self.state)
         canvas.circle(col + 0.5, row + 0.5, 0.35, "agent")
+
+    def draw_limit(
+        self, canvas: Canvas, signal: str, level: float, *, keep_above: bool
+    ) -> str | None:
+        """Draw the cells where `signal` breaks a bound (below `level` when `keep_above`),
+        role "limit", and say what they are; `d_obs` >= 1 marks the obstacle cells.
+        None (nothing drawn) for another signal or bound, or when no cell breaks it."""
+        if signal != "d_obs" or not keep_above:
+            return None
+        cells = [self.state_to_cell(s) for s in range(self.n_states) if self._d_obs[s] < level]
+        for row, col in cells:
+            canvas.rect(col, row, 1.0, 1.0, "limit")
+            canvas.rect(col, row, 1.0, 1.0, "limit", outline=True)
+        if not cells:
+            return None
+        if level <= 1:
+            return "the obstacle cells (holes)"
+        return f"cells nearer than {level:g} steps to an obstacle"
