@@ -10,7 +10,7 @@ from peg_studio.input.base import InputSource
 from peg_studio.input.control import ControlState
 from peg_studio.input.controllers import make_controller
 from peg_studio.input.hotplug import DeviceNotice
-from peg_studio.recording import Recording
+from peg_studio.recording import Limit, Recording, Violation, spec_limits
 from peg_studio.session import read_session
 from peg_studio.session.take import TakeState
 from peg_studio.tasks import load_task
@@ -151,7 +151,7 @@ def test_buttons_pause_resume_stop_and_the_next_take_has_the_next_seed(make):
         click((0, 2)),  # paused: not stepped
         ControlState(buttons=frozenset({"pause"}), clicked_cell=(0, 2)),  # resumes and steps
         press("confirm"),
-        click((0, 3)),  # after the take: a move does not start another
+        click((0, 3)),  # not next to the start, where the next take begins: no move
     )
     run(recording)
     first = recording.take
@@ -293,3 +293,52 @@ def test_saving_or_discarding_without_a_take_is_refused(make):
     with pytest.raises(TakeError, match="no take to discard"):
         recording.discard()
     assert recording.seed == 1  # a refused end moves nothing on
+
+
+def test_every_take_starts_on_a_move_from_rest_and_the_move_is_its_first_step(make):
+    stop_moving = ControlState(buttons=frozenset({"confirm"}), clicked_cell=(0, 2))
+    recording = make(click((0, 1)), stop_moving, click((0, 1)), press(), click((1, 0)))
+    run(recording, 3)
+    first = recording.take
+    assert first.state is TakeState.SAVED and recording.ready  # the click right after: ignored
+    run(recording, 1)
+    assert recording.take is first and recording.source.resets == 2  # reset for the next take
+    run(recording, 1)  # a move after the controls were at rest starts the second take
+    second = recording.take
+    assert second is not first and recording.status is TakeState.RECORDING
+    assert recording.steps == 1 and second.seed == 1
+    assert recording.source.resets == 2  # the take starts where the source was reset
+    assert read_session(second.path).signals["y"][1] == 1.0  # the move was its first step
+
+
+def test_the_end_of_a_take_says_why_it_ended_and_which_hard_spec_broke_when(make):
+    recording = make(*[click(cell) for cell in STILL_GRID_INTO_HOLE])
+    run(recording)
+    end = recording.last_end
+    assert end.session is recording.take.session and end.session.outcome == "hard_violation"
+    assert end.ended_by == "episode"
+    assert end.violations == (Violation("avoid_obstacles", 3, recording.take_seconds),)
+    assert end.values[0] is not None and end.values[0] < 0
+    run(recording, 0)
+    recording.source.play(press(), click((0, 1)), press("confirm"))
+    run(recording)
+    assert recording.last_end.ended_by == "operator" and recording.last_end.violations == ()
+    recording.source.play(press(), click((0, 1)), press("discard"))
+    run(recording)
+    assert recording.last_end.ended_by == "discarded"
+    recording.source.play(press(), click((0, 1)))
+    run(recording, 3)
+    assert recording.last_end.ended_by == "input"
+
+
+def test_the_limits_of_the_car_s_hard_specs_are_its_clearance_and_its_workspace():
+    task = load_task("car-2d")
+    limits = {spec.name: spec_limits(spec.parsed) for spec in task.specs}
+    assert limits["avoid_obstacles"] == (Limit("d_obs", 3.0, keep_above=True),)
+    assert limits["stay_in_workspace"] == (
+        Limit("x", 0.0, True),
+        Limit("x", 30.0, False),
+        Limit("y", 0.0, True),
+        Limit("y", 25.0, False),
+    )
+    assert limits["reach_goal"] == ()  # eventually: no geometry to keep
