@@ -170,7 +170,8 @@ class Recording:
     each later take resets both again. Each take that ends moves `seed` on by
     one for the next. `take` is
     the current or last take. `on_env_change(reset)` is called after the env
-    was reset for a take (True) or stepped (False), for a view that draws it.
+    was reset for a take or for the next one (True) or stepped (False), for a view that
+    draws it.
     `close` releases the source and the env.
     """
 
@@ -394,6 +395,8 @@ class Recording:
         self._watch(self.info)
         self.violations = []
         self._fresh = True
+        if self.on_env_change is not None:
+            self.on_env_change(True)
 
     def _started(self, take: Take) -> None:
         self.observation, self.info = take.observation, take.info

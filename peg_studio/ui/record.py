@@ -60,7 +60,7 @@ FLASH_S = 1.2
 """How long the world flashes when a hard spec is broken (two pulses: under 3 a second)."""
 FLASH_PULSES = 2
 FLASH_OPACITY = 150
-SUMMARY_WIDTH = 560
+SUMMARY_WIDTH = 600
 PLATE = theme.BACKGROUND
 """Text over the world sits on a plate of this colour: every text colour of the theme
 reads on it at 4.5:1 or better."""
@@ -68,7 +68,7 @@ reads on it at 4.5:1 or better."""
 ENDED_TEXT = {
     "episode": "the episode ended",
     "time_limit": "the episode's time limit ran out",
-    "operator": "stopped by the operator before the episode ended",
+    "operator": "stopped by the operator before the episode ended (incomplete)",
     "input": "the input finished",
     "discarded": "discarded by the operator",
 }
@@ -80,9 +80,8 @@ STATE_LABELS = {
     TakeState.PAUSED: ("PAUSED", theme.WARN),
     TakeState.DEVICE_LOST: ("PAUSED", theme.WARN),
     TakeState.EPISODE_OVER: ("ENDED", theme.TEXT_DIM),
-    TakeState.SAVED: ("SAVED", theme.GOOD),
-    TakeState.DISCARDED: ("DISCARDED", theme.TEXT_DIM),
 }
+"""The HUD's state while a take is under way; once it ended, `outcome_label` says how."""
 
 
 class RecordScene(GuiScene):
@@ -474,9 +473,9 @@ class RecordScene(GuiScene):
             return STARTING_LABEL
         if recording.saving:
             return ("SAVING", theme.TEXT_DIM)
-        end = recording.last_end
-        if recording.ready and end is not None:
-            return outcome_label(end)
+        if recording.ready:
+            summary = self.summary
+            return outcome_label(summary) if summary is not None else STATE_LABELS[TakeState.READY]
         return STATE_LABELS[recording.status]
 
     def _draw_alarm(self, surface: pygame.Surface) -> None:
@@ -518,9 +517,11 @@ class RecordScene(GuiScene):
             bold=True,
             anchor="midleft",
         )
+        shown = not recording.ready or self.summary is not None  # else the next take's zero
+        seconds, steps = (recording.elapsed_s, recording.steps) if shown else (0.0, 0)
         right = theme.draw_text(
             surface,
-            f"{recording.elapsed_s:6.1f} s   ·   {recording.steps} steps",
+            f"{seconds:6.1f} s   ·   {steps} steps",
             (state.right + 24, box.centery),
             size=theme.FONT_BODY,
             anchor="midleft",
@@ -685,7 +686,9 @@ class RecordScene(GuiScene):
     def _draw_side(self, surface: pygame.Surface) -> None:
         inner = theme.draw_panel(surface, self.side, title="Specifications")
         y = inner.y
-        for spec, value in zip(self.task.specs, self.recording.monitor.values, strict=True):
+        summary = self.summary  # its take's last values, not the next take's start
+        values = summary.values if summary is not None else self.recording.monitor.values
+        for spec, value in zip(self.task.specs, values, strict=True):
             colour = theme.TEXT_DIM if value is None else theme.robustness_colour(value)
             pygame.draw.circle(surface, colour, (inner.x + 7, y + 11), 6)
             theme.draw_text(surface, spec.name, (inner.x + 20, y), size=theme.FONT_BODY, bold=True)
