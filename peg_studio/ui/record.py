@@ -577,17 +577,25 @@ class RecordScene(GuiScene):
             return self.start_hint(), theme.TEXT
         return None
 
-    def _draw_strip(self, surface: pygame.Surface) -> None:
+    def strip_layout(self) -> tuple[pygame.Rect, pygame.Rect, str, theme.Colour] | None:
+        """(plate, text rect, text, tone) of the strip's message, or None when it has none."""
         shown = self.strip_message()
         if shown is None:
-            return
+            return None
         text, tone = shown
         text = fit_text(text, self.strip.width - 24, theme.FONT_BODY)
-        rendered = theme.text_surface(text, theme.FONT_BODY, tone)
-        plate = rendered.get_rect(center=self.strip.center).inflate(24, 12)
+        area = pygame.Rect((0, 0), theme.font(theme.FONT_BODY).size(text))
+        area.center = self.strip.center
+        return area.inflate(24, 12), area, text, tone
+
+    def _draw_strip(self, surface: pygame.Surface) -> None:
+        layout = self.strip_layout()
+        if layout is None:
+            return
+        plate, area, text, tone = layout
         pygame.draw.rect(surface, PLATE, plate, border_radius=6)
         pygame.draw.rect(surface, tone, plate, width=1, border_radius=6)
-        surface.blit(rendered, rendered.get_rect(center=plate.center))
+        surface.blit(theme.text_surface(text, theme.FONT_BODY, tone), area)
 
     def banners(self) -> tuple[tuple[str, Any], tuple[str, Any]]:
         """(standing warning, passing notice) with their tones: the first in the strip under
@@ -638,14 +646,28 @@ class RecordScene(GuiScene):
         lines.append((f"File: {session.path.name}", theme.TEXT_DIM, False))
         return lines
 
-    def _draw_summary(self, surface: pygame.Surface, end: TakeEnd) -> None:
+    def summary_layout(
+        self, end: TakeEnd
+    ) -> tuple[pygame.Rect, list[tuple[pygame.Rect, str, theme.Colour, bool]]]:
+        """The summary's plate, centred on the world, and each line's rect, text and look."""
         viewport = self.view.camera.viewport
-        title, tone = outcome_label(end)
         lines = self.summary_lines(end)
         width = min(SUMMARY_WIDTH, viewport.width - 24)
-        height = 56 + 24 * len(lines) + 40
-        plate = pygame.Rect(0, 0, width, height)
+        plate = pygame.Rect(0, 0, width, 56 + 24 * len(lines) + 40)
         plate.center = viewport.center
+        placed = []
+        for index, (text, colour, bold) in enumerate(lines):
+            text = fit_text(text, width - 36, theme.FONT_BODY, bold)
+            area = pygame.Rect(
+                (plate.x + 18, plate.y + 52 + 24 * index),
+                theme.font(theme.FONT_BODY, bold=bold).size(text),
+            )
+            placed.append((area, text, colour, bold))
+        return plate, placed
+
+    def _draw_summary(self, surface: pygame.Surface, end: TakeEnd) -> None:
+        title, tone = outcome_label(end)
+        plate, lines = self.summary_layout(end)
         pygame.draw.rect(surface, PLATE, plate, border_radius=8)
         pygame.draw.rect(surface, tone, plate, width=2, border_radius=8)
         theme.draw_text(
@@ -656,21 +678,13 @@ class RecordScene(GuiScene):
             colour=tone,
             bold=True,
         )
-        y = plate.y + 52
-        for text, colour, bold in lines:
-            theme.draw_text(
-                surface,
-                fit_text(text, width - 36, theme.FONT_BODY, bold),
-                (plate.x + 18, y),
-                size=theme.FONT_BODY,
-                colour=colour,
-                bold=bold,
-            )
-            y += 24
+        for area, text, colour, bold in lines:
+            surface.blit(theme.text_surface(text, theme.FONT_BODY, colour, bold), area)
+        y = plate.bottom - 40
         pygame.draw.line(surface, theme.BORDER, (plate.x + 12, y + 6), (plate.right - 12, y + 6))
         theme.draw_text(
             surface,
-            fit_text(self.summary_footer(), width - 36, theme.FONT_SMALL),
+            fit_text(self.summary_footer(), plate.width - 36, theme.FONT_SMALL),
             (plate.centerx, y + 22),
             size=theme.FONT_SMALL,
             colour=theme.TEXT_DIM,

@@ -113,7 +113,7 @@ class Margin(enum.Enum):
 
 
 BAND_STYLES: dict[Margin, tuple[theme.Colour, int, int]] = {
-    Margin.CLEAR: (theme.BAD, 38, 2),
+    Margin.CLEAR: (theme.BAD, 56, 2),
     Margin.WARNING: (theme.WARN, 90, 3),
     Margin.BROKEN: (theme.BAD, 120, 4),
 }
