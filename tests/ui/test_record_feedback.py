@@ -49,23 +49,33 @@ def _pixel(driver, x: float, y: float):
 
 
 def _drive_into_the_box(driver):
-    """Hold the throttle: the car starts heading for the goal, through the box. Returns, per
-    chunk of frames, (band margin of avoid_obstacles, flashing, HUD alert, band pixel)."""
+    """Hold the throttle: the car starts heading for the goal, through the box. Returns what
+    each displayed frame showed: (band margin of avoid_obstacles, flashing, HUD alert, the
+    pixel 1.5 m above the box, inside its 3 m band)."""
     record = driver.scene
+    band_pixel = tuple(round(v) for v in record.view.camera.to_screen(15.0, 17.0))
     seen = []
-    for _ in range(120):
-        driver.play([{"hold": "up", "frames": 4}], tail_frames=0)
-        if record.recording.ready:
-            break
-        alert = record._alert()
-        seen.append(
-            (
-                record.view.overlay.margins[0],
-                record.flash_left > 0,
-                alert[0] if alert else "",
-                _pixel(driver, 15.0, 17.0),  # 1.5 m above the box: inside the 3 m band
+
+    def look(app) -> None:
+        if record.recording.active:
+            alert = record._alert()
+            seen.append(
+                (
+                    record.view.overlay.margins[0],
+                    record.flash_left > 0,
+                    alert[0] if alert else "",
+                    app.window.get_at(band_pixel),
+                )
             )
-        )
+
+    driver.app.frame_before.append(look)
+    try:
+        for _ in range(120):
+            driver.play([{"hold": "up", "frames": 4}], tail_frames=0)
+            if record.recording.ready:
+                break
+    finally:
+        driver.app.frame_before.remove(look)
     driver.settle()
     driver.play([], tail_frames=4)
     return seen
@@ -85,6 +95,7 @@ def test_the_car_s_clearance_is_drawn_warns_flashes_and_ends_in_a_red_summary(st
 
     seen = _drive_into_the_box(driver)
     margins = [margin for margin, *_ in seen]
+    assert Margin.WARNING in margins, [(m.value, a) for m, _, a, _ in seen]
     first_warning, first_broken = margins.index(Margin.WARNING), margins.index(Margin.BROKEN)
     assert 0 < first_warning < first_broken  # clear, then close, then broken
     assert set(margins[first_broken:]) == {Margin.BROKEN}  # an always stays broken
