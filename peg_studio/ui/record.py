@@ -68,9 +68,9 @@ reads on it at 4.5:1 or better."""
 ENDED_TEXT = {
     "episode": "the episode ended",
     "time_limit": "the episode's time limit ran out",
-    "operator": "stopped by the operator before the episode ended (incomplete)",
+    "operator": "the operator stopped it (incomplete)",
     "input": "the input finished",
-    "discarded": "discarded by the operator",
+    "discarded": "the operator discarded it",
 }
 
 STARTING_LABEL = ("STARTING", theme.WARN)
@@ -609,13 +609,8 @@ class RecordScene(GuiScene):
         lines: list[tuple[str, theme.Colour, bool]] = []
         for violation in end.violations:
             lines.append((f"{violation.spec} broken at {_moment(violation)}", theme.BAD, True))
-        lines.append(
-            (
-                f"Ended: {ENDED_TEXT.get(end.ended_by, end.ended_by)}, after {session.steps} steps",
-                theme.TEXT,
-                False,
-            )
-        )
+        ended = f"Ended after {session.steps} steps: {ENDED_TEXT[end.ended_by]}"
+        lines.append((ended, theme.TEXT, False))
         entry = self.summary_entry
         robustness = entry.robustness if entry is not None else {}
         for spec, live in zip(self.task.specs, end.values, strict=True):
