@@ -8,6 +8,7 @@ import numpy as np
 import pygame
 import pytest
 
+from peg_studio.input.fake import FakeBackend, FakeJoystick
 from peg_studio.session import read_session
 from peg_studio.session.take import TakeState
 from peg_studio.ui import theme
@@ -224,3 +225,16 @@ def test_the_text_over_the_world_reads_at_4_5_to_1(studio, task):
     for area, text, _, _ in lines:
         behind, contrast = measured_contrast(driver.app.window, area)
         assert behind == PLATE and contrast >= MIN_CONTRAST, f"{text!r}: {contrast:.2f}:1"
+
+
+def test_a_standing_device_warning_sits_in_the_strip_and_reads_at_4_5_to_1(studio):
+    driver = studio("car-2d", input_spec="wheel", backend=FakeBackend(FakeJoystick()))
+    driver.play([{"key": "r", "after": 2}, {"device": "added", "after": 2}])
+    driver.play([{"device": "removed", "after": 2}])
+    record = driver.scene
+    warning = record.source.warning
+    assert "unplugged" in warning and record.strip_message() == (warning, theme.WARN)
+    driver.app.draw(0.0)
+    _, text_rect, _, _ = record.strip_layout()
+    behind, contrast = measured_contrast(driver.app.window, text_rect)
+    assert behind == PLATE and contrast >= MIN_CONTRAST
