@@ -368,6 +368,7 @@ class RecordScene(GuiScene):
         self.recording.hold()
 
     def exit(self) -> None:
+        self.cancel_jobs("summary_job")  # nobody waits for the summary's score any more
         try:
             self.recording.close()  # the files must be complete before Home reads them
         except PegError as error:
