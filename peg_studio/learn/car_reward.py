@@ -14,17 +14,23 @@ import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.learn.car_reward_model import CarRewardModel, build_network
 from peg_studio.learn.rewards import ramp
 from peg_studio.progress import ProgressCallback, report
+from peg_studio.sim.canvas import WorldBounds, world_bounds
 
 if TYPE_CHECKING:
+    from peg_studio.session import Session
     from peg_studio.tasks import Task
+
+    Demonstration = Session | Mapping[str, NDArray[np.float64]]
+    """A recorded session, or its signals: name -> one float per step."""
 
 __all__ = [
     "DEFAULT_FEATURES",
@@ -93,7 +99,7 @@ class RewardFitConfig:
             raise ConfigError(f"hidden layer sizes must be >= 1, got {self.hidden}")
 
 
-def demo_signals(demo: Any) -> Mapping[str, np.ndarray]:
+def demo_signals(demo: Demonstration) -> Mapping[str, NDArray[np.float64]]:
     """The per-step signals of a demonstration: a `Session` or a mapping of arrays."""
     signals = getattr(demo, "signals", demo)
     if not isinstance(signals, Mapping):
@@ -105,7 +111,7 @@ def demo_signals(demo: Any) -> Mapping[str, np.ndarray]:
 
 
 def feature_ranges(
-    task: Task, features: Sequence[str], demos: Sequence[Any] = ()
+    task: Task, features: Sequence[str], demos: Sequence[Demonstration] = ()
 ) -> dict[str, tuple[float, float]]:
     """[low, high] per feature for normalization to [0, 1].
 
@@ -129,22 +135,22 @@ def feature_ranges(
     return ranges
 
 
-def _world_bounds(task: Task) -> tuple[float, float, float, float]:
+def _world_bounds(task: Task) -> WorldBounds:
     env = task.make_env()
     try:
-        return tuple(float(b) for b in env.unwrapped.world_bounds)
+        return world_bounds(env)
     finally:
         env.close()
 
 
 def gaussian_reward_samples(
-    states: np.ndarray,
-    rewards: np.ndarray,
+    states: NDArray[np.float64],
+    rewards: NDArray[np.float64],
     *,
     sigma: float,
     samples_per_state: int,
     rng: np.random.Generator,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """`k` samples of `N(s, sigma^2 I)` per state, each with `r(s) exp(-|s'-s|^2 / 2 sigma^2)`.
 
     Returns inputs of shape (n * k, d) and targets of shape (n * k,).
@@ -162,8 +168,8 @@ def gaussian_reward_samples(
 
 
 def _background_points(
-    states: np.ndarray, count: int, clearance: float, rng: np.random.Generator
-) -> np.ndarray:
+    states: NDArray[np.float64], count: int, clearance: float, rng: np.random.Generator
+) -> NDArray[np.float64]:
     """Uniform points in [0, 1]^d that lie farther than `clearance` from every state."""
     candidates = rng.uniform(0.0, 1.0, size=(count, states.shape[1]))
     keep = np.ones(count, dtype=bool)
@@ -174,7 +180,7 @@ def _background_points(
     return candidates[keep]
 
 
-def scale_scores(scores: np.ndarray, scaling: str) -> np.ndarray:
+def scale_scores(scores: NDArray[np.float64], scaling: str) -> NDArray[np.float64]:
     """The scores the ramps use (see `RewardFitConfig.score_scaling`); equal scores stay.
 
     >>> scale_scores(np.array([0.9, 0.8, 0.3]), "minmax").round(3).tolist()
@@ -187,8 +193,8 @@ def scale_scores(scores: np.ndarray, scaling: str) -> np.ndarray:
 
 
 def fit_car_reward(
-    demos: Sequence[Any],
-    scores: Sequence[float] | np.ndarray,
+    demos: Sequence[Demonstration],
+    scores: Sequence[float] | NDArray[np.float64],
     task: Task,
     *,
     seed: int,
@@ -230,7 +236,6 @@ def fit_car_reward(
                 f"its signals are {', '.join(sorted(signals))}"
             )
     started = time.perf_counter()
-    torch.set_num_threads(1)
     rng = np.random.default_rng(seed)
     feature_range = dict(ranges) if ranges else feature_ranges(task, config.features, signal_sets)
     low = np.array([feature_range[n][0] for n in config.features], dtype=float)

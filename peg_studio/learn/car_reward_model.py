@@ -8,23 +8,30 @@ import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import PegError
 
+if TYPE_CHECKING:
+    import torch
+
 __all__ = ["MODEL_FORMAT", "MODEL_VERSION", "CarRewardModel", "build_network"]
+
+_Layer = tuple[NDArray[np.float64], NDArray[np.float64]]
+"""One dense layer of the numpy forward pass: (weight, bias)."""
 
 MODEL_FORMAT = "peg-studio-car-reward"
 MODEL_VERSION = 1
 
 
-def build_network(inputs: int, hidden: Sequence[int]) -> Any:
+def build_network(inputs: int, hidden: Sequence[int]) -> torch.nn.Sequential:
     """A torch MLP from `inputs` features through ReLU layers of sizes `hidden` to one reward."""
     import torch
 
-    layers: list[Any] = []
+    layers: list[torch.nn.Module] = []
     width = inputs
     for size in hidden:
         layers += [torch.nn.Linear(width, size), torch.nn.ReLU()]
@@ -42,16 +49,16 @@ class CarRewardModel:
     """
 
     features: tuple[str, ...]
-    low: np.ndarray
-    high: np.ndarray
-    input_mean: np.ndarray
-    input_std: np.ndarray
+    low: NDArray[np.float64]
+    high: NDArray[np.float64]
+    input_mean: NDArray[np.float64]
+    input_std: NDArray[np.float64]
     hidden: tuple[int, ...]
-    network: Any
+    network: torch.nn.Sequential
     fit_info: dict[str, Any] = field(default_factory=dict)
-    _layers: list[tuple[np.ndarray, np.ndarray]] | None = field(default=None, repr=False)
+    _layers: list[_Layer] | None = field(default=None, repr=False)
 
-    def predict(self, features: np.ndarray | Sequence[float]) -> np.ndarray:
+    def predict(self, features: NDArray[np.float64] | Sequence[float]) -> NDArray[np.float64]:
         """Reward of each row of `features` (shape (n, d) or (d,)); float64 array of n."""
         values = np.asarray(features, dtype=float)
         single = values.ndim == 1
@@ -75,7 +82,7 @@ class CarRewardModel:
         """Reward of one step given its `info["signals"]`."""
         return float(self.predict([signals[name] for name in self.features])[0])
 
-    def _numpy_layers(self) -> list[tuple[np.ndarray, np.ndarray]]:
+    def _numpy_layers(self) -> list[_Layer]:
         if self._layers is None:
             import torch
 

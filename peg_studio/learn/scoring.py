@@ -31,13 +31,14 @@ from typing import Any
 
 import networkx as nx
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio import stl
 from peg_studio.errors import ConfigError, PegError, SpecError
 from peg_studio.learn.graph import learn_graph, manual_graph, ranking, z_matrix
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.session import Session, iter_session_paths, read_session
-from peg_studio.tasks import Task, load_task
+from peg_studio.tasks import Spec, Task, load_task
 
 __all__ = [
     "BatchScores",
@@ -76,13 +77,13 @@ class ScoreTable:
 
     task: str
     spec_names: tuple[str, ...]
-    rho: np.ndarray
-    z: np.ndarray
-    satisfied: np.ndarray
+    rho: NDArray[np.float64]
+    z: NDArray[np.float64]
+    satisfied: NDArray[np.bool_]
     graph: nx.DiGraph
-    weights: np.ndarray
-    scores: np.ndarray
-    ranks: np.ndarray
+    weights: NDArray[np.float64]
+    scores: NDArray[np.float64]
+    ranks: NDArray[np.int64]
 
     @property
     def dropped_edges(self) -> tuple[tuple[str, str, float], ...]:
@@ -92,7 +93,7 @@ class ScoreTable:
 
 
 def graph_scores(
-    sessions: Sequence[Session] | np.ndarray,
+    sessions: Sequence[Session] | NDArray[np.float64],
     task: Task,
     graph: nx.DiGraph | str = "learned",
     *,
@@ -157,7 +158,7 @@ def graph_scores(
     )
 
 
-def robustness_matrix(sessions: Sequence[Session], task: Task) -> np.ndarray:
+def robustness_matrix(sessions: Sequence[Session], task: Task) -> NDArray[np.float64]:
     """``rho[i, j]``: session i's robustness at t = 0 for the task's spec j, batched per spec.
 
     Each session's own recorded params (``T_goal``, ...) and step length are used.
@@ -193,7 +194,7 @@ def _groups_by_dt(sessions: Sequence[Session]) -> list[list[int]]:
     return list(groups.values())
 
 
-def _session_rho(session: Session, spec: Any) -> float:
+def _session_rho(session: Session, spec: Spec) -> float:
     try:
         signal = stl.robustness(spec.parsed, session.signals, params=session.params, dt=session.dt)
     except SpecError as error:
@@ -333,7 +334,7 @@ def _score_chunk(
     paths: Sequence[str], task_ref: str | None, include_discarded: bool, tasks: _BatchTasks
 ) -> list[_Result | ScoreError | str]:
     """Read and score one chunk of files; a str in the result is a skipped (discarded) path."""
-    results: list[_Result | ScoreError | str | None] = [None] * len(paths)
+    results: dict[int, _Result | ScoreError | str] = {}
     by_task: dict[str, list[tuple[int, Session]]] = {}
     for index, path in enumerate(paths):
         try:
@@ -371,7 +372,7 @@ def _score_chunk(
                     session.truncated,
                     tuple(row.tolist()),
                 )
-    return results
+    return [results[index] for index in range(len(paths))]
 
 
 def _pool_context() -> multiprocessing.context.BaseContext:

@@ -20,7 +20,7 @@ import pygame
 from gymnasium import spaces
 
 from peg_studio.recording import spec_limits
-from peg_studio.sim.canvas import DrawCall, RecordingCanvas
+from peg_studio.sim.canvas import DrawCall, RecordingCanvas, world_bounds
 from peg_studio.ui import theme
 from peg_studio.ui.canvas import (
     Camera,
@@ -45,7 +45,7 @@ class WorldView:
     def __init__(self, env: Any) -> None:
         self.env = env
         unwrapped = env.unwrapped
-        self.bounds = tuple(float(v) for v in unwrapped.world_bounds)
+        self.bounds = world_bounds(unwrapped)
         self.y_up = bool(getattr(unwrapped, "world_y_up", False))
         self.trail = TrailLayer()
         self.current: Sequence[DrawCall] = capture(unwrapped, self.trail)
@@ -200,7 +200,7 @@ class DemoPlayback:
     def __init__(self, task: Task, session: Any, *, progress: Any = None) -> None:
         config = dict(session.header["env"]["config"])
         env = task.make_env(**config)
-        self.bounds = tuple(float(v) for v in env.unwrapped.world_bounds)
+        self.bounds = world_bounds(env)
         self.y_up = bool(getattr(env.unwrapped, "world_y_up", False))
         self.trail_points: list[tuple[float, float]] = []
         self.trail_width = 0.1

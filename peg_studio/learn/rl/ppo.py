@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import Cancelled, ConfigError, PegError
 from peg_studio.learn.car_reward_model import CarRewardModel
@@ -27,6 +28,9 @@ from peg_studio.learn.rl.car_wrappers import CarObservation, ForwardGear
 from peg_studio.progress import ProgressCallback, report
 
 if TYPE_CHECKING:
+    import gymnasium
+    from stable_baselines3 import PPO
+
     from peg_studio.tasks import Task
 
 __all__ = [
@@ -97,20 +101,19 @@ class PPOConfig:
 
 
 def train_ppo(
-    make_env: Callable[[int], Any],
+    make_env: Callable[[int], gymnasium.Env[Any, Any]],
     *,
     seed: int,
     total_timesteps: int,
     config: PPOConfig | None = None,
     progress: ProgressCallback | None = None,
     on_episode: EpisodeCallback | None = None,
-) -> Any:
+) -> PPO:
     """Train SB3 PPO on `config.n_envs` copies of `make_env(env_seed)`; returns the model.
 
     Raises `Cancelled` when `progress` returned False. `on_episode(episode,
     episode_return)` hears every finished training episode (a live learning curve).
     """
-    import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -120,7 +123,6 @@ def train_ppo(
     config = config or PPOConfig()
     if total_timesteps < 1:
         raise ConfigError(f"total_timesteps must be >= 1, got {total_timesteps}")
-    torch.set_num_threads(1)
     env = make_vec_env(
         lambda: make_env(0), n_envs=config.n_envs, seed=seed, vec_env_cls=DummyVecEnv
     )
@@ -143,10 +145,10 @@ class RolloutReport:
     `frames`: per-episode lists of `RecordingCanvas` when asked for.
     """
 
-    success: np.ndarray
-    violations: np.ndarray
-    returns: np.ndarray
-    steps: np.ndarray
+    success: NDArray[np.bool_]
+    violations: NDArray[np.bool_]
+    returns: NDArray[np.float64]
+    steps: NDArray[np.int64]
     frames: list[list[Any]] | None = None
     seeds: list[int] = field(default_factory=list)
 
@@ -271,7 +273,7 @@ def make_car_env(
     reward_model: Any = None,
     config: CarTrainingConfig | None = None,
     seed: int | None = None,
-) -> Any:
+) -> CarObservation:
     """The car env as PPO sees it: the task's env, capped, inside the chosen reward wrapper
     (`LearnedRewardWrapper` or `ExpertRewardWrapper`), `ForwardGear` when `forward_only`,
     and `CarObservation` outermost. `info` carries `hard_violation` and `goal_reached`."""
@@ -307,7 +309,7 @@ def make_car_env(
     return CarObservation(env)
 
 
-def _check_reward_source(reward: str, reward_model: Any) -> None:
+def _check_reward_source(reward: str, reward_model: object) -> None:
     if reward not in REWARD_SOURCES:
         raise ConfigError(f"unknown reward {reward!r}; valid rewards: {', '.join(REWARD_SOURCES)}")
     if reward == "learned" and reward_model is None:
@@ -429,7 +431,7 @@ def rollout_policy(
         while True:
             action, _ = policy.predict(observation, deterministic=True)
             observation, reward_value, terminated, truncated, info = env.step(action)
-            total += reward_value
+            total += float(reward_value)
             count += 1
             violated = violated or info["hard_violation"]
             reached = reached or info["goal_reached"]
