@@ -12,7 +12,7 @@ import pytest
 from peg_studio.errors import SessionFormatError
 from peg_studio.session import parse_session, read_session
 
-FIXTURE = Path(__file__).parent / "fixtures" / "session-v2.pegs"
+FIXTURE = Path(__file__).parent / "fixtures" / "session-v3.pegs"
 LINES = FIXTURE.read_text().splitlines(keepends=True)
 
 

@@ -23,6 +23,7 @@ from peg_studio.session import (
     safe_name_part,
 )
 from peg_studio.session.cache import cache_path
+from peg_studio.session.model import thaw
 from peg_studio.tasks import load_task
 
 FIXTURES = Path(__file__).parent / "fixtures"
@@ -64,26 +65,81 @@ def test_session_arrays_and_header_are_read_only(tmp_path):
 
 
 def test_every_older_version_upgrades_to_the_current_one():
-    current = read_session(FIXTURES / "session-v2.pegs", use_cache=False)
-    old = read_session(FIXTURES / "session-v1.pegs", use_cache=False)
-    assert FORMAT_VERSION == 2 and current.format_version == 2 and old.format_version == 1
-    assert old.header["version"] == 2 and old.header["app_version"] == "0.0.9"
-    for name in current.signals:
-        assert np.array_equal(old.signals[name], current.signals[name])
-    assert np.array_equal(old.actions, current.actions)
-    assert np.array_equal(old.observations, current.observations)
-    assert all(raw == {} for raw in old.raw) and len(old.raw) == old.steps
-    assert all("clicked_cell" in raw for raw in current.raw)
-    assert (old.outcome, old.pauses) == (current.outcome, current.pauses)
+    current = read_session(FIXTURES / "session-v3.pegs", use_cache=False)
+    assert FORMAT_VERSION == 3 and current.format_version == 3
+    for version, app_version in ((1, "0.0.9"), (2, "0.1.0")):
+        old = read_session(FIXTURES / f"session-v{version}.pegs", use_cache=False)
+        assert old.format_version == version and old.header["version"] == 3
+        assert old.header["app_version"] == app_version
+        for name in current.signals:
+            assert np.array_equal(old.signals[name], current.signals[name])
+        assert np.array_equal(old.actions, current.actions)
+        assert np.array_equal(old.observations, current.observations)
+        assert thaw(old.header["env"]) == thaw(current.header["env"])
+        assert (old.outcome, old.pauses) == (current.outcome, current.pauses)
+        assert len(old.raw) == old.steps
+        assert all(raw == {} if version == 1 else "clicked_cell" in raw for raw in old.raw)
+
+
+def _resimulate(session) -> dict[str, np.ndarray]:
+    """Re-simulate a session as Review does: today's task with the recorded env config, the
+    recorded seed (which seeds the env's noise) and the recorded actions."""
+    env = load_task(session.header["task"]["name"]).make_env(**session.header["env"]["config"])
+    env.reset(seed=session.seed)
+    samples = [{name: session.signals[name][0] for name in session.signals}]
+    for action in session.actions:
+        samples.append(env.step(np.asarray(action, dtype=np.float32))[-1]["signals"])
+    env.close()
+    return {name: np.array([sample[name] for sample in samples]) for name in session.signals}
+
+
+def test_a_car_session_recorded_with_the_old_steering_sign_resimulates_as_recorded(tmp_path):
+    """Version 2's car turned left for positive steering: its fixture, re-simulated after the
+    upgrade, drives the recorded path; the same file read as version 3 drives the mirror."""
+    fixture = FIXTURES / "session-v2-car.pegs"
+    upgraded = read_session(fixture, use_cache=False)
+    assert upgraded.format_version == 2 and upgraded.header["env"]["id"] == "peg_studio/Car2D-v0"
+    replayed = _resimulate(upgraded)
+    for name, recorded in upgraded.signals.items():
+        assert np.allclose(replayed[name], recorded, atol=1e-6), name
+    # The car turned to the driver's right (clockwise, the heading fell), which version 2
+    # recorded as negative steering: the raw device values stay so, the action and psi are
+    # now positive.
+    assert upgraded.signals["theta"][-1] < upgraded.signals["theta"][0] - 0.3
+    assert all(raw["steering"] < 0 for raw in upgraded.raw)
+    assert np.allclose(upgraded.actions[:, 1], [-raw["steering"] for raw in upgraded.raw])
+    assert np.all(upgraded.actions[:, 1] > 0) and np.all(upgraded.observations[1:, 8] > 0)
+    assert upgraded.header["env"]["config"]["rolling_resistance_m_s2"] == 0.0
+
+    lines = fixture.read_text().splitlines(keepends=True)
+    stamped = tmp_path / "stamped-v3.pegs"
+    stamped.write_text(lines[0].replace('"version":2,', '"version":3,') + "".join(lines[1:]))
+    as_is = read_session(stamped, use_cache=False)
+    assert np.array_equal(as_is.actions[:, 1], -upgraded.actions[:, 1])
+    assert _resimulate(as_is)["theta"][-1] > upgraded.signals["theta"][0]
+
+
+def test_a_cache_written_under_an_older_format_version_is_read_again(tmp_path):
+    path = tmp_path / "old-car.pegs"
+    path.write_bytes((FIXTURES / "session-v2-car.pegs").read_bytes())
+    cached = read_session(path)
+    assert cache_path(path).exists()
+    fresh = cache_path(path).read_bytes()
+    old_cache = fresh.replace(b'"version":3,', b'"version":2,', 1)
+    assert old_cache != fresh
+    cache_path(path).write_bytes(old_cache)
+    assert read_session(path).header["version"] == 3
+    assert np.array_equal(read_session(path).actions, cached.actions)
+    assert cache_path(path).read_bytes() == fresh
 
 
 def test_a_newer_version_asks_for_an_upgrade(tmp_path):
-    lines = (FIXTURES / "session-v2.pegs").read_text().splitlines(keepends=True)
+    lines = (FIXTURES / "session-v3.pegs").read_text().splitlines(keepends=True)
     header = json.loads(lines[0])
     header["version"] = FORMAT_VERSION + 1
     path = tmp_path / "future.pegs"
     path.write_text(json.dumps(header) + "\n" + "".join(lines[1:]))
-    with pytest.raises(SessionFormatError, match=r"future.pegs:1: format version 3 is newer"):
+    with pytest.raises(SessionFormatError, match=r"future.pegs:1: format version 4 is newer"):
         read_session(path)
 
 

@@ -9,7 +9,8 @@ cache is replaced atomically, never rewritten in place, so a mapping stays valid
 
 The cache is valid only for the file it was made from: same size, same
 modification time in ns, and the same last 256 bytes (the footer, which holds
-the end time to the microsecond). Anything else (a stale, damaged or foreign
+the end time to the microsecond), and only for the format version it was
+upgraded to (a newer reader upgrades the text again). Anything else (a stale, damaged or foreign
 cache) is ignored and the text is read instead; the cache never causes an error.
 """
 
@@ -26,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from peg_studio.session.format import SESSION_SUFFIX
+from peg_studio.session.format import FORMAT_VERSION, SESSION_SUFFIX
 from peg_studio.session.model import Pause, Session, freeze, thaw
 
 CACHE_SUFFIX = ".pegc"
@@ -128,7 +129,7 @@ def load(path: Path, stat: os.stat_result) -> Session | None:
             return None
         start = _PREFIX.size + meta_length
         meta = json.loads(buffer[_PREFIX.size : start])
-        if meta["source"] != _identity(stat, tail):
+        if meta["source"] != _identity(stat, tail) or meta["header"]["version"] != FORMAT_VERSION:
             return None
         raw = meta["raw"]
         raw_start = start + raw["offset"]

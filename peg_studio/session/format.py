@@ -34,10 +34,24 @@ A session of N steps therefore has N + 1 samples of every signal, observation,
 ``sim_time`` and ``host_time`` (sample 0 is the initial state; STL sees it), and
 N actions, raw values and rewards.
 
-Versions: 2 is current. Version 1 had no ``raw`` field in steps (the person's raw
-device values were not kept) and stored ``signals`` as a JSON array in the order
-of the header's ``signal_names``. `upgrade` turns every older version into the
-current one, a step at a time; one fixture per version lives in ``tests/fixtures/``.
+Versions: 3 is current. `upgrade` turns every older version into the current
+one, a step at a time; one fixture per version lives in ``tests/fixtures/``, and
+``session-v2-car.pegs`` is a car drive recorded with version 2's steering.
+
+- 1 -> 2: version 1 had no ``raw`` field in steps (the person's raw device
+  values were not kept) and stored ``signals`` as a JSON array in the order of
+  the header's ``signal_names``.
+- 2 -> 3: the car (``peg_studio/Car2D-v0``) counted steering the other way.
+  Version 2's car turned counter-clockwise (to the driver's left) for positive
+  steering and had no rolling resistance; version 3's positive steering is the
+  driver's right (docs/method.md §7.2). So that re-simulating a version-2 car
+  session from its seed and actions drives the car it recorded, the upgrade
+  negates the steering of every action (``action[1]``) and the steering angle
+  psi of every observation (``obs[8]``), and sets ``rolling_resistance_m_s2`` to
+  0 in the header's env config where it is absent (today's task file may give
+  the car rolling resistance). The signals and the ``raw`` values stay as
+  recorded: they are what happened and what the device said. Other envs'
+  sessions are unchanged but for the version.
 """
 
 from __future__ import annotations
@@ -50,7 +64,7 @@ from typing import Any
 from peg_studio.errors import SessionFormatError
 
 FORMAT_NAME = "peg-studio-session"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 SESSION_SUFFIX = ".pegs"
 OUTCOMES = ("goal_reached", "hard_violation", "stopped", "discarded", "recovered")
 """How a session ended; "recovered" is a session read back without its footer."""
@@ -215,7 +229,38 @@ def _upgrade_1_to_2(path: Path, header: dict[str, Any], records: list[Line]) -> 
     header["version"] = 2
 
 
-UPGRADERS: dict[int, Callable[[Path, dict[str, Any], list[Line]], None]] = {1: _upgrade_1_to_2}
+CAR_ENV_ID = "peg_studio/Car2D-v0"
+V2_CAR_STEERING = 1
+"""Index of the steering in a version-2 car action ``[longitudinal, steering, gear]``."""
+V2_CAR_PSI = 8
+"""Index of the steering angle psi in a version-2 car observation (after the state's rates)."""
+
+
+def _negate_item(values: Any, index: int) -> None:
+    """Negate ``values[index]`` when it is a number; anything else is left for validation."""
+    if isinstance(values, list) and len(values) > index and _is_number(values[index]):
+        values[index] = -values[index]
+
+
+def _upgrade_2_to_3(path: Path, header: dict[str, Any], records: list[Line]) -> None:
+    """Version 2's car steered positive to the left and had no rolling resistance (see above)."""
+    env = header.get("env")
+    if isinstance(env, dict) and env.get("id") == CAR_ENV_ID:
+        config = env.get("config")
+        if isinstance(config, dict):
+            config.setdefault("rolling_resistance_m_s2", 0.0)
+        for _, record in records:
+            if record.get("type") == "step":
+                _negate_item(record.get("action"), V2_CAR_STEERING)
+            if record.get("type") in ("reset", "step"):
+                _negate_item(record.get("obs"), V2_CAR_PSI)
+    header["version"] = 3
+
+
+UPGRADERS: dict[int, Callable[[Path, dict[str, Any], list[Line]], None]] = {
+    1: _upgrade_1_to_2,
+    2: _upgrade_2_to_3,
+}
 """UPGRADERS[v] rewrites a version-v header and records (in place) as version v + 1."""
 
 
