@@ -1,4 +1,5 @@
-"""Shared helpers of the session tests: a quick grid recording and a deep session comparison."""
+"""Shared helpers of the session tests: a quick grid recording, a deep session comparison and
+a re-simulation."""
 
 from __future__ import annotations
 
@@ -61,3 +62,17 @@ def assert_same_session(a: Session, b: Session) -> None:
     assert thaw(a.raw) == thaw(b.raw)
     assert a.pauses == b.pauses
     assert (a.outcome, a.truncated, a.duration_s) == (b.outcome, b.truncated, b.duration_s)
+
+
+def resimulate(session: Session) -> dict[str, np.ndarray]:
+    """A session's signals re-simulated as Review does: today's task with the recorded env
+    config, the recorded seed (which seeds the env's noise) and the recorded actions."""
+    env = load_task(session.header["task"]["name"]).make_env(**session.header["env"]["config"])
+    env.reset(seed=session.seed)
+    space = env.action_space
+    samples = [{name: session.signals[name][0] for name in session.signals}]
+    for action in session.actions:
+        value = int(action) if space.shape == () else np.asarray(action, dtype=space.dtype)
+        samples.append(env.step(value)[-1]["signals"])
+    env.close()
+    return {name: np.array([sample[name] for sample in samples]) for name in session.signals}

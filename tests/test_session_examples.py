@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from collections import defaultdict
 
+import numpy as np
+from session_helpers import resimulate
+
 from peg_studio.learn.scoring import score_paths
 from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.session import iter_session_paths, read_session
@@ -20,6 +23,14 @@ def test_every_task_has_labelled_good_and_bad_examples():
         outcomes = {(s.operator, s.outcome) for s in by_task[task.name]}
         assert ("synthetic:good", "goal_reached") in outcomes, task.name
         assert ("synthetic:bad", "hard_violation") in outcomes, task.name
+
+
+def test_every_example_resimulates_to_its_recorded_signals():
+    for path in iter_session_paths([EXAMPLES_DIR]):
+        session = read_session(path, use_cache=False)
+        replayed = resimulate(session)
+        for name, recorded in session.signals.items():
+            assert np.allclose(replayed[name], recorded, atol=1e-6), (path.name, name)
 
 
 def test_the_examples_rescore_and_agree_with_their_outcomes():

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from session_helpers import assert_same_session, record_grid_session
+from session_helpers import assert_same_session, record_grid_session, resimulate
 
 import peg_studio
 from peg_studio.errors import PegError, SessionFormatError
@@ -81,25 +81,13 @@ def test_every_older_version_upgrades_to_the_current_one():
         assert all(raw == {} if version == 1 else "clicked_cell" in raw for raw in old.raw)
 
 
-def _resimulate(session) -> dict[str, np.ndarray]:
-    """Re-simulate a session as Review does: today's task with the recorded env config, the
-    recorded seed (which seeds the env's noise) and the recorded actions."""
-    env = load_task(session.header["task"]["name"]).make_env(**session.header["env"]["config"])
-    env.reset(seed=session.seed)
-    samples = [{name: session.signals[name][0] for name in session.signals}]
-    for action in session.actions:
-        samples.append(env.step(np.asarray(action, dtype=np.float32))[-1]["signals"])
-    env.close()
-    return {name: np.array([sample[name] for sample in samples]) for name in session.signals}
-
-
 def test_a_car_session_recorded_with_the_old_steering_sign_resimulates_as_recorded(tmp_path):
     """Version 2's car turned left for positive steering: its fixture, re-simulated after the
     upgrade, drives the recorded path; the same file read as version 3 drives the mirror."""
     fixture = FIXTURES / "session-v2-car.pegs"
     upgraded = read_session(fixture, use_cache=False)
     assert upgraded.format_version == 2 and upgraded.header["env"]["id"] == "peg_studio/Car2D-v0"
-    replayed = _resimulate(upgraded)
+    replayed = resimulate(upgraded)
     for name, recorded in upgraded.signals.items():
         assert np.allclose(replayed[name], recorded, atol=1e-6), name
     # The car turned to the driver's right (clockwise, the heading fell), which version 2
@@ -116,7 +104,7 @@ def test_a_car_session_recorded_with_the_old_steering_sign_resimulates_as_record
     stamped.write_text(lines[0].replace('"version":2,', '"version":3,') + "".join(lines[1:]))
     as_is = read_session(stamped, use_cache=False)
     assert np.array_equal(as_is.actions[:, 1], -upgraded.actions[:, 1])
-    assert _resimulate(as_is)["theta"][-1] > upgraded.signals["theta"][0]
+    assert resimulate(as_is)["theta"][-1] > upgraded.signals["theta"][0]
 
 
 def test_a_cache_written_under_an_older_format_version_is_read_again(tmp_path):
