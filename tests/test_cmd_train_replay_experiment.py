@@ -2,6 +2,7 @@
 
 import json
 import re
+import shutil
 import subprocess
 import sys
 
@@ -9,6 +10,8 @@ import pytest
 
 from peg_studio.cli import main
 from peg_studio.experiments.grid import DEMONSTRATOR, grid_task, record_grid_demonstrations
+from peg_studio.tasks import load_task
+from peg_studio.worlds.training import retrain_warning
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +106,6 @@ def test_train_help_states_the_defaults_the_code_uses(capsys, monkeypatch, tmp_p
     from peg_studio.errors import PegError
     from peg_studio.experiments.demonstrations import record_synthetic
     from peg_studio.learn.rl import ppo
-    from peg_studio.tasks import load_task
 
     car = load_task("car-2d")
     record_synthetic(car, car.make_env(), ["good"], seed=0, out_dir=tmp_path)
@@ -111,6 +113,21 @@ def test_train_help_states_the_defaults_the_code_uses(capsys, monkeypatch, tmp_p
     assert main(["train", str(tmp_path), "--expert", "--out", str(tmp_path / "out")]) == 1
     assert "stopped before PPO" in capsys.readouterr().err
     assert used["total_timesteps"] == int(stated.group(1).replace(",", ""))
+
+
+def test_replay_warns_when_the_task_file_changed_since_training(trained, tmp_path, capsys):
+    for name in ("policy.npz", "policy.json"):
+        shutil.copy(trained / name, tmp_path / name)
+    described = json.loads((tmp_path / "policy.json").read_text())
+    assert described["metadata"]["task_file_hash"] == load_task("grid-5x5").file_hash
+    described["metadata"]["task_file_hash"] = "0" * 64  # trained on an earlier grid-5x5.toml
+    (tmp_path / "policy.json").write_text(json.dumps(described))
+    for policy, warned in ((trained, False), (tmp_path, True)):
+        assert main(["replay", str(policy / "policy.npz"), "--task", "grid-5x5"]) == 0
+        err = capsys.readouterr().err
+        assert ("warning: task grid-5x5 changed since this policy" in err) == warned
+        assert ("retrain it" in err) == warned and len(err.splitlines()) == warned
+    assert retrain_warning(load_task("grid-5x5"), tmp_path / "none.npz") is None  # replay says why
 
 
 def test_replay_refuses_a_policy_of_another_task(trained, capsys):

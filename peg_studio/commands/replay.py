@@ -10,6 +10,7 @@ episodes through the sim's canvas.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from peg_studio.commands import real_number, whole_number
@@ -40,8 +41,12 @@ def run(args: argparse.Namespace) -> int:
     from peg_studio.learn.gif import GifWriter
     from peg_studio.tasks import load_task
     from peg_studio.worlds import world_of
+    from peg_studio.worlds.training import retrain_warning
 
     task = load_task(args.task)
+    warning = retrain_warning(task, args.model)
+    if warning:
+        print(f"peg-studio replay: warning: {warning}", file=sys.stderr)
     rollouts = world_of(task).recipe.rollouts(
         task, args.model, episodes=args.episodes, seed=args.seed, frames=bool(args.gif)
     )

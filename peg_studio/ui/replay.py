@@ -21,6 +21,7 @@ from peg_studio.ui.scenes import Pop, Push, Transition
 from peg_studio.ui.training import find_policy, policy_rollouts
 from peg_studio.ui.widgets import GuiScene, button, draw_header
 from peg_studio.ui.world_view import DemoPlayback, WorldDrawing
+from peg_studio.worlds.training import retrain_warning
 
 EPISODES = 10
 TURN_STEPS_PER_S = 6.0
@@ -56,6 +57,7 @@ class ReplayScene(GuiScene):
         self.task = load_task(context.task_name)
         self.seed = context.seed
         self.policy_path = find_policy(context.sessions_dir, self.task, self.source)
+        self.retrain = retrain_warning(self.task, self.policy_path) if self.policy_path else None
         self.rollouts: dict | None = None
         self.episode = 0
         self.position = 0.0
@@ -255,6 +257,15 @@ class ReplayScene(GuiScene):
                 surface, theme.PANEL, rect.inflate(8, 34).move(0, -13), border_radius=6
             )
             theme.draw_text(surface, title, (rect.x, rect.y - 26), size=theme.FONT_BODY, bold=True)
+        if self.retrain:
+            theme.draw_text(
+                surface,
+                self.retrain,
+                (theme.PADDING, theme.HEADER_HEIGHT + 55),
+                size=theme.FONT_SMALL,
+                colour=theme.WARN,
+                anchor="midleft",
+            )
         self._draw_policy(surface)
         if self.demo is not None:
             camera = self.demo.camera(self.demo_rect)

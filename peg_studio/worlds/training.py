@@ -17,6 +17,8 @@ A recipe (`peg_studio/worlds/<name>/recipe.py`, `RECIPE`) provides:
   training, when `World.previews_rewards`.
 - `trained_reward_map(task, policy_path)`: the reward a saved policy was trained on
   as an image-like array, when the world can draw it after training (else None).
+- `trained_task_hash(policy_path)`: the task file hash a saved policy records (None
+  if it records none), which `retrain_warning` compares with today's.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ __all__ = [
     "TrainedPolicy",
     "TrainingSessions",
     "read_training_sessions",
+    "retrain_warning",
     "train_policy",
 ]
 
@@ -181,4 +184,23 @@ def train_policy(
     recipe.check_sessions(task, sessions)
     return recipe.train(
         task, list(sessions), request, Path(out_dir), progress=progress, curve=curve
+    )
+
+
+def retrain_warning(task: Task, policy_path: str | Path) -> str | None:
+    """The one line replay shows when `task`'s file changed since the policy was trained on it.
+
+    The policy answers the task it was trained on: a car policy trained before the steering
+    sign was fixed steers mirrored, one trained before a spec or a parameter changed still
+    follows the old one. None when the file is the one the policy records, and when the
+    policy's files cannot be read (running it reports that).
+    """
+    try:
+        if world_of(task).recipe.trained_task_hash(policy_path) == task.file_hash:
+            return None
+    except PegError:
+        return None
+    return (
+        f"task {task.name} changed since this policy was trained on it; "
+        "retrain it (it still follows the old task)"
     )

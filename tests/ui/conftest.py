@@ -9,6 +9,24 @@ from peg_studio.ui.home import HomeScene
 MAX_SCRIPT_FRAMES = 3000
 
 
+def _train_grid_policy(sessions_dir):
+    from peg_studio.paths import EXAMPLES_DIR
+    from peg_studio.session import iter_session_paths
+    from peg_studio.ui.training import policy_folder, train_job
+
+    paths = [str(p) for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("grid-5x5-")]
+    folder = policy_folder(sessions_dir, "grid-5x5", "learned")
+    train_job("grid-5x5", paths, "learned", 0, None, str(folder))
+    return folder
+
+
+@pytest.fixture
+def train_grid_policy():
+    """`train_grid_policy(sessions_dir)`: a real grid-5x5 policy where the Replay scene finds
+    it, trained on the bundled examples; returns the policy's folder."""
+    return _train_grid_policy
+
+
 class StudioDriver:
     """The real application on the dummy video driver; `play` runs a script to its end."""
 

@@ -87,21 +87,10 @@ def _differences(actual, expected):
     return problems
 
 
-def _train_policy(sessions_dir):
-    """A real grid policy for the Replay scene, trained on the bundled examples."""
-    from peg_studio.paths import EXAMPLES_DIR
-    from peg_studio.session import iter_session_paths
-    from peg_studio.ui.training import policy_folder, train_job
-
-    paths = [str(p) for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("grid-5x5-")]
-    folder = policy_folder(sessions_dir, "grid-5x5", "learned")
-    train_job("grid-5x5", paths, "learned", 0, None, str(folder))
-
-
 @pytest.mark.parametrize("scene", list(FLOWS))
-def test_scene_matches_its_golden_screenshot(studio, tmp_path, scene):
+def test_scene_matches_its_golden_screenshot(studio, train_grid_policy, tmp_path, scene):
     if scene == "replay":
-        _train_policy(tmp_path / "sessions")
+        train_grid_policy(tmp_path / "sessions")
     driver = studio("grid-5x5", size=WINDOW)
     driver.settle()
     driver.play(FLOWS[scene], tail_frames=4)

@@ -90,3 +90,31 @@ def test_the_cli_and_the_studio_train_the_same_car_policy(tmp_path, capsys):
         recipe.rollouts(task, p / "ppo_learned.zip", episodes=2, seed=0) for p in (cli, studio)
     ]
     assert again[0] == again[1]
+
+
+def test_replay_warns_once_when_a_car_policy_was_trained_on_the_task_before_it_changed(
+    tmp_path, capsys
+):
+    """A car policy trained on car-2d as it was before the steering fix (no rolling
+    resistance): replayed on today's car-2d, one line says the task changed and to retrain."""
+    from peg_studio.learn.rl.ppo import train_car_policy
+    from peg_studio.paths import TASKS_DIR
+    from peg_studio.tasks import load_task
+
+    today = (TASKS_DIR / "car-2d.toml").read_text(encoding="utf-8")
+    before = tmp_path / "car-2d.toml"
+    before.write_text(today.replace("rolling_resistance_m_s2 = 1.5\n", ""), encoding="utf-8")
+    old_task = load_task(before)
+    assert old_task.name == "car-2d" and old_task.file_hash != load_task("car-2d").file_hash
+    policy = train_car_policy(
+        old_task, "expert", seed=0, total_timesteps=128, out_dir=tmp_path / "policy"
+    )
+    replay = ["replay", str(policy), "--episodes", "1", "--task"]
+    assert main([*replay, "car-2d"]) == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert warnings == [
+        "peg-studio replay: warning: task car-2d changed since this policy was trained on it; "
+        "retrain it (it still follows the old task)"
+    ]
+    assert main([*replay, str(before)]) == 0
+    assert "warning" not in capsys.readouterr().err

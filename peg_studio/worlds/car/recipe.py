@@ -111,6 +111,12 @@ class CarRecipe:
             graph_edges=edges,
         )
 
+    def trained_task_hash(self, policy_path: str | Path) -> str | None:
+        """The task file hash a saved policy was trained on (None if it records none)."""
+        *_, ppo = _learners()
+        trained: str | None = ppo.read_metadata(policy_path).get("task_file_hash")
+        return trained
+
     def rollouts(
         self,
         task: Task,

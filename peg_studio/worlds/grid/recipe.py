@@ -344,6 +344,11 @@ class GridRecipe:
             warning=training.warning,
         )
 
+    def trained_task_hash(self, policy_path: str | Path) -> str | None:
+        """The task file hash a saved policy was trained on (None if it records none)."""
+        trained: str | None = QPolicy.load(policy_path).metadata.get("task_file_hash")
+        return trained
+
     def rollouts(
         self,
         task: Task,
