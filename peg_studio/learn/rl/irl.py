@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError, ConvergenceError
 from peg_studio.learn.rl.model import TabularModel
@@ -68,7 +69,7 @@ def grid_features(model: TabularModel) -> np.ndarray:
     return np.hstack([np.eye(n), free[:, None], obstacle[:, None], goal[:, None]])
 
 
-def _logsumexp(x: np.ndarray, axis: int) -> np.ndarray:
+def _logsumexp(x: NDArray[np.float64], axis: int) -> NDArray[np.float64]:
     peak = np.max(x, axis=axis, keepdims=True)
     return np.asarray(np.squeeze(peak, axis=axis) + np.log(np.sum(np.exp(x - peak), axis=axis)))
 
