@@ -23,6 +23,7 @@ from peg_studio.ui.scenes import Pop, Push, Transition
 from peg_studio.ui.training import TrainingRun, list_runs, policy_rollouts
 from peg_studio.ui.widgets import GuiScene, button, draw_header, fit_text
 from peg_studio.ui.world_view import DemoPlayback, WorldDrawing
+from peg_studio.worlds.training import retrain_warning
 
 EPISODES = 10
 TURN_STEPS_PER_S = 6.0
@@ -67,6 +68,7 @@ class ReplayScene(GuiScene):
             (i for i, run in enumerate(self.runs) if run.folder == self.wanted_run), 0
         )
         self.episodes: list[dict] = []
+        self.retrain: str | None = None
         self.episode = 0
         self.position = 0.0
         self.paused = False
@@ -106,8 +108,10 @@ class ReplayScene(GuiScene):
         self.episode = 0
         self.position = self.hold = 0.0
         self.finished = False
+        self.retrain = None
         if self.policy_path is None:
             return
+        self.retrain = retrain_warning(self.task, self.policy_path)
         self.jobs["rollouts"] = self.context.jobs.start_process(
             "rollouts",
             "running the policy",
@@ -336,6 +340,15 @@ class ReplayScene(GuiScene):
                 surface, theme.PANEL, rect.inflate(8, 34).move(0, -13), border_radius=6
             )
             theme.draw_text(surface, title, (rect.x, rect.y - 26), size=theme.FONT_BODY, bold=True)
+        if self.retrain:
+            theme.draw_text(
+                surface,
+                self.retrain,
+                (theme.PADDING, theme.HEADER_HEIGHT + 55),
+                size=theme.FONT_SMALL,
+                colour=theme.WARN,
+                anchor="midleft",
+            )
         self._draw_policy(surface)
         if self.demo is not None:
             camera = self.demo.camera(self.demo_rect)

@@ -1,4 +1,10 @@
-"""Replay without a trained policy: the demonstration beside it still plays."""
+"""Replay without a trained policy (the demonstration beside it still plays), and with one
+trained on an earlier version of the task file (one line says so)."""
+
+import json
+
+from peg_studio.ui import replay as replay_module
+from peg_studio.ui import theme
 
 
 def test_the_demonstration_plays_while_there_is_no_policy(studio):
@@ -15,19 +21,7 @@ def test_the_demonstration_plays_while_there_is_no_policy(studio):
     assert replay.demo_position == paused_at
 
 
-def _trained_grid_run(sessions_dir):
-    from peg_studio.paths import EXAMPLES_DIR
-    from peg_studio.session import iter_session_paths
-    from peg_studio.ui.training import new_run_folder, train_job
-    from peg_studio.worlds.training import TrainRequest
-
-    paths = [str(p) for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("grid-5x5-")]
-    folder = new_run_folder(sessions_dir, "grid-5x5")
-    train_job("grid-5x5", paths, TrainRequest(budget=200), str(folder))
-    return folder
-
-
-def test_rollouts_are_sent_one_episode_at_a_time(tmp_path):
+def test_rollouts_are_sent_one_episode_at_a_time(train_grid_policy, tmp_path):
     from peg_studio.ui.training import policy_rollouts
 
     class Progress:
@@ -42,7 +36,7 @@ def test_rollouts_are_sent_one_episode_at_a_time(tmp_path):
             assert episode["frames"]
             self.calls.append("episode")
 
-    run = _trained_grid_run(tmp_path)
+    run = train_grid_policy(tmp_path)
     progress = Progress()
     result = policy_rollouts("grid-5x5", str(run / "policy.npz"), 3, 0, progress=progress)
     # each episode leaves as soon as it is done
@@ -50,8 +44,10 @@ def test_rollouts_are_sent_one_episode_at_a_time(tmp_path):
     assert len(result["episodes"]) == 3
 
 
-def test_replay_stops_after_the_episodes_with_the_totals_and_loops_on_request(studio, tmp_path):
-    run = _trained_grid_run(tmp_path / "sessions")
+def test_replay_stops_after_the_episodes_with_the_totals_and_loops_on_request(
+    studio, train_grid_policy, tmp_path
+):
+    run = train_grid_policy(tmp_path / "sessions")
     driver = studio("grid-5x5")
     driver.settle()
     driver.play([{"key": "y"}, {"wait": "jobs"}], tail_frames=5)
@@ -74,3 +70,30 @@ def test_replay_stops_after_the_episodes_with_the_totals_and_loops_on_request(st
     assert replay.loop and replay.episode == 0 and replay.position > 0
     assert replay.named["replay.loop"].text == "Loop: on  [L]"
     assert replay.tally() == (10, successes, violations)  # the totals stay
+
+
+def test_a_policy_trained_before_the_task_changed_is_shown_with_a_warning(
+    studio, train_grid_policy, tmp_path, monkeypatch
+):
+    described_path = train_grid_policy(tmp_path / "sessions") / "policy.json"
+    described = json.loads(described_path.read_text())
+    described["metadata"]["task_file_hash"] = "0" * 64  # an earlier grid-5x5.toml
+    described_path.write_text(json.dumps(described))
+    drawn = []
+    draw_text = theme.draw_text
+
+    def record(surface, text, position, **style):
+        drawn.append((text, style.get("colour")))
+        return draw_text(surface, text, position, **style)
+
+    monkeypatch.setattr(replay_module.theme, "draw_text", record)
+    driver = studio("grid-5x5")
+    driver.settle()
+    driver.play([{"key": "y"}, {"wait": "jobs"}], tail_frames=5)
+    assert driver.scene.name == "replay" and driver.scene.policy_path is not None
+    warning = (
+        "task grid-5x5 changed since this policy was trained on it; "
+        "retrain it (it still follows the old task)"
+    )
+    assert (warning, theme.WARN) in drawn
+    assert driver.scene.episodes  # the policy still runs
