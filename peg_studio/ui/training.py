@@ -57,6 +57,9 @@ class TrainingRun:
 
     @property
     def name(self) -> str:
+        """The run folder's name; `policies/<source>` for a policy kept the earlier way."""
+        if self.folder.parent.name == LEGACY_POLICIES:
+            return f"{LEGACY_POLICIES}/{self.folder.name}"
         return self.folder.name
 
     @property
@@ -72,8 +75,14 @@ class TrainingRun:
         )
 
 
+LEGACY_POLICIES = "policies"
+"""Where policies were kept before each run had its own folder: `<task>/policies/<source>/`."""
+
+
 def list_runs(sessions_dir: Path, task: Task) -> list[TrainingRun]:
-    """The task's finished runs (a policy file and `run.json`), newest first."""
+    """The task's finished runs (a policy file and `run.json`), newest first, then the
+    policies trained before runs had folders of their own (one per reward source), so that
+    none of them is lost from Replay."""
     from peg_studio.worlds.training import RUN_RECORD
 
     world = world_of(task)
@@ -88,6 +97,12 @@ def list_runs(sessions_dir: Path, task: Task) -> list[TrainingRun]:
         except (OSError, ValueError):
             continue
         runs.append(TrainingRun(folder, policies[-1], record))
+    legacy = Path(sessions_dir) / task.name / LEGACY_POLICIES
+    for folder in sorted(legacy.glob("*")):
+        policies = sorted(folder.glob(world.policy_glob))
+        if policies:
+            record = {"configuration": {"source": folder.name}}
+            runs.append(TrainingRun(folder, policies[-1], record))
     return runs
 
 

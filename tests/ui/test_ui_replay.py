@@ -97,3 +97,20 @@ def test_a_policy_trained_before_the_task_changed_is_shown_with_a_warning(
     )
     assert (warning, theme.WARN) in drawn
     assert driver.scene.episodes  # the policy still runs
+
+
+def test_a_policy_kept_the_earlier_way_is_still_a_run_replay_offers(
+    studio, train_grid_policy, tmp_path
+):
+    """Before each run had a folder, policies were kept in <task>/policies/<source>/."""
+    run = train_grid_policy(tmp_path / "sessions")
+    (run / "run.json").unlink()
+    legacy = tmp_path / "sessions" / "grid-5x5" / "policies" / "learned"
+    legacy.parent.mkdir(parents=True)
+    run.rename(legacy)
+    driver = studio("grid-5x5")
+    driver.settle()
+    driver.play([{"key": "y"}, {"wait": "jobs"}], tail_frames=5)
+    replay = driver.scene
+    assert [r.label for r in replay.runs] == ["policies/learned · learned · seed ?"]
+    assert replay.policy_path == legacy / "policy.npz" and len(replay.episodes) == 10
