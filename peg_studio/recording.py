@@ -459,7 +459,9 @@ class Recording:
             if state is TakeState.DISCARDED:
                 self.show(f"Discarded: {session.path.name} (kept, marked discarded)")
             else:
-                self.show(f"Saved {session.path.name}: {session.outcome.replace('_', ' ')} ({why})")
+                outcome = session.outcome.replace("_", " ")
+                said = outcome if why == session.outcome else f"{outcome} ({why})"
+                self.show(f"Saved {session.path.name}: {said}")
 
         def cleanup() -> None:
             if take is self.take:

@@ -159,7 +159,7 @@ def test_buttons_pause_resume_stop_and_the_next_take_has_the_next_seed(make):
     session = read_session(first.path)
     assert session.steps == 2 and session.seed == 0 and session.outcome == "stopped"
     assert [pause.step for pause in session.pauses] == [2]
-    assert recording.notice == f"Saved {first.path.name}: stopped (stopped)"
+    assert recording.notice == f"Saved {first.path.name}: stopped"  # said once
     recording.source.play(press("record"), click((1, 0)))
     run(recording)
     assert recording.take is not first and recording.take.seed == 1 and recording.steps == 1
