@@ -182,13 +182,17 @@ def score_title(task: Task) -> str:
     return f"Score ({SHORT_WEIGHTING.get(weighting, weighting)})"
 
 
+CATALOG_JOB = "catalog"
+"""The name of a job that reads a task's sessions: it only reads, so stopping it loses nothing."""
+
+
 def start_loading(context: Any, task: Task) -> Any:
     """Read `task`'s sessions (the studio's folder for it, extra folders, the examples) in a job."""
     from peg_studio.paths import EXAMPLES_DIR
 
     folders = [Path(context.sessions_dir) / task.name, *context.extra_session_dirs]
     return context.jobs.start_thread(
-        "catalog",
+        CATALOG_JOB,
         "reading the sessions",
         load_catalog,
         task,

@@ -9,7 +9,7 @@ import pygame_gui
 
 from peg_studio.paths import DEVICES_DIR
 from peg_studio.ui import theme
-from peg_studio.ui.catalog import Catalog, score_title, start_loading
+from peg_studio.ui.catalog import CATALOG_JOB, Catalog, score_title, start_loading
 from peg_studio.ui.dialogs import CANCEL, Choice, FailureDialog, QuestionDialog
 from peg_studio.ui.jobs import Job, JobState
 from peg_studio.ui.scenes import Push, Quit, Transition
@@ -139,8 +139,9 @@ class HomeScene(GuiScene):
         self.refresh()
 
     def close_requested(self) -> Transition | None:
-        """Quitting asks only when work would be lost: a job other than reading the sessions."""
-        running = [job for job in self.context.jobs.jobs if job.running and job is not self.job]
+        """Quitting asks only when work would be lost: a job other than reading sessions (the
+        Home list's, or another screen's, e.g. the Record summary's rank)."""
+        running = [job for job in self.context.jobs.jobs if job.running and job.name != CATALOG_JOB]
         if not running:
             return None
         self.asking = True

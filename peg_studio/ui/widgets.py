@@ -599,16 +599,61 @@ def fit_text(
     return _shortened(text, low, middle, telling)
 
 
+SEPARATORS = frozenset("-_ .:/")
+"""Where a word of a name ends: a telling character is shown with the whole word around it."""
+
+
 def _shortened(text: str, keep: int, middle: bool, telling: tuple[int, ...]) -> str:
-    """`text` with `keep` of its characters and an ellipsis for the rest."""
+    """`text` with `keep` of its characters and an ellipsis for each run of the rest.
+
+    With `middle`, the words holding the `telling` characters are kept first, then the
+    budget left goes to both ends, so that "…good…Z-1" and "…bad…Z-1" still differ where
+    one cut in the middle would show the same start and end of both.
+    """
     if not middle:
         return text[:keep] + "…"
+    words = [_word_around(text, position) for position in telling]
+    shown = [False] * len(text)
+    for start, end in words:
+        shown[start:end] = [True] * (end - start)
+    if sum(shown) > keep:  # too narrow for the words: one cut, keeping the most telling ones
+        return _one_cut(text, keep, telling)
+    spare = keep - sum(shown)
+    head = spare // 2
+    for index in range(len(text)):  # the start, then the end, up to the spare characters
+        if spare and index < head and not shown[index]:
+            shown[index], spare = True, spare - 1
+    for index in range(len(text) - 1, -1, -1):
+        if spare and not shown[index]:
+            shown[index], spare = True, spare - 1
+    parts, hidden = [], False
+    for character, visible in zip(text, shown, strict=True):
+        if visible:
+            parts.append(character)
+        elif not hidden:
+            parts.append("…")
+        hidden = not visible
+    return "".join(parts)
+
+
+def _word_around(text: str, position: int) -> tuple[int, int]:
+    """The [start, end) of the word (between separators) that holds `position`."""
+    start = position
+    while start > 0 and text[start - 1] not in SEPARATORS:
+        start -= 1
+    end = position + 1
+    while end < len(text) and text[end] not in SEPARATORS:
+        end += 1
+    return start, end
+
+
+def _one_cut(text: str, keep: int, telling: tuple[int, ...]) -> str:
+    """`text` cut once: the split showing the most telling characters, the most even of those."""
 
     def shown(head: int) -> int:
         tail_start = len(text) - (keep - head)
         return sum(1 for position in telling if position < head or position >= tail_start)
 
-    # the split showing the most telling characters; of those, the most even one
     head = max(range(keep + 1), key=lambda head: (shown(head), -abs(head - keep // 2)))
     return text[:head] + "…" + text[len(text) - (keep - head) :]
 

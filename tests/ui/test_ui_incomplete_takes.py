@@ -17,7 +17,7 @@ def test_a_parked_car_stopped_after_a_second_is_incomplete_everywhere(studio):
     saved = read_session(recording.take.path)
     assert saved.outcome == "stopped" and saved.episode_over is False and saved.incomplete
 
-    driver.play([{"key": "escape"}])
+    driver.play([{"key": "escape"}, {"key": "escape", "after": 2}])  # the summary, then Record
     driver.settle()
     home = driver.scene
     (row,) = [row for row in home.table.rows if row["entry"].path == saved.path]

@@ -20,6 +20,25 @@ def test_a_middle_ellipsis_keeps_both_ends_and_fits():
     assert fit_text("short", 150, theme.FONT_SMALL, middle=True) == "short"
 
 
+def test_names_that_differ_in_two_places_keep_both_in_sight():
+    """One cut in the middle shows the same start and end of 'good-…-1' and 'bad-…-1'."""
+    from peg_studio.ui.widgets import telling_positions
+
+    pygame.font.init()
+    stem = "example: grid-5x5-synthetic_{}-20261212T072824Z-{}"
+    names = [stem.format(*pair) for pair in (("good", 1), ("good", 2), ("noisy", 1), ("bad", 1))]
+    telling = telling_positions(names)
+    for width in (120, 150, 200):
+        shown = [
+            fit_text(n, width, theme.FONT_SMALL, middle=True, telling=telling[n]) for n in names
+        ]
+        assert len(set(shown)) == len(shown), shown
+        assert all(theme.font(theme.FONT_SMALL).size(text)[0] <= width for text in shown)
+        assert all(
+            word in text for word, text in zip(("good", "good", "noisy", "bad"), shown, strict=True)
+        )
+
+
 def _name_cells(home):
     table = home.table
     column = next(c for c in table.columns if c.key == "name")
