@@ -72,7 +72,7 @@ def _drive_into_the_box(driver):
     driver.app.frame_before.append(look)
     try:
         for _ in range(120):
-            driver.play([{"hold": "up", "frames": 4}], tail_frames=0)
+            driver.play([{"hold": "up", "frames": 30}], tail_frames=0)
             if record.recording.ready:
                 break
     finally:
