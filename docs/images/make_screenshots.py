@@ -80,7 +80,8 @@ def take_screenshots(sessions: Path) -> None:
     bot_take = [
         {"key": "r", "after": 5},
         {"wait": "jobs"},
-        {"key": "escape", "after": 150},
+        {"key": "escape", "after": 150},  # closes the take's summary
+        {"key": "escape", "after": 5},
         {"wait": "jobs"},
     ]
     play("grid-8x8", sessions, bot_take * 2, input_spec="bot:good")
@@ -99,7 +100,8 @@ def take_screenshots(sessions: Path) -> None:
         shot("record-grid", 30),
         {"key": "return", "after": 2},
         {"wait": "jobs"},
-        {"key": "escape", "after": 20},
+        {"key": "escape", "after": 20},  # closes the take's summary
+        {"key": "escape", "after": 5},
         {"wait": "jobs"},
         {"key": "g", "after": 5},
         {"wait": "jobs"},
@@ -126,7 +128,9 @@ def take_screenshots(sessions: Path) -> None:
         shot("record-car", 60),
         {"key": "return"},
         {"wait": "jobs"},
-        {"key": "escape", "after": 20},
+        shot("record-summary", 30),
+        {"key": "escape", "after": 20},  # closes the take's summary
+        {"key": "escape", "after": 5},
         {"wait": "jobs"},
         {"key": "v", "after": 5},
         {"wait": "jobs"},
