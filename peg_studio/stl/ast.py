@@ -71,6 +71,37 @@ class Abs(Expr):
 
 
 @dataclass(frozen=True, slots=True)
+class Sqrt(Expr):
+    """`sqrt(e)`; NaN (an error) where e < 0."""
+
+    operand: Expr
+
+
+@dataclass(frozen=True, slots=True)
+class Exp(Expr):
+    """`exp(e)`."""
+
+    operand: Expr
+
+
+@dataclass(frozen=True, slots=True)
+class Pow(Expr):
+    """`pow(base, exponent)`."""
+
+    base: Expr
+    exponent: Expr
+
+
+@dataclass(frozen=True, slots=True)
+class Extremum(Expr):
+    """`min(a, b)` or `max(a, b)` of two terms (op "min" or "max")."""
+
+    op: str
+    left: Expr
+    right: Expr
+
+
+@dataclass(frozen=True, slots=True)
 class Arith(Expr):
     """`left op right` with op one of `+ - * /`."""
 
@@ -142,6 +173,50 @@ class Implies(Formula):
 
 
 @dataclass(frozen=True, slots=True)
+class Iff(Formula):
+    """`p iff q`: -|p - q|, as rtamt."""
+
+    left: Formula
+    right: Formula
+
+
+@dataclass(frozen=True, slots=True)
+class Xor(Formula):
+    """`p xor q`: |p - q|, as rtamt."""
+
+    left: Formula
+    right: Formula
+
+
+@dataclass(frozen=True, slots=True)
+class Prev(Formula):
+    """`prev p`: p one sample earlier; +inf at the first sample."""
+
+    operand: Formula
+
+
+@dataclass(frozen=True, slots=True)
+class Next(Formula):
+    """`next p`: p one sample later; +inf at the last sample."""
+
+    operand: Formula
+
+
+@dataclass(frozen=True, slots=True)
+class Rise(Formula):
+    """`rise p`: p holds now and did not one sample earlier (min(-prev p, p), first: p)."""
+
+    operand: Formula
+
+
+@dataclass(frozen=True, slots=True)
+class Fall(Formula):
+    """`fall p`: p held one sample earlier and does not now (min(prev p, -p), first: -p)."""
+
+    operand: Formula
+
+
+@dataclass(frozen=True, slots=True)
 class Always(Formula):
     """`always[a,b] p`; unbounded (to the end of the trace) when interval is None."""
 
@@ -189,9 +264,22 @@ class Since(Formula):
     interval: Interval | None = None
 
 
+@dataclass(frozen=True, slots=True)
+class Unless(Formula):
+    """`left unless[a,b] right` (weak until): `always[0,b] left or left until[a,b] right`,
+    unbounded `always left or left until right`."""
+
+    left: Formula
+    right: Formula
+    interval: Interval | None = None
+
+
 UNARY_TEMPORAL = (Always, Eventually, Historically, Once)
 BINARY_TEMPORAL = (Until, Since)
 TEMPORAL = UNARY_TEMPORAL + BINARY_TEMPORAL
+"""always, eventually, until and their past duals (the windows the live monitor follows)."""
+SHIFTS = (Prev, Next, Rise, Fall)
+"""The operators that look one sample away."""
 
 
 def children(node: Node) -> tuple[Node, ...]:
@@ -199,18 +287,26 @@ def children(node: Node) -> tuple[Node, ...]:
     match node:
         case Name() | Number():
             return ()
-        case Neg(operand) | Abs(operand) | Not(operand):
+        case Neg(operand) | Abs(operand) | Sqrt(operand) | Exp(operand) | Not(operand):
             return (operand,)
+        case Prev(operand) | Next(operand) | Rise(operand) | Fall(operand):
+            return (operand,)
+        case Pow(base, exponent):
+            return (base, exponent)
         case Always(operand) | Eventually(operand) | Historically(operand) | Once(operand):
             return (operand,)
         case (
             Arith(_, left, right)
+            | Extremum(_, left, right)
             | Compare(_, left, right)
             | And(left, right)
             | Or(left, right)
             | Implies(left, right)
+            | Iff(left, right)
+            | Xor(left, right)
             | Until(left, right)
             | Since(left, right)
+            | Unless(left, right)
         ):
             return (left, right)
     raise TypeError(f"not an STL syntax node: {node!r}")
@@ -226,5 +322,5 @@ def walk(node: Node) -> Iterator[Node]:
 
 
 def is_temporal(node: Node) -> bool:
-    """True if `node` or any of its sub-nodes is a temporal operator."""
-    return any(isinstance(sub, TEMPORAL) for sub in walk(node))
+    """True if `node` or any of its sub-nodes looks at other samples than the current one."""
+    return any(isinstance(sub, TEMPORAL + SHIFTS + (Unless,)) for sub in walk(node))

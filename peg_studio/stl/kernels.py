@@ -51,6 +51,20 @@ def scan(x: np.ndarray, ufunc: np.ufunc, *, reverse: bool = False) -> np.ndarray
     return out
 
 
+def shift(x: np.ndarray, offset: int, fill: float) -> np.ndarray:
+    """out[t] = x[t + offset] along the last axis, `fill` where t + offset is off the trace
+    (offset -1: `prev`, offset 1: `next`)."""
+    out = np.empty(x.shape)
+    n = x.shape[-1]
+    if offset > 0:
+        out[..., : max(n - offset, 0)] = x[..., offset:]
+        out[..., max(n - offset, 0) :] = fill
+    else:
+        out[..., -offset:] = x[..., : n + offset]
+        out[..., : min(-offset, n)] = fill
+    return out
+
+
 def suffix_extremum(x: np.ndarray, ufunc: np.ufunc) -> np.ndarray:
     """out[t] = ufunc-reduce of x[t:] (unbounded always/eventually)."""
     return scan(x, ufunc, reverse=True)

@@ -29,7 +29,7 @@ from peg_studio.stl.offline import (
 )
 
 INF = math.inf
-_BOOLEAN = (ast.Not, ast.And, ast.Or, ast.Implies)
+_BOOLEAN = (ast.Not, ast.And, ast.Or, ast.Implies, ast.Iff, ast.Xor)
 
 
 class _Leaf:
@@ -145,6 +145,11 @@ class PrefixMonitor:
             for child in _operands(node):
                 self._collect(child)
             return
+        if isinstance(node, (*ast.SHIFTS, ast.Unless)):
+            raise SpecError(
+                f"live monitoring is not supported for {node}: prev, next, rise, fall and "
+                "unless are scored offline only; score the recorded prefix with robustness()"
+            )
         if not isinstance(node, ast.TEMPORAL):
             raise TypeError(f"not an STL formula: {node!r}")
         operands = ast.children(node)

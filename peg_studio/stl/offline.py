@@ -196,7 +196,7 @@ class Evaluation:
     def defined(self, values: Values) -> Values:
         """`values` if no sample within a trace is NaN, else a SpecError naming the first.
 
-        NaN can only come from arithmetic (0/0, inf - inf, 0 * inf), so comparisons are
+        NaN can only come from arithmetic (0/0, inf - inf, sqrt(-1)), so comparisons are
         checked and every other operator may assume NaN-free operands.
         """
         if not np.isnan(np.min(values)):  # min propagates NaN: one pass, no temporary
@@ -211,7 +211,8 @@ class Evaluation:
             row, sample = (int(index[0]) for index in np.nonzero(undefined))
             problem = f"{self.labels[row]}{problem} at sample {sample}"
         raise SpecError(
-            f"{problem}: an arithmetic term divides zero by zero or subtracts infinities there"
+            f"{problem}: an arithmetic term is undefined there (0/0, inf - inf, 0 * inf, "
+            "or sqrt or pow of a negative number)"
         )
 
     def window(self, interval: ast.Interval | None) -> tuple[int, int] | None:
@@ -236,6 +237,15 @@ def _term(node: ast.Expr, batch: Evaluation) -> Values:
             return np.negative(_term(operand, batch))
         case ast.Abs(operand):
             return np.abs(_term(operand, batch))
+        case ast.Sqrt(operand):
+            return np.sqrt(_term(operand, batch))
+        case ast.Exp(operand):
+            return np.exp(_term(operand, batch))
+        case ast.Pow(base, exponent):
+            return np.power(_term(base, batch), _term(exponent, batch))
+        case ast.Extremum(op, left, right):
+            ufunc = np.minimum if op == "min" else np.maximum
+            return ufunc(_term(left, batch), _term(right, batch))
         case ast.Arith(op, left, right):
             a, b = _term(left, batch), _term(right, batch)
             if op == "+":
@@ -268,6 +278,12 @@ def combine(node: ast.Formula, *values: Values) -> Values:
             return np.maximum(values[0], values[1])
         case ast.Implies():
             return np.maximum(np.negative(values[0]), values[1])
+        case ast.Iff() | ast.Xor():
+            # rtamt's -|p - q| and |p - q|; equal operands (also two equal infinities,
+            # where rtamt's inf - inf is NaN) are 0 apart
+            left, right = values
+            distance = np.where(np.equal(left, right), 0.0, np.abs(np.subtract(left, right)))
+            return np.negative(distance) if isinstance(node, ast.Iff) else distance
     raise TypeError(f"not a boolean STL node: {node!r}")
 
 
@@ -282,8 +298,35 @@ def evaluate(node: ast.Formula, batch: Evaluation) -> Values:
             return batch.defined(_compare(op, _term(left, batch), _term(right, batch)))
         case ast.Not(operand):
             return combine(node, evaluate(operand, batch))
-        case ast.And(left, right) | ast.Or(left, right) | ast.Implies(left, right):
+        case (
+            ast.And(left, right)
+            | ast.Or(left, right)
+            | ast.Implies(left, right)
+            | ast.Iff(left, right)
+            | ast.Xor(left, right)
+        ):
             return combine(node, evaluate(left, batch), evaluate(right, batch))
+        case ast.Prev(operand):
+            return kernels.shift(batch.full(evaluate(operand, batch)), -1, INF)
+        case ast.Next(operand):
+            values = batch.neutral_after_end(evaluate(operand, batch), INF)
+            return kernels.shift(values, 1, INF)
+        case ast.Rise(operand) | ast.Fall(operand):
+            # rise: min(-p[t-1], p[t]), fall: min(p[t-1], -p[t]); at t = 0, p[-1] is
+            # -inf for rise and +inf for fall, so the first sample is p (rise) or -p (fall)
+            values = batch.full(evaluate(operand, batch))
+            now = values if isinstance(node, ast.Rise) else np.negative(values)
+            before = np.negative(kernels.shift(now, -1, -INF))
+            return np.minimum(before, now)
+        case ast.Unless(left, right, interval):
+            p = batch.neutral_after_end(evaluate(left, batch), INF)
+            q = batch.neutral_after_end(evaluate(right, batch), -INF)
+            window = batch.window(interval)
+            if window is None:
+                always = kernels.suffix_extremum(p, np.minimum)
+                return np.maximum(always, kernels.unbounded_until(p, q))
+            always = kernels.bounded_extremum(p, 0, window[1], np.minimum)
+            return np.maximum(always, kernels.bounded_until(p, q, *window))
         case ast.Always(operand, interval) | ast.Eventually(operand, interval):
             ufunc = np.minimum if isinstance(node, ast.Always) else np.maximum
             neutral = INF if ufunc is np.minimum else -INF

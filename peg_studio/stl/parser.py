@@ -1,15 +1,18 @@
 """STL text -> syntax tree, with errors that point at the problem.
 
 Precedence, loosest first (matching rtamt where rtamt is conventional):
-`implies`/`->` (not chainable: `a -> b -> c` needs parentheses), `or`/`|`,
-`and`/`&`, `until`/`U` and `since` (left-associative), the prefix operators
-`not`/`!`, `always`/`G`, `eventually`/`F`, `historically`, `once` (so
-`G x > 1 and y < 2` is `(G (x > 1)) and (y < 2)`), comparisons (not
-chainable), `+ -`, `* /` (left-associative: `a - b + c` is `(a - b) + c`,
-which rtamt gets wrong), unary minus, then atoms: numbers, names, `abs(e)`,
-parentheses. Bounds: `[a, b]` or `[a:b]`, each a whole number of samples, a
-named constant, or an amount with a unit (`2.5s`, `100ms`). `!==` (rtamt's
-spelling) is accepted for `!=`.
+`iff`/`<->` and `xor` (not chainable), `implies`/`->` (not chainable:
+`a -> b -> c` needs parentheses), `or`/`|`, `and`/`&`, `until`/`U`, `since`
+and `unless` (left-associative), the prefix operators `not`/`!`,
+`always`/`G`, `eventually`/`F`, `historically`, `once`, `prev`, `next`,
+`rise`, `fall` (so `G x > 1 and y < 2` is `(G (x > 1)) and (y < 2)`),
+comparisons (not chainable), `+ -`, `* /` (left-associative: `a - b + c` is
+`(a - b) + c`, which rtamt gets wrong), unary minus, then atoms: numbers,
+names, the functions `abs(e)`, `sqrt(e)`, `exp(e)`, `pow(a, b)`,
+`min(a, b, ...)`, `max(a, b, ...)`, and parentheses. Bounds: `[a, b]` or
+`[a:b]`, each a whole number of samples, a named constant, or an amount
+with a unit (`2.5s`, `100ms`). `!==` (rtamt's spelling) is accepted for
+`!=`.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ _TOKEN = re.compile(
     (?P<space>\s+)
   | (?P<number>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)
   | (?P<name>[A-Za-z_][A-Za-z0-9_]*)
-  | (?P<symbol>!==|->|<=|>=|==|!=|&&|\|\||[()\[\],:+\-*/<>!&|])
+  | (?P<symbol>!==|<->|->|<=|>=|==|!=|&&|\|\||[()\[\],:+\-*/<>!&|])
     """,
     re.VERBOSE,
 )
@@ -46,7 +49,19 @@ _WORD_OPERATORS = {
     "historically": "historically",
     "once": "once",
     "since": "since",
+    "unless": "unless",
+    "iff": "iff",
+    "xor": "xor",
+    "prev": "prev",
+    "next": "next",
+    "rise": "rise",
+    "fall": "fall",
     "abs": "abs",
+    "sqrt": "sqrt",
+    "exp": "exp",
+    "pow": "pow",
+    "min": "min",
+    "max": "max",
 }
 _SYMBOL_OPERATORS = {
     "!": "not",
@@ -55,22 +70,36 @@ _SYMBOL_OPERATORS = {
     "|": "or",
     "||": "or",
     "->": "implies",
+    "<->": "iff",
     "!==": "!=",
 }
-# called as node_type(operand) for not, node_type(operand, interval) for the temporal ones
-_PREFIX: dict[str, Callable[..., ast.Formula]] = {
+# called as node_type(operand) for not and the shifts, node_type(operand, interval) for the others
+_UNBOUNDED_PREFIX = {
     "not": ast.Not,
+    "prev": ast.Prev,
+    "next": ast.Next,
+    "rise": ast.Rise,
+    "fall": ast.Fall,
+}
+_PREFIX: dict[str, Callable[..., ast.Formula]] = {
+    **_UNBOUNDED_PREFIX,
     "always": ast.Always,
     "eventually": ast.Eventually,
     "historically": ast.Historically,
     "once": ast.Once,
 }
-_LOGICAL = {"or": (2, ast.Or), "and": (3, ast.And)}
-_TEMPORAL_BINARY = {"until": ast.Until, "since": ast.Since}
-_ARITH_POWER = {"+": 7, "-": 7, "*": 8, "/": 8}
-_IMPLIES_POWER, _UNTIL_POWER, _PREFIX_POWER, _COMPARE_POWER, _NEG_POWER = 1, 4, 5, 6, 9
+_LOGICAL = {"or": (3, ast.Or), "and": (4, ast.And)}
+_EQUIVALENCE = {"iff": ast.Iff, "xor": ast.Xor}
+_TEMPORAL_BINARY = {"until": ast.Until, "since": ast.Since, "unless": ast.Unless}
+_ARITH_POWER = {"+": 8, "-": 8, "*": 9, "/": 9}
+_EQUIVALENCE_POWER, _IMPLIES_POWER, _UNTIL_POWER, _PREFIX_POWER = 1, 2, 5, 6
+_COMPARE_POWER, _NEG_POWER = 7, 10
+_UNARY_FUNCTIONS = {"abs": ast.Abs, "sqrt": ast.Sqrt, "exp": ast.Exp}
 
-EXPECT_OPERAND = "a signal, a number, '(', 'abs', 'not' or a temporal operator"
+EXPECT_OPERAND = (
+    "a signal, a number, '(', a function (abs, sqrt, exp, pow, min, max), 'not' or a "
+    "temporal operator"
+)
 EXPECT_COMPARISON = "a comparison operator (<, <=, >, >=, ==, !=)"
 
 
@@ -199,6 +228,17 @@ class _Parser:
                         "or `a -> (b -> c)`"
                     )
                 left = ast.Implies(self.as_formula(left, token), self.as_formula(right, self.token))
+            elif op in _EQUIVALENCE and min_power < _EQUIVALENCE_POWER:
+                self.advance()
+                right, _ = self.expression(_EQUIVALENCE_POWER)
+                if self.token.kind == "op" and self.token.op in _EQUIVALENCE:
+                    raise self.fail(
+                        f"{op!r} does not chain: add parentheses, e.g. `(a {op} b) "
+                        f"{self.token.op} c`"
+                    )
+                left = _EQUIVALENCE[op](
+                    self.as_formula(left, token), self.as_formula(right, self.token)
+                )
             else:
                 return left, start
 
@@ -223,21 +263,47 @@ class _Parser:
                 return ast.Number(-self.number(self.advance()))
             operand_start = self.token
             return ast.Neg(self.as_expr(self.expression(_NEG_POWER)[0], operand_start, "-"))
-        if op == "abs":
-            self.advance()
-            self.expect("(", "'(' after 'abs'")
-            inner_start = self.token
-            inner, _ = self.expression(0)
-            self.expect(")", "')' to close 'abs('")
-            return ast.Abs(self.as_expr(inner, inner_start, "abs"))
+        if op in _UNARY_FUNCTIONS or op in ("pow", "min", "max"):
+            return self.function(op)
         if op in _PREFIX:
             self.advance()
             node_type = _PREFIX[op]
-            interval = None if op == "not" else self.interval()
+            unbounded = op in _UNBOUNDED_PREFIX
+            interval = None if unbounded else self.interval()
             operand, _ = self.expression(_PREFIX_POWER)
             operand = self.as_formula(operand, self.token)
-            return node_type(operand) if op == "not" else node_type(operand, interval)
+            return node_type(operand) if unbounded else node_type(operand, interval)
         raise self.fail(f"expected {EXPECT_OPERAND}, found {describe(token)}")
+
+    def function(self, name: str) -> ast.Expr:
+        """`name(term, ...)`: abs, sqrt, exp take one term, pow two, min and max two or more."""
+        self.advance()
+        self.expect("(", f"'(' after {name!r}")
+        args = [self.argument(name)]
+        while self.token.kind == "op" and self.token.op == ",":
+            self.advance()
+            args.append(self.argument(name))
+        closing = self.token
+        self.expect(")", f"')' to close {name!r}(")
+        wanted = 1 if name in _UNARY_FUNCTIONS else 2
+        if len(args) != wanted and not (name in ("min", "max") and len(args) > 2):
+            count = (
+                "one term" if wanted == 1 else "two terms" if name == "pow" else "two or more terms"
+            )
+            raise self.fail(f"{name!r} takes {count}, found {len(args)}", closing)
+        if name in _UNARY_FUNCTIONS:
+            return _UNARY_FUNCTIONS[name](args[0])
+        if name == "pow":
+            return ast.Pow(args[0], args[1])
+        result = ast.Extremum(name, args[0], args[1])
+        for arg in args[2:]:  # min(a, b, c) is min(min(a, b), c)
+            result = ast.Extremum(name, result, arg)
+        return result
+
+    def argument(self, name: str) -> ast.Expr:
+        start = self.token
+        node, _ = self.expression(0)
+        return self.as_expr(node, start, name)
 
     def number(self, token: Token) -> float:
         value = float(token.text)

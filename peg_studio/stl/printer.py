@@ -9,6 +9,10 @@ _UNARY_KEYWORD = {
     ast.Eventually: "eventually",
     ast.Historically: "historically",
     ast.Once: "once",
+    ast.Prev: "prev",
+    ast.Next: "next",
+    ast.Rise: "rise",
+    ast.Fall: "fall",
 }
 _BINARY_KEYWORD = {
     ast.And: "and",
@@ -16,7 +20,11 @@ _BINARY_KEYWORD = {
     ast.Implies: "implies",
     ast.Until: "until",
     ast.Since: "since",
+    ast.Unless: "unless",
+    ast.Iff: "iff",
+    ast.Xor: "xor",
 }
+_FUNCTION = {ast.Abs: "abs", ast.Sqrt: "sqrt", ast.Exp: "exp"}
 
 
 def number_text(value: float) -> str:
@@ -50,21 +58,33 @@ def to_text(node: ast.Node) -> str:
             return number_text(value)
         case ast.Neg(operand):
             return f"-({to_text(operand)})"
-        case ast.Abs(operand):
-            return f"abs({to_text(operand)})"
+        case ast.Abs(operand) | ast.Sqrt(operand) | ast.Exp(operand):
+            return f"{_FUNCTION[type(node)]}({to_text(operand)})"
+        case ast.Pow(base, exponent):
+            return f"pow({to_text(base)}, {to_text(exponent)})"
+        case ast.Extremum(op, left, right):
+            return f"{op}({to_text(left)}, {to_text(right)})"
         case ast.Arith(op, left, right) | ast.Compare(op, left, right):
             return f"({to_text(left)} {op} {to_text(right)})"
         case ast.Not(operand):
             return f"(not {to_text(operand)})"
+        case ast.Prev(operand) | ast.Next(operand) | ast.Rise(operand) | ast.Fall(operand):
+            return f"({_UNARY_KEYWORD[type(node)]} {to_text(operand)})"
         case ast.Always() | ast.Eventually() | ast.Historically() | ast.Once():
             keyword = _UNARY_KEYWORD[type(node)]
             return f"({keyword}{interval_text(node.interval)} {to_text(node.operand)})"
-        case ast.Until() | ast.Since():
+        case ast.Until() | ast.Since() | ast.Unless():
             keyword = _BINARY_KEYWORD[type(node)]
             return (
                 f"({to_text(node.left)} {keyword}{interval_text(node.interval)} "
                 f"{to_text(node.right)})"
             )
-        case ast.And(left, right) | ast.Or(left, right) | ast.Implies(left, right):
+        case (
+            ast.And(left, right)
+            | ast.Or(left, right)
+            | ast.Implies(left, right)
+            | ast.Iff(left, right)
+            | ast.Xor(left, right)
+        ):
             return f"({to_text(left)} {_BINARY_KEYWORD[type(node)]} {to_text(right)})"
     raise TypeError(f"not an STL syntax node: {node!r}")
