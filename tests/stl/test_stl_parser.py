@@ -66,6 +66,42 @@ z_gt_0 = ast.Compare(">", ast.Name("z"), ast.Number(0.0))
             ),
         ),
         ("x !== 1", ast.Compare("!=", ast.Name("x"), ast.Number(1.0))),
+        # iff and xor bind loosest: `a -> b iff c` is `(a -> b) iff c`, as in rtamt
+        ("x > 1 -> y < 2 iff z > 0", ast.Iff(ast.Implies(x_gt_1, y_lt_2), z_gt_0)),
+        ("x > 1 <-> y < 2 or z > 0", ast.Iff(x_gt_1, ast.Or(y_lt_2, z_gt_0))),
+        ("x > 1 xor y < 2 and z > 0", ast.Xor(x_gt_1, ast.And(y_lt_2, z_gt_0))),
+        ("x > 1 unless y < 2 and z > 0", ast.And(ast.Unless(x_gt_1, y_lt_2), z_gt_0)),
+        (
+            "x > 1 unless[0, 3] y < 2",
+            ast.Unless(x_gt_1, y_lt_2, ast.Interval(ast.Bound(0), ast.Bound(3))),
+        ),
+        ("prev x > 1 and y < 2", ast.And(ast.Prev(x_gt_1), y_lt_2)),
+        ("next not rise(x > 1)", ast.Next(ast.Not(ast.Rise(x_gt_1)))),
+        ("fall (x > 1) U y < 2", ast.Until(ast.Fall(x_gt_1), y_lt_2)),
+        (
+            "sqrt(pow(x - 1, 2) + exp(y)) < 2",
+            ast.Compare(
+                "<",
+                ast.Sqrt(
+                    ast.Arith(
+                        "+",
+                        ast.Pow(ast.Arith("-", ast.Name("x"), ast.Number(1.0)), ast.Number(2.0)),
+                        ast.Exp(ast.Name("y")),
+                    )
+                ),
+                ast.Number(2.0),
+            ),
+        ),
+        (
+            "min(x, y, 1) > max(x, 0)",
+            ast.Compare(
+                ">",
+                ast.Extremum(
+                    "min", ast.Extremum("min", ast.Name("x"), ast.Name("y")), ast.Number(1.0)
+                ),
+                ast.Extremum("max", ast.Name("x"), ast.Number(0.0)),
+            ),
+        ),
     ],
 )
 def test_parses(text, expected):
@@ -102,6 +138,18 @@ FAILURES = [
     ("x > 1 U[0,1]", 12, "unexpected end"),
     ("x > 1 and and y > 1", 10, "expected a signal"),
     ("F(x > 1", 7, "')'"),
+    ("x > 1 iff y > 1 xor z > 1", 16, "does not chain"),
+    ("x > 1 iff y", 11, "comparison operator"),
+    ("prev x", 6, "comparison operator"),
+    ("prev[0, 1] x > 1", 4, "expected a signal"),
+    ("x > 1 unless[0 2] y > 1", 15, "',' or ':'"),
+    ("sqrt x > 1", 5, "'(' after 'sqrt'"),
+    ("pow(x) > 1", 5, "'pow' takes two terms, found 1"),
+    ("pow(x, 2, 3) > 1", 11, "'pow' takes two terms, found 3"),
+    ("exp(x, y) > 1", 8, "'exp' takes one term"),
+    ("min(x) > 1", 5, "'min' takes two or more terms"),
+    ("max(x > 1, y) > 0", 4, "numeric term"),
+    ("min(x y) > 0", 6, "found 'y'"),
 ]
 
 
@@ -148,7 +196,8 @@ def test_random_text_raises_only_spec_syntax_errors(text):
 
 
 KEYWORDS = {*"GFU", "not", "and", "or", "implies", "always", "eventually", "until"}
-KEYWORDS |= {"historically", "once", "since", "abs"}
+KEYWORDS |= {"historically", "once", "since", "abs", "unless", "iff", "xor"}
+KEYWORDS |= {"prev", "next", "rise", "fall", "sqrt", "exp", "pow", "min", "max"}
 names = st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,6}", fullmatch=True).filter(
     lambda name: name not in KEYWORDS
 )
@@ -158,6 +207,10 @@ terms = st.recursive(
     lambda inner: st.one_of(
         inner.map(ast.Neg),
         inner.map(ast.Abs),
+        inner.map(ast.Sqrt),
+        inner.map(ast.Exp),
+        st.builds(ast.Pow, inner, inner),
+        st.builds(ast.Extremum, st.sampled_from(["min", "max"]), inner, inner),
         st.builds(ast.Arith, st.sampled_from("+-*/"), inner, inner),
     ),
     max_leaves=4,
@@ -190,8 +243,12 @@ formulas = st.recursive(
         st.builds(ast.And, inner, inner),
         st.builds(ast.Or, inner, inner),
         st.builds(ast.Implies, inner, inner),
+        st.builds(ast.Iff, inner, inner),
+        st.builds(ast.Xor, inner, inner),
+        *(inner.map(node) for node in ast.SHIFTS),
         *(st.builds(node, inner, maybe_interval) for node in ast.UNARY_TEMPORAL),
         *(st.builds(node, inner, inner, maybe_interval) for node in ast.BINARY_TEMPORAL),
+        st.builds(ast.Unless, inner, inner, maybe_interval),
     ),
     max_leaves=6,
 )

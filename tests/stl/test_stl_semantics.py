@@ -73,6 +73,39 @@ GOLDEN = [
     ("historically (x > 1)", {"x": X}, [0, 0, -3, -3]),
     ("x > 0 since y > 0", P_FAILS_AT_PAST_WITNESS, [3, 1, 1]),
     ("x > 0 since[1,2] y > 0", P_FAILS_AT_PAST_WITNESS, [-INF, 1, 1]),
+    # one-sample shifts: prev is +inf at the first sample, next at the last
+    ("prev (x > 1)", {"x": X}, [INF, 0, 2, -3]),
+    ("next (x > 1)", {"x": X}, [2, -3, -0.5, INF]),
+    ("next next (x > 1)", {"x": X}, [-3, -0.5, INF, INF]),
+    ("prev next (x > 1)", {"x": X}, [INF, 2, -3, -0.5]),
+    # rise: min(-p[t-1], p[t]), p at the first sample; fall: min(p[t-1], -p[t]), -p first
+    ("rise (x > 1)", {"x": X}, [0, 0, -3, -0.5]),
+    ("fall (x > 1)", {"x": X}, [0, -2, 2, -3]),
+    ("rise (y > 0)", {"y": Y}, [0, -1, 1, -2]),
+    ("fall (y > 0)", {"y": Y}, [0, 0, -2, -2]),
+    # iff / xor between formulas: -|p - q| / |p - q|
+    ("x > 1 iff y > 0", {"x": X, "y": Y}, [0, -3, -5, -2.5]),
+    ("x > 1 <-> y > 0", {"x": X, "y": Y}, [0, -3, -5, -2.5]),
+    ("x > 1 xor y > 0", {"x": X, "y": Y}, [0, 3, 5, 2.5]),
+    # two equal infinities are 0 apart (rtamt's inf - inf is NaN)
+    ("G[5,9](x > 1) iff G[5,9](y > 0)", {"x": X, "y": Y}, [0, 0, 0, 0]),
+    ("G[5,9](x > 1) xor F[5,9](y > 0)", {"x": X, "y": Y}, [INF, INF, INF, INF]),
+    # unless (weak until): G[0,b] p or p U[a,b] q; unbounded G p or p U q
+    ("x > 1 unless y > 0", {"x": X, "y": Y}, [0, 2, 2, 2]),
+    ("x > 0 unless y > 5", {"x": [1.0, 2.0, 3.0], "y": [0.0, 0.0, 0.0]}, [1, 2, 3]),
+    ("x > 0 U y > 5", {"x": [1.0, 2.0, 3.0], "y": [0.0, 0.0, 0.0]}, [-5, -5, -5]),
+    ("x > 1 unless[0,2] y > 0", {"x": X, "y": Y}, [0, 2, 2, 2]),
+    ("x > 1 unless[1,2] y > 0", {"x": X, "y": Y}, [0, 2, -3, -0.5]),
+    ("x > 0 unless[0,1] y > 5", {"x": [1.0, 2.0, 3.0], "y": [0.0, 0.0, 0.0]}, [1, 2, 3]),
+    ("x > 0 unless[4,9] y > 5", {"x": [1.0, 2.0, 3.0], "y": [0.0, 0.0, 0.0]}, [1, 2, 3]),
+    # functions in terms
+    ("sqrt(x) > 1", {"x": [4.0, 0.25, 0.0]}, [1, -0.5, -1]),
+    ("exp(x) > 1", {"x": [0.0, -INF, INF]}, [0, -1, INF]),
+    ("pow(x, 2) > 1", {"x": [3.0, -2.0, 0.5]}, [8, 3, -0.75]),
+    ("pow(2, x) > 1", {"x": [3.0, -1.0, 0.0]}, [7, -0.5, 0]),
+    ("min(x, y) > 0", {"x": X, "y": Y}, [0, -1, -2, 0.5]),
+    ("max(x, y, 1) > 1", {"x": X, "y": Y}, [0, 2, 1, 1]),
+    ("sqrt(pow(x, 2) + pow(y, 2)) < 5", {"x": [3.0, 0.0], "y": [4.0, -2.0]}, [0, 3]),
     # named constants in comparisons and bounds
     ("F[0, T](x > c)", {"x": X}, [3, 3, 0.5, 0.5]),
     # infinite signal values
@@ -112,6 +145,12 @@ def test_bounds_with_units_need_a_fitting_dt(formula, dt, message):
         robustness(formula, {"x": X}, dt=dt)
 
 
+@pytest.mark.parametrize("term", ["sqrt(x - 1)", "pow(x - 1, 0.5)"])
+def test_a_function_outside_its_domain_names_the_sample(term):
+    with pytest.raises(SpecError, match=r"sample 2: an arithmetic term is undefined.*sqrt"):
+        robustness(f"{term} > 0", {"x": X})
+
+
 def test_one_sample_trace():
     signals = {"x": [2.0], "y": [-1.0]}
     assert robustness("G[0,3](x > 1)", signals).tolist() == [1]
@@ -119,6 +158,10 @@ def test_one_sample_trace():
     assert robustness("x > 1 U y > 0", signals).tolist() == [-1]
     assert robustness("x > 1 U[0,5] y > 0", signals).tolist() == [-1]
     assert robustness("once[0,2](x > 1) and historically (y < 0)", signals).tolist() == [1]
+    assert robustness("prev (x > 1)", signals).tolist() == [INF]
+    assert robustness("next (x > 1)", signals).tolist() == [INF]
+    assert robustness("rise (x > 1) and fall (y > 0)", signals).tolist() == [1]
+    assert robustness("x > 1 unless[0, 3] y > 0", signals).tolist() == [1]
 
 
 def test_formula_without_signals_has_the_trace_length():
