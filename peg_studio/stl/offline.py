@@ -282,7 +282,8 @@ def combine(node: ast.Formula, *values: Values) -> Values:
             # rtamt's -|p - q| and |p - q|; equal operands (also two equal infinities,
             # where rtamt's inf - inf is NaN) are 0 apart
             left, right = values
-            distance = np.where(np.equal(left, right), 0.0, np.abs(np.subtract(left, right)))
+            with np.errstate(invalid="ignore"):
+                distance = np.where(np.equal(left, right), 0.0, np.abs(np.subtract(left, right)))
             return np.negative(distance) if isinstance(node, ast.Iff) else distance
     raise TypeError(f"not a boolean STL node: {node!r}")
 

@@ -42,7 +42,7 @@ def random_monitorable(rng: np.random.Generator, depth: int = 2) -> ast.Formula:
         return node_type(random_proposition(rng), interval)
     if kind == 2:
         return ast.Not(random_monitorable(rng, depth - 1))
-    node_type = (ast.And, ast.Or, ast.Implies)[rng.integers(3)]
+    node_type = (ast.And, ast.Or, ast.Implies, ast.Iff, ast.Xor)[rng.integers(5)]
     return node_type(random_monitorable(rng, depth - 1), random_monitorable(rng, depth - 1))
 
 
@@ -81,6 +81,14 @@ def test_task_spec_with_params_and_units():
 )
 def test_nested_temporal_operators_are_refused(formula):
     with pytest.raises(SpecError, match="live monitoring is not supported"):
+        PrefixMonitor(formula)
+
+
+@pytest.mark.parametrize(
+    "formula", ["prev (x > 1)", "x > 0 and next (x > 1)", "rise (x > 1)", "x > 0 unless y > 0"]
+)
+def test_operators_scored_offline_only_are_refused(formula):
+    with pytest.raises(SpecError, match=r"live monitoring is not supported.*scored offline only"):
         PrefixMonitor(formula)
 
 
