@@ -1,6 +1,7 @@
 """Benchmark: our STL engine against rtamt 0.4 on random signals, full robustness signal.
 
     .venv/bin/python bench/bench_stl.py [--sizes 200 1000 ... 1000000] [--repeats 15]
+        [--only rise unless ...]
 
 Times the same formulas with both engines in one run and prints a markdown
 table: best-of-`repeats` wall time of `robustness` (ours) and one rtamt
@@ -34,6 +35,11 @@ FORMULAS = [
     ("G[0,50](x>=1)", 1),
     ("F[10,100](y<1)", 1),
     ("F[0,T](G[0,20](x>=0))", 2),
+    ("rise(x>=1) or fall(y<1)", 1),
+    ("prev(x>=1) and next(y<1)", 1),
+    ("((x>=1) iff (y<1)) or ((x>=0) xor (y<0))", 1),
+    ("(x>=1) unless[0,50] (y<1)", 1),
+    ("sqrt(pow(x,2) + pow(y,2)) <= exp(1)", 1),
 ]
 TARGETS_MS = {  # at N = 1e6 on one core
     "G[0,T](x>=1)": 10,
@@ -42,6 +48,11 @@ TARGETS_MS = {  # at N = 1e6 on one core
     "G[0,50](x>=1)": 20,
     "F[10,100](y<1)": 20,
     "F[0,T](G[0,20](x>=0))": 25,
+    "rise(x>=1) or fall(y<1)": 20,
+    "prev(x>=1) and next(y<1)": 20,
+    "((x>=1) iff (y<1)) or ((x>=0) xor (y<0))": 30,
+    "(x>=1) unless[0,50] (y<1)": 45,  # G[0,50] and U[0,50] together
+    "sqrt(pow(x,2) + pow(y,2)) <= exp(1)": 30,
 }
 
 
@@ -94,7 +105,13 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[200, 10**3, 10**4, 10**5, 10**6])
     parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--rtamt-budget", type=float, default=20.0, metavar="SECONDS")
+    parser.add_argument(
+        "--only", nargs="+", metavar="TEXT", help="only the formulas containing one of these"
+    )
     args = parser.parse_args()
+    formulas = [
+        entry for entry in FORMULAS if not args.only or any(part in entry[0] for part in args.only)
+    ]
 
     print(
         "| formula | N | ours (ms) | ours per 1e6 samples (ms) | rtamt (ms) | rtamt / ours "
@@ -102,12 +119,12 @@ def main() -> None:
     )
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     notes = []
-    for template, exponent in FORMULAS:
+    for template, exponent in formulas:
         # rtamt always runs on the smallest size; beyond, its time is extrapolated from
         # the largest size it ran
         measured_n, measured = args.sizes[0], 0.0
         for n in args.sizes:
-            text = template.replace("T", str(n - 1))
+            text = template.replace("[0,T]", f"[0,{n - 1}]")
             data = signals(n)
             ours, result = time_ours(text, data, args.repeats)
             predicted = measured * (n / measured_n) ** exponent
@@ -133,7 +150,8 @@ def main() -> None:
             f"{args.rtamt_budget:g} s: its windows cost O(N W) and bounded until O(N W^2), "
             "with W = N for the [0,T] formulas."
         )
-    batch_table(args.repeats)
+    if not args.only:
+        batch_table(args.repeats)
 
 
 BATCH_SPEC = "G(d_obs >= 3) and F[0, 400](d_goal < 1) or (v < 2 U[0, 50] d_goal < 5)"

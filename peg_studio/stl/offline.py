@@ -281,9 +281,10 @@ def combine(node: ast.Formula, *values: Values) -> Values:
         case ast.Iff() | ast.Xor():
             # rtamt's -|p - q| and |p - q|; equal operands (also two equal infinities,
             # where rtamt's inf - inf is NaN) are 0 apart
-            left, right = values
             with np.errstate(invalid="ignore"):
-                distance = np.where(np.equal(left, right), 0.0, np.abs(np.subtract(left, right)))
+                distance = np.abs(np.subtract(values[0], values[1]))
+            if np.isnan(np.min(distance)):  # operands are NaN-free: only inf - inf, equal
+                distance = np.where(np.isnan(distance), 0.0, distance)
             return np.negative(distance) if isinstance(node, ast.Iff) else distance
     raise TypeError(f"not a boolean STL node: {node!r}")
 
