@@ -248,6 +248,12 @@ class _Parser:
             return ast.Number(self.number(self.advance()))
         if token.kind == "name":
             self.advance()
+            if self.token.kind == "op" and self.token.op == "(":
+                raise self.fail(
+                    f"unknown function {token.text!r}: the functions are abs, sqrt, exp, pow, "
+                    "min and max (a signal is not called)",
+                    token,
+                )
             return ast.Name(token.text)
         if token.kind == "end":
             raise self.fail(f"unexpected end of the formula, expected {EXPECT_OPERAND}")

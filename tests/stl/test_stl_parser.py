@@ -150,6 +150,7 @@ FAILURES = [
     ("min(x) > 1", 5, "'min' takes two or more terms"),
     ("max(x > 1, y) > 0", 4, "numeric term"),
     ("min(x y) > 0", 6, "found 'y'"),
+    ("1 + hypot(x, y) > 0", 4, "unknown function 'hypot': the functions are abs, sqrt"),
 ]
 
 
