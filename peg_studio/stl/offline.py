@@ -319,16 +319,20 @@ def evaluate(node: ast.Formula, batch: Evaluation) -> Values:
             values = batch.full(evaluate(operand, batch))
             now = values if isinstance(node, ast.Rise) else np.negative(values)
             before = np.negative(kernels.shift(now, -1, -INF))
-            return np.minimum(before, now)
+            edge: np.ndarray = np.minimum(before, now)
+            return edge
         case ast.Unless(left, right, interval):
             p = batch.neutral_after_end(evaluate(left, batch), INF)
             q = batch.neutral_after_end(evaluate(right, batch), -INF)
             window = batch.window(interval)
             if window is None:
                 always = kernels.suffix_extremum(p, np.minimum)
-                return np.maximum(always, kernels.unbounded_until(p, q))
-            always = kernels.bounded_extremum(p, 0, window[1], np.minimum)
-            return np.maximum(always, kernels.bounded_until(p, q, *window))
+                until = kernels.unbounded_until(p, q)
+            else:
+                always = kernels.bounded_extremum(p, 0, window[1], np.minimum)
+                until = kernels.bounded_until(p, q, *window)
+            weak: np.ndarray = np.maximum(always, until)
+            return weak
         case ast.Always(operand, interval) | ast.Eventually(operand, interval):
             ufunc = np.minimum if isinstance(node, ast.Always) else np.maximum
             neutral = INF if ufunc is np.minimum else -INF
