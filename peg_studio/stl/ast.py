@@ -4,7 +4,7 @@ Two kinds of node: `Expr` (real-valued terms: signals, constants, arithmetic)
 and `Formula` (robustness-valued: comparisons, boolean and temporal
 operators). `str(node)` prints fully parenthesized text that `parse` reads
 back to the same tree (and that rtamt reads too, apart from `!=`, which rtamt
-spells `!==`).
+spells `!==`, `min`/`max` of terms and `unless` without an interval).
 """
 
 from __future__ import annotations
@@ -280,6 +280,7 @@ TEMPORAL = UNARY_TEMPORAL + BINARY_TEMPORAL
 """always, eventually, until and their past duals (the windows the live monitor follows)."""
 SHIFTS = (Prev, Next, Rise, Fall)
 """The operators that look one sample away."""
+_ACROSS_SAMPLES = (*TEMPORAL, *SHIFTS, Unless)
 
 
 def children(node: Node) -> tuple[Node, ...]:
@@ -323,4 +324,4 @@ def walk(node: Node) -> Iterator[Node]:
 
 def is_temporal(node: Node) -> bool:
     """True if `node` or any of its sub-nodes looks at other samples than the current one."""
-    return any(isinstance(sub, TEMPORAL + SHIFTS + (Unless,)) for sub in walk(node))
+    return any(isinstance(sub, _ACROSS_SAMPLES) for sub in walk(node))
