@@ -47,6 +47,7 @@ class ReplayScene(GuiScene):
     hints = (
         ("Space", "pause"),
         ("N", "next episode"),
+        ("Home", "from the start"),
         ("L", "loop"),
         ("[ ]", "seed -/+"),
         ("R", "run again"),
@@ -235,6 +236,9 @@ class ReplayScene(GuiScene):
                 loop.set_text(f"Loop: {'on' if self.loop else 'off'}  [L]")
         elif key == pygame.K_SPACE:
             self.paused = not self.paused
+        elif key == pygame.K_HOME:  # the episode and the demonstration side by side again
+            self.position = self.hold = 0.0
+            self.demo_position = self.demo_hold = 0.0
         return None
 
     def exit(self) -> None:

@@ -40,7 +40,9 @@ FLOWS = {
     "review": [{"key": "v"}, {"wait": "jobs"}, {"after": 3, "key": "end"}],
     "graph": [{"key": "g"}, {"wait": "jobs"}],
     "train": [{"key": "t"}, {"wait": "jobs"}],
-    "replay": [{"key": "y"}, {"wait": "jobs"}, {"after": 20, "key": "space"}],
+    # paused at the start of the first episode: where the animation stands does not depend
+    # on when the worker's episodes arrived
+    "replay": [{"key": "y"}, {"wait": "jobs"}, {"key": "space"}, {"key": "home", "after": 2}],
 }
 
 

@@ -19,6 +19,8 @@ def test_the_demonstration_plays_while_there_is_no_policy(studio):
     paused_at = replay.demo_position
     driver.play([], tail_frames=10)
     assert replay.demo_position == paused_at
+    driver.play([{"key": "home"}], tail_frames=2)  # Home: back to the first step
+    assert replay.demo_position == 0.0 and replay.paused
 
 
 def test_rollouts_are_sent_one_episode_at_a_time(train_grid_policy, tmp_path):
