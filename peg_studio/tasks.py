@@ -9,8 +9,13 @@ A task file (`assets/tasks/NAME.toml`) has these top-level keys:
 - `manual_dag` (array of [from, to] spec-name pairs): the hand-written performance
   graph of the manual baseline; it must be acyclic.
 
+Time bounds: when the env has a control period (`step_seconds`, the car), a
+bound needs a unit, `[0, 2s]` or `[0, 20 samples]` (0 needs none); without one
+(the grid) a bare number counts steps (docs/method.md §1.1).
+
 Anything else, a formula that does not parse or uses a signal or constant the
-env does not provide, or a bad DAG is a ConfigError naming the file and key.
+env does not provide, a bound without a unit where the env has a period, or a
+bad DAG is a ConfigError naming the file and key.
 
 Example:
     >>> task = load_task("grid-8x8")
@@ -36,7 +41,7 @@ import networkx as nx
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.paths import TASKS_DIR
 from peg_studio.sim.config import config_from_mapping
-from peg_studio.stl import Formula, param_names, parse, signal_names
+from peg_studio.stl import Formula, check_bounds, param_names, parse, signal_names
 from peg_studio.worlds import env_ids, register_envs
 
 __all__ = ["DEFAULT_TASK", "TASKS_DIR", "Spec", "Task", "list_tasks", "load_task"]
@@ -149,14 +154,16 @@ def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
     env_class = _env_class(env_id)
     config_from_mapping(env_class.CONFIG, env_config, f"{where}: env_config")
     try:  # building the env checks what types cannot: maps, layouts, densities
-        env_class(**env_config).close()
+        env = env_class(**env_config)
     except PegError as error:
         raise ConfigError(f"{where}: env_config: {error}") from error
+    step_seconds = getattr(env, "step_seconds", None)  # None: bounds count steps
+    env.close()
     raw_specs = _require(table, "specs", list, where)
     if not raw_specs:
         raise ConfigError(f"{where}: specs: a task needs at least one [[specs]] table")
     specs = tuple(
-        _build_spec(raw, f"{where}: specs[{index}]", env_class)
+        _build_spec(raw, f"{where}: specs[{index}]", env_class, step_seconds)
         for index, raw in enumerate(raw_specs)
     )
     names = [spec.name for spec in specs]
@@ -176,7 +183,7 @@ def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
     )
 
 
-def _build_spec(raw: Any, where: str, env_class: Any) -> Spec:
+def _build_spec(raw: Any, where: str, env_class: Any, step_seconds: float | None) -> Spec:
     if not isinstance(raw, dict):
         raise ConfigError(f"{where}: expected a table with keys {', '.join(SPEC_KEYS)}")
     _check_keys(raw, SPEC_KEYS, where)
@@ -192,13 +199,14 @@ def _build_spec(raw: Any, where: str, env_class: Any) -> Spec:
     )
     if not spec.name.isidentifier():
         raise ConfigError(f"{where}: name {spec.name!r} must be an identifier like reach_goal")
-    _check_formula(spec, f"{where}: formula", env_class)
+    _check_formula(spec, f"{where}: formula", env_class, step_seconds)
     return spec
 
 
-def _check_formula(spec: Spec, where: str, env_class: Any) -> None:
+def _check_formula(spec: Spec, where: str, env_class: Any, step_seconds: float | None) -> None:
     try:
         formula = parse(spec.formula)
+        check_bounds(formula, step_seconds)
     except PegError as error:
         raise ConfigError(f"{where}: {error}") from error
     unknown_signals = sorted(signal_names(formula) - set(env_class.SIGNALS) - set(env_class.PARAMS))

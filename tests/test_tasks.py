@@ -214,3 +214,26 @@ def test_make_env_with_a_seed_is_reproducible():
     assert np.array_equal(observations[0], observations[1])
     assert not np.array_equal(observations[0], observations[2])
     assert first.action_space.sample().tolist() == second.action_space.sample().tolist()
+
+
+CAR = (TASKS_DIR / "car-2d.toml").read_text()
+
+
+@pytest.mark.parametrize(
+    "formula,message",
+    [
+        (
+            "F[0,20](d_goal < 1)",
+            r"car\.toml: specs\[2\]: formula: bounds \[0, 20\] have no unit but the signals are "
+            r"sampled every 0\.1 s: 20 samples = 2 s here, or 20 s = 200 samples as rtamt reads "
+            r"it: write \[0, 20 samples\] or \[0, 20s\]",
+        ),
+        ("F[0, 0.25s](d_goal < 1)", r"specs\[2\]: formula: bound 0.25 s is 2.5 samples"),
+    ],
+)
+def test_bounds_of_a_task_with_a_control_period_carry_units(tmp_path, formula, message):
+    with pytest.raises(ConfigError, match=message):
+        load_task(write(tmp_path, CAR.replace("F(d_goal < 1)", formula), "car.toml"))
+    for good in ("F[0, 20s](d_goal < 1)", "F[0, 20 samples](d_goal < 1)"):
+        task = load_task(write(tmp_path, CAR.replace("F(d_goal < 1)", good), "car.toml"))
+        assert task.spec("reach_goal").formula == good

@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--dt",
         type=real_number(0, low_open=True),
         metavar="SECONDS",
-        help="sampling period, for bounds such as [0s, 2.5s]",
+        help="sampling period; with it every bound needs a unit: [0s, 2.5s] or [0, 25 samples]",
     )
     parser.add_argument(
         "--full", action="store_true", help="print the whole robustness signal, one line per sample"

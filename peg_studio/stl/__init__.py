@@ -8,6 +8,7 @@
 from peg_studio.stl.ast import Formula
 from peg_studio.stl.monitor import PrefixMonitor
 from peg_studio.stl.offline import (
+    check_bounds,
     normalize,
     param_names,
     robustness,
@@ -20,6 +21,7 @@ from peg_studio.stl.parser import parse
 __all__ = [
     "Formula",
     "PrefixMonitor",
+    "check_bounds",
     "normalize",
     "param_names",
     "parse",

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 """Time units allowed after a bound, in seconds; divided by the task's `dt`."""
+SAMPLES = "samples"
+"""The unit of a bound counted in samples, required when the signals have a sampling period."""
 
 
 class Node:
@@ -87,8 +89,9 @@ class Bound:
     """One end of a time interval.
 
     `amount` is an int (samples, or a count of `unit`), a float (only with a
-    unit), or a str naming a constant from `params`; `unit` is None (samples)
-    or a key of `UNITS` (converted with the task's sampling period `dt`).
+    time unit), or a str naming a constant from `params`; `unit` is None
+    (samples, allowed only when there is no sampling period, or for 0),
+    `SAMPLES`, or a key of `UNITS` (converted with the sampling period `dt`).
     """
 
     amount: int | float | str

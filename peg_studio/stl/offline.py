@@ -21,6 +21,7 @@ import numpy as np
 from peg_studio.errors import SpecError
 from peg_studio.stl import ast, kernels
 from peg_studio.stl.parser import parse
+from peg_studio.stl.printer import interval_text
 
 INF = math.inf
 Values: TypeAlias = np.ndarray | float
@@ -153,7 +154,7 @@ def _samples(bound: ast.Bound, params: Mapping[str, float], dt: float | None) ->
             )
         amount = params[amount]
     shown = f"{bound.amount}{'' if bound.unit is None else ' ' + bound.unit}"
-    if bound.unit is not None:
+    if bound.unit in ast.UNITS:
         if dt is None:
             raise SpecError(
                 f"bound {shown} has a time unit but no sampling period was given: pass dt "
@@ -169,6 +170,56 @@ def _samples(bound: ast.Bound, params: Mapping[str, float], dt: float | None) ->
     if math.isinf(amount) or amount < 0 or not float(amount).is_integer():
         raise SpecError(f"bound {shown} must be a whole number of samples >= 0, got {amount!r}")
     return int(amount)
+
+
+def _unitless(bound: ast.Bound) -> bool:
+    """A bound whose meaning depends on the reader: no unit, and not 0 (0 is 0 in any unit)."""
+    return bound.unit is None and bound.amount != 0
+
+
+def check_interval_units(interval: ast.Interval, dt: float | None) -> None:
+    """With a sampling period, a bound without a unit reads as samples here and as seconds
+    in rtamt: refuse it, giving both readings and how to write each (docs/method.md §1.1)."""
+    if dt is None or not (_unitless(interval.lo) or _unitless(interval.hi)):
+        return
+    readings = []
+    as_samples, as_seconds = [], []
+    for bound in (interval.lo, interval.hi):
+        if not _unitless(bound):
+            as_samples.append(bound)
+            as_seconds.append(bound)
+            continue
+        amount = bound.amount
+        as_samples.append(ast.Bound(amount, ast.SAMPLES))
+        as_seconds.append(ast.Bound(amount, "s"))
+        if isinstance(amount, str):
+            readings.append(f"{amount} samples here, or {amount} s as rtamt reads it")
+        else:
+            readings.append(
+                f"{amount} samples = {amount * dt:.12g} s here, "
+                f"or {amount} s = {amount / dt:.12g} samples as rtamt reads it"
+            )
+    shown = interval_text(interval)
+    raise SpecError(
+        f"bounds {shown} have no unit but the signals are sampled every {dt:g} s: "
+        f"{'; '.join(readings)}: write {interval_text(ast.Interval(*as_samples))} "
+        f"or {interval_text(ast.Interval(*as_seconds))}"
+    )
+
+
+def check_bounds(formula: str | ast.Formula, dt: float | None) -> None:
+    """Every bound of `formula` fits the sampling period `dt` (a task's, checked when it
+    loads): units where a period exists, whole samples; bounds naming params are checked
+    for units only, their values come with each trace."""
+    dt = check_dt(dt)
+    for node in ast.walk(as_formula(formula)):
+        interval = getattr(node, "interval", None)
+        if interval is None:
+            continue
+        check_interval_units(interval, dt)
+        for bound in (interval.lo, interval.hi):
+            if not isinstance(bound.amount, str):
+                _samples(bound, {}, dt)
 
 
 # --------------------------------------------------------------------- evaluation
@@ -217,6 +268,7 @@ class Evaluation:
     def window(self, interval: ast.Interval | None) -> tuple[int, int] | None:
         if interval is None:
             return None
+        check_interval_units(interval, self.dt)
         lo = _samples(interval.lo, self.params, self.dt)
         hi = _samples(interval.hi, self.params, self.dt)
         if lo > hi:

@@ -7,9 +7,10 @@ Precedence, loosest first (matching rtamt where rtamt is conventional):
 `G x > 1 and y < 2` is `(G (x > 1)) and (y < 2)`), comparisons (not
 chainable), `+ -`, `* /` (left-associative: `a - b + c` is `(a - b) + c`,
 which rtamt gets wrong), unary minus, then atoms: numbers, names, `abs(e)`,
-parentheses. Bounds: `[a, b]` or `[a:b]`, each a whole number of samples, a
-named constant, or an amount with a unit (`2.5s`, `100ms`). `!==` (rtamt's
-spelling) is accepted for `!=`.
+parentheses. Bounds: `[a, b]` or `[a:b]`, each a number or a named constant,
+with a time unit (`2.5s`, `100ms`, `T s`), `samples` (`20 samples`) or none
+(samples; refused when the signals have a sampling period, see
+`offline.check_interval_units`). `!==` (rtamt's spelling) is accepted for `!=`.
 """
 
 from __future__ import annotations
@@ -278,20 +279,20 @@ class _Parser:
             amount = token.text
         else:
             raise self.fail(
-                "expected a bound: a whole number of samples, a named constant or a time "
-                f"with a unit such as 2.5s, found {describe(token)}"
+                "expected a bound: a time such as 2.5s, a count such as 20 samples, or a "
+                f"named constant, found {describe(token)}"
             )
         unit = None
-        if self.token.kind == "name" and self.token.text in ast.UNITS:
+        if self.token.kind == "name" and self.token.text in (*ast.UNITS, ast.SAMPLES):
             unit = self.advance().text
         if isinstance(amount, float):
             if not math.isfinite(amount):
                 raise self.fail(f"bound {token.text} is too large", token)
-            if unit is None:
+            if unit in (None, ast.SAMPLES):
                 if not amount.is_integer():
                     raise self.fail(
                         f"bound {token.text} is not a whole number of samples: use an integer "
-                        "or give a unit (s, ms, us, ns)",
+                        "or give a time unit (s, ms, us, ns)",
                         token,
                     )
                 amount = int(amount)

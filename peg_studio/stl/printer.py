@@ -31,8 +31,9 @@ def bound_text(bound: ast.Bound) -> str:
     text = amount if isinstance(amount, str) else number_text(amount)
     if bound.unit is None:
         return text
-    # a unit right after a name would merge with it into one identifier
-    return f"{text} {bound.unit}" if isinstance(amount, str) else f"{text}{bound.unit}"
+    # a unit right after a name would merge with it into one identifier; a word reads apart
+    apart = isinstance(amount, str) or bound.unit == ast.SAMPLES
+    return f"{text} {bound.unit}" if apart else f"{text}{bound.unit}"
 
 
 def interval_text(interval: ast.Interval | None) -> str:

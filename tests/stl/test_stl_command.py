@@ -59,6 +59,11 @@ def test_bad_formula_signal_and_param(trace_csv, tmp_path, capsys):
     assert "--param T=VALUE" in err  # the fix as the command line spells it
     assert main(["stl", "F[0s, 1s](x > 1)", "--csv", str(trace_csv)]) == 1
     assert "--dt SECONDS" in capsys.readouterr().err
+    assert main(["stl", "F[0, 2](x > 1)", "--csv", str(trace_csv), "--dt", "0.1"]) == 1
+    assert "2 s = 20 samples as rtamt reads it: write [0, 2 samples] or [0, 2s]" in (
+        err := capsys.readouterr().err
+    )
+    assert err.count("\n") == 1
     assert main(["stl", "G(x > 1)", "--csv", str(tmp_path / "missing.csv")]) == 1
     assert "cannot read" in capsys.readouterr().err
     assert main(["stl", "G(x > 1)", "--csv", str(trace_csv), "--param", "T"]) == 2

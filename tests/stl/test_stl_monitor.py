@@ -63,7 +63,7 @@ def test_monitor_matches_offline_robustness_on_every_prefix():
 
 
 def test_task_spec_with_params_and_units():
-    spec = "G(d_obs >= 1) and F[0, T_goal](d_goal < 1) and G[0s, 0.5s](v <= v_max)"
+    spec = "G(d_obs >= 1) and F[0, T_goal samples](d_goal < 1) and G[0s, 0.5s](v <= v_max)"
     params = {"T_goal": 3, "v_max": 2.0}
     monitor = PrefixMonitor(spec, params, dt=0.25)
     trace = {"d_obs": [3.0, 2.0, 1.5, 2.0], "d_goal": [4.0, 3.0, 2.0, 0.5], "v": [1.0, 1.5, 1.0, 3]}
