@@ -4,7 +4,14 @@ A task file (`assets/tasks/NAME.toml`) has these top-level keys:
 
 - `description` (string), `env_id` (a registered env id, e.g. "peg_studio/GridWorld-v0");
 - `env_config` (table): keyword arguments of the env, checked against its config dataclass;
-- `specs` (array of tables): `name`, `formula` (STL text), `hard` (bool, default false),
+- `signals` (table, optional): declarations `NAME = { unit = "m", type = "real" }`
+  (`type` optional, "real" or "integer"), each checked against what the env declares
+  (its `SIGNALS`); with this table, formulas may use only the declared signals;
+- `formulas` (table, optional): named sub-formulas, `near_goal = "d_goal < 1"`, used by
+  name in specs' formulas and in each other (`F[0, T_goal](near_goal)`); each must be a
+  formula of its own and be used;
+- `specs` (array of tables): `name`, `formula` (STL text; its `formula` attribute is the
+  text with the named sub-formulas written out), `hard` (bool, default false),
   `scale` (tanh scale > 0, default 1), `description`;
 - `manual_dag` (array of [from, to] spec-name pairs): the hand-written performance
   graph of the manual baseline; it must be acyclic.
@@ -41,7 +48,9 @@ import networkx as nx
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.paths import TASKS_DIR
 from peg_studio.sim.config import config_from_mapping
+from peg_studio.sim.signals import SIGNAL_TYPES, Signal
 from peg_studio.stl import Formula, check_bounds, param_names, parse, signal_names
+from peg_studio.stl.parser import tokenize
 from peg_studio.worlds import env_ids, register_envs
 
 __all__ = ["DEFAULT_TASK", "TASKS_DIR", "Spec", "Task", "list_tasks", "load_task"]
@@ -49,8 +58,9 @@ __all__ = ["DEFAULT_TASK", "TASKS_DIR", "Spec", "Task", "list_tasks", "load_task
 register_envs()
 
 DEFAULT_TASK = "grid-8x8"
-TASK_KEYS = ("description", "env_id", "env_config", "specs", "manual_dag")
+TASK_KEYS = ("description", "env_id", "env_config", "signals", "formulas", "specs", "manual_dag")
 SPEC_KEYS = ("name", "formula", "hard", "scale", "description")
+SIGNAL_KEYS = ("unit", "type")
 _REQUIRED = object()
 
 
@@ -159,13 +169,22 @@ def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
         raise ConfigError(f"{where}: env_config: {error}") from error
     step_seconds = getattr(env, "step_seconds", None)  # None: bounds count steps
     env.close()
+    vocabulary = Vocabulary(
+        provided=env_class.SIGNALS,
+        signals=_build_signals(table, env_class, where),
+        params=tuple(env_class.PARAMS),
+        formulas={},
+        step_seconds=step_seconds,
+    )
+    vocabulary.formulas.update(_build_formulas(table, vocabulary, where))
     raw_specs = _require(table, "specs", list, where)
     if not raw_specs:
         raise ConfigError(f"{where}: specs: a task needs at least one [[specs]] table")
     specs = tuple(
-        _build_spec(raw, f"{where}: specs[{index}]", env_class, step_seconds)
+        _build_spec(raw, f"{where}: specs[{index}]", vocabulary)
         for index, raw in enumerate(raw_specs)
     )
+    _check_formulas_used(table, raw_specs, vocabulary, where)
     names = [spec.name for spec in specs]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
@@ -183,44 +202,187 @@ def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
     )
 
 
-def _build_spec(raw: Any, where: str, env_class: Any, step_seconds: float | None) -> Spec:
+@dataclass(frozen=True)
+class Vocabulary:
+    """What a task's formulas may name: the signals (the declared ones when the file has a
+    [signals] table, else all the env `provided`), the env's params, the named sub-formulas
+    (expanded text by name), and the env's control period for the bounds."""
+
+    provided: Mapping[str, Signal]
+    signals: Mapping[str, Signal]
+    params: tuple[str, ...]
+    formulas: dict[str, str]
+    step_seconds: float | None
+
+
+def _build_signals(table: Mapping[str, Any], env_class: Any, where: str) -> Mapping[str, Signal]:
+    """The [signals] declarations, each checked against the env's; all the env's without one."""
+    provided: Mapping[str, Signal] = env_class.SIGNALS
+    if "signals" not in table:
+        return provided
+    declared = {}
+    for name, raw in _require(table, "signals", dict, where).items():
+        key = f"{where}: signals.{name}"
+        if name not in provided:
+            raise ConfigError(
+                f"{key}: unknown signal {name!r}; the env provides {_signal_list(provided)}"
+            )
+        actual = provided[name]
+        fix = f'write {name} = {{ unit = "{actual.unit}", type = "{actual.type}" }}'
+        if not isinstance(raw, dict):
+            raise ConfigError(f"{key}: expected a table such as {{ unit = ... }}; {fix}")
+        _check_keys(raw, SIGNAL_KEYS, key)
+        unit = _require(raw, "unit", str, key)
+        if unit != actual.unit:
+            raise ConfigError(
+                f"{key}: unit {unit!r}, but the env measures {name} in {actual.unit!r}; {fix}"
+            )
+        kind = _require(raw, "type", str, key, default=actual.type)
+        if kind not in SIGNAL_TYPES:
+            raise ConfigError(f"{key}: type {kind!r} is not one of {', '.join(SIGNAL_TYPES)}")
+        if kind != actual.type:
+            raise ConfigError(
+                f"{key}: type {kind!r}, but the env's {name} is {actual.type!r}; {fix}"
+            )
+        declared[name] = actual
+    return types.MappingProxyType(declared)
+
+
+def _signal_list(signals: Mapping[str, Signal]) -> str:
+    return ", ".join(f"{name} ({signal.unit})" for name, signal in signals.items()) or "(none)"
+
+
+def _formula_references(text: str, names: Mapping[str, object]) -> list[str]:
+    """The named sub-formulas that `text` uses, in order (text that does not tokenize uses none:
+    parsing it reports the problem)."""
+    try:
+        tokens = tokenize(text)
+    except PegError:
+        return []
+    return [token.text for token in tokens if token.kind == "name" and token.text in names]
+
+
+def _substitute(text: str, formulas: Mapping[str, str]) -> str:
+    """`text` with every named sub-formula replaced by its text, in parentheses unless the
+    name already stands alone inside a pair: `F(near_goal)` becomes `F(d_goal < 1)`."""
+    tokens = tokenize(text)
+    pieces, last = [], 0
+    for index, token in enumerate(tokens):
+        if token.kind != "name" or token.text not in formulas:
+            continue
+        enclosed = index > 0 and tokens[index - 1].op == "(" and tokens[index + 1].op == ")"
+        inner = formulas[token.text]
+        pieces += [text[last : token.position], inner if enclosed else f"({inner})"]
+        last = token.position + len(token.text)
+    return "".join(pieces) + text[last:]
+
+
+def _expand(text: str, formulas: Mapping[str, str], where: str) -> str:
+    try:
+        return _substitute(text, formulas)
+    except PegError as error:
+        raise ConfigError(f"{where}: {error}") from error
+
+
+def _build_formulas(table: Mapping[str, Any], vocabulary: Vocabulary, where: str) -> dict[str, str]:
+    """The [formulas] table, name -> text with the sub-formulas it uses expanded; each one is
+    checked as a formula of its own, and a formula that uses itself is refused."""
+    raw = _require(table, "formulas", dict, where, default={})
+    for name, text in raw.items():
+        key = f"{where}: formulas.{name}"
+        if not isinstance(text, str):
+            raise ConfigError(f'{key}: expected STL text such as "d_goal < 1", got {text!r}')
+        if not name.isidentifier() or tokenize(name)[0].kind != "name":
+            raise ConfigError(f"{key}: {name!r} is not usable as a name: use one like near_goal")
+        if name in vocabulary.provided or name in vocabulary.params:
+            raise ConfigError(
+                f"{key}: {name!r} is a signal or param of the env: rename the formula"
+            )
+    graph = nx.DiGraph()
+    graph.add_nodes_from(raw)
+    graph.add_edges_from(
+        (name, used) for name, text in raw.items() for used in _formula_references(text, raw)
+    )
+    if not nx.is_directed_acyclic_graph(graph):
+        cycle = [u for u, _ in nx.find_cycle(graph)]
+        raise ConfigError(
+            f"{where}: formulas: {' -> '.join([*cycle, cycle[0]])} uses itself; "
+            "a named formula can only use others defined without it"
+        )
+    expanded: dict[str, str] = {}
+    for name in reversed(list(nx.topological_sort(graph))):
+        key = f"{where}: formulas.{name}"
+        expanded[name] = _expand(raw[name], expanded, key)
+        _check_formula(expanded[name], raw[name], key, vocabulary)
+    return expanded
+
+
+def _check_formulas_used(
+    table: Mapping[str, Any], raw_specs: list[Any], vocabulary: Vocabulary, where: str
+) -> None:
+    raw = table.get("formulas", {})
+    used = set()
+    pending = [name for spec in raw_specs for name in _formula_references(spec["formula"], raw)]
+    while pending:
+        name = pending.pop()
+        if name not in used:
+            used.add(name)
+            pending += _formula_references(raw[name], raw)
+    unused = [name for name in raw if name not in used]
+    if unused:
+        raise ConfigError(
+            f"{where}: formulas.{unused[0]}: no spec uses it; use it in a formula or remove it"
+        )
+
+
+def _build_spec(raw: Any, where: str, vocabulary: Vocabulary) -> Spec:
     if not isinstance(raw, dict):
         raise ConfigError(f"{where}: expected a table with keys {', '.join(SPEC_KEYS)}")
     _check_keys(raw, SPEC_KEYS, where)
     scale = _require(raw, "scale", (int, float), where, default=1.0)
     if isinstance(scale, bool) or not scale > 0:
         raise ConfigError(f"{where}: scale must be a number > 0, got {scale!r}")
+    written = _require(raw, "formula", str, where)
     spec = Spec(
         name=_require(raw, "name", str, where),
-        formula=_require(raw, "formula", str, where),
+        formula=_expand(written, vocabulary.formulas, f"{where}: formula"),
         hard=_require(raw, "hard", bool, where, default=False),
         scale=float(scale),
         description=_require(raw, "description", str, where, default=""),
     )
     if not spec.name.isidentifier():
         raise ConfigError(f"{where}: name {spec.name!r} must be an identifier like reach_goal")
-    _check_formula(spec, f"{where}: formula", env_class, step_seconds)
+    _check_formula(spec.formula, written, f"{where}: formula", vocabulary)
     return spec
 
 
-def _check_formula(spec: Spec, where: str, env_class: Any, step_seconds: float | None) -> None:
+def _check_formula(text: str, written: str, where: str, vocabulary: Vocabulary) -> None:
+    """`text` (the `written` formula with its sub-formulas expanded) parses, fits the
+    control period, and names only the vocabulary's signals and params."""
     try:
-        formula = parse(spec.formula)
-        check_bounds(formula, step_seconds)
+        formula = parse(text)
+        check_bounds(formula, vocabulary.step_seconds)
     except PegError as error:
         raise ConfigError(f"{where}: {error}") from error
-    unknown_signals = sorted(signal_names(formula) - set(env_class.SIGNALS) - set(env_class.PARAMS))
+    unknown_signals = sorted(signal_names(formula) - {*vocabulary.signals, *vocabulary.params})
     if unknown_signals:
+        name = unknown_signals[0]
+        if name in vocabulary.provided:
+            unit = vocabulary.provided[name].unit
+            raise ConfigError(
+                f"{where}: signal {name!r} in {written!r} is not declared in [signals]: "
+                f'add {name} = {{ unit = "{unit}" }}'
+            )
         raise ConfigError(
-            f"{where}: unknown signal {unknown_signals[0]!r} in {spec.formula!r}; "
-            f"the env provides signals {', '.join(env_class.SIGNALS)} "
-            f"and params {', '.join(env_class.PARAMS) or '(none)'}"
+            f"{where}: unknown signal {name!r} in {written!r}; "
+            f"the env provides signals {', '.join(vocabulary.provided)} "
+            f"and params {', '.join(vocabulary.params) or '(none)'}"
         )
-    unknown_params = sorted(param_names(formula) - set(env_class.PARAMS))
+    unknown_params = sorted(param_names(formula) - set(vocabulary.params))
     if unknown_params:
         raise ConfigError(
-            f"{where}: unknown constant {unknown_params[0]!r} in {spec.formula!r}; "
-            f"the env provides params {', '.join(env_class.PARAMS) or '(none)'}"
+            f"{where}: unknown constant {unknown_params[0]!r} in {written!r}; "
+            f"the env provides params {', '.join(vocabulary.params) or '(none)'}"
         )
 
 

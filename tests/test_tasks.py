@@ -237,3 +237,99 @@ def test_bounds_of_a_task_with_a_control_period_carry_units(tmp_path, formula, m
     for good in ("F[0, 20s](d_goal < 1)", "F[0, 20 samples](d_goal < 1)"):
         task = load_task(write(tmp_path, CAR.replace("F(d_goal < 1)", good), "car.toml"))
         assert task.spec("reach_goal").formula == good
+
+
+NAMED = GOOD.replace(
+    "[[specs]]",
+    '[signals]\nd_obs = { unit = "cells" }\nd_goal = { unit = "cells", type = "integer" }\n\n'
+    '[formulas]\nat_goal = "d_goal < 1"\nsafe_at_goal = "at_goal and d_obs >= 1"\n\n[[specs]]',
+    1,
+).replace(
+    'formula = "F[0,T_goal](d_goal < 1)"', 'formula = "F[0,T_goal](safe_at_goal) or F at_goal"'
+)
+
+
+def test_named_formulas_are_written_out_in_the_specs(tmp_path):
+    task = load_task(write(tmp_path, NAMED))
+    assert task.spec("reach_goal").formula == (
+        "F[0,T_goal]((d_goal < 1) and d_obs >= 1) or F (d_goal < 1)"
+    )
+    signals = {"d_obs": [1.0, 2.0], "d_goal": [3.0, 0.0]}
+    written_out = "F[0,T_goal](d_goal < 1 and d_obs >= 1) or F(d_goal < 1)"
+    assert robustness(task.spec("reach_goal").parsed, signals, params={"T_goal": 1}).tolist() == (
+        robustness(written_out, signals, params={"T_goal": 1}).tolist()
+    )
+
+
+@pytest.mark.parametrize(
+    "old,new,message",
+    [
+        (
+            'unit = "cells" }',
+            'unit = "m" }',
+            r"signals\.d_obs: unit 'm', but the env measures "
+            r'd_obs in \'cells\'; write d_obs = \{ unit = "cells", type = "integer" \}',
+        ),
+        (
+            'type = "integer"',
+            'type = "real"',
+            r"signals\.d_goal: type 'real', but the env's d_goal "
+            r"is 'integer'",
+        ),
+        (
+            'type = "integer"',
+            'type = "bool"',
+            r"signals\.d_goal: type 'bool' is not one of real, "
+            r"integer",
+        ),
+        (
+            'd_obs = { unit = "cells" }',
+            'speed = { unit = "cells" }',
+            r"signals\.speed: unknown "
+            r"signal 'speed'; the env provides d_obs \(cells\), d_goal \(cells\), t \(steps\)",
+        ),
+        (
+            'd_obs = { unit = "cells" }',
+            'd_obs = { units = "cells" }',
+            r"signals\.d_obs: unknown "
+            r"key 'units'; valid keys: unit, type",
+        ),
+        ('d_obs = { unit = "cells" }', 'd_obs = "cells"', r"signals\.d_obs: expected a table"),
+        (
+            'd_obs = { unit = "cells" }\n',
+            "",
+            r"formulas\.safe_at_goal: signal 'd_obs' in 'at_goal and d_obs >= 1' is not "
+            r"declared in \[signals\]: add d_obs = \{ unit = \"cells\" \}",
+        ),
+        (
+            'at_goal = "d_goal < 1"',
+            'at_goal = "d_goal - 1"',
+            r"formulas\.at_goal: expected a "
+            r"comparison",
+        ),
+        (
+            'at_goal = "d_goal < 1"',
+            'at_goal = "safe_at_goal"',
+            r"formulas: (at_goal -> safe_at_goal "
+            r"-> at_goal|safe_at_goal -> at_goal -> safe_at_goal) uses itself",
+        ),
+        (
+            'at_goal = "d_goal < 1"',
+            'd_goal = "d_goal < 1"',
+            r"formulas\.d_goal: 'd_goal' is a "
+            r"signal or param of the env",
+        ),
+        (
+            'at_goal = "d_goal < 1"',
+            'at_goal = "d_goal < 1"\nspare = "d_obs > 2"',
+            r"formulas\.spare:"
+            r" no spec uses it",
+        ),
+        ('at_goal = "d_goal < 1"', "at_goal = 1", r"formulas\.at_goal: expected STL text"),
+        ('at_goal = "d_goal < 1"', 'G = "d_goal < 1"', r"formulas\.G: 'G' is not usable as a name"),
+    ],
+)
+def test_declarations_and_named_formulas_are_checked(tmp_path, old, new, message):
+    assert old in NAMED
+    with pytest.raises(ConfigError, match=rf"mine\.toml: {message}"):
+        load_task(write(tmp_path, NAMED.replace(old, new, 1)))

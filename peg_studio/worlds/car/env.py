@@ -69,11 +69,20 @@ from gymnasium import spaces
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
+from peg_studio.sim.signals import Signal
 from peg_studio.worlds.car.layouts import BoxObstacle, CarLayout, CircleObstacle, get_layout
 
 __all__ = ["CarConfig", "CarControls", "CarEnv", "CarState"]
 
-SIGNALS = ("d_obs", "d_goal", "x", "y", "v", "theta", "t")
+SIGNALS = {
+    "d_obs": Signal("m"),
+    "d_goal": Signal("m"),
+    "x": Signal("m"),
+    "y": Signal("m"),
+    "v": Signal("m/s"),
+    "theta": Signal("rad"),
+    "t": Signal("s"),
+}
 PARAMS = ("width", "height")
 STATE_FIELDS = ("x", "y", "theta", "v", "dx", "dy", "dtheta", "dv", "psi")
 OBSTACLE_CATEGORY, WALL_CATEGORY = 0b01, 0b10

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
+from peg_studio.sim.signals import Signal
 from peg_studio.worlds.grid.maps import (
     MOVES,
     Cell,
@@ -46,7 +47,13 @@ from peg_studio.worlds.grid.maps import (
 __all__ = ["GridConfig", "GridWorldEnv", "Transition"]
 
 Transition = tuple[float, int, float, bool]
-SIGNALS = ("d_obs", "d_goal", "t", "x", "y")
+SIGNALS = {
+    "d_obs": Signal("cells", "integer"),
+    "d_goal": Signal("cells", "integer"),
+    "t": Signal("steps", "integer"),
+    "x": Signal("cells", "integer"),
+    "y": Signal("cells", "integer"),
+}
 PARAMS = ("T_goal",)
 
 
