@@ -1,10 +1,16 @@
-"""`peg-studio stl`: evaluate one STL formula on the signals of a CSV file."""
+"""`peg-studio stl`: evaluate one STL formula on the signals of a CSV file.
+
+A column named `t` holds time stamps in seconds: the samples are then held onto a uniform
+grid (sample-and-hold, `peg_studio.stl.timestamps`), `--dt` defaults to the smallest gap
+between stamps, and the formula's `t` is the grid time.
+"""
 
 from __future__ import annotations
 
 import argparse
 import csv
 import math
+from collections.abc import Mapping
 from pathlib import Path
 
 from peg_studio.commands import real_number
@@ -31,7 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         required=True,
         type=Path,
         metavar="FILE",
-        help="CSV file whose header names the signals, one row per sample",
+        help="CSV file whose header names the signals, one row per sample; a column t holds "
+        "time stamps (s), held onto a uniform grid of --dt",
     )
     parser.add_argument(
         "--param",
@@ -45,10 +52,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--dt",
         type=real_number(0, low_open=True),
         metavar="SECONDS",
-        help="sampling period; with it every bound needs a unit: [0s, 2.5s] or [0, 25 samples]",
+        help="sampling period (with a t column: the grid's, default the smallest gap between "
+        "stamps); with it every bound needs a unit: [0s, 2.5s] or [0, 25 samples]",
     )
     parser.add_argument(
-        "--full", action="store_true", help="print the whole robustness signal, one line per sample"
+        "--full",
+        action="store_true",
+        help="print the whole robustness signal, one line per sample (with a t column: t,value)",
     )
 
 
@@ -90,11 +100,25 @@ def _format(value: float) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from peg_studio.stl import robustness
+    from peg_studio.errors import ConfigError, SpecError
+    from peg_studio.stl import resample_hold, robustness
 
-    signals = read_signals(args.csv)
-    result = robustness(args.formula, signals, params=dict(args.param), dt=args.dt)
-    values = result.tolist() if args.full else [result[0]]
-    for value in values:
-        print(_format(float(value)))
+    columns = read_signals(args.csv)
+    signals: Mapping[str, object] = columns
+    dt, times = args.dt, None
+    if "t" in columns:
+        try:
+            times, held, dt = resample_hold(columns["t"], columns, args.dt)
+        except SpecError as error:
+            raise ConfigError(f"{args.csv}: column t: {error}") from None
+        signals = {**held, "t": times}
+    result = robustness(args.formula, signals, params=dict(args.param), dt=dt)
+    if not args.full:
+        print(_format(float(result[0])))
+    elif times is None:
+        for value in result.tolist():
+            print(_format(value))
+    else:
+        for time, value in zip(times.tolist(), result.tolist(), strict=True):
+            print(f"{round(time, 9)!r},{_format(value)}")
     return 0

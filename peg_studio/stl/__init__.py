@@ -17,6 +17,7 @@ from peg_studio.stl.offline import (
     signal_names,
 )
 from peg_studio.stl.parser import parse
+from peg_studio.stl.timestamps import resample_hold
 
 __all__ = [
     "Formula",
@@ -25,6 +26,7 @@ __all__ = [
     "normalize",
     "param_names",
     "parse",
+    "resample_hold",
     "robustness",
     "robustness_at_start_batch",
     "robustness_batch",

@@ -78,3 +78,22 @@ def test_runs_as_a_program(trace_csv):
     )
     assert completed.returncode == 0, completed.stderr
     assert completed.stdout == "1.0\n"
+
+
+def test_a_t_column_holds_uneven_samples_on_a_grid(tmp_path, capsys):
+    even = tmp_path / "even.csv"
+    even.write_text("t,x\n0,1.0\n0.1,3.0\n0.2,-2.0\n0.30000000000000004,0.5\n")
+    assert main(["stl", "F[0s, 0.1s](x > 1)", "--csv", str(even), "--full"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["0.0,2.0", "0.1,2.0", "0.2,-0.5", "0.3,-0.5"]
+    uneven = tmp_path / "uneven.csv"
+    uneven.write_text("t,x\n0,0\n0.1,1\n0.3,3\n0.35,0\n")
+    assert main(["stl", "F[0, 0.1s](x > 0.5)", "--csv", str(uneven)]) == 0
+    assert capsys.readouterr().out == "0.5\n"
+    assert main(["stl", "F(x > 2 and t < 0.32)", "--csv", str(uneven), "--dt", "0.05"]) == 0
+    assert float(capsys.readouterr().out) == pytest.approx(0.02)  # t is the grid time, 0.3 s
+    assert main(["stl", "F[0, 2](x > 0.5)", "--csv", str(uneven)]) == 1
+    assert "sampled every 0.05 s" in capsys.readouterr().err
+    assert main(["stl", "G(x > 0)", "--csv", str(uneven), "--dt", "0.1"]) == 1
+    error = capsys.readouterr().err
+    assert "uneven.csv: column t: time stamps 2 and 3 are 0.05 s apart" in error
+    assert error.count("\n") == 1
