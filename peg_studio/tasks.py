@@ -32,6 +32,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import importlib
 import tomllib
@@ -169,14 +170,15 @@ def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
         raise ConfigError(f"{where}: env_config: {error}") from error
     step_seconds = getattr(env, "step_seconds", None)  # None: bounds count steps
     env.close()
-    vocabulary = Vocabulary(
+    signals_only = Vocabulary(
         provided=env_class.SIGNALS,
         signals=_build_signals(table, env_class, where),
         params=tuple(env_class.PARAMS),
         formulas={},
         step_seconds=step_seconds,
     )
-    vocabulary.formulas.update(_build_formulas(table, vocabulary, where))
+    formulas = _build_formulas(table, signals_only, where)
+    vocabulary = dataclasses.replace(signals_only, formulas=formulas)
     raw_specs = _require(table, "specs", list, where)
     if not raw_specs:
         raise ConfigError(f"{where}: specs: a task needs at least one [[specs]] table")
@@ -184,7 +186,7 @@ def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
         _build_spec(raw, f"{where}: specs[{index}]", vocabulary)
         for index, raw in enumerate(raw_specs)
     )
-    _check_formulas_used(table, raw_specs, vocabulary, where)
+    _check_formulas_used(table, raw_specs, where)
     names = [spec.name for spec in specs]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
@@ -211,7 +213,7 @@ class Vocabulary:
     provided: Mapping[str, Signal]
     signals: Mapping[str, Signal]
     params: tuple[str, ...]
-    formulas: dict[str, str]
+    formulas: Mapping[str, str]
     step_seconds: float | None
 
 
@@ -317,9 +319,7 @@ def _build_formulas(table: Mapping[str, Any], vocabulary: Vocabulary, where: str
     return expanded
 
 
-def _check_formulas_used(
-    table: Mapping[str, Any], raw_specs: list[Any], vocabulary: Vocabulary, where: str
-) -> None:
+def _check_formulas_used(table: Mapping[str, Any], raw_specs: list[Any], where: str) -> None:
     raw = table.get("formulas", {})
     used = set()
     pending = [name for spec in raw_specs for name in _formula_references(spec["formula"], raw)]
