@@ -8,6 +8,7 @@
 from peg_studio.stl.ast import Formula
 from peg_studio.stl.monitor import PrefixMonitor
 from peg_studio.stl.offline import (
+    check_bounds,
     normalize,
     param_names,
     robustness,
@@ -16,13 +17,16 @@ from peg_studio.stl.offline import (
     signal_names,
 )
 from peg_studio.stl.parser import parse
+from peg_studio.stl.timestamps import resample_hold
 
 __all__ = [
     "Formula",
     "PrefixMonitor",
+    "check_bounds",
     "normalize",
     "param_names",
     "parse",
+    "resample_hold",
     "robustness",
     "robustness_at_start_batch",
     "robustness_batch",
