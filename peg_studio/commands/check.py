@@ -1,7 +1,8 @@
 """`peg-studio check`: validate session files and folders, one line per problem.
 
 Every file is parsed from its text (the cache is not trusted here). A damaged
-file is a problem (exit 1); a truncated session (recovered after a crash) and a
+file, or a cache that carries the text's digest but says something else (a read
+would trust it), is a problem (exit 1); a truncated session (recovered after a crash) and a
 session whose task is unknown or whose task file changed since the recording
 are warnings, since they still read and score. `--recover` finishes truncated
 sessions with a "recovered" footer (after the recorder died), so they get a cache.
@@ -30,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError, SessionFormatError
-    from peg_studio.session import iter_session_paths, read_session, recover_session
+    from peg_studio.session import cache, iter_session_paths, read_session, recover_session
     from peg_studio.tasks import load_task
 
     checked = problems = warnings = 0
@@ -42,6 +43,14 @@ def run(args: argparse.Namespace) -> int:
         except SessionFormatError as error:
             problems += 1
             print(f"error: {error}")
+            continue
+        lie = cache.disagreement(session)
+        if lie is not None:
+            problems += 1
+            print(
+                f"error: {path}: its cache {cache.cache_path(path).name} disagrees with the text "
+                f"({lie}); delete the cache, the text is read again"
+            )
             continue
         notes = []
         if session.truncated and args.recover:

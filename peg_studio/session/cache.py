@@ -7,15 +7,17 @@ maps the file and makes zero-copy ``numpy.frombuffer`` views, so only the pages
 a caller touches are read (scoring reads just the signals its specs use). The
 cache is replaced atomically, never rewritten in place, so a mapping stays valid.
 
-The cache is valid only for the file it was made from: same size, same
-modification time in ns, and the same last 256 bytes (the footer, which holds
-the end time to the microsecond), and only for the format version it was
-upgraded to (a newer reader upgrades the text again). Anything else (a stale, damaged or foreign
+The cache is valid only for the text it was made from: it holds the BLAKE2b
+digest of the file's bytes, and a read hashes the text again (a shared folder's
+cache may have been crafted to score another take; size and modification time
+prove nothing), and only for the format version it was upgraded to (a newer
+reader upgrades the text again). Anything else (a stale, damaged or foreign
 cache) is ignored and the text is read instead; the cache never causes an error.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import mmap
@@ -33,7 +35,6 @@ from peg_studio.session.model import Pause, Session, freeze, thaw
 CACHE_SUFFIX = ".pegc"
 MAGIC = b"PEGC"
 CACHE_VERSION = 1
-TAIL_BYTES = 256
 READ_WHOLE_BYTES = 1 << 20
 """Caches up to this size are read at once: mapping a small file costs more than reading it."""
 _PREFIX = struct.Struct("<4sIQ")
@@ -55,12 +56,21 @@ def _cache_name(name: str) -> str:
     return name + CACHE_SUFFIX
 
 
-def _identity(stat: os.stat_result, tail: bytes) -> dict[str, Any]:
-    return {"size": stat.st_size, "mtime_ns": stat.st_mtime_ns, "tail": tail.hex()}
+def new_digest() -> hashlib.blake2b:
+    """The hash of a session's text that its cache carries (cheap: about 1 GB/s); the writer
+    feeds it each record as it writes."""
+    return hashlib.blake2b(digest_size=32)
 
 
-def write(session: Session, data_tail: bytes, stat: os.stat_result) -> None:
-    """Write the cache of a complete session whose file ends with `data_tail` and has `stat`.
+def text_digest(data: bytes) -> str:
+    """The digest of a whole session text, as `new_digest` computes it."""
+    digest = new_digest()
+    digest.update(data)
+    return digest.hexdigest()
+
+
+def write(session: Session, digest: str) -> None:
+    """Write the cache of a complete session whose text has `digest` (`text_digest`).
 
     Best effort and atomic (a temporary file renamed into place): a folder that
     cannot be written simply keeps no cache.
@@ -88,7 +98,7 @@ def write(session: Session, data_tail: bytes, stat: os.stat_result) -> None:
     else:
         raw_json = json.dumps(thaw(session.raw), separators=(",", ":")).encode()
     meta = {
-        "source": _identity(stat, data_tail[-TAIL_BYTES:]),
+        "source": {"blake2b": digest},
         "header": thaw(session.header),
         "format_version": session.format_version,
         "outcome": session.outcome,
@@ -115,22 +125,19 @@ def write(session: Session, data_tail: bytes, stat: os.stat_result) -> None:
         temporary.unlink(missing_ok=True)
 
 
-def load(path: Path, stat: os.stat_result) -> Session | None:
-    """The cached session of `path` (with `stat`), or None when there is no valid cache."""
+def load(path: Path, data: bytes) -> Session | None:
+    """The cached session of `path`, whose text is `data`, or None when there is no valid cache."""
     try:
-        name = os.fspath(path)
-        source = os.open(name, os.O_RDONLY)
-        try:
-            tail = os.pread(source, TAIL_BYTES, max(0, stat.st_size - TAIL_BYTES))
-        finally:
-            os.close(source)
-        buffer = _contents(_cache_name(name))
+        buffer = _contents(_cache_name(os.fspath(path)))
         magic, version, meta_length = _PREFIX.unpack_from(buffer)
         if magic != MAGIC or version != CACHE_VERSION:
             return None
         start = _PREFIX.size + meta_length
         meta = json.loads(buffer[_PREFIX.size : start])
-        if meta["source"] != _identity(stat, tail) or meta["header"]["version"] != FORMAT_VERSION:
+        if (
+            meta["source"] != {"blake2b": text_digest(data)}
+            or meta["header"]["version"] != FORMAT_VERSION
+        ):
             return None
         raw = meta["raw"]
         raw_start = start + raw["offset"]
@@ -172,3 +179,35 @@ def _contents(path: str) -> bytes | mmap.mmap:
         return mmap.mmap(descriptor, 0, access=mmap.ACCESS_READ)
     finally:
         os.close(descriptor)
+
+
+def disagreement(session: Session) -> str | None:
+    """What the cache beside `session`'s file (read from its text) says differently, when a
+    read would trust it (it carries the text's digest), else None; `check` reports it, since
+    anyone who can write the folder can craft a cache with the right digest."""
+    try:
+        data = Path(session.path).read_bytes()
+    except OSError:
+        return None
+    cached = load(Path(session.path), data)
+    if cached is None:
+        return None
+    if thaw(cached.header) != thaw(session.header):
+        return "header"
+    for name in (*_ARRAYS, "signals"):
+        mine, theirs = getattr(cached, name), getattr(session, name)
+        if name == "signals":
+            if list(mine) != list(theirs):
+                return "signals"
+            mine, theirs = list(mine.values()), list(theirs.values())
+        else:
+            mine, theirs = [mine], [theirs]
+        for left, right in zip(mine, theirs, strict=True):
+            if left.shape != right.shape or not np.array_equal(left, right, equal_nan=True):
+                return name
+    if thaw(cached.raw) != thaw(session.raw):
+        return "raw"
+    for name in ("format_version", "pauses", "outcome", "truncated", "duration_s", "episode_over"):
+        if getattr(cached, name) != getattr(session, name):
+            return name
+    return None

@@ -52,17 +52,17 @@ def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Ses
             path,
             f"is a folder, not a session file; pass it to read the {SESSION_SUFFIX} files inside",
         )
-    if use_cache:
-        cached = cache.load(path, stat)
-        if cached is not None:
-            return cached
     try:
         data = path.read_bytes()
     except OSError as error:
         raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
+    if use_cache:
+        cached = cache.load(path, data)
+        if cached is not None:
+            return cached
     session = parse_session(path, data)
     if use_cache and not session.truncated:
-        cache.write(session, data, stat)
+        cache.write(session, cache.text_digest(data))
     return session
 
 

@@ -101,7 +101,7 @@ class SessionWriter:
         self._fd: int | None = fd
         self._clock = clock
         self._started = clock()
-        self._tail = b""
+        self._digest = cache.new_digest()
         self._size = 0
         self._dirty = False
         self._fd_lock = threading.Lock()
@@ -294,7 +294,7 @@ class SessionWriter:
             episode_over=episode_over,
         )
         try:
-            cache.write(session, self._tail, os.stat(self.path))
+            cache.write(session, self._digest.hexdigest())
         except OSError as error:
             log.warning("no cache for %s: %s", self.path, error)
         return session
@@ -339,7 +339,7 @@ class SessionWriter:
                 f"everything recorded so far ({self.steps} steps) is saved"
             ) from None
         self._size += len(data)
-        self._tail = (self._tail + data)[-cache.TAIL_BYTES :]
+        self._digest.update(data)
         self._dirty = True
 
     def _sync(self) -> None:
