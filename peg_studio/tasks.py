@@ -22,6 +22,9 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import os
+import re
+import stat
 import tomllib
 import types
 from collections.abc import Mapping
@@ -39,7 +42,15 @@ from peg_studio.sim.config import config_from_mapping
 from peg_studio.stl import Formula, param_names, parse, signal_names
 from peg_studio.worlds import env_ids, register_envs
 
-__all__ = ["DEFAULT_TASK", "TASKS_DIR", "Spec", "Task", "list_tasks", "load_task"]
+__all__ = [
+    "DEFAULT_TASK",
+    "TASKS_DIR",
+    "Spec",
+    "Task",
+    "list_tasks",
+    "load_task",
+    "session_task_file",
+]
 
 register_envs()
 
@@ -109,18 +120,63 @@ def list_tasks() -> list[Task]:
     return [load_task(path) for path in sorted(TASKS_DIR.glob("*.toml"))]
 
 
+_TASK_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+
+
+def session_task_file(name: str, session_path: Path) -> Path:
+    """The task file a session's header names: a bundled task, else a task file beside the
+    session (same folder). A header is not trusted with a path (it could name a device, a
+    FIFO or any file on disk), so a name that is not a plain file stem is refused.
+
+    >>> session_task_file("grid-8x8", Path("shared/a.pegs")).name
+    'grid-8x8.toml'
+    """
+    if not (_TASK_NAME.fullmatch(name) and ".." not in name):
+        raise ConfigError(
+            f"the session names the task {name[:60]!r}, which is not a task name (a session "
+            "names a bundled task or a task file beside it); score it with --task FILE"
+        )
+    for folder in (TASKS_DIR, session_path.parent):
+        path = folder / f"{name}.toml"
+        if path.exists():
+            return path
+    names = sorted(p.stem for p in TASKS_DIR.glob("*.toml"))
+    raise ConfigError(
+        f"unknown task {name!r}: not a bundled task ({', '.join(names)}) and no {name}.toml "
+        f"beside the session; score it with --task FILE"
+    )
+
+
 def load_task(name_or_path: str | Path) -> Task:
-    """Load and validate a task by bundled name ("grid-8x8") or by file path."""
+    """Load and validate a task by bundled name ("grid-8x8") or by file path (a regular file:
+    a FIFO or a device is refused, not read)."""
     path = _resolve(name_or_path)
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise ConfigError(f"cannot read task file {path}: {error.strerror}") from error
+    data = _read_regular_file(path)
     try:
         table = tomllib.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
         raise ConfigError(f"{path.name}: not valid TOML: {error}") from error
     return _build_task(path, hashlib.sha256(data).hexdigest(), table)
+
+
+def _read_regular_file(path: Path) -> bytes:
+    """`path`'s bytes; opened without blocking, so that a FIFO is refused instead of waited on."""
+    try:
+        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except OSError as error:
+        raise ConfigError(f"cannot read task file {path}: {error.strerror}") from error
+    try:
+        if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+            raise ConfigError(
+                f"task file {path} is not a regular file (a folder, FIFO or device); "
+                "give a .toml file"
+            )
+        with os.fdopen(descriptor, "rb", closefd=False) as file:
+            return file.read()
+    except OSError as error:
+        raise ConfigError(f"cannot read task file {path}: {error.strerror}") from error
+    finally:
+        os.close(descriptor)
 
 
 def _resolve(name_or_path: str | Path) -> Path:

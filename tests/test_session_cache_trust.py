@@ -6,10 +6,11 @@ import json
 import shutil
 import struct
 
+from session_helpers import record_grid_session
+
 from peg_studio.cli import main
 from peg_studio.session import read_session
 from peg_studio.session.cache import cache_path, text_digest
-from tests.session_helpers import record_grid_session
 
 PREFIX = struct.Struct("<4sIQ")
 

@@ -32,10 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError, SessionFormatError
     from peg_studio.session import cache, iter_session_paths, read_session, recover_session
-    from peg_studio.tasks import load_task
+    from peg_studio.tasks import load_task, session_task_file
 
     checked = problems = warnings = 0
-    task_hashes: dict[str, str | None] = {}
+    task_hashes: dict[Path, str | PegError] = {}
     for path in iter_session_paths(args.paths):
         checked += 1
         try:
@@ -67,15 +67,21 @@ def run(args: argparse.Namespace) -> int:
                 "recovered"
             )
         name = session.task_name
-        if name not in task_hashes:
-            try:
-                task_hashes[name] = load_task(name).file_hash
-            except PegError:
-                task_hashes[name] = None
-        if task_hashes[name] is None:
-            notes.append(f"task {name!r} is not a bundled task; score it with --task FILE")
-        elif task_hashes[name] != session.header["task"]["file_hash"]:
-            notes.append(f"task {name!r} changed since this session was recorded")
+        try:
+            task_file = session_task_file(name, Path(path))
+        except PegError as error:
+            notes.append(str(error))
+        else:
+            if task_file not in task_hashes:
+                try:
+                    task_hashes[task_file] = load_task(task_file).file_hash
+                except PegError as error:
+                    task_hashes[task_file] = error
+            task_hash = task_hashes[task_file]
+            if isinstance(task_hash, PegError):
+                notes.append(str(task_hash))
+            elif task_hash != session.header["task"]["file_hash"]:
+                notes.append(f"task {name!r} changed since this session was recorded")
         warnings += len(notes)
         if not args.quiet:
             for note in notes:

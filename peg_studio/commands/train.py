@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     from peg_studio.compute import use_one_compute_thread
     from peg_studio.errors import PegError
     from peg_studio.progress import TerminalProgress
-    from peg_studio.tasks import load_task
+    from peg_studio.tasks import load_task, session_task_file
     from peg_studio.worlds import all_worlds, world_of
     from peg_studio.worlds.training import (
         RUN_RECORD,
@@ -99,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"peg-studio train: error: {line}", file=sys.stderr)
     for line in found.skipped:
         print(f"peg-studio train: skipped {line}", file=sys.stderr)
-    task = load_task(args.task or found.sessions[0].task_name)
+    first = found.sessions[0]
+    task = load_task(args.task or session_task_file(first.task_name, first.path))
     world = world_of(task)
     for other in {w.budget.unit for w in all_worlds()} - {world.budget.unit}:
         if getattr(args, other) is not None:

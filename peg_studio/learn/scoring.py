@@ -39,7 +39,7 @@ from peg_studio.errors import ConfigError, PegError, SpecError
 from peg_studio.learn.graph import learn_graph, manual_graph, ranking, z_matrix
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.session import Session, iter_session_paths, read_session
-from peg_studio.tasks import Spec, Task, load_task
+from peg_studio.tasks import Spec, Task, load_task, session_task_file
 
 __all__ = [
     "BatchScores",
@@ -342,6 +342,12 @@ class _BatchTasks:
             self._tasks[name_or_path] = task
         return task
 
+    def of(self, session: Session, task_ref: str | None) -> Task:
+        """The task given to the batch, else the one `session` names (`session_task_file`)."""
+        if task_ref is not None:
+            return self(task_ref)
+        return self(session_task_file(session.task_name, session.path).as_posix())
+
     def __reduce__(self) -> tuple[type[_BatchTasks], tuple[()]]:
         """A spawned worker starts with none (tasks hold mapping proxies, which do not pickle);
         a forked one inherits those already loaded."""
@@ -388,7 +394,7 @@ def _score_chunk(
             if reason is not None:
                 results[index] = Skipped(path, reason)
                 continue
-            task = tasks(task_ref or session.task_name)
+            task = tasks.of(session, task_ref)
             _check_same_world(session, task)
         except PegError as error:
             results[index] = ScoreError(path, str(error))
@@ -524,7 +530,7 @@ def _load_first_task(files: Sequence[str], task_ref: str | None, tasks: _BatchTa
     A file that fails here fails again, reported, when its chunk is scored.
     """
     with contextlib.suppress(PegError):
-        tasks(task_ref or read_session(files[0]).task_name)
+        tasks.of(read_session(files[0]), task_ref)
 
 
 def _rank(

@@ -15,6 +15,7 @@ from peg_studio.errors import Cancelled, ConfigError
 from peg_studio.learn import scoring
 from peg_studio.learn.graph import learn_graph, manual_graph, node_weights
 from peg_studio.learn.scoring import graph_scores, score_paths
+from peg_studio.paths import TASKS_DIR
 from peg_studio.session import read_session
 from peg_studio.tasks import load_task
 from peg_studio.worlds import world_of
@@ -163,7 +164,7 @@ def test_a_batch_loads_each_task_file_once(recorded, tmp_path, monkeypatch):
     monkeypatch.setattr(scoring, "load_task", counting_load_task)
     monkeypatch.setattr(scoring, "MAX_CHUNK", 4)  # several chunks share the task
     assert len(score_paths([many]).sessions) == 8 * len(good + bad)
-    assert loads == ["grid-5x5"]
+    assert loads == [(TASKS_DIR / "grid-5x5.toml").as_posix()]
     loads.clear()
     task_file = load_task("grid-5x5").path
     assert len(score_paths([many], task=str(task_file)).sessions) == 40
