@@ -102,6 +102,19 @@ class Task:
             f"task {self.name!r} has no spec {name!r}; its specs: {', '.join(self.spec_names)}"
         )
 
+    def params_for(self, recorded_map: Any) -> dict[str, float]:
+        """The STL params (`T_goal`, ...) of an episode of this task played on `recorded_map`
+        (a session header's `map`): from the task, and from the map where the env derives
+        them, never from what a header claims.
+
+        >>> load_task("grid-5x5").params_for(["SFF", "FHF", "FFG"])
+        {'T_goal': 4.0}
+        """
+        params: dict[str, float] = _env_class(self.env_id).params_of_map(
+            self.env_config, recorded_map
+        )
+        return params
+
     def make_env(self, seed: int | None = None, **config_overrides: Any) -> gymnasium.Env[Any, Any]:
         """A new `gymnasium.make` env with this task's config (overrides win).
 

@@ -12,7 +12,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from peg_studio.errors import PegError
+    from peg_studio.session import Session
+    from peg_studio.tasks import Task
 
 HELP = "validate session files and folders; one line per problem"
 
@@ -32,10 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError, SessionFormatError
     from peg_studio.session import cache, iter_session_paths, read_session, recover_session
-    from peg_studio.tasks import load_task, session_task_file
 
     checked = problems = warnings = 0
-    task_hashes: dict[Path, str | PegError] = {}
+    tasks: dict[Path, Task | PegError] = {}
     for path in iter_session_paths(args.paths):
         checked += 1
         try:
@@ -66,22 +72,7 @@ def run(args: argparse.Namespace) -> int:
                 f"truncated: the recording stopped without its footer; {session.steps} steps "
                 "recovered"
             )
-        name = session.task_name
-        try:
-            task_file = session_task_file(name, Path(path))
-        except PegError as error:
-            notes.append(str(error))
-        else:
-            if task_file not in task_hashes:
-                try:
-                    task_hashes[task_file] = load_task(task_file).file_hash
-                except PegError as error:
-                    task_hashes[task_file] = error
-            task_hash = task_hashes[task_file]
-            if isinstance(task_hash, PegError):
-                notes.append(str(task_hash))
-            elif task_hash != session.header["task"]["file_hash"]:
-                notes.append(f"task {name!r} changed since this session was recorded")
+        notes.extend(_task_notes(session, Path(path), tasks))
         warnings += len(notes)
         if not args.quiet:
             for note in notes:
@@ -92,3 +83,42 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     return 1 if problems else 0
+
+
+def _task_notes(session: Session, path: Path, tasks: dict[Path, Task | PegError]) -> list[str]:
+    """Warnings about the task `session` names: unknown, changed since the recording, or
+    params in the header that are not the task's for the recorded map (scoring uses the
+    task's). `tasks` keeps each task file loaded once per run."""
+    from peg_studio.errors import PegError
+    from peg_studio.tasks import load_task, session_task_file
+
+    name = session.task_name
+    try:
+        task_file = session_task_file(name, path)
+    except PegError as error:
+        return [str(error)]
+    if task_file not in tasks:
+        try:
+            tasks[task_file] = load_task(task_file)
+        except PegError as error:
+            tasks[task_file] = error
+    task = tasks[task_file]
+    if isinstance(task, PegError):
+        return [str(task)]
+    notes = []
+    if task.file_hash != session.header["task"]["file_hash"]:
+        notes.append(f"task {name!r} changed since this session was recorded")
+    try:
+        expected = task.params_for(session.header["map"])
+    except PegError as error:
+        return [*notes, f"task {name!r} cannot play the recorded map: {error}"]
+    if dict(session.params) != expected:
+        notes.append(
+            f"the header's params {_listed(session.params)} are not task {name!r}'s for the "
+            f"recorded map ({_listed(expected)}); scoring uses the task's"
+        )
+    return notes
+
+
+def _listed(params: Mapping[str, float]) -> str:
+    return ", ".join(f"{key}={value:g}" for key, value in params.items()) or "none"

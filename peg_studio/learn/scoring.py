@@ -21,11 +21,12 @@ what it never attempted) are skipped unless asked for.
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import multiprocessing
 import os
 import threading
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -39,6 +40,7 @@ from peg_studio.errors import ConfigError, PegError, SpecError
 from peg_studio.learn.graph import learn_graph, manual_graph, ranking, z_matrix
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.session import Session, iter_session_paths, read_session
+from peg_studio.session.model import thaw
 from peg_studio.tasks import Spec, Task, load_task, session_task_file
 
 __all__ = [
@@ -185,13 +187,15 @@ def weighting_name(task: Task, graph: nx.DiGraph | str) -> str:
 def robustness_matrix(sessions: Sequence[Session], task: Task) -> NDArray[np.float64]:
     """``rho[i, j]``: session i's robustness at t = 0 for the task's spec j, batched per spec.
 
-    Each session's own recorded params (``T_goal``, ...) and step length are used.
+    Each session's params (``T_goal``, ...) come from the task and the session's recorded
+    map (`Task.params_for`), not from its header; its own step length is used.
     Raises SpecError naming the first session that cannot be scored.
     """
     rho = np.empty((len(sessions), len(task.specs)))
+    all_params = task_params(sessions, task)
     for group in _groups_by_dt(sessions):
         members = [sessions[i] for i in group]
-        params = [session.params for session in members]
+        params = [all_params[i] for i in group]
         for j, spec in enumerate(task.specs):
             # Only the signals the spec reads: the engine checks every signal it is given.
             # A session it cannot score is scored alone below, with all its signals, so
@@ -207,8 +211,27 @@ def robustness_matrix(sessions: Sequence[Session], task: Task) -> NDArray[np.flo
                 )
             except SpecError:
                 for i, session in zip(group, members, strict=True):
-                    rho[i, j] = _session_rho(session, spec)
+                    rho[i, j] = _session_rho(session, spec, all_params[i])
     return rho
+
+
+def task_params(sessions: Sequence[Session], task: Task) -> list[dict[str, float]]:
+    """Each session's params by `Task.params_for`, computed once per distinct map.
+
+    Raises SpecError naming a session whose recorded map the task cannot play.
+    """
+    by_map: dict[str, dict[str, float]] = {}
+    params = []
+    for session in sessions:
+        recorded_map = thaw(session.header["map"])
+        key = json.dumps(recorded_map)
+        if key not in by_map:
+            try:
+                by_map[key] = task.params_for(recorded_map)
+            except ConfigError as error:
+                raise SpecError(f"{session.path}: the recorded map: {error}") from None
+        params.append(by_map[key])
+    return params
 
 
 def _groups_by_dt(sessions: Sequence[Session]) -> list[list[int]]:
@@ -218,9 +241,9 @@ def _groups_by_dt(sessions: Sequence[Session]) -> list[list[int]]:
     return list(groups.values())
 
 
-def _session_rho(session: Session, spec: Spec) -> float:
+def _session_rho(session: Session, spec: Spec, params: Mapping[str, float]) -> float:
     try:
-        signal = stl.robustness(spec.parsed, session.signals, params=session.params, dt=session.dt)
+        signal = stl.robustness(spec.parsed, session.signals, params=params, dt=session.dt)
     except SpecError as error:
         raise SpecError(f"{session.path}: spec {spec.name}: {error}") from None
     return float(signal[0])

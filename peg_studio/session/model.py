@@ -136,7 +136,8 @@ class Session:
 
     @property
     def params(self) -> Mapping[str, float]:
-        """The env's map-dependent constants (STL params such as T_goal), recorded at reset."""
+        """The env's map-dependent constants (STL params such as T_goal) as the header records
+        them; scoring recomputes them from the task and the map, and `check` compares."""
         params: Mapping[str, float] = self.header["params"]
         return params
 

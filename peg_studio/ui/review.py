@@ -43,10 +43,9 @@ def prepare_review(task: Task, session: Any, *, progress: Any = None) -> tuple:
     """Every spec's robustness signal and the playback of one session (a job thread)."""
     from peg_studio import stl
 
+    params = task.params_for(session.header["map"])
     curves = {
-        spec.name: stl.robustness(
-            spec.parsed, session.signals, params=session.params, dt=session.dt
-        )
+        spec.name: stl.robustness(spec.parsed, session.signals, params=params, dt=session.dt)
         for spec in task.specs
     }
     return curves, DemoPlayback(task, session, progress=progress)

@@ -57,7 +57,7 @@ World drawing coordinates are the workspace's, with y up (`world_y_up`).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -412,6 +412,13 @@ class CarEnv(gym.Env):
 
     def params(self) -> dict[str, float]:
         return {"width": float(self.width), "height": float(self.height)}
+
+    @classmethod
+    def params_of_map(cls, config: Mapping[str, Any], recorded_map: Any) -> dict[str, float]:
+        """The params of an episode of a task with `config`: the layout's size, from the
+        layout the config names (a session header's map and params are not trusted)."""
+        layout = get_layout(config_from_mapping(CarConfig, config, "Car2D config").layout)
+        return {"width": float(layout.width), "height": float(layout.height)}
 
     def _observation(self) -> np.ndarray:
         values = self.state.as_array()

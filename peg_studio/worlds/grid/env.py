@@ -23,6 +23,7 @@ move went elsewhere than intended (a person is never shown it).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -37,9 +38,9 @@ from peg_studio.sim.config import config_from_mapping
 from peg_studio.worlds.grid.maps import (
     MOVES,
     Cell,
-    bfs_distances,
     find_cells,
     generate_map,
+    shortest_path_length,
     validate_desc,
 )
 
@@ -125,9 +126,7 @@ class GridWorldEnv(gym.Env):
             ],
             dtype=np.float64,
         )
-        self.shortest_path_length = int(
-            bfs_distances(self.desc, self.state_to_cell(self.start_state))[goal_cell]
-        )
+        self.shortest_path_length = shortest_path_length(self.desc)
         self.P = self._transition_table()
         self.observation_space = spaces.Discrete(self.n_states)
         self.action_space = spaces.Discrete(self.n_actions)
@@ -219,6 +218,12 @@ class GridWorldEnv(gym.Env):
 
     def params(self) -> dict[str, float]:
         return {"T_goal": float(self.shortest_path_length)}
+
+    @classmethod
+    def params_of_map(cls, config: Mapping[str, Any], recorded_map: Any) -> dict[str, float]:
+        """The params of an episode played on `recorded_map` (a session header's `map`),
+        recomputed from the map: a header's own params are not trusted to score it."""
+        return {"T_goal": float(shortest_path_length(validate_desc(recorded_map)))}
 
     def _info(self) -> dict[str, Any]:
         return {"signals": self.signals(), "cell": self.state_to_cell(self.state)}

@@ -62,6 +62,11 @@ def validate_desc(desc: Iterable[str]) -> tuple[str, ...]:
     return rows
 
 
+def shortest_path_length(desc: Sequence[str]) -> int:
+    """Steps of the shortest obstacle-free path from S to G of a valid map (the param T_goal)."""
+    return int(bfs_distances(desc, find_cells(desc, "S")[0])[find_cells(desc, "G")[0]])
+
+
 def find_cells(desc: Sequence[str], letter: str) -> list[Cell]:
     """All (row, col) cells holding `letter`, in row-major order."""
     return [(r, c) for r, row in enumerate(desc) for c, ch in enumerate(row) if ch == letter]
