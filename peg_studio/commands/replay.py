@@ -3,7 +3,8 @@
 Reports the success rate (goal reached without a hard violation), the hard
 violation rate, steps and returns over `--episodes` seeded episodes, through
 the task's world recipe (a grid policy is a `policy.npz` from `peg-studio
-train`, a car policy an SB3 zip). `--gif` draws the first `--gif-episodes`
+train`, a car policy a `ppo_*.pt` of weights; an SB3 zip runs code when loaded,
+so it is refused unless `--trust` says the user made it). `--gif` draws the first `--gif-episodes`
 episodes through the sim's canvas.
 """
 
@@ -19,12 +20,19 @@ HELP = "roll out a trained policy headless: success, violations, returns; option
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("model", metavar="MODEL", type=Path, help="policy.npz (grid) or .zip (car)")
+    parser.add_argument(
+        "model", metavar="MODEL", type=Path, help="policy.npz (grid) or ppo_*.pt (car)"
+    )
     parser.add_argument("--task", metavar="T", required=True, help="task name or file")
     parser.add_argument(
         "--episodes", type=whole_number(1), default=10, help="episodes (default 10)"
     )
     parser.add_argument("--seed", type=whole_number(0), default=0, help="seed of the first episode")
+    parser.add_argument(
+        "--trust",
+        action="store_true",
+        help="load an SB3 .zip policy, which can run code: only a file you made",
+    )
     parser.add_argument("--gif", metavar="FILE", type=Path, help="write an animated GIF")
     parser.add_argument(
         "--gif-episodes",
@@ -48,7 +56,12 @@ def run(args: argparse.Namespace) -> int:
     if warning:
         print(f"peg-studio replay: warning: {warning}", file=sys.stderr)
     rollouts = world_of(task).recipe.rollouts(
-        task, args.model, episodes=args.episodes, seed=args.seed, frames=bool(args.gif)
+        task,
+        args.model,
+        episodes=args.episodes,
+        seed=args.seed,
+        frames=bool(args.gif),
+        trust=args.trust,
     )
     for episode in range(len(rollouts.success)):
         outcome = (

@@ -81,7 +81,7 @@ class World:
     DAG), "expert" (a hand-written reward, if the world has one)."""
     budget: Budget
     policy_glob: str
-    """The file name pattern of a trained policy in its folder ("policy.npz", "ppo_*.zip")."""
+    """The file name pattern of a trained policy in its folder ("policy.npz", "ppo_*.pt")."""
     previews_rewards: bool = False
     """Whether the recipe can show the inferred rewards before training (a heatmap)."""
 

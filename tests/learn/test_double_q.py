@@ -150,3 +150,29 @@ def test_bad_config_is_a_clear_error(settings, message):
 def test_rewards_of_the_wrong_shape_are_rejected():
     with pytest.raises(ConfigError, match=r"expected \(5,\)"):
         train_double_q(corridor(), np.zeros(3), rng=np.random.default_rng(0))
+
+
+class _WritesMarker:
+    """A pickle whose loading creates the file `path` (what a hostile policy would do)."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+def test_a_policy_npz_holding_pickles_is_refused_without_running_them(tmp_path):
+    marker = tmp_path / "ran"
+    hostile = np.array([_WritesMarker(marker)], dtype=object)
+    np.savez(
+        tmp_path / "policy.npz",
+        q_a=hostile,
+        q_b=hostile,
+        episode_returns=hostile,
+        episode_lengths=hostile,
+    )
+    (tmp_path / "policy.json").write_text('{"config": {}}')
+    with pytest.raises(PegError, match="is not a Double-Q policy file: Object arrays cannot"):
+        QPolicy.load(tmp_path / "policy.npz")
+    assert not marker.exists()

@@ -117,7 +117,7 @@ def tiny_car_policies(car_task, tmp_path_factory):
 
 def test_car_policy_is_saved_beside_what_it_was_trained_on(tiny_car_policies, car_task):
     learned = tiny_car_policies["learned"]
-    assert learned.name == "ppo_learned.zip" and learned.is_file()
+    assert learned.name == "ppo_learned.pt" and learned.is_file()
     assert (learned.parent / "car_reward.pt").is_file()
     metadata = read_metadata(learned)
     assert metadata["task"] == "car-2d" and metadata["task_file_hash"] == car_task.file_hash
@@ -176,3 +176,84 @@ def test_car_training_rejects_bad_requests(car_task, tmp_path):
         train_car_policy(
             load_task("grid-5x5"), "expert", seed=0, total_timesteps=10, out_dir=tmp_path
         )
+
+
+# --- a policy file from someone else never runs code -------------------------------------
+
+
+class _WritesMarker:
+    """A pickle whose loading creates the file `path` (what a hostile policy would do)."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+def _beside(policy, folder, name):
+    """`policy`'s JSON and reward model copied into `folder`, for a policy file `name`."""
+    import shutil
+
+    folder.mkdir(exist_ok=True)
+    shutil.copy(policy.with_suffix(".json"), (folder / name).with_suffix(".json"))
+    shutil.copy(policy.parent / "car_reward.pt", folder / "car_reward.pt")
+    return folder / name
+
+
+def _hostile_sb3_zip(path, marker):
+    """An SB3-shaped zip whose `data` part holds a pickled object with a side effect."""
+    import base64
+    import json
+    import pickle
+    import zipfile
+
+    payload = base64.b64encode(pickle.dumps(_WritesMarker(marker))).decode()
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("data", json.dumps({"policy_class": {":serialized:": payload}}))
+        archive.writestr("policy.pth", b"")
+
+
+def test_an_sb3_zip_is_refused_without_running_its_pickles(tiny_car_policies, car_task, tmp_path):
+    from peg_studio.cli import main
+    from peg_studio.learn.rl.ppo import rollout_policy
+
+    marker = tmp_path / "ran"
+    policy = _beside(tiny_car_policies["learned"], tmp_path / "shared", "ppo_learned.zip")
+    _hostile_sb3_zip(policy, marker)
+    with pytest.raises(PegError, match="pickled objects, which run code when loaded"):
+        rollout_policy(policy, car_task, episodes=1, seed=0)
+    assert main(["replay", str(policy), "--task", "car-2d", "--episodes", "1"]) == 1
+    assert not marker.exists()
+
+
+def test_a_pt_with_a_pickle_is_refused_without_running_it(tiny_car_policies, car_task, tmp_path):
+    import torch
+
+    from peg_studio.learn.rl.ppo import rollout_policy
+
+    marker = tmp_path / "ran"
+    policy = _beside(tiny_car_policies["learned"], tmp_path / "shared", "ppo_learned.pt")
+    torch.save({"weights": _WritesMarker(marker)}, policy)
+    with pytest.raises(PegError, match="not a policy's weights, refused"):
+        rollout_policy(policy, car_task, episodes=1, seed=0)
+    assert not marker.exists()
+
+
+def test_a_trusted_sb3_zip_of_ones_own_replays_as_the_weights_do(
+    tiny_car_policies, car_task, tmp_path
+):
+    from peg_studio.learn.rl import ppo
+
+    weights = tiny_car_policies["learned"]
+    metadata = read_metadata(weights)
+    config = ppo.CarTrainingConfig.from_json(metadata["training"])
+    reward_model = ppo.CarRewardModel.load(weights.parent / "car_reward.pt")
+    env = ppo.make_car_env(car_task, "learned", reward_model=reward_model, config=config)
+    own = _beside(weights, tmp_path / "mine", "ppo_learned.zip")
+    ppo._load_policy(weights, metadata, env, config).save(own)
+    with pytest.raises(PegError, match="--trust"):
+        ppo.rollout_policy(own, car_task, episodes=2, seed=3)
+    trusted = ppo.rollout_policy(own, car_task, episodes=2, seed=3, trust=True)
+    rebuilt = ppo.rollout_policy(weights, car_task, episodes=2, seed=3)
+    np.testing.assert_array_equal(trusted.returns, rebuilt.returns)

@@ -3,6 +3,7 @@ checks, the same errors and write the same policy files."""
 
 import json
 import re
+from pathlib import Path
 
 import pytest
 from session_helpers import record_grid_session
@@ -72,10 +73,8 @@ def test_options_of_another_world_are_refused(one_map, tmp_path, capsys):
 
 
 def test_the_cli_and_the_studio_train_the_same_car_policy(tmp_path, capsys):
-    """PPO on a tiny budget: the network weights in the zip are byte-identical (the zip's
-    other members and the JSON record wall-clock times, so the files as a whole differ)."""
-    import zipfile
-
+    """PPO on a tiny budget: the saved network weights are byte-identical (the JSON records
+    wall-clock times, so it differs)."""
     from peg_studio.experiments.demonstrations import record_synthetic
     from peg_studio.tasks import load_task
     from peg_studio.worlds import world_of
@@ -86,12 +85,9 @@ def test_the_cli_and_the_studio_train_the_same_car_policy(tmp_path, capsys):
     cli, studio = tmp_path / "cli", tmp_path / "studio"
     assert main(["train", *paths, "--out", str(cli), "--timesteps", "128"]) == 0
     result = train_job("car-2d", paths, TrainRequest(budget=128), str(studio))
-    with zipfile.ZipFile(cli / "ppo_learned.zip") as a, zipfile.ZipFile(result["policy"]) as b:
-        assert a.read("policy.pth") == b.read("policy.pth")
+    assert (cli / "ppo_learned.pt").read_bytes() == Path(result["policy"]).read_bytes()
     recipe = world_of(task).recipe
-    again = [
-        recipe.rollouts(task, p / "ppo_learned.zip", episodes=2, seed=0) for p in (cli, studio)
-    ]
+    again = [recipe.rollouts(task, p / "ppo_learned.pt", episodes=2, seed=0) for p in (cli, studio)]
     assert again[0] == again[1]
 
 

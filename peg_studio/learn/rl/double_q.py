@@ -169,7 +169,7 @@ class QPolicy:
             )
         try:
             about = json.loads(about_path.read_text())
-            with np.load(npz) as tables:
+            with np.load(npz, allow_pickle=False) as tables:
                 arrays = {k: tables[k] for k in tables.files}
             return cls(
                 q_a=arrays["q_a"],

@@ -2,14 +2,18 @@
 
 Training reports through the project's progress convention (the SB3 callback
 `TrainingProgressCallback` adapts it; returning False cancels), runs on one torch
-thread so that it can share the machine with a UI, and saves an SB3 zip beside a
-JSON that says what the policy was trained on. `rollout_policy` replays a saved
-policy headless.
+thread so that it can share the machine with a UI, and saves the policy network's
+weights (``ppo_<reward>.pt``, tensors only) beside a JSON that says what it was
+trained on and how to rebuild it. `rollout_policy` replays a saved policy
+headless, loading the weights with ``torch.load(weights_only=True)`` into a PPO
+rebuilt from the JSON: a shared policy file cannot run code. An SB3 zip holds
+pickled objects, which can; it is refused unless the caller trusts the file.
 """
 
 from __future__ import annotations
 
 import json
+import pickle
 import platform
 import time
 from collections.abc import Callable, Mapping
@@ -50,6 +54,8 @@ __all__ = [
 REWARD_SOURCES = ("learned", "expert")
 METADATA_FORMAT = "peg-studio-policy"
 METADATA_VERSION = 1
+POLICY_SUFFIX = ".pt"
+SB3_SUFFIX = ".zip"
 
 
 @dataclass(frozen=True)
@@ -194,7 +200,7 @@ def library_versions() -> dict[str, str]:
 
 
 def write_metadata(model_path: Path, metadata: Mapping[str, Any]) -> Path:
-    """Write the JSON that sits beside a policy zip (`policy.zip` -> `policy.json`)."""
+    """Write the JSON that sits beside a policy (`ppo_learned.pt` -> `ppo_learned.json`)."""
     path = model_path.with_suffix(".json")
     document = {"format": METADATA_FORMAT, "version": METADATA_VERSION, **metadata}
     path.write_text(json.dumps(document, indent=2, sort_keys=True) + "\n", encoding="utf-8")
@@ -202,13 +208,13 @@ def write_metadata(model_path: Path, metadata: Mapping[str, Any]) -> Path:
 
 
 def read_metadata(model_path: str | Path) -> dict[str, Any]:
-    """The JSON beside a policy zip; names the file when it is missing or not ours."""
+    """The JSON beside a policy; names the file when it is missing or not ours."""
     path = Path(model_path).with_suffix(".json")
     try:
         document = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise PegError(
-            f"{path}: missing; a policy zip needs the JSON written beside it by training"
+            f"{path}: missing; a policy needs the JSON written beside it by training"
         ) from None
     except json.JSONDecodeError as error:
         raise PegError(f"{path}: not valid JSON ({error.msg} at line {error.lineno})") from None
@@ -329,7 +335,7 @@ def train_car_policy(
     provenance: Mapping[str, Any] | None = None,
     on_episode: EpisodeCallback | None = None,
 ) -> Path:
-    """Train PPO on the car task with the learned or the expert reward; returns the zip.
+    """Train PPO on the car task with the learned or the expert reward; returns the policy.
 
     Parameters
     ----------
@@ -337,9 +343,10 @@ def train_car_policy(
     reward : "learned" (progress in `reward_model`) or "expert" (`ExpertRewardWrapper`).
     reward_model : `CarRewardModel`, or the path of a saved one; copied beside the policy.
     seed, total_timesteps : PPO's seed and training length.
-    out_dir : gets `ppo_<reward>.zip`, `ppo_<reward>.json` (what it was trained on:
-        task, reward source, seed, timesteps, settings, versions, and `provenance`,
-        e.g. graph weights and demonstrations) and, for "learned", `car_reward.pt`.
+    out_dir : gets `ppo_<reward>.pt` (the policy network's weights), `ppo_<reward>.json`
+        (what it was trained on: task, reward source, seed, timesteps, settings, the
+        spaces, versions, and `provenance`, e.g. graph weights and demonstrations) and,
+        for "learned", `car_reward.pt`.
     progress : `progress(done, total, message)`; False cancels (raises `Cancelled`).
     config : `CarTrainingConfig` (PPO hyperparameters, penalty, episode cap).
     on_episode : `on_episode(episode, episode_return)` per finished training episode.
@@ -363,8 +370,10 @@ def train_car_policy(
         on_episode=on_episode,
     )
     seconds = _elapsed(started)
-    path = out_dir / f"ppo_{reward}.zip"
-    model.save(path)
+    import torch
+
+    path = out_dir / f"ppo_{reward}{POLICY_SUFFIX}"
+    torch.save(model.policy.state_dict(), path)
     write_metadata(
         path,
         {
@@ -378,6 +387,7 @@ def train_car_policy(
             "trained_timesteps": int(model.num_timesteps),
             "train_seconds": seconds,
             "training": config.to_json(),
+            "spaces": _spaces(model.observation_space, model.action_space),
             "provenance": dict(provenance or {}),
             "versions": library_versions(),
         },
@@ -393,18 +403,19 @@ def rollout_policy(
     seed: int,
     frames: bool = False,
     progress: ProgressCallback | None = None,
+    trust: bool = False,
 ) -> RolloutReport:
     """Run `episodes` deterministic episodes of a saved car policy; episode i resets with
     `seed + i`. Success: the goal reached without a hard violation. Returns are in the
     reward the policy was trained on; `frames` keeps a `RecordingCanvas` per step.
+    `trust` allows an SB3 zip (which runs code when loaded): only for a file the user made.
     """
-    from stable_baselines3 import PPO
-
     from peg_studio.sim.canvas import RecordingCanvas
 
     if episodes < 1:
         raise ConfigError(f"episodes must be at least 1, got {episodes}")
     model_path = Path(model_path)
+    _check_policy_file(model_path, trust)
     metadata = read_metadata(model_path)
     if metadata.get("task") != task.name:
         raise PegError(
@@ -419,7 +430,7 @@ def rollout_policy(
         reward_model = CarRewardModel.load(model_path.parent / metadata["reward_model"])
     config = CarTrainingConfig.from_json(metadata["training"])
     env = make_car_env(task, reward, reward_model=reward_model, config=config)
-    policy = PPO.load(model_path, device="cpu")
+    policy = _load_policy(model_path, metadata, env, config)
     success, violations, returns, steps = [], [], [], []
     episode_frames: list[list[Any]] = []
     for episode in range(episodes):
@@ -455,6 +466,61 @@ def rollout_policy(
         frames=episode_frames if frames else None,
         seeds=[seed + episode for episode in range(episodes)],
     )
+
+
+def _check_policy_file(path: Path, trust: bool) -> None:
+    """Refuse what could run code when loaded: an SB3 zip unless trusted, any other file."""
+    if path.suffix == POLICY_SUFFIX or (path.suffix == SB3_SUFFIX and trust):
+        return
+    if path.suffix == SB3_SUFFIX:
+        raise PegError(
+            f"{path}: an SB3 zip holds pickled objects, which run code when loaded; "
+            f"pass --trust only if you made this file, or train again for a {POLICY_SUFFIX} policy"
+        )
+    raise PegError(f"{path}: not a car policy; train one ({POLICY_SUFFIX}, with its .json)")
+
+
+def _spaces(observation_space: Any, action_space: Any) -> dict[str, Any]:
+    """The shapes a policy's network was built for (JSON), checked when it is rebuilt."""
+    return {
+        "observation_shape": list(observation_space.shape),
+        "action_shape": list(action_space.shape),
+    }
+
+
+def _load_policy(
+    path: Path, metadata: Mapping[str, Any], env: Any, config: CarTrainingConfig
+) -> PPO:
+    """A PPO with the saved network: a trusted SB3 zip as SB3 loads it; else the model rebuilt
+    from the JSON (same policy settings, the env's spaces) and the weights loaded as tensors."""
+    import torch
+    from stable_baselines3 import PPO
+
+    if path.suffix == SB3_SUFFIX:
+        return PPO.load(path, device="cpu")
+    built = _spaces(env.observation_space, env.action_space)
+    if metadata.get("spaces") != built:
+        raise PegError(
+            f"{path.with_suffix('.json')}: the policy was built for spaces "
+            f"{metadata.get('spaces')}, but the task's env has {built}; train it again"
+        )
+    kwargs = config.ppo.sb3_kwargs()
+    kwargs["n_steps"], kwargs["batch_size"] = 2, 2  # no rollouts here: a small buffer
+    model = PPO("MlpPolicy", env, device="cpu", verbose=0, **kwargs)
+    try:
+        weights = torch.load(path, map_location="cpu", weights_only=True)
+        model.policy.load_state_dict(weights)
+    except (
+        pickle.UnpicklingError,
+        EOFError,
+        OSError,
+        RuntimeError,
+        ValueError,
+        TypeError,
+    ) as error:
+        reason = (str(error).strip().splitlines() or [type(error).__name__])[0][:200]
+        raise PegError(f"{path}: not a policy's weights, refused ({reason})") from None
+    return model
 
 
 def _draw(env: Any, canvas_class: type) -> Any:

@@ -28,5 +28,5 @@ WORLD = World(
             "long (200k steps)": 200_000,
         },
     ),
-    policy_glob="ppo_*.zip",
+    policy_glob="ppo_*.pt",
 )

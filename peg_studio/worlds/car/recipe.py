@@ -125,11 +125,19 @@ class CarRecipe:
         seed: int,
         frames: bool = False,
         progress: ProgressCallback | None = None,
+        trust: bool = False,
     ) -> Rollouts:
-        """Deterministic episodes of a saved car policy; episode i from seed + i."""
+        """Deterministic episodes of a saved car policy; episode i from seed + i. `trust`
+        allows an SB3 zip, which runs code when loaded (`rollout_policy`)."""
         *_, ppo = _learners()
         report = ppo.rollout_policy(
-            policy_path, task, episodes=episodes, seed=seed, frames=frames, progress=progress
+            policy_path,
+            task,
+            episodes=episodes,
+            seed=seed,
+            frames=frames,
+            progress=progress,
+            trust=trust,
         )
         env = task.make_env()
         bounds = world_bounds(env)

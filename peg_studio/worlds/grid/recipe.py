@@ -372,8 +372,10 @@ class GridRecipe:
         seed: int,
         frames: bool = False,
         progress: ProgressCallback | None = None,
+        trust: bool = False,
     ) -> Rollouts:
-        """Greedy episodes of a saved policy on the map it was trained on; trial i from seed + i."""
+        """Greedy episodes of a saved policy on the map it was trained on; trial i from seed + i.
+        A grid policy is arrays read without unpickling, so `trust` changes nothing."""
         policy = QPolicy.load(policy_path)
         trained_for = policy.metadata.get("task")
         if trained_for not in (None, task.name):
