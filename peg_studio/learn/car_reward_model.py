@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from peg_studio.errors import PegError
+from peg_studio.learn.tensors import load_tensors
 
 if TYPE_CHECKING:
     import torch
@@ -122,15 +123,8 @@ class CarRewardModel:
     @classmethod
     def load(cls, path: str | Path) -> CarRewardModel:
         """Read a model written by `save`; only tensors and plain values are unpickled."""
-        import torch
-
         path = Path(path)
-        try:
-            data = torch.load(path, map_location="cpu", weights_only=True)
-        except FileNotFoundError:
-            raise PegError(f"{path}: no such reward model file") from None
-        except Exception as error:
-            raise PegError(f"{path}: not a PeG Studio car reward model ({error})") from None
+        data = load_tensors(path, "car reward model")
         if not isinstance(data, dict) or data.get("format") != MODEL_FORMAT:
             raise PegError(f"{path}: not a PeG Studio car reward model")
         if data.get("version") != MODEL_VERSION:

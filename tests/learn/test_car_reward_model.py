@@ -57,7 +57,7 @@ def test_save_and_load_round_trip(model, tmp_path):
 
 
 def test_load_rejects_other_files(tmp_path):
-    with pytest.raises(PegError, match="no such reward model"):
+    with pytest.raises(PegError, match="no such car reward model file"):
         CarRewardModel.load(tmp_path / "missing.pt")
     junk = tmp_path / "junk.pt"
     junk.write_text("not a model")
@@ -74,3 +74,24 @@ def test_load_refuses_a_version_it_does_not_read(model, tmp_path):
     torch.save(document, path)
     with pytest.raises(PegError, match=f"version {MODEL_VERSION + 1} is not supported"):
         CarRewardModel.load(path)
+
+
+class _WritesMarker:
+    """A pickle whose loading creates the file `path` (what a hostile model would do)."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+def test_a_reward_model_holding_a_pickle_is_refused_without_running_it(tmp_path):
+    import torch
+
+    marker, hostile = tmp_path / "ran", tmp_path / "car_reward.pt"
+    torch.save({"format": "x", "state_dict": _WritesMarker(marker)}, hostile)
+    with pytest.raises(PegError, match="not a PeG Studio car reward model") as refused:
+        CarRewardModel.load(hostile)
+    assert not marker.exists()
+    assert "\n" not in str(refused.value)

@@ -235,7 +235,7 @@ def test_a_pt_with_a_pickle_is_refused_without_running_it(tiny_car_policies, car
     marker = tmp_path / "ran"
     policy = _beside(tiny_car_policies["learned"], tmp_path / "shared", "ppo_learned.pt")
     torch.save({"weights": _WritesMarker(marker)}, policy)
-    with pytest.raises(PegError, match="not a policy's weights, refused"):
+    with pytest.raises(PegError, match="holds objects other than tensors, which could run code"):
         rollout_policy(policy, car_task, episodes=1, seed=0)
     assert not marker.exists()
 

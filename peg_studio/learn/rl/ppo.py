@@ -13,7 +13,6 @@ pickled objects, which can; it is refused unless the caller trusts the file.
 from __future__ import annotations
 
 import json
-import pickle
 import platform
 import time
 from collections.abc import Callable, Mapping
@@ -29,6 +28,7 @@ from peg_studio.learn.car_reward_model import CarRewardModel
 from peg_studio.learn.car_reward_wrappers import ExpertRewardWrapper, LearnedRewardWrapper
 from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.learn.rl.car_wrappers import CarObservation, ForwardGear
+from peg_studio.learn.tensors import load_tensors
 from peg_studio.progress import ProgressCallback, report
 
 if TYPE_CHECKING:
@@ -493,7 +493,6 @@ def _load_policy(
 ) -> PPO:
     """A PPO with the saved network: a trusted SB3 zip as SB3 loads it; else the model rebuilt
     from the JSON (same policy settings, the env's spaces) and the weights loaded as tensors."""
-    import torch
     from stable_baselines3 import PPO
 
     if path.suffix == SB3_SUFFIX:
@@ -507,19 +506,13 @@ def _load_policy(
     kwargs = config.ppo.sb3_kwargs()
     kwargs["n_steps"], kwargs["batch_size"] = 2, 2  # no rollouts here: a small buffer
     model = PPO("MlpPolicy", env, device="cpu", verbose=0, **kwargs)
+    weights = load_tensors(path, "policy's weights")
     try:
-        weights = torch.load(path, map_location="cpu", weights_only=True)
         model.policy.load_state_dict(weights)
-    except (
-        pickle.UnpicklingError,
-        EOFError,
-        OSError,
-        RuntimeError,
-        ValueError,
-        TypeError,
-    ) as error:
-        reason = (str(error).strip().splitlines() or [type(error).__name__])[0][:200]
-        raise PegError(f"{path}: not a policy's weights, refused ({reason})") from None
+    except (RuntimeError, TypeError, AttributeError) as error:
+        raise PegError(
+            f"{path}: not the weights of the policy its JSON describes; train it again"
+        ) from error
     return model
 
 
