@@ -44,7 +44,7 @@ def test_another_takes_cache_beside_a_session_is_not_used(tmp_path):
 def test_a_cache_claiming_the_texts_digest_but_lying_is_an_error_in_check(tmp_path, capsys):
     long, short = _takes(tmp_path)
     digest = text_digest(short.path.read_bytes())
-    forged = _forge(cache_path(long.path).read_bytes(), source={"blake2b": digest})
+    forged = _forge(cache_path(long.path).read_bytes(), source={"sha256": digest})
     cache_path(short.path).write_bytes(forged)
     assert main(["check", str(short.path)]) == 1
     out = capsys.readouterr().out

@@ -7,7 +7,7 @@ maps the file and makes zero-copy ``numpy.frombuffer`` views, so only the pages
 a caller touches are read (scoring reads just the signals its specs use). The
 cache is replaced atomically, never rewritten in place, so a mapping stays valid.
 
-The cache is valid only for the text it was made from: it holds the BLAKE2b
+The cache is valid only for the text it was made from: it holds the SHA-256
 digest of the file's bytes, and a read hashes the text again (a shared folder's
 cache may have been crafted to score another take; size and modification time
 prove nothing), and only for the format version it was upgraded to (a newer
@@ -56,10 +56,11 @@ def _cache_name(name: str) -> str:
     return name + CACHE_SUFFIX
 
 
-def new_digest() -> hashlib.blake2b:
-    """The hash of a session's text that its cache carries (cheap: about 1 GB/s); the writer
-    feeds it each record as it writes."""
-    return hashlib.blake2b(digest_size=32)
+def new_digest() -> Any:
+    """The hash of a session's text that its cache carries; the writer feeds it each record
+    as it writes. SHA-256: the fastest hashlib digest where the CPU has SHA instructions
+    (about 1 GB/s; BLAKE2b took twice as long on an 8 kB session)."""
+    return hashlib.sha256()
 
 
 def text_digest(data: bytes) -> str:
@@ -98,7 +99,7 @@ def write(session: Session, digest: str) -> None:
     else:
         raw_json = json.dumps(thaw(session.raw), separators=(",", ":")).encode()
     meta = {
-        "source": {"blake2b": digest},
+        "source": {"sha256": digest},
         "header": thaw(session.header),
         "format_version": session.format_version,
         "outcome": session.outcome,
@@ -135,7 +136,7 @@ def load(path: Path, data: bytes) -> Session | None:
         start = _PREFIX.size + meta_length
         meta = json.loads(buffer[_PREFIX.size : start])
         if (
-            meta["source"] != {"blake2b": text_digest(data)}
+            meta["source"] != {"sha256": text_digest(data)}
             or meta["header"]["version"] != FORMAT_VERSION
         ):
             return None

@@ -53,7 +53,7 @@ def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Ses
             f"is a folder, not a session file; pass it to read the {SESSION_SUFFIX} files inside",
         )
     try:
-        data = path.read_bytes()
+        data = _read_text(path, stat.st_size)
     except OSError as error:
         raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
     if use_cache:
@@ -64,6 +64,19 @@ def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Ses
     if use_cache and not session.truncated:
         cache.write(session, cache.text_digest(data))
     return session
+
+
+def _read_text(path: Path, size: int) -> bytes:
+    """The file's bytes, in one system call when it is still `size` long (warm scoring reads
+    thousands of small files: `Path.read_bytes` cost a third more)."""
+    descriptor = os.open(path, os.O_RDONLY)
+    try:
+        data = os.read(descriptor, size)
+        if len(data) < size or len(data) == 0:  # a short read, or it changed since: read on
+            data += b"".join(iter(lambda: os.read(descriptor, 1 << 20), b""))
+        return data
+    finally:
+        os.close(descriptor)
 
 
 def _decode_lines(path: Path, data: bytes) -> tuple[list[Line], bool]:
