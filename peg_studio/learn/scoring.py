@@ -220,15 +220,18 @@ def task_params(sessions: Sequence[Session], task: Task) -> list[dict[str, float
 
     Raises SpecError naming a session whose recorded map the task cannot play.
     """
-    by_map: dict[str, dict[str, float]] = {}
+    by_map: dict[Any, dict[str, float]] = {}
     params = []
     for session in sessions:
-        recorded_map = thaw(session.header["map"])
-        key = json.dumps(recorded_map)
+        recorded_map = session.header["map"]
+        # A grid's map is a tuple of rows, its own key (thawing it per session cost a tenth
+        # of warm scoring); anything else (a car's layout) is keyed by its JSON.
+        plain = isinstance(recorded_map, tuple) and all(type(row) is str for row in recorded_map)
+        key = recorded_map if plain else json.dumps(thaw(recorded_map))
         if key not in by_map:
             try:
-                by_map[key] = task.params_for(recorded_map)
-            except ConfigError as error:
+                by_map[key] = task.params_for(thaw(recorded_map))
+            except (ConfigError, TypeError) as error:
                 raise SpecError(f"{session.path}: the recorded map: {error}") from None
         params.append(by_map[key])
     return params
@@ -356,6 +359,7 @@ class _BatchTasks:
 
     def __init__(self) -> None:
         self._tasks: dict[str, Task] = {}
+        self._named: dict[tuple[str, str], Task] = {}
 
     def __call__(self, name_or_path: str) -> Task:
         task = self._tasks.get(name_or_path)
@@ -366,10 +370,16 @@ class _BatchTasks:
         return task
 
     def of(self, session: Session, task_ref: str | None) -> Task:
-        """The task given to the batch, else the one `session` names (`session_task_file`)."""
+        """The task given to the batch, else the one `session` names (`session_task_file`,
+        looked up once per name and folder: a file system look-up per session cost more)."""
         if task_ref is not None:
             return self(task_ref)
-        return self(session_task_file(session.task_name, session.path).as_posix())
+        where = (session.task_name, os.path.dirname(session.path))
+        task = self._named.get(where)
+        if task is None:
+            task = self(session_task_file(session.task_name, session.path).as_posix())
+            self._named[where] = task
+        return task
 
     def __reduce__(self) -> tuple[type[_BatchTasks], tuple[()]]:
         """A spawned worker starts with none (tasks hold mapping proxies, which do not pickle);
