@@ -56,7 +56,7 @@ def _cache_name(name: str) -> str:
     return name + CACHE_SUFFIX
 
 
-def new_digest() -> Any:
+def new_digest() -> hashlib._Hash:
     """The hash of a session's text that its cache carries; the writer feeds it each record
     as it writes. SHA-256: the fastest hashlib digest where the CPU has SHA instructions
     (about 1 GB/s; BLAKE2b took twice as long on an 8 kB session)."""
