@@ -21,11 +21,12 @@ what it never attempted) are skipped unless asked for.
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import multiprocessing
 import os
 import threading
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -39,7 +40,8 @@ from peg_studio.errors import ConfigError, PegError, SpecError
 from peg_studio.learn.graph import learn_graph, manual_graph, ranking, z_matrix
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.session import Session, iter_session_paths, read_session
-from peg_studio.tasks import Spec, Task, load_task
+from peg_studio.session.model import thaw
+from peg_studio.tasks import Spec, Task, load_task, session_task_file
 
 __all__ = [
     "BatchScores",
@@ -185,13 +187,15 @@ def weighting_name(task: Task, graph: nx.DiGraph | str) -> str:
 def robustness_matrix(sessions: Sequence[Session], task: Task) -> NDArray[np.float64]:
     """``rho[i, j]``: session i's robustness at t = 0 for the task's spec j, batched per spec.
 
-    Each session's own recorded params (``T_goal``, ...) and step length are used.
+    Each session's params (``T_goal``, ...) come from the task and the session's recorded
+    map (`Task.params_for`), not from its header; its own step length is used.
     Raises SpecError naming the first session that cannot be scored.
     """
     rho = np.empty((len(sessions), len(task.specs)))
+    all_params = task_params(sessions, task)
     for group in _groups_by_dt(sessions):
         members = [sessions[i] for i in group]
-        params = [session.params for session in members]
+        params = [all_params[i] for i in group]
         for j, spec in enumerate(task.specs):
             # Only the signals the spec reads: the engine checks every signal it is given.
             # A session it cannot score is scored alone below, with all its signals, so
@@ -207,8 +211,30 @@ def robustness_matrix(sessions: Sequence[Session], task: Task) -> NDArray[np.flo
                 )
             except SpecError:
                 for i, session in zip(group, members, strict=True):
-                    rho[i, j] = _session_rho(session, spec)
+                    rho[i, j] = _session_rho(session, spec, all_params[i])
     return rho
+
+
+def task_params(sessions: Sequence[Session], task: Task) -> list[dict[str, float]]:
+    """Each session's params by `Task.params_for`, computed once per distinct map.
+
+    Raises SpecError naming a session whose recorded map the task cannot play.
+    """
+    by_map: dict[Any, dict[str, float]] = {}
+    params = []
+    for session in sessions:
+        recorded_map = session.header["map"]
+        # A grid's map is a tuple of rows, its own key (thawing it per session cost a tenth
+        # of warm scoring); anything else (a car's layout) is keyed by its JSON.
+        plain = isinstance(recorded_map, tuple) and all(type(row) is str for row in recorded_map)
+        key = recorded_map if plain else json.dumps(thaw(recorded_map))
+        if key not in by_map:
+            try:
+                by_map[key] = task.params_for(thaw(recorded_map))
+            except (ConfigError, TypeError) as error:
+                raise SpecError(f"{session.path}: the recorded map: {error}") from None
+        params.append(by_map[key])
+    return params
 
 
 def _groups_by_dt(sessions: Sequence[Session]) -> list[list[int]]:
@@ -218,9 +244,9 @@ def _groups_by_dt(sessions: Sequence[Session]) -> list[list[int]]:
     return list(groups.values())
 
 
-def _session_rho(session: Session, spec: Spec) -> float:
+def _session_rho(session: Session, spec: Spec, params: Mapping[str, float]) -> float:
     try:
-        signal = stl.robustness(spec.parsed, session.signals, params=session.params, dt=session.dt)
+        signal = stl.robustness(spec.parsed, session.signals, params=params, dt=session.dt)
     except SpecError as error:
         raise SpecError(f"{session.path}: spec {spec.name}: {error}") from None
     return float(signal[0])
@@ -333,6 +359,7 @@ class _BatchTasks:
 
     def __init__(self) -> None:
         self._tasks: dict[str, Task] = {}
+        self._named: dict[tuple[str, str], Task] = {}
 
     def __call__(self, name_or_path: str) -> Task:
         task = self._tasks.get(name_or_path)
@@ -340,6 +367,18 @@ class _BatchTasks:
             task = load_task(name_or_path)
             task = self._tasks.setdefault(task.path.as_posix(), task)
             self._tasks[name_or_path] = task
+        return task
+
+    def of(self, session: Session, task_ref: str | None) -> Task:
+        """The task given to the batch, else the one `session` names (`session_task_file`,
+        looked up once per name and folder: a file system look-up per session cost more)."""
+        if task_ref is not None:
+            return self(task_ref)
+        where = (session.task_name, os.path.dirname(session.path))
+        task = self._named.get(where)
+        if task is None:
+            task = self(session_task_file(session.task_name, session.path).as_posix())
+            self._named[where] = task
         return task
 
     def __reduce__(self) -> tuple[type[_BatchTasks], tuple[()]]:
@@ -388,7 +427,7 @@ def _score_chunk(
             if reason is not None:
                 results[index] = Skipped(path, reason)
                 continue
-            task = tasks(task_ref or session.task_name)
+            task = tasks.of(session, task_ref)
             _check_same_world(session, task)
         except PegError as error:
             results[index] = ScoreError(path, str(error))
@@ -524,7 +563,7 @@ def _load_first_task(files: Sequence[str], task_ref: str | None, tasks: _BatchTa
     A file that fails here fails again, reported, when its chunk is scored.
     """
     with contextlib.suppress(PegError):
-        tasks(task_ref or read_session(files[0]).task_name)
+        tasks.of(read_session(files[0]), task_ref)
 
 
 def _rank(

@@ -52,18 +52,31 @@ def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Ses
             path,
             f"is a folder, not a session file; pass it to read the {SESSION_SUFFIX} files inside",
         )
-    if use_cache:
-        cached = cache.load(path, stat)
-        if cached is not None:
-            return cached
     try:
-        data = path.read_bytes()
+        data = _read_text(path, stat.st_size)
     except OSError as error:
         raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
+    if use_cache:
+        cached = cache.load(path, data)
+        if cached is not None:
+            return cached
     session = parse_session(path, data)
     if use_cache and not session.truncated:
-        cache.write(session, data, stat)
+        cache.write(session, cache.text_digest(data))
     return session
+
+
+def _read_text(path: Path, size: int) -> bytes:
+    """The file's bytes, in one system call when it is still `size` long (warm scoring reads
+    thousands of small files: `Path.read_bytes` cost a third more)."""
+    descriptor = os.open(path, os.O_RDONLY)
+    try:
+        data = os.read(descriptor, size)
+        if len(data) < size or len(data) == 0:  # a short read, or it changed since: read on
+            data += b"".join(iter(lambda: os.read(descriptor, 1 << 20), b""))
+        return data
+    finally:
+        os.close(descriptor)
 
 
 def _decode_lines(path: Path, data: bytes) -> tuple[list[Line], bool]:
