@@ -6,6 +6,7 @@
 """
 
 from peg_studio.stl.ast import Formula
+from peg_studio.stl.explain import Explanation, explain
 from peg_studio.stl.monitor import PrefixMonitor
 from peg_studio.stl.offline import (
     normalize,
@@ -18,8 +19,10 @@ from peg_studio.stl.offline import (
 from peg_studio.stl.parser import parse
 
 __all__ = [
+    "Explanation",
     "Formula",
     "PrefixMonitor",
+    "explain",
     "normalize",
     "param_names",
     "parse",
