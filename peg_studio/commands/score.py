@@ -7,6 +7,8 @@ file that cannot be read or scored is reported and the rest is scored; the
 exit status is then 1. Discarded sessions are skipped unless
 ``--include-discarded``, incomplete ones (stopped before the episode ended)
 unless ``--include-incomplete``. The output names the weights behind the scores.
+``--explain`` adds, per session and spec, the comparison and the moment that
+decide its robustness (`peg_studio.stl.explain`).
 """
 
 from __future__ import annotations
@@ -38,6 +40,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--workers", type=whole_number(1), default=1, metavar="N", help="processes (1)"
     )
     parser.add_argument(
+        "--explain",
+        action="store_true",
+        help="say per spec which comparison and moment decide its robustness",
+    )
+    parser.add_argument(
         "--include-discarded", action="store_true", help="score discarded sessions too"
     )
     parser.add_argument(
@@ -62,10 +69,19 @@ def run(args: argparse.Namespace) -> int:
         include_incomplete=args.include_incomplete,
         progress=TerminalProgress(sys.stderr),
     )
+    explanations = _explanations(result, args.task) if args.explain else {}
     if args.format == "json":
-        _print_json(result.as_json())
+        document = result.as_json()
+        for line in document["sessions"]:
+            for name, spec in line["specs"].items():
+                if line["path"] in explanations:
+                    spec["explanation"] = explanations[line["path"]][name].as_json()
+        _print_json(document)
+    elif args.format == "csv":
+        _print_csv(result)
     else:
-        (_print_csv if args.format == "csv" else _print_table)(result)
+        _print_table(result, explanations)
+    if args.format != "json":
         for error in result.errors:
             where = "" if error.error.startswith(error.path) else f"{error.path}: "
             print(f"error: {where}{error.error}", file=sys.stderr)
@@ -76,6 +92,33 @@ def run(args: argparse.Namespace) -> int:
     for kind, count in reasons.items():
         print(f"skipped {count} {kind} session{'s' * (count != 1)}", file=sys.stderr)
     return 1 if result.errors else 0
+
+
+def _explanations(result, task_ref: str | None) -> dict[str, dict]:
+    """Per scored session's path, spec name -> `Explanation` (the files are read again)."""
+    from peg_studio.errors import PegError
+    from peg_studio.session import read_session
+    from peg_studio.stl import explain
+    from peg_studio.tasks import load_task
+
+    tasks = {}
+    explained = {}
+    for line in result.sessions:
+        try:
+            session = read_session(line.path)
+            name = task_ref or session.task_name
+            if name not in tasks:
+                tasks[name] = load_task(name)
+            task = tasks[name]
+            explained[line.path] = {
+                spec.name: explain(
+                    spec.parsed, session.signals, params=session.params, dt=session.dt
+                )
+                for spec in task.specs
+            }
+        except PegError as error:  # the file changed since it was scored
+            print(f"error: {line.path}: cannot explain: {error}", file=sys.stderr)
+    return explained
 
 
 def _print_json(document: dict) -> None:
@@ -117,7 +160,7 @@ def _print_csv(result) -> None:
         )
 
 
-def _print_table(result) -> None:
+def _print_table(result, explanations: dict[str, dict]) -> None:
     by_task: dict[str, list] = {}
     for line in result.sessions:
         by_task.setdefault(line.task, []).append(line)
@@ -144,6 +187,8 @@ def _print_table(result) -> None:
             cells = [f"{line.rank:>4}", f"{line.score:+.4f}", f"{line.steps:>5}", *spec_cells]
             suffix = " (truncated)" if line.truncated else ""
             print("  ".join(cells) + f"  {line.path}{suffix}")
+            for name, explanation in explanations.get(line.path, {}).items():
+                print(f"      {explanation.text(name)}")
     if result.sessions:
         print("rho per spec; ! marks a violated spec")
     else:
