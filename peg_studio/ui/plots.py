@@ -87,8 +87,12 @@ def robustness_plot(
     *,
     dt: float | None = None,
     title: str = "Robustness over time",
+    moments: Mapping[str, int] | None = None,
 ) -> Plot:
-    """One line per specification: its robustness signal at each step (>= 0 is satisfied)."""
+    """One line per specification: its robustness signal at each step (>= 0 is satisfied).
+
+    `moments` gives, per specification, the sample that decides its score: marked on its
+    line with a ring at the height of the score (the line's value at step 0)."""
     figure = _figure(size_px)
     axes = figure.add_axes((0.09, 0.16, 0.88, 0.72))
     _style(axes)
@@ -106,6 +110,17 @@ def robustness_plot(
             label=label,
             linestyle="-" if hard.get(name) else "--",
         )
+        moment = (moments or {}).get(name)
+        if moment is not None and np.isfinite(values[0]):
+            axes.plot(
+                [moment * scale],
+                [values[0]],
+                marker="o",
+                markersize=8,
+                markerfacecolor="none",
+                markeredgewidth=2,
+                color=SERIES[index % len(SERIES)],
+            )
     axes.axhline(0.0, color=_hex(theme.TEXT_DIM), linewidth=0.8)
     axes.set_xlim(0, max((length - 1) * scale, scale))
     axes.set_xlabel("time (s)" if dt else "step")

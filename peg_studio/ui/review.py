@@ -2,7 +2,9 @@
 
 Selecting a row prepares, in a job thread, the robustness plot (matplotlib
 Agg) and a re-simulated playback of the demonstration; the timeline slider,
-the arrow keys or a click on the plot scrub through it.
+the arrow keys or a click on the plot scrub through it. Each spec's deciding
+moment (`peg_studio.stl.explain`) is ringed on the plot; J jumps the replay to
+the next one, violated specs first, and the caption says why.
 """
 
 from __future__ import annotations
@@ -40,7 +42,8 @@ CAPTION_HEIGHT = 22
 
 
 def prepare_review(task: Task, session: Any, *, progress: Any = None) -> tuple:
-    """Every spec's robustness signal and the playback of one session (a job thread)."""
+    """Every spec's robustness signal and explanation, and the playback of one session
+    (a job thread)."""
     from peg_studio import stl
 
     curves = {
@@ -49,16 +52,37 @@ def prepare_review(task: Task, session: Any, *, progress: Any = None) -> tuple:
         )
         for spec in task.specs
     }
-    return curves, DemoPlayback(task, session, progress=progress)
+    explanations = {
+        spec.name: stl.explain(spec.parsed, session.signals, params=session.params, dt=session.dt)
+        for spec in task.specs
+    }
+    return curves, explanations, DemoPlayback(task, session, progress=progress)
 
 
 def draw_robustness(
-    task: Task, session: Any, curves: dict, size_px: tuple[int, int], *, progress: Any = None
+    task: Task,
+    session: Any,
+    curves: dict,
+    explanations: dict,
+    size_px: tuple[int, int],
+    *,
+    progress: Any = None,
 ):
     """The robustness-over-time plot at `size_px` (a job thread: matplotlib is slow)."""
     hard = {spec.name: spec.hard for spec in task.specs}
     title = f"Robustness over time · {session.path.stem}"
-    return robustness_plot(curves, hard, size_px, dt=session.dt, title=title)
+    moments = {
+        name: explanation.sample
+        for name, explanation in explanations.items()
+        if explanation.sample is not None
+    }
+    return robustness_plot(curves, hard, size_px, dt=session.dt, title=title, moments=moments)
+
+
+def deciding_order(task: Task, explanations: dict) -> list[str]:
+    """The specs with a deciding moment, violated ones first, each group in the task's order."""
+    names = [spec.name for spec in task.specs if explanations[spec.name].sample is not None]
+    return sorted(names, key=lambda name: explanations[name].satisfied)
 
 
 def session_columns(task: Task) -> list[Column]:
@@ -109,6 +133,9 @@ class ReviewScene(GuiScene):
         self.plot_surface: pygame.Surface | None = None
         self.plot_job: Job | None = None
         self.curves: dict | None = None
+        self.explanations: dict | None = None
+        self.explained: str | None = None
+        """The spec whose deciding moment J jumped to last (the caption says why)."""
         self.playback: DemoPlayback | None = None
         self.position = 0.0
         self.playing = False
@@ -201,6 +228,7 @@ class ReviewScene(GuiScene):
             self.task,
             self.selected_entry.session,
             self.curves,
+            self.explanations,
             self.plot_rect.size,
         )
 
@@ -247,7 +275,22 @@ class ReviewScene(GuiScene):
             self.position = float(self.playback.steps)
         elif key == pygame.K_g:
             return self._open_graph()
+        elif key == pygame.K_j:
+            self.jump_to_next_deciding_moment()
         return None
+
+    def jump_to_next_deciding_moment(self) -> None:
+        """Put the replay at the sample that decides the next spec's score (violated first)."""
+        if self.playback is None or self.explanations is None:
+            return
+        order = deciding_order(self.task, self.explanations)
+        if not order:
+            return
+        following = order.index(self.explained) + 1 if self.explained in order else 0
+        self.explained = order[following % len(order)]
+        self._set_playing(False)
+        sample = self.explanations[self.explained].sample
+        self.position = float(min(sample, self.playback.steps))
 
     def on_event(self, event: Any) -> Transition | None:
         if self.table.handle_event(event):
@@ -302,6 +345,7 @@ class ReviewScene(GuiScene):
             entry.session,
         )
         self.curves = self.plot = self.plot_surface = self.playback = None
+        self.explanations = self.explained = None
 
     # --- simulation --------------------------------------------------------------------------
 
@@ -320,7 +364,7 @@ class ReviewScene(GuiScene):
                 self.plot_surface = image_surface(self.plot.data, self.plot.size)
                 self.extra_targets = self._targets()
             elif self.selected_entry is not None:
-                self.curves, self.playback = job.result
+                self.curves, self.explanations, self.playback = job.result
                 self.position = 0.0
                 self.resize(self.context.window_size)
         return None
@@ -358,7 +402,15 @@ class ReviewScene(GuiScene):
         step_rect = pygame.Rect((0, 0), measure.size(step))
         step_rect.midleft = area.midleft
         items = [(step, theme.TEXT, step_rect)]
-        if self.playback.diverges_at is not None:
+        if self.explained is not None and self.explanations is not None:
+            explanation = self.explanations[self.explained]
+            room = area.right - step_rect.right - theme.PADDING
+            note = fit_text(explanation.text(self.explained), room, theme.FONT_SMALL)
+            note_rect = pygame.Rect((0, 0), measure.size(note))
+            note_rect.midright = area.midright
+            tone = theme.robustness_colour(explanation.robustness)
+            items.append((note, tone, note_rect))
+        elif self.playback.diverges_at is not None:
             room = area.right - step_rect.right - theme.PADDING
             note = f"replay differs from the recording from step {self.playback.diverges_at}"
             note = fit_text(note, room, theme.FONT_SMALL)
