@@ -118,6 +118,7 @@ class RecordScene(GuiScene):
         self.flashed = 0
         """Violations of the current take already flashed."""
         self.dismissed: TakeEnd | None = None
+        self._explained: tuple[TakeEnd, dict[str, Any]] | None = None
         """The last take's end once the person closed its summary."""
         self.stale_view = False
         """The env was reset for the next take while the summary showed the last one's end."""
@@ -636,6 +637,10 @@ class RecordScene(GuiScene):
             hard = " (hard)" if spec.hard else ""
             shown = "–" if value is None else _format_rho(value)
             lines.append((f"{spec.name}{hard}: {verdict}, robustness {shown}", tone, False))
+            explanation = self.explanations(end).get(spec.name)
+            if value is not None and value < 0 and explanation is not None:
+                why = f"    {explanation.when()}: {explanation.reason()}"
+                lines.append((why, theme.TEXT_DIM, False))
         weights = "the task's manual DAG" if self.task.manual_dag else "uniform weights"
         if session.outcome == "discarded":
             lines.append(("Not scored: discarded takes do not count", theme.TEXT_DIM, False))
@@ -653,6 +658,24 @@ class RecordScene(GuiScene):
             lines.append((rank, theme.TEXT, False))
         lines.append((f"File: {session.path.name}", theme.TEXT_DIM, False))
         return lines
+
+    def explanations(self, end: TakeEnd) -> dict[str, Any]:
+        """Each spec's deciding comparison and moment over the take (`stl.explain`), worked
+        out once per take: the summary is drawn every frame."""
+        if self._explained is None or self._explained[0] is not end:
+            from peg_studio import stl
+
+            session = end.session
+            explained = {}
+            for spec in self.task.specs:
+                try:
+                    explained[spec.name] = stl.explain(
+                        spec.parsed, session.signals, params=session.params, dt=session.dt
+                    )
+                except PegError:  # a missing or undefined signal: the line shows the value only
+                    continue
+            self._explained = (end, explained)
+        return self._explained[1]
 
     def summary_layout(
         self, end: TakeEnd

@@ -8,6 +8,7 @@ import numpy as np
 import pygame
 import pytest
 
+from peg_studio import stl
 from peg_studio.input.fake import FakeBackend, FakeJoystick
 from peg_studio.session import read_session
 from peg_studio.session.take import TakeState
@@ -122,6 +123,9 @@ def test_the_car_s_clearance_is_drawn_warns_flashes_and_ends_in_a_red_summary(st
     assert texts[0] == f"avoid_obstacles broken at {moment}"
     assert record._alert()[0] == f"BROKEN: avoid_obstacles at {moment}"  # until dismissed
     assert "avoid_obstacles (hard): violated, robustness " in texts[2]
+    why = stl.explain(record.task.specs[0].parsed, session.signals, params=session.params, dt=0.1)
+    assert texts[3] == f"    {why.when()}: {why.reason()}"  # the closest approach
+    assert texts[3].startswith("    at ") and ": d_obs = " in texts[3] and "< 3" in texts[3]
 
     entry = record.summary_entry
     score_line = f"Score {entry.score:+.3f} (weights: the task's manual DAG)"
