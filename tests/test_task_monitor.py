@@ -80,5 +80,5 @@ def test_an_update_before_an_episode_and_a_nested_temporal_spec_are_refused():
     monitor = TaskMonitor(_specs(Spec("nested", "G(F(x > 0))")))
     with pytest.raises(PegError, match=r"no episode: reset\(params\)"):
         monitor.update({"x": 1.0})
-    with pytest.raises(SpecError, match="temporal operator inside another one"):
+    with pytest.raises(SpecError, match="without a bound inside another temporal operator"):
         monitor.reset(None)

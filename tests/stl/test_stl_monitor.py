@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from random_stl import random_formula, random_signals
 
 from peg_studio.errors import SpecError
 from peg_studio.stl import PrefixMonitor, ast, parse, robustness
@@ -77,11 +78,50 @@ def test_task_spec_with_params_and_units():
 
 @pytest.mark.parametrize(
     "formula",
-    ["G(F(x > 1))", "F[0,5](x > 1 U y > 0)", "(G x > 1) U y > 0", "x > 0 and not G(once x > 1)"],
+    ["G(F(x > 1))", "F[0,5](x > 1 U y > 0)", "(G x > 1) U y > 0", "once(F x > 0)"],
 )
-def test_nested_temporal_operators_are_refused(formula):
-    with pytest.raises(SpecError, match="live monitoring is not supported"):
+def test_an_unbounded_future_operator_inside_a_temporal_one_is_refused(formula):
+    with pytest.raises(SpecError, match="an operator without a bound inside another temporal"):
         PrefixMonitor(formula)
+
+
+def _prefix_values(formula, trace, params=None, dt=None):
+    monitor = PrefixMonitor(formula, params, dt=dt)
+    return [
+        monitor.update({name: values[step] for name, values in trace.items()})
+        for step in range(len(next(iter(trace.values()))))
+    ]
+
+
+def test_nested_formulas_match_offline_robustness_on_every_prefix_exactly():
+    rng = np.random.default_rng(18)
+    monitored = 0
+    for _ in range(300):
+        formula = random_formula(rng, int(rng.integers(1, 5)))
+        trace = random_signals(rng, int(rng.integers(1, 40)))
+        try:
+            live = _prefix_values(formula, trace)
+        except SpecError as error:
+            assert "without a bound inside another temporal operator" in str(error)
+            continue
+        monitored += 1
+        expected = [
+            robustness(formula, {name: values[: step + 1] for name, values in trace.items()})[0]
+            for step in range(len(live))
+        ]
+        assert live == expected, formula
+    assert monitored > 200
+
+
+def test_a_request_answered_within_its_window_and_one_answered_too_late():
+    formula = "G(p > 0 -> F[0,2] q > 0)"
+    trace = {
+        "p": [1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+        "q": [-1.0, -2.0, 3.0, -1.0, -1.0, -1.0, 2.0],
+    }
+    live = _prefix_values(formula, trace)
+    assert live[2] == 3.0  # the first request is answered at sample 2
+    assert live[3:] == [-1.0, -1.0, -1.0, -1.0]  # the second one never is within 2 samples
 
 
 def test_bad_steps_are_reported():
