@@ -41,7 +41,7 @@ from peg_studio.stl.offline import (
 )
 
 INF = math.inf
-_BOOLEAN = (ast.Not, ast.And, ast.Or, ast.Implies)
+_BOOLEAN = (ast.Not, ast.And, ast.Or, ast.Implies, ast.Iff, ast.Xor)
 _FUTURE = (ast.Always, ast.Eventually, ast.Until)
 _PAST = (ast.Historically, ast.Once, ast.Since)
 
@@ -121,8 +121,8 @@ class PrefixMonitor:
             return self._horizons[id(node)]
         if not isinstance(node, (ast.Compare, *_BOOLEAN, *_FUTURE, *_PAST)):
             raise SpecError(
-                f"live monitoring is not supported yet for {type(node).__name__} ({node}): "
-                "score the recording with robustness() instead"
+                f"live monitoring is not supported for {node}: {type(node).__name__.lower()} "
+                "is scored offline only; score the recorded prefix with robustness()"
             )
         window = self._context.window(getattr(node, "interval", None))
         self._windows[id(node)] = window
@@ -252,7 +252,7 @@ class PrefixMonitor:
         match node:
             case ast.Compare():  # final at once: only the newest sample is open
                 return np.array([float(evaluate(node, self._context))])
-            case ast.Not() | ast.And() | ast.Or() | ast.Implies():
+            case ast.Not() | ast.And() | ast.Or() | ast.Implies() | ast.Iff() | ast.Xor():
                 operands = [self._tail(child, start) for child in _operands(node)]
                 return np.asarray(combine(node, *operands))
             case ast.Always(operand) | ast.Eventually(operand):

@@ -45,6 +45,7 @@ def prepare_review(task: Task, session: Any, *, progress: Any = None) -> tuple:
     """Every spec's robustness signal and explanation, and the playback of one session
     (a job thread)."""
     from peg_studio import stl
+    from peg_studio.errors import SpecError
 
     curves = {
         spec.name: stl.robustness(
@@ -52,10 +53,14 @@ def prepare_review(task: Task, session: Any, *, progress: Any = None) -> tuple:
         )
         for spec in task.specs
     }
-    explanations = {
-        spec.name: stl.explain(spec.parsed, session.signals, params=session.params, dt=session.dt)
-        for spec in task.specs
-    }
+    explanations = {}
+    for spec in task.specs:
+        try:
+            explanations[spec.name] = stl.explain(
+                spec.parsed, session.signals, params=session.params, dt=session.dt
+            )
+        except SpecError:  # an operator explanations do not follow yet: the curve alone
+            continue
     return curves, explanations, DemoPlayback(task, session, progress=progress)
 
 
@@ -81,7 +86,11 @@ def draw_robustness(
 
 def deciding_order(task: Task, explanations: dict) -> list[str]:
     """The specs with a deciding moment, violated ones first, each group in the task's order."""
-    names = [spec.name for spec in task.specs if explanations[spec.name].sample is not None]
+    names = [
+        spec.name
+        for spec in task.specs
+        if spec.name in explanations and explanations[spec.name].sample is not None
+    ]
     return sorted(names, key=lambda name: explanations[name].satisfied)
 
 

@@ -83,3 +83,8 @@ def test_params_are_not_listed_as_signal_values():
 def test_bad_trace_is_refused_as_robustness_refuses_it():
     with pytest.raises(SpecError, match="unknown signal 'y'"):
         explain("G(y > 0)", {"x": [1.0]})
+
+
+def test_an_operator_explanations_do_not_follow_yet_is_named():
+    with pytest.raises(SpecError, match=r"explanations are not supported yet for Iff"):
+        explain("G(x > 0 iff y > 0)", {"x": [1.0], "y": [2.0]})

@@ -19,7 +19,7 @@ def random_proposition(rng: np.random.Generator, depth: int = 1) -> ast.Formula:
         op = ast.COMPARISONS[rng.integers(len(ast.COMPARISONS))]
         name = ast.Name(SIGNALS[rng.integers(2)])
         return ast.Compare(op, name, ast.Number(float(np.round(rng.normal(), 1))))
-    node_type = (ast.And, ast.Or, ast.Implies)[rng.integers(3)]
+    node_type = (ast.And, ast.Or, ast.Implies, ast.Iff, ast.Xor)[rng.integers(5)]
     return node_type(random_proposition(rng, depth - 1), random_proposition(rng, depth - 1))
 
 
@@ -43,7 +43,7 @@ def random_monitorable(rng: np.random.Generator, depth: int = 2) -> ast.Formula:
         return node_type(random_proposition(rng), interval)
     if kind == 2:
         return ast.Not(random_monitorable(rng, depth - 1))
-    node_type = (ast.And, ast.Or, ast.Implies)[rng.integers(3)]
+    node_type = (ast.And, ast.Or, ast.Implies, ast.Iff, ast.Xor)[rng.integers(5)]
     return node_type(random_monitorable(rng, depth - 1), random_monitorable(rng, depth - 1))
 
 
@@ -82,6 +82,14 @@ def test_task_spec_with_params_and_units():
 )
 def test_an_unbounded_future_operator_inside_a_temporal_one_is_refused(formula):
     with pytest.raises(SpecError, match="an operator without a bound inside another temporal"):
+        PrefixMonitor(formula)
+
+
+@pytest.mark.parametrize(
+    "formula", ["prev (x > 1)", "x > 0 and next (x > 1)", "rise (x > 1)", "x > 0 unless y > 0"]
+)
+def test_operators_scored_offline_only_are_refused(formula):
+    with pytest.raises(SpecError, match=r"live monitoring is not supported.*scored offline only"):
         PrefixMonitor(formula)
 
 
