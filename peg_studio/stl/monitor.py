@@ -101,6 +101,7 @@ class PrefixMonitor:
         self._windows: dict[int, tuple[int, int] | None] = {}
         self._horizons: dict[int, float] = {}
         self._finite: list[ast.Formula] = []  # children before parents
+        self._propositions: set[int] = set()  # nodes of finite horizon without temporal ones
         self._top: list[ast.Formula] = []  # unbounded nodes, children before parents
         self._plan(self.formula, top=True)
         self._names = sorted(self.signals)
@@ -128,7 +129,8 @@ class PrefixMonitor:
         self._windows[id(node)] = window
         unbounded = isinstance(node, _FUTURE) and window is None
         child_top = top and isinstance(node, _BOOLEAN)
-        operands = () if isinstance(node, ast.Compare) else _operands(node)
+        propositional = not ast.is_temporal(node)  # one leaf: fixed by its own sample
+        operands = () if propositional else _operands(node)
         horizons = [self._plan(child, top=child_top) for child in operands]
         horizon = max(horizons, default=0.0)
         if unbounded:
@@ -141,6 +143,8 @@ class PrefixMonitor:
                 "inside another temporal operator; score the recording with robustness() instead"
             )
         self._horizons[id(node)] = horizon
+        if propositional:
+            self._propositions.add(id(node))
         if math.isinf(horizon):
             if unbounded:
                 self._top.append(node)
@@ -166,6 +170,9 @@ class PrefixMonitor:
         self.steps += 1
         with np.errstate(all="ignore"):  # 0/0 is reported by Evaluation.defined
             for node in self._finite:  # children first: each node's open values once a step
+                if id(node) in self._propositions:  # final at once
+                    self._finals[id(node)].append(float(evaluate(node, self._context)))
+                    continue
                 start = self._final_count(node)
                 values = self._evaluate_open(node, start)
                 if start <= self.steps - 1 - self._horizons[id(node)]:
@@ -203,8 +210,9 @@ class PrefixMonitor:
         ready = self._final_count(operand)
         done = self._done(node)
         if ready > done:
-            fresh = self._finals[id(operand)].window(done, ready)
-            state[0] = float(ufunc(state[0], ufunc.reduce(fresh)))
+            take = min if ufunc is np.minimum else max  # on Python floats: one a step
+            for value in self._finals[id(operand)].window(done, ready).tolist():
+                state[0] = take(state[0], value)
             self._folded[id(node)] = ready
 
     def _done(self, node: ast.Formula) -> int:
@@ -237,6 +245,8 @@ class PrefixMonitor:
         """The values of a node of finite horizon at samples start .. steps-1 over the prefix
         so far, `start` at most its count of final values: those, then its open values."""
         final = self._final_count(node)
+        if id(node) in self._propositions:
+            return self._finals[id(node)].window(start, final)
         if final == start:
             return self._open[id(node)]
         return np.concatenate((self._finals[id(node)].window(start, final), self._open[id(node)]))
@@ -250,8 +260,6 @@ class PrefixMonitor:
             return np.empty(0)
         window = self._windows[id(node)]
         match node:
-            case ast.Compare():  # final at once: only the newest sample is open
-                return np.array([float(evaluate(node, self._context))])
             case ast.Not() | ast.And() | ast.Or() | ast.Implies() | ast.Iff() | ast.Xor():
                 operands = [self._tail(child, start) for child in _operands(node)]
                 return np.asarray(combine(node, *operands))
