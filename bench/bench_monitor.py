@@ -2,9 +2,10 @@
 
 Run: .venv/bin/python bench/bench_monitor.py
 For each formula, a `PrefixMonitor` is fed 1e5 random samples; the table gives
-the mean cost of a step over the 1,000 steps ending at step 1e3, 1e4 and 1e5,
-and, for comparison, what recomputing the whole prefix offline costs at that
-length (the live panel's way before the monitor handled nested formulas).
+the median cost of a step over the 1,000 steps ending at step 1e3, 1e4 and 1e5
+(the median: other processes on the machine add spikes), and, for comparison,
+what recomputing the whole prefix offline costs at 1e4 samples, once a step
+(the way to get a nested formula's live value before the monitor handled it).
 """
 
 from __future__ import annotations
@@ -34,13 +35,13 @@ def main() -> None:
     for formula in FORMULAS:
         monitor = PrefixMonitor(formula)
         per_step = []
-        start = 0.0
+        timings = []
         for index, step in enumerate(steps, start=1):
-            if index % WINDOW == 1:
-                start = time.perf_counter()
+            began = time.perf_counter()
             monitor.update(step)
+            timings.append(time.perf_counter() - began)
             if index in CHECKPOINTS:
-                per_step.append(1e6 * (time.perf_counter() - start) / WINDOW)
+                per_step.append(1e6 * float(np.median(timings[-WINDOW:])))
         assert monitor.value == robustness(formula, trace)[0]  # exact on the whole take
         prefix = {name: values[:10_000] for name, values in trace.items()}
         began = time.perf_counter()
