@@ -9,6 +9,7 @@ from peg_studio.stl.ast import Formula
 from peg_studio.stl.explain import Explanation, explain
 from peg_studio.stl.monitor import PrefixMonitor
 from peg_studio.stl.offline import (
+    check_bounds,
     normalize,
     param_names,
     robustness,
@@ -17,15 +18,18 @@ from peg_studio.stl.offline import (
     signal_names,
 )
 from peg_studio.stl.parser import parse
+from peg_studio.stl.timestamps import resample_hold
 
 __all__ = [
     "Explanation",
     "Formula",
     "PrefixMonitor",
+    "check_bounds",
     "explain",
     "normalize",
     "param_names",
     "parse",
+    "resample_hold",
     "robustness",
     "robustness_at_start_batch",
     "robustness_batch",
