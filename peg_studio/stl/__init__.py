@@ -6,6 +6,7 @@
 """
 
 from peg_studio.stl.ast import Formula
+from peg_studio.stl.explain import Explanation, explain
 from peg_studio.stl.monitor import PrefixMonitor
 from peg_studio.stl.offline import (
     check_bounds,
@@ -20,9 +21,11 @@ from peg_studio.stl.parser import parse
 from peg_studio.stl.timestamps import resample_hold
 
 __all__ = [
+    "Explanation",
     "Formula",
     "PrefixMonitor",
     "check_bounds",
+    "explain",
     "normalize",
     "param_names",
     "parse",
