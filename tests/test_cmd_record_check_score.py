@@ -208,3 +208,29 @@ def test_score_in_a_subprocess(folder):
     )
     assert result.returncode == 1 and "Traceback" not in result.stderr
     assert len(json.loads(result.stdout)["sessions"]) == 3
+
+
+def test_hostile_session_names_neither_forge_table_lines_nor_run_in_a_spreadsheet(
+    capsys, folder, tmp_path, monkeypatch
+):
+    """A shared folder's file names are chosen by whoever made them."""
+    good = next(p for p in sorted(folder.glob("*.pegs")) if "good" in p.name)
+    hostile = tmp_path / "hostile"
+    hostile.mkdir()
+    forged = hostile / "a\n   1  +1.0000     9  +9.000  forged.pegs"
+    formula = hostile / "=HYPERLINK(evil)-1.pegs"
+    for target in (forged, formula):
+        target.write_bytes(good.read_bytes())
+    assert main(["score", str(hostile), "--task", "grid-5x5"]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert not any(line.lstrip().startswith("1  +1.0000     9") for line in table)
+    assert any("a\\n   1  +1.0000" in line for line in table)  # shown, escaped, on its row
+    monkeypatch.chdir(hostile)
+    assert main(["score", formula.name, "--task", "grid-5x5", "--format", "csv"]) == 0
+    (row,) = csv.DictReader(io.StringIO(capsys.readouterr().out))
+    assert row["path"] == "'=HYPERLINK(evil)-1.pegs"  # shown as text, never run as a formula
+    assert main(["learn", formula.name, "--task", "grid-5x5", "--out", "out"]) == 0
+    capsys.readouterr()
+    with open(hostile / "out" / "scores.csv", newline="", encoding="utf-8") as handle:
+        (scored,) = csv.DictReader(handle)
+    assert scored["demo"].startswith("'=HYPERLINK")

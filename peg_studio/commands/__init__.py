@@ -13,6 +13,31 @@ from typing import TypeVar
 
 T = TypeVar("T")
 
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+"""How a spreadsheet cell starts when a spreadsheet would run it as a formula."""
+
+
+def spreadsheet_safe(text: str) -> str:
+    """A text cell of a CSV file that a spreadsheet shows as text, never runs as a formula
+    (a session or demonstration named `=HYPERLINK(...)`): such a cell starts with a quote.
+
+    >>> spreadsheet_safe("=1+1"), spreadsheet_safe("grid-5x5-alice-1.pegs")
+    ("'=1+1", 'grid-5x5-alice-1.pegs')
+    """
+    return "'" + text if text.startswith(FORMULA_STARTS) else text
+
+
+def one_line(text: str) -> str:
+    """`text` for one line of terminal output: control characters (a newline in a file name
+    would forge a line of the table) are shown escaped.
+
+    >>> one_line("a\\nb.pegs")
+    'a\\\\nb.pegs'
+    """
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode() for c in text)
+
 
 def whole_number(minimum: int) -> Callable[[str], int]:
     """An argparse type for counts and seeds: an integer >= `minimum`, else a usage error."""

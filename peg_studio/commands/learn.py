@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from peg_studio.cli import EXIT_BAD_INPUT, EXIT_USAGE
+from peg_studio.commands import one_line, spreadsheet_safe
 
 HELP = "learn the performance graph (PeGLearn) from sessions or ratings; write graph, scores"
 
@@ -195,8 +196,8 @@ def _report(
             writer.writerow(
                 [
                     int(ranks[i]),
-                    demos[i],
-                    *([groups[i]] if groups else []),
+                    spreadsheet_safe(demos[i]),
+                    *([spreadsheet_safe(groups[i])] if groups else []),
                     f"{scores[i]:.6g}",
                     *(f"{z:.6g}" for z in Z[i]),
                 ]
@@ -213,6 +214,6 @@ def _report(
     width = max(len(str(len(demos))), 4)
     print(f"{'rank':>{width}}  {'score':>8}  demo")
     for i in order:
-        group = f"  [{groups[i]}]" if groups else ""
-        print(f"{ranks[i]:>{width}}  {scores[i]:>8.4f}  {demos[i]}{group}")
+        group = f"  [{one_line(groups[i])}]" if groups else ""
+        print(f"{ranks[i]:>{width}}  {scores[i]:>8.4f}  {one_line(demos[i])}{group}")
     print(f"wrote {out / 'graph.json'}, {out / 'graph.png'}, {out / 'scores.csv'}")

@@ -19,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from peg_studio.commands import whole_number
+from peg_studio.commands import one_line, spreadsheet_safe, whole_number
 
 HELP = "re-score session files and folders against the tasks' STL specs"
 FORMATS = ("table", "json", "csv")
@@ -148,8 +148,8 @@ def _print_csv(result) -> None:
             cells.extend(line.specs.get(name, ("", "", "")))
         writer.writerow(
             [
-                line.path,
-                line.task,
+                spreadsheet_safe(line.path),
+                spreadsheet_safe(line.task),
                 line.steps,
                 line.truncated,
                 *cells,
@@ -186,7 +186,7 @@ def _print_table(result, explanations: dict[str, dict]) -> None:
             ]
             cells = [f"{line.rank:>4}", f"{line.score:+.4f}", f"{line.steps:>5}", *spec_cells]
             suffix = " (truncated)" if line.truncated else ""
-            print("  ".join(cells) + f"  {line.path}{suffix}")
+            print("  ".join(cells) + f"  {one_line(line.path)}{suffix}")
             for name, explanation in explanations.get(line.path, {}).items():
                 print(f"      {explanation.text(name)}")
     if result.sessions:

@@ -97,3 +97,10 @@ def test_a_t_column_holds_uneven_samples_on_a_grid(tmp_path, capsys):
     error = capsys.readouterr().err
     assert "uneven.csv: column t: time stamps 2 and 3 are 0.05 s apart" in error
     assert error.count("\n") == 1
+
+
+def test_a_spreadsheet_s_byte_order_mark_is_not_part_of_the_first_name(tmp_path, capsys):
+    path = tmp_path / "exported.csv"
+    path.write_bytes("\ufeffx,y\n1.0,0\n3.0,-1\n".encode())  # as Excel saves "CSV UTF-8"
+    assert main(["stl", "G(x > 0)", "--csv", str(path)]) == 0
+    assert capsys.readouterr().out == "1.0\n"
