@@ -20,13 +20,10 @@ from peg_studio.stl import ast
 from peg_studio.stl.offline import (
     Evaluation,
     as_formula,
-    check_dt,
-    check_params,
     evaluate,
-    signal_names,
+    single_trace_batch,
+    term_values,
 )
-from peg_studio.stl.offline import _check_trace as check_trace
-from peg_studio.stl.offline import _term as term_value
 
 __all__ = ["Explanation", "explain"]
 
@@ -114,16 +111,7 @@ def explain(
     Raises SpecError for a node that explanations do not support yet.
     """
     formula = as_formula(formula)
-    params_checked = check_params(params)
-    arrays = check_trace(signals, signal_names(formula), params_checked)
-    length = next(iter(arrays.values())).shape[0]
-    batch = Evaluation(
-        {name: array[None, :] for name, array in arrays.items()},
-        params_checked,
-        check_dt(dt),
-        (1, length),
-        None,
-    )
+    batch, length = single_trace_batch(formula, signals, params, dt)
     with np.errstate(all="ignore"):
         return _Tracer(batch, length).explain(formula)
 
@@ -150,8 +138,8 @@ class _Tracer:
         return self._at_atom(value, node, sample, negated)
 
     def _at_atom(self, value: float, atom: ast.Compare, sample: int, negated: bool) -> Explanation:
-        left = float(self.batch.full(term_value(atom.left, self.batch))[0, sample])
-        right = float(self.batch.full(term_value(atom.right, self.batch))[0, sample])
+        left = float(self.batch.full(term_values(atom.left, self.batch))[0, sample])
+        right = float(self.batch.full(term_values(atom.right, self.batch))[0, sample])
         names = sorted(
             sub.name
             for sub in ast.walk(atom)

@@ -279,27 +279,27 @@ class Evaluation:
         return lo, hi
 
 
-def _term(node: ast.Expr, batch: Evaluation) -> Values:
+def term_values(node: ast.Expr, batch: Evaluation) -> Values:
     match node:
         case ast.Number(value):
             return value
         case ast.Name(name):
             return batch.params[name] if name in batch.params else batch.signals[name]
         case ast.Neg(operand):
-            return np.negative(_term(operand, batch))
+            return np.negative(term_values(operand, batch))
         case ast.Abs(operand):
-            return np.abs(_term(operand, batch))
+            return np.abs(term_values(operand, batch))
         case ast.Sqrt(operand):
-            return np.sqrt(_term(operand, batch))
+            return np.sqrt(term_values(operand, batch))
         case ast.Exp(operand):
-            return np.exp(_term(operand, batch))
+            return np.exp(term_values(operand, batch))
         case ast.Pow(base, exponent):
-            return np.power(_term(base, batch), _term(exponent, batch))
+            return np.power(term_values(base, batch), term_values(exponent, batch))
         case ast.Extremum(op, left, right):
             ufunc = np.minimum if op == "min" else np.maximum
-            return ufunc(_term(left, batch), _term(right, batch))
+            return ufunc(term_values(left, batch), term_values(right, batch))
         case ast.Arith(op, left, right):
-            a, b = _term(left, batch), _term(right, batch)
+            a, b = term_values(left, batch), term_values(right, batch)
             if op == "+":
                 return np.add(a, b)
             if op == "-":
@@ -349,7 +349,7 @@ def evaluate(node: ast.Formula, batch: Evaluation) -> Values:
     """Robustness of `node`: an (M, L) array, or a scalar for a formula without signals."""
     match node:
         case ast.Compare(op, left, right):
-            return batch.defined(_compare(op, _term(left, batch), _term(right, batch)))
+            return batch.defined(_compare(op, term_values(left, batch), term_values(right, batch)))
         case ast.Not(operand):
             return combine(node, evaluate(operand, batch))
         case (
@@ -454,6 +454,18 @@ def robustness(
     [2.0, 2.0, 0.5, -0.5]
     """
     formula = as_formula(formula)
+    batch, length = single_trace_batch(formula, signals, params, dt)
+    return _run(formula, batch, [length])[0]
+
+
+def single_trace_batch(
+    formula: ast.Formula,
+    signals: Mapping[str, object],
+    params: Mapping[str, object] | None,
+    dt: float | None,
+) -> tuple[Evaluation, int]:
+    """One trace checked and laid out as a batch of one row, and its length: what `robustness`
+    evaluates and `explain` traces."""
     params_checked = check_params(params)
     arrays = _check_trace(signals, signal_names(formula), params_checked)
     length = next(iter(arrays.values())).shape[0]
@@ -464,7 +476,7 @@ def robustness(
         (1, length),
         None,
     )
-    return _run(formula, batch, [length])[0]
+    return batch, length
 
 
 def _buckets(lengths: Sequence[int]) -> list[list[int]]:
