@@ -12,7 +12,8 @@ A task file (`assets/tasks/NAME.toml`) has these top-level keys:
   formula of its own and be used;
 - `specs` (array of tables): `name`, `formula` (STL text; its `formula` attribute is the
   text with the named sub-formulas written out), `hard` (bool, default false),
-  `scale` (tanh scale > 0, default 1), `description`;
+  `scale` (tanh scale > 0, default 1), `description`, `question` (optional: what a rater
+  is asked about the spec in plain words, e.g. "Did the driver stay close to the lane centre?");
 - `manual_dag` (array of [from, to] spec-name pairs): the hand-written performance
   graph of the manual baseline; it must be acyclic.
 
@@ -71,7 +72,7 @@ register_envs()
 
 DEFAULT_TASK = "grid-8x8"
 TASK_KEYS = ("description", "env_id", "env_config", "signals", "formulas", "specs", "manual_dag")
-SPEC_KEYS = ("name", "formula", "hard", "scale", "description")
+SPEC_KEYS = ("name", "formula", "hard", "scale", "description", "question")
 SIGNAL_KEYS = ("unit", "type")
 _REQUIRED = object()
 
@@ -85,6 +86,9 @@ class Spec:
     hard: bool = False
     scale: float = 1.0
     description: str = ""
+    question: str = ""
+    """What a rater is asked about this spec, in plain words ("Did the driver stay close to
+    the lane centre?"); empty when the task is not rated by people."""
 
     @cached_property
     def parsed(self) -> Formula:
@@ -418,7 +422,10 @@ def _build_spec(raw: Any, where: str, vocabulary: Vocabulary) -> Spec:
         hard=_require(raw, "hard", bool, where, default=False),
         scale=float(scale),
         description=_require(raw, "description", str, where, default=""),
+        question=_require(raw, "question", str, where, default="").strip(),
     )
+    if raw.get("question") is not None and not spec.question:
+        raise ConfigError(f"{where}: question is empty; ask it in plain words or leave it out")
     if not spec.name.isidentifier():
         raise ConfigError(f"{where}: name {spec.name!r} must be an identifier like reach_goal")
     _check_formula(spec.formula, written, f"{where}: formula", vocabulary)
