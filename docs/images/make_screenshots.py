@@ -64,6 +64,7 @@ def main() -> int:
         "home",
         "record-grid",
         "record-car",
+        "record-highway",
         "review",
         "graph",
         "train",
@@ -138,6 +139,18 @@ def take_screenshots(sessions: Path) -> None:
         shot("review", 150),
     ]
     play("car-2d", sessions, car)
+    highway = [
+        {"wait": "jobs", "after": 5},
+        {"key": "r", "after": 5},
+        {"hold": "up", "frames": 12, "after": 2},
+        {"wait": "jobs"},
+        {"hold": "up", "frames": 90, "after": 2},
+        {"hold": "right", "frames": 8, "after": 40},
+        shot("record-highway", 30),
+        {"key": "return"},
+        {"wait": "jobs"},
+    ]
+    play("highway", sessions, highway)
     wheel = [
         {"key": "r", "after": 5},
         {"device": "added", "after": 5},

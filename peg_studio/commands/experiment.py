@@ -3,7 +3,8 @@
 `grid` runs PeGLearn, the manual DAG, MaxEnt IRL, MCE IRL and the optimum on
 one generated map and prints one table; `grid-sweep` repeats it over sizes,
 slips and seeds and writes a markdown table and a plot; `car` runs the car
-setting (`peg_studio.experiments.car.run_car_experiment`).
+setting (`peg_studio.experiments.car.run_car_experiment`), `highway` the highway
+study (`peg_studio.experiments.highway.run_highway_experiment`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from peg_studio.commands import number_list, real_number, whole_number
 
-HELP = "run the paper's experiments (grid world, sweep, car) and print their tables"
+HELP = "run the paper's experiments (grid world, sweep, car, highway) and print their tables"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -95,6 +96,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     car.add_argument("--json", metavar="FILE", type=Path, help="also write the result as JSON")
     car.set_defaults(experiment_run=_run_car)
+
+    highway = sub.add_parser(
+        "highway", help="the highway study: the survey analog, then learned vs expert reward, PPO"
+    )
+    highway.add_argument(
+        "--batches", type=whole_number(1), default=3, help="survey batches of 5 drives (default 3)"
+    )
+    highway.add_argument(
+        "--raters", type=whole_number(1), default=146, help="raters kept (default 146)"
+    )
+    highway.add_argument("--seed", type=whole_number(0), default=0)
+    highway.add_argument(
+        "--timesteps", type=whole_number(1), help="PPO timesteps per policy (default the recipe's)"
+    )
+    highway.add_argument(
+        "--episodes", type=whole_number(1), default=100, help="test episodes (default 100)"
+    )
+    highway.add_argument(
+        "--survey-only", action="store_true", help="run the survey, not the learning to drive"
+    )
+    highway.add_argument(
+        "--report", metavar="STEM", type=Path, help="write STEM.md (tables) and STEM.png (plot)"
+    )
+    highway.add_argument("--json", metavar="FILE", type=Path, help="also write the result as JSON")
+    highway.set_defaults(experiment_run=_run_highway)
 
 
 def _add_demonstrator(parser: argparse.ArgumentParser) -> None:
@@ -198,5 +224,41 @@ def _run_car(args: argparse.Namespace) -> int:
         **options,
     )
     print(summarize(result))
+    _write_json(args.json, result)
+    return 0
+
+
+def _run_highway(args: argparse.Namespace) -> int:
+    from peg_studio.compute import use_one_compute_thread
+    from peg_studio.experiments.highway import run_highway_experiment, write_report
+    from peg_studio.progress import TerminalProgress
+
+    options = {"timesteps": args.timesteps} if args.timesteps is not None else {}
+    use_one_compute_thread()
+    result = run_highway_experiment(
+        batches=args.batches,
+        raters=args.raters,
+        seed=args.seed,
+        test_episodes=args.episodes,
+        learn=not args.survey_only,
+        progress=TerminalProgress(),
+        **options,
+    )
+    if args.report is not None:
+        stem = args.report
+        write_report(result, stem.with_suffix(".md"), stem.with_suffix(".png"))
+    survey = result["survey"]
+    for j, name in enumerate(survey["specs"]):
+        print(
+            f"{name}: raters {survey['raters_mean'][j]:.2f} ± {survey['raters_std'][j]:.2f}, "
+            f"PeGLearn {survey['peglearn_mean'][j]:.2f} ± {survey['peglearn_std'][j]:.2f}"
+        )
+    for key in ("peglearn", "expert"):
+        if key in result:
+            row = result[key]
+            print(
+                f"{key}: success {row['success_rate']:.0%}, mean speed "
+                f"{row['mean_speed_m_s']:.1f} m/s, trained in {row['train_seconds']:.0f} s"
+            )
     _write_json(args.json, result)
     return 0

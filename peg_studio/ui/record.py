@@ -845,6 +845,17 @@ class RecordScene(GuiScene):
             size=theme.FONT_SMALL,
             bold=True,
         )
+        readings = getattr(self.env.unwrapped, "hud_readings", None)
+        if readings is not None:  # the world says what its driver should see, in its units
+            for label, text in readings():
+                y += 22
+                theme.draw_text(
+                    surface, label, (inner.x, y), size=theme.FONT_SMALL, colour=theme.TEXT_DIM
+                )
+                theme.draw_text(
+                    surface, text, (inner.x + 76, y), size=theme.FONT_SMALL, bold=True, cache=False
+                )
+            return
         speed = self.recording.info.get("signals", {}).get("v")
         if speed is not None:
             theme.draw_text(

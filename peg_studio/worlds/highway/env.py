@@ -90,8 +90,11 @@ OBSERVATION = (
 """The observation's values in order (see the module doc)."""
 CURVE_LOOKAHEAD_M = 30.0
 EGO_LENGTH_M, EGO_WIDTH_M = 4.8, 2.1
-VIEW_BEHIND_M, VIEW_AHEAD_M, VIEW_SIDE_M = 30.0, 90.0, 16.0
+VIEW_BEHIND_M, VIEW_AHEAD_M, VIEW_SIDE_M = 15.0, 65.0, 12.0
 """The drawn window around the ego: the camera follows it (see `draw`)."""
+START_M, TRAFFIC_AHEAD_M, END_MARGIN_M = 50.0, 250.0, 90.0
+"""The ego starts START_M along the road; traffic spawns from the road's start to TRAFFIC_AHEAD_M
+beyond the ego; the episode ends END_MARGIN_M before the road does."""
 DASH_M, DASH_GAP_M = 3.0, 9.0
 """Lane markings: dashes of 3 m every 12 m, as on US highways."""
 
@@ -112,7 +115,7 @@ class HighwayConfig:
     """The ego's lane at reset; -1 draws one per episode."""
     start_speed_m_s: float = 25.0
     """The ego's speed at reset (m/s)."""
-    vehicles: int = 8
+    vehicles: int = 6
     """Traffic vehicles at reset, one of them directly ahead of the ego."""
     traffic_speed_m_s: tuple[float, float] = (20.0, 25.0)
     """Range of the traffic's desired speeds (m/s)."""
@@ -137,7 +140,7 @@ class HighwayConfig:
     max_speed_m_s: float = 40.0
     sensor_range_m: float = 150.0
     """The farthest lead vehicle seen (m); d_lead is this when none is nearer."""
-    max_steps: int = 400
+    max_steps: int = 300
     """Env steps after which an episode is truncated."""
 
     def validate(self, prefix: str = "") -> None:
@@ -171,7 +174,8 @@ class HighwayConfig:
             )
         if not -1 <= self.start_lane < road.lanes:
             raise ConfigError(
-                f"{prefix}start_lane must be -1 (drawn) or 0..{road.lanes - 1}, got {self.start_lane}"
+                f"{prefix}start_lane must be -1 (drawn) or 0..{road.lanes - 1}, "
+                f"got {self.start_lane}"
             )
         for name in ("traffic_speed_m_s", "lead_gap_m"):
             low, high = getattr(self, name)
@@ -322,7 +326,7 @@ class HighwayEnv(gym.Env):
         )
         lanes = self.layout.lanes
         start_lane = int(rng.integers(lanes)) if c.start_lane < 0 else c.start_lane
-        start_m = VIEW_BEHIND_M + 20.0
+        start_m = START_M
         lane, along = self.lane_at(start_m, start_lane)
         self.ego = self._ego_class(
             self.road, lane.position(along, 0.0), lane.heading_at(along), c.start_speed_m_s
@@ -348,7 +352,7 @@ class HighwayEnv(gym.Env):
         while len(placements) < c.vehicles and attempts < 100 * c.vehicles:
             attempts += 1
             lane_id = int(rng.integers(self.layout.lanes))
-            distance = ego_m + float(rng.uniform(-VIEW_BEHIND_M - 20.0, 250.0))
+            distance = ego_m + float(rng.uniform(-START_M, TRAFFIC_AHEAD_M))
             if all(abs(distance - other) >= 30.0 for other in taken[lane_id]) and (
                 lane_id != ego_lane or distance > placements[0][1] + 30.0
             ):
@@ -403,7 +407,7 @@ class HighwayEnv(gym.Env):
         _, lateral = self.ego.lane.local_coordinates(self.ego.position)
         if abs(lateral) > self.config.lane_width_m / 2 + EGO_WIDTH_M / 2:
             return "left_road"
-        if self.distance_along(self.ego) >= self.road_length_m - VIEW_AHEAD_M:
+        if self.distance_along(self.ego) >= self.road_length_m - END_MARGIN_M:
             return "end_of_road"
         return None
 
@@ -464,6 +468,16 @@ class HighwayEnv(gym.Env):
             "v_max": c.speed_limit_mph * MPH,
             "lane_tolerance": c.lane_tolerance_m,
         }
+
+    def hud_readings(self) -> tuple[tuple[str, str], ...]:
+        """What Record's HUD shows the driver: the speedometer in mph, the lane offset
+        (+ right) and the gap to the lead vehicle."""
+        lead = self._lead
+        return (
+            ("Speed", f"{float(self.ego.speed) / MPH:3.0f} mph"),
+            ("Lane", f"{self.lane_offset():+.2f} m"),
+            ("Lead", f"{lead.gap_m:.0f} m" if lead is not None else "none"),
+        )
 
     def _observation(self) -> np.ndarray:
         c = self.config

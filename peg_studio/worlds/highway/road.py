@@ -87,16 +87,15 @@ ROADS = {
     "curvy": RoadLayout(
         "curvy",
         (
-            Section(length_m=350.0),
-            Section(radius_m=900.0, angle_deg=12.0),
             Section(length_m=300.0),
             Section(radius_m=900.0, angle_deg=-12.0),
-            Section(length_m=900.0),
+            Section(length_m=1000.0),
         ),
     ),
-    "straight": RoadLayout("straight", (Section(length_m=2000.0),)),
+    "straight": RoadLayout("straight", (Section(length_m=1500.0),)),
 }
-"""The roads a task's `road` may name: straights joined by gentle curves, or one long straight."""
+"""The roads a task's `road` may name: two straights joined by a gentle left curve, or one
+long straight (fewer sections are fewer lanes for highway-env to search every step)."""
 
 
 def get_road(name: str) -> RoadLayout:
