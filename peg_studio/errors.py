@@ -34,6 +34,14 @@ class ConfigError(PegError, ValueError):
     """A task, device or input configuration file (or value) that is invalid."""
 
 
+class RenderModeError(ConfigError, TypeError):
+    """An env asked for a render mode it does not offer.
+
+    A TypeError too: SB3's `make_vec_env` asks for "rgb_array" and falls back to no render
+    mode only on a TypeError (what an env without the `render_mode` keyword raises).
+    """
+
+
 class FileFormatError(PegError, ValueError):
     """A file that cannot be read as what it should be; the message starts with ``file:line``."""
 

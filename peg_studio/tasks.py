@@ -55,7 +55,7 @@ from peg_studio.sim.config import config_from_mapping
 from peg_studio.sim.signals import SIGNAL_TYPES, Signal
 from peg_studio.stl import Formula, check_bounds, param_names, parse, signal_names
 from peg_studio.stl.parser import tokenize
-from peg_studio.worlds import env_ids, register_envs
+from peg_studio.worlds import env_ids
 
 __all__ = [
     "DEFAULT_TASK",
@@ -66,8 +66,6 @@ __all__ = [
     "load_task",
     "session_task_file",
 ]
-
-register_envs()
 
 DEFAULT_TASK = "grid-8x8"
 TASK_KEYS = ("description", "env_id", "env_config", "signals", "formulas", "specs", "manual_dag")

@@ -7,8 +7,8 @@ and rolled out, what its policy files are); its `__init__.py` defines `WORLD`,
 a `World` made of plain data, so that looking a world up imports nothing heavy.
 The CLI, the studio, the input layer and the experiments ask `world_of(task)`
 what to do instead of branching on env ids. `register_envs()` registers every
-world's envs with gymnasium under their versioned ids (loading a task does it;
-gymnasium itself is imported only then, so that the CLI's parser stays light).
+world's envs with gymnasium under their versioned ids (`import peg_studio` does it; the
+string entry points import no world's env until one is made).
 
 Adding a world: write its package and list it in `WORLD_PACKAGES`
 (docs/architecture.md has the checklist).

@@ -14,10 +14,11 @@ from peg_studio.experiments.grid import (
     run_grid_sweep,
     write_sweep_report,
 )
-from peg_studio.learn.gif import GifWriter, ImageCanvas, replay_calls
+from peg_studio.learn.gif import GifWriter, replay_calls
 from peg_studio.learn.graph import load_graph
 from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy
 from peg_studio.sim.canvas import RecordingCanvas
+from peg_studio.sim.render import ImageCanvas
 from peg_studio.worlds.grid.env import GridWorldEnv
 from peg_studio.worlds.grid.recipe import (
     grid_env_for_sessions,
@@ -195,25 +196,6 @@ def test_sweep_report_writes_table_plot_and_json(tmp_path):
     assert "Exact success probability" in text
     write_sweep_report(rows, tmp_path / "redrawn")  # from the JSON alone
     assert (tmp_path / "redrawn" / "grid-sweep.md").read_text() == text
-
-
-def test_image_canvas_draws_roles_in_their_colours():
-    env = GridWorldEnv(desc=("SH", "FG"), slip=0.0)
-    env.reset(seed=0)
-    canvas = ImageCanvas(env.world_bounds, pixels_per_unit=10)
-    env.draw(canvas)
-    image = canvas.image
-    assert image.size == (20, 20)
-    assert image.getpixel((15, 2)) == (52, 58, 64)  # the obstacle cell, top right
-    assert image.getpixel((15, 15)) == (76, 175, 80)  # the goal, bottom right
-    assert image.getpixel((5, 5)) == (229, 57, 53)  # the agent at the start
-
-
-def test_a_y_up_world_is_drawn_with_its_top_at_the_top():
-    canvas = ImageCanvas((0, 0, 4, 2), pixels_per_unit=10, y_up=True)
-    canvas.rect(0, 1, 4, 1, "goal")  # the upper half of the world
-    assert canvas.image.getpixel((20, 5)) == (76, 175, 80)
-    assert canvas.image.getpixel((20, 15)) != (76, 175, 80)
 
 
 def test_recorded_frames_replay_identically_and_save_as_gif(tmp_path):

@@ -69,6 +69,7 @@ from gymnasium import spaces
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
+from peg_studio.sim.render import CanvasRendering, render_metadata
 from peg_studio.sim.signals import Signal
 from peg_studio.worlds.car.layouts import BoxObstacle, CarLayout, CircleObstacle, get_layout
 
@@ -233,11 +234,11 @@ def _wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-class CarEnv(gym.Env):
+class CarEnv(CanvasRendering, gym.Env):
     """The kinematic car; keyword arguments are CarConfig fields (see the module doc)."""
 
     # gymnasium declares `metadata` on instances, but reads and documents it as a class attribute
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 10}  # type: ignore[misc]
+    metadata: ClassVar[dict[str, Any]] = render_metadata(fps=10)  # type: ignore[misc]
     CONFIG = CarConfig
     SIGNALS = SIGNALS
     PARAMS = PARAMS
@@ -245,11 +246,7 @@ class CarEnv(gym.Env):
     """Drawing: y grows upward, as in the workspace."""
 
     def __init__(self, render_mode: str | None = None, **config: Any) -> None:
-        if render_mode is not None:
-            raise ConfigError(
-                f"Car2D has no render mode {render_mode!r}; draw it with env.draw(canvas)"
-            )
-        self.render_mode = None
+        self.set_render_mode(render_mode)
         self.config = config_from_mapping(CarConfig, config, "Car2D config")
         self.layout: CarLayout = get_layout(self.config.layout)
         self.width, self.height = self.layout.width, self.layout.height
@@ -351,6 +348,19 @@ class CarEnv(gym.Env):
         if gear not in (1, -1):
             raise ConfigError(f"gear must be +1 (forward) or -1 (reverse), got {gear}")
         return np.array([throttle - brake, steering, 1.0 if gear > 0 else -1.0], dtype=np.float32)
+
+    @classmethod
+    def get_keys_to_action(cls) -> dict[str, np.ndarray]:
+        """W throttle, S brake, A and D steer (alone or with a pedal), for
+        `gymnasium.utils.play.play(..., noop=CarEnv.action_from_controls(0, 0, 0))`."""
+        pedals = {"": (0.0, 0.0), "w": (1.0, 0.0), "s": (0.0, 1.0)}
+        wheel = {"": 0.0, "a": -1.0, "d": 1.0}
+        return {
+            pedal_key + wheel_key: cls.action_from_controls(steering, throttle, brake)
+            for pedal_key, (throttle, brake) in pedals.items()
+            for wheel_key, steering in wheel.items()
+            if pedal_key + wheel_key
+        }
 
     # --- dynamics ----------------------------------------------------------------------------
 
@@ -462,6 +472,7 @@ class CarEnv(gym.Env):
         self.trail = [(self.state.x, self.state.y)]
         info = self._info()
         info["params"] = self.params()
+        self.show_frame()
         return self._observation(), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -488,6 +499,7 @@ class CarEnv(gym.Env):
             reward -= VIOLATION_PENALTY
         terminated = self.event is not None
         truncated = not terminated and self.t >= self.max_steps
+        self.show_frame()
         return self._observation(), float(reward), terminated, truncated, self._info()
 
     # --- drawing -----------------------------------------------------------------------------

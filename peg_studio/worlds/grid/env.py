@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
+from peg_studio.sim.render import CanvasRendering, render_metadata
 from peg_studio.sim.signals import Signal
 from peg_studio.worlds.grid.maps import (
     MOVES,
@@ -89,11 +90,11 @@ class GridConfig:
             )
 
 
-class GridWorldEnv(gym.Env):
+class GridWorldEnv(CanvasRendering, gym.Env):
     """The slippery grid world; keyword arguments are GridConfig fields (see the module doc)."""
 
     # gymnasium declares `metadata` on instances, but reads and documents it as a class attribute
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 4}  # type: ignore[misc]
+    metadata: ClassVar[dict[str, Any]] = render_metadata(fps=4)  # type: ignore[misc]
     CONFIG = GridConfig
     world_y_up = False
     """Drawing: y grows downward (row index), like the screen."""
@@ -101,11 +102,7 @@ class GridWorldEnv(gym.Env):
     PARAMS = PARAMS
 
     def __init__(self, render_mode: str | None = None, **config: Any) -> None:
-        if render_mode is not None:
-            raise ConfigError(
-                f"GridWorld has no render mode {render_mode!r}; draw it with env.draw(canvas)"
-            )
-        self.render_mode = None
+        self.set_render_mode(render_mode)
         self.config = config_from_mapping(GridConfig, config, "GridWorld config")
         if self.config.desc is not None:
             self.desc = validate_desc(self.config.desc)
@@ -244,6 +241,7 @@ class GridWorldEnv(gym.Env):
         self.trail = [self.state]
         info = self._info()
         info["params"] = self.params()
+        self.show_frame()
         return self.state, info
 
     def step(self, action: Any) -> tuple[int, float, bool, bool, dict[str, Any]]:
@@ -265,7 +263,14 @@ class GridWorldEnv(gym.Env):
         info = self._info()
         info["slipped"] = direction != int(action)
         reward = 0.0 if absorbed else self._reward(self.state)
+        self.show_frame()
         return self.state, reward, terminated, truncated, info
+
+    @staticmethod
+    def get_keys_to_action() -> dict[str, int]:
+        """W, A, S, D as the four moves, for `gymnasium.utils.play.play` (turn-based: pass
+        `wait_on_player=True`)."""
+        return {"a": 0, "s": 1, "d": 2, "w": 3}
 
     # --- drawing ----------------------------------------------------------------------------
 
