@@ -26,7 +26,7 @@ from peg_studio.errors import ConfigError
 from peg_studio.experiments.demonstrations import record_synthetic
 from peg_studio.learn import graph as pg
 from peg_studio.learn import scoring
-from peg_studio.learn.raters import rater_panel
+from peg_studio.learn.raters import SyntheticRater, rater_panel
 from peg_studio.learn.ratings import ratings_z
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.worlds.highway import DEFAULT_TIMESTEPS, WORLD
@@ -70,7 +70,8 @@ def run_survey(
     """Record, rate and graph the survey's batches; returns the sessions and the comparison."""
     n = len(task.spec_names)
     scales = [spec.scale for spec in task.specs]
-    panel, excluded, draw = [], 0, 0
+    panel: list[SyntheticRater] = []
+    excluded, draw = 0, 0
     while len(panel) < raters:
         for rater in rater_panel(raters, seed + 7919 * (draw + 1)):
             if len(panel) == raters:

@@ -13,7 +13,7 @@ in `__init__` and `self.show_frame()` at the end of `reset` and `step`.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
@@ -33,6 +33,7 @@ __all__ = [
     "FrameWindow",
     "ImageCanvas",
     "draw_image",
+    "driving_keys_to_action",
     "render_frame",
     "render_metadata",
 ]
@@ -150,6 +151,21 @@ def render_frame(env: object) -> NDArray[np.uint8]:
     height, width = frame.shape[:2]
     padded: NDArray[np.uint8] = np.pad(frame, ((0, height % 2), (0, width % 2), (0, 0)), "edge")
     return padded
+
+
+def driving_keys_to_action(
+    action_from_controls: Callable[[float, float, float], NDArray[np.float32]],
+) -> dict[str, NDArray[np.float32]]:
+    """A driving world's keys for `gymnasium.utils.play`: W throttle, S brake, A and D steer
+    (alone or with a pedal), each the action `action_from_controls(steering, throttle, brake)`."""
+    pedals = {"": (0.0, 0.0), "w": (1.0, 0.0), "s": (0.0, 1.0)}
+    wheel = {"": 0.0, "a": -1.0, "d": 1.0}
+    return {
+        pedal_key + wheel_key: action_from_controls(steering, throttle, brake)
+        for pedal_key, (throttle, brake) in pedals.items()
+        for wheel_key, steering in wheel.items()
+        if pedal_key + wheel_key
+    }
 
 
 def render_metadata(fps: int) -> dict[str, Any]:

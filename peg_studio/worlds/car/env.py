@@ -69,7 +69,7 @@ from gymnasium import spaces
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
-from peg_studio.sim.render import CanvasRendering, render_metadata
+from peg_studio.sim.render import CanvasRendering, driving_keys_to_action, render_metadata
 from peg_studio.sim.signals import Signal
 from peg_studio.worlds.car.layouts import BoxObstacle, CarLayout, CircleObstacle, get_layout
 
@@ -353,14 +353,7 @@ class CarEnv(CanvasRendering, gym.Env):
     def get_keys_to_action(cls) -> dict[str, np.ndarray]:
         """W throttle, S brake, A and D steer (alone or with a pedal), for
         `gymnasium.utils.play.play(..., noop=CarEnv.action_from_controls(0, 0, 0))`."""
-        pedals = {"": (0.0, 0.0), "w": (1.0, 0.0), "s": (0.0, 1.0)}
-        wheel = {"": 0.0, "a": -1.0, "d": 1.0}
-        return {
-            pedal_key + wheel_key: cls.action_from_controls(steering, throttle, brake)
-            for pedal_key, (throttle, brake) in pedals.items()
-            for wheel_key, steering in wheel.items()
-            if pedal_key + wheel_key
-        }
+        return driving_keys_to_action(cls.action_from_controls)
 
     # --- dynamics ----------------------------------------------------------------------------
 

@@ -54,6 +54,7 @@ from gymnasium import spaces
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
+from peg_studio.sim.render import CanvasRendering, driving_keys_to_action, render_metadata
 from peg_studio.sim.signals import Signal
 from peg_studio.worlds.highway.road import (
     RoadLayout,
@@ -212,10 +213,10 @@ def _wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
-class HighwayEnv(gym.Env):
+class HighwayEnv(CanvasRendering, gym.Env):
     """The highway; keyword arguments are HighwayConfig fields (see the module doc)."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 10}  # type: ignore[misc]
+    metadata: ClassVar[dict[str, Any]] = render_metadata(fps=10)  # type: ignore[misc]
     CONFIG = HighwayConfig
     SIGNALS = SIGNALS
     PARAMS = PARAMS
@@ -223,11 +224,7 @@ class HighwayEnv(gym.Env):
     """Drawing: y grows to the driver's right, downward on screen (highway-env's frame)."""
 
     def __init__(self, render_mode: str | None = None, **config: Any) -> None:
-        if render_mode is not None:
-            raise ConfigError(
-                f"Highway has no render mode {render_mode!r}; draw it with env.draw(canvas)"
-            )
-        self.render_mode = None
+        self.set_render_mode(render_mode)
         self.config = config_from_mapping(HighwayConfig, config, "Highway config")
         self.layout: RoadLayout = get_road(self.config.road)
         self.v_max = self.config.speed_limit_mph * MPH
@@ -282,7 +279,8 @@ class HighwayEnv(gym.Env):
         index = int(vehicle.lane_index[0][1:])
         along, _ = vehicle.lane.local_coordinates(vehicle.position)
         reference = self.network.get_lane((node(index), node(index + 1), 0))
-        return self._section_starts[index] + float(along) * reference.length / vehicle.lane.length
+        scale = float(reference.length) / float(vehicle.lane.length)
+        return self._section_starts[index] + float(along) * scale
 
     # --- controls ----------------------------------------------------------------------------
 
@@ -299,6 +297,11 @@ class HighwayEnv(gym.Env):
         if gear not in (1, -1):
             raise ConfigError(f"gear must be +1 (forward) or -1 (reverse), got {gear}")
         return np.array([throttle - brake, steering], dtype=np.float32)
+
+    @classmethod
+    def get_keys_to_action(cls) -> dict[str, np.ndarray]:
+        """W throttle, S brake, A and D steer, for `gymnasium.utils.play`."""
+        return driving_keys_to_action(cls.action_from_controls)
 
     def _ego_acceleration(self, longitudinal: float) -> float:
         c, v = self.config, float(self.ego.speed)
@@ -339,6 +342,7 @@ class HighwayEnv(gym.Env):
         self._lead = self.find_lead()
         info = self._info()
         info["params"] = self.params()
+        self.show_frame()
         return self._observation(), info
 
     def _spawn_traffic(self, ego_m: float, ego_lane: int) -> None:
@@ -399,6 +403,7 @@ class HighwayEnv(gym.Env):
         reward = self.distance_along(self.ego) - before
         terminated = self.event is not None
         truncated = not terminated and self.t >= self.max_steps
+        self.show_frame()
         return self._observation(), float(reward), terminated, truncated, self._info()
 
     def _check_event(self) -> str | None:
@@ -529,7 +534,9 @@ class HighwayEnv(gym.Env):
         zone_start = here + EGO_LENGTH_M / 2
         zone = np.linspace(zone_start, zone_start + self.config.d_safe_m, 6)
         half = self.config.lane_width_m / 2
-        canvas.polygon(points(lane_id, -half, zone) + points(lane_id, half, zone[::-1]), "sensor")
+        canvas.polygon(
+            points(lane_id, -half, zone) + points(lane_id, half, zone[::-1]), "sensor", outline=True
+        )
         lanes = self.layout.lanes
         left_edge = points(0, -half, span)
         right_edge = points(lanes - 1, half, span)

@@ -22,7 +22,9 @@ import numpy as np
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.progress import PhaseProgress, ProgressCallback, report
 from peg_studio.sim.canvas import RecordingCanvas, world_bounds
+from peg_studio.sim.config import config_from_mapping
 from peg_studio.worlds.highway import DEFAULT_TIMESTEPS
+from peg_studio.worlds.highway.env import HighwayConfig
 from peg_studio.worlds.highway.rewards import (
     REWARD_FEATURES,
     ExpertHighwayReward,
@@ -292,7 +294,7 @@ class HighwayRecipe:
                 request.seed,
                 PhaseProgress(progress, 0.0, 0.1, "reward fit"),
             )
-        max_steps = int(task.make_env().unwrapped.max_steps)
+        max_steps = config_from_mapping(HighwayConfig, task.env_config).max_steps
         on_episode = curve(timesteps // max_steps) if curve is not None else None
         path, trained = train_highway_policy(
             task,
