@@ -11,6 +11,7 @@ from peg_studio.learn.scoring import score_paths
 from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.session import iter_session_paths, read_session
 from peg_studio.tasks import list_tasks
+from peg_studio.worlds import world_of
 
 
 def test_every_task_has_labelled_good_and_bad_examples():
@@ -20,9 +21,13 @@ def test_every_task_has_labelled_good_and_bad_examples():
         assert session.operator.startswith("synthetic:") and not session.truncated
         by_task[session.task_name].append(session)
     for task in list_tasks():
-        outcomes = {(s.operator, s.outcome) for s in by_task[task.name]}
-        assert ("synthetic:good", "goal_reached") in outcomes, task.name
-        assert ("synthetic:bad", "hard_violation") in outcomes, task.name
+        best = f"synthetic:{world_of(task).demonstrators[0]}"
+        # the best driver reaches the goal, or drives to the time limit where there is none
+        assert any(
+            s.operator == best and not s.incomplete and s.outcome in ("goal_reached", "stopped")
+            for s in by_task[task.name]
+        ), task.name
+        assert any(s.outcome == "hard_violation" for s in by_task[task.name]), task.name
 
 
 def test_every_example_resimulates_to_its_recorded_signals():
@@ -41,9 +46,9 @@ def test_the_examples_rescore_and_agree_with_their_outcomes():
         session = read_session(line.path)
         violated = any(not line.specs[name][2] for name in hard[line.task])
         assert violated == (session.outcome == "hard_violation"), line.path
-        if session.operator == "synthetic:bad":
+        if session.outcome == "hard_violation":
             assert line.rank > 1
     for task in list_tasks():
         lines = [line for line in result.sessions if line.task == task.name]
-        best = min(lines, key=lambda line: line.rank)
-        assert read_session(best.path).outcome == "goal_reached"
+        best = read_session(min(lines, key=lambda line: line.rank).path)
+        assert best.outcome in ("goal_reached", "stopped") and not best.incomplete, task.name

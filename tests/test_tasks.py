@@ -333,3 +333,16 @@ def test_declarations_and_named_formulas_are_checked(tmp_path, old, new, message
     assert old in NAMED
     with pytest.raises(ConfigError, match=rf"mine\.toml: {message}"):
         load_task(write(tmp_path, NAMED.replace(old, new, 1)))
+
+
+def test_a_spec_may_ask_raters_a_question_in_plain_words(tmp_path):
+    asked = GOOD.replace(
+        "hard = true\n", 'hard = true\nquestion = "  Did it avoid the holes? "\n', 1
+    )
+    task = load_task(write(tmp_path, asked))
+    assert task.spec("avoid_obstacles").question == "Did it avoid the holes?"
+    assert task.spec("reach_goal").question == ""
+    assert all(spec.question.endswith("?") for spec in load_task("highway").specs)
+    for bad, message in (('question = "  "', "question is empty"), ("question = 3", "question")):
+        with pytest.raises(ConfigError, match=message):
+            load_task(write(tmp_path, GOOD.replace("hard = true\n", f"hard = true\n{bad}\n", 1)))

@@ -1,7 +1,8 @@
 """The highway in the studio, headless: a keyboard drive recorded with its HUD, scored,
-reviewed and graphed; a policy trained on it and replayed."""
+reviewed and graphed; a policy trained on the bundled examples and replayed."""
 
-from peg_studio.session import read_session
+from peg_studio.paths import EXAMPLES_DIR
+from peg_studio.session import iter_session_paths, read_session
 from peg_studio.session.take import TakeState
 from peg_studio.ui.graph import GraphScene
 from peg_studio.ui.home import HomeScene
@@ -33,13 +34,15 @@ def test_a_keyboard_drive_is_recorded_scored_reviewed_graphed_trained_and_replay
     driver.settle()
     assert isinstance(driver.scene, HomeScene)
     mine = [row for row in driver.scene.table.rows if row["entry"].path == recording.take.path]
-    assert len(mine) == 1 and mine[0]["score"] is not None
+    assert len(mine) == 1 and session.incomplete  # stopped before the 30 s were up
 
     driver.play([{"click": "home.review"}])
     driver.settle()
     review = driver.scene
     assert isinstance(review, ReviewScene)
     index = next(i for i, row in enumerate(review.table.rows) if row["entry"].path == session.path)
+    row = review.table.rows[index]
+    assert all(isinstance(row[f"rho:{name}"], float) for name in review.task.spec_names)
     driver.play([{"click": f"review.sessions.row.{index}"}])
     driver.settle()
     assert review.playback is not None and review.playback.steps == session.steps
@@ -51,12 +54,12 @@ def test_a_keyboard_drive_is_recorded_scored_reviewed_graphed_trained_and_replay
     from peg_studio.ui.training import new_run_folder, train_job
     from peg_studio.worlds.training import TrainRequest
 
+    examples = [str(p) for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("highway-")]
     folder = new_run_folder(driver.scene.context.sessions_dir, "highway")
-    train_job(
-        "highway", [str(session.path)], TrainRequest(source="expert", budget=128), str(folder)
-    )
-    driver.play([{"key": "escape"}])
+    train_job("highway", examples, TrainRequest(budget=128), str(folder))  # the learned reward
+    driver.play([{"key": "escape"}, {"key": "escape"}])  # Graph, then Review
     driver.settle()
+    assert isinstance(driver.scene, HomeScene)
     driver.play([{"key": "y"}, {"wait": "jobs"}], tail_frames=5)
     replay = driver.scene
     assert replay.name == "replay" and replay.current_run.folder == folder
