@@ -1,6 +1,8 @@
 """The highway in the studio, headless: a keyboard drive recorded with its HUD, scored,
 reviewed and graphed; a policy trained on the bundled examples and replayed."""
 
+import time
+
 from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.session import iter_session_paths, read_session
 from peg_studio.session.take import TakeState
@@ -60,8 +62,11 @@ def test_a_keyboard_drive_is_recorded_scored_reviewed_graphed_trained_and_replay
     driver.play([{"key": "escape"}, {"key": "escape"}])  # Graph, then Review
     driver.settle()
     assert isinstance(driver.scene, HomeScene)
-    driver.play([{"key": "y"}, {"wait": "jobs"}], tail_frames=5)
+    driver.play([{"key": "y"}], tail_frames=5)
     replay = driver.scene
-    assert replay.name == "replay" and replay.current_run.folder == folder
-    driver.play([{"wait": "jobs"}], tail_frames=30)
+    assert replay.name == "replay"
+    deadline = time.monotonic() + 600  # episodes arrive one at a time, from a job
+    while not replay.episodes and time.monotonic() < deadline:
+        driver.play([], tail_frames=30)
+    assert replay.current_run.folder == folder
     assert replay.episodes and replay.episodes[0]["frames"]

@@ -1,7 +1,7 @@
 """The highway's training rewards, as gym wrappers judged live from each step's STL signals.
 
 Both end an episode on a hard violation (the speed limit, the safe distance) with
-`-penalty`, and mark `info["hard_violation"]` and, at the episode's end,
+`-penalty`, and take the same penalty for a collision or leaving the road, and mark `info["hard_violation"]` and, at the episode's end,
 `info["all_satisfied"]` (every spec, the soft lane-keeping one too, held).
 
 - `LearnedHighwayReward`: `scale * R(s)` per step, R the reward model fitted to the
@@ -26,6 +26,8 @@ if TYPE_CHECKING:
 
 __all__ = ["REWARD_FEATURES", "ExpertHighwayReward", "LearnedHighwayReward"]
 
+FAILURES = ("collision", "left_road")
+"""The env's events that cost the penalty too: ending the episode early must not pay."""
 REWARD_FEATURES = ("d_lane", "v", "d_lead")
 """The signals the learned reward model is a function of."""
 
@@ -50,7 +52,8 @@ class _JudgedReward(gymnasium.Wrapper):
         observation, _, terminated, truncated, info = self.env.step(action)
         signals = info["signals"]
         violated, _ = self.judge.update(signals)
-        reward = self._reward(signals) - (self.penalty if violated else 0.0)
+        failed = violated or info["event"] in FAILURES
+        reward = self._reward(signals) - (self.penalty if failed else 0.0)
         info["hard_violation"] = violated
         done = terminated or truncated or violated
         info["all_satisfied"] = done and all(v is not None and v >= 0 for v in self.judge.values)
