@@ -1,8 +1,9 @@
 """The highway's training rewards, as gym wrappers judged live from each step's STL signals.
 
 Both end an episode on a hard violation (the speed limit, the safe distance) with
-`-penalty`, and take the same penalty for a collision or leaving the road, and mark `info["hard_violation"]` and, at the episode's end,
-`info["all_satisfied"]` (every spec, the soft lane-keeping one too, held).
+`-penalty`, take the same penalty for a collision or leaving the road, and mark
+`info["hard_violation"]` and, at the episode's end, `info["all_satisfied"]` (every spec,
+the soft lane-keeping one too, held).
 
 - `LearnedHighwayReward`: `scale * R(s)` per step, R the reward model fitted to the
   scored demonstrations (`peg_studio.learn.car_reward.fit_car_reward` on the
