@@ -1,55 +1,132 @@
-"""Live monitoring of nested formulas: the cost of one step stays flat as the take grows.
+"""Live monitoring: the cost of one step stays flat as the take grows, simple specs stay cheap.
 
-Run: .venv/bin/python bench/bench_monitor.py
+    .venv/bin/python bench/bench_monitor.py [--steps 100000] [--baseline 22a0940]
+
 For each formula, a `PrefixMonitor` is fed 1e5 random samples; the table gives
 the median cost of a step over the 1,000 steps ending at step 1e3, 1e4 and 1e5
-(the median: other processes on the machine add spikes), and, for comparison,
-what recomputing the whole prefix offline costs at 1e4 samples, once a step
-(the way to get a nested formula's live value before the monitor handled it).
+(the median: other processes on the machine add spikes) and the CPU time of
+the whole run per step. Side by side, in the same run: the monitor of
+`--baseline` (a git revision; by default the last one before nested
+formulas were monitored, which refused them: "-") at 1e4 steps, and what
+recomputing the whole prefix offline costs at 1e4 samples, once a step (the
+way to get a nested formula's live value without the monitor).
 """
 
 from __future__ import annotations
 
+import argparse
+import importlib.util
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
+from peg_studio.errors import SpecError
 from peg_studio.stl import PrefixMonitor, robustness
 
-FORMULAS = (
-    "G(p > 0 -> F[0,50] q > 0)",
+SIMPLE = (
+    "G(d_obs >= 1)",
+    "F[0,400](d_goal < 1)",
     "G(d_obs >= 1) and F[0,400](d_goal < 1)",
+    "(v < 2) U[0,50] (d_goal < 5)",
+)
+NESTED_BOUNDED = (
+    "G(p > 0 -> F[0,50] q > 0)",
     "(p > -2) U (historically(q > -3) and F[10,60] q > 1)",
+    "G(rise(p > 0) -> F[0,20] fall(q > 0))",
+)
+NESTED_UNBOUNDED = (
+    "G(p > 0 -> F q > 0)",
+    "G(F p > 1)",
+    "F(G q > -3)",
+    "G(p > 0 -> F(q > 1 and next p > 0))",
+    "G[0,500](p > 1 -> F[0,20] q > 0 or G q > -4)",
 )
 CHECKPOINTS = (1_000, 10_000, 100_000)
-WINDOW = 1_000  # steps averaged before each checkpoint
+WINDOW = 1_000  # steps before each checkpoint
+
+
+def baseline_monitor(revision: str) -> type:
+    """`PrefixMonitor` as it was at `revision`, loaded from git into a module of its own."""
+    root = Path(__file__).resolve().parents[1]
+    text = subprocess.run(
+        ["git", "show", f"{revision}:peg_studio/stl/monitor.py"],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    path = Path(tempfile.mkdtemp()) / "baseline_monitor.py"
+    path.write_text(text)
+    spec = importlib.util.spec_from_file_location("baseline_monitor", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["baseline_monitor"] = module
+    spec.loader.exec_module(module)
+    monitor_type: type = module.PrefixMonitor
+    return monitor_type
+
+
+def run(
+    monitor_type: type, formula: str, steps: list[dict[str, float]]
+) -> tuple[list[float], float, float]:
+    """Median us per step before each checkpoint within len(steps), CPU us per step overall,
+    and the last value."""
+    monitor = monitor_type(formula)
+    timings = []
+    medians = []
+    cpu = time.process_time()
+    for index, step in enumerate(steps, start=1):
+        began = time.perf_counter()
+        monitor.update(step)
+        timings.append(time.perf_counter() - began)
+        if index in CHECKPOINTS:
+            medians.append(1e6 * float(np.median(timings[-WINDOW:])))
+    cpu_per_step = 1e6 * (time.process_time() - cpu) / len(steps)
+    return medians, cpu_per_step, monitor.value
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=CHECKPOINTS[-1])
+    parser.add_argument("--baseline", default="22a0940", metavar="REVISION")
+    args = parser.parse_args()
     rng = np.random.default_rng(0)
-    total = CHECKPOINTS[-1]
-    trace = {name: rng.normal(size=total) for name in ("p", "q", "d_obs", "d_goal")}
+    total = args.steps
+    names = ("p", "q", "d_obs", "d_goal", "v")
+    trace = {name: rng.normal(size=total) for name in names}
     steps = [{name: float(values[i]) for name, values in trace.items()} for i in range(total)]
-    header = "  ".join(f"{n:>9,}" for n in CHECKPOINTS)
-    print(f"{'formula':<52}  us/step at {header}   offline prefix at 1e4")
-    for formula in FORMULAS:
-        monitor = PrefixMonitor(formula)
-        per_step = []
-        timings = []
-        for index, step in enumerate(steps, start=1):
+    baseline = baseline_monitor(args.baseline)
+    shown = [n for n in CHECKPOINTS if n <= total]
+    header = " | ".join(f"{n:,}" for n in shown)
+    print(
+        f"| formula | us/step at {header} | CPU us/step | {args.baseline} us/step at 1e4 "
+        "| offline prefix at 1e4 (us) |"
+    )
+    print("| --- |" + " ---: |" * (len(shown) + 3))
+    for group, formulas in (
+        ("simple", SIMPLE),
+        ("nested, bounded inside", NESTED_BOUNDED),
+        ("nested, unbounded inside", NESTED_UNBOUNDED),
+    ):
+        print(f"| *{group}* |" + " |" * (len(shown) + 3))
+        for formula in formulas:
+            medians, cpu, value = run(PrefixMonitor, formula, steps)
+            assert value == robustness(formula, trace)[0]  # exact on the whole take
+            try:
+                old = f"{run(baseline, formula, steps[:10_000])[0][1]:.1f}"
+            except SpecError:
+                old = "-"
+            prefix = {name: values[:10_000] for name, values in trace.items()}
             began = time.perf_counter()
-            monitor.update(step)
-            timings.append(time.perf_counter() - began)
-            if index in CHECKPOINTS:
-                per_step.append(1e6 * float(np.median(timings[-WINDOW:])))
-        assert monitor.value == robustness(formula, trace)[0]  # exact on the whole take
-        prefix = {name: values[:10_000] for name, values in trace.items()}
-        began = time.perf_counter()
-        for _ in range(20):
-            robustness(formula, prefix)
-        offline = 1e6 * (time.perf_counter() - began) / 20
-        cells = "  ".join(f"{value:>9.1f}" for value in per_step)
-        print(f"{formula:<52}  {'':>11}{cells}   {offline:>9.1f}")
+            for _ in range(20):
+                robustness(formula, prefix)
+            offline = 1e6 * (time.perf_counter() - began) / 20
+            cells = " | ".join(f"{value:.1f}" for value in medians)
+            print(f"| `{formula}` | {cells} | {cpu:.1f} | {old} | {offline:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ One `TaskMonitor` serves everything that watches an episode while it runs: the
 Record scene's specification panel and the reward wrappers that end a training
 episode on a hard violation or at the goal. Each spec has a `PrefixMonitor`
 (`peg_studio.stl`), so a step costs the same per spec however long the episode,
-nested formulas such as `G(p -> F[0,50] q)` included.
+nested formulas such as `G(p -> F[0,50] q)` and `G(p -> F q)` included.
 """
 
 from __future__ import annotations
@@ -47,8 +47,8 @@ class TaskMonitor:
     >>> monitor.values
     [1.0, 1.0, 1.0]
 
-    Raises SpecError at `reset` for a spec with an unbounded future operator
-    inside another temporal one, such as `G(F p)` (`PrefixMonitor` says why).
+    Raises SpecError at `reset` for a spec whose open values the live monitor
+    cannot hold, such as `F[0,5](p U q)` (`PrefixMonitor` says why).
     """
 
     def __init__(self, task: Task, *, dt: float | None = None) -> None:

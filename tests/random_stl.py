@@ -1,4 +1,4 @@
-"""Random STL formulas and traces over the operators that explanations and live monitors know."""
+"""Random STL formulas of the whole grammar and traces with frequent ties."""
 
 from __future__ import annotations
 
@@ -29,21 +29,24 @@ def random_interval(rng: np.random.Generator, max_hi: int) -> ast.Interval | Non
 
 
 def random_formula(rng: np.random.Generator, depth: int, max_hi: int = 12) -> ast.Formula:
-    """Nested boolean and temporal operators (future and past), comparisons at the leaves."""
+    """The whole grammar: boolean (iff, xor too), shifts, temporal operators (future and past,
+    until, since, unless), comparisons at the leaves."""
     if depth == 0 or rng.random() < 0.15:
         op = ast.COMPARISONS[rng.integers(len(ast.COMPARISONS))]
         return ast.Compare(op, random_term(rng, 2), random_term(rng, 1))
-    kind = rng.integers(10)
+    kind = rng.integers(14)
     sub = depth - 1
     if kind == 0:
         return ast.Not(random_formula(rng, sub, max_hi))
-    if kind in (1, 2, 3):
-        node_type = (ast.And, ast.Or, ast.Implies)[kind - 1]
+    if kind in (1, 2, 3, 4, 5):
+        node_type = (ast.And, ast.Or, ast.Implies, ast.Iff, ast.Xor)[kind - 1]
         return node_type(random_formula(rng, sub, max_hi), random_formula(rng, sub, max_hi))
-    if kind in (4, 5, 6, 7):
-        node_type = ast.UNARY_TEMPORAL[kind - 4]
+    if kind in (6, 7, 8, 9):
+        node_type = ast.UNARY_TEMPORAL[kind - 6]
         return node_type(random_formula(rng, sub, max_hi), random_interval(rng, max_hi))
-    binary = ast.Until if kind == 8 else ast.Since
+    if kind == 10:
+        return ast.SHIFTS[rng.integers(len(ast.SHIFTS))](random_formula(rng, sub, max_hi))
+    binary = (ast.Until, ast.Since, ast.Unless)[kind - 11]
     left, right = random_formula(rng, sub, max_hi), random_formula(rng, sub, max_hi)
     return binary(left, right, random_interval(rng, max_hi))
 

@@ -1,10 +1,13 @@
 """Why a trace gets its robustness: the comparison and the sample that decide it.
 
 The robustness at t = 0 is a min/max of the robustness of comparisons at some
-samples, so it is always one comparison's robustness at one sample, up to the
-sign flipped by `not` and `implies`. `explain` follows the argmin/argmax down
-the formula tree, from the same robustness arrays as `robustness`, so the
-explained value is the engine's, bit for bit.
+samples (the shifts `prev`, `next`, `rise`, `fall` move the sample by one),
+so it is one comparison's robustness at one sample, up to the sign flipped by
+`not` and `implies`, until an `iff` or `xor` is reached: those are -|p - q|
+and |p - q|, decided by both sides at one sample, each explained in turn (the
+explanation's `parts`). `explain` follows the argmin/argmax down the formula
+tree, from the same robustness arrays as `robustness`, so the explained value
+is the engine's, bit for bit.
 """
 
 from __future__ import annotations
@@ -15,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from peg_studio.errors import SpecError
 from peg_studio.stl import ast
 from peg_studio.stl.offline import (
     Evaluation,
@@ -38,6 +40,12 @@ class Explanation:
     `sample`) equals `robustness` or its negation (`negated`, an odd number of
     `not`/`implies` premises above it). `values` are the atom's signals at
     `sample`; `time` is `sample * dt` when the sampling period is known.
+
+    When an `iff` or `xor` decides, `pair` is that sub-formula, `sample` the
+    sample it is read at, `atom` None, and `parts` the explanations of its two
+    sides at that sample (their `robustness` is the side's there): the pair's
+    -|left - right| (iff) or |left - right| (xor), negated if `negated`, is
+    `robustness`.
     """
 
     robustness: float
@@ -49,6 +57,8 @@ class Explanation:
     values: tuple[tuple[str, float], ...]
     left: float | None
     right: float | None
+    pair: ast.Iff | ast.Xor | None = None
+    parts: tuple[Explanation, ...] = ()
 
     @property
     def satisfied(self) -> bool:
@@ -58,10 +68,17 @@ class Explanation:
         """`at 4.2 s`, or `at sample 42` without a sampling period."""
         if self.time is not None:
             return f"at {self.time:.3g} s"
+        if self.sample is None:
+            return "at no sample"
         return f"at sample {self.sample}"
 
     def reason(self) -> str:
-        """The atom as it stood at the deciding sample: `d_obs = 2.31 < 3`."""
+        """The atom as it stood at the deciding sample: `d_obs = 2.31 < 3`; for a pair, both
+        sides with their moments: `x = 1 > 0 at 0.5 s iff y = -2 < 0 at 1 s`."""
+        if self.pair is not None:
+            op = "iff" if isinstance(self.pair, ast.Iff) else "xor"
+            left, right = (f"{part.reason()} {part.when()}" for part in self.parts)
+            return f"{left} {op} {right}"
         if self.atom is None or self.left is None or self.right is None:
             return "no sample in the formula's window"
         relation = "<" if self.left < self.right else ">" if self.left > self.right else "="
@@ -73,13 +90,14 @@ class Explanation:
         """One line for a person: `avoid_obstacles violated at 4.2 s: d_obs = 2.31 < 3`."""
         verdict = "satisfied" if self.satisfied else "violated"
         subject = f"{name} {verdict}" if name else verdict
-        if self.atom is None:
+        if self.sample is None:
             return f"{subject} (robustness {self.robustness:g}): {self.reason()}"
         return f"{subject} {self.when()}: {self.reason()}"
 
     def as_json(self) -> dict[str, object]:
         return {
             "atom": None if self.atom is None else str(self.atom),
+            **({} if self.pair is None else {"pair": str(self.pair)}),
             "sample": self.sample,
             "time": self.time,
             "values": dict(self.values),
@@ -107,8 +125,6 @@ def explain(
     'avoid_obstacles violated at 0.5 s: d_obs = 2.5 < 3'
     >>> e.robustness, e.sample
     (-0.5, 1)
-
-    Raises SpecError for a node that explanations do not support yet.
     """
     formula = as_formula(formula)
     batch, length = single_trace_batch(formula, signals, params, dt)
@@ -126,10 +142,18 @@ class _Tracer:
     def rho(self, node: ast.Formula) -> np.ndarray:
         return np.asarray(self.batch.full(evaluate(node, self.batch))[0])
 
-    def explain(self, formula: ast.Formula) -> Explanation:
-        value = float(self.rho(formula)[0])
-        node, sample, negated = formula, 0, False
+    def explain(self, formula: ast.Formula, sample: int = 0) -> Explanation:
+        """What decides `formula`'s robustness at `sample`."""
+        value = float(self.rho(formula)[sample])
+        node, negated = formula, False
         while not isinstance(node, ast.Compare):
+            if isinstance(node, ast.Iff | ast.Xor):
+                parts = (self.explain(node.left, sample), self.explain(node.right, sample))
+                dt = self.batch.dt
+                time = None if dt is None else sample * dt
+                return Explanation(
+                    value, None, sample, time, None, negated, (), None, None, node, parts
+                )
             step = self._step(node, sample, value if not negated else -value)
             if step is None:
                 return Explanation(value, None, None, None, None, negated, (), None, None)
@@ -176,6 +200,25 @@ class _Tracer:
                 if self.rho(right)[t] == value:  # on a tie, the consequent that fails
                     return right, t, False
                 return left, t, True
+            case ast.Prev(operand):
+                return None if t == 0 else (operand, t - 1, False)
+            case ast.Next(operand):
+                return None if t + 1 >= self.length else (operand, t + 1, False)
+            case ast.Rise(operand):  # min(-p[t-1], p[t])
+                if t == 0 or self.rho(operand)[t] == value:
+                    return operand, t, False
+                return operand, t - 1, True
+            case ast.Fall(operand):  # min(p[t-1], -p[t])
+                if t == 0 or -self.rho(operand)[t] == value:
+                    return operand, t, True
+                return operand, t - 1, False
+            case ast.Unless(left, right, interval):  # max(G[0,b] left, left U[a,b] right)
+                window = self.batch.window(interval)
+                lo, hi = window if window is not None else (0, self.length)
+                first, last = self._clip(t, t + hi)
+                if float(np.min(self.rho(left)[first : last + 1])) == value:
+                    return self._pick(left, t, t + hi, value)
+                return self._until(left, right, t, t + lo, t + hi, value, future=True)
             case ast.Always(operand, interval) | ast.Eventually(operand, interval):
                 window = self.batch.window(interval)
                 lo, hi = window if window is not None else (0, self.length)
@@ -192,10 +235,7 @@ class _Tracer:
                 window = self.batch.window(interval)
                 lo, hi = window if window is not None else (0, self.length)
                 return self._until(left, right, t, t - hi, t - lo, value, future=False)
-        raise SpecError(
-            f"explanations are not supported yet for {type(node).__name__} ({node}): "
-            "score it with robustness() instead"
-        )
+        raise TypeError(f"not an STL formula: {node!r}")
 
     def _clip(self, first: int, last: int) -> tuple[int, int]:
         return max(first, 0), min(last, self.length - 1)

@@ -250,7 +250,10 @@ class Evaluation:
         NaN can only come from arithmetic (0/0, inf - inf, sqrt(-1)), so comparisons are
         checked and every other operator may assume NaN-free operands.
         """
-        if not np.isnan(np.min(values)):  # min propagates NaN: one pass, no temporary
+        if isinstance(values, float):  # one sample (the live monitor): no array call
+            if values == values:
+                return values
+        elif not np.isnan(np.min(values)):  # min propagates NaN: one pass, no temporary
             return values
         undefined = np.isnan(self.full(values))
         if self.padding is not None:

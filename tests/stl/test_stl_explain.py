@@ -10,22 +10,42 @@ from peg_studio.errors import SpecError
 from peg_studio.stl import ast, explain, parse, robustness
 
 
-def test_explained_robustness_is_the_engines_on_random_nested_formulas():
+def deciding_value(explanation, formula, signals, sample):
+    """The value the explanation says decides `formula` at `sample`, checked part by part."""
+    if explanation.pair is not None:
+        assert explanation.sample is not None and explanation.pair in set(ast.walk(formula))
+        sides = []
+        for part, side in zip(explanation.parts, (explanation.pair.left, explanation.pair.right)):
+            assert part.robustness == robustness(side, signals)[explanation.sample]
+            assert deciding_value(part, side, signals, explanation.sample) == part.robustness
+            sides.append(part.robustness)
+        with np.errstate(invalid="ignore"):
+            distance = abs(sides[0] - sides[1])
+        distance = 0.0 if np.isnan(distance) else distance  # two equal infinities
+        value = -distance if isinstance(explanation.pair, ast.Iff) else distance
+    elif explanation.atom is None:
+        return explanation.robustness  # no sample decides: an empty window's +-inf
+    else:
+        assert explanation.atom in set(ast.walk(formula))
+        value = robustness(explanation.atom, signals)[explanation.sample]
+        assert explanation.atom_robustness == value
+    return -value if explanation.negated else value
+
+
+def test_explained_robustness_is_the_engines_on_random_formulas_of_the_whole_grammar():
     rng = np.random.default_rng(18)
-    for _ in range(600):
+    kinds = set()
+    for _ in range(800):
         formula = random_formula(rng, int(rng.integers(1, 5)))
         signals = random_signals(rng, int(rng.integers(1, 30)))
         expected = float(robustness(formula, signals)[0])
         explanation = explain(formula, signals)
         assert explanation.robustness == expected, formula
-        if explanation.atom is None:
+        if explanation.atom is None and explanation.pair is None:
             assert np.isinf(expected), formula
-            continue
-        atom_rho = robustness(explanation.atom, signals)[explanation.sample]
-        assert explanation.atom_robustness == atom_rho, formula
-        signed = -atom_rho if explanation.negated else atom_rho
-        assert signed == expected, formula
-        assert explanation.atom in set(ast.walk(formula)), formula
+        assert deciding_value(explanation, formula, signals, 0) == expected, formula
+        kinds.update(type(node).__name__ for node in ast.walk(formula))
+    assert {"Iff", "Xor", "Prev", "Next", "Rise", "Fall", "Unless"} <= kinds
 
 
 def test_always_is_decided_by_its_worst_sample():
@@ -85,6 +105,26 @@ def test_bad_trace_is_refused_as_robustness_refuses_it():
         explain("G(y > 0)", {"x": [1.0]})
 
 
-def test_an_operator_explanations_do_not_follow_yet_is_named():
-    with pytest.raises(SpecError, match=r"explanations are not supported yet for Iff"):
-        explain("G(x > 0 iff y > 0)", {"x": [1.0], "y": [2.0]})
+def test_iff_is_decided_by_both_sides_at_one_sample():
+    signals = {"x": [1.0, 3.0, 0.5], "y": [0.0, -2.0, 1.0]}
+    explanation = explain("G(x > 0 iff y > 0)", signals, dt=0.5)
+    assert (explanation.robustness, explanation.sample) == (-5.0, 1)  # -|3 - -2|
+    assert str(explanation.pair) == "((x > 0) iff (y > 0))"
+    assert [part.robustness for part in explanation.parts] == [3.0, -2.0]
+    assert explanation.text() == "violated at 0.5 s: x = 3 > 0 at 0.5 s iff y = -2 < 0 at 0.5 s"
+    assert explanation.as_json()["pair"] == "((x > 0) iff (y > 0))"
+
+
+def test_rise_is_decided_by_the_sample_before_when_it_already_held():
+    explanation = explain("F[1,2] rise(x > 0)", {"x": [0.0, 2.0, 3.0, 1.0]})
+    # rise at 1: min(-(0 - 0), 2) = 0, at 2: min(-2, 3) = -2; the max is at 1, from sample 0
+    assert (explanation.robustness, explanation.sample, explanation.negated) == (0.0, 0, True)
+
+
+def test_unless_holding_left_throughout_is_decided_by_its_worst_left_sample():
+    explanation = explain("(x > 0) unless[0,2] (y > 0)", {"x": [1.0, 0.5, 2.0], "y": [-1.0] * 3})
+    assert (str(explanation.atom), explanation.sample, explanation.robustness) == (
+        "(x > 0)",
+        1,
+        0.5,
+    )

@@ -77,19 +77,17 @@ def test_task_spec_with_params_and_units():
 
 
 @pytest.mark.parametrize(
-    "formula",
-    ["G(F(x > 1))", "F[0,5](x > 1 U y > 0)", "(G x > 1) U y > 0", "once(F x > 0)"],
+    ("formula", "why"),
+    [
+        ("F[0,5](x > 1 U y > 0)", "until without a bound inside another temporal operator"),
+        ("once(F x > 0)", "an operator without a bound inside another temporal"),
+        ("G(F x > 0 and F y > 0)", "two operators without a bound under one temporal"),
+        ("G((F x > 0) iff y > 0)", "an operator without a bound inside iff inside another"),
+        ("G(F(G x > 0))", "an operator without a bound inside two temporal operators"),
+    ],
 )
-def test_an_unbounded_future_operator_inside_a_temporal_one_is_refused(formula):
-    with pytest.raises(SpecError, match="an operator without a bound inside another temporal"):
-        PrefixMonitor(formula)
-
-
-@pytest.mark.parametrize(
-    "formula", ["prev (x > 1)", "x > 0 and next (x > 1)", "rise (x > 1)", "x > 0 unless y > 0"]
-)
-def test_operators_scored_offline_only_are_refused(formula):
-    with pytest.raises(SpecError, match=r"live monitoring is not supported.*scored offline only"):
+def test_open_values_one_clamp_cannot_hold_are_refused(formula, why):
+    with pytest.raises(SpecError, match=f"live monitoring is not supported.*{why}"):
         PrefixMonitor(formula)
 
 
@@ -101,24 +99,65 @@ def _prefix_values(formula, trace, params=None, dt=None):
     ]
 
 
-def test_nested_formulas_match_offline_robustness_on_every_prefix_exactly():
+def _expected_on_prefixes(formula, trace, params=None, dt=None):
+    length = len(next(iter(trace.values())))
+    return [
+        robustness(
+            formula,
+            {name: values[: step + 1] for name, values in trace.items()},
+            params=params,
+            dt=dt,
+        )[0]
+        for step in range(length)
+    ]
+
+
+def test_formulas_of_the_whole_grammar_match_offline_robustness_on_every_prefix_exactly():
     rng = np.random.default_rng(18)
     monitored = 0
-    for _ in range(300):
+    for _ in range(400):
         formula = random_formula(rng, int(rng.integers(1, 5)))
         trace = random_signals(rng, int(rng.integers(1, 40)))
         try:
             live = _prefix_values(formula, trace)
         except SpecError as error:
-            assert "without a bound inside another temporal operator" in str(error)
+            assert "live monitoring is not supported" in str(error)
+            assert "without a bound" in str(error)
             continue
         monitored += 1
-        expected = [
-            robustness(formula, {name: values[: step + 1] for name, values in trace.items()})[0]
-            for step in range(len(live))
-        ]
-        assert live == expected, formula
-    assert monitored > 200
+        assert live == _expected_on_prefixes(formula, trace), formula
+    assert monitored > 340
+
+
+@pytest.mark.parametrize(
+    "formula",
+    [
+        "G(p > 0 -> F q > 0)",
+        "G(F p > 0.5)",
+        "F(G q > -1)",
+        "G(not (p > 0 and G q > 0.5))",
+        "F[5,30](p > 0 -> G q > -1.5)",
+        "G[0,40](p > 1 implies F q > 1) and G(p > -3 -> F[0,7] q > 0)",
+        "G((p > 0 -> F[0,3] q > 0) -> F(historically[0,2] p > -1 and next q > 0))",
+        "(p > 0) unless (q > 1) or G(rise (p > 0) -> F fall (q > 0))",
+    ],
+)
+def test_unbounded_operators_inside_g_and_f_match_offline_robustness_on_long_takes(formula):
+    # rising, falling and noisy stretches: the suffix stacks grow, collapse and merge
+    rng = np.random.default_rng(3)
+    n = 600
+    ramp = np.concatenate((np.linspace(-2, 2, n // 3), np.linspace(2, -2, n // 3)))
+    trace = {
+        "p": np.round(np.concatenate((ramp, rng.normal(size=n - ramp.size))), 1),
+        "q": np.round(np.concatenate((rng.normal(size=n - ramp.size), -ramp)), 1),
+    }
+    assert _prefix_values(formula, trace) == _expected_on_prefixes(formula, trace)
+
+
+def test_a_request_answered_late_counts_when_the_response_has_no_bound():
+    trace = {"p": [1.0, 0.0, 0.0, 1.0, 0.0], "q": [-1.0, -2.0, 3.0, -1.0, -0.5]}
+    live = _prefix_values("G(p > 0 -> F q > 0)", trace)
+    assert live == [-1.0, -1.0, 3.0, -1.0, -0.5]  # the open request at 3: q's best since
 
 
 def test_a_request_answered_within_its_window_and_one_answered_too_late():
