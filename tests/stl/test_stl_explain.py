@@ -15,7 +15,8 @@ def deciding_value(explanation, formula, signals, sample):
     if explanation.pair is not None:
         assert explanation.sample is not None and explanation.pair in set(ast.walk(formula))
         sides = []
-        for part, side in zip(explanation.parts, (explanation.pair.left, explanation.pair.right)):
+        pair_sides = (explanation.pair.left, explanation.pair.right)
+        for part, side in zip(explanation.parts, pair_sides, strict=True):
             assert part.robustness == robustness(side, signals)[explanation.sample]
             assert deciding_value(part, side, signals, explanation.sample) == part.robustness
             sides.append(part.robustness)
