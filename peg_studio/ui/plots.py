@@ -8,7 +8,7 @@ Rendering takes tens of milliseconds, so scenes call these from a job thread.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -25,12 +25,14 @@ SERIES = ["#569cf5", "#f5a623", "#54c47a", "#e85c5c", "#b58cf0", "#4fd1c5", "#f0
 
 @dataclass(frozen=True)
 class Plot:
-    """RGBA bytes of `size` (rows top to bottom); `axes` is the plot area (x, y, w, h) in pixels."""
+    """RGBA bytes of `size` (rows top to bottom); `axes` is the plot area (x, y, w, h) in pixels;
+    `marks` the pixel centres of named markers (a robustness plot's deciding moments)."""
 
     data: bytes
     size: tuple[int, int]
     axes: tuple[int, int, int, int]
     x_range: tuple[float, float]
+    marks: Mapping[str, tuple[int, int]] = field(default_factory=dict)
 
 
 def _figure(size_px: tuple[int, int]):
@@ -66,17 +68,28 @@ def _set_title(figure, axes, title: str) -> None:
         text.set_text(shortened.rstrip() + "…")
 
 
-def _finish(figure, axes, x_range: tuple[float, float]) -> Plot:
+def _finish(
+    figure,
+    axes,
+    x_range: tuple[float, float],
+    points: Mapping[str, tuple[float, float]] | None = None,
+) -> Plot:
+    """The drawn figure, and where the data `points` landed in its pixels (top-left origin)."""
     canvas = figure.canvas
     canvas.draw()
     width, height = canvas.get_width_height()
     box = axes.get_window_extent()
     top = height - box.y1
+    marks = {}
+    for name, point in (points or {}).items():
+        x, y = axes.transData.transform(point)
+        marks[name] = (round(float(x)), round(height - float(y)))
     return Plot(
         bytes(canvas.buffer_rgba()),
         (width, height),
         (round(box.x0), round(top), round(box.width), round(box.height)),
         x_range,
+        marks,
     )
 
 
@@ -92,13 +105,15 @@ def robustness_plot(
     """One line per specification: its robustness signal at each step (>= 0 is satisfied).
 
     `moments` gives, per specification, the sample that decides its score: marked on its
-    line with a ring at the height of the score (the line's value at step 0)."""
+    line with a ring at the height of the score (the line's value at step 0), whose pixel
+    centre is the plot's `marks[name]`."""
     figure = _figure(size_px)
     axes = figure.add_axes((0.09, 0.16, 0.88, 0.72))
     _style(axes)
     length = max((len(values) for values in curves.values()), default=1)
     scale = dt or 1.0
     times = np.arange(length) * scale
+    points = {}
     for index, (name, values) in enumerate(curves.items()):
         finite = np.where(np.isfinite(values), values, np.nan)
         label = f"{name} (hard)" if hard.get(name) else name
@@ -112,6 +127,7 @@ def robustness_plot(
         )
         moment = (moments or {}).get(name)
         if moment is not None and np.isfinite(values[0]):
+            points[name] = (moment * scale, float(values[0]))
             axes.plot(
                 [moment * scale],
                 [values[0]],
@@ -135,7 +151,7 @@ def robustness_plot(
     )
     for text in legend.get_texts():
         text.set_color(_hex(theme.TEXT))
-    return _finish(figure, axes, (0.0, max((length - 1) * scale, scale)))
+    return _finish(figure, axes, (0.0, max((length - 1) * scale, scale)), points)
 
 
 def learning_curve_plot(

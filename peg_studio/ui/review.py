@@ -4,7 +4,8 @@ Selecting a row prepares, in a job thread, the robustness plot (matplotlib
 Agg) and a re-simulated playback of the demonstration; the timeline slider,
 the arrow keys or a click on the plot scrub through it. Each spec's deciding
 moment (`peg_studio.stl.explain`) is ringed on the plot; J jumps the replay to
-the next one, violated specs first, and the caption says why.
+the next one, violated specs first, a click on a ring to its own, and the caption says
+why.
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ if TYPE_CHECKING:
     from peg_studio.tasks import Task
 
 GRID_STEPS_PER_S = 4.0
+MARK_HIT_SIZE = 16
+"""Pixels of the square around a deciding moment's ring that a click on it hits."""
 CAPTION_HEIGHT = 22
 """The replay panel's caption strip (step counter, divergence note), above the world view."""
 
@@ -45,21 +48,16 @@ def prepare_review(task: Task, session: Any, *, progress: Any = None) -> tuple:
     """Every spec's robustness signal and explanation, and the playback of one session
     (a job thread)."""
     from peg_studio import stl
-    from peg_studio.errors import SpecError
 
     params = task.params_for(session.header["map"])
     curves = {
         spec.name: stl.robustness(spec.parsed, session.signals, params=params, dt=session.dt)
         for spec in task.specs
     }
-    explanations = {}
-    for spec in task.specs:
-        try:
-            explanations[spec.name] = stl.explain(
-                spec.parsed, session.signals, params=session.params, dt=session.dt
-            )
-        except SpecError:  # an operator explanations do not follow yet: the curve alone
-            continue
+    explanations = {
+        spec.name: stl.explain(spec.parsed, session.signals, params=session.params, dt=session.dt)
+        for spec in task.specs
+    }
     return curves, explanations, DemoPlayback(task, session, progress=progress)
 
 
@@ -245,6 +243,10 @@ class ReviewScene(GuiScene):
         if self.plot is not None and self.plot.size == tuple(self.plot_rect.size):
             x, y, w, h = self.plot.axes
             targets["review.plot"] = pygame.Rect(self.plot_rect.x + x, self.plot_rect.y + y, w, h)
+            for name, (mark_x, mark_y) in self.plot.marks.items():
+                ring = pygame.Rect(0, 0, MARK_HIT_SIZE, MARK_HIT_SIZE)
+                ring.center = (self.plot_rect.x + mark_x, self.plot_rect.y + mark_y)
+                targets[f"review.moment.{name}"] = ring
         return targets
 
     # --- input -------------------------------------------------------------------------------
@@ -295,9 +297,14 @@ class ReviewScene(GuiScene):
         if not order:
             return
         following = order.index(self.explained) + 1 if self.explained in order else 0
-        self.explained = order[following % len(order)]
+        self._jump_to_deciding_moment(order[following % len(order)])
+
+    def _jump_to_deciding_moment(self, name: str) -> None:
+        """Stop the replay at the sample that decides spec `name`; the caption says why."""
+        assert self.playback is not None and self.explanations is not None
+        self.explained = name
         self._set_playing(False)
-        sample = self.explanations[self.explained].sample
+        sample = self.explanations[name].sample
         self.position = float(min(sample, self.playback.steps))
 
     def on_event(self, event: Any) -> Transition | None:
@@ -309,8 +316,16 @@ class ReviewScene(GuiScene):
             and self.plot is not None
             and self.playback is not None
         ):
-            area = self._targets().get("review.plot")
-            if area is not None and area.collidepoint(event.pos):
+            targets = self._targets()
+            area = targets.get("review.plot")
+            ringed = [
+                name
+                for name in (self.plot.marks if self.explanations is not None else ())
+                if targets[f"review.moment.{name}"].collidepoint(event.pos)
+            ]
+            if ringed:  # a deciding moment's ring: the replay goes there, the caption says why
+                self._jump_to_deciding_moment(ringed[0])
+            elif area is not None and area.collidepoint(event.pos):
                 fraction = (event.pos[0] - area.x) / max(area.width, 1)
                 self.position = round(fraction * self.playback.steps)
                 self._set_playing(False)

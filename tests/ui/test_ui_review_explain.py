@@ -55,3 +55,20 @@ def test_the_plot_rings_each_deciding_moment(studio):
     )
     assert unmarked.axes == without.axes
     assert unmarked.data != without.data
+
+
+def test_a_click_on_a_deciding_moments_ring_jumps_the_replay_there(studio):
+    driver, review = _open_review(studio)
+    assert review.plot is not None
+    later = [name for name in review.plot.marks if review.explanations[name].sample > 0]
+    assert later  # a moment after the start, so that the jump is seen
+    for name in later:
+        driver.play([{"key": "home"}], tail_frames=2)  # back to the start, away from the mark
+        assert review.position == 0
+        # the headless script posts MOUSEMOTION and MOUSEBUTTONDOWN at the ring's centre
+        driver.play([{"click": f"review.moment.{name}"}], tail_frames=2)
+        assert review.explained == name
+        assert review.position == review.explanations[name].sample
+        assert not review.playing
+        caption = " ".join(text for text, _, _ in review.caption())
+        assert name in caption
