@@ -36,3 +36,20 @@ def test_table_says_under_each_session_why_each_spec_scores_so(capsys):
     assert ": d_obs = " in out and " < 3" in out
     assert main(["score", str(BAD_CAR)]) == 0
     assert " violated at " not in capsys.readouterr().out
+
+
+def test_explanations_come_from_the_reading_that_scored_the_session(capsys, monkeypatch):
+    from peg_studio.session import reader
+
+    reads = []
+    read_text = reader._read_text
+
+    def counted(path, size):
+        reads.append(path)
+        return read_text(path, size)
+
+    monkeypatch.setattr(reader, "_read_text", counted)
+    assert main(["score", str(BAD_CAR), "--format", "json", "--explain"]) == 0
+    (line,) = json.loads(capsys.readouterr().out)["sessions"]
+    assert all("explanation" in spec for spec in line["specs"].values())
+    assert reads == [BAD_CAR]  # read once, for scoring and explaining both

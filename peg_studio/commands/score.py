@@ -67,9 +67,12 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         include_discarded=args.include_discarded,
         include_incomplete=args.include_incomplete,
+        explain=args.explain,
         progress=TerminalProgress(sys.stderr),
     )
-    explanations = _explanations(result, args.task) if args.explain else {}
+    explanations = {
+        line.path: line.explanations for line in result.sessions if line.explanations is not None
+    }
     if args.format == "json":
         document = result.as_json()
         for line in document["sessions"]:
@@ -92,33 +95,6 @@ def run(args: argparse.Namespace) -> int:
     for kind, count in reasons.items():
         print(f"skipped {count} {kind} session{'s' * (count != 1)}", file=sys.stderr)
     return 1 if result.errors else 0
-
-
-def _explanations(result, task_ref: str | None) -> dict[str, dict]:
-    """Per scored session's path, spec name -> `Explanation` (the files are read again)."""
-    from peg_studio.errors import PegError
-    from peg_studio.session import read_session
-    from peg_studio.stl import explain
-    from peg_studio.tasks import load_task
-
-    tasks = {}
-    explained = {}
-    for line in result.sessions:
-        try:
-            session = read_session(line.path)
-            name = task_ref or session.task_name
-            if name not in tasks:
-                tasks[name] = load_task(name)
-            task = tasks[name]
-            explained[line.path] = {
-                spec.name: explain(
-                    spec.parsed, session.signals, params=session.params, dt=session.dt
-                )
-                for spec in task.specs
-            }
-        except PegError as error:  # the file changed since it was scored
-            print(f"error: {line.path}: cannot explain: {error}", file=sys.stderr)
-    return explained
 
 
 def _print_json(document: dict) -> None:

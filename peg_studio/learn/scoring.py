@@ -268,6 +268,9 @@ class ScoredSession:
     rank: int
     weighting: str
     """Which weights produced `score` (`ScoreTable.weighting`)."""
+    explanations: Mapping[str, stl.Explanation] | None = None
+    """Per spec, what decides its robustness (`stl.explain`), when the batch was asked to
+    explain: worked out where the session was read for scoring, not read again."""
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -307,6 +310,8 @@ class _Include:
 
     discarded: bool
     incomplete: bool
+    explain: bool = False
+    """Also explain each spec's robustness (`ScoredSession.explanations`)."""
 
 
 @dataclass(frozen=True)
@@ -345,6 +350,7 @@ class _Result:
     steps: int
     truncated: bool
     rho: tuple[float, ...]
+    explanations: dict[str, stl.Explanation] | None
 
 
 class _BatchTasks:
@@ -456,8 +462,18 @@ def _score_chunk(
                     session.steps,
                     session.truncated,
                     tuple(row.tolist()),
+                    _explained(session, task) if include.explain else None,
                 )
     return [results[index] for index in range(len(paths))]
+
+
+def _explained(session: Session, task: Task) -> dict[str, stl.Explanation]:
+    """Per spec, what decides the robustness just scored (the same params and dt)."""
+    (params,) = task_params([session], task)
+    return {
+        spec.name: stl.explain(spec.parsed, session.signals, params=params, dt=session.dt)
+        for spec in task.specs
+    }
 
 
 def _pool_context() -> multiprocessing.context.BaseContext:
@@ -477,6 +493,7 @@ def score_paths(
     workers: int = 1,
     include_discarded: bool = False,
     include_incomplete: bool = False,
+    explain: bool = False,
     progress: ProgressCallback | None = None,
 ) -> BatchScores:
     """Re-score session files and folders (recursively); see the module doc.
@@ -492,6 +509,8 @@ def score_paths(
         workers: processes to use; 1 scores in this process.
         include_discarded: score discarded sessions too.
         include_incomplete: score incomplete ones too (stopped before their episode ended).
+        explain: also explain every spec's robustness (`ScoredSession.explanations`), from
+            the session as it was read for scoring.
         progress: ``progress(done, total, message)``; returning False cancels.
 
     Raises:
@@ -507,7 +526,7 @@ def score_paths(
         tasks(task_ref)
     files = [str(path) for path in iter_session_paths(paths)]
     chunks = _chunks(files, workers)
-    include = _Include(include_discarded, include_incomplete)
+    include = _Include(include_discarded, include_incomplete, explain)
     results: list[_Result | ScoreError | Skipped] = []
     report(progress, 0, len(files), "scoring")
     if workers == 1 or len(chunks) <= 1:
@@ -614,6 +633,7 @@ def _rank(
                 score=score,
                 rank=rank,
                 weighting=table.weighting,
+                explanations=result.explanations,
             )
     return BatchScores(
         sessions=tuple(line for line in lines if line is not None),
