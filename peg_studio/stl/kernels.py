@@ -234,30 +234,48 @@ def _until_segment(
     return first
 
 
-def bounded_until(p: np.ndarray, q: np.ndarray, lo: int, hi: int) -> np.ndarray:
+def bounded_until(
+    p: np.ndarray, q: np.ndarray, lo: int, hi: int, *, weak: bool = False
+) -> np.ndarray:
     """y[t] = max over t' in [t+lo, min(t+hi, N-1)] of min(q[t'], min p[t..t'-1]); -inf if empty.
 
+    With `weak` (unless), the max also takes min p[t..min(t+hi, N-1)] (left held
+    throughout the window), never empty.
+
     p is required on [t, t+lo) whatever the witness, so y[t] = min(G[0,lo-1] p,
-    U0[t+lo]) with U0 the until over the window [0, hi-lo]. U0 is computed on
-    blocks of the window width w: a witness in the own block is the until
-    restricted to the block (a segmented unbounded until), a witness in the
-    next block is min(suffix-min of p in the own block, prefix until in the
-    next block).
+    U0[t+lo]) with U0 the until over the window [0, hi-lo] (weak: the weak until,
+    +inf past the end). U0 is computed on blocks of the window width w: a witness
+    in the own block is the until restricted to the block (a segmented unbounded
+    until), a witness in the next block is min(suffix-min of p in the own block,
+    prefix until in the next block); the weak until also takes, for the window's
+    end in the next block, min(suffix-min of p in the own block, prefix-min of p
+    in the next one).
     """
     n = p.shape[-1]
     if lo > n - 1:
+        if weak:
+            return suffix_extremum(p, np.minimum)
         return np.full(p.shape, -INF)
     p_tail, q_tail = p[..., lo:], q[..., lo:]
     if hi >= n - 1:
         inner = unbounded_until(p_tail, q_tail)
+        if weak:
+            np.maximum(inner, suffix_extremum(p_tail, np.minimum), out=inner)
     else:
         width = hi - lo + 1
-        window_until = _narrow_window_until if width <= NARROW_UNTIL else _window_until
-        inner = window_until(p_tail, q_tail, width)
+        if width <= NARROW_UNTIL:
+            inner = _narrow_window_until(p_tail, q_tail, width, weak)
+        else:
+            inner = _window_until(p_tail, q_tail, width)
+            if weak:
+                np.maximum(inner, window_extremum(p_tail, width, np.minimum), out=inner)
     if lo == 0:
         return inner
-    before = bounded_extremum(p, 0, lo - 1, np.minimum)[..., : n - lo]
-    return _pad_last(np.minimum(before, inner), n, -INF)
+    before = bounded_extremum(p, 0, lo - 1, np.minimum)
+    # past the end only [t, t+lo) is left: empty until, or left held to the end (weak)
+    out = np.array(before) if weak else np.full(p.shape, -INF)
+    np.minimum(before[..., : n - lo], inner, out=out[..., : n - lo])
+    return out
 
 
 def _window_until(p: np.ndarray, q: np.ndarray, width: int) -> np.ndarray:
@@ -287,10 +305,10 @@ def _window_until(p: np.ndarray, q: np.ndarray, width: int) -> np.ndarray:
     return result.reshape(*lead, blocks * width)[..., :n]
 
 
-def _narrow_window_until(p: np.ndarray, q: np.ndarray, width: int) -> np.ndarray:
-    """`_window_until` for narrow windows: the same block decomposition, computed by one
-    Python-level sweep over the `width` offsets, each step a contiguous vector operation
-    across all blocks (offsets-major layout)."""
+def _narrow_window_until(p: np.ndarray, q: np.ndarray, width: int, weak: bool) -> np.ndarray:
+    """`_window_until` for narrow windows (and its weak form, see `bounded_until`): the same
+    block decomposition, computed by one Python-level sweep over the `width` offsets, each
+    step a contiguous vector operation across all blocks (offsets-major layout)."""
     lead, n = p.shape[:-1], p.shape[-1]
     blocks = -(-n // width)
     total = (blocks + 1) * width  # one extra block so the last block has a successor
@@ -305,14 +323,20 @@ def _narrow_window_until(p: np.ndarray, q: np.ndarray, width: int) -> np.ndarray
         np.maximum(q_cols[offset], own[offset], out=own[offset])
         np.minimum(p_cols[offset], rest[offset + 1], out=rest[offset])
     reach = np.empty((width, count))  # best witness in a block up to offset r, from its start
+    held = np.empty((width, count)) if weak else None  # min p over a block's offsets 0..r
     reach[0] = q_cols[0]
     p_so_far = p_cols[0].copy()
     for offset in range(1, width):
+        if held is not None:
+            held[offset - 1] = p_so_far
         np.minimum(q_cols[offset], p_so_far, out=reach[offset])
         np.maximum(reach[offset], reach[offset - 1], out=reach[offset])
         np.minimum(p_so_far, p_cols[offset], out=p_so_far)
     result = own[:width]
     # start at offset r >= 1 of a block, witness at offset < r of the next block
+    if held is not None:  # or left held up to offset r - 1 of the next block
+        np.maximum(reach[: width - 1], held[: width - 1], out=reach[: width - 1])
+        np.maximum(result[0], rest[0], out=result[0])  # the window is the whole own block
     next_block = np.minimum(rest[1:width, :-1], reach[: width - 1, 1:])
     np.maximum(result[1:, :-1], next_block, out=result[1:, :-1])
     result = result.T.reshape(*lead, blocks + 1, width)[..., :blocks, :]

@@ -611,8 +611,7 @@ class PrefixMonitor:
             case ast.Unless(left, right):
                 assert window is not None  # an unbounded one is not of finite horizon
                 p, q = self.tail(left, start)[None, :], self.tail(right, start)[None, :]
-                always = kernels.bounded_extremum(p, 0, window[1], np.minimum)
-                return np.maximum(always, kernels.bounded_until(p, q, *window))[0]
+                return np.asarray(kernels.bounded_until(p, q, *window, weak=True)[0])
             case ast.Always(operand) | ast.Eventually(operand):
                 assert window is not None
                 values = self.tail(operand, start)[None, :]

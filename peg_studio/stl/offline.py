@@ -380,14 +380,8 @@ def evaluate(node: ast.Formula, batch: Evaluation) -> Values:
             p = batch.neutral_after_end(evaluate(left, batch), INF)
             q = batch.neutral_after_end(evaluate(right, batch), -INF)
             window = batch.window(interval)
-            if window is None:
-                always = kernels.suffix_extremum(p, np.minimum)
-                until = kernels.unbounded_until(p, q)
-            else:
-                always = kernels.bounded_extremum(p, 0, window[1], np.minimum)
-                until = kernels.bounded_until(p, q, *window)
-            weak: np.ndarray = np.maximum(always, until)
-            return weak
+            lo, hi = window if window is not None else (0, p.shape[-1] - 1)
+            return kernels.bounded_until(p, q, lo, hi, weak=True)
         case ast.Always(operand, interval) | ast.Eventually(operand, interval):
             ufunc = np.minimum if isinstance(node, ast.Always) else np.maximum
             neutral = INF if ufunc is np.minimum else -INF
