@@ -4,7 +4,7 @@
         [--only rise unless ...]
 
 Times the same formulas with both engines in one run and prints a markdown
-table: best-of-`repeats` wall time of `robustness` (ours) and one rtamt
+table: best-of-`repeats` wall (and CPU) time of `robustness` (ours) and one rtamt
 evaluation (parsing and list conversion excluded), their ratio, and the
 largest difference between the two results. rtamt's offline loops cost
 O(N W) for a window of W samples and O(N W^2) for bounded until, so it is
@@ -61,14 +61,18 @@ def signals(n: int, seed: int = 0) -> dict[str, np.ndarray]:
     return {"x": rng.normal(1.0, 1.0, n), "y": rng.normal(1.0, 1.0, n)}
 
 
-def time_ours(text: str, data: dict[str, np.ndarray], repeats: int) -> tuple[float, np.ndarray]:
+def time_ours(
+    text: str, data: dict[str, np.ndarray], repeats: int
+) -> tuple[float, float, np.ndarray]:
+    """Best wall and best CPU time of `repeats` evaluations, and the result."""
     formula = parse(text)
-    best, result = float("inf"), None
+    best, best_cpu, result = float("inf"), float("inf"), None
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         result = robustness(formula, data)
         best = min(best, time.perf_counter() - start)
-    return best, result
+        best_cpu = min(best_cpu, time.process_time() - start_cpu)
+    return best, best_cpu, result
 
 
 def time_rtamt(text: str, data: dict[str, np.ndarray]) -> tuple[float, np.ndarray]:
@@ -114,10 +118,10 @@ def main() -> None:
     ]
 
     print(
-        "| formula | N | ours (ms) | ours per 1e6 samples (ms) | rtamt (ms) | rtamt / ours "
-        "| max abs diff | target at 1e6 (ms) |"
+        "| formula | N | ours (ms) | ours CPU (ms) | ours per 1e6 samples (ms) | rtamt (ms) "
+        "| rtamt / ours | max abs diff | target at 1e6 (ms) |"
     )
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     notes = []
     for template, exponent in formulas:
         # rtamt always runs on the smallest size; beyond, its time is extrapolated from
@@ -126,7 +130,7 @@ def main() -> None:
         for n in args.sizes:
             text = template.replace("[0,T]", f"[0,{n - 1}]")
             data = signals(n)
-            ours, result = time_ours(text, data, args.repeats)
+            ours, ours_cpu, result = time_ours(text, data, args.repeats)
             predicted = measured * (n / measured_n) ** exponent
             if predicted <= args.rtamt_budget:
                 reference_time, reference = time_rtamt(text, data)
@@ -140,7 +144,8 @@ def main() -> None:
                 notes.append((template, n, predicted))
             target = TARGETS_MS[template] if n == 10**6 else ""
             print(
-                f"| `{template}` | {n:,} | {ours * 1e3:.2f} | {ours * 1e9 / n:.1f} | "
+                f"| `{template}` | {n:,} | {ours * 1e3:.2f} | {ours_cpu * 1e3:.2f} | "
+                f"{ours * 1e9 / n:.1f} | "
                 f"{rtamt_cell} | {ratio} | {difference} | {target} |",
                 flush=True,
             )
