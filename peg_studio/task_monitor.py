@@ -48,7 +48,7 @@ class TaskMonitor:
     [1.0, 1.0, 1.0]
 
     Raises SpecError at `reset` for a spec whose open values the live monitor
-    cannot hold, such as `F[0,5](p U q)` (`PrefixMonitor` says why).
+    cannot hold, such as `once(F p)` (`PrefixMonitor` says why).
     """
 
     def __init__(self, task: Task, *, dt: float | None = None) -> None:

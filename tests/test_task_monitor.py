@@ -77,7 +77,7 @@ def test_time_bounds_are_in_seconds_with_the_step_period():
 
 
 def test_an_update_before_an_episode_and_a_nested_temporal_spec_are_refused():
-    monitor = TaskMonitor(_specs(Spec("nested", "F[0,5](x > 0 U x < 1)")))
+    monitor = TaskMonitor(_specs(Spec("nested", "once(F(x > 0))")))
     with pytest.raises(PegError, match=r"no episode: reset\(params\)"):
         monitor.update({"x": 1.0})
     with pytest.raises(SpecError, match="without a bound inside another temporal operator"):

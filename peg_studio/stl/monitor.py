@@ -19,25 +19,26 @@ Three kinds of sub-formula, chosen when the monitor is built:
   over the last horizon samples only. An operator without a bound at the top
   (`G(p -> F[0,50] q)`) keeps a running min/max (or the until's best witness)
   over its operand's final values and adds the open tail.
-* `G` or `F` at the top over an operand with one unbounded `G`/`F` inside,
-  reached through not/and/or/implies (`G(p -> F q)`, `G(F p)`, `F[0,9](G p)`):
-  the inner operator's value at t over the prefix is the suffix min/max of
-  its operand, a step function kept as a monotone stack of segments; at each
-  sample the operand of the outer operator is a clamp of that value (a
-  min/max with the other operands' final values, up to sign), and clamps are
-  closed under min, max and composition. So each segment keeps the clamp
-  its samples fold to, and the stack the fold of its segments: one push (and
-  the pops it causes, amortized O(1)) a step.
+* `G` or `F` at the top over an operand with one unbounded `G`, `F`, until or
+  unless inside, reached through not/and/or/implies (`G(p -> F q)`, `G(F p)`,
+  `F[0,9](G p)`, `G(p -> q U r)`): over the prefix, the inner operator's value
+  at t is a clamp of its value at t + 1 (a min/max with its operands' values
+  at t), and the outer operator's operand at t a clamp of the inner value; clamps are
+  closed under min, max and composition, so the outer fold over all final
+  samples is one clamp of the inner value at the first open sample: a few
+  float operations a step, then the open samples. `G(a and b)` is monitored as
+  `G a and G b`, `F(a or b)` as `F a or F b`, each with one such inner operator.
 
 Cost per step: O(nodes x horizon), whatever the trace's length. Refused with
 a SpecError naming the operator: other unbounded future operators inside a
-temporal operator (`F[0,5](x U y)`, `G(F p and F q)`, `G(iff(F p, q))`,
-`once(F p)`), whose value at every sample stays open in ways one clamp
-cannot hold.
+temporal operator (`G(F p or F q)`, `G(iff(F p, q))`, `G(F(G p))`,
+`once(F p)`, `F[0,5](G[0,2](F p))`), whose values at every sample stay open
+in ways one clamp of one value cannot hold.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping
 from typing import cast
@@ -221,60 +222,64 @@ def _leaf(node: ast.Formula, window: tuple[int, int] | None) -> _Leaf | None:
     return None
 
 
-# --- G/F at the top over one unbounded G/F: a stack of clamps --------------------------------
+# --- G/F at the top over one unbounded operator: a fold of clamps --------------------------
 
 _Take = Callable[[float, float], float]
+_UNBOUNDED_INNER = (ast.Always, ast.Eventually, ast.Until, ast.Unless)
+
+
+def _clamp(value: float, lo: float, hi: float) -> float:
+    return min(max(value, lo), hi)
 
 
 class _Nested:
     """`outer[a,b] X` (G or F, window optional) with X a not/and/or/implies tree over one
-    unbounded G/F (`inner`) and operands of finite horizon.
+    unbounded G, F, until or unless (`inner`) and operands of finite horizon.
 
-    At an old sample t (every finite operand final there) X is clamp(s * v, lo_t, hi_t) of
-    the inner value v, with a sign s fixed by the path; v is agg(S_t, T), S_t the suffix
-    extremum of the inner operand's pushed samples (a segment of the stack) and T that of
-    the samples after them (the open tail, recomputed each step). The outer fold over a
-    segment is one clamp of s * T, and so is the fold of all segments up to one: each stack
-    entry keeps its own and the running one.
+    Over a prefix, the inner value at t is y_t = C_t(y_{t+1}) with y at the prefix's end
+    its neutral value, and each step C_t a clamp: max(x_t, .) for F, min(x_t, .) for G,
+    max(q_t, min(p_t, .)) for until and unless (which starts from +inf: left held to the
+    end). At an old sample t (every finite operand final there) X is a clamp of s * y_t too
+    (a min/max with the other operands' final values, s the sign of the path). Clamps are
+    closed under min, max and composition, so the outer fold over the old samples, as a
+    function of s * y at the first sample not yet folded, is one clamp: each new sample
+    folds its own clamp in and composes with its C. The open samples after it are
+    evaluated directly.
     """
 
     def __init__(
         self,
         monitor: PrefixMonitor,
-        outer: ast.Always | ast.Eventually,
+        outer_always: bool,
         window: tuple[int, int] | None,
         path: list[tuple[ast.Formula, int]],
-        inner: ast.Always | ast.Eventually,
+        inner: ast.Always | ast.Eventually | ast.Until | ast.Unless,
     ) -> None:
         self.monitor = monitor
-        self.outer_always = isinstance(outer, ast.Always)
+        self.outer_always = outer_always
         self.fold: _Take = min if self.outer_always else max
         self.outer_neutral = INF if self.outer_always else -INF
         self.lo, self.hi = window if window is not None else (0, None)
         self.path = path
         self.inner = inner
-        self.inner_max = isinstance(inner, ast.Eventually)
+        self.inner_start = INF if isinstance(inner, ast.Always | ast.Unless) else -INF
         self.sign = 1.0
         for node, index in path:
             if isinstance(node, ast.Not) or (isinstance(node, ast.Implies) and index == 0):
                 self.sign = -self.sign
-        # w = s * agg(S, T) = clamp(s T, s S, inf) when it is a max, clamp(s T, -inf, s S) else
-        self.w_is_max = self.inner_max == (self.sign > 0)
         self.others = [
             operand
             for node, index in path
             for position, operand in enumerate(_operands(node))
             if position != index
         ]
-        self.stack: list[list[float]] = []  # [S, lo, hi, running low, running high]
+        self.inputs = list(_operands(inner))
+        self.low = self.high = self.outer_neutral  # the fold so far: clamp(s * y, low, high)
         self.pushed = 0
 
-    def _counted(self, t: int) -> bool:
-        return t >= self.lo and (self.hi is None or t <= self.hi)
-
     def _clamp_at(self, t: int) -> tuple[float, float]:
-        """(lo, hi) with X at old sample t = clamp(s * v, lo, hi)."""
-        if not self._counted(t):
+        """(lo, hi) with X at old sample t = clamp(s * y_t, lo, hi)."""
+        if t < self.lo or (self.hi is not None and t > self.hi):
             return self.outer_neutral, self.outer_neutral
         finals = self.monitor.finals
         lo, hi = -INF, INF
@@ -282,8 +287,7 @@ class _Nested:
             if isinstance(node, ast.Not):
                 lo, hi = -hi, -lo
                 continue
-            other = _operands(node)[1 - index]
-            c = finals[id(other)].at(t)
+            c = finals[id(_operands(node)[1 - index])].at(t)
             if isinstance(node, ast.And):
                 lo, hi = min(lo, c), min(hi, c)
             elif isinstance(node, ast.Or):
@@ -294,43 +298,47 @@ class _Nested:
                 lo, hi = max(-hi, c), max(-lo, c)
         return lo, hi
 
-    def advance(self) -> None:
-        """Push the samples that became old this step."""
+    def _step_at(self, t: int) -> tuple[float, float]:
+        """(a, b) with y_t = clamp(y_{t+1}, a, b)."""
         finals = self.monitor.finals
-        x = finals[id(self.inner.operand)]
-        ready = min([x.size, *(finals[id(other)].size for other in self.others)])
+        if isinstance(self.inner, ast.Eventually):
+            return finals[id(self.inputs[0])].at(t), INF
+        if isinstance(self.inner, ast.Always):
+            return -INF, finals[id(self.inputs[0])].at(t)
+        p, q = (finals[id(operand)].at(t) for operand in self.inputs)
+        return q, max(p, q)
+
+    def advance(self) -> None:
+        """Fold in the samples that became old this step."""
+        finals = self.monitor.finals
+        ready = min(finals[id(operand)].size for operand in (*self.inputs, *self.others))
         fold = self.fold
         while self.pushed < ready:
             t = self.pushed
-            value = x.at(t)
             lo, hi = self._clamp_at(t)
-            stack = self.stack
-            while stack and (stack[-1][0] <= value if self.inner_max else stack[-1][0] >= value):
-                popped = stack.pop()
-                lo, hi = fold(lo, popped[1]), fold(hi, popped[2])
-            # the segment as a clamp of u = s * T: clamp(clamp(u, a, b), lo, hi)
-            edge = self.sign * value
-            a, b = (edge, INF) if self.w_is_max else (-INF, edge)
-            low, high = min(max(a, lo), hi), min(max(b, lo), hi)
-            if stack:
-                low, high = fold(stack[-1][3], low), fold(stack[-1][4], high)
-            stack.append([value, lo, hi, low, high])
+            low, high = fold(self.low, lo), fold(self.high, hi)
+            a, b = self._step_at(t)
+            if self.sign < 0:  # s * clamp(s * w, a, b) = clamp(w, -b, -a)
+                a, b = -b, -a
+            self.low, self.high = _clamp(a, low, high), _clamp(b, low, high)
             self.pushed += 1
 
     def value(self) -> float:
         monitor = self.monitor
         start = self.pushed
-        x = monitor.tail(self.inner.operand, start)
-        ufunc = np.maximum if self.inner_max else np.minimum
-        tail_extremum = float(ufunc.reduce(x)) if x.size else _neutral(ufunc)
-        result = self.outer_neutral
-        if self.stack:
-            u = self.sign * tail_extremum
-            result = min(max(u, self.stack[-1][3]), self.stack[-1][4])
-        if not x.size:
-            return result
-        # the open samples: X evaluated on them directly
-        values: np.ndarray = ufunc.accumulate(x[::-1])[::-1]
+        inputs = [monitor.tail(operand, start)[None, :] for operand in self.inputs]
+        if not inputs[0].size:
+            return _clamp(self.sign * self.inner_start, self.low, self.high)
+        # the inner operator over the open samples, from its neutral value at the end
+        match self.inner:
+            case ast.Always() | ast.Eventually():
+                inner = kernels.suffix_extremum(inputs[0], _ufunc(self.inner))[0]
+            case ast.Until():
+                inner = kernels.unbounded_until(*inputs)[0]
+            case ast.Unless():
+                inner = kernels.bounded_until(*inputs, 0, inputs[0].size, weak=True)[0]
+        result = _clamp(self.sign * float(inner[0]), self.low, self.high)
+        values: np.ndarray = inner
         for node, index in reversed(self.path):
             operands = [
                 values if position == index else monitor.tail(operand, start)
@@ -338,10 +346,11 @@ class _Nested:
             ]
             values = np.asarray(combine(node, *operands))
         first = max(start, self.lo) - start
-        last = x.size if self.hi is None else min(x.size, self.hi - start + 1)
+        last = values.size if self.hi is None else min(values.size, self.hi - start + 1)
         if first < last:
             taken = values[first:last]
-            result = self.fold(result, float(np.min(taken) if self.outer_always else np.max(taken)))
+            extremum = np.min(taken) if self.outer_always else np.max(taken)
+            result = self.fold(result, float(extremum))
         return result
 
 
@@ -377,7 +386,8 @@ class PrefixMonitor:
         self._propositions: set[int] = set()  # nodes of finite horizon without temporal ones
         self._top: list[ast.Formula] = []  # unbounded nodes over finite ones
         self._leaves: dict[int, _Leaf] = {}  # top-level nodes over propositional operands
-        self._nested: dict[int, _Nested] = {}
+        self._nested: dict[int, list[_Nested]] = {}
+        """Per G/F at the top over unbounded operators, one fold per piece of its operand."""
         self._plan(self.formula, top=True)
         self._names = sorted(self.signals)
         self.finals = {id(node): _Stream() for node in self._finite}
@@ -441,15 +451,37 @@ class PrefixMonitor:
     def _plan_nested(
         self, outer: ast.Always | ast.Eventually, window: tuple[int, int] | None
     ) -> None:
+        """G over `a and b`, F over `a or b`, is the min (max) of the operator over each: one
+        fold per term with an unbounded operator, each with the terms without one."""
+        always = isinstance(outer, ast.Always)
+        split = ast.And if always else ast.Or
+        terms, stack = [], [outer.operand]
+        while stack:  # the operand's conjuncts (G) or disjuncts (F)
+            term = stack.pop()
+            if isinstance(term, split):
+                stack.extend(reversed(_operands(term)))
+            else:
+                terms.append(term)
+        opened = [term for term in terms if _unbounded_future(term)]
+        settled = [term for term in terms if not _unbounded_future(term)]
+        pieces = [outer.operand]
+        if len(opened) > 1:
+            rest = functools.reduce(split, settled) if settled else None
+            pieces = [term if rest is None else split(term, rest) for term in opened]
+        self._nested[id(outer)] = [
+            self._plan_piece(outer, always, window, piece) for piece in pieces
+        ]
+
+    def _plan_piece(
+        self,
+        outer: ast.Formula,
+        always: bool,
+        window: tuple[int, int] | None,
+        piece: ast.Formula,
+    ) -> _Nested:
         path: list[tuple[ast.Formula, int]] = []
-        current = outer.operand
-        while not (isinstance(current, ast.Always | ast.Eventually) and current.interval is None):
-            if isinstance(current, _FUTURE) and current.interval is None:
-                raise _refuse(
-                    outer,
-                    f"{type(current).__name__.lower()} without a bound inside another temporal "
-                    "operator",
-                )
+        current = piece
+        while not (isinstance(current, _UNBOUNDED_INNER) and current.interval is None):
             if not isinstance(current, _LATTICE):
                 raise _refuse(
                     outer,
@@ -466,10 +498,11 @@ class PrefixMonitor:
                     self._plan(child, top=False)
             path.append((current, position))
             current = operands[position]
-        if _unbounded_future(current.operand):
-            raise _refuse(outer, "an operator without a bound inside two temporal operators")
-        self._plan(current.operand, top=False)
-        self._nested[id(outer)] = _Nested(self, outer, window, path, current)
+        for operand in _operands(current):
+            if _unbounded_future(operand):
+                raise _refuse(outer, "an operator without a bound inside two temporal operators")
+            self._plan(operand, top=False)
+        return _Nested(self, always, window, path, current)
 
     # --- one step ----------------------------------------------------------------------------
 
@@ -503,8 +536,9 @@ class PrefixMonitor:
                 self._open[id(node)] = values
             for node in self._top:
                 self._advance_running(node)
-            for nested in self._nested.values():
-                nested.advance()
+            for handlers in self._nested.values():
+                for nested in handlers:
+                    nested.advance()
             self.value = float(self._live(self.formula))
         return self.value
 
@@ -547,9 +581,10 @@ class PrefixMonitor:
         leaf = self._leaves.get(id(node))
         if leaf is not None:
             return leaf.value
-        nested = self._nested.get(id(node))
-        if nested is not None:
-            return nested.value()
+        handlers = self._nested.get(id(node))
+        if handlers is not None:
+            take = min if isinstance(node, ast.Always) else max
+            return take(nested.value() for nested in handlers)
         if id(node) in self.finals:
             if self._final_count(node):
                 return self.finals[id(node)].at(0)

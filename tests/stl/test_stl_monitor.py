@@ -79,9 +79,9 @@ def test_task_spec_with_params_and_units():
 @pytest.mark.parametrize(
     ("formula", "why"),
     [
-        ("F[0,5](x > 1 U y > 0)", "until without a bound inside another temporal operator"),
+        ("F[0,5](G[0,2](F x > 0))", "without a bound inside always inside another temporal"),
         ("once(F x > 0)", "an operator without a bound inside another temporal"),
-        ("G(F x > 0 and F y > 0)", "two operators without a bound under one temporal"),
+        ("G(F x > 0 or F y > 0)", "two operators without a bound under one temporal"),
         ("G((F x > 0) iff y > 0)", "an operator without a bound inside iff inside another"),
         ("G(F(G x > 0))", "an operator without a bound inside two temporal operators"),
     ],
@@ -140,6 +140,10 @@ def test_formulas_of_the_whole_grammar_match_offline_robustness_on_every_prefix_
         "G[0,40](p > 1 implies F q > 1) and G(p > -3 -> F[0,7] q > 0)",
         "G((p > 0 -> F[0,3] q > 0) -> F(historically[0,2] p > -1 and next q > 0))",
         "(p > 0) unless (q > 1) or G(rise (p > 0) -> F fall (q > 0))",
+        "G(p > 0.5 -> (q > -1) U (p < -0.5))",
+        "F[0,100](not (q > 0 implies (p > -1) unless (q > 1.5)))",
+        "F[0,5](p > 1 U q > 1)",
+        "G(F p > 1 and (q > 0 -> F q > 1.5) and G[0,3] p > -2)",
     ],
 )
 def test_unbounded_operators_inside_g_and_f_match_offline_robustness_on_long_takes(formula):
