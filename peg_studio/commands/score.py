@@ -71,7 +71,9 @@ def run(args: argparse.Namespace) -> int:
         progress=TerminalProgress(sys.stderr),
     )
     explanations = {
-        line.path: line.explanations for line in result.sessions if line.explanations is not None
+        line.path: dict(line.explanations)
+        for line in result.sessions
+        if line.explanations is not None
     }
     if args.format == "json":
         document = result.as_json()

@@ -158,7 +158,8 @@ class _Window(_Leaf):
         self.operand = operand
         self.take = min if always else max
         self.value = INF if always else -INF
-        self.lo, self.hi = window if window is not None else (0, None)
+        self.lo = window[0] if window is not None else 0
+        self.hi: int | None = window[1] if window is not None else None
 
     def update(self, step: int, sample: Evaluation) -> None:
         if step >= self.lo and (self.hi is None or step <= self.hi):
@@ -173,7 +174,8 @@ class _Until(_Leaf):
         self, left: ast.Formula, right: ast.Formula, window: tuple[int, int] | None, weak: bool
     ) -> None:
         self.left, self.right = left, right
-        self.lo, self.hi = window if window is not None else (0, None)
+        self.lo = window[0] if window is not None else 0
+        self.hi: int | None = window[1] if window is not None else None
         self.left_so_far = INF  # over [0, step - 1], then over [0, hi]
         self.witness = -INF
         self.weak = weak
@@ -259,7 +261,8 @@ class _Nested:
         self.outer_always = outer_always
         self.fold: _Take = min if self.outer_always else max
         self.outer_neutral = INF if self.outer_always else -INF
-        self.lo, self.hi = window if window is not None else (0, None)
+        self.lo = window[0] if window is not None else 0
+        self.hi: int | None = window[1] if window is not None else None
         self.path = path
         self.inner = inner
         self.inner_start = INF if isinstance(inner, ast.Always | ast.Unless) else -INF
@@ -336,7 +339,7 @@ class _Nested:
             case ast.Until():
                 inner = kernels.unbounded_until(*inputs)[0]
             case ast.Unless():
-                inner = kernels.bounded_until(*inputs, 0, inputs[0].size, weak=True)[0]
+                inner = kernels.bounded_until(inputs[0], inputs[1], 0, inputs[0].size, weak=True)[0]
         result = _clamp(self.sign * float(inner[0]), self.low, self.high)
         values: np.ndarray = inner
         for node, index in reversed(self.path):
@@ -633,7 +636,7 @@ class PrefixMonitor:
                 operands = [self.tail(child, start) for child in _operands(node)]
                 return np.asarray(combine(node, *operands))
             case ast.Next(operand):
-                return kernels.shift(self.tail(operand, start)[None, :], 1, INF)[0]
+                return np.asarray(kernels.shift(self.tail(operand, start)[None, :], 1, INF)[0])
             case ast.Prev(operand) | ast.Rise(operand) | ast.Fall(operand):
                 # one final sample before `start` (none at 0), shifted in, then dropped
                 values = self._with_past(operand, start - 1, start)
@@ -642,7 +645,7 @@ class PrefixMonitor:
                 else:
                     now = values if isinstance(node, ast.Rise) else -values
                     shifted = np.minimum(-kernels.shift(now[None, :], -1, -INF)[0], now)
-                return shifted[1:] if start else shifted
+                return np.asarray(shifted[1:] if start else shifted)
             case ast.Unless(left, right):
                 assert window is not None  # an unbounded one is not of finite horizon
                 p, q = self.tail(left, start)[None, :], self.tail(right, start)[None, :]
@@ -671,10 +674,8 @@ class PrefixMonitor:
                     own = kernels.unbounded_until(p[None, ::-1], q[None, ::-1])[0, ::-1]
                     if start == 0:
                         return own
-                    carried = self.finals[id(node)].at(start - 1)
-                    return np.asarray(
-                        np.maximum(own, np.minimum(carried, np.minimum.accumulate(p)))
-                    )
+                    before = self.finals[id(node)].at(start - 1)
+                    return np.asarray(np.maximum(own, np.minimum(before, np.minimum.accumulate(p))))
                 back = start - window[1]
                 p, q = self._with_past(left, back, start), self._with_past(right, back, start)
                 result = kernels.bounded_until(p[None, ::-1], q[None, ::-1], *window)[0, ::-1]
