@@ -1,13 +1,14 @@
 """Live monitoring: the cost of one step stays flat as the take grows, simple specs stay cheap.
 
-    .venv/bin/python bench/bench_monitor.py [--steps 100000] [--baseline 22a0940]
+    .venv/bin/python bench/bench_monitor.py [--steps 100000] [--baselines 22a0940 26d9186]
 
 For each formula, a `PrefixMonitor` is fed 1e5 random samples; the table gives
 the median cost of a step over the 1,000 steps ending at step 1e3, 1e4 and 1e5
 (the median: other processes on the machine add spikes) and the CPU time of
-the whole run per step. Side by side, in the same run: the monitor of
-`--baseline` (a git revision; by default the last one before nested
-formulas were monitored, which refused them: "-") at 1e4 steps, and what
+the whole run per step. Side by side, in the same run: the monitors of
+`--baselines` (git revisions; by default the last one before nested formulas
+were monitored, and the one that monitored nested bounded formulas first;
+"-" where it refused the formula) at 1e4 steps, and what
 recomputing the whole prefix offline costs at 1e4 samples, once a step (the
 way to get a nested formula's live value without the monitor).
 """
@@ -49,7 +50,7 @@ CHECKPOINTS = (1_000, 10_000, 100_000)
 WINDOW = 1_000  # steps before each checkpoint
 
 
-def baseline_monitor(revision: str) -> type:
+def baseline_monitor(revision: str, index: int) -> type:
     """`PrefixMonitor` as it was at `revision`, loaded from git into a module of its own."""
     root = Path(__file__).resolve().parents[1]
     text = subprocess.run(
@@ -59,12 +60,13 @@ def baseline_monitor(revision: str) -> type:
         text=True,
         check=True,
     ).stdout
-    path = Path(tempfile.mkdtemp()) / "baseline_monitor.py"
+    name = f"baseline_monitor_{index}"
+    path = Path(tempfile.mkdtemp()) / f"{name}.py"
     path.write_text(text)
-    spec = importlib.util.spec_from_file_location("baseline_monitor", path)
+    spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
-    sys.modules["baseline_monitor"] = module
+    sys.modules[name] = module
     spec.loader.exec_module(module)
     monitor_type: type = module.PrefixMonitor
     return monitor_type
@@ -92,41 +94,47 @@ def run(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=CHECKPOINTS[-1])
-    parser.add_argument("--baseline", default="22a0940", metavar="REVISION")
+    parser.add_argument(
+        "--baselines", nargs="*", default=["22a0940", "26d9186"], metavar="REVISION"
+    )
     args = parser.parse_args()
     rng = np.random.default_rng(0)
     total = args.steps
     names = ("p", "q", "d_obs", "d_goal", "v")
     trace = {name: rng.normal(size=total) for name in names}
     steps = [{name: float(values[i]) for name, values in trace.items()} for i in range(total)]
-    baseline = baseline_monitor(args.baseline)
+    baselines = [baseline_monitor(revision, i) for i, revision in enumerate(args.baselines)]
     shown = [n for n in CHECKPOINTS if n <= total]
     header = " | ".join(f"{n:,}" for n in shown)
+    old_columns = "".join(f" {revision} us/step at 1e4 |" for revision in args.baselines)
     print(
-        f"| formula | us/step at {header} | CPU us/step | {args.baseline} us/step at 1e4 "
-        "| offline prefix at 1e4 (us) |"
+        f"| formula | us/step at {header} | CPU us/step |{old_columns} offline prefix at 1e4 (us) |"
     )
-    print("| --- |" + " ---: |" * (len(shown) + 3))
+    columns = len(shown) + 3 + len(baselines)
+    print("| --- |" + " ---: |" * columns)
     for group, formulas in (
         ("simple", SIMPLE),
         ("nested, bounded inside", NESTED_BOUNDED),
         ("nested, unbounded inside", NESTED_UNBOUNDED),
     ):
-        print(f"| *{group}* |" + " |" * (len(shown) + 3))
+        print(f"| *{group}* |" + " |" * columns)
         for formula in formulas:
             medians, cpu, value = run(PrefixMonitor, formula, steps)
             assert value == robustness(formula, trace)[0]  # exact on the whole take
-            try:
-                old = f"{run(baseline, formula, steps[:10_000])[0][1]:.1f}"
-            except SpecError:
-                old = "-"
+            old = []
+            for baseline in baselines:
+                try:
+                    old.append(f"{run(baseline, formula, steps[:10_000])[0][1]:.1f}")
+                except SpecError:
+                    old.append("-")
             prefix = {name: values[:10_000] for name, values in trace.items()}
             began = time.perf_counter()
             for _ in range(20):
                 robustness(formula, prefix)
             offline = 1e6 * (time.perf_counter() - began) / 20
             cells = " | ".join(f"{value:.1f}" for value in medians)
-            print(f"| `{formula}` | {cells} | {cpu:.1f} | {old} | {offline:.0f} |", flush=True)
+            old_cells = "".join(f" {cell} |" for cell in old)
+            print(f"| `{formula}` | {cells} | {cpu:.1f} |{old_cells} {offline:.0f} |", flush=True)
 
 
 if __name__ == "__main__":
