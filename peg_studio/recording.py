@@ -371,6 +371,7 @@ class Recording:
             seed=self.seed,
             operator=self.operator,
             input_device=self.source.name,
+            raw_log_suffix=self.source.raw_log_suffix,
         )
         self.take = take
         self._ending = None
@@ -404,6 +405,8 @@ class Recording:
             self.source.reset(self.observation, self.info)
         self._fresh = False
         self._watch(self.info)
+        if take.raw_log_path is not None:
+            self.source.log_raw(take.raw_log_path)
         self.take_seconds = 0.0
         self.show(f"Recording to {self.folder}")
         if self.on_env_change is not None:
@@ -447,6 +450,7 @@ class Recording:
                 "start one (F5 or the record button) first"
             )
         self._ending = state
+        self.source.log_raw(None)
         self.seed += 1
         self.show(f"Saving {take.path.name}…")
         work = take.stop if state is TakeState.SAVED else take.discard

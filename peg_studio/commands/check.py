@@ -6,15 +6,18 @@ would trust it), is a problem (exit 1); a truncated session (recovered after a c
 session whose task is unknown or whose task file changed since the recording
 are warnings, since they still read and score. `--recover` finishes truncated
 sessions with a "recovered" footer (after the recorder died), so they get a cache.
+The input's side is checked too: a raw log the header names must be there and
+readable, and steps the input flagged stale (controls held neutral) are warned
+about, since what happened then was not the driver's doing.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from peg_studio.errors import PegError
@@ -73,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
                 "recovered"
             )
         notes.extend(_task_notes(session, Path(path), tasks))
+        notes.extend(_input_notes(session, Path(path)))
         warnings += len(notes)
         if not args.quiet:
             for note in notes:
@@ -118,6 +122,57 @@ def _task_notes(session: Session, path: Path, tasks: dict[Path, Task | PegError]
             f"recorded map ({_listed(expected)}); scoring uses the task's"
         )
     return notes
+
+
+def _input_notes(session: Session, path: Path) -> list[str]:
+    """Warnings about the input: a missing or unreadable raw log, stale-neutral stretches."""
+    notes = []
+    name = session.header.get("raw_log")
+    if name:
+        problem = _raw_log_problem(path.with_name(name))
+        if problem:
+            notes.append(f"the raw input log {name} the header names {problem}")
+    stretches = _stale_stretches(session.raw)
+    if stretches:
+        stale = sum(last - first + 1 for first, last in stretches)
+        shown = ", ".join(f"{a}-{b}" if a != b else str(a) for a, b in stretches[:5])
+        more = f" and {len(stretches) - 5} more" if len(stretches) > 5 else ""
+        notes.append(
+            f"stale input: {stale} of {session.steps} steps held neutral because the input's "
+            f"values were stale (steps {shown}{more}); what happened then (coasting, a crash) "
+            "was not the driver's doing"
+        )
+    return notes
+
+
+def _raw_log_problem(log: Path) -> str:
+    """Why the raw log cannot serve as provenance, or "" when it is there and reads."""
+    import can
+
+    if not log.is_file():
+        return "is missing"
+    try:
+        reader = can.LogReader(str(log))
+        try:
+            next(iter(reader), None)
+        finally:
+            reader.stop()
+    except Exception as error:  # python-can's readers raise several types on damage
+        return f"does not read: {error}"
+    return ""
+
+
+def _stale_stretches(raws: Sequence[Mapping[str, Any]]) -> list[tuple[int, int]]:
+    """Runs of steps (1-based, inclusive) whose raw values say the input was stale."""
+    stretches: list[tuple[int, int]] = []
+    for step, raw in enumerate(raws, start=1):
+        if raw.get("stale") is not True:
+            continue
+        if stretches and stretches[-1][1] == step - 1:
+            stretches[-1] = (stretches[-1][0], step)
+        else:
+            stretches.append((step, step))
+    return stretches
 
 
 def _listed(params: Mapping[str, float]) -> str:

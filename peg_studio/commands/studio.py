@@ -21,6 +21,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--sessions", type=Path, default=DEFAULT_SESSIONS_DIR, help="folder of recorded sessions"
     )
+    parser.add_argument(
+        "--replay",
+        metavar="LOG",
+        type=Path,
+        default=None,
+        help="with --input can:FILE, Record plays this CAN log into the input (in this process)",
+    )
     parser.add_argument("--operator", default="", help="operator name recorded in new sessions")
     parser.add_argument(
         "--seed", type=whole_number(0), default=0, help="first seed of new recordings"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 from peg_studio.input.control import ControlFrame, ControlState
@@ -24,11 +25,17 @@ class InputSource:
     """
 
     interactive = False
+    raw_log_suffix: str | None = None
+    """Sources that keep their device's raw traffic beside each session name its file type
+    (CAN: ".blf" or ".asc"); `log_raw` then starts and stops that log."""
 
     def __init__(self, name: str, controller: Controller) -> None:
         self.name = name
         self.controller = controller
         self.warning = ""
+        self.dead_input = ""
+        """Set when the device has given nothing usable since it was opened (a dead bus, the
+        wrong input file): what the recorder warns about, or refuses with --require-input."""
 
     def reset(self, observation: Any, info: Mapping[str, Any]) -> None:
         """A new episode began."""
@@ -39,6 +46,9 @@ class InputSource:
 
     def next_frame(self, observation: Any, info: Mapping[str, Any]) -> ControlFrame | None:
         raise NotImplementedError
+
+    def log_raw(self, path: Path | None) -> None:
+        """Log the device's raw traffic to `path` from now on (None: finish the log)."""
 
     def close(self) -> None:
         """Release devices and threads; safe to call twice."""

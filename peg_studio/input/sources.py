@@ -8,6 +8,8 @@ take device events through `handle`.
 
 from __future__ import annotations
 
+import itertools
+import os
 import time
 from collections import deque
 from collections.abc import Iterable, Mapping
@@ -173,7 +175,13 @@ class WheelSource(InputSource):
 
 
 class CanSource(InputSource):
-    """Controls from a CAN bus; with `pace`, frames come at the env's control rate in real time."""
+    """Controls from a CAN bus; with `pace`, frames come at the env's control rate in real time.
+
+    With `replay`, a log is played onto a bus of this process (its own `virtual`
+    channel) and the source finishes once the log is done. `dead_input` says when
+    no mapped frame came within DEAD_INPUT_S of opening (a dead bus, the wrong
+    input file, or a bus that cannot reach another process).
+    """
 
     def __init__(
         self,
@@ -183,14 +191,26 @@ class CanSource(InputSource):
         *,
         pace: bool = True,
         bus: Any = None,
+        replay: Path | None = None,
     ) -> None:
+        from peg_studio.input.can_log import LogPlayer
+
         name = f"can:{config.path.name if config.path else config.name}"
         super().__init__(name, controller)
+        self.player: LogPlayer | None = None
+        if replay is not None:
+            channel = f"peg-replay-{os.getpid()}-{next(_REPLAY_CHANNELS)}"
+            config = config.with_bus(interface="virtual", channel=channel)
+            self.player = LogPlayer(Path(replay), channel)
         self.config = config
         self.seconds = seconds
         self.pace = pace
         self.input = CanInput(config, bus=bus)
+        if config.raw_log != "off":
+            self.raw_log_suffix = f".{config.raw_log}"
         self._due: float | None = None
+        if self.player is not None:
+            self.player.start()
 
     def _wait_for_tick(self) -> None:
         now = time.monotonic()
@@ -204,18 +224,43 @@ class CanSource(InputSource):
         if self.pace:
             self._wait_for_tick()
         snapshot = self.input.snapshot()
-        self.warning = snapshot.warning
-        finish = self.config.finish_after_s
-        if (
-            finish is not None
-            and snapshot.last_frame_ns is not None
-            and snapshot.host_ns - snapshot.last_frame_ns > finish * 1e9
-        ):
+        if not self.dead_input:
+            self.dead_input = self.input.receiver.dead_input()
+        self.warning = "; ".join(
+            part for part in (self.dead_input or snapshot.warning, self._replay_news()) if part
+        )
+        if self._finished(snapshot):
             return None
         return self.frame(snapshot.control, snapshot.to_raw())
 
+    def _replay_news(self) -> str:
+        player = self.player
+        if player is None:
+            return ""
+        return player.error or (player.warnings[-1] if player.warnings else "")
+
+    def _finished(self, snapshot: Any) -> bool:
+        """The log played to its end and every frame of it arrived, or the bus fell silent
+        for the input file's finish_after_ms."""
+        if self.player is not None and self.player.finished.is_set():
+            return snapshot.frames >= self.player.sent or bool(self.player.error)
+        finish = self.config.finish_after_s
+        return (
+            finish is not None
+            and snapshot.last_frame_ns is not None
+            and snapshot.host_ns - snapshot.last_frame_ns > finish * 1e9
+        )
+
+    def log_raw(self, path: Path | None) -> None:
+        self.input.log_raw(path)
+
     def close(self) -> None:
+        if self.player is not None:
+            self.player.stop()
         self.input.close()
+
+
+_REPLAY_CHANNELS = itertools.count(1)
 
 
 def _require_steering(controller: Controller, spec: str) -> None:
@@ -235,11 +280,13 @@ def open_source(
     pace: bool = True,
     keymap: KeyMap | None = None,
     config_dir: Path | None = None,
+    replay: Path | None = None,
 ) -> InputSource:
     """The input source named by `spec` for `env` (checked against its action space).
 
     `pace` (CAN only): deliver frames at the env's control rate in real time,
     as headless recording needs; the studio, which paces itself, passes False.
+    `replay` (CAN only): a CAN log played onto the source's own bus in this process.
     """
     kind, _, argument = spec.partition(":")
     if kind not in SOURCE_KINDS:
@@ -247,6 +294,8 @@ def open_source(
             f"unknown input {spec!r}{suggest(kind, SOURCE_KINDS)}; valid: keyboard, mouse, "
             "bot:NAME, script:FILE, can:FILE, wheel[:GUID]"
         )
+    if replay is not None and kind != "can":
+        raise ConfigError(f"--replay LOG plays a CAN log: it needs --input can:FILE, not {spec!r}")
     controller = make_controller(env)
     if task is not None and world_of(task) is not world_of(env):
         raise ConfigError(
@@ -271,7 +320,9 @@ def open_source(
         return ScriptSource(argument, controller, tick_seconds(env))
     _require_steering(controller, spec)
     if kind == "can":
-        return CanSource(load_can_config(argument), controller, tick_seconds(env) or 0.1, pace=pace)
+        seconds = tick_seconds(env) or 0.1
+        config = load_can_config(argument)
+        return CanSource(config, controller, seconds, pace=pace, replay=replay)
     profiles = load_profiles()
     connection = WheelConnection(
         lambda device: mapping_for(device.guid, device.name, profiles, config_dir=config_dir),

@@ -13,10 +13,14 @@ Records, in order:
    (``dtype`` ``"int64"`` or ``"float64"``, ``shape``), ``signal_names``, ``dt``
    (seconds of simulated time per env step, or null for turn-based worlds).
    ``map`` is a grid's rows of cells, a car's layout as an object, or null.
+   Optional: ``raw_log``, the file name (beside the session) of the input's raw
+   traffic during the take, e.g. a CAN bus's frames as python-can ``.blf``.
 2. ``reset``: sample 0, the state after ``env.reset``: ``sim_time``, ``host_time``
    (``time.monotonic()`` seconds), ``obs``, ``signals``.
 3. ``step`` records ``i`` = 1, 2, ...: ``sim_time``, ``host_time``, ``action`` (the
-   normalized env action), ``raw`` (the input device's raw values, a JSON object),
+   normalized env action), ``raw`` (the input device's raw values, a JSON object;
+   ``"stale": true`` in it flags a step whose controls were held neutral because the
+   device's values had gone stale, e.g. a silent CAN bus),
    ``reward``, ``obs``, ``signals`` (a JSON object with exactly ``signal_names``).
    ``pause`` / ``resume`` records (``i`` = the next step's index, ``host_time``)
    may sit between steps.

@@ -90,8 +90,11 @@ class Take:
         seed: int | None,
         operator: str,
         input_device: str,
+        raw_log_suffix: str | None = None,
     ) -> None:
         self.folder = Path(folder)
+        self.raw_log_suffix = raw_log_suffix
+        """The input keeps its raw traffic beside the session in a file of this type."""
         self.task = task
         self.env = env
         self.seed = seed
@@ -124,6 +127,11 @@ class Take:
         return self._started("name the file of").path
 
     @property
+    def raw_log_path(self) -> Path | None:
+        """The input's raw log beside the session file, as its header names it (or None)."""
+        return self._started("name the raw log of").writer.raw_log_path
+
+    @property
     def observation(self) -> Any:
         """The env's observation after the last step (or the reset)."""
         return self._started("read the observation of").last_observation
@@ -145,6 +153,7 @@ class Take:
             seed=self.seed,
             operator=self.operator,
             input_device=self.input_device,
+            raw_log_suffix=self.raw_log_suffix,
         )
         self.state = TakeState.RECORDING
         if not self.device_present:

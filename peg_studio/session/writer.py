@@ -133,8 +133,12 @@ class SessionWriter:
         sim_time: float = 0.0,
         clock: Callable[[], float] = time.monotonic,
         sync_interval_s: float = SYNC_INTERVAL_S,
+        raw_log_suffix: str | None = None,
     ) -> SessionWriter:
-        """Create the file exclusively in `out_dir` and write the header and sample 0."""
+        """Create the file exclusively in `out_dir` and write the header and sample 0.
+
+        With `raw_log_suffix` (".blf"), the header names the input's raw log beside the
+        file: the session's base name with that suffix (`raw_log_path`)."""
         started = datetime.now(UTC)
         header = {
             "type": "header",
@@ -181,6 +185,8 @@ class SessionWriter:
                 ) from None
         else:
             raise PegError(f"too many sessions named {stem}-N{SESSION_SUFFIX} in {folder}")
+        if raw_log_suffix is not None:
+            header["raw_log"] = path.name.removesuffix(SESSION_SUFFIX) + raw_log_suffix
         writer = cls(path, fd, header, clock=clock, sync_interval_s=sync_interval_s)
         reset = {
             "type": "reset",
@@ -201,6 +207,12 @@ class SessionWriter:
     @property
     def steps(self) -> int:
         return self.builder.steps
+
+    @property
+    def raw_log_path(self) -> Path | None:
+        """The input's raw log the header names, beside the session (None: none kept)."""
+        name = self.builder.header.get("raw_log")
+        return self.path.with_name(name) if name else None
 
     @property
     def paused(self) -> bool:
@@ -483,6 +495,7 @@ class SessionRecorder(gymnasium.Wrapper):
         operator: str,
         input_device: str,
         sync_interval_s: float = SYNC_INTERVAL_S,
+        raw_log_suffix: str | None = None,
     ) -> SessionRecorder:
         observation, info = env.reset(seed=seed)
         signals = _signals_of(info, "reset")
@@ -506,6 +519,7 @@ class SessionRecorder(gymnasium.Wrapper):
             signals=signals,
             sim_time=_sim_time(signals, 0, dt),
             sync_interval_s=sync_interval_s,
+            raw_log_suffix=raw_log_suffix,
         )
         recorder = cls(env, writer, task, info)
         recorder.last_observation = observation

@@ -44,6 +44,8 @@ class StudioContext:
     task_name: str
     sessions_dir: Path
     input_spec: str = "keyboard"
+    can_replay: Path | None = None
+    """A CAN log Record plays into a can:FILE input (`studio --replay LOG`)."""
     operator: str = ""
     seed: int = 0
     headless: bool = False

@@ -98,7 +98,15 @@ class RecordScene(GuiScene):
         self.world = world_of(self.task)
         env = self.task.make_env(seed=context.seed)
         self.keymap = load_keymap()
-        source = open_source(context.input_spec, task=self.task, env=env, seed=context.seed)
+        replay = context.can_replay if context.input_spec.startswith("can:") else None
+        source = open_source(  # the app's loop paces the steps: a source must never sleep
+            context.input_spec,
+            task=self.task,
+            env=env,
+            seed=context.seed,
+            pace=False,
+            replay=replay,
+        )
         self.controller = source.controller
         self.recording = Recording(
             self.task,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from peg_studio.errors import DeviceError, PegError
+from peg_studio.errors import ConfigError, DeviceError, PegError
 
 HEADLESS_TAIL_FRAMES = 2
 
@@ -27,11 +27,16 @@ def run_studio(args: argparse.Namespace) -> int:
     from peg_studio.ui.home import HomeScene
 
     task = load_task(args.task or DEFAULT_TASK)
+    if args.replay is not None and not args.input.startswith("can:"):
+        raise ConfigError(
+            f"--replay LOG plays a CAN log: it needs --input can:FILE, not {args.input!r}"
+        )
     steps = load_script(args.script) if args.script is not None else []
     context = StudioContext(
         task_name=task.name,
         sessions_dir=args.sessions,
         input_spec=args.input,
+        can_replay=args.replay,
         operator=args.operator,
         seed=args.seed,
         window_size=args.size,  # (width, height), checked by the --size type

@@ -5,7 +5,6 @@ import sys
 import threading
 import time
 import uuid
-from types import SimpleNamespace
 
 import can
 import cantools
@@ -82,7 +81,7 @@ def test_replay_keeps_order_data_and_timing(tmp_path, channel, suffix, capsys):
     capture = Capture()
     bus = can.Bus(interface="virtual", channel=channel)
     notifier = can.Notifier(bus, [capture], timeout=0.01)
-    config = load_can_config(DEVICES_DIR / "can-example-dbc.toml").with_bus(channel=channel)
+    config = load_can_config(DEVICES_DIR / "can-example-dbc.toml").with_bus("virtual", channel)
     try:
         with CanInput(config) as source:
             assert (
@@ -110,38 +109,55 @@ def test_replay_keeps_order_data_and_timing(tmp_path, channel, suffix, capsys):
     assert snapshot.control.throttle == pytest.approx(0.4)
 
 
-def test_replay_ignore_timing_and_errors(tmp_path, channel, capsys, monkeypatch):
+def test_replay_ignore_timing_and_errors(tmp_path, channel, capsys):
     log = write_log(tmp_path / "drive.asc", recorded_frames(count=20))
-    # python-can's player on a clock of its own that only moves when it sleeps
-    now = [0.0]
-
-    def sleep(seconds):
-        now[0] += seconds
-
-    monkeypatch.setattr(
-        can.io.player, "time", SimpleNamespace(perf_counter=lambda: now[0], sleep=sleep)
+    started = time.monotonic()
+    assert (
+        main(
+            [
+                "can-replay",
+                str(log),
+                "--interface",
+                "virtual",
+                "--channel",
+                channel,
+                "--ignore-timing",
+            ]
+        )
+        == 0
     )
-    assert main(["can-replay", str(log), "--channel", channel, "--ignore-timing"]) == 0
-    assert now[0] < 0.05  # with the log's timing the 20 frames 50 ms apart would wait 0.95 s
+    assert time.monotonic() - started < 0.5  # with the log's timing: 0.95 s
     assert main(["can-replay", str(tmp_path / "none.asc"), "--channel", channel]) == 1
     (tmp_path / "notes.xyz").write_text("hello")
     assert main(["can-replay", str(tmp_path / "notes.xyz"), "--channel", channel]) == 1
     err = capsys.readouterr().err
     assert "none.asc: log file not found" in err
     assert "not a CAN log" in err and "Traceback" not in err
-    assert main(["can-replay", str(log)]) == 2  # --channel is required
+    assert main(["can-replay", str(log), "--interface", "pcan"]) == 1
+    assert "give --channel for the 'pcan' interface" in capsys.readouterr().err
 
 
-def test_replay_in_a_subprocess(tmp_path):
+def test_replay_in_a_subprocess_says_virtual_stays_in_it(tmp_path):
     log = write_log(tmp_path / "drive.log", recorded_frames(count=3))
     result = subprocess.run(
-        [sys.executable, "-m", "peg_studio", "can-replay", str(log), "--channel", "peg-sub"],
+        [
+            sys.executable,
+            "-m",
+            "peg_studio",
+            "can-replay",
+            str(log),
+            "--interface",
+            "virtual",
+            "--channel",
+            "peg-sub",
+        ],
         capture_output=True,
         text=True,
         timeout=60,
     )
     assert result.returncode == 0, result.stderr
     assert "replayed 6 frames from drive.log onto virtual peg-sub" in result.stdout
+    assert "reaches only buses in this process" in result.stderr
 
 
 class Repeater(threading.Thread):
@@ -167,17 +183,35 @@ class Repeater(threading.Thread):
         self.join(timeout=2)
 
 
-def test_monitor_prints_decoded_controls(channel, capsys):
+def test_monitor_prints_one_line_per_control(channel, capsys):
     frames = [m for m in recorded_frames() if m.data[4] == 3]  # the 135 deg, 30 % pair
     config = str(DEVICES_DIR / "can-example-map.toml")
     with Repeater(channel, frames):
         timing = ["--duration", "0.4", "--interval", "0.1"]
-        code = main(["can-monitor", "--map", config, "--channel", channel, *timing])
+        code = main(
+            [
+                "can-monitor",
+                "--map",
+                config,
+                "--interface",
+                "virtual",
+                "--channel",
+                channel,
+                *timing,
+            ]
+        )
     assert code == 0
-    lines = capsys.readouterr().out.splitlines()
+    out = capsys.readouterr().out
+    lines = out.splitlines()
     assert lines[0] == f"Example rig (byte map): virtual {channel}"
-    assert 2 <= len(lines) - 1 <= 5
-    assert "steering +0.300  throttle 0.300  brake 0.000  gear +1" in lines[-1]
+    blocks = out.split("\n\n")[:-1]
+    assert 2 <= len(blocks) <= 5
+    last = blocks[-1].splitlines()
+    assert last[0].split()[:3] == ["steering", "+0.300", "0x100[0:2]"]
+    assert last[1].split()[:2] == ["throttle", "0.300"]
+    assert last[2].split()[:2] == ["brake", "0.000"]
+    assert "gear" in last[3] and "never seen" in last[3]
+    assert all(len(line) <= 160 for line in lines)
 
 
 def test_monitor_with_a_dbc_and_raw(channel, capsys):
@@ -189,8 +223,8 @@ def test_monitor_with_a_dbc_and_raw(channel, capsys):
         assert main(["can-monitor", "--dbc", dbc, *base, "--interval", "0.1"]) == 0
         assert main(["can-monitor", *base, "--interval", "0.1"]) == 0
     out = capsys.readouterr().out
-    assert "STEERING: SteeringAngle=45 SteeringRate=0 SteeringCounter=1" in out
-    assert "PEDALS: Throttle=10" in out and "other ids" in out
+    assert "STEERING (0x100): SteeringAngle=45 deg  SteeringRate=0 deg/s  SteeringCounter=1" in out
+    assert "PEDALS (0x101): Throttle=10 %" in out and "other ids" in out
     assert "0x100: c2 01 00 00 01" in out  # 450 (0.1 deg) little-endian
     assert main(["can-monitor", "--duration", "0.1"]) == 1
     assert "give --interface and --channel" in capsys.readouterr().err

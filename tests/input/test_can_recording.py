@@ -10,6 +10,7 @@ import uuid
 import can
 import cantools
 import numpy as np
+from can_helpers import rig_file
 
 from peg_studio.cli import main
 from peg_studio.input import open_source
@@ -47,16 +48,9 @@ def phase_frames(angle, throttle, brake, gear):
 
 
 def can_config(tmp_path, channel):
-    """The bundled DBC example on a channel of our own, ending 250 ms after the bus falls silent."""
-    text = (DEVICES_DIR / "can-example-dbc.toml").read_text()
-    text = text.replace('channel = "peg-can"', f'channel = "{channel}"')
-    text = text.replace(
-        'file = "example-vehicle.dbc"', f'file = "{DEVICES_DIR.as_posix()}/example-vehicle.dbc"'
-    )
-    text = text.replace("staleness_ms = 200", "staleness_ms = 200\nfinish_after_ms = 250")
-    path = tmp_path / "rig.toml"
-    path.write_text(text)
-    return path
+    """The bundled DBC example on a virtual channel of our own, ending 250 ms after the bus
+    falls silent."""
+    return rig_file(tmp_path, channel=channel, extra="finish_after_ms = 250")
 
 
 def send_phases(channel, finished, delay_s=0.0):
@@ -121,7 +115,8 @@ def recorded_phases(session):
         else:
             decoded = raw["can"]
             gear = -1 if decoded["gear"] == 1 else 1  # raw 1 is the DBC's "R"
-            controls = (decoded["steering"], decoded["throttle"], decoded["brake"], gear)
+            steering = decoded["steering"] / 450  # degrees; the locks are at +-450
+            controls = (steering, decoded["throttle"], decoded["brake"], gear)
             match = [c for c in expected if np.allclose(c, controls)]
             assert match, f"recorded controls {controls} were never sent"
             if not seen or seen[-1] != match[0]:
@@ -151,7 +146,9 @@ def test_record_command_driven_by_a_replayed_can_log(tmp_path, capsys):
 
     def replay():
         time.sleep(0.3)  # the record command opens the bus itself: let it start listening
-        replay_codes.append(main(["can-replay", str(log), "--channel", channel]))
+        replay_codes.append(
+            main(["can-replay", str(log), "--interface", "virtual", "--channel", channel])
+        )
 
     replayer = threading.Thread(target=replay, daemon=True)
     replayer.start()

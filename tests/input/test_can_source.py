@@ -1,92 +1,30 @@
 """CAN input on a real python-can `virtual` bus with a sender thread: DBC and byte-map
 decoding, staleness, garbage frames."""
 
-import dataclasses
-import threading
-import time
-import uuid
-
 import can
-import cantools
 import pytest
+from can_helpers import (
+    DBC_CONFIG,
+    MAP_CONFIG,
+    Sender,
+    frames,
+    virtual_channel,
+    wait_for,
+)
 
 from peg_studio.errors import ConfigError, DeviceError
-from peg_studio.input.can_source import CanInput, CanReceiver, load_can_config, open_bus
+from peg_studio.input.can_source import BusOptions, CanInput, CanReceiver, load_can_config, open_bus
 from peg_studio.input.control import NEUTRAL
-from peg_studio.paths import DEVICES_DIR
-
-DBC_CONFIG = DEVICES_DIR / "can-example-dbc.toml"
-MAP_CONFIG = DEVICES_DIR / "can-example-map.toml"
-DATABASE = cantools.database.load_file(str(DEVICES_DIR / "example-vehicle.dbc"))
-
-
-def frames(angle_deg, throttle_pct, brake_pct, gear=3):
-    """The example rig's three frames, encoded with the DBC."""
-    return [
-        can.Message(
-            arbitration_id=message.frame_id,
-            data=message.encode(values),
-            is_extended_id=False,
-        )
-        for message, values in (
-            (
-                DATABASE.get_message_by_name("STEERING"),
-                {"SteeringAngle": angle_deg, "SteeringRate": 0, "SteeringCounter": 0},
-            ),
-            (
-                DATABASE.get_message_by_name("PEDALS"),
-                {"Throttle": throttle_pct, "Brake": brake_pct, "PedalsCounter": 0},
-            ),
-            (DATABASE.get_message_by_name("GEAR"), {"Gear": gear}),
-        )
-    ]
-
-
-def wait_for(predicate, timeout=2.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.005)
-    return False
-
-
-class Sender(threading.Thread):
-    """Sends a list of messages on a virtual channel, optionally repeating every `period`."""
-
-    def __init__(self, channel, messages, period=None, stop_after=None):
-        super().__init__(daemon=True)
-        self.bus = can.Bus(interface="virtual", channel=channel)
-        self.messages = messages
-        self.period = period
-        self.stop_after = stop_after
-        self.halt = threading.Event()
-
-    def run(self):
-        started = time.monotonic()
-        while not self.halt.is_set():
-            for message in self.messages:
-                self.bus.send(message)
-            if self.period is None:
-                break
-            if self.stop_after is not None and time.monotonic() - started > self.stop_after:
-                break
-            self.halt.wait(self.period)
-
-    def close(self):
-        self.halt.set()
-        self.join(timeout=2)
-        self.bus.shutdown()
 
 
 @pytest.fixture
 def channel():
-    return f"peg-test-{uuid.uuid4().hex[:8]}"
+    return virtual_channel()
 
 
 @pytest.mark.parametrize("config_path", [DBC_CONFIG, MAP_CONFIG], ids=["dbc", "map"])
 def test_decodes_steering_pedals_and_gear(config_path, channel):
-    config = load_can_config(config_path).with_bus(channel=channel)
+    config = load_can_config(config_path).with_bus("virtual", channel)
     with CanInput(config) as source:
         assert source.snapshot().stale and "waiting for" in source.snapshot().warning
         sender = Sender(channel, frames(-225.0, 40.0, 12.5, gear=1))
@@ -102,18 +40,22 @@ def test_decodes_steering_pedals_and_gear(config_path, channel):
     assert snap.undecodable == 0 and snap.frames == 3
     assert snap.bus_timestamp is not None and snap.bus_timestamp > 0
     raw = snap.to_raw()
-    assert raw["host_monotonic_ns"] == snap.host_ns and raw["can"]["steering"] == pytest.approx(
-        -0.5
-    )
+    assert raw["host_monotonic_ns"] == snap.host_ns and raw["can"] == snap.values
+    assert raw["gear_mode"] == "reverse"
 
 
-def test_dbc_and_byte_map_agree_on_every_frame(channel):
+def test_dbc_and_byte_map_agree_on_every_frame():
+    """The DBC example calibrates steering in degrees, the byte map scales it: same controls."""
     dbc, byte_map = (CanReceiver(load_can_config(p)) for p in (DBC_CONFIG, MAP_CONFIG))
     for angle, throttle, brake in ((450, 100, 0), (-450, 0, 100), (12.3, 55.5, 3.1)):
-        for message in frames(angle, throttle, brake):
-            assert dbc.decoder.decode(message.arbitration_id, message.data) == pytest.approx(
-                byte_map.decoder.decode(message.arbitration_id, message.data)
-            )
+        for receiver in (dbc, byte_map):
+            for message in frames(angle, throttle, brake):
+                receiver.on_message(message.arbitration_id, message.data, 0.0)
+        a, b = dbc.snapshot().control, byte_map.snapshot().control
+        assert (a.steering, a.throttle, a.brake, a.gear) == pytest.approx(
+            (b.steering, b.throttle, b.brake, b.gear)
+        )
+        assert a.steering == pytest.approx(angle / 450)
 
 
 def test_out_of_range_values_are_clipped():
@@ -126,8 +68,7 @@ def test_out_of_range_values_are_clipped():
 
 
 def test_staleness_gives_neutral_controls_and_a_warning(channel):
-    config = load_can_config(MAP_CONFIG).with_bus(channel=channel)
-    config = dataclasses.replace(config, staleness_s=0.05)
+    config = load_can_config(MAP_CONFIG).with_bus("virtual", channel).with_staleness(0.05)
     with CanInput(config) as source:
         sender = Sender(channel, frames(90, 50, 0), period=0.01, stop_after=0.15)
         sender.start()
@@ -139,7 +80,7 @@ def test_staleness_gives_neutral_controls_and_a_warning(channel):
         snap = source.snapshot()
         sender.close()
     assert snap.control == NEUTRAL
-    assert "no steering, throttle, brake frame for" in snap.warning
+    assert all(f"no {role} frame for" in snap.warning for role in ("steering", "brake"))
     assert "timeout 50 ms" in snap.warning and "neutral" in snap.warning
     assert snap.values["throttle"] == pytest.approx(0.5)  # last values are still reported
 
@@ -157,11 +98,13 @@ def test_staleness_per_control_with_an_injected_clock():
     now[0] = 201_000_000  # steering is now 201 ms old: past the default 200 ms
     snap = receiver.snapshot()
     assert snap.stale and snap.control == NEUTRAL
-    assert snap.warning.startswith("CAN peg-can: no steering frame for 201 ms (timeout 200 ms)")
+    assert snap.warning == (
+        "CAN 239.74.163.2: no steering frame for 201 ms (timeout 200 ms): controls neutral"
+    )
 
 
 def test_garbage_frames_are_counted_never_fatal(channel):
-    config = load_can_config(DBC_CONFIG).with_bus(channel=channel)
+    config = load_can_config(DBC_CONFIG).with_bus("virtual", channel)
     garbage = [
         can.Message(arbitration_id=0x100, data=b"\x01", is_extended_id=False),  # too short
         can.Message(arbitration_id=0x101, data=b"\xff\xff", is_extended_id=False),
@@ -175,8 +118,9 @@ def test_garbage_frames_are_counted_never_fatal(channel):
         sender.close()
         snap = source.snapshot()
     assert snap.undecodable == 3 and snap.ignored == 1 and snap.decoded == 3
+    assert snap.errors_by_id == {0x100: 1, 0x101: 1, -1: 1}
     assert snap.control.steering == pytest.approx(0.1)
-    assert "3 undecodable frame(s)" in snap.warning
+    assert "3 undecodable frame(s) (0x100 x1, 0x101 x1, error frames x1)" in snap.warning
 
 
 def test_byte_map_short_frame_and_big_endian(tmp_path):
@@ -224,9 +168,26 @@ def test_byte_map_short_frame_and_big_endian(tmp_path):
         ),
         ('kind = "cna"\n', 'kind must be "can"'),
         (
-            'kind = "can"\n[signals.steering]\nid = 1\nstart = 0\nlength = 1\nreverse = [1]\n'
-            "[signals.throttle]\nid = 2\nstart = 0\nlength = 1\n",
+            'kind = "can"\n[signals.steering]\nid = 1\nstart = 0\nlength = 1\n'
+            'gears = { 1 = "reverse" }\n[signals.throttle]\nid = 2\nstart = 0\nlength = 1\n',
             r"belongs in \[signals.gear\]",
+        ),
+        (
+            'kind = "can"\n[signals.steering]\nid = 1\nstart = 0\nlength = 1\n'
+            "[signals.throttle]\nid = 2\nstart = 0\nlength = 1\n"
+            '[signals.gear]\nid = 3\nstart = 0\nlength = 1\ngears = { 1 = "revers" }\n',
+            r'did you mean "reverse"',
+        ),
+        (
+            'kind = "can"\n[signals.steering]\nid = 1\nstart = 0\nlength = 1\nleft = -5\n'
+            "[signals.throttle]\nid = 2\nstart = 0\nlength = 1\n",
+            "needs left and right",
+        ),
+        (
+            'kind = "can"\n[bus]\ndata_bitrate = 2000000\nfd = false\n'
+            "[signals.steering]\nid = 1\nstart = 0\nlength = 1\n"
+            "[signals.throttle]\nid = 2\nstart = 0\nlength = 1\n",
+            "data_bitrate is for CAN FD",
         ),
     ],
 )
@@ -239,7 +200,7 @@ def test_config_errors(tmp_path, text, message):
 
 def test_dbc_name_errors_suggest(tmp_path):
     path = tmp_path / "bad.toml"
-    dbc = (DEVICES_DIR / "example-vehicle.dbc").as_posix()
+    dbc = (DBC_CONFIG.parent / "example-vehicle.dbc").as_posix()
     path.write_text(
         f'kind = "can"\n[dbc]\nfile = "{dbc}"\n[signals.steering]\nmessage = "STEERING"\n'
         'signal = "SteeringAngel"\n[signals.throttle]\nmessage = "PEDAL"\nsignal = "Throttle"\n'
@@ -251,5 +212,7 @@ def test_dbc_name_errors_suggest(tmp_path):
 
 
 def test_unknown_interface_is_a_device_error():
-    with pytest.raises(DeviceError, match="cannot open CAN interface 'nosuchbus'"):
-        open_bus("nosuchbus", "x")
+    with pytest.raises(
+        DeviceError, match=r"unknown CAN interface 'virtul'.*did you mean \"virtual\""
+    ):
+        open_bus(BusOptions(interface="virtul", channel="x"))
