@@ -528,6 +528,68 @@ def load_can_config(path: Path | str) -> CanConfig:
     return replace(config, path=path)
 
 
+class SignalReader:
+    """One DBC signal decoded on its own, its multiplexer condition checked here.
+
+    Decoding only the mapped signal, alone, means its neighbours never matter: a
+    non-strict DBC's overlapping or oversized signals (which cantools cannot decode
+    as a whole message) and a multiplexed message's other pages. `read` gives None
+    when the frame's multiplexer value does not carry the signal, and raises
+    ValueError for a value the message does not define at all.
+    """
+
+    def __init__(self, message: Any, signal_name: str) -> None:
+        import copy
+
+        from cantools.database.can import Message
+
+        signal = message.get_signal_by_name(signal_name)
+        alone = copy.copy(signal)
+        alone.multiplexer_ids, alone.multiplexer_signal, alone.is_multiplexer = None, None, False
+        self.name = signal_name
+        self.message = Message(
+            frame_id=message.frame_id,
+            name=message.name,
+            length=message.length,
+            signals=[alone],
+            strict=False,
+            is_extended_frame=message.is_extended_frame,
+            is_fd=message.is_fd,
+        )
+        self.pages: frozenset[int] = frozenset(signal.multiplexer_ids or ())
+        self.multiplexer: SignalReader | None = None
+        self.known_pages: frozenset[int] = frozenset()
+        if signal.multiplexer_signal is not None:
+            self.multiplexer = SignalReader(message, signal.multiplexer_signal)
+            self.known_pages = frozenset(
+                page
+                for other in message.signals
+                if other.multiplexer_signal == signal.multiplexer_signal
+                for page in other.multiplexer_ids or ()
+            )
+
+    def read(self, data: bytes) -> float | None:
+        from cantools.database.errors import DecodeError
+
+        if self.multiplexer is not None:
+            page = self.multiplexer.read(data)
+            if page is None:
+                return None
+            if page not in self.pages:
+                if page not in self.known_pages:
+                    known = ", ".join(str(p) for p in sorted(self.known_pages))
+                    raise ValueError(
+                        f"{self.message.name}: multiplexer {self.multiplexer.name} = {page:g} "
+                        f"is none of the DBC's ({known})"
+                    )
+                return None  # another page of the message: this frame does not carry it
+        try:
+            value = self.message.decode(data, decode_choices=False)[self.name]
+        except (DecodeError, ValueError, KeyError, IndexError) as error:
+            raise ValueError(f"{self.message.name}: {error or type(error).__name__}") from None
+        return float(value)
+
+
 class FrameDecoder:
     """Frames -> signal values by role; unknown ids give None, bad frames raise ValueError.
 
@@ -537,16 +599,15 @@ class FrameDecoder:
 
     def __init__(self, config: CanConfig) -> None:
         self.config = config
-        self._by_id: dict[int, list[tuple[Any, list[Control]]]] = {}
+        self._by_id: dict[int, list[tuple[Control, SignalReader | None]]] = {}
         for control in config.controls.values():
-            groups = self._by_id.setdefault(control.arbitration_id, [])
-            definition = control.source.definition if isinstance(control.source, DbcField) else None
-            for known, members in groups:
-                if definition is not None and known is definition:
-                    members.append(control)
-                    break
-            else:
-                groups.append((definition, [control]))
+            source = control.source
+            reader = (
+                SignalReader(source.definition, source.signal)
+                if isinstance(source, DbcField)
+                else None
+            )
+            self._by_id.setdefault(control.arbitration_id, []).append((control, reader))
 
     @property
     def mapped_ids(self) -> list[int]:
@@ -554,25 +615,23 @@ class FrameDecoder:
 
     def decode(self, arbitration_id: int, data: bytes) -> dict[str, float] | None:
         """Signal values carried by this frame by role, or None when no control uses its id."""
-        groups = self._by_id.get(arbitration_id)
-        if groups is None:
+        readers = self._by_id.get(arbitration_id)
+        if readers is None:
             return None
         values: dict[str, float] = {}
         data = bytes(data)
-        for definition, controls in groups:
-            physical = _decode_dbc(definition, data) if definition is not None else None
-            for control in controls:
-                source = control.source
-                if isinstance(source, DbcField):
-                    assert physical is not None
-                    if source.signal not in physical:
-                        continue  # another multiplexer value: this frame does not carry it
-                    value = float(physical[source.signal]) * source.scale + source.offset
-                else:
-                    value = source.decode(data)
-                if not math.isfinite(value):
-                    raise ValueError(f"{control.role} decoded to {value}")
-                values[control.role] = value
+        for control, reader in readers:
+            source = control.source
+            if reader is not None and isinstance(source, DbcField):
+                physical = reader.read(data)
+                if physical is None:
+                    continue
+                value = physical * source.scale + source.offset
+            elif isinstance(source, ByteField):
+                value = source.decode(data)
+            if not math.isfinite(value):
+                raise ValueError(f"{control.role} decoded to {value}")
+            values[control.role] = value
         return values
 
     def control(self, values: Mapping[str, float]) -> ControlState:
@@ -598,16 +657,6 @@ class FrameDecoder:
         if gear is None or "gear" not in values:
             return "forward"
         return gear.gears.get(values["gear"], "forward")
-
-
-def _decode_dbc(message: Any, data: bytes) -> dict[str, Any]:
-    from cantools.database.errors import DecodeError
-
-    try:
-        decoded: dict[str, Any] = message.decode(data, decode_choices=False)
-    except (DecodeError, ValueError, KeyError, IndexError) as error:
-        raise ValueError(str(error) or type(error).__name__) from None
-    return decoded
 
 
 @dataclass(frozen=True)
