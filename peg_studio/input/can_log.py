@@ -149,7 +149,7 @@ class LogPlayer(threading.Thread):
         self.sender: Sender | None = None
         self.error = ""
         self.finished = threading.Event()
-        self._stop = threading.Event()
+        self._halt = threading.Event()
 
     def run(self) -> None:
         import can
@@ -157,7 +157,7 @@ class LogPlayer(threading.Thread):
         self.sender = Sender(can.Bus(interface="virtual", channel=self.channel))
         try:
             self.sender.send_all(
-                paced(self.reader, self.pacing, skip_s=self.skip_s, stop=self._stop)
+                paced(self.reader, self.pacing, skip_s=self.skip_s, stop=self._halt)
             )
         except Exception as error:  # a damaged log ends the replay, said on screen
             self.error = f"{self.path.name}: unreadable after {self.sent} frames: {error}"
@@ -172,6 +172,6 @@ class LogPlayer(threading.Thread):
         return self.sender.sent if self.sender is not None else 0
 
     def stop(self) -> None:
-        self._stop.set()
+        self._halt.set()
         if self.is_alive():
             self.join(timeout=2)

@@ -209,8 +209,6 @@ class CanSource(InputSource):
         if config.raw_log != "off":
             self.raw_log_suffix = f".{config.raw_log}"
         self._due: float | None = None
-        if self.player is not None:
-            self.player.start()
 
     def _wait_for_tick(self) -> None:
         now = time.monotonic()
@@ -221,6 +219,8 @@ class CanSource(InputSource):
         self._due += self.seconds
 
     def next_frame(self, observation: Any, info: Mapping[str, Any]) -> ControlFrame | None:
+        if self.player is not None and not self.player.is_alive() and self.player.sent == 0:
+            self._start_replay()
         if self.pace:
             self._wait_for_tick()
         snapshot = self.input.snapshot()
@@ -232,6 +232,17 @@ class CanSource(InputSource):
         if self._finished(snapshot):
             return None
         return self.frame(snapshot.control, snapshot.to_raw())
+
+    def _start_replay(self) -> None:
+        """Play the log from the first tick (a take started before logs every frame of it),
+        and wait for its first values, so the take does not begin neutral."""
+        assert self.player is not None
+        self.player.start()
+        deadline = time.monotonic() + REPLAY_START_S
+        while time.monotonic() < deadline and not self.player.finished.is_set():
+            if not self.input.snapshot().stale:
+                return
+            time.sleep(0.002)
 
     def _replay_news(self) -> str:
         player = self.player
@@ -261,6 +272,8 @@ class CanSource(InputSource):
 
 
 _REPLAY_CHANNELS = itertools.count(1)
+REPLAY_START_S = 1.0
+"""Longest wait at the first tick for a replayed log's first values."""
 
 
 def _require_steering(controller: Controller, spec: str) -> None:

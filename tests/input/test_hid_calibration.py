@@ -48,7 +48,7 @@ def test_every_device_file_loads(path):
     else:
         assert kind == "can"
         config = load_can_config(path)
-        assert {"steering", "throttle", "brake", "gear"} <= set(config.fields)
+        assert {"steering", "throttle", "brake", "gear"} <= set(config.controls)
 
 
 def test_bundled_profiles():

@@ -84,7 +84,7 @@ def test_a_calibrated_wheel_turned_right_turns_clockwise():
 @pytest.mark.parametrize("config_path", CAN_CONFIGS, ids=lambda p: p.stem)
 def test_a_can_frame_with_a_right_steering_angle_turns_clockwise(config_path):
     channel = f"peg-sign-{uuid.uuid4().hex[:8]}"
-    config = load_can_config(config_path).with_bus(channel=channel)
+    config = load_can_config(config_path).with_bus("virtual", channel)
     steering = DATABASE.get_message_by_name("STEERING")
     pedals = DATABASE.get_message_by_name("PEDALS")
     frames = [
@@ -107,11 +107,11 @@ def test_a_can_frame_with_a_right_steering_angle_turns_clockwise(config_path):
             deadline = time.monotonic() + 2.0
             while source.snapshot().decoded < 2 and time.monotonic() < deadline:
                 time.sleep(0.005)
-            values = source.snapshot().values
+            steering = source.snapshot().control.steering
     finally:
         sender.shutdown()
-    assert values["steering"] == pytest.approx(0.5)  # +225 deg: half the right lock
-    assert heading_change(values["steering"]) < -0.1
+    assert steering == pytest.approx(0.5)  # +225 deg: half the right lock
+    assert heading_change(steering) < -0.1
 
 
 def test_reversing_with_the_wheel_turned_right_swings_the_nose_left():
