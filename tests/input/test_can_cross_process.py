@@ -2,6 +2,7 @@
 another over udp_multicast, `record --replay LOG` in one process, the raw frame log beside the
 session (checked by `check`), stale-neutral stretches, and a dead input."""
 
+import itertools
 import subprocess
 import sys
 import time
@@ -175,7 +176,7 @@ def test_backwards_timestamps_are_re_based_not_sent_as_a_burst(tmp_path, capsys)
     assert "joined.log: the timestamp goes back 7.200 s at frame 4; re-based" in err
     assert "joined.log: the timestamp jumps ahead 896.8 s at frame 7; re-based: sent 0.5 s" in err
     assert "re-based 1 backward and 1 forward timestamp jump(s)" in err
-    gaps = [b - a for a, b in zip(received, received[1:], strict=False)]
+    gaps = [b - a for a, b in itertools.pairwise(received)]
     assert len(received) == 8
     # 0.1 s apart as logged; the backward step sent at once, the jump shortened to 0.5 s
     assert all(0.07 < gaps[i] < 0.2 for i in (0, 1, 3, 4, 6)), gaps
