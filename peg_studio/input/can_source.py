@@ -51,6 +51,10 @@ RAW_LOG_FORMATS = ("blf", "asc", "off")
 BUS_FLAGS_FIX = "check --interface, --channel and --bitrate"
 DEAD_INPUT_S = 3.0
 """Seconds from opening the bus without a decoded frame before the input is called dead."""
+UDP_RECEIVE_BUFFER_BYTES = 4 * 1024 * 1024
+"""The receive queue asked of the kernel for a udp_multicast bus (it caps it at
+net.core.rmem_max): the default 208 KiB holds under 30 ms of a 10,000 frames/s bus, less
+than a loaded machine may keep the receiving thread waiting."""
 PROCESS_LOCAL_INTERFACES = frozenset({"virtual"})
 """python-can interfaces whose buses reach only other buses of the same process."""
 
@@ -929,6 +933,15 @@ def open_bus(
         ) from None
 
 
+def _widen_receive_queue(bus: Any) -> None:
+    """A udp_multicast bus's socket gets UDP_RECEIVE_BUFFER_BYTES (python-can has no option)."""
+    import socket
+
+    sock = getattr(getattr(bus, "_multicast", None), "_socket", None)
+    if isinstance(sock, socket.socket):
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RECEIVE_BUFFER_BYTES)
+
+
 def raw_log_writer(path: Path) -> Any:
     """A python-can writer for the raw frames of a take (.blf or .asc by the suffix)."""
     import can
@@ -949,6 +962,7 @@ class CanInput:
         self.receiver = CanReceiver(config, clock_ns)
         self.bus = bus if bus is not None else open_bus(config.bus)
         self._owns_bus = bus is None
+        _widen_receive_queue(self.bus)
         self.notifier = can.Notifier(self.bus, [self.receiver], timeout=0.05)
         self._raw_path: Path | None = None
         self._closed = False
