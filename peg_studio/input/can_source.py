@@ -27,7 +27,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 from peg_studio.errors import ConfigError, DeviceError
 from peg_studio.input.config_files import (
@@ -588,7 +588,9 @@ class SignalReader:
                     )
                 return None  # another page of the message: this frame does not carry it
         try:
-            value = self.message.decode(data, decode_choices=False)[self.name]
+            # a plain message decodes to a mapping (containers, not read here, to a list)
+            decoded = cast("Mapping[str, Any]", self.message.decode(data, decode_choices=False))
+            value = decoded[self.name]
         except (DecodeError, ValueError, KeyError, IndexError) as error:
             raise ValueError(f"{self.message.name}: {error or type(error).__name__}") from None
         return float(value)

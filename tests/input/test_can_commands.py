@@ -237,3 +237,49 @@ def test_a_bus_that_does_not_open_points_at_the_flags(tmp_path, capsys):
     errors = capsys.readouterr().err.splitlines()
     assert len(errors) == 2
     assert all("'nosuchbus'" in line and "check --interface, --channel" in line for line in errors)
+
+
+def test_discover_lists_what_changes_only_with_the_movement(channel, capsys):
+    """A counter ticks on its own (not listed); the steering moves only in the second phase."""
+    moving = threading.Event()
+
+    def bus_traffic():
+        bus = can.Bus(interface="virtual", channel=channel)
+        tick = 0
+        while not halt.wait(0.01):
+            tick += 1
+            angle = 90.0 + 5 * (tick % 20) if moving.is_set() else 90.0
+            steering = {"SteeringAngle": angle, "SteeringRate": 0, "SteeringCounter": tick % 256}
+            for frame in (
+                can.Message(
+                    arbitration_id=0x100, data=STEERING.encode(steering), is_extended_id=False
+                ),
+                can.Message(
+                    arbitration_id=0x7FF, data=bytes([tick % 256, 7]), is_extended_id=False
+                ),
+            ):
+                bus.send(frame)
+        bus.shutdown()
+
+    halt = threading.Event()
+    thread = threading.Thread(target=bus_traffic, daemon=True)
+    thread.start()
+    timer = threading.Timer(0.5, moving.set)
+    timer.start()
+    try:
+        dbc = str(DEVICES_DIR / "example-vehicle.dbc")
+        args = ["--interface", "virtual", "--channel", channel, "--dbc", dbc]
+        assert (
+            main(["can-monitor", *args, "--discover", "--baseline", "0.3", "--duration", "0.8"])
+            == 0
+        )
+    finally:
+        halt.set()
+        thread.join(timeout=2)
+        timer.cancel()
+    out = capsys.readouterr().out
+    report = out.split("Changed only while you moved")[1].splitlines()[1:]
+    assert report[0].startswith("0x100 STEERING: bytes 0, 1 changed (")
+    assert report[1].startswith("    SteeringAngle: 90 .. ")
+    assert 'message = "STEERING", signal = "SteeringAngle"' in report[1]
+    assert not any("0x7ff" in line or "SteeringCounter" in line for line in report)
