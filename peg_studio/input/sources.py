@@ -234,11 +234,12 @@ class CanSource(InputSource):
         return self.frame(snapshot.control, snapshot.to_raw())
 
     def _start_replay(self) -> None:
-        """Play the log from the first tick (a take started before logs every frame of it),
-        and wait for its first values, so the take does not begin neutral."""
+        """Play the log from the first tick (a take started before logs every frame of it);
+        a paced source (headless record, whose take is under way) waits for the log's first
+        values, so the take does not begin neutral. The studio's loop never waits."""
         assert self.player is not None
         self.player.start()
-        deadline = time.monotonic() + REPLAY_START_S
+        deadline = time.monotonic() + (REPLAY_START_S if self.pace else 0.0)
         while time.monotonic() < deadline and not self.player.finished.is_set():
             if not self.input.snapshot().stale:
                 return
