@@ -224,8 +224,7 @@ class CanSource(InputSource):
         if self.pace:
             self._wait_for_tick()
         snapshot = self.input.snapshot()
-        if not self.dead_input:
-            self.dead_input = self.input.receiver.dead_input()
+        self.dead_input = self.input.receiver.dead_input()  # "" again once frames decode
         self.warning = "; ".join(
             part for part in (self.dead_input or snapshot.warning, self._replay_news()) if part
         )

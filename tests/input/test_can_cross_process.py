@@ -206,3 +206,32 @@ def test_frames_of_other_ids_say_the_input_file_is_wrong(monkeypatch):
         "CAN udp_multicast 239.74.163.2: 3 frames in 0 s but none with a mapped id "
         "(mapped: 0x100, 0x101, 0x102; seen: 0x3e9 ×2, 0x1a0 ×1); wrong input file or bus?"
     )
+
+
+def test_the_dead_input_warning_clears_once_frames_come(tmp_path, monkeypatch):
+    """In the studio the person may start the replay late: the warning must not stay."""
+    from peg_studio.input import open_source
+    from peg_studio.tasks import load_task
+
+    monkeypatch.setattr(can_source, "DEAD_INPUT_S", 0.05)
+    channel = virtual_channel()
+    task = load_task("car-2d")
+    source = open_source(
+        f"can:{rig_file(tmp_path, channel=channel)}", task=task, env=task.make_env(), pace=False
+    )
+    try:
+        time.sleep(0.1)
+        source.next_frame(None, {})
+        assert source.dead_input.startswith("CAN virtual") and source.warning == source.dead_input
+        bus = can.Bus(interface="virtual", channel=channel)
+        for frame in frames(45.0, 10.0, 0.0):
+            bus.send(frame)
+        bus.shutdown()
+        deadline = time.monotonic() + 2
+        while time.monotonic() < deadline and source.input.snapshot().decoded < 3:
+            time.sleep(0.005)
+        frame = source.next_frame(None, {})
+    finally:
+        source.close()
+    assert source.dead_input == "" and source.warning == ""
+    assert frame.control.steering == pytest.approx(0.1)

@@ -120,8 +120,8 @@ def test_record_keeps_its_frame_rate_with_a_flooded_can_bus(tmp_path, monkeypatc
 
 def test_the_studio_replays_a_can_log_into_record(tmp_path):
     messages = []
-    for tick in range(100):
-        for frame in frames(180.0, 60.0, 0.0, counter=tick):
+    for tick in range(300):  # 3 s of driving
+        for frame in frames(180.0, 60.0, 0.0, counter=tick % 256):
             frame.timestamp = 50.0 + tick * 0.01
             messages.append(frame)
     log = write_log(tmp_path / "drive.blf", messages)
@@ -130,7 +130,7 @@ def test_the_studio_replays_a_can_log_into_record(tmp_path):
     try:
         scene = app.stack.top
         assert scene.source.player is not None
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + 20
         while time.monotonic() < deadline and scene.recording.last_end is None:
             app.run(max_frames=6)
         end = scene.recording.last_end
@@ -139,7 +139,6 @@ def test_the_studio_replays_a_can_log_into_record(tmp_path):
     assert end is not None and end.ended_by == "input"  # the take ended with the log
     session = end.session
     assert session.steps >= 5
-    assert session.actions[1][1] == pytest.approx(
-        0.4
-    )  # 180 deg of 450: the whole take steered by the log
+    steering = [float(action[1]) for action in session.actions]
+    assert steering[:-3] == pytest.approx([0.4] * (len(steering) - 3))  # 180 of 450 deg
     assert session.path.with_name(session.header["raw_log"]).is_file()
