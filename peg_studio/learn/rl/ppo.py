@@ -25,7 +25,13 @@ from numpy.typing import NDArray
 
 from peg_studio.errors import Cancelled, ConfigError, PegError
 from peg_studio.learn.car_reward_model import CarRewardModel
-from peg_studio.learn.car_reward_wrappers import ExpertRewardWrapper, LearnedRewardWrapper
+from peg_studio.learn.car_reward_wrappers import (
+    ExpertRewardWrapper,
+    LearnedReward,
+    LearnedRewardWrapper,
+    RewardTerms,
+    expert_reward,
+)
 from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.learn.rl.car_wrappers import CarObservation, ForwardGear
 from peg_studio.learn.tensors import load_tensors
@@ -34,6 +40,7 @@ from peg_studio.progress import ProgressCallback, report
 if TYPE_CHECKING:
     import gymnasium
     from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecEnv
 
     from peg_studio.tasks import Task
 
@@ -44,6 +51,7 @@ __all__ = [
     "RolloutReport",
     "library_versions",
     "make_car_env",
+    "make_car_vec_env",
     "read_metadata",
     "rollout_policy",
     "train_car_policy",
@@ -120,18 +128,35 @@ def train_ppo(
     Raises `Cancelled` when `progress` returned False. `on_episode(episode,
     episode_return)` hears every finished training episode (a live learning curve).
     """
-    from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from peg_studio.learn.rl.callbacks import TrainingProgressCallback
-
     config = config or PPOConfig()
-    if total_timesteps < 1:
-        raise ConfigError(f"total_timesteps must be >= 1, got {total_timesteps}")
+    _check_timesteps(total_timesteps)
     env = make_vec_env(
         lambda: make_env(0), n_envs=config.n_envs, seed=seed, vec_env_cls=DummyVecEnv
     )
+    return _learn(env, seed, total_timesteps, config, progress, on_episode)
+
+
+def _check_timesteps(total_timesteps: int) -> None:
+    if total_timesteps < 1:
+        raise ConfigError(f"total_timesteps must be >= 1, got {total_timesteps}")
+
+
+def _learn(
+    env: VecEnv,
+    seed: int,
+    total_timesteps: int,
+    config: PPOConfig,
+    progress: ProgressCallback | None,
+    on_episode: EpisodeCallback | None,
+) -> PPO:
+    """PPO with `config` on the vectorized `env` (seeded from `seed`), then `env` closed."""
+    from stable_baselines3 import PPO
+
+    from peg_studio.learn.rl.callbacks import TrainingProgressCallback
+
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **config.sb3_kwargs())
     callback = TrainingProgressCallback(progress, total_timesteps, on_episode=on_episode)
     model.learn(total_timesteps=total_timesteps, callback=callback)
@@ -235,7 +260,10 @@ class CarTrainingConfig:
     of it); `learned_scale` multiplies the learned reward's progress and
     `forfeit` takes it back on a violation (see `LearnedRewardWrapper`);
     `penalty` is the hard-violation penalty P; `forward_only` keeps the gear
-    forward (see `ForwardGear`).
+    forward (see `ForwardGear`); `batched` steps the `ppo.n_envs` cars together
+    (`CarVecEnv`) instead of one wrapped env each, the same episodes faster;
+    `expert_path` measures the expert reward's progress along a path round the
+    obstacles (see `ExpertRewardWrapper`).
     """
 
     ppo: PPOConfig = field(default_factory=PPOConfig)
@@ -246,6 +274,8 @@ class CarTrainingConfig:
     step_cost: float = 0.0
     forfeit: bool = False
     max_episode_steps: int = 200
+    batched: bool = True
+    expert_path: bool = True
 
     def __post_init__(self) -> None:
         if self.max_episode_steps < 1:
@@ -269,6 +299,8 @@ class CarTrainingConfig:
             forward_only=bool(document["forward_only"]),
             goal_bonus=float(document["goal_bonus"]),
             step_cost=float(document.get("step_cost", 0.0)),
+            batched=bool(document.get("batched", False)),
+            expert_path=bool(document.get("expert_path", False)),
         )
 
 
@@ -309,10 +341,52 @@ def make_car_env(
             task=task,
             goal_bonus=config.goal_bonus,
             step_cost=config.step_cost,
+            path=config.expert_path,
         )
     if config.forward_only:
         env = ForwardGear(env)
     return CarObservation(env)
+
+
+def make_car_vec_env(
+    task: Task,
+    reward: str,
+    *,
+    reward_model: Any = None,
+    config: CarTrainingConfig | None = None,
+) -> VecEnv:
+    """`config.ppo.n_envs` of `make_car_env`'s envs as one `CarVecEnv` (stepped together)."""
+    from peg_studio.learn.rl.car_vec_env import CarVecEnv
+
+    config = config or CarTrainingConfig()
+    _check_reward_source(reward, reward_model)
+    n = config.ppo.n_envs
+    env = task.make_env(max_steps=config.max_episode_steps)
+    car = env.unwrapped
+    if not hasattr(car, "batch"):
+        env.close()
+        raise ConfigError(f"task {task.name!r} has no batched env; train it with batched = false")
+    terms: RewardTerms
+    if reward == "learned":
+        terms = LearnedReward(
+            reward_model,
+            n,
+            scale=config.learned_scale,
+            forfeit=config.forfeit,
+            goal_bonus=config.goal_bonus,
+        )
+    else:
+        terms = expert_reward(n, car, goal_bonus=config.goal_bonus, path=config.expert_path)
+    cars = car.batch(n)
+    env.close()
+    return CarVecEnv(
+        task,
+        cars,
+        terms,
+        penalty=config.penalty,
+        step_cost=config.step_cost,
+        forward_only=config.forward_only,
+    )
 
 
 def _check_reward_source(reward: str, reward_model: object) -> None:
@@ -361,14 +435,19 @@ def train_car_policy(
             reward_model = CarRewardModel.load(reward_model)
         reward_file = reward_model.save(out_dir / "car_reward.pt").name
     started = time.perf_counter()
-    model = train_ppo(
-        lambda env_seed: make_car_env(task, reward, reward_model=reward_model, config=config),
-        seed=seed,
-        total_timesteps=total_timesteps,
-        config=config.ppo,
-        progress=progress,
-        on_episode=on_episode,
-    )
+    if config.batched:
+        _check_timesteps(total_timesteps)
+        vec_env = make_car_vec_env(task, reward, reward_model=reward_model, config=config)
+        model = _learn(vec_env, seed, total_timesteps, config.ppo, progress, on_episode)
+    else:
+        model = train_ppo(
+            lambda env_seed: make_car_env(task, reward, reward_model=reward_model, config=config),
+            seed=seed,
+            total_timesteps=total_timesteps,
+            config=config.ppo,
+            progress=progress,
+            on_episode=on_episode,
+        )
     seconds = _elapsed(started)
     import torch
 

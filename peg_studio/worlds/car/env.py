@@ -70,7 +70,9 @@ from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
 from peg_studio.sim.signals import Signal
+from peg_studio.worlds.car.batch import CarBatch
 from peg_studio.worlds.car.layouts import BoxObstacle, CarLayout, CircleObstacle, get_layout
+from peg_studio.worlds.car.paths import GoalPathDistance, goal_path_distance
 
 __all__ = ["CarConfig", "CarControls", "CarEnv", "CarState"]
 
@@ -335,6 +337,14 @@ class CarEnv(gym.Env):
             if hit is not None:
                 readings[i] = hit.alpha * reach
         return readings
+
+    def batch(self, n: int) -> CarBatch:
+        """`n` cars of this env's config stepped together in numpy (for training)."""
+        return CarBatch(self, n)
+
+    def goal_path_distance(self, clearance: float) -> GoalPathDistance:
+        """The distance to the goal along paths `clearance` m clear of the obstacles."""
+        return goal_path_distance(self.config.layout, clearance)
 
     # --- controls ----------------------------------------------------------------------------
 

@@ -1,0 +1,229 @@
+"""Car PPO training: where the time goes, and success against training time, old vs new.
+
+    .venv/bin/python bench/bench_train_car.py [--seeds 0 1 2 3 4] [--budget 120]
+        [--settings old batched ...] [--profile-only] [--json FILE]
+
+1. Profile (same run, same machine, both paths): CPU time per environment
+   step of the per-env wrapper stack in a `DummyVecEnv` (today's path:
+   gymnasium wrappers, pymunk, a `TaskMonitor` and the reward model per env)
+   against the batched `CarVecEnv` (`CarBatch` + `BatchTaskMonitor` + the
+   reward for the whole batch), per learned-reward call (one row against a
+   batch), and per PPO gradient step at the batch sizes used, with 1 and 2
+   torch threads.
+2. Curves: for each setting, each seed's demonstrations are recorded, scored
+   and the reward fitted as the car experiment does (`run_car_experiment`'s
+   first phases), then PPO trains in chunks; after each chunk the policy is
+   tested on the experiment's 100 seeded test episodes (deterministic, seeds
+   seed + 10000 ...; the tests are not counted as training time). Printed: a
+   table of success against training wall and CPU time per setting and seed,
+   and the first time each reached >= 90 %.
+
+The machine may be shared: CPU time is printed beside wall time.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import json
+import tempfile
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from peg_studio.experiments.car import CAR_TASK, TEST_SEED_OFFSET
+from peg_studio.learn.rl.ppo import (
+    CarTrainingConfig,
+    PPOConfig,
+    make_car_env,
+    make_car_vec_env,
+)
+
+SETTINGS: dict[str, CarTrainingConfig] = {
+    "old": CarTrainingConfig(batched=False),
+    "batched": CarTrainingConfig(),
+    "batched-32x64": CarTrainingConfig(
+        ppo=PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=5)
+    ),
+}
+"""old: today's settings (8 wrapped envs x 128 steps, batch 256, 10 epochs); batched: the same
+PPO on `CarVecEnv` (the same episodes); batched-32x64: more cars per step, fewer updates."""
+
+
+def _cpu_per_step(env: Any, steps: int, n: int) -> float:
+    env.reset()
+    actions = np.tile(np.array([[0.6, 0.1]], dtype=np.float32), (n, 1))
+    start = time.process_time()
+    for _ in range(steps):
+        env.step(actions)
+    return (time.process_time() - start) / (steps * n)
+
+
+def profile(task: Any, reward_model: Any) -> dict[str, float]:
+    """Microseconds of CPU per env step, per reward call and per gradient step."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    out: dict[str, float] = {}
+    config = CarTrainingConfig()
+    for reward in ("learned", "expert"):
+        wrapped = make_vec_env(
+            lambda r=reward: make_car_env(task, r, reward_model=reward_model, config=config),
+            n_envs=8,
+            seed=0,
+            vec_env_cls=DummyVecEnv,
+        )
+        out[f"env step, {reward}, 8 wrapped envs (us)"] = 1e6 * _cpu_per_step(wrapped, 300, 8)
+        for n in (8, 32, 128):
+            batched = make_car_vec_env(
+                task,
+                reward,
+                reward_model=reward_model,
+                config=replace(config, ppo=replace(config.ppo, n_envs=n)),
+            )
+            batched.seed(0)
+            steps = max(100, 8000 // n)
+            out[f"env step, {reward}, batch of {n} (us)"] = 1e6 * _cpu_per_step(batched, steps, n)
+    one = np.array([[5.0, 5.0]])
+    many = np.tile(one, (32, 1))
+    for label, rows in (("1 row", one), ("32 rows", many)):
+        start = time.process_time()
+        for _ in range(500):
+            reward_model.predict(rows)
+        out[f"learned reward call, {label} (us)"] = 1e6 * (time.process_time() - start) / 500
+    for threads in (1, 2):
+        torch.set_num_threads(threads)
+        for ppo in (PPOConfig(), PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=5)):
+            env = make_car_vec_env(
+                task, "expert", config=replace(config, ppo=ppo), reward_model=None
+            )
+            model = PPO("MlpPolicy", env, seed=0, device="cpu", verbose=0, **ppo.sb3_kwargs())
+            model.learn(ppo.n_envs * ppo.n_steps)  # one rollout and one update, warm
+            start = time.process_time(), time.perf_counter()
+            model.train()
+            cpu, wall = time.process_time() - start[0], time.perf_counter() - start[1]
+            steps = ppo.n_epochs * max(1, ppo.n_envs * ppo.n_steps // ppo.batch_size)
+            key = f"gradient step, batch {ppo.batch_size}, {threads} thread(s)"
+            out[f"{key} (us cpu)"] = 1e6 * cpu / steps
+            out[f"{key} (us wall)"] = 1e6 * wall / steps
+    torch.set_num_threads(1)
+    return out
+
+
+def curve(
+    task: Any, reward_model: Any, reward: str, config: CarTrainingConfig, seed: int, budget: float
+) -> list[dict[str, float]]:
+    """Success on the 100 test episodes after each chunk, until `budget` s of training."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from peg_studio.learn.rl.car_vec_env import run_episodes
+
+    ppo = config.ppo
+    if config.batched:
+        env = make_car_vec_env(task, reward, reward_model=reward_model, config=config)
+    else:
+        env = make_vec_env(
+            lambda: make_car_env(task, reward, reward_model=reward_model, config=config),
+            n_envs=ppo.n_envs,
+            seed=seed,
+            vec_env_cls=DummyVecEnv,
+        )
+    model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **ppo.sb3_kwargs())
+    tests = make_car_vec_env(
+        task,
+        reward,
+        reward_model=reward_model,
+        config=replace(config, ppo=replace(ppo, n_envs=100)),
+    )
+    seeds = [seed + TEST_SEED_OFFSET + i for i in range(100)]
+    chunk = 25 * ppo.n_envs * ppo.n_steps
+    rows, wall, cpu = [], 0.0, 0.0
+    while wall < budget:
+        started = time.perf_counter(), time.process_time()
+        model.learn(chunk, reset_num_timesteps=False)
+        wall += time.perf_counter() - started[0]
+        cpu += time.process_time() - started[1]
+        success, violated, _, steps = run_episodes(
+            tests, lambda o: model.predict(o, deterministic=True)[0], seeds
+        )
+        rows.append(
+            {
+                "steps": model.num_timesteps,
+                "wall": round(wall, 1),
+                "cpu": round(cpu, 1),
+                "success": float(success.mean()),
+                "violations": float(violated.mean()),
+                "mean_steps": float(steps.mean()),
+            }
+        )
+        print(json.dumps({"seed": seed, "reward": reward, **rows[-1]}), flush=True)
+    return rows
+
+
+def fitted_reward(task: Any, seed: int) -> Any:
+    """The car experiment's reward model for `seed` (demonstrations, scores, fit)."""
+    from peg_studio.experiments.car import record_car_demonstrations
+    from peg_studio.learn import scoring
+    from peg_studio.learn.car_reward import fit_car_reward
+
+    with tempfile.TemporaryDirectory() as folder:
+        sessions = record_car_demonstrations(
+            task, ["good"] * 6 + ["bad"] * 2, seed=seed, out_dir=folder
+        )
+        table = scoring.graph_scores(sessions, task, "learned")
+        return fit_car_reward(sessions, table.scores, task, seed=seed)
+
+
+def main() -> None:
+    import torch
+
+    from peg_studio.tasks import load_task
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    parser.add_argument("--budget", type=float, default=120.0, help="training seconds (wall)")
+    parser.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
+    parser.add_argument("--rewards", nargs="+", default=["learned", "expert"])
+    parser.add_argument("--profile-only", action="store_true")
+    parser.add_argument("--json", help="write every number here")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    task = load_task(CAR_TASK)
+    results: dict[str, Any] = {"profile": profile(task, fitted_reward(task, 0))}
+    for key, value in results["profile"].items():
+        print(f"{key:55s} {value:10.1f}")
+    if not args.profile_only:
+        results["curves"] = {}
+        for seed in args.seeds:
+            model = fitted_reward(task, seed)
+            for name in args.settings:
+                for reward in args.rewards:
+                    rows = curve(task, model, reward, SETTINGS[name], seed, args.budget)
+                    results["curves"][f"{name}/{reward}/{seed}"] = rows
+        print("| setting | reward | seed | first >= 90 % (steps, wall s, cpu s) | last |")
+        print("| --- | --- | --- | --- | --- |")
+        for key, rows in results["curves"].items():
+            first = next((r for r in rows if r["success"] >= 0.9), None)
+            reached = f"{first['steps']}, {first['wall']}, {first['cpu']}" if first else "never"
+            last = rows[-1]
+            print(
+                f"| {key.replace('/', ' | ')} | {reached} | "
+                f"{last['success']:.0%} at {last['wall']} s |"
+            )
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as handle:
+            json.dump(results, handle, indent=2)
+
+
+if __name__ == "__main__":
+    main()
