@@ -54,10 +54,14 @@ class ReplayScene(GuiScene):
         ("Esc", "back"),
     )
 
-    def __init__(self, catalog: Any = None, *, run: Any = None) -> None:
+    def __init__(
+        self, catalog: Any = None, *, run: Any = None, tested: tuple[int, list] | None = None
+    ) -> None:
         self.catalog = catalog
         self.wanted_run = run
         """The folder of the run to show first (Train's last one); None: the newest."""
+        self.tested = tested
+        """(seed, episodes) that training already ran for `run`, shown without a new worker."""
 
     def enter(self, context: Any) -> None:
         from peg_studio.tasks import load_task
@@ -113,6 +117,16 @@ class ReplayScene(GuiScene):
         if self.policy_path is None:
             return
         self.retrain = retrain_warning(self.task, self.policy_path)
+        run = self.current_run
+        if (
+            self.tested is not None
+            and run is not None
+            and run.folder == self.wanted_run
+            and self.tested[0] == self.seed
+            and len(self.tested[1]) == EPISODES
+        ):
+            self.episodes = list(self.tested[1])
+            return
         self.jobs["rollouts"] = self.context.jobs.start_process(
             "rollouts",
             "running the policy",

@@ -347,7 +347,8 @@ class TrainScene(GuiScene):
     def _replay(self) -> Transition:
         from peg_studio.ui.replay import ReplayScene
 
-        return Push(ReplayScene(self.catalog, run=self.last_run))
+        tested = self.result.get("replay") if self.result else None
+        return Push(ReplayScene(self.catalog, run=self.last_run, tested=tested))
 
     def start(self) -> None:
         if self.train_job is not None and self.train_job.running:

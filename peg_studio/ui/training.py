@@ -149,6 +149,9 @@ def train_job(
         "policy": str(trained.path),
         "evaluation": trained.evaluation,
         "warning": "; ".join(warnings) or None,
+        "replay": (request.seed, replay_episodes(trained.rollouts))
+        if trained.rollouts is not None
+        else None,
     }
 
 
@@ -157,6 +160,26 @@ def live_curve(progress: Any, episodes: int) -> LearningCurve | None:
     if progress is None or not hasattr(progress, "point"):
         return None
     return LearningCurve.with_points(progress.point, episodes, CURVE_POINTS)
+
+
+def replay_episodes(rollouts: Any) -> list[dict]:
+    """Replay's episodes (drawings, outcome, how to show them) from a recipe's `Rollouts`."""
+    return [
+        {
+            "frames": frames,
+            "success": success,
+            "violation": violation,
+            "bounds": rollouts.bounds,
+            "y_up": rollouts.y_up,
+            "step_seconds": rollouts.step_seconds,
+        }
+        for frames, success, violation in zip(
+            rollouts.frames or [[] for _ in rollouts.success],
+            rollouts.success,
+            rollouts.violations,
+            strict=True,
+        )
+    ]
 
 
 def policy_rollouts(
@@ -174,16 +197,7 @@ def policy_rollouts(
     report(progress, 0, episodes, "loading the policy")
     for episode in range(episodes):
         rollouts = recipe.rollouts(task, policy_path, episodes=1, seed=seed + episode, frames=True)
-        done.append(
-            {
-                "frames": rollouts.frames[0] if rollouts.frames else [],
-                "success": rollouts.success[0],
-                "violation": rollouts.violations[0],
-                "bounds": rollouts.bounds,
-                "y_up": rollouts.y_up,
-                "step_seconds": rollouts.step_seconds,
-            }
-        )
+        done.extend(replay_episodes(rollouts))
         if hasattr(progress, "partial"):
             progress.partial(done[-1])
         report(progress, episode + 1, episodes, f"episode {episode + 1} of {episodes} done")

@@ -131,6 +131,9 @@ class TrainedPolicy:
     """The performance graph the rewards came from; None for the expert reward."""
     warning: str | None = None
     """Why the policy cannot be good, when the rewards already say so."""
+    rollouts: Rollouts | None = None
+    """The test episodes behind `evaluation` with their drawings, when the recipe kept them:
+    Replay shows them at once instead of running them again in a new process."""
 
 
 @dataclass(frozen=True)

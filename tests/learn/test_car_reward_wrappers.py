@@ -75,11 +75,20 @@ def test_hard_violation_ends_the_episode_at_the_safety_margin(car_task, car_mode
 
 
 def test_expert_reward_pays_progress_and_the_goal_bonus(car_task):
-    env = ExpertRewardWrapper(car_task.make_env(), task=car_task, goal_bonus=50.0)
+    env = ExpertRewardWrapper(car_task.make_env(), task=car_task, goal_bonus=50.0, path=False)
     rewards, first, last = drive(env, "good", seed=2)
     assert last["goal_reached"] and rewards[-1] > 50.0
     progress = first["signals"]["d_goal"] - last["signals"]["d_goal"]
     assert rewards.sum() == pytest.approx(progress + 50.0, abs=1e-6), "4.5 m clearance: no penalty"
+    around = ExpertRewardWrapper(car_task.make_env(), task=car_task, goal_bonus=50.0)
+    path_rewards, first, last = drive(around, "good", seed=2)
+    distance = around.unwrapped.goal_path_distance(4.0)
+    gain = [
+        distance(np.array([s["x"]]), np.array([s["y"]]))[0]
+        for s in (first["signals"], last["signals"])
+    ]
+    assert path_rewards.sum() == pytest.approx(gain[0] - gain[1] + 50.0, abs=1e-6)
+    assert gain[0] - gain[1] > progress, "the path round the obstacle is longer than the line"
     rewards, _, last = drive(env, "bad", seed=2)
     assert last["hard_violation"] and rewards[-1] < -49.0
 

@@ -116,3 +116,18 @@ def test_a_policy_kept_the_earlier_way_is_still_a_run_replay_offers(
     replay = driver.scene
     assert [r.label for r in replay.runs] == ["policies/learned · learned · seed ?"]
     assert replay.policy_path == legacy / "policy.npz" and len(replay.episodes) == 10
+
+
+def test_a_car_run_hands_its_test_episodes_to_replay(tmp_path):
+    """The test episodes training ran are the ones Replay would run (same seed, same drawings):
+    Replay shows them at once after training instead of starting a worker to run them again."""
+    from peg_studio.ui.training import policy_rollouts, train_job
+    from peg_studio.worlds.training import TrainRequest
+
+    request = TrainRequest(source="expert", seed=4, budget=256)
+    result = train_job("car-2d-paper", [], request, str(tmp_path / "run"))
+    seed, episodes = result["replay"]
+    assert seed == 4 and len(episodes) == replay_module.EPISODES
+    again = policy_rollouts("car-2d-paper", result["policy"], 2, 4)["episodes"]
+    for handed, rerun in zip(episodes, again, strict=False):
+        assert handed["frames"] == rerun["frames"] and handed["success"] == rerun["success"]

@@ -45,6 +45,7 @@ if TYPE_CHECKING:
     from peg_studio.tasks import Task
 
 __all__ = [
+    "CAR_PPO",
     "REWARD_SOURCES",
     "CarTrainingConfig",
     "PPOConfig",
@@ -68,7 +69,8 @@ SB3_SUFFIX = ".zip"
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """PPO hyperparameters; the defaults are the ones the car experiment uses.
+    """PPO hyperparameters; the defaults are the ones the car experiment used on one wrapped
+    env per car (`CAR_PPO` is the car's now).
 
     `n_steps` is per environment (a rollout is `n_envs * n_steps` steps);
     `net_arch` sizes the hidden layers of both the policy and the value network.
@@ -252,6 +254,12 @@ def _elapsed(started: float) -> float:
     return round(time.perf_counter() - started, 3)
 
 
+CAR_PPO = PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=10, learning_rate=1e-3)
+"""The car's PPO settings (ours, docs/results/car.md): 32 batched cars, rollouts of 2048
+steps, 20 gradient steps of 1024 per rollout at learning rate 1e-3. A gradient step costs
+about the same at batch 256 as at 1024, so the large batch buys the updates cheaply."""
+
+
 @dataclass(frozen=True)
 class CarTrainingConfig:
     """Everything besides the reward model that decides how a car policy is trained.
@@ -266,7 +274,7 @@ class CarTrainingConfig:
     obstacles (see `ExpertRewardWrapper`).
     """
 
-    ppo: PPOConfig = field(default_factory=PPOConfig)
+    ppo: PPOConfig = CAR_PPO
     forward_only: bool = True
     penalty: float = 50.0
     learned_scale: float = 300.0

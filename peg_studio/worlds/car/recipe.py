@@ -93,11 +93,12 @@ class CarRecipe:
         )
         if on_episode is not None and hasattr(on_episode, "flush"):
             on_episode.flush()
-        report = ppo.rollout_policy(
-            path,
+        tests = self.rollouts(
             task,
+            path,
             episodes=CAR_TEST_EPISODES,
             seed=request.seed,
+            frames=True,
             progress=PhaseProgress(progress, 0.95, 1.0, "test episodes"),
         )
         written = [path.name, path.with_suffix(".json").name]
@@ -106,8 +107,9 @@ class CarRecipe:
         return TrainedPolicy(
             path=path,
             written=tuple(written),
-            evaluation=report.summary(),
+            evaluation=tests.summary(),
             graph_edges=edges,
+            rollouts=tests,
         )
 
     def trained_task_hash(self, policy_path: str | Path) -> str | None:

@@ -25,7 +25,7 @@ def test_analytic_obstacle_distance_is_pymunks(layout):
 )
 def test_each_car_drives_the_episode_the_env_drives_with_its_seed(config):
     n = 5
-    envs = [CarEnv(max_steps=60, **config) for _ in range(n)]
+    envs = [CarEnv(max_steps=200, **config) for _ in range(n)]
     cars = envs[0].batch(n)
     seeds = list(range(40, 40 + n))
     for env, seed in zip(envs, seeds, strict=True):
