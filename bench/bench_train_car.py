@@ -48,12 +48,17 @@ from peg_studio.learn.rl.ppo import (
 SETTINGS: dict[str, CarTrainingConfig] = {
     "old": CarTrainingConfig(batched=False),
     "batched": CarTrainingConfig(),
-    "batched-32x64": CarTrainingConfig(
+    "32x64-5ep": CarTrainingConfig(
         ppo=PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=5)
+    ),
+    "32x64-lr1e-3": CarTrainingConfig(
+        ppo=PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=10, learning_rate=1e-3)
     ),
 }
 """old: today's settings (8 wrapped envs x 128 steps, batch 256, 10 epochs); batched: the same
-PPO on `CarVecEnv` (the same episodes); batched-32x64: more cars per step, fewer updates."""
+PPO on `CarVecEnv` (the same episodes, the same policy); 32x64-*: 32 batched cars x 64 steps,
+batch 1024 (a gradient step costs about the same at 1024 as at 256), 5 epochs at 3e-4 or 10
+epochs at 1e-3."""
 
 
 def _cpu_per_step(env: Any, steps: int, n: int) -> float:
@@ -115,6 +120,39 @@ def profile(task: Any, reward_model: Any) -> dict[str, float]:
             out[f"{key} (us cpu)"] = 1e6 * cpu / steps
             out[f"{key} (us wall)"] = 1e6 * wall / steps
     torch.set_num_threads(1)
+    out.update(same_settings(task, reward_model))
+    return out
+
+
+def same_settings(task: Any, reward_model: Any, steps: int = 16 * 1024) -> dict[str, float]:
+    """Today's PPO settings on both paths for `steps`: CPU per step, and whether the two
+    trained networks are identical (the batched envs give PPO the same episodes)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    config = CarTrainingConfig()
+    weights, out = [], {}
+    for name in ("old", "batched"):
+        if name == "old":
+            env = make_vec_env(
+                lambda: make_car_env(task, "learned", reward_model=reward_model, config=config),
+                n_envs=config.ppo.n_envs,
+                seed=0,
+                vec_env_cls=DummyVecEnv,
+            )
+        else:
+            env = make_car_vec_env(task, "learned", reward_model=reward_model, config=config)
+        model = PPO("MlpPolicy", env, seed=0, device="cpu", verbose=0, **config.ppo.sb3_kwargs())
+        started = time.process_time()
+        model.learn(steps)
+        out[f"PPO training step, today's settings, {name} path (us cpu)"] = (
+            1e6 * (time.process_time() - started) / steps
+        )
+        weights.append([p.detach().clone() for p in model.policy.parameters()])
+    same = all(torch.equal(a, b) for a, b in zip(*weights, strict=True))
+    out["identical policy networks after training (1 = yes)"] = float(same)
     return out
 
 

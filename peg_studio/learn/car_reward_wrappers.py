@@ -215,10 +215,11 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
     `clearance` (beyond the hard margin), a bonus on reaching the goal, and the same
     `-penalty` and termination on a hard violation as the learned reward.
 
-    Progress is measured along the shortest path that keeps `clearance` from the
-    obstacles (`GoalPathDistance`, `path=True`, ours), not along the straight
-    line (`path=False`): paid for straight-line progress, PPO parked in front of
-    the obstacle on 2 of 5 seeds (docs/results/car.md).
+    Progress is measured along the straight line to the goal, or with `path=True`
+    (ours) along the shortest path that keeps `clearance` from the obstacles
+    (`GoalPathDistance`): paid for straight-line progress, PPO parked in front of
+    the obstacle on 2 of 5 seeds; the path did not stop it parking on seed 2 in the
+    one run measured (docs/results/car.md), so it is not the default.
     """
 
     def __init__(
@@ -230,7 +231,7 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         judge: TaskMonitor | None = None,
         goal_bonus: float = 50.0,
         step_cost: float = 0.0,
-        path: bool = True,
+        path: bool = False,
         **weights: float,
     ) -> None:
         judge = judge if judge is not None else TaskMonitor(_need_task(task))
@@ -239,7 +240,7 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
 
 
 def expert_reward(
-    n: int, car: Any, *, goal_bonus: float, path: bool = True, **weights: float
+    n: int, car: Any, *, goal_bonus: float, path: bool = False, **weights: float
 ) -> ExpertReward:
     """The expert reward's terms for n cars like `car` (an unwrapped car env, which gives
     `goal_path_distance`); `weights` override `EXPERT_DEFAULTS` (progress_weight,

@@ -75,12 +75,12 @@ def test_hard_violation_ends_the_episode_at_the_safety_margin(car_task, car_mode
 
 
 def test_expert_reward_pays_progress_and_the_goal_bonus(car_task):
-    env = ExpertRewardWrapper(car_task.make_env(), task=car_task, goal_bonus=50.0, path=False)
+    env = ExpertRewardWrapper(car_task.make_env(), task=car_task, goal_bonus=50.0)
     rewards, first, last = drive(env, "good", seed=2)
     assert last["goal_reached"] and rewards[-1] > 50.0
     progress = first["signals"]["d_goal"] - last["signals"]["d_goal"]
     assert rewards.sum() == pytest.approx(progress + 50.0, abs=1e-6), "4.5 m clearance: no penalty"
-    around = ExpertRewardWrapper(car_task.make_env(), task=car_task, goal_bonus=50.0)
+    around = ExpertRewardWrapper(car_task.make_env(), task=car_task, goal_bonus=50.0, path=True)
     path_rewards, first, last = drive(around, "good", seed=2)
     distance = around.unwrapped.goal_path_distance(4.0)
     gain = [

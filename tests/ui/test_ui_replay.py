@@ -121,11 +121,16 @@ def test_a_policy_kept_the_earlier_way_is_still_a_run_replay_offers(
 def test_a_car_run_hands_its_test_episodes_to_replay(tmp_path):
     """The test episodes training ran are the ones Replay would run (same seed, same drawings):
     Replay shows them at once after training instead of starting a worker to run them again."""
+    from peg_studio.experiments.demonstrations import record_synthetic
+    from peg_studio.tasks import load_task
     from peg_studio.ui.training import policy_rollouts, train_job
     from peg_studio.worlds.training import TrainRequest
 
+    task = load_task("car-2d-paper")
+    recorded = record_synthetic(task, task.make_env(), ["good"], seed=0, out_dir=tmp_path)
     request = TrainRequest(source="expert", seed=4, budget=256)
-    result = train_job("car-2d-paper", [], request, str(tmp_path / "run"))
+    paths = [str(session.path) for session in recorded]
+    result = train_job("car-2d-paper", paths, request, str(tmp_path / "run"))
     seed, episodes = result["replay"]
     assert seed == 4 and len(episodes) == replay_module.EPISODES
     again = policy_rollouts("car-2d-paper", result["policy"], 2, 4)["episodes"]

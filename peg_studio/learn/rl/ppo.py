@@ -45,7 +45,6 @@ if TYPE_CHECKING:
     from peg_studio.tasks import Task
 
 __all__ = [
-    "CAR_PPO",
     "REWARD_SOURCES",
     "CarTrainingConfig",
     "PPOConfig",
@@ -69,8 +68,7 @@ SB3_SUFFIX = ".zip"
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """PPO hyperparameters; the defaults are the ones the car experiment used on one wrapped
-    env per car (`CAR_PPO` is the car's now).
+    """PPO hyperparameters; the defaults are the ones the car experiment uses.
 
     `n_steps` is per environment (a rollout is `n_envs * n_steps` steps);
     `net_arch` sizes the hidden layers of both the policy and the value network.
@@ -254,12 +252,6 @@ def _elapsed(started: float) -> float:
     return round(time.perf_counter() - started, 3)
 
 
-CAR_PPO = PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=10, learning_rate=1e-3)
-"""The car's PPO settings (ours, docs/results/car.md): 32 batched cars, rollouts of 2048
-steps, 20 gradient steps of 1024 per rollout at learning rate 1e-3. A gradient step costs
-about the same at batch 256 as at 1024, so the large batch buys the updates cheaply."""
-
-
 @dataclass(frozen=True)
 class CarTrainingConfig:
     """Everything besides the reward model that decides how a car policy is trained.
@@ -271,10 +263,10 @@ class CarTrainingConfig:
     forward (see `ForwardGear`); `batched` steps the `ppo.n_envs` cars together
     (`CarVecEnv`) instead of one wrapped env each, the same episodes faster;
     `expert_path` measures the expert reward's progress along a path round the
-    obstacles (see `ExpertRewardWrapper`).
+    obstacles (see `ExpertRewardWrapper`; off: not yet shown to help, docs/results/car.md).
     """
 
-    ppo: PPOConfig = CAR_PPO
+    ppo: PPOConfig = field(default_factory=PPOConfig)
     forward_only: bool = True
     penalty: float = 50.0
     learned_scale: float = 300.0
@@ -283,7 +275,7 @@ class CarTrainingConfig:
     forfeit: bool = False
     max_episode_steps: int = 200
     batched: bool = True
-    expert_path: bool = True
+    expert_path: bool = False
 
     def __post_init__(self) -> None:
         if self.max_episode_steps < 1:

@@ -7,9 +7,8 @@ Its recipe: a reward model regressed on the PeGLearn-scored demonstrations
 
 from peg_studio.worlds import Budget, World
 
-DEFAULT_TIMESTEPS = 614_400
-"""PPO timesteps of a car policy unless told otherwise (the car experiment's budget: 300
-rollouts of 32 batched cars x 64 steps; docs/results/car.md)."""
+DEFAULT_TIMESTEPS = 1_200_000
+"""PPO timesteps of a car policy unless told otherwise (the car experiment's budget)."""
 
 WORLD = World(
     name="car",
@@ -24,9 +23,9 @@ WORLD = World(
         default=DEFAULT_TIMESTEPS,
         default_text=f"{DEFAULT_TIMESTEPS:,}",
         presets={
-            "quick (200k steps)": 204_800,
-            "standard (600k steps)": DEFAULT_TIMESTEPS,
-            "long (1.2M steps)": 1_228_800,
+            "quick (10k steps)": 10_000,
+            "standard (50k steps)": 50_000,
+            "long (200k steps)": 200_000,
         },
     ),
     policy_glob="ppo_*.pt",
