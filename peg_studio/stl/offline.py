@@ -250,7 +250,10 @@ class Evaluation:
         NaN can only come from arithmetic (0/0, inf - inf, sqrt(-1)), so comparisons are
         checked and every other operator may assume NaN-free operands.
         """
-        if not np.isnan(np.min(values)):  # min propagates NaN: one pass, no temporary
+        if isinstance(values, float):  # one sample (the live monitor): no array call
+            if values == values:
+                return values
+        elif not np.isnan(np.min(values)):  # min propagates NaN: one pass, no temporary
             return values
         undefined = np.isnan(self.full(values))
         if self.padding is not None:
@@ -377,14 +380,8 @@ def evaluate(node: ast.Formula, batch: Evaluation) -> Values:
             p = batch.neutral_after_end(evaluate(left, batch), INF)
             q = batch.neutral_after_end(evaluate(right, batch), -INF)
             window = batch.window(interval)
-            if window is None:
-                always = kernels.suffix_extremum(p, np.minimum)
-                until = kernels.unbounded_until(p, q)
-            else:
-                always = kernels.bounded_extremum(p, 0, window[1], np.minimum)
-                until = kernels.bounded_until(p, q, *window)
-            weak: np.ndarray = np.maximum(always, until)
-            return weak
+            lo, hi = window if window is not None else (0, p.shape[-1] - 1)
+            return kernels.bounded_until(p, q, lo, hi, weak=True)
         case ast.Always(operand, interval) | ast.Eventually(operand, interval):
             ufunc = np.minimum if isinstance(node, ast.Always) else np.maximum
             neutral = INF if ufunc is np.minimum else -INF
