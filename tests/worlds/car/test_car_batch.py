@@ -35,7 +35,8 @@ def test_each_car_drives_the_episode_the_env_drives_with_its_seed(config):
     events_seen = set()
     for _ in range(300):
         actions = rng.uniform(-1, 1, (n, 3)).astype(np.float32)
-        actions[:, 0] = 0.4 + 0.6 * actions[:, 0]  # mostly throttle: the cars get somewhere
+        actions[:, 0] = 0.4 + 0.6 * actions[:, 0]  # mostly throttle, mostly forward gear:
+        actions[:, 2] = 0.4 + 0.6 * actions[:, 2]  # the cars get somewhere
         codes = cars.step(actions)
         signals = cars.signals()
         observations = cars.observations()
