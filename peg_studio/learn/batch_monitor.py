@@ -79,8 +79,8 @@ class BatchTaskMonitor:
                 for row in rows:
                     monitor = self._monitors[j][row]
                     if monitor is not None:
-                        sample = {name: float(values[row]) for name, values in signals.items()}
-                        self.values[j, row] = monitor.update(sample)
+                        now = {name: float(values[row]) for name, values in signals.items()}
+                        self.values[j, row] = monitor.update(now)
                 continue
             keeps_minimum, operand = form
             batch = Evaluation(signals, self._checked_params, self.dt, (self.n,), None)
@@ -101,7 +101,8 @@ class BatchTaskMonitor:
 def _running_form(formula: stl.Formula) -> tuple[bool, stl.Formula] | None:
     """(True, p) for G(p), (False, p) for F(p), p of the current sample and the window to the
     trace's end; None for any other formula."""
-    running = isinstance(formula, stl.Always | stl.Eventually) and formula.interval is None
-    if running and not stl.is_temporal(formula.operand):
-        return isinstance(formula, stl.Always), formula.operand
-    return None
+    if not isinstance(formula, stl.Always | stl.Eventually) or formula.interval is not None:
+        return None
+    if stl.is_temporal(formula.operand):
+        return None
+    return isinstance(formula, stl.Always), formula.operand

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import gymnasium
 import numpy as np
 from numpy.typing import NDArray
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from peg_studio.errors import ConfigError
 from peg_studio.learn.batch_monitor import BatchTaskMonitor
@@ -83,7 +83,9 @@ class CarVecEnv(VecEnv):
         else:
             self._actions[:] = actions
 
-    def step_wait(self) -> VecEnvStepReturn:
+    def step_wait(
+        self,
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.bool_], list[dict[str, Any]]]:
         events = self.cars.step(self._actions)
         signals = self.cars.signals()
         violated, reached = self.judge.update(signals)
@@ -110,7 +112,7 @@ class CarVecEnv(VecEnv):
         """Nothing to release: the cars are arrays."""
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        return [getattr(self, attr_name)] * len(self._get_indices(indices))
+        return [getattr(self, attr_name)] * len(list(self._get_indices(indices)))
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         setattr(self, attr_name, value)
@@ -124,7 +126,7 @@ class CarVecEnv(VecEnv):
     def env_is_wrapped(
         self, wrapper_class: type[gymnasium.Wrapper], indices: VecEnvIndices = None
     ) -> list[bool]:
-        return [False] * len(self._get_indices(indices))
+        return [False] * len(list(self._get_indices(indices)))
 
 
 def run_episodes(
@@ -136,13 +138,14 @@ def run_episodes(
     if len(seeds) != env.num_envs:
         raise ConfigError(f"{env.num_envs} cars need {env.num_envs} seeds, got {len(seeds)}")
     env._seeds = list(seeds)
-    observations = env.reset()
+    observations: NDArray[np.float32] = env.reset()
     n = env.num_envs
     running = np.ones(n, dtype=bool)
     success, violated = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
     returns, steps = np.zeros(n), np.zeros(n, dtype=np.int64)
     while running.any():
-        observations, rewards, dones, infos = env.step(act(observations))
+        env.step_async(act(observations))
+        observations, rewards, dones, infos = env.step_wait()
         returns[running] += rewards[running]
         steps[running] += 1
         for row in np.flatnonzero(running & dones):

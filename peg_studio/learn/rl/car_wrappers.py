@@ -57,7 +57,8 @@ class CarObservation(gymnasium.ObservationWrapper):
         self.observation_space = self.scale.space()
 
     def observation(self, observation: NDArray[np.float32]) -> NDArray[np.float32]:
-        return self.scale(np.asarray(observation)[None, :])[0]
+        scaled: NDArray[np.float32] = self.scale(np.asarray(observation)[None, :])[0]
+        return scaled
 
 
 class ForwardGear(gymnasium.ActionWrapper):
