@@ -317,12 +317,7 @@ def make_car_env(
     and `CarObservation` outermost. `info` carries `hard_violation` and `goal_reached`."""
     config = config or CarTrainingConfig()
     _check_reward_source(reward, reward_model)
-    env = task.make_env(seed=seed, max_steps=config.max_episode_steps)
-    if not hasattr(env.unwrapped, "action_from_controls"):
-        env.close()
-        raise ConfigError(
-            f"task {task.name!r} is not a driving task; PPO here trains the car's tasks"
-        )
+    env = _driving_env(task, config, seed)
     if reward == "learned":
         env = LearnedRewardWrapper(
             env,
@@ -361,7 +356,7 @@ def make_car_vec_env(
     config = config or CarTrainingConfig()
     _check_reward_source(reward, reward_model)
     n = config.ppo.n_envs
-    env = task.make_env(max_steps=config.max_episode_steps)
+    env = _driving_env(task, config, None)
     car = env.unwrapped
     if not hasattr(car, "batch"):
         env.close()
@@ -387,6 +382,19 @@ def make_car_vec_env(
         step_cost=config.step_cost,
         forward_only=config.forward_only,
     )
+
+
+def _driving_env(
+    task: Task, config: CarTrainingConfig, seed: int | None
+) -> gymnasium.Env[Any, Any]:
+    """The task's env capped at the episode length; ConfigError for a task that is not driven."""
+    env = task.make_env(seed=seed, max_steps=config.max_episode_steps)
+    if not hasattr(env.unwrapped, "action_from_controls"):
+        env.close()
+        raise ConfigError(
+            f"task {task.name!r} is not a driving task; PPO here trains the car's tasks"
+        )
+    return env
 
 
 def _check_reward_source(reward: str, reward_model: object) -> None:
