@@ -6,7 +6,7 @@ batch of cars advances in a few array operations per physics step instead of
 a Python call per car. Car i draws its start jitter and process noise from its
 own generator, seeded as a `CarEnv` would be, in the same order, so that car i
 drives exactly the episode a `CarEnv` reset with the same seed would drive
-(tests/worlds/car/test_batch.py checks this against the pymunk env over random
+(tests/worlds/car/test_car_batch.py checks this against the pymunk env over random
 actions). Range sensors are not batched: `CarBatch` refuses a config with them.
 """
 
