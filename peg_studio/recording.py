@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
 from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
@@ -52,6 +53,8 @@ REST_TOLERANCE = 0.02
 """Steering, throttle or brake beyond this leaves the controls' rest: the first move."""
 CLOSE_WAIT_S = 10.0
 """Wall seconds `close` waits for a take's file to be opened or closed in the background."""
+MAX_IDLE_FRAMES = 100_000
+"""Frames without an action in a row before a headless input is taken to be stuck."""
 DEVICE_LOST_MESSAGE = "Input device lost: recording paused. Plug it back in to resume."
 
 
@@ -355,6 +358,23 @@ class Recording:
                 return job.failure
             done(job.result)
         return None
+
+    def drive(self, max_steps: int | None = None, seconds_per_step: float | None = None) -> None:
+        """Headless: tick until the take ends, `max_steps` are recorded or the input is stuck;
+        `seconds_per_step` paces the steps in real time (None: as fast as they come)."""
+        started = time.monotonic()
+        idle = 0
+        while self.active and (max_steps is None or self.steps < max_steps):
+            steps = self.steps
+            self.tick()
+            if self.steps == steps:
+                idle += 1
+                if idle > MAX_IDLE_FRAMES:
+                    return
+                continue
+            idle = 0
+            if seconds_per_step is not None:
+                time.sleep(max(0.0, started + self.steps * seconds_per_step - time.monotonic()))
 
     # --- takes --------------------------------------------------------------------------------
 

@@ -12,7 +12,8 @@ A task file (`assets/tasks/NAME.toml`) has these top-level keys:
   formula of its own and be used;
 - `specs` (array of tables): `name`, `formula` (STL text; its `formula` attribute is the
   text with the named sub-formulas written out), `hard` (bool, default false),
-  `scale` (tanh scale > 0, default 1), `description`;
+  `scale` (tanh scale > 0, default 1), `description`, `question` (optional: the spec in
+  plain language, as a rating survey asks it, one line of at most 160 characters);
 - `manual_dag` (array of [from, to] spec-name pairs): the hand-written performance
   graph of the manual baseline; it must be acyclic.
 
@@ -71,7 +72,9 @@ register_envs()
 
 DEFAULT_TASK = "grid-8x8"
 TASK_KEYS = ("description", "env_id", "env_config", "signals", "formulas", "specs", "manual_dag")
-SPEC_KEYS = ("name", "formula", "hard", "scale", "description")
+SPEC_KEYS = ("name", "formula", "hard", "scale", "description", "question")
+QUESTION_MAX = 160
+"""Characters a spec's plain-language question may have: one line a rater reads at a glance."""
 SIGNAL_KEYS = ("unit", "type")
 _REQUIRED = object()
 
@@ -85,6 +88,9 @@ class Spec:
     hard: bool = False
     scale: float = 1.0
     description: str = ""
+    question: str = ""
+    """The spec asked in plain language ("Did the car keep 3 m from the obstacle?"); a rating
+    survey shows it, or the description when there is none."""
 
     @cached_property
     def parsed(self) -> Formula:
@@ -418,7 +424,13 @@ def _build_spec(raw: Any, where: str, vocabulary: Vocabulary) -> Spec:
         hard=_require(raw, "hard", bool, where, default=False),
         scale=float(scale),
         description=_require(raw, "description", str, where, default=""),
+        question=_require(raw, "question", str, where, default=""),
     )
+    if len(spec.question) > QUESTION_MAX or not spec.question.isprintable():
+        raise ConfigError(
+            f"{where}: question must be one line of at most {QUESTION_MAX} characters; "
+            "shorten it (the description can say more)"
+        )
     if not spec.name.isidentifier():
         raise ConfigError(f"{where}: name {spec.name!r} must be an identifier like reach_goal")
     _check_formula(spec.formula, written, f"{where}: formula", vocabulary)

@@ -80,8 +80,8 @@ def test_record_a_script_with_pause_and_discard(capsys, tmp_path):
 
 
 def test_record_realtime_paces_at_the_env_rate(capsys, tmp_path, monkeypatch):
-    # the command's clock only moves when it sleeps, so the pacing is checked without waiting
-    from peg_studio.commands import record as record_command
+    # the recording's clock only moves when it sleeps, so the pacing is checked without waiting
+    from peg_studio import recording
 
     now = [0.0]
     sleeps = []
@@ -91,7 +91,7 @@ def test_record_realtime_paces_at_the_env_rate(capsys, tmp_path, monkeypatch):
         now[0] += seconds
 
     monkeypatch.setattr(
-        record_command, "time", SimpleNamespace(monotonic=lambda: now[0], sleep=sleep)
+        recording, "time", SimpleNamespace(monotonic=lambda: now[0], sleep=sleep)
     )
     args = ["--task", "car-2d", "--input", "bot:good", "--out", str(tmp_path), "--max-steps", "4"]
     _record(capsys, *args)

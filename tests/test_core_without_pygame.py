@@ -3,7 +3,13 @@
 import subprocess
 import sys
 
-CORE_PACKAGES = ["peg_studio.sim", "peg_studio.learn", "peg_studio.stl", "peg_studio.worlds"]
+CORE_PACKAGES = [
+    "peg_studio.sim",
+    "peg_studio.learn",
+    "peg_studio.stl",
+    "peg_studio.worlds",
+    "peg_studio.study",
+]
 CORE_MODULES = [
     *CORE_PACKAGES,
     "peg_studio.tasks",

@@ -11,19 +11,16 @@ from the env's termination and the task's hard specs.
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from peg_studio.commands import whole_number
 
 if TYPE_CHECKING:
-    from peg_studio.recording import Recording
+    pass
 
 HELP = "record a session headless from bot:NAME, script:FILE or can:FILE input"
 HEADLESS_INPUTS = ("bot", "script", "can")
-MAX_IDLE_FRAMES = 100_000
-"""Frames without an action in a row before the input is taken to be stuck."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -74,25 +71,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         take = recording.start()
         seconds = recording.step_seconds or 1.0 / env.metadata.get("render_fps", 4)
-        _drive(recording, args.max_steps, seconds if args.realtime else None)
+        recording.drive(args.max_steps, seconds if args.realtime else None)
     finally:
         recording.close()  # saves a take still recording (max steps, Ctrl+C)
     print(take.path)
     return 0
-
-
-def _drive(recording: Recording, max_steps: int | None, seconds_per_step: float | None) -> None:
-    """Tick the recording until its take ends, `max_steps` are recorded or the input is stuck."""
-    started = time.monotonic()
-    idle = 0
-    while recording.active and (max_steps is None or recording.steps < max_steps):
-        steps = recording.steps
-        recording.tick()
-        if recording.steps == steps:
-            idle += 1
-            if idle > MAX_IDLE_FRAMES:
-                return
-            continue
-        idle = 0
-        if seconds_per_step is not None:
-            time.sleep(max(0.0, started + recording.steps * seconds_per_step - time.monotonic()))

@@ -171,7 +171,7 @@ class SessionWriter:
             path = folder / f"{stem}-{number}{SESSION_SUFFIX}"
             try:
                 fd = os.open(path, flags, 0o644)
-                _lock(fd)
+                lock_file(fd)
                 break
             except FileExistsError:
                 continue
@@ -194,7 +194,7 @@ class SessionWriter:
             reset["sim_time"], reset["host_time"], reset["obs"], reset["signals"]
         )
         writer._sync()
-        _sync_folder(folder)
+        sync_folder(folder)
         writer._syncer.start()
         return writer
 
@@ -358,7 +358,7 @@ class SessionWriter:
                     self._sync()
 
 
-def _lock(fd: int) -> bool:
+def lock_file(fd: int) -> bool:
     """Take the advisory lock a live recorder holds on its file (released when it dies).
 
     Returns False when another process holds it; True where locks are not supported.
@@ -388,7 +388,7 @@ def recover_session(path: str | os.PathLike[str]) -> Session:
     except OSError as error:
         raise SessionFormatError(path, f"cannot open for recovery: {error.strerror}") from None
     try:
-        if not _lock(fd):
+        if not lock_file(fd):
             raise PegError(f"{path} is being recorded right now; recover it once that stops")
         with open(fd, "rb", closefd=False) as source:
             data = source.read()
@@ -413,7 +413,7 @@ def recover_session(path: str | os.PathLike[str]) -> Session:
     return read_session(path)
 
 
-def _sync_folder(folder: Path) -> None:
+def sync_folder(folder: Path) -> None:
     """Make the new file's directory entry durable too (a no-op where folders cannot be opened)."""
     try:
         fd = os.open(folder, os.O_RDONLY)
