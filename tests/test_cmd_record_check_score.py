@@ -90,9 +90,7 @@ def test_record_realtime_paces_at_the_env_rate(capsys, tmp_path, monkeypatch):
         sleeps.append(seconds)
         now[0] += seconds
 
-    monkeypatch.setattr(
-        recording, "time", SimpleNamespace(monotonic=lambda: now[0], sleep=sleep)
-    )
+    monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=lambda: now[0], sleep=sleep))
     args = ["--task", "car-2d", "--input", "bot:good", "--out", str(tmp_path), "--max-steps", "4"]
     _record(capsys, *args)
     assert sleeps == []

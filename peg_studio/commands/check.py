@@ -1,5 +1,8 @@
 """`peg-studio check`: validate session files and folders, one line per problem.
 
+A folder that is an exported study dataset (`peg-studio study export`) is checked as one
+too: its checksums, every file listed, every listed file present, the manifest's files.
+
 Every file is parsed from its text (the cache is not trusted here). A damaged
 file, or a cache that carries the text's digest but says something else (a read
 would trust it), is a problem (exit 1); a truncated session (recovered after a crash) and a
@@ -39,9 +42,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError, SessionFormatError
     from peg_studio.session import cache, iter_session_paths, read_session, recover_session
+    from peg_studio.study.export import check_dataset, is_dataset
 
-    checked = problems = warnings = 0
+    checked = problems = warnings = broken_datasets = 0
     tasks: dict[Path, Task | PegError] = {}
+    for folder in filter(is_dataset, args.paths):
+        found = check_dataset(folder)
+        broken_datasets += bool(found)
+        for problem in found:
+            print(f"error: {problem}")
+        print(
+            f"checked dataset {folder}: {'whole' if not found else f'{len(found)} problems'}",
+            file=sys.stderr,
+        )
     for path in iter_session_paths(args.paths):
         checked += 1
         try:
@@ -82,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         f"{warnings} warning{'s' * (warnings != 1)}",
         file=sys.stderr,
     )
-    return 1 if problems else 0
+    return 1 if problems or broken_datasets else 0
 
 
 def _task_notes(session: Session, path: Path, tasks: dict[Path, Task | PegError]) -> list[str]:

@@ -1,5 +1,8 @@
 """`peg-studio learn`: the performance graph (PeGLearn) from sessions or human ratings.
 
+A study export (`peg-studio study export`) among the PATHs stands for its trials, practice
+and excluded ones left out unless `--include-practice` / `--include-excluded`.
+
 Writes ``graph.json`` (networkx node-link), ``graph.png``, ``scores.csv`` (one
 row per demonstration, best first) into ``--out`` and prints the weights and
 the ranking. With ``--ratings`` it also writes ``graph-GROUP.json``/``.png``
@@ -49,15 +52,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="learn from incomplete sessions too (stopped before the episode ended)",
     )
+    parser.add_argument(
+        "--include-practice",
+        action="store_true",
+        help="from a study export (peg-studio study export): learn from its practice trials too",
+    )
+    parser.add_argument(
+        "--include-excluded",
+        action="store_true",
+        help="from a study export: learn from the trials the operator excluded too",
+    )
     parser.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
 
 
 def run(args: argparse.Namespace) -> int:
     if bool(args.paths) == bool(args.ratings):
         return _usage("give session PATHs or --ratings FILE (exactly one of them)")
-    if args.ratings and (args.task or args.hard_above_soft or args.include_incomplete):
+    session_options = (
+        args.task,
+        args.hard_above_soft,
+        args.include_incomplete,
+        args.include_practice,
+        args.include_excluded,
+    )
+    if args.ratings and any(session_options):
         return _usage(
-            "--task, --hard-above-soft and --include-incomplete apply to sessions, not to --ratings"
+            "--task, --hard-above-soft and --include-incomplete/-practice/-excluded apply to "
+            "sessions, not to --ratings"
         )
     try:
         return _learn_from_ratings(args) if args.ratings else _learn_from_sessions(args)
@@ -121,9 +142,15 @@ def _learn_from_sessions(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError
     from peg_studio.learn.scoring import score_paths
     from peg_studio.progress import TerminalProgress
+    from peg_studio.study.export import dataset_sessions
 
-    batch = score_paths(
+    paths = dataset_sessions(
         args.paths,
+        include_practice=args.include_practice,
+        include_excluded=args.include_excluded,
+    )
+    batch = score_paths(
+        paths,
         task=args.task,
         graph="learned",
         aggregate=args.aggregate,

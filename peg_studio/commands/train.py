@@ -78,12 +78,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="train on incomplete sessions too (stopped before the episode ended)",
     )
+    parser.add_argument(
+        "--include-practice",
+        action="store_true",
+        help="from a study export (peg-studio study export): train on its practice trials too",
+    )
+    parser.add_argument(
+        "--include-excluded",
+        action="store_true",
+        help="from a study export: train on the trials the operator excluded too",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     from peg_studio.compute import use_one_compute_thread
     from peg_studio.errors import PegError
     from peg_studio.progress import TerminalProgress
+    from peg_studio.study.export import dataset_sessions
     from peg_studio.tasks import load_task, session_task_file
     from peg_studio.worlds import all_worlds, world_of
     from peg_studio.worlds.training import (
@@ -94,7 +105,10 @@ def run(args: argparse.Namespace) -> int:
     )
 
     use_one_compute_thread()
-    found = read_training_sessions(args.paths, include_incomplete=args.include_incomplete)
+    paths = dataset_sessions(
+        args.paths, include_practice=args.include_practice, include_excluded=args.include_excluded
+    )
+    found = read_training_sessions(paths, include_incomplete=args.include_incomplete)
     for line in found.errors:
         print(f"peg-studio train: error: {line}", file=sys.stderr)
     for line in found.skipped:
