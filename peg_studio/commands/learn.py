@@ -95,11 +95,21 @@ def _usage(message: str) -> int:
 
 
 def _learn_from_ratings(args: argparse.Namespace) -> int:
+    from peg_studio.errors import PegError
     from peg_studio.learn.graph import ranking
     from peg_studio.learn.ratings import learn_rating_graphs, ratings_z, read_ratings
     from peg_studio.session import safe_name_part
 
-    ratings = read_ratings(args.ratings)
+    every = read_ratings(args.ratings)
+    careless = every.careless_raters()
+    ratings = every.attentive()
+    if careless:
+        print(
+            f"left out {len(careless)} careless rater{'s' * (len(careless) != 1)} (failed the "
+            f"attention check; kept in the file): {', '.join(map(one_line, careless))}"
+        )
+    if not ratings.demos:
+        raise PegError(f"{every.path.name}: every rater failed the attention check")
     graphs = learn_rating_graphs(ratings, aggregate=args.aggregate)
     extra = {}
     for group, learned in graphs.groups.items():
@@ -114,6 +124,8 @@ def _learn_from_ratings(args: argparse.Namespace) -> int:
         learned.graph.graph.update(ratings=ratings.path.name, group=group)
         _write_graph(args.out / stem, learned.graph, f"{ratings.path.name}: group {group}")
         print(f"group {group}: {_weights_line(learned.graph)}")
+    if "batch" in ratings.survey:
+        _survey(args, every)
     z = ratings_z(ratings.values, ratings.scale)
     _, scores, ranks = ranking(z, graph, ratings.criteria)
     _report(
@@ -128,6 +140,91 @@ def _learn_from_ratings(args: argparse.Namespace) -> int:
         groups=ratings.groups,
     )
     return 0
+
+
+def _survey(args: argparse.Namespace, ratings) -> None:
+    """A rating survey: per batch the raters' graph and PeGLearn's from the demonstrations'
+    STL scores, and the chart and table of both orderings on [0, 3]."""
+    from peg_studio.learn.survey import compare_batches, render_orderings
+    from peg_studio.session import safe_name_part
+
+    def stl_graph(demos):
+        return _stl_graph(ratings.path.parent, demos, ratings.criteria)
+
+    comparisons = compare_batches(ratings, stl_graph, aggregate=args.aggregate)
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for comparison in comparisons:
+        stem = f"graph-batch-{safe_name_part(comparison.batch, 'batch')}"
+        comparison.rater_graph.graph.graph.update(ratings=ratings.path.name, batch=comparison.batch)
+        _write_graph(
+            args.out / stem, comparison.rater_graph.graph, f"batch {comparison.batch}: raters"
+        )
+        _write_graph(
+            args.out / f"{stem}-stl", comparison.stl_graph, f"batch {comparison.batch}: STL"
+        )
+        print(
+            f"batch {one_line(comparison.batch)} ({len(comparison.raters)} raters): raters "
+            f"{_order_line(comparison.rater_graph.graph)}; PeGLearn from STL "
+            f"{_order_line(comparison.stl_graph)}"
+        )
+        for j, name in enumerate(ratings.criteria):
+            user = comparison.user[:, j]
+            rows.append(
+                [
+                    spreadsheet_safe(comparison.batch),
+                    name,
+                    len(user),
+                    f"{user.mean():.4g}" if len(user) else "",
+                    f"{user.std():.4g}" if len(user) else "",
+                    f"{comparison.auto[j]:.4g}",
+                ]
+            )
+    with open(args.out / "orderings.csv", "w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["batch", "spec", "raters", "raters_mean", "raters_sd", "peglearn_stl"])
+        writer.writerows(rows)
+    render_orderings(comparisons, ratings.criteria, args.out / "orderings.png")
+    print(f"wrote {args.out / 'orderings.csv'}, {args.out / 'orderings.png'}")
+
+
+def _stl_graph(folder: Path, demos, criteria):
+    """PeGLearn's graph from the STL scores of `demos` (session files relative to `folder`,
+    as a study export's ratings.csv names them)."""
+    from peg_studio.errors import PegError
+    from peg_studio.learn.scoring import score_paths
+    from peg_studio.session import read_session
+    from peg_studio.tasks import session_task_file
+
+    files = [folder / demo for demo in demos]
+    missing = [str(path) for path in files if not path.is_file()]
+    if missing:
+        raise PegError(
+            f"the survey's demonstration {missing[0]} is not there; keep the ratings file in its "
+            "study export (its demo column names session files relative to it)"
+        )
+    first = read_session(files[0])
+    try:
+        task = session_task_file(first.task_name, first.path)
+    except PegError:
+        task = folder / "tasks" / f"{first.task_name}.toml"
+    batch = score_paths(files, task=task, graph="learned")
+    if batch.errors:
+        raise PegError(batch.errors[0].error)
+    (table,) = batch.tables.values()
+    if tuple(table.spec_names) != tuple(criteria):
+        raise PegError(
+            f"the survey rates {', '.join(criteria)} but task {table.task} has specs "
+            f"{', '.join(table.spec_names)}; rate the task's specs"
+        )
+    return table.graph
+
+
+def _order_line(graph) -> str:
+    """The specs from highest priority down, ties (no edge either way) joined by '='."""
+    import networkx as nx
+
+    return " > ".join(" = ".join(sorted(level)) for level in nx.topological_generations(graph))
 
 
 def _name_clash(group: str, other: str):

@@ -18,6 +18,7 @@ References
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +32,7 @@ __all__ = [
     "JIGSAWS_CRITERIA",
     "LIKERT_RANGE",
     "SKILL_LEVELS",
+    "SURVEY_COLUMNS",
     "RatingGraphs",
     "Ratings",
     "RatingsFormatError",
@@ -48,6 +50,12 @@ SKILL_LEVELS = {"N": "novice", "I": "intermediate", "E": "expert"}
 LIKERT_RANGE = (1.0, 5.0)
 CSV_GROUP_COLUMN = "group"
 CSV_NAME_COLUMNS = ("demo", "name", "trial")
+SURVEY_COLUMNS = ("rater", "batch", "attention", "overall", "priority", "condition", "block")
+"""A rating survey's columns besides the criteria (`peg-studio study export` writes them):
+who rated, the batch shown together, the attention check (pass, fail or empty), the batch's
+overall rating 1-3, the criteria by the rater's priority ("a>b>c"), the rater's condition
+and the rating block."""
+ATTENTION_VALUES = {"pass": True, "fail": False, "": None}
 
 
 class RatingsFormatError(FileFormatError):
@@ -74,6 +82,10 @@ class Ratings:
         The ratings, within ``scale``.
     scale : (float, float)
         Lowest and highest possible rating.
+    survey : dict of str to tuple, length m each
+        A rating survey's columns (`SURVEY_COLUMNS` the file has), per row: ``rater``,
+        ``batch``, ``condition``, ``block`` as text, ``attention`` as True, False or None,
+        ``overall`` as an int, ``priority`` as a tuple of criteria.
     """
 
     path: Path
@@ -82,6 +94,37 @@ class Ratings:
     groups: tuple[str, ...] | None
     values: NDArray[np.float64] = field(repr=False)
     scale: tuple[float, float] = LIKERT_RANGE
+    survey: dict[str, tuple[object, ...]] = field(default_factory=dict, repr=False)
+
+    def careless_raters(self) -> tuple[str, ...]:
+        """The raters who failed an attention check, in order of first appearance."""
+        raters = self.survey.get("rater", ())
+        attention = self.survey.get("attention", ())
+        return tuple(
+            dict.fromkeys(str(r) for r, ok in zip(raters, attention, strict=True) if ok is False)
+        )
+
+    def select(self, rows: Sequence[int]) -> Ratings:
+        """These rows only (indices), every column kept."""
+        index = np.asarray(rows, dtype=int)
+        values = self.values[index]
+        values.setflags(write=False)
+        return Ratings(
+            path=self.path,
+            criteria=self.criteria,
+            demos=tuple(self.demos[i] for i in index),
+            groups=None if self.groups is None else tuple(self.groups[i] for i in index),
+            values=values,
+            scale=self.scale,
+            survey={name: tuple(column[i] for i in index) for name, column in self.survey.items()},
+        )
+
+    def attentive(self) -> Ratings:
+        """The ratings without the careless raters' rows (every row of a rater who failed an
+        attention check): what the analysis uses; the file keeps them."""
+        careless = set(self.careless_raters())
+        raters = self.survey.get("rater", ("",) * len(self.demos))
+        return self.select([i for i, r in enumerate(raters) if r not in careless])
 
     def group_names(self) -> tuple[str, ...]:
         """The distinct groups in order of first appearance (empty without groups)."""
@@ -196,7 +239,9 @@ def read_ratings_csv(path: str | Path, *, scale: tuple[float, float] = LIKERT_RA
     The header names the columns. A column called ``group`` holds the group
     (optional); a column called ``demo``, ``name`` or ``trial`` the
     demonstration's name (optional; row numbers otherwise); every other column
-    is a criterion whose values are numbers within ``scale``.
+    is a criterion whose values are numbers within ``scale``. A rating survey's columns
+    (`SURVEY_COLUMNS`: rater, batch, attention, overall, priority, condition, block) are read
+    into ``Ratings.survey``, one row per rater x demonstration.
 
     Parameters
     ----------
@@ -237,7 +282,12 @@ def read_ratings_csv(path: str | Path, *, scale: tuple[float, float] = LIKERT_RA
         raise RatingsFormatError(source, 1, f"repeated column names: {', '.join(repeated)}")
     group_index = lowered.index(CSV_GROUP_COLUMN) if CSV_GROUP_COLUMN in lowered else None
     name_index = next((lowered.index(c) for c in CSV_NAME_COLUMNS if c in lowered), None)
-    criterion_indices = [i for i in range(len(header)) if i not in (group_index, name_index)]
+    survey_indices = {name: lowered.index(name) for name in SURVEY_COLUMNS if name in lowered}
+    criterion_indices = [
+        i
+        for i in range(len(header))
+        if i not in (group_index, name_index, *survey_indices.values())
+    ]
     if not criterion_indices or any(not header[i] for i in criterion_indices):
         raise RatingsFormatError(
             source, 1, "the header needs named criterion columns besides demo and group"
@@ -245,6 +295,8 @@ def read_ratings_csv(path: str | Path, *, scale: tuple[float, float] = LIKERT_RA
     demos: list[str] = []
     groups: list[str] = []
     values: list[list[float]] = []
+    criteria = tuple(header[i] for i in criterion_indices)
+    survey: dict[str, list[object]] = {name: [] for name in survey_indices}
     for row in reader:
         number = reader.line_num
         if not any(cell.strip() for cell in row):
@@ -268,18 +320,51 @@ def read_ratings_csv(path: str | Path, *, scale: tuple[float, float] = LIKERT_RA
             if not group:
                 raise RatingsFormatError(source, number, "empty group; name every row's group")
             groups.append(group)
+        for name, index in survey_indices.items():
+            survey[name].append(_survey_cell(source, number, name, row[index].strip(), criteria))
         demos.append(row[name_index].strip() if name_index is not None else f"row{len(demos) + 1}")
         values.append(ratings)
     if not demos:
         raise RatingsFormatError(source, None, "no rows; expected one row per demonstration")
     return Ratings(
         path=source,
-        criteria=tuple(header[i] for i in criterion_indices),
+        criteria=criteria,
         demos=tuple(demos),
         groups=tuple(groups) if group_index is not None else None,
         values=_frozen(values, len(criterion_indices)),
         scale=(float(low), float(high)),
+        survey={name: tuple(column) for name, column in survey.items()},
     )
+
+
+def _survey_cell(
+    source: Path, number: int, column: str, text: str, criteria: Sequence[str]
+) -> object:
+    """One survey cell as `Ratings.survey` keeps it; a bad one names file:line and the fix."""
+    if column == "attention":
+        if text.lower() not in ATTENTION_VALUES:
+            raise RatingsFormatError(
+                source, number, f"attention {text!r} is not pass, fail or empty"
+            )
+        return ATTENTION_VALUES[text.lower()]
+    if column == "overall":
+        value = _integer(source, number, "overall rating", text)
+        if not 1 <= value <= 3:
+            raise RatingsFormatError(source, number, f"overall rating {value} is outside 1..3")
+        return value
+    if column == "priority":
+        order = tuple(name.strip() for name in text.split(">"))
+        if sorted(order) != sorted(criteria):
+            raise RatingsFormatError(
+                source,
+                number,
+                f"priority {text!r} does not order every criterion once; write "
+                f"{'>'.join(criteria)} in the rater's order",
+            )
+        return order
+    if column in ("rater", "batch") and not text:
+        raise RatingsFormatError(source, number, f"empty {column}; name every row's {column}")
+    return text
 
 
 def read_ratings(path: str | Path) -> Ratings:
