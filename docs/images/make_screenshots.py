@@ -27,13 +27,19 @@ MAX_FRAMES = 20000
 
 
 def play(
-    task: str, sessions: Path, steps: list, *, input_spec: str = "keyboard", backend=None
+    task: str,
+    sessions: Path,
+    steps: list,
+    *,
+    input_spec: str = "keyboard",
+    backend=None,
+    first_scene=None,
 ) -> None:
     context = StudioContext(
         task_name=task, sessions_dir=sessions, input_spec=input_spec, operator="alice"
     )
     context.joystick_backend = backend
-    app = App(context, HomeScene(), headless=False)
+    app = App(context, first_scene or HomeScene(), headless=False)
     player = ScriptPlayer(load_script(steps))
     app.frame_before.append(player)
     try:
@@ -69,6 +75,9 @@ def main() -> int:
         "train",
         "replay",
         "calibrate",
+        "study-operator",
+        "study-trial",
+        "study-rating",
     ):
         print(OUT / f"{name}.png")
     return 0
@@ -151,6 +160,38 @@ def take_screenshots(sessions: Path) -> None:
         shot("calibrate", 20),
     ]
     play("car-2d", sessions, wheel, input_spec="wheel", backend=FakeBackend(FakeJoystick()))
+    take_study_screenshots(sessions)
+
+
+def take_study_screenshots(sessions: Path) -> None:
+    """Study mode: the operator screen, a trial of the grid study (the synthetic demonstrator
+    plays it) and a rating batch of the bundled survey."""
+    from peg_studio.study.protocol import load_study
+    from peg_studio.ui.study import StudyOperatorScene
+
+    grid = load_study("grid")
+    operator = StudyOperatorScene(grid, sessions / "studies" / grid.id, input_override="bot:good")
+    steps = [
+        {"click": "study.participant", "after": 10},
+        {"text": "P01", "after": 2},
+        shot("study-operator", 10),
+        {"click": "study.start"},
+        {"click": "study.continue", "after": 30},
+        shot("study-trial", 120),  # the countdown before the first practice trial
+    ]
+    play("grid-5x5", sessions, steps, first_scene=operator)
+    survey = load_study("survey")
+    operator = StudyOperatorScene(survey, sessions / "studies" / survey.id)
+    steps = [
+        {"click": "study.participant", "after": 10},
+        {"text": "R01", "after": 2},
+        {"click": "study.start"},
+        {"click": "study.continue", "after": 30},
+        {"click": "rating.avoid_obstacles.4", "after": 60},
+        {"click": "rating.stay_in_workspace.5", "after": 2},
+        shot("study-rating", 90),
+    ]
+    play("car-2d-paper", sessions, steps, first_scene=operator)
 
 
 if __name__ == "__main__":

@@ -177,7 +177,7 @@ def _survey(args: argparse.Namespace, ratings) -> None:
                     len(user),
                     f"{user.mean():.4g}" if len(user) else "",
                     f"{user.std():.4g}" if len(user) else "",
-                    f"{comparison.auto[j]:.4g}",
+                    "" if comparison.auto is None else f"{comparison.auto[j]:.4g}",
                 ]
             )
     with open(args.out / "orderings.csv", "w", newline="", encoding="utf-8") as handle:
@@ -208,7 +208,7 @@ def _stl_graph(folder: Path, demos, criteria):
         task = session_task_file(first.task_name, first.path)
     except PegError:
         task = folder / "tasks" / f"{first.task_name}.toml"
-    batch = score_paths(files, task=task, graph="learned")
+    batch = score_paths(files, task=str(task), graph="learned")
     if batch.errors:
         raise PegError(batch.errors[0].error)
     (table,) = batch.tables.values()

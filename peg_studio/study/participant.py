@@ -412,28 +412,34 @@ class ParticipantRun:
         ended_files = {r["file"] for r in self.log.of_type("trial_interrupted", "trial_ended")}
         for record in started:
             if record["file"] not in ended_files:
-                self._settle(self._step(record["step"]), self.folder / record["file"])
+                self.settle(self._step(record["step"]), self.folder / record["file"])
         if self.sessions_dir.is_dir() and pending is not None and pending.kind == "trial":
             for path in sorted(self.sessions_dir.glob(f"*{SESSION_SUFFIX}")):
                 if self._relative(path) not in named:
                     self.trial_started(pending, path)
-                    self._settle(pending, path)
+                    self.settle(pending, path)
 
     def _step(self, key: str) -> Step:
         return next(step for step in self.steps if step.key == key)
 
-    def _settle(self, step: Step, path: Path) -> None:
+    def settle(self, step: Step, path: Path) -> None:
+        """Log how a trial's session that has no end in the log came out: a whole episode
+        counts (once); one cut off by a crash, discarded or stopped early is kept as
+        interrupted, and the trial is run again."""
         session = read_session(path, use_cache=False)
-        if not session.truncated and step.key not in self._done:
-            self.trial_ended(step, session, ended_by="recovered after a crash")
-            return
         if session.truncated:
             session = recover_session(path)
-        self.trial_void(
-            step,
-            session,
-            "the study stopped during this trial (crash or power loss); it was run again",
-        )
+            reason = "the study stopped during this trial (crash or power loss)"
+        elif session.outcome == "discarded":
+            reason = "the take was discarded"
+        elif session.incomplete:
+            reason = "the take was stopped before its episode ended"
+        elif step.key in self._done:
+            reason = "a second take of a trial already recorded"
+        else:
+            self.trial_ended(step, session, ended_by="recovered after a crash")
+            return
+        self.trial_void(step, session, f"{reason}; it was run again")
 
     def trial_void(self, step: Step, session: Session, reason: str) -> None:
         """A trial's session that does not count (cut off by a crash, discarded by the

@@ -27,7 +27,7 @@ from typing import Any
 import pygame
 
 from peg_studio.errors import PegError
-from peg_studio.recording import TakeEnd, Violation
+from peg_studio.recording import Recording, TakeEnd, Violation
 from peg_studio.session.take import TakeState
 from peg_studio.ui import theme
 from peg_studio.ui.catalog import start_loading
@@ -88,28 +88,15 @@ class RecordScene(GuiScene):
     name = "record"
 
     def enter(self, context: Any) -> None:
-        from peg_studio.input import open_source
         from peg_studio.input.keymap import load_keymap
         from peg_studio.input.pygame_events import EventAdapter
-        from peg_studio.recording import Recording
-        from peg_studio.tasks import load_task
 
-        self.task = load_task(context.task_name)
-        self.world = world_of(self.task)
-        env = self.task.make_env(seed=context.seed)
         self.keymap = load_keymap()
-        source = open_source(context.input_spec, task=self.task, env=env, seed=context.seed)
-        self.controller = source.controller
-        self.recording = Recording(
-            self.task,
-            env,
-            source,
-            context.sessions_dir / self.task.name,
-            seed=context.seed,
-            operator=_operator(source.name, context.operator),
-            background=self._in_background,
-            on_env_change=self._env_changed,
-        )
+        self.recording = self.open_recording(context)
+        self.task = self.recording.task
+        self.world = world_of(self.task)
+        env = self.recording.env
+        self.controller = self.recording.source.controller
         self.view = WorldView(env)
         self.bands = hard_spec_bands(env, self.task, self.recording.info.get("params"))
         self.band_scales = {spec.name: spec.scale for spec in self.task.specs}
@@ -142,6 +129,25 @@ class RecordScene(GuiScene):
         self.leaving: Transition | None = None
         self.shown: tuple[TakeState, bool] | None = None
         super().enter(context)
+
+    def open_recording(self, context: Any) -> Recording:
+        """The recording this screen runs: the context's task, input, seed and folder."""
+        from peg_studio.input import open_source
+        from peg_studio.tasks import load_task
+
+        task = load_task(context.task_name)
+        env = task.make_env(seed=context.seed)
+        source = open_source(context.input_spec, task=task, env=env, seed=context.seed)
+        return Recording(
+            task,
+            env,
+            source,
+            context.sessions_dir / task.name,
+            seed=context.seed,
+            operator=_operator(source.name, context.operator),
+            background=self._in_background,
+            on_env_change=self._env_changed,
+        )
 
     @property
     def env(self) -> Any:
