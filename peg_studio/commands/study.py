@@ -42,6 +42,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     export.add_argument("study", metavar="STUDY", help="study name or .toml file")
     _data_argument(export)
     export.add_argument("--out", metavar="DIR", type=Path, required=True, help="dataset folder")
+    survey = sub.add_parser(
+        "import-ratings",
+        help="a questionnaire tool's CSV export of a rating survey, as a ratings file",
+        description=(
+            "Read an online survey's answers (one row per respondent; question columns named "
+            "BATCH|DEMO|SPEC, BATCH|overall, BATCH|priority) into the ratings file that "
+            "peg-studio learn --ratings reads."
+        ),
+    )
+    survey.add_argument("answers", metavar="CSV", type=Path, help="the tool's CSV export")
+    survey.add_argument("--out", metavar="FILE", type=Path, required=True, help="ratings CSV")
+    survey.add_argument(
+        "--rater-column", default="rater", metavar="NAME", help="the respondent id's column"
+    )
+    survey.add_argument("--attention-column", metavar="NAME", help="the attention check's column")
+    survey.add_argument(
+        "--attention-answer", type=whole_number(1), metavar="N", help="its right answer (1-5)"
+    )
 
 
 def _doc() -> str:
@@ -64,6 +82,8 @@ def data_dir(args: argparse.Namespace, study_id: str) -> Path:
 def run(args: argparse.Namespace) -> int:
     from peg_studio.study.protocol import load_study
 
+    if args.study_command == "import-ratings":
+        return _import_ratings(args)
     study = load_study(args.study)
     folder = data_dir(args, study.id)
     if args.study_command == "export":
@@ -105,4 +125,18 @@ def _pilot(args: argparse.Namespace, study, folder: Path) -> int:
     finally:
         participant.close()
     print(f"{args.participant}: study {study.id} done; log {participant.log.path}")
+    return 0
+
+
+def _import_ratings(args: argparse.Namespace) -> int:
+    from peg_studio.errors import ConfigError
+    from peg_studio.study.survey_import import SurveyColumns, import_survey_csv, write_ratings
+
+    if (args.attention_column is None) != (args.attention_answer is None):
+        raise ConfigError("give --attention-column and --attention-answer together")
+    columns = SurveyColumns(args.rater_column, args.attention_column, args.attention_answer)
+    specs, rows = import_survey_csv(args.answers, columns)
+    write_ratings(args.out, specs, rows)
+    raters = {row["rater"] for row in rows}
+    print(f"wrote {args.out}: {len(rows)} ratings by {len(raters)} raters of {', '.join(specs)}")
     return 0

@@ -45,6 +45,7 @@ __all__ = [
     "dataset_sessions",
     "export_study",
     "is_dataset",
+    "write_csv",
 ]
 
 MANIFEST = "manifest.csv"
@@ -129,12 +130,12 @@ def export_study(study: Study, data_dir: str | Path, out: str | Path) -> Dataset
         rating_rows += _rating_rows(study, records, out, rated)
         answers += _answer_rows(study, records)
     _score(study, rows, out)
-    _write_csv(out / MANIFEST, MANIFEST_COLUMNS, rows)
+    write_csv(out / MANIFEST, MANIFEST_COLUMNS, rows)
     if rating_rows:
         specs = _rating_specs(study)
-        _write_csv(out / RATINGS, (*RATINGS_COLUMNS, *specs), rating_rows)
+        write_csv(out / RATINGS, (*RATINGS_COLUMNS, *specs), rating_rows)
     if answers:
-        _write_csv(out / QUESTIONNAIRES, QUESTIONNAIRE_COLUMNS, answers)
+        write_csv(out / QUESTIONNAIRES, QUESTIONNAIRE_COLUMNS, answers)
     _copy(study.path, out / "study" / study.path.name)
     for task in study.tasks:
         _copy(task.path, out / "tasks" / f"{task.name}.toml")
@@ -297,7 +298,7 @@ def _answer_rows(study: Study, records: Sequence[Mapping[str, Any]]) -> list[dic
     return rows
 
 
-def _write_csv(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> None:
+def write_csv(path: Path, columns: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> None:
     with open(path, "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(columns)

@@ -17,10 +17,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pygame
-from gymnasium import spaces
 
 from peg_studio.recording import spec_limits
 from peg_studio.sim.canvas import DrawCall, RecordingCanvas, world_bounds
+from peg_studio.sim.replay import resimulate
 from peg_studio.ui import theme
 from peg_studio.ui.canvas import (
     Camera,
@@ -182,13 +182,6 @@ def _is_edge(call: DrawCall) -> bool:
     return call.kind == "line" or bool(dict(call.options).get("outline"))
 
 
-def env_action(env: Any, recorded: Any) -> Any:
-    """A recorded (JSON-typed) action as the env's action space wants it."""
-    if isinstance(env.action_space, spaces.Discrete):
-        return int(recorded)
-    return np.asarray(recorded, dtype=env.action_space.dtype)
-
-
 class DemoPlayback:
     """Every step of a recorded session, re-simulated from its seed and actions.
 
@@ -205,14 +198,14 @@ class DemoPlayback:
         self.trail_points: list[tuple[float, float]] = []
         self.trail_width = 0.1
         collector = TrailLayer()
-        env.reset(seed=session.seed)
-        self.frames: list[Sequence[DrawCall]] = [capture(env.unwrapped, collector)]
+        self.frames: list[Sequence[DrawCall]] = []
         self.diverges_at: int | None = None
         names = list(session.signals)
         total = session.steps
-        for index, action in enumerate(session.actions, start=1):
-            _, _, _, _, info = env.step(env_action(env, action))
+        for index, info in enumerate(resimulate(env, session.seed, session.actions)):
             self.frames.append(capture(env.unwrapped, collector))
+            if index == 0:
+                continue
             if self.diverges_at is None and any(
                 not np.isclose(info["signals"][name], session.signals[name][index], atol=1e-6)
                 for name in names
