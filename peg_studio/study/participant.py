@@ -418,6 +418,8 @@ class ParticipantRun:
                 if self._relative(path) not in named:
                     self.trial_started(pending, path)
                     self.settle(pending, path)
+        if self.finished and not self.log.of_type("finished"):  # the crash came just before
+            self.log.append("finished")
 
     def _step(self, key: str) -> Step:
         return next(step for step in self.steps if step.key == key)

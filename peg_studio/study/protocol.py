@@ -6,6 +6,8 @@ A study file (bundled ones in `assets/studies/`) has these top-level keys:
 - `seed` (whole number, default 0): every trial's env seed derives from it;
 - `order`: "latin-square" (the blocks that are counterbalanced follow a balanced Latin
   square over participants) or "fixed" (the file's order for everyone);
+- `sound` (default false): a tone at each trial's start, end and hard-spec violation,
+  besides the visual cues;
 - `conditions` (array of tables, optional): `name`, `description`, `input` (the input
   device for every recording block under this condition); one "default" condition without;
 - `blocks` (array of tables, in order), each either a recording block (`kind = "record"`,
@@ -60,7 +62,7 @@ __all__ = [
 STUDIES_DIR = ASSETS_DIR / "studies"
 ORDERS = ("latin-square", "fixed")
 BLOCK_KINDS = ("record", "rating")
-STUDY_KEYS = ("id", "title", "description", "seed", "order", "conditions", "blocks")
+STUDY_KEYS = ("id", "title", "description", "seed", "order", "sound", "conditions", "blocks")
 CONDITION_KEYS = ("name", "description", "input")
 RECORD_KEYS = (
     "kind",
@@ -169,6 +171,7 @@ class Study:
     order: str
     conditions: tuple[Condition, ...]
     blocks: tuple[Block, ...]
+    sound: bool = False
 
     def block(self, name: str) -> Block:
         for block in self.blocks:
@@ -387,6 +390,7 @@ class _Loader:
             order=order,
             conditions=self.conditions(table),
             blocks=blocks,
+            sound=self.get(table, "sound", bool, (), default=False, example="sound = true"),
         )
 
     def conditions(self, table: Mapping[str, Any]) -> tuple[Condition, ...]:

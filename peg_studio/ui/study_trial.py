@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import pygame
 
 from peg_studio.recording import Recording
@@ -24,6 +25,9 @@ from peg_studio.ui.scenes import Pop, Quit, Transition
 from peg_studio.ui.study import OPERATOR_COMBO, ParticipantScreen
 from peg_studio.ui.widgets import draw_header
 
+TONES_HZ = {"start": 880.0, "end": 660.0, "violation": 220.0}
+TONE_S = 0.18
+SAMPLE_RATE = 22050
 COUNTDOWN_S = 3.0
 CUE_S = 0.9
 """How long the "GO" and "Done" cues stay."""
@@ -44,6 +48,9 @@ class StudyTrialScene(ParticipantScreen, RecordScene):
         self.logged_start = False
         self.logged_end = False
         self.stopping = False
+        self.tones: dict[str, Any] | None = None
+        """The cue sounds, made on first use where the study asks for sound."""
+        self.violations_heard = 0
 
     @property
     def block(self) -> Any:
@@ -121,6 +128,7 @@ class StudyTrialScene(ParticipantScreen, RecordScene):
             if self.countdown == 0:
                 self.recording.start()
                 self.cue = ("GO", theme.GOOD, CUE_S)
+                self.sound("start")
             return None
         if self.logged_end:
             return None
@@ -135,6 +143,9 @@ class StudyTrialScene(ParticipantScreen, RecordScene):
         if not self.logged_start and take is not None and not recording.starting:
             self.run.trial_started(self.step, take.path)  # type: ignore[arg-type]
             self.logged_start = True
+        if len(recording.violations) > self.violations_heard:
+            self.violations_heard = len(recording.violations)
+            self.sound("violation")
         end = recording.last_end
         if end is not None and not self.logged_end:
             self.logged_end = True
@@ -144,6 +155,7 @@ class StudyTrialScene(ParticipantScreen, RecordScene):
             else:
                 self.run.trial_ended(self.step, end.session, ended_by=end.ended_by)
             self.cue = ("Done", theme.ACCENT, CUE_S)
+            self.sound("end")
             if not self.block.show_scores:
                 self.dismiss_summary()
         if transition is not None:
@@ -151,6 +163,28 @@ class StudyTrialScene(ParticipantScreen, RecordScene):
         if self.logged_end and self.summary is None and self.cue[2] == 0 and not self.stopping:
             return Pop()
         return None
+
+    def sound(self, cue: str) -> None:
+        """Play the cue's tone where the study asks for sound; without a sound device the
+        cues stay visual (and the HUD says so once)."""
+        if not self.run.study.sound:
+            return
+        if self.tones is None:
+            self.tones = {}
+            try:
+                if not pygame.mixer.get_init():
+                    pygame.mixer.init(frequency=SAMPLE_RATE, size=-16, channels=1)
+                rate, _, channels = pygame.mixer.get_init()
+                t = np.arange(int(rate * TONE_S)) / rate
+                for name, hz in TONES_HZ.items():
+                    wave = (0.3 * 32767 * np.sin(2 * np.pi * hz * t)).astype(np.int16)
+                    data = np.repeat(wave[:, None], channels, axis=1) if channels > 1 else wave
+                    self.tones[name] = pygame.mixer.Sound(buffer=np.ascontiguousarray(data))
+            except pygame.error as error:
+                self.recording.show(f"No sound ({error}): the cues are visual only")
+        tone = self.tones.get(cue)
+        if tone is not None:
+            tone.play()
 
     def _score_summary(self) -> None:
         """A study shows no rank among other people's takes."""

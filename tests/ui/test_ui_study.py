@@ -17,6 +17,7 @@ id = "ui-study"
 title = "A small study"
 description = "One grid block, one rating block."
 order = "fixed"
+sound = true
 
 [[blocks]]
 name = "grid"
@@ -132,6 +133,7 @@ def test_a_participant_walks_through_the_whole_study(study, tmp_path):
         driver.frames(60)
         assert trial.countdown > 0 and trial.recording.take is None  # nothing before GO
         driver.until("study.questionnaire")
+        assert set(trial.tones) == {"start", "end", "violation"}  # the study asks for sound
         driver.click("study.q.easy.4")
         driver.click("study.submit")
         driver.until("study.instructions")
