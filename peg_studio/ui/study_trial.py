@@ -174,12 +174,12 @@ class StudyTrialScene(ParticipantScreen, RecordScene):
             try:
                 if not pygame.mixer.get_init():
                     pygame.mixer.init(frequency=SAMPLE_RATE, size=-16, channels=1)
-                rate, _, channels = pygame.mixer.get_init()
+                rate, _, channels = pygame.mixer.get_init() or (SAMPLE_RATE, -16, 1)
                 t = np.arange(int(rate * TONE_S)) / rate
                 for name, hz in TONES_HZ.items():
                     wave = (0.3 * 32767 * np.sin(2 * np.pi * hz * t)).astype(np.int16)
                     data = np.repeat(wave[:, None], channels, axis=1) if channels > 1 else wave
-                    self.tones[name] = pygame.mixer.Sound(buffer=np.ascontiguousarray(data))
+                    self.tones[name] = pygame.mixer.Sound(buffer=data.tobytes())
             except pygame.error as error:
                 self.recording.show(f"No sound ({error}): the cues are visual only")
         tone = self.tones.get(cue)
