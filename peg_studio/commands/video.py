@@ -1,10 +1,11 @@
 """`peg-studio video`: recorded demonstrations as videos, for online rating surveys.
 
 Each session is re-simulated from its seed and actions and every state drawn through the
-world's own drawing (its `draw(canvas)`, rasterized by the headless image canvas that
-`replay --gif` uses), one frame per step at the session's own rate (turn-based worlds:
-`--fps`). MP4 through imageio-ffmpeg; where it is not installed, an animated GIF instead
-(said on stderr). Files are named after the sessions: `NAME.mp4` (or `NAME.gif`) in `--out`.
+world's own drawing (its `draw(canvas)`, rasterized by the pygame-free renderer of
+`peg_studio/sim/render.py` that `render_mode="rgb_array"` and `replay --gif` use), one
+frame per step at the session's own rate (turn-based worlds: `--fps`). MP4 through
+imageio-ffmpeg; where it is not installed, an animated GIF instead (said on stderr).
+Files are named after the sessions: `NAME.mp4` (or `NAME.gif`) in `--out`.
 """
 
 from __future__ import annotations
