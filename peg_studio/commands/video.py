@@ -13,9 +13,14 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from peg_studio.commands import one_line, real_number
+
+if TYPE_CHECKING:
+    from peg_studio.learn.gif import GifWriter
+    from peg_studio.session import Session
+    from peg_studio.tasks import Task
 
 HELP = "render recorded sessions to MP4 videos (GIF without imageio-ffmpeg), e.g. for surveys"
 TURN_FPS = 4.0
@@ -78,7 +83,7 @@ def _mp4_writer() -> Any:
     return imageio_ffmpeg.write_frames
 
 
-def _frames(task, session, fps: float):
+def _frames(task: Task, session: Session, fps: float) -> GifWriter:
     """Every state of the re-simulated session, drawn (a `GifWriter` holding the frames)."""
     from peg_studio.learn.gif import GifWriter
     from peg_studio.sim.replay import resimulate

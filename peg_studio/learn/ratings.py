@@ -98,8 +98,10 @@ class Ratings:
 
     def careless_raters(self) -> tuple[str, ...]:
         """The raters who failed an attention check, in order of first appearance."""
-        raters = self.survey.get("rater", ())
-        attention = self.survey.get("attention", ())
+        if "attention" not in self.survey:
+            return ()
+        raters = self.survey.get("rater", self.demos)
+        attention = self.survey["attention"]
         return tuple(
             dict.fromkeys(str(r) for r, ok in zip(raters, attention, strict=True) if ok is False)
         )

@@ -197,6 +197,7 @@ class StudyOperatorScene(GuiScene):
         self.add("study.quit", button(self.manager, pygame.Rect(x + 460, y + 160, 120, 42), "Quit"))
         self.labels_at = (x, y)
         self.list_x = min(x + 640, width - 420)
+        self.known = self.known_participants()
 
     def on_widget(self, name: str, event: Any) -> Transition | None:
         if name == "study.participant" and event.type == pygame_gui.UI_TEXT_ENTRY_CHANGED:
@@ -289,7 +290,7 @@ class StudyOperatorScene(GuiScene):
         theme.draw_text(
             surface, "Participants", (self.list_x, y - 40), size=theme.FONT_HEADING, bold=True
         )
-        known = self.known_participants() or ["none yet"]
+        known = self.known or ["none yet"]
         for index, line in enumerate(known[:20]):
             theme.draw_text(
                 surface,

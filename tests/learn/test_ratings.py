@@ -177,3 +177,26 @@ def test_csv_without_rows(tmp_path):
     path.write_text("")
     with pytest.raises(RatingsFormatError, match="empty file"):
         read_ratings(path)
+
+
+def test_a_surveys_columns_are_read_and_careless_raters_left_out(tmp_path):
+    path = tmp_path / "survey.csv"
+    path.write_text(
+        "rater,batch,demo,attention,overall,priority,speed,care\n"
+        "R1,b1,d1,pass,3,care>speed,5,1\n"
+        "R2,b1,d1,fail,1,speed>care,2,4\n"
+        "R2,b1,d2,fail,1,speed>care,2,4\n"
+    )
+    ratings = read_ratings_csv(path)
+    assert ratings.criteria == ("speed", "care")
+    assert ratings.survey["priority"][0] == ("care", "speed")
+    assert ratings.survey["overall"] == (3, 1, 1)
+    assert ratings.careless_raters() == ("R2",)
+    assert ratings.attentive().demos == ("d1",)
+    no_check = tmp_path / "no-check.csv"
+    no_check.write_text("rater,batch,demo,speed,care\nR1,b1,d1,5,1\n")
+    assert read_ratings_csv(no_check).careless_raters() == ()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("rater,batch,demo,priority,speed,care\nR1,b1,d1,speed>speed,5,1\n")
+    with pytest.raises(RatingsFormatError, match=r"bad.csv:2: priority 'speed>speed' does not"):
+        read_ratings_csv(bad)
