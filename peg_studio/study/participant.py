@@ -309,18 +309,21 @@ class ParticipantRun:
         )
 
     def trial_ended(self, step: Step, session: Session, ended_by: str = "") -> None:
-        path = Path(session.path)
         self._complete(
-            step,
-            "trial_ended",
-            practice=step.practice,
-            trial=step.number,
-            file=self._relative(path),
-            sha256=file_sha256(path),
-            outcome=session.outcome,
-            steps=session.steps,
-            ended_by=ended_by,
+            step, "trial_ended", **self._session_fields(step, session), ended_by=ended_by
         )
+
+    def _session_fields(self, step: Step, session: Session) -> dict[str, Any]:
+        """What the log keeps of a trial's session: where, its digest, how it came out."""
+        path = Path(session.path)
+        return {
+            "practice": step.practice,
+            "trial": step.number,
+            "file": self._relative(path),
+            "sha256": file_sha256(path),
+            "outcome": session.outcome,
+            "steps": session.steps,
+        }
 
     def answered(self, step: Step, answers: Mapping[str, int]) -> None:
         """The block's questionnaire, answered (item id -> rating)."""
@@ -446,17 +449,11 @@ class ParticipantRun:
     def trial_void(self, step: Step, session: Session, reason: str) -> None:
         """A trial's session that does not count (cut off by a crash, discarded by the
         operator): kept, logged as interrupted with `reason`; the trial is run again."""
-        path = Path(session.path)
         self.log.append(
             "trial_interrupted",
             step=step.key,
             block=step.block.name,
-            practice=step.practice,
-            trial=step.number,
-            file=self._relative(path),
-            sha256=file_sha256(path),
-            outcome=session.outcome,
-            steps=session.steps,
+            **self._session_fields(step, session),
             reason=reason,
         )
 
