@@ -32,7 +32,7 @@ from peg_studio.errors import ConfigError, PegError
 from peg_studio.session import SESSION_SUFFIX, read_session
 from peg_studio.session.cache import CACHE_SUFFIX
 from peg_studio.study.log import read_log
-from peg_studio.study.participant import file_sha256, participant_logs
+from peg_studio.study.participant import EMPTY_FILE, file_sha256, participant_logs
 from peg_studio.study.protocol import Study
 
 __all__ = [
@@ -167,11 +167,12 @@ def _trial_rows(
     for record in records:
         if record["type"] not in ("trial_ended", "trial_interrupted"):
             continue
-        source = folder / record["file"]
         target = Path("sessions") / header["participant"] / f"session-{header['session']}"
         target = target / Path(record["file"]).name
-        _copy(source, out / target)
-        session = read_session(out / target, use_cache=False)
+        recorded = record["outcome"] != EMPTY_FILE  # a crash as the file was created: nothing in it
+        if recorded:
+            _copy(folder / record["file"], out / target)
+        started = read_session(out / target, use_cache=False).header if recorded else {}
         reasons = list(excluded.get(record["file"], []))
         if record["type"] == "trial_interrupted":
             reasons.insert(0, record["reason"])
@@ -189,13 +190,13 @@ def _trial_rows(
                 "exclusion_reason": NOTE_SEPARATOR.join(reasons),
                 "notes": NOTE_SEPARATOR.join(notes.get(record["file"], [])),
                 "task": block.task.name,
-                "file": target.as_posix(),
-                "sha256": file_sha256(out / target),
-                "outcome": session.outcome,
+                "file": target.as_posix() if recorded else "",
+                "sha256": record["sha256"] if recorded else "",
+                "outcome": record["outcome"],
                 "score": "",
-                "start_time": session.header["start_time"],
-                "input_device": session.header["input_device"],
-                "seed": starts.get(record["file"], {}).get("seed", session.header.get("seed", "")),
+                "start_time": started.get("start_time", ""),
+                "input_device": started.get("input_device", ""),
+                "seed": starts.get(record["file"], {}).get("seed", started.get("seed", "")),
             }
         )
     return rows
@@ -360,6 +361,8 @@ def check_dataset(folder: str | Path) -> list[str]:
         return problems
     for row in reader:
         where = f"{folder / MANIFEST}:{reader.line_num}"
+        if row["outcome"] == EMPTY_FILE and not row["file"]:
+            continue  # a trial whose file the crash left empty: its row says so
         if row["file"] not in listed:
             problems.append(f"{where}: {row['file']} is not in {CHECKSUMS}")
         elif listed[row["file"]] != row["sha256"]:
@@ -396,6 +399,8 @@ def dataset_sessions(
                     continue
                 if row["excluded"] == "true" and not include_excluded:
                     continue
+                if not row["file"]:
+                    continue  # nothing was recorded (the file was left empty by a crash)
                 expanded.append(str(folder / row["file"]))
     return expanded
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from peg_studio.errors import ConfigError, PegError
+from peg_studio.errors import ConfigError, PegError, SessionFormatError
 from peg_studio.session import SESSION_SUFFIX, read_session, recover_session
 from peg_studio.study.counterbalance import block_order
 from peg_studio.study.log import StudyLog, read_log
@@ -50,6 +50,8 @@ __all__ = [
 ]
 
 LOG_NAME = "study-log.jsonl"
+EMPTY_FILE = "empty"
+"""The outcome logged for a trial's session file left without its header by a crash."""
 STEP_KINDS = ("instructions", "trial", "questionnaire", "batch")
 _PARTICIPANT = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,31}")
 
@@ -310,19 +312,21 @@ class ParticipantRun:
 
     def trial_ended(self, step: Step, session: Session, ended_by: str = "") -> None:
         self._complete(
-            step, "trial_ended", **self._session_fields(step, session), ended_by=ended_by
+            step,
+            "trial_ended",
+            **self._session_fields(step, Path(session.path), session.outcome, session.steps),
+            ended_by=ended_by,
         )
 
-    def _session_fields(self, step: Step, session: Session) -> dict[str, Any]:
+    def _session_fields(self, step: Step, path: Path, outcome: str, steps: int) -> dict[str, Any]:
         """What the log keeps of a trial's session: where, its digest, how it came out."""
-        path = Path(session.path)
         return {
             "practice": step.practice,
             "trial": step.number,
             "file": self._relative(path),
             "sha256": file_sha256(path),
-            "outcome": session.outcome,
-            "steps": session.steps,
+            "outcome": outcome,
+            "steps": steps,
         }
 
     def answered(self, step: Step, answers: Mapping[str, int]) -> None:
@@ -430,8 +434,16 @@ class ParticipantRun:
     def settle(self, step: Step, path: Path) -> None:
         """Log how a trial's session that has no end in the log came out: a whole episode
         counts (once); one cut off by a crash, discarded or stopped early is kept as
-        interrupted, and the trial is run again."""
-        session = read_session(path, use_cache=False)
+        interrupted, and the trial is run again. A file the crash left without even its
+        header line (it came as the file was being created) is kept and logged likewise."""
+        try:
+            session = read_session(path, use_cache=False)
+        except SessionFormatError:
+            if b"\n" in path.read_bytes():
+                raise  # damaged otherwise: `peg-studio check` says how
+            reason = "the study stopped as the trial's file was created (it is empty)"
+            self._interrupted(step, path, EMPTY_FILE, 0, reason)
+            return
         if session.truncated:
             session = recover_session(path)
             reason = "the study stopped during this trial (crash or power loss)"
@@ -444,17 +456,17 @@ class ParticipantRun:
         else:
             self.trial_ended(step, session, ended_by="recovered after a crash")
             return
-        self.trial_void(step, session, f"{reason}; it was run again")
+        self._interrupted(step, Path(session.path), session.outcome, session.steps, reason)
 
-    def trial_void(self, step: Step, session: Session, reason: str) -> None:
-        """A trial's session that does not count (cut off by a crash, discarded by the
-        operator): kept, logged as interrupted with `reason`; the trial is run again."""
+    def _interrupted(self, step: Step, path: Path, outcome: str, steps: int, reason: str) -> None:
+        """A trial's session that does not count: kept, logged as interrupted with `reason`;
+        the trial is run again."""
         self.log.append(
             "trial_interrupted",
             step=step.key,
             block=step.block.name,
-            **self._session_fields(step, session),
-            reason=reason,
+            **self._session_fields(step, path, outcome, steps),
+            reason=f"{reason}; it was run again",
         )
 
 

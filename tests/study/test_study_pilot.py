@@ -153,3 +153,30 @@ def test_a_trial_cut_off_mid_take_is_kept_recovered_and_run_again(tmp_path):
     resumed.close()
     records = _check_complete(study, tmp_path)
     assert sum(r["step"] == key for r in records if r["type"] == "trial_ended") == 1
+
+
+def test_a_file_the_crash_left_empty_is_kept_listed_and_the_trial_run_again(tmp_path, capsys):
+    """Killed between creating the take's file and writing its header: an empty file that no
+    record names. It belongs to the trial that was starting; the export lists it, excluded."""
+    study = load_study("grid")
+    run = ParticipantRun.begin(study, tmp_path, "P01")
+    run.instructions_shown(run.next_step())
+    pending = run.next_step()
+    run.close()
+    empty = run.sessions_dir / "grid-5x5-P01-20261217T000000Z-1.pegs"
+    empty.parent.mkdir(parents=True)
+    empty.touch()
+    resumed = ParticipantRun.begin(study, tmp_path, "P01", resume=True)
+    (interrupted,) = resumed.log.of_type("trial_interrupted")
+    assert interrupted["step"] == pending.key and interrupted["outcome"] == "empty"
+    from peg_studio.study.pilot import run_pilot
+
+    run_pilot(resumed, "bot:good", say=lambda _: None)
+    resumed.close()
+    _check_complete(study, tmp_path)
+    out = tmp_path / "export"
+    assert main(["study", "export", "grid", "--data", str(tmp_path), "--out", str(out)]) == 0
+    assert main(["check", "--quiet", str(out)]) == 0
+    from peg_studio.study.export import dataset_sessions
+
+    assert len(dataset_sessions([out], include_practice=True, include_excluded=True)) == 30
