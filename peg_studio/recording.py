@@ -30,7 +30,7 @@ from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
-from peg_studio.errors import TakeError
+from peg_studio.errors import DeviceError, TakeError
 from peg_studio.input.sources import tick_seconds
 from peg_studio.session.take import Take, TakeState
 from peg_studio.stl.ast import Always, And, Compare, Formula, Name, Number
@@ -359,14 +359,34 @@ class Recording:
             done(job.result)
         return None
 
-    def drive(self, max_steps: int | None = None, seconds_per_step: float | None = None) -> None:
+    def drive(
+        self,
+        max_steps: int | None = None,
+        seconds_per_step: float | None = None,
+        *,
+        require_input: bool = False,
+        warn: Callable[[str], None] | None = None,
+    ) -> None:
         """Headless: tick until the take ends, `max_steps` are recorded or the input is stuck;
-        `seconds_per_step` paces the steps in real time (None: as fast as they come)."""
+        `seconds_per_step` paces the steps in real time (None: as fast as they come).
+
+        A dead input (a CAN log whose frames do not decode) is said once through `warn`;
+        with `require_input` it is a DeviceError, the take kept and marked discarded."""
         started = time.monotonic()
         idle = 0
+        warned = False
         while self.active and (max_steps is None or self.steps < max_steps):
             steps = self.steps
             self.tick()
+            dead = self.source.dead_input
+            if dead and require_input:
+                if self.active:
+                    self.discard()
+                raise DeviceError(f"{dead} (--require-input: the take is kept, marked discarded)")
+            if dead and not warned:
+                warned = True
+                if warn is not None:
+                    warn(f"{dead}; the take records neutral controls")
             if self.steps == steps:
                 idle += 1
                 if idle > MAX_IDLE_FRAMES:
@@ -391,6 +411,7 @@ class Recording:
             seed=self.seed,
             operator=self.operator,
             input_device=self.source.name,
+            raw_log_suffix=self.source.raw_log_suffix,
         )
         self.take = take
         self._ending = None
@@ -424,6 +445,8 @@ class Recording:
             self.source.reset(self.observation, self.info)
         self._fresh = False
         self._watch(self.info)
+        if take.raw_log_path is not None:
+            self.source.log_raw(take.raw_log_path)
         self.take_seconds = 0.0
         self.show(f"Recording to {self.folder}")
         if self.on_env_change is not None:
@@ -467,6 +490,7 @@ class Recording:
                 "start one (F5 or the record button) first"
             )
         self._ending = state
+        self.source.log_raw(None)
         self.seed += 1
         self.show(f"Saving {take.path.name}…")
         work = take.stop if state is TakeState.SAVED else take.discard

@@ -137,7 +137,15 @@ class RecordScene(GuiScene):
 
         task = load_task(context.task_name)
         env = task.make_env(seed=context.seed)
-        source = open_source(context.input_spec, task=task, env=env, seed=context.seed)
+        replay = context.can_replay if context.input_spec.startswith("can:") else None
+        source = open_source(  # the app's loop paces the steps: a source must never sleep
+            context.input_spec,
+            task=task,
+            env=env,
+            seed=context.seed,
+            pace=False,
+            replay=replay,
+        )
         return Recording(
             task,
             env,
