@@ -25,11 +25,12 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
 from collections.abc import Callable, Collection, Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
-from peg_studio.errors import TakeError
+from peg_studio.errors import DeviceError, TakeError
 from peg_studio.input.sources import tick_seconds
 from peg_studio.session.take import Take, TakeState
 from peg_studio.stl.ast import Always, And, Compare, Formula, Name, Number
@@ -52,6 +53,8 @@ REST_TOLERANCE = 0.02
 """Steering, throttle or brake beyond this leaves the controls' rest: the first move."""
 CLOSE_WAIT_S = 10.0
 """Wall seconds `close` waits for a take's file to be opened or closed in the background."""
+MAX_IDLE_FRAMES = 100_000
+"""Frames without an action in a row before a headless input is taken to be stuck."""
 DEVICE_LOST_MESSAGE = "Input device lost: recording paused. Plug it back in to resume."
 
 
@@ -355,6 +358,43 @@ class Recording:
                 return job.failure
             done(job.result)
         return None
+
+    def drive(
+        self,
+        max_steps: int | None = None,
+        seconds_per_step: float | None = None,
+        *,
+        require_input: bool = False,
+        warn: Callable[[str], None] | None = None,
+    ) -> None:
+        """Headless: tick until the take ends, `max_steps` are recorded or the input is stuck;
+        `seconds_per_step` paces the steps in real time (None: as fast as they come).
+
+        A dead input (a CAN log whose frames do not decode) is said once through `warn`;
+        with `require_input` it is a DeviceError, the take kept and marked discarded."""
+        started = time.monotonic()
+        idle = 0
+        warned = False
+        while self.active and (max_steps is None or self.steps < max_steps):
+            steps = self.steps
+            self.tick()
+            dead = self.source.dead_input
+            if dead and require_input:
+                if self.active:
+                    self.discard()
+                raise DeviceError(f"{dead} (--require-input: the take is kept, marked discarded)")
+            if dead and not warned:
+                warned = True
+                if warn is not None:
+                    warn(f"{dead}; the take records neutral controls")
+            if self.steps == steps:
+                idle += 1
+                if idle > MAX_IDLE_FRAMES:
+                    return
+                continue
+            idle = 0
+            if seconds_per_step is not None:
+                time.sleep(max(0.0, started + self.steps * seconds_per_step - time.monotonic()))
 
     # --- takes --------------------------------------------------------------------------------
 
