@@ -3,9 +3,11 @@
 Layout: the magic ``PEGC``, a little-endian u32 cache version, a u64 length, a
 JSON block (the source's identity, the session's metadata, and each array's
 dtype, shape and offset), then the arrays' bytes, each 8-byte aligned. A read
-maps the file and makes zero-copy ``numpy.frombuffer`` views, so only the pages
-a caller touches are read (scoring reads just the signals its specs use). The
-cache is replaced atomically, never rewritten in place, so a mapping stays valid.
+reads the file whole (about the size of the session's columns) and makes
+zero-copy ``numpy.frombuffer`` views of it. It is not mapped: a file mapped into
+memory that another process truncates kills the reader with SIGBUS on the next
+page it touches, and a shared folder is written by others. The cache is
+replaced atomically, never rewritten in place.
 
 The cache is valid only for the text it was made from: it holds the SHA-256
 digest of the file's bytes, and a read hashes the text again (a shared folder's
@@ -17,13 +19,14 @@ cache) is ignored and the text is read instead; the cache never causes an error.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
-import mmap
 import os
 import struct
 from pathlib import Path
+from stat import S_ISREG
 from types import MappingProxyType
 from typing import Any
 
@@ -35,8 +38,6 @@ from peg_studio.session.model import Pause, Session, freeze, thaw
 CACHE_SUFFIX = ".pegc"
 MAGIC = b"PEGC"
 CACHE_VERSION = 1
-READ_WHOLE_BYTES = 1 << 20
-"""Caches up to this size are read at once: mapping a small file costs more than reading it."""
 _PREFIX = struct.Struct("<4sIQ")
 _ARRAYS = ("observations", "actions", "rewards", "sim_time", "host_time")
 
@@ -74,28 +75,31 @@ def write(session: Session, digest: str) -> None:
     """Write the cache of a complete session whose text has `digest` (`text_digest`).
 
     Best effort and atomic (a temporary file renamed into place): a folder that
-    cannot be written simply keeps no cache.
+    cannot be written (read-only, full, not ours) simply keeps no cache. The
+    arrays go to the file as they are, without a copy.
     """
-    blocks: list[bytes] = []
+    blocks: list[memoryview | bytes] = []
     arrays: dict[str, Any] = {}
     offset = 0
 
-    def add(name: str, array: np.ndarray) -> None:
+    def add(name: str, dtype: np.dtype[Any], shape: list[int], *rows: np.ndarray) -> None:
         nonlocal offset
-        array = np.ascontiguousarray(array)
-        arrays[name] = {"dtype": array.dtype.str, "shape": list(array.shape), "offset": offset}
-        block = array.tobytes()
-        block += b"\0" * (-len(block) % 8)
-        blocks.append(block)
-        offset += len(block)
+        arrays[name] = {"dtype": dtype.str, "shape": shape, "offset": offset}
+        length = 0
+        for row in rows:
+            blocks.append(np.ascontiguousarray(row).reshape(-1).view(np.uint8).data)
+            length += row.nbytes
+        blocks.append(b"\0" * (-length % 8))
+        offset += length + len(blocks[-1])
 
     for name in _ARRAYS:
-        add(name, getattr(session, name))
+        array = getattr(session, name)
+        add(name, array.dtype, list(array.shape), array)
     names = list(session.signals)
-    signal_matrix = np.array([session.signals[name] for name in names], dtype=np.float64)
-    add("signals", signal_matrix.reshape(len(names), len(session.sim_time)))
+    columns = [np.asarray(session.signals[name], dtype=np.float64) for name in names]
+    add("signals", np.dtype(np.float64), [len(names), len(session.sim_time)], *columns)
     if isinstance(session.raw_source, memoryview):  # JSON already: the writer's, or a cache's
-        raw_json = bytes(session.raw_source)
+        raw_json: memoryview | bytes = session.raw_source
     else:
         raw_json = json.dumps(thaw(session.raw), separators=(",", ":")).encode()
     meta = {
@@ -123,11 +127,14 @@ def write(session: Session, digest: str) -> None:
             out.write(raw_json)
         os.replace(temporary, target)
     except OSError:
-        temporary.unlink(missing_ok=True)
+        # on a read-only file system even removing a file that is not there fails (EROFS)
+        with contextlib.suppress(OSError):
+            temporary.unlink(missing_ok=True)
 
 
-def load(path: Path, data: bytes) -> Session | None:
-    """The cached session of `path`, whose text is `data`, or None when there is no valid cache."""
+def load(path: Path, digest: str) -> Session | None:
+    """The cached session of `path`, whose text has `digest` (`text_digest`), or None when
+    there is no valid cache."""
     try:
         buffer = _contents(_cache_name(os.fspath(path)))
         magic, version, meta_length = _PREFIX.unpack_from(buffer)
@@ -135,10 +142,7 @@ def load(path: Path, data: bytes) -> Session | None:
             return None
         start = _PREFIX.size + meta_length
         meta = json.loads(buffer[_PREFIX.size : start])
-        if (
-            meta["source"] != {"sha256": text_digest(data)}
-            or meta["header"]["version"] != FORMAT_VERSION
-        ):
+        if meta["source"] != {"sha256": digest} or meta["header"]["version"] != FORMAT_VERSION:
             return None
         raw = meta["raw"]
         raw_start = start + raw["offset"]
@@ -166,18 +170,21 @@ def load(path: Path, data: bytes) -> Session | None:
             raw_source=memoryview(buffer)[raw_start : raw_start + raw["length"]],
             **arrays,
         )
-    except (OSError, ValueError, KeyError, TypeError, struct.error):
-        return None
+    except (OSError, ValueError, KeyError, TypeError, RecursionError, struct.error):
+        return None  # RecursionError: a header nested too deeply to freeze
 
 
-def _contents(path: str) -> bytes | mmap.mmap:
-    """The cache's bytes: read when small (a few system calls), else mapped (pages read on use)."""
-    descriptor = os.open(path, os.O_RDONLY)
+def _contents(path: str) -> bytes:
+    """The cache's bytes, read (not mapped: see the module doc); only a regular file's."""
+    descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
     try:
-        size = os.fstat(descriptor).st_size
-        if size <= READ_WHOLE_BYTES:
-            return os.read(descriptor, size)
-        return mmap.mmap(descriptor, 0, access=mmap.ACCESS_READ)
+        status = os.fstat(descriptor)
+        if not S_ISREG(status.st_mode):
+            raise OSError(f"{path} is not a regular file")
+        data = os.read(descriptor, status.st_size)
+        if len(data) == status.st_size:
+            return data
+        return data + b"".join(iter(lambda: os.read(descriptor, 1 << 20), b""))
     finally:
         os.close(descriptor)
 
@@ -187,10 +194,11 @@ def disagreement(session: Session) -> str | None:
     read would trust it (it carries the text's digest), else None; `check` reports it, since
     anyone who can write the folder can craft a cache with the right digest."""
     try:
-        data = Path(session.path).read_bytes()
+        with open(session.path, "rb") as text:
+            digest = hashlib.file_digest(text, new_digest).hexdigest()
     except OSError:
         return None
-    cached = load(Path(session.path), data)
+    cached = load(Path(session.path), digest)
     if cached is None:
         return None
     if thaw(cached.header) != thaw(session.header):

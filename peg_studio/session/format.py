@@ -155,8 +155,34 @@ def require(
     return value
 
 
+MAX_HEADER_DEPTH = 32
+"""JSON levels a header may nest (a grid's map is 2, a car's layout 4): a deeper one is
+refused before anything walks it recursively."""
+
+
+def nesting_depth(value: Any, limit: int) -> int:
+    """How many levels of lists and objects `value` nests, counted up to `limit` + 1 (no
+    recursion: a hostile file may nest thousands of levels)."""
+    depth, level = 0, [value]
+    while level and depth <= limit:
+        children = []
+        for item in level:
+            if isinstance(item, dict):
+                children.extend(item.values())
+            elif isinstance(item, list):
+                children.extend(item)
+        if children or any(isinstance(item, dict | list) for item in level):
+            depth += 1
+        level = children
+    return depth
+
+
 def check_header(path: Path, header: dict[str, Any]) -> None:
     """Validate a current-version header (line 1) in place."""
+    if nesting_depth(header, MAX_HEADER_DEPTH) > MAX_HEADER_DEPTH:
+        raise _fail(
+            path, 1, f"the header nests deeper than {MAX_HEADER_DEPTH} levels: not a session"
+        )
     for field in ("app_version", "operator", "input_device", "start_time"):
         require(path, 1, header, field, str)
     task = require(path, 1, header, "task", dict)
@@ -211,14 +237,20 @@ def check_signals(path: Path, line: int, signals: Any, names: list[str]) -> dict
 # --- upgrader --------------------------------------------------------------------------------
 
 
-def _upgrade_1_to_2(path: Path, header: dict[str, Any], records: list[Line]) -> None:
+RecordUpgrade = Callable[[int, dict[str, Any]], None]
+"""Rewrites one record (line number, decoded record) of an older file in place."""
+
+
+def _upgrade_1_to_2(path: Path, header: dict[str, Any]) -> RecordUpgrade:
     """Version 1 stored signals as an array in signal_names order and had no raw values."""
     names = header.get("signal_names")
     if not isinstance(names, list):
         raise _fail(path, 1, "version 1 header lacks the list signal_names")
-    for line, record in records:
+    header["version"] = 2
+
+    def record_upgrade(line: int, record: dict[str, Any]) -> None:
         if record.get("type") not in ("reset", "step"):
-            continue
+            return
         values = record.get("signals")
         if not isinstance(values, list) or len(values) != len(names):
             raise _fail(
@@ -229,7 +261,8 @@ def _upgrade_1_to_2(path: Path, header: dict[str, Any], records: list[Line]) -> 
         record["signals"] = dict(zip(names, values, strict=True))
         if record["type"] == "step":
             record["raw"] = {}
-    header["version"] = 2
+
+    return record_upgrade
 
 
 CAR_ENV_ID = "peg_studio/Car2D-v0"
@@ -245,30 +278,36 @@ def _negate_item(values: Any, index: int) -> None:
         values[index] = -values[index]
 
 
-def _upgrade_2_to_3(path: Path, header: dict[str, Any], records: list[Line]) -> None:
+def _upgrade_2_to_3(path: Path, header: dict[str, Any]) -> RecordUpgrade:
     """Version 2's car steered positive to the left and had no rolling resistance (see above)."""
     env = header.get("env")
-    if isinstance(env, dict) and env.get("id") == CAR_ENV_ID:
-        config = env.get("config")
-        if isinstance(config, dict):
-            config.setdefault("rolling_resistance_m_s2", 0.0)
-        for _, record in records:
-            if record.get("type") == "step":
-                _negate_item(record.get("action"), V2_CAR_STEERING)
-            if record.get("type") in ("reset", "step"):
-                _negate_item(record.get("obs"), V2_CAR_PSI)
     header["version"] = 3
+    if not (isinstance(env, dict) and env.get("id") == CAR_ENV_ID):
+        return lambda line, record: None
+    config = env.get("config")
+    if isinstance(config, dict):
+        config.setdefault("rolling_resistance_m_s2", 0.0)
+
+    def record_upgrade(line: int, record: dict[str, Any]) -> None:
+        if record.get("type") == "step":
+            _negate_item(record.get("action"), V2_CAR_STEERING)
+        if record.get("type") in ("reset", "step"):
+            _negate_item(record.get("obs"), V2_CAR_PSI)
+
+    return record_upgrade
 
 
-UPGRADERS: dict[int, Callable[[Path, dict[str, Any], list[Line]], None]] = {
+UPGRADERS: dict[int, Callable[[Path, dict[str, Any]], RecordUpgrade]] = {
     1: _upgrade_1_to_2,
     2: _upgrade_2_to_3,
 }
-"""UPGRADERS[v] rewrites a version-v header and records (in place) as version v + 1."""
+"""UPGRADERS[v] rewrites a version-v header (in place) as version v + 1 and returns the
+rewrite of each later record, so that a file is upgraded as it is read, a record at a time."""
 
 
-def upgrade(path: Path, header: dict[str, Any], records: list[Line]) -> int:
-    """Bring a decoded file of any known version up to `FORMAT_VERSION`; return its version."""
+def upgrade(path: Path, header: dict[str, Any]) -> tuple[int, RecordUpgrade | None]:
+    """Bring a decoded header of any known version up to `FORMAT_VERSION`; return its version
+    and the rewrite of every later record (None for a current file)."""
     version = header.get("version")
     if not isinstance(version, int) or isinstance(version, bool):
         raise _fail(path, 1, f"header version must be an integer, got {version!r:.40}")
@@ -282,7 +321,15 @@ def upgrade(path: Path, header: dict[str, Any], records: list[Line]) -> int:
     if version < 1:
         raise _fail(path, 1, f"unknown format version {version} (known: 1..{FORMAT_VERSION})")
     original = version
+    steps: list[RecordUpgrade] = []
     while version < FORMAT_VERSION:
-        UPGRADERS[version](path, header, records)
+        steps.append(UPGRADERS[version](path, header))
         version = header["version"]
-    return original
+    if not steps:
+        return original, None
+
+    def record_upgrade(line: int, record: dict[str, Any]) -> None:
+        for step in steps:
+            step(line, record)
+
+    return original, record_upgrade

@@ -6,8 +6,8 @@ import json
 import os
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from stat import S_ISDIR
-from typing import Any
+from stat import S_ISDIR, S_ISREG
+from typing import TYPE_CHECKING, Any
 
 from peg_studio.errors import SessionFormatError
 from peg_studio.session import cache
@@ -28,6 +28,15 @@ from peg_studio.session.format import (
 )
 from peg_studio.session.model import Session, SessionBuilder
 
+if TYPE_CHECKING:
+    import hashlib
+
+
+STREAM_BYTES = 4 << 20
+"""A session text up to this size is read whole, once, for its digest and its parse; a
+larger one is streamed in blocks of this size (hashed, then parsed only if its cache does
+not fit), so that reading it holds its columns, not its text."""
+
 
 def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Session:
     """Read and validate one session file.
@@ -35,6 +44,8 @@ def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Ses
     The columnar cache beside the file (written when a recording closes) is used
     when it matches the file; otherwise the text is parsed and validated, and the
     cache is refreshed for a complete session (best effort: a read-only folder is fine).
+    Only a regular file is read: a FIFO, a device (a link to ``/dev/zero``) or a socket
+    is refused before any byte is read, so that it can neither hang nor fill memory.
 
     Raises:
         SessionFormatError: the file is missing, not a session, or damaged anywhere
@@ -42,87 +53,150 @@ def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Ses
     """
     path = Path(path)
     try:
-        stat = path.stat()
+        # O_NONBLOCK: opening a FIFO waits for a writer otherwise; a regular file ignores it
+        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
     except FileNotFoundError:
         raise SessionFormatError(path, "no such file") from None
     except OSError as error:
         raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
-    if S_ISDIR(stat.st_mode):
+    try:
+        size = _regular_size(path, descriptor)
+        if size <= STREAM_BYTES:
+            data = _read_all(descriptor, size)
+            digest = cache.text_digest(data) if use_cache else ""
+            if use_cache and (cached := cache.load(path, digest)) is not None:
+                return cached
+            session = parse_session(path, data)
+        else:
+            if use_cache:
+                digest = _stream_digest(descriptor)
+                if (cached := cache.load(path, digest)) is not None:
+                    return cached
+                os.lseek(descriptor, 0, os.SEEK_SET)
+            hashed = cache.new_digest()
+            session = _parse(path, _Lines(_blocks(descriptor, hashed)))
+            digest = hashed.hexdigest()
+    except OSError as error:
+        raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
+    finally:
+        os.close(descriptor)
+    if use_cache and not session.truncated:
+        cache.write(session, digest)
+    return session
+
+
+def _regular_size(path: Path, descriptor: int) -> int:
+    """The size of the open file, which must be a regular file."""
+    mode = os.fstat(descriptor)
+    if S_ISDIR(mode.st_mode):
         raise SessionFormatError(
             path,
             f"is a folder, not a session file; pass it to read the {SESSION_SUFFIX} files inside",
         )
-    try:
-        data = _read_text(path, stat.st_size)
-    except OSError as error:
-        raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
-    if use_cache:
-        cached = cache.load(path, data)
-        if cached is not None:
-            return cached
-    session = parse_session(path, data)
-    if use_cache and not session.truncated:
-        cache.write(session, cache.text_digest(data))
-    return session
+    if not S_ISREG(mode.st_mode):
+        raise SessionFormatError(
+            path, "is not a regular file (a device, FIFO or socket), so it is not read"
+        )
+    return mode.st_size
 
 
-def _read_text(path: Path, size: int) -> bytes:
+def _read_all(descriptor: int, size: int) -> bytes:
     """The file's bytes, in one system call when it is still `size` long (warm scoring reads
     thousands of small files: `Path.read_bytes` cost a third more)."""
-    descriptor = os.open(path, os.O_RDONLY)
-    try:
-        data = os.read(descriptor, size)
-        if len(data) < size or len(data) == 0:  # a short read, or it changed since: read on
-            data += b"".join(iter(lambda: os.read(descriptor, 1 << 20), b""))
-        return data
-    finally:
-        os.close(descriptor)
+    data = os.read(descriptor, size)
+    if len(data) < size or len(data) == 0:  # a short read, or it changed since: read on
+        data += b"".join(iter(lambda: os.read(descriptor, 1 << 20), b""))
+    return data
 
 
-def _decode_lines(path: Path, data: bytes) -> tuple[list[Line], bool]:
-    if not data:
-        raise SessionFormatError(
-            path, "empty file, not a session (a session starts with a header line)"
-        )
-    chunks = data.split(b"\n")
-    torn = chunks.pop() != b""
-    if not chunks:
-        if data.lstrip().startswith(b'{"type":"header"'):
-            raise SessionFormatError(
-                path, "the header is incomplete: the file was cut off while it was being created", 1
-            )
-        raise SessionFormatError(
-            path, "not a PeG Studio session: line 1 is not a session header", 1
-        )
-    records: list[Line] = []
-    for number, chunk in enumerate(chunks, 1):
+def _blocks(descriptor: int, digest: hashlib._Hash | None = None) -> Iterator[bytes]:
+    """The file's bytes from its current offset, `STREAM_BYTES` at a time, each fed to
+    `digest` when given."""
+    while block := os.read(descriptor, STREAM_BYTES):
+        if digest is not None:
+            digest.update(block)
+        yield block
+
+
+def _stream_digest(descriptor: int) -> str:
+    digest = cache.new_digest()
+    for _ in _blocks(descriptor, digest):
+        pass
+    return digest.hexdigest()
+
+
+class _Lines:
+    """The complete lines of a text given in blocks, without their newlines; after the
+    iteration, `tail` is what followed the last newline (a torn record, or b"")."""
+
+    def __init__(self, blocks: Iterable[bytes]) -> None:
+        self._blocks = blocks
+        self.tail = b""
+
+    def __iter__(self) -> Iterator[bytes]:
+        for block in self._blocks:
+            parts = (self.tail + block).split(b"\n") if self.tail else block.split(b"\n")
+            self.tail = parts.pop()
+            yield from parts
+
+
+def _records(path: Path, lines: _Lines) -> Iterator[Line]:
+    """The decoded records of `lines` with their line numbers."""
+    number = 0
+    for number, chunk in enumerate(lines, 1):
         try:
             record = json.loads(chunk.decode("utf-8"))
         except UnicodeDecodeError as error:
             problem, short = f"not UTF-8 text (byte {error.start} of the line)", "not UTF-8 text"
+        except RecursionError:
+            problem, short = "a record nested too deeply to read", "nested too deeply"
         except ValueError as error:
             problem, short = f"not a JSON record ({getattr(error, 'msg', error)})", "not JSON"
         else:
             if isinstance(record, dict):
-                records.append((number, record))
+                yield number, record
                 continue
             problem = f"a record must be a JSON object, got {type(record).__name__}"
             short = "not a JSON object"
         if number == 1:
             problem = f"not a PeG Studio session: line 1 is not a session header ({short})"
         raise SessionFormatError(path, problem, number)
-    return records, torn
+    if number == 0:  # no newline: the whole text is the tail
+        if not lines.tail:
+            raise SessionFormatError(
+                path, "empty file, not a session (a session starts with a header line)"
+            )
+        if lines.tail.lstrip().startswith(b'{"type":"header"'):
+            raise SessionFormatError(
+                path, "the header is incomplete: the file was cut off while it was being created", 1
+            )
+        raise SessionFormatError(
+            path, "not a PeG Studio session: line 1 is not a session header", 1
+        )
 
 
 def parse_session(path: Path, data: bytes) -> Session:
     """Validate and decode the text of a session file (any known format version)."""
-    records, torn = _decode_lines(path, data)
-    _, header = records[0]
+    return _parse(path, _Lines([data] if data else []))
+
+
+def _parse(path: Path, lines: _Lines) -> Session:
+    """Validate and decode a session's lines, a record at a time (the text is never held
+    whole: a long take is read into its columns as it streams)."""
+    try:
+        return _parse_records(path, lines)
+    except RecursionError:  # raw values nested deeper than the encoder goes
+        raise SessionFormatError(path, "a record nested too deeply to read") from None
+
+
+def _parse_records(path: Path, lines: _Lines) -> Session:
+    records = _records(path, lines)
+    _, header = next(records)
     if header.get("type") != "header" or header.get("format") != FORMAT_NAME:
         raise SessionFormatError(
             path, "not a PeG Studio session: line 1 is not a session header", 1
         )
-    version = upgrade(path, header, records[1:])
+    version, record_upgrade = upgrade(path, header)
     check_header(path, header)
     # The raw values stay JSON text until asked for: scoring never looks, the cache stores it.
     builder = SessionBuilder(header, version, raw_as_json=True)
@@ -143,16 +217,23 @@ def parse_session(path: Path, data: bytes) -> Session:
             check_signals(path, line, require(path, line, record, "signals", (dict, list)), names),
         )
 
-    if len(records) < 2 or records[1][1].get("type") != "reset":
-        line = records[1][0] if len(records) > 1 else 2
+    first = next(records, None)
+    if first is not None and record_upgrade is not None:
+        record_upgrade(*first)
+    if first is None or first[1].get("type") != "reset":
+        line = first[0] if first is not None else 2
         problem = "the reset record (sample 0) must follow the header"
-        if len(records) < 2 and torn:
+        if first is None and lines.tail:
             problem += ", but the file was cut off inside it: there is no sample to recover"
         raise SessionFormatError(path, problem, line)
-    builder.add_sample(*sample(*records[1]))
+    builder.add_sample(*sample(*first))
     plain_step = _plain_step_check(names, obs_space, action_space)
     footer: dict[str, Any] | None = None
-    for line, record in records[2:]:
+    last_line = first[0]
+    for line, record in records:
+        last_line = line
+        if record_upgrade is not None:
+            record_upgrade(line, record)
         kind = record.get("type")
         if footer is None and kind == "step" and plain_step(record, builder):
             builder.add_step_record(record)
@@ -210,8 +291,8 @@ def parse_session(path: Path, data: bytes) -> Session:
                 require(path, line, record, "episode_over", bool)
         else:
             raise SessionFormatError(path, f"unknown record type {kind!r}", line)
-    if footer is not None and torn:
-        raise SessionFormatError(path, "data after the footer", len(records) + 1)
+    if footer is not None and lines.tail:
+        raise SessionFormatError(path, "data after the footer", last_line + 1)
     if footer is None:
         return builder.build(path, outcome="recovered", truncated=True, duration_s=None)
     return builder.build(
