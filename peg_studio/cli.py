@@ -9,12 +9,15 @@ only one that touches `peg_studio.ui`, and lazily.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+import threading
 import traceback
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from peg_studio import __version__, commands
 from peg_studio.errors import PegError
@@ -23,6 +26,39 @@ EXIT_OK, EXIT_BAD_INPUT, EXIT_USAGE = 0, 1, 2
 EXIT_BROKEN_PIPE = 141
 """128 + SIGPIPE, as a shell reports a program whose reader went away (`... | head`)."""
 DEFAULT_COMMAND = "studio"
+STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+"""Signals that ask a command to stop (a service manager, a closed terminal): handled as
+Ctrl+C is, so that a take being recorded is closed with its footer and workers stop."""
+
+
+class Terminated(KeyboardInterrupt):
+    """A stop signal (`STOP_SIGNALS`), raised where the command is, as Ctrl+C raises
+    KeyboardInterrupt: every `finally` that closes a take or stops workers runs."""
+
+    def __init__(self, signal_number: int) -> None:
+        super().__init__(signal.Signals(signal_number).name)
+        self.signal_number = signal_number
+
+
+def _raise_terminated(signal_number: int, frame: object) -> None:
+    raise Terminated(signal_number)
+
+
+@contextlib.contextmanager
+def _stop_signals_interrupt() -> Iterator[None]:
+    """While a command runs, `STOP_SIGNALS` raise `Terminated`; the old handlers come back.
+    Only the main thread may set handlers: called from another, nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {number: signal.signal(number, _raise_terminated) for number in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
 
 
 def _command_modules() -> dict[str, object]:
@@ -69,7 +105,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exit_:
         return int(exit_.code or 0)
     try:
-        status = int(args.handler(args) or EXIT_OK)
+        with _stop_signals_interrupt():
+            status = int(args.handler(args) or EXIT_OK)
         sys.stdout.flush()  # a reader that went away shows here, not as a traceback at exit
         return status
     except BrokenPipeError:
@@ -81,6 +118,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         print(f"peg-studio: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Terminated as stop:
+        print(f"peg-studio: stopped by {stop}", file=sys.stderr)
+        return 128 + stop.signal_number
     except KeyboardInterrupt:
         print("peg-studio: interrupted", file=sys.stderr)
         return 130

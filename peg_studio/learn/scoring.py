@@ -28,6 +28,7 @@ import os
 import threading
 from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from peg_studio import stl
+from peg_studio.compute import die_with_parent, stop_workers
 from peg_studio.errors import ConfigError, PegError, SpecError
 from peg_studio.learn.graph import learn_graph, manual_graph, ranking, z_matrix
 from peg_studio.progress import ProgressCallback, report
@@ -403,6 +405,7 @@ _worker_tasks = _BatchTasks()
 
 def _start_worker(tasks: _BatchTasks) -> None:
     global _worker_tasks
+    die_with_parent()
     _worker_tasks = tasks
 
 
@@ -506,6 +509,7 @@ def score_paths(
         task_ref = task.path.as_posix() if isinstance(task, Task) else str(task)
         tasks(task_ref)
     files = [str(path) for path in iter_session_paths(paths)]
+    order = {file: index for index, file in enumerate(files)}
     chunks = _chunks(files, workers)
     include = _Include(include_discarded, include_incomplete)
     results: list[_Result | ScoreError | Skipped] = []
@@ -516,6 +520,38 @@ def score_paths(
             report(progress, len(results), len(files), chunk[-1])
     else:
         _load_first_task(files, task_ref, tasks)
+        _score_in_pools(chunks, task_ref, include, tasks, workers, results, progress)
+        results.sort(key=lambda result: order[result.path])
+    return _rank(results, tasks, graph, aggregate=aggregate, hard_above_soft=hard_above_soft)
+
+
+POOL_ATTEMPTS = 3
+"""Pools a batch may lose before the files still unscored are reported as errors."""
+LOST_WORKER = (
+    "the process scoring this file died (killed, or out of memory) in each of "
+    f"{POOL_ATTEMPTS} tries; score it alone (--workers 1) to see why"
+)
+
+
+def _score_in_pools(
+    chunks: list[list[str]],
+    task_ref: str | None,
+    include: _Include,
+    tasks: _BatchTasks,
+    workers: int,
+    results: list[_Result | ScoreError | Skipped],
+    progress: ProgressCallback | None,
+) -> None:
+    """Score `chunks` in process pools, adding to `results` as chunks finish.
+
+    A worker that dies (killed, out of memory) breaks its pool: the chunks that did not
+    finish are tried again in a new pool, a file at a time, and a file still unscored
+    after `POOL_ATTEMPTS` pools is reported as an error; the rest of the batch stands.
+    Workers die with this process (`die_with_parent`), and an interrupt stops them.
+    """
+    total = sum(len(chunk) for chunk in chunks)
+    for attempt in range(1, POOL_ATTEMPTS + 1):
+        lost: list[str] = []
         with ProcessPoolExecutor(
             max_workers=workers,
             mp_context=_pool_context(),
@@ -527,12 +563,21 @@ def score_paths(
             ]
             try:
                 for future, chunk in zip(futures, chunks, strict=True):
-                    results.extend(future.result())
-                    report(progress, len(results), len(files), chunk[-1])
+                    try:
+                        results.extend(future.result())
+                    except BrokenProcessPool:
+                        lost.extend(chunk)
+                        continue
+                    report(progress, len(results), total, chunk[-1])
             except BaseException:
-                pool.shutdown(wait=True, cancel_futures=True)
+                stop_workers(pool)
                 raise
-    return _rank(results, tasks, graph, aggregate=aggregate, hard_above_soft=hard_above_soft)
+        if not lost:
+            return
+        if attempt == POOL_ATTEMPTS:
+            results.extend(ScoreError(path, LOST_WORKER) for path in lost)
+            return
+        chunks = [[path] for path in lost]
 
 
 def _chunks(files: Sequence[str], workers: int) -> list[list[str]]:
