@@ -4,12 +4,14 @@ and survives a lost worker."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -19,6 +21,23 @@ from peg_studio.session import iter_session_paths, read_session
 
 DEADLINE_S = 60.0
 HEADLESS = {**os.environ, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
+
+
+@contextlib.contextmanager
+def _started(argv: list[str], **options) -> Iterator[subprocess.Popen]:
+    """`peg-studio ARGV` running; killed, with its workers, if the test fails first."""
+    child = subprocess.Popen(
+        [sys.executable, "-m", "peg_studio", *argv],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **options,
+    )  # fmt: skip
+    try:
+        yield child
+    finally:
+        if child.poll() is None:
+            for pid in _children(child.pid):
+                os.kill(pid, signal.SIGKILL)
+            child.kill()
+        child.communicate()
 
 
 def _wait_for(condition, what: str) -> None:
@@ -45,13 +64,10 @@ def _closed_take(folder: Path, child: subprocess.Popen, number: int):
 
 @pytest.mark.parametrize("number", [signal.SIGTERM, signal.SIGHUP])
 def test_record_closes_its_take_on_a_stop_signal(tmp_path, number):
-    child = subprocess.Popen(
-        [sys.executable, "-m", "peg_studio", "record", "--task", "grid-15x15", "--input",
-         "bot:careful", "--realtime", "--out", str(tmp_path)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    _wait_for(lambda: _steps_written(tmp_path) >= 2, "two recorded steps")
-    session = _closed_take(tmp_path, child, number)
+    argv = ["record", "--task", "grid-15x15", "--input", "bot:careful", "--realtime"]
+    with _started([*argv, "--out", str(tmp_path)]) as child:
+        _wait_for(lambda: _steps_written(tmp_path) >= 2, "two recorded steps")
+        session = _closed_take(tmp_path, child, number)
     assert not session.truncated and session.outcome == "stopped"
     assert session.steps >= 2
 
@@ -63,14 +79,11 @@ def test_the_studio_closes_its_take_on_a_stop_signal(tmp_path, number):
              {"wait": "jobs"}, {"cell": [0, 2], "after": 20}]  # fmt: skip
     script.write_text(json.dumps(moves))
     sessions = tmp_path / "sessions"
-    child = subprocess.Popen(
-        [sys.executable, "-m", "peg_studio", "studio", "--headless", "--task", "grid-5x5",
-         "--operator", "tester", "--sessions", str(sessions), "--script", str(script),
-         "--frames", "100000000"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=HEADLESS,
-    )  # fmt: skip
-    _wait_for(lambda: _steps_written(sessions / "grid-5x5") >= 2, "two moves recorded")
-    session = _closed_take(sessions / "grid-5x5", child, number)
+    argv = ["studio", "--headless", "--task", "grid-5x5", "--operator", "tester"]
+    argv += ["--sessions", str(sessions), "--script", str(script), "--frames", "100000000"]
+    with _started(argv, env=HEADLESS) as child:
+        _wait_for(lambda: _steps_written(sessions / "grid-5x5") >= 2, "two moves recorded")
+        session = _closed_take(sessions / "grid-5x5", child, number)
     assert not session.truncated and session.steps == 2
 
 
@@ -97,49 +110,45 @@ def _alive(pid: int) -> bool:
 
 
 def _slow_folder(tmp_path: Path) -> list[str]:
-    """Two short takes and one of 200,000 steps (its text, without a cache, takes seconds to
+    """Two short takes and one of 60,000 steps (its text, without a cache, takes seconds to
     read), so that a worker is busy when the test strikes."""
     short = [record_grid_session(tmp_path, seed=seed) for seed in (1, 2, 3)]
     lines = short[0].path.read_bytes().split(b"\n")
     header, reset, steps = lines[0], lines[1], [line for line in lines if b'"type":"step"' in line]
-    body = [header, reset]
     step = json.loads(steps[0])
-    for index in range(1, 200_001):
-        step["i"] = index
-        body.append(json.dumps(step, separators=(",", ":")).encode())
+    step["i"] = 0
+    template = json.dumps(step, separators=(",", ":")).replace('"i":0', '"i":%d').encode()
+    body = [header, reset, *(template % index for index in range(1, 60_001))]
     (tmp_path / "long.pegs").write_bytes(b"\n".join(body) + b"\n")
     return [str(session.path) for session in short]
 
 
-def _score(folder: Path) -> subprocess.Popen:
-    return subprocess.Popen(
-        [sys.executable, "-m", "peg_studio", "score", str(folder), "--workers", "2",
-         "--format", "json", "--include-incomplete"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+SCORE = ["score", "--workers", "2", "--format", "json", "--include-incomplete"]
 
 
 @pytest.mark.parametrize("number", [signal.SIGKILL, signal.SIGTERM, signal.SIGHUP])
 def test_score_workers_die_with_their_parent(tmp_path, number):
     _slow_folder(tmp_path)
-    child = _score(tmp_path)
-    _wait_for(lambda: len(_children(child.pid)) >= 2, "two workers")
-    workers = _children(child.pid)
-    time.sleep(0.3)
-    child.send_signal(number)
-    child.wait(timeout=DEADLINE_S)
-    _wait_for(lambda: not any(_alive(pid) for pid in workers), "the workers to end")
-    child.stdout.close()
-    child.stderr.close()
+    with _started([*SCORE, str(tmp_path)]) as child:
+        _wait_for(lambda: len(_children(child.pid)) >= 2, "two workers")
+        workers = _children(child.pid)
+        time.sleep(0.3)
+        child.send_signal(number)
+        child.wait(timeout=DEADLINE_S)
+        try:
+            _wait_for(lambda: not any(_alive(pid) for pid in workers), "the workers to end")
+        finally:
+            for pid in filter(_alive, workers):
+                os.kill(pid, signal.SIGKILL)
 
 
 def test_a_killed_worker_costs_a_retry_not_the_batch(tmp_path):
     short = _slow_folder(tmp_path)
-    child = _score(tmp_path)
-    _wait_for(lambda: len(_children(child.pid)) >= 2, "two workers")
-    time.sleep(0.3)
-    os.kill(_children(child.pid)[0], signal.SIGKILL)
-    out, err = child.communicate(timeout=DEADLINE_S * 4)
+    with _started([*SCORE, str(tmp_path)]) as child:
+        _wait_for(lambda: len(_children(child.pid)) >= 2, "two workers")
+        time.sleep(0.3)
+        os.kill(_children(child.pid)[0], signal.SIGKILL)
+        out, err = child.communicate(timeout=DEADLINE_S * 4)
     assert "Traceback" not in err and "BrokenProcessPool" not in err
     document = json.loads(out)
     scored = {line["path"] for line in document["sessions"]}
