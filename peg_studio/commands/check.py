@@ -72,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
                 f"truncated: the recording stopped without its footer; {session.steps} steps "
                 "recovered"
             )
+        notes.extend(_value_notes(session))
         notes.extend(_task_notes(session, Path(path), tasks))
         warnings += len(notes)
         if not args.quiet:
@@ -83,6 +84,35 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     return 1 if problems else 0
+
+
+def _value_notes(session: Session) -> list[str]:
+    """Warnings about recorded values: NaN anywhere (a signal with NaN cannot be scored), and
+    a wall clock that was set during the take (the recorder noted it in the footer)."""
+    import numpy as np
+
+    notes = []
+    columns = {f"signal {name}": values for name, values in session.signals.items()}
+    columns.update(
+        (name, getattr(session, name))
+        for name in ("observations", "actions", "rewards", "sim_time", "host_time")
+    )
+    for name, values in columns.items():
+        if values.dtype.kind == "f" and values.size:
+            flat = values.reshape(len(values), -1)
+            bad = np.flatnonzero(np.isnan(flat).any(axis=1))
+            if bad.size:
+                refused = "; score refuses it" if name.startswith("signal") else ""
+                notes.append(
+                    f"{name} is NaN at {bad.size} sample{'s' * (bad.size != 1)} (first: sample "
+                    f"{int(bad[0])}){refused}"
+                )
+    if session.clock_jump_s is not None:
+        notes.append(
+            f"the wall clock was moved by {session.clock_jump_s:+.0f} s during the take; its "
+            "duration and end time come from a monotonic clock and are right"
+        )
+    return notes
 
 
 def _task_notes(session: Session, path: Path, tasks: dict[Path, Task | PegError]) -> list[str]:

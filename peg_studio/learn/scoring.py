@@ -227,9 +227,17 @@ def task_params(sessions: Sequence[Session], task: Task) -> list[dict[str, float
     for session in sessions:
         recorded_map = session.header["map"]
         # A grid's map is a tuple of rows, its own key (thawing it per session cost a tenth
-        # of warm scoring); anything else (a car's layout) is keyed by its JSON.
-        plain = isinstance(recorded_map, tuple) and all(type(row) is str for row in recorded_map)
-        key = recorded_map if plain else json.dumps(thaw(recorded_map))
+        # of warm scoring); anything else (a car's layout) is keyed by its JSON. The keys
+        # are such tuples and strings only, so a tuple found among them is such a map.
+        key = recorded_map
+        try:
+            found = key in by_map
+        except TypeError:  # unhashable: holds a mapping
+            found = False
+        if not found:
+            plain = isinstance(key, tuple) and all(type(row) is str for row in key)
+            if not plain:
+                key = json.dumps(thaw(recorded_map))
         if key not in by_map:
             try:
                 by_map[key] = task.params_for(thaw(recorded_map))

@@ -110,6 +110,7 @@ def write(session: Session, digest: str) -> None:
         "truncated": session.truncated,
         "duration_s": session.duration_s,
         "episode_over": session.episode_over,
+        "clock_jump_s": session.clock_jump_s,
         "pauses": [list(pause) for pause in session.pauses],
         "signal_names": names,
         "arrays": arrays,
@@ -167,6 +168,7 @@ def load(path: Path, digest: str) -> Session | None:
             truncated=meta["truncated"],
             duration_s=meta["duration_s"],
             episode_over=meta["episode_over"],
+            clock_jump_s=meta["clock_jump_s"],
             raw_source=memoryview(buffer)[raw_start : raw_start + raw["length"]],
             **arrays,
         )
@@ -216,7 +218,15 @@ def disagreement(session: Session) -> str | None:
                 return name
     if thaw(cached.raw) != thaw(session.raw):
         return "raw"
-    for name in ("format_version", "pauses", "outcome", "truncated", "duration_s", "episode_over"):
+    for name in (
+        "format_version",
+        "pauses",
+        "outcome",
+        "truncated",
+        "duration_s",
+        "episode_over",
+        "clock_jump_s",
+    ):
         if getattr(cached, name) != getattr(session, name):
             return name
     return None

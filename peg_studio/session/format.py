@@ -22,10 +22,13 @@ Records, in order:
    may sit between steps.
 4. ``footer`` (absent when the recorder was killed): ``outcome`` (one of
    `OUTCOMES`), ``steps``, ``duration_s`` (host seconds from start to close, pauses
-   included), ``end_time``, and ``episode_over`` (whether the env had ended the
+   included, on the monotonic clock), ``end_time`` (``start_time`` plus the duration,
+   so never before it), ``episode_over`` (whether the env had ended the
    episode: goal, hard failure or time limit; absent in files written before it was
-   recorded). A "stopped" take whose episode had not ended is *incomplete*
-   (`Session.incomplete`). The recorder derives the outcome unless told one:
+   recorded), and ``clock_jump_s`` (present only when the wall clock was moved during
+   the take: by how many seconds its span differs from the duration). A "stopped"
+   take whose episode had not ended is *incomplete* (`Session.incomplete`). The
+   recorder derives the outcome unless told one:
    "hard_violation" when a hard spec of the task has negative robustness on the
    recording (whether or not the env terminated), else "goal_reached" when the
    env terminated the episode, else "stopped" (time limit, input finished, the

@@ -81,6 +81,8 @@ class Session:
         episode_over: whether the episode had ended (goal, hard failure, time limit) when
             the take was closed; None when the file does not say (written before it was
             recorded, or recovered).
+        clock_jump_s: how far the wall clock was moved during the take (seconds, the
+            footer's ``clock_jump_s``), or None when it was not.
     """
 
     path: Path
@@ -98,6 +100,7 @@ class Session:
     duration_s: float | None
     episode_over: bool | None
     raw_source: tuple[Mapping[str, Any], ...] | memoryview = field(repr=False)
+    clock_jump_s: float | None = None
     """The raw values, or their JSON text when read from the cache (decoded on first use)."""
 
     @cached_property
@@ -186,6 +189,11 @@ class _Column:
     def to_numpy(self) -> np.ndarray:
         """A copy, shape (count, *shape)."""
         return np.array(self.values, dtype=self.dtype).reshape((self.count, *self.shape))
+
+    def hand_over(self) -> np.ndarray:
+        """The values as an array without a copy (a long take's columns are not held twice);
+        the column takes no more rows after it (`array.array` refuses to grow under a view)."""
+        return np.frombuffer(self.values, dtype=self.dtype).reshape((self.count, *self.shape))
 
     def __len__(self) -> int:
         return self.count
@@ -298,30 +306,35 @@ class SessionBuilder:
         truncated: bool,
         duration_s: float | None,
         episode_over: bool | None = None,
+        clock_jump_s: float | None = None,
     ) -> Session:
+        """The finished `Session`; it takes the builder's columns over, so nothing is added
+        after this."""
         if self._raw_json is None:
             raw_source: tuple[Mapping[str, Any], ...] | memoryview = freeze(self.raw)
         else:
-            raw_source = memoryview(bytes(self._raw_json + b"]"))
+            self._raw_json += b"]"
+            raw_source = memoryview(self._raw_json).toreadonly()
         return Session(
             path=Path(path),
             header=freeze(self.header),
             format_version=self.format_version,
-            observations=_read_only(self.observations.to_numpy()),
-            actions=_read_only(self.actions.to_numpy()),
-            rewards=_read_only(self.rewards.to_numpy()),
+            observations=_read_only(self.observations.hand_over()),
+            actions=_read_only(self.actions.hand_over()),
+            rewards=_read_only(self.rewards.hand_over()),
             signals=MappingProxyType(
                 {
-                    name: _read_only(column.to_numpy())
+                    name: _read_only(column.hand_over())
                     for name, column in self.signal_columns.items()
                 }
             ),
-            sim_time=_read_only(self.sim_time.to_numpy()),
-            host_time=_read_only(self.host_time.to_numpy()),
+            sim_time=_read_only(self.sim_time.hand_over()),
+            host_time=_read_only(self.host_time.hand_over()),
             pauses=tuple(self.pauses),
             outcome=outcome,
             truncated=truncated,
             duration_s=duration_s,
             episode_over=episode_over,
             raw_source=raw_source,
+            clock_jump_s=clock_jump_s,
         )

@@ -32,10 +32,11 @@ if TYPE_CHECKING:
     import hashlib
 
 
-STREAM_BYTES = 4 << 20
+READ_WHOLE_BYTES = 4 << 20
 """A session text up to this size is read whole, once, for its digest and its parse; a
-larger one is streamed in blocks of this size (hashed, then parsed only if its cache does
-not fit), so that reading it holds its columns, not its text."""
+larger one is streamed in blocks of `BLOCK_BYTES` (hashed, then parsed only if its cache
+does not fit), so that reading it holds its columns, not its text."""
+BLOCK_BYTES = 1 << 20
 
 
 def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Session:
@@ -61,7 +62,7 @@ def read_session(path: str | os.PathLike[str], *, use_cache: bool = True) -> Ses
         raise SessionFormatError(path, f"cannot read: {error.strerror}") from None
     try:
         size = _regular_size(path, descriptor)
-        if size <= STREAM_BYTES:
+        if size <= READ_WHOLE_BYTES:
             data = _read_all(descriptor, size)
             digest = cache.text_digest(data) if use_cache else ""
             if use_cache and (cached := cache.load(path, digest)) is not None:
@@ -110,9 +111,9 @@ def _read_all(descriptor: int, size: int) -> bytes:
 
 
 def _blocks(descriptor: int, digest: hashlib._Hash | None = None) -> Iterator[bytes]:
-    """The file's bytes from its current offset, `STREAM_BYTES` at a time, each fed to
+    """The file's bytes from its current offset, `BLOCK_BYTES` at a time, each fed to
     `digest` when given."""
-    while block := os.read(descriptor, STREAM_BYTES):
+    while block := os.read(descriptor, BLOCK_BYTES):
         if digest is not None:
             digest.update(block)
         yield block
@@ -164,7 +165,9 @@ def _records(path: Path, lines: _Lines) -> Iterator[Line]:
     if number == 0:  # no newline: the whole text is the tail
         if not lines.tail:
             raise SessionFormatError(
-                path, "empty file, not a session (a session starts with a header line)"
+                path,
+                "empty file, not a session (a session starts with a header line): its "
+                "recording failed before writing anything (a full disk?); delete it",
             )
         if lines.tail.lstrip().startswith(b'{"type":"header"'):
             raise SessionFormatError(
@@ -289,6 +292,13 @@ def _parse_records(path: Path, lines: _Lines) -> Session:
             require(path, line, record, "end_time", str)
             if "episode_over" in record:
                 require(path, line, record, "episode_over", bool)
+            if "clock_jump_s" in record:
+                check_float(
+                    path,
+                    line,
+                    "clock_jump_s",
+                    require(path, line, record, "clock_jump_s", (int, float)),
+                )
         else:
             raise SessionFormatError(path, f"unknown record type {kind!r}", line)
     if footer is not None and lines.tail:
@@ -301,6 +311,7 @@ def _parse_records(path: Path, lines: _Lines) -> Session:
         truncated=False,
         duration_s=duration,
         episode_over=footer.get("episode_over"),
+        clock_jump_s=footer.get("clock_jump_s"),
     )
 
 

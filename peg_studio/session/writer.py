@@ -17,10 +17,11 @@ import logging
 import math
 import os
 import re
+import stat
 import threading
 import time
 from collections.abc import Callable, Mapping
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, SupportsFloat
 
@@ -48,6 +49,9 @@ log = logging.getLogger(__name__)
 
 NAME_PART_MAX = 40
 SYNC_INTERVAL_S = 1.0
+CLOCK_SLACK_S = 2.0
+"""How far the wall clock's span of a take may differ from its monotonic duration before the
+footer notes that the wall clock was moved (``clock_jump_s``)."""
 
 
 def safe_name_part(text: str, fallback: str) -> str:
@@ -189,7 +193,15 @@ class SessionWriter:
             "obs": writer._checked("obs", jsonable(observation), "the reset"),
             "signals": writer._checked_signals(signals, "the reset"),
         }
-        writer._write(header, reset)
+        try:
+            writer._write(header, reset)
+        except PegError:
+            # a full disk, a quota: leave no empty file behind that would read as a damaged take
+            writer._fd = None
+            os.close(fd)
+            with contextlib.suppress(OSError):
+                path.unlink()
+            raise
         writer.builder.add_sample(
             reset["sim_time"], reset["host_time"], reset["obs"], reset["signals"]
         )
@@ -265,15 +277,22 @@ class SessionWriter:
                 f"unknown session outcome {outcome!r}; choose one of {', '.join(OUTCOMES)}"
             )
         duration = self._clock() - self._started
+        # The end time is the start time plus the monotonic duration: a wall clock set back
+        # during the take (NTP, a person) cannot put the end before the start; a move of
+        # the wall clock is noted instead.
+        started = datetime.fromisoformat(self.builder.header["start_time"].replace("Z", "+00:00"))
+        clock_jump = (datetime.now(UTC) - started).total_seconds() - duration
         footer = {
             "type": "footer",
             "outcome": outcome,
             "steps": self.steps,
             "duration_s": duration,
-            "end_time": iso_utc(datetime.now(UTC)),
+            "end_time": iso_utc(started + timedelta(seconds=duration)),
         }
         if episode_over is not None:
             footer["episode_over"] = episode_over
+        if abs(clock_jump) > CLOCK_SLACK_S:
+            footer["clock_jump_s"] = clock_jump
         self._write(footer)
         self._stop_syncing.set()
         with self._fd_lock:
@@ -292,6 +311,7 @@ class SessionWriter:
             truncated=False,
             duration_s=duration,
             episode_over=episode_over,
+            clock_jump_s=footer.get("clock_jump_s"),
         )
         try:
             cache.write(session, self._digest.hexdigest())
@@ -383,11 +403,15 @@ def recover_session(path: str | os.PathLike[str]) -> Session:
     when the file is damaged beyond a torn tail.
     """
     path = Path(path)
+    target = _inside_its_folder(path)
+    flags = os.O_RDWR | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
     try:
-        fd = os.open(path, os.O_RDWR | getattr(os, "O_CLOEXEC", 0))
+        fd = os.open(target, flags)
     except OSError as error:
         raise SessionFormatError(path, f"cannot open for recovery: {error.strerror}") from None
     try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise SessionFormatError(path, "is not a regular file, so it is not recovered")
         if not _lock(fd):
             raise PegError(f"{path} is being recorded right now; recover it once that stops")
         with open(fd, "rb", closefd=False) as source:
@@ -411,6 +435,20 @@ def recover_session(path: str | os.PathLike[str]) -> Session:
     finally:
         os.close(fd)
     return read_session(path)
+
+
+def _inside_its_folder(path: Path) -> str:
+    """The real file that recovering `path` writes: `path` itself, or the file a link there
+    points to when that lies in the link's folder (or below). A link out of its folder is
+    refused: a shared folder's link must not make `check --recover` write elsewhere."""
+    folder = os.path.realpath(path.parent)
+    real = os.path.realpath(path)
+    if os.path.commonpath([folder, real]) != folder:
+        raise PegError(
+            f"{path} links to {real}, outside its folder: not recovered (recover that file "
+            "itself if it is yours)"
+        )
+    return real
 
 
 def _sync_folder(folder: Path) -> None:
