@@ -15,15 +15,23 @@ class SpecSyntaxError(PegError, ValueError):
     """An STL formula that does not parse.
 
     `position` is the 0-based character offset of the problem; the message
-    quotes the formula with a caret under that position.
+    quotes the formula with a caret under that position: the whole formula when
+    short, else `EXCERPT_CHARS` of it around the position (a hostile task file's
+    formula may be thousands of characters long).
     """
+
+    EXCERPT_CHARS = 60
 
     def __init__(self, message: str, text: str, position: int) -> None:
         self.text = text
         self.position = position
         self.reason = message
-        caret = " " * position + "^"
-        super().__init__(f"{message} at position {position}\n  {text}\n  {caret}")
+        start = max(0, min(position - self.EXCERPT_CHARS // 2, len(text) - self.EXCERPT_CHARS))
+        end = start + self.EXCERPT_CHARS
+        before = "..." if start > 0 else ""
+        excerpt = before + text[start:end] + ("..." if end < len(text) else "")
+        caret = " " * (len(before) + position - start) + "^"
+        super().__init__(f"{message} at position {position}\n  {excerpt}\n  {caret}")
 
 
 class SpecError(PegError, ValueError):

@@ -35,9 +35,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import importlib
-import os
 import re
-import stat
 import tomllib
 import types
 from collections.abc import Mapping
@@ -55,6 +53,7 @@ from peg_studio.sim.config import config_from_mapping
 from peg_studio.sim.signals import SIGNAL_TYPES, Signal
 from peg_studio.stl import Formula, check_bounds, param_names, parse, signal_names
 from peg_studio.stl.parser import tokenize
+from peg_studio.untrusted import read_regular_file
 from peg_studio.worlds import env_ids, register_envs
 
 __all__ = [
@@ -73,6 +72,14 @@ DEFAULT_TASK = "grid-8x8"
 TASK_KEYS = ("description", "env_id", "env_config", "signals", "formulas", "specs", "manual_dag")
 SPEC_KEYS = ("name", "formula", "hard", "scale", "description")
 SIGNAL_KEYS = ("unit", "type")
+MAX_TASK_FILE_BYTES = 1 << 20
+"""A task file is a few kB; a larger one is refused unread."""
+MAX_SPECS = 64
+"""Specs of one task at most: every batch scores each, the graph has one node each (and up
+to n^2 edges), and a drawing of more is no longer legible."""
+MAX_FORMULA_CHARS = 2000
+"""A formula's text at most, its named sub-formulas expanded: deep or long formulas (1000
+conjunctions) would exhaust the evaluator's recursion; split such a spec into several."""
 _REQUIRED = object()
 
 
@@ -180,32 +187,12 @@ def load_task(name_or_path: str | Path) -> Task:
     """Load and validate a task by bundled name ("grid-8x8") or by file path (a regular file:
     a FIFO or a device is refused, not read)."""
     path = _resolve(name_or_path)
-    data = _read_regular_file(path)
+    data = read_regular_file(path, "task file", ConfigError, MAX_TASK_FILE_BYTES)
     try:
         table = tomllib.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
         raise ConfigError(f"{path.name}: not valid TOML: {error}") from error
     return _build_task(path, hashlib.sha256(data).hexdigest(), table)
-
-
-def _read_regular_file(path: Path) -> bytes:
-    """`path`'s bytes; opened without blocking, so that a FIFO is refused instead of waited on."""
-    try:
-        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
-    except OSError as error:
-        raise ConfigError(f"cannot read task file {path}: {error.strerror}") from error
-    try:
-        if not stat.S_ISREG(os.fstat(descriptor).st_mode):
-            raise ConfigError(
-                f"task file {path} is not a regular file (a folder, FIFO or device); "
-                "give a .toml file"
-            )
-        with os.fdopen(descriptor, "rb", closefd=False) as file:
-            return file.read()
-    except OSError as error:
-        raise ConfigError(f"cannot read task file {path}: {error.strerror}") from error
-    finally:
-        os.close(descriptor)
 
 
 def _resolve(name_or_path: str | Path) -> Path:
@@ -251,6 +238,11 @@ def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
     raw_specs = _require(table, "specs", list, where)
     if not raw_specs:
         raise ConfigError(f"{where}: specs: a task needs at least one [[specs]] table")
+    if len(raw_specs) > MAX_SPECS:
+        raise ConfigError(
+            f"{where}: specs: {len(raw_specs)} specs, more than the {MAX_SPECS} a task may "
+            "have; split the task"
+        )
     specs = tuple(
         _build_spec(raw, f"{where}: specs[{index}]", vocabulary)
         for index, raw in enumerate(raw_specs)
@@ -428,6 +420,12 @@ def _build_spec(raw: Any, where: str, vocabulary: Vocabulary) -> Spec:
 def _check_formula(text: str, written: str, where: str, vocabulary: Vocabulary) -> None:
     """`text` (the `written` formula with its sub-formulas expanded) parses, fits the
     control period, and names only the vocabulary's signals and params."""
+    if len(text) > MAX_FORMULA_CHARS:
+        raise ConfigError(
+            f"{where}: the formula {written[:40]!r}... is {len(text):,} characters long "
+            f"(sub-formulas expanded), more than {MAX_FORMULA_CHARS:,}; split it into "
+            "several specs"
+        )
     try:
         formula = parse(text)
         check_bounds(formula, vocabulary.step_seconds)

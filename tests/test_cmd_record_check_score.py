@@ -196,7 +196,7 @@ def test_score_table_csv_graph_and_workers(capsys, folder, tmp_path):
     assert main(["score", str(tmp_path / "empty")]) == 0
     assert "no sessions to score" in capsys.readouterr().err
     assert main(["score", *session_files, "--graph", str(tmp_path / "nope.json")]) == 1
-    assert "cannot read the graph file" in capsys.readouterr().err
+    assert "cannot read graph file" in capsys.readouterr().err
 
 
 def test_score_in_a_subprocess(folder):

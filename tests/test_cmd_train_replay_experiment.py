@@ -198,3 +198,14 @@ def test_replay_runs_as_a_program(trained):
     )
     assert done.returncode == 0, done.stderr
     assert "2 episodes: success" in done.stdout
+
+
+def test_replay_evaluates_on_the_tasks_own_map_and_refuses_another(trained, tmp_path, capsys):
+    """A policy.json naming a 1x2 map (start beside the goal) would score 100 %: refused."""
+    for name in ("policy.npz", "policy.json"):
+        shutil.copy(trained / name, tmp_path / name)
+    described = json.loads((tmp_path / "policy.json").read_text())
+    described["metadata"]["env_config"]["desc"] = ["SG"]
+    (tmp_path / "policy.json").write_text(json.dumps(described))
+    assert main(["replay", str(tmp_path / "policy.npz"), "--task", "grid-5x5"]) == 1
+    assert "trained on another map than task 'grid-5x5'" in capsys.readouterr().err

@@ -161,11 +161,17 @@ def _learn_from_sessions(args: argparse.Namespace) -> int:
 
 
 def _write_graph(stem: Path, graph, title: str) -> None:
+    from peg_studio.errors import ConfigError
     from peg_studio.learn.graph import save_graph
     from peg_studio.learn.graph_render import render_graph
 
     save_graph(graph, stem.with_suffix(".json"))
-    render_graph(graph, stem.with_suffix(".png"), title=title)
+    drawing = stem.with_suffix(".png")
+    try:
+        render_graph(graph, drawing, title=title)
+    except ConfigError as error:  # too large to draw: the JSON is what counts
+        drawing.unlink(missing_ok=True)  # an older run's drawing would belie the graph
+        print(f"warning: {drawing} not drawn: {error}", file=sys.stderr)
 
 
 def _weights_line(graph) -> str:
@@ -216,4 +222,5 @@ def _report(
     for i in order:
         group = f"  [{one_line(groups[i])}]" if groups else ""
         print(f"{ranks[i]:>{width}}  {scores[i]:>8.4f}  {one_line(demos[i])}{group}")
-    print(f"wrote {out / 'graph.json'}, {out / 'graph.png'}, {out / 'scores.csv'}")
+    written = [out / name for name in ("graph.json", "graph.png", "scores.csv")]
+    print(f"wrote {', '.join(str(path) for path in written if path.exists())}")

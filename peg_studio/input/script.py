@@ -15,7 +15,6 @@ skipped with a warning. Buttons act on the take as the studio's keys do
 from __future__ import annotations
 
 import itertools
-import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -25,6 +24,7 @@ from peg_studio.input.base import InputSource
 from peg_studio.input.config_files import check_keys, suggest
 from peg_studio.input.control import BUTTONS, DIRECTIONS, ControlFrame, ControlState
 from peg_studio.input.controllers import Controller
+from peg_studio.untrusted import load_json_file
 
 CAR_KEYS = ("t", "steering", "throttle", "brake", "gear", "buttons", "stop")
 GRID_KEYS = ("click", "move", "buttons")
@@ -79,12 +79,7 @@ def _check_entry(entry: Any, index: int, timed: bool, where: str) -> dict[str, A
 def load_script(path: Path | str, timed: bool) -> list[dict[str, Any]]:
     """Read and validate a script: timed control values for a driven controller, else moves."""
     path = Path(path)
-    try:
-        entries = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: script file not found") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise ConfigError(f"{path}: not a JSON script: {error}") from None
+    entries = load_json_file(path, "script", ConfigError)
     if not isinstance(entries, list) or not entries:
         raise ConfigError(f"{path}: a script is a non-empty JSON list of entries")
     entries = [_check_entry(e, i, timed, str(path)) for i, e in enumerate(entries)]

@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.stl import normalize
+from peg_studio.untrusted import load_json_file
 
 __all__ = [
     "AGGREGATES",
@@ -773,12 +774,7 @@ def load_graph(path: str | Path) -> nx.DiGraph:
     ``O(n (n + e))``, the cost of recomputing the weights.
     """
     source = Path(path)
-    try:
-        data = json.loads(source.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise GraphFormatError(f"{source}: cannot read the graph file ({error.strerror})") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise GraphFormatError(f"{source}: not a JSON graph file ({error})") from None
+    data = load_json_file(source, "graph file", GraphFormatError)
     if not isinstance(data, Mapping) or "nodes" not in data:
         raise GraphFormatError(f"{source}: not a node-link graph (no 'nodes' list)")
     edges_key = "edges" if "edges" in data or "links" not in data else "links"

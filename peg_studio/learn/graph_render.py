@@ -44,6 +44,9 @@ HARD_COLOUR = "#c62828"
 EDGE_COLOUR = "#455a64"
 IMPLIED_COLOUR = "#9aa8b0"
 HEAVY_SHADE = 0.5
+MAX_DRAWN_NODES = 64
+"""Specs a drawing shows at most: beyond, labels overlap and the edges (up to n^2) take
+minutes to draw (300 criteria took 506 s); such a graph is kept as JSON only."""
 """Above this shade (0.15 for no weight, 0.75 for the top weight) a node is labelled in
 ``GraphColours.node_text[1]``, below it in ``node_text[0]``."""
 
@@ -224,8 +227,14 @@ def graph_figure(
     Raises
     ------
     ConfigError
-        If a node lacks its weights or the graph has a cycle.
+        If a node lacks its weights, the graph has a cycle or more than
+        ``MAX_DRAWN_NODES`` nodes.
     """
+    if graph.number_of_nodes() > MAX_DRAWN_NODES:
+        raise ConfigError(
+            f"a graph of {graph.number_of_nodes()} specs is too large to draw legibly (at most "
+            f"{MAX_DRAWN_NODES}); its JSON file holds it"
+        )
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import FancyArrowPatch

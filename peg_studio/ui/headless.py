@@ -24,7 +24,6 @@ person's input.
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 import warnings
@@ -35,6 +34,7 @@ from typing import Any
 import pygame
 
 from peg_studio.errors import ConfigError
+from peg_studio.untrusted import load_json_file, parse_json
 
 _log = logging.getLogger(__name__)
 
@@ -73,16 +73,9 @@ def load_script(source: str | Path | list) -> list[Step]:
         isinstance(source, str) and not source.lstrip().startswith(("[", "{"))
     ):
         where = str(source)
-        try:
-            data = json.loads(Path(source).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(
-                f"{where}: script file not found; give an existing JSON file"
-            ) from None
-        except json.JSONDecodeError as error:
-            raise ConfigError(f"{where}: not valid JSON ({error})") from None
+        data = load_json_file(Path(source), "script file", ConfigError)
     elif isinstance(source, str):
-        data = json.loads(source)
+        data = parse_json(source, where, "script", ConfigError)
     else:
         data = source
     if isinstance(data, dict):

@@ -33,7 +33,7 @@ def test_bad_scripts_are_clear_config_errors(script, expected):
 
 
 def test_missing_script_file_names_it(tmp_path):
-    with pytest.raises(ConfigError, match="script file not found"):
+    with pytest.raises(ConfigError, match=r"cannot read script file .*none\.json: not found"):
         load_script(tmp_path / "none.json")
 
 

@@ -58,6 +58,11 @@ SIGNALS = {
 PARAMS = ("T_goal",)
 
 
+MAX_GRID_SIDE = 64
+"""Rows or columns of a grid at most: the env's exact transition table and obstacle distances
+grow with the cells times the obstacles (a 150x150 grid took 1.8 GB just to be checked)."""
+
+
 @dataclass(frozen=True)
 class GridConfig:
     """Grid-world settings; a task file's `env_config` table holds these keys."""
@@ -86,6 +91,19 @@ class GridConfig:
         if self.desc is None and (self.nrow < 1 or self.ncol < 1):
             raise ConfigError(
                 f"{prefix}nrow and ncol must be positive, got {self.nrow}x{self.ncol}"
+            )
+        rows, cols = (
+            (len(self.desc), max(map(len, self.desc), default=0))
+            if self.desc
+            else (
+                self.nrow,
+                self.ncol,
+            )
+        )
+        if rows > MAX_GRID_SIDE or cols > MAX_GRID_SIDE:
+            raise ConfigError(
+                f"{prefix}a {rows}x{cols} grid is larger than {MAX_GRID_SIDE}x{MAX_GRID_SIDE}, "
+                "the largest the exact planner and the learners handle in memory"
             )
 
 
