@@ -21,7 +21,8 @@ from peg_studio.session.cache import cache_path
 
 
 def _run_read_only(folder, *argv: str) -> subprocess.CompletedProcess[str]:
-    command = [sys.executable, "-m", "peg_studio", *argv]
+    """`peg-studio ARGV` (or, after "-c", a Python program) with `folder` read-only."""
+    command = [sys.executable, *(argv if argv[0] == "-c" else ["-m", "peg_studio", *argv])]
     if os.geteuid() == 0:
         mount = 'mount --bind -o ro "$0" "$0" && exec "$@"'
         command = ["unshare", "--mount", "sh", "-c", mount, str(folder), *command]
@@ -58,3 +59,20 @@ def test_learn_and_train_read_a_read_only_folder(read_only_takes, tmp_path):
     trained = _run_read_only(folder, "train", str(folder), "--out", str(tmp_path / "train"))
     assert trained.returncode == 0, trained.stderr
     assert (tmp_path / "train" / "policy.npz").is_file()
+
+
+STUDIO_CATALOG = """
+import sys
+from pathlib import Path
+from peg_studio.tasks import load_task
+from peg_studio.ui.catalog import load_catalog
+catalog = load_catalog(load_task("grid-5x5"), [Path(sys.argv[1])])
+print(len(catalog.usable), sum(bool(entry.error) for entry in catalog.entries))
+"""
+
+
+def test_the_studio_lists_the_sessions_of_a_read_only_folder(read_only_takes):
+    folder, sessions = read_only_takes
+    completed = _run_read_only(folder, "-c", STUDIO_CATALOG, str(folder))
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stdout.split() == [str(len(sessions)), "0"]
