@@ -144,3 +144,23 @@ def test_a_cache_truncated_while_a_reader_holds_it_does_not_crash(tmp_path):
     steps, total = completed.stdout.split()
     assert int(steps) == session.steps
     assert float(total) == float(session.signals["d_goal"].sum())
+
+
+def test_a_cache_header_nested_just_within_the_decoder_is_that_files_error(tmp_path, capsys):
+    """500 levels decode, but are too deep to freeze: the header is frozen when first used,
+    and then the file is reported, not the batch aborted."""
+    good = _folder_with_good_takes(tmp_path)
+    session = record_grid_session(tmp_path / "crafted", seed=6)
+    cache = cache_path(session.path).read_bytes()
+    magic, version, length = PREFIX.unpack_from(cache)
+    meta = json.loads(cache[PREFIX.size : PREFIX.size + length])
+    meta["header"]["map"] = _nested(500)
+    block = json.dumps(meta, separators=(",", ":")).encode()
+    block += b" " * (-(len(block) + PREFIX.size) % 8)
+    forged = PREFIX.pack(magic, version, len(block)) + block + cache[PREFIX.size + length :]
+    cache_path(session.path).write_bytes(forged)
+    status, document = _score_json([*sorted(good), str(session.path)], capsys)
+    assert status == 1
+    assert {line["path"] for line in document["sessions"]} == good
+    (error,) = document["errors"]
+    assert "nests too deeply" in error["error"]

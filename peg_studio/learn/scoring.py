@@ -225,7 +225,7 @@ def task_params(sessions: Sequence[Session], task: Task) -> list[dict[str, float
     by_map: dict[Any, dict[str, float]] = {}
     params = []
     for session in sessions:
-        recorded_map = session.header["map"]
+        recorded_map = session.recorded_map
         # A grid's map is a tuple of rows, its own key (thawing it per session cost a tenth
         # of warm scoring); anything else (a car's layout) is keyed by its JSON. The keys
         # are such tuples and strings only, so a tuple found among them is such a map.
@@ -399,7 +399,7 @@ class _BatchTasks:
 
 def _check_same_world(session: Session, task: Task) -> None:
     """A session can be scored against another task only if it was recorded in the same env."""
-    recorded_env = session.header.get("env", {}).get("id")
+    recorded_env = session.env_id
     if recorded_env is not None and recorded_env != task.env_id:
         raise SpecError(
             f"{session.path}: recorded in {recorded_env} (task {session.task_name}), which task "

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from peg_studio.session.format import FORMAT_VERSION, SESSION_SUFFIX
-from peg_studio.session.model import Pause, Session, freeze, thaw
+from peg_studio.session.model import Pause, Session, thaw
 
 CACHE_SUFFIX = ".pegc"
 MAGIC = b"PEGC"
@@ -160,7 +160,7 @@ def load(path: Path, digest: str) -> Session | None:
         signal_matrix = arrays.pop("signals")
         return Session(
             path=path,
-            header=freeze(meta["header"]),
+            header_record=meta["header"],
             format_version=meta["format_version"],
             signals=MappingProxyType(dict(zip(meta["signal_names"], signal_matrix, strict=True))),
             pauses=tuple(Pause(*pause) for pause in meta["pauses"]),
@@ -173,7 +173,7 @@ def load(path: Path, digest: str) -> Session | None:
             **arrays,
         )
     except (OSError, ValueError, KeyError, TypeError, RecursionError, struct.error):
-        return None  # RecursionError: a header nested too deeply to freeze
+        return None  # RecursionError: metadata nested too deeply to decode
 
 
 def _contents(path: str) -> bytes:

@@ -13,6 +13,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from peg_studio.errors import SessionFormatError
+
 _LEAVES = frozenset({str, int, float, bool, type(None)})
 _COMPACT_JSON = json.JSONEncoder(separators=(",", ":"))
 """One encoder for every step's raw values (`json.dumps` with options builds one per call)."""
@@ -65,7 +67,8 @@ class Session:
 
     Attributes:
         path: the session file.
-        header: the file's header record (read-only mapping), upgraded to the current version.
+        header_record: the file's header record as decoded, upgraded to the current version
+            (not to be changed; `header` is its read-only copy).
         format_version: the version the file was written in (before upgrading).
         observations: shape (N + 1, *observation_space.shape).
         actions: shape (N, *action_space.shape), the normalized env actions.
@@ -86,7 +89,7 @@ class Session:
     """
 
     path: Path
-    header: Mapping[str, Any]
+    header_record: Mapping[str, Any]
     format_version: int
     observations: np.ndarray
     actions: np.ndarray
@@ -102,6 +105,34 @@ class Session:
     raw_source: tuple[Mapping[str, Any], ...] | memoryview = field(repr=False)
     clock_jump_s: float | None = None
     """The raw values, or their JSON text when read from the cache (decoded on first use)."""
+
+    @cached_property
+    def header(self) -> Mapping[str, Any]:
+        """The header record, read-only (frozen on first use: scoring reads only a few of its
+        fields, and freezing it cost a twentieth of scoring a short cached session)."""
+        header: Mapping[str, Any] = self._frozen(self.header_record)
+        return header
+
+    @cached_property
+    def recorded_map(self) -> Any:
+        """The header's map, read-only (a grid's rows are a tuple of strings)."""
+        return self._frozen(self.header_record["map"])
+
+    def _frozen(self, value: Any) -> Any:
+        """`freeze(value)`; a header nested too deeply for it (only a crafted cache can hold
+        one: the text's header is checked) is this file's error."""
+        try:
+            return freeze(value)
+        except RecursionError:
+            raise SessionFormatError(
+                self.path, "the header nests too deeply: not a session (delete its cache)"
+            ) from None
+
+    @property
+    def env_id(self) -> str | None:
+        """The env the session was recorded in, as its header names it."""
+        env = self.header_record.get("env")
+        return env.get("id") if isinstance(env, Mapping) else None
 
     @cached_property
     def raw(self) -> tuple[Mapping[str, Any], ...]:
@@ -134,7 +165,7 @@ class Session:
 
     @property
     def task_name(self) -> str:
-        name: str = self.header["task"]["name"]
+        name: str = self.header_record["task"]["name"]
         return name
 
     @property
@@ -146,22 +177,22 @@ class Session:
 
     @property
     def operator(self) -> str:
-        operator: str = self.header["operator"]
+        operator: str = self.header_record["operator"]
         return operator
 
     @property
     def input_device(self) -> str:
-        device: str = self.header["input_device"]
+        device: str = self.header_record["input_device"]
         return device
 
     @property
     def seed(self) -> int | None:
-        seed: int | None = self.header["seed"]
+        seed: int | None = self.header_record["seed"]
         return seed
 
     @property
     def dt(self) -> float | None:
-        dt: float | None = self.header["dt"]
+        dt: float | None = self.header_record["dt"]
         return dt
 
 
@@ -317,7 +348,7 @@ class SessionBuilder:
             raw_source = memoryview(self._raw_json).toreadonly()
         return Session(
             path=Path(path),
-            header=freeze(self.header),
+            header_record=self.header,
             format_version=self.format_version,
             observations=_read_only(self.observations.hand_over()),
             actions=_read_only(self.actions.hand_over()),
