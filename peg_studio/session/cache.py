@@ -168,7 +168,7 @@ def load(path: Path, digest: str) -> Session | None:
             truncated=meta["truncated"],
             duration_s=meta["duration_s"],
             episode_over=meta["episode_over"],
-            clock_jump_s=meta["clock_jump_s"],
+            clock_jump_s=meta.get("clock_jump_s"),  # absent from caches written before it
             raw_source=memoryview(buffer)[raw_start : raw_start + raw["length"]],
             **arrays,
         )
