@@ -168,7 +168,7 @@ def nesting_depth(value: Any, limit: int) -> int:
     recursion: a hostile file may nest thousands of levels)."""
     depth, level = 0, [value]
     while level and depth <= limit:
-        children = []
+        children: list[Any] = []
         for item in level:
             if isinstance(item, dict):
                 children.extend(item.values())

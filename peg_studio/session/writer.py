@@ -281,7 +281,9 @@ class SessionWriter:
         # during the take (NTP, a person) cannot put the end before the start; a move of
         # the wall clock is noted instead.
         started = datetime.fromisoformat(self.builder.header["start_time"].replace("Z", "+00:00"))
-        clock_jump = (datetime.now(UTC) - started).total_seconds() - duration
+        clock_jump: float | None = (datetime.now(UTC) - started).total_seconds() - duration
+        if clock_jump is not None and abs(clock_jump) <= CLOCK_SLACK_S:
+            clock_jump = None
         footer = {
             "type": "footer",
             "outcome": outcome,
@@ -291,7 +293,7 @@ class SessionWriter:
         }
         if episode_over is not None:
             footer["episode_over"] = episode_over
-        if abs(clock_jump) > CLOCK_SLACK_S:
+        if clock_jump is not None:
             footer["clock_jump_s"] = clock_jump
         self._write(footer)
         self._stop_syncing.set()
@@ -311,7 +313,7 @@ class SessionWriter:
             truncated=False,
             duration_s=duration,
             episode_over=episode_over,
-            clock_jump_s=footer.get("clock_jump_s"),
+            clock_jump_s=clock_jump,
         )
         try:
             cache.write(session, self._digest.hexdigest())

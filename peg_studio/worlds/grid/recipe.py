@@ -384,19 +384,20 @@ class GridRecipe:
                 f"replay it with --task {trained_for}"
             )
         env = task.make_env()  # the task's own map: a policy file cannot choose its test
+        grid: Any = env.unwrapped
         trained_on = policy.metadata.get("env_config", {}).get("desc")
-        if trained_on is not None and list(trained_on) != list(env.unwrapped.desc):
+        if trained_on is not None and list(trained_on) != list(grid.desc):
             env.close()
             raise PegError(
                 f"{policy_path} was trained on another map than task {task.name!r} has "
-                f"({len(trained_on)} rows, not {env.unwrapped.nrow}); it is evaluated on the "
+                f"({len(trained_on)} rows, not {grid.nrow}); it is evaluated on the "
                 "task's own map: retrain it on sessions of this task"
             )
-        if policy.q.shape != (env.unwrapped.n_states, env.unwrapped.n_actions):
+        if policy.q.shape != (grid.n_states, grid.n_actions):
             env.close()
             raise PegError(
                 f"{policy_path} holds values for {policy.q.shape[0]} states, but task "
-                f"{task.name!r} has {env.unwrapped.n_states}: retrain it on sessions of this task"
+                f"{task.name!r} has {grid.n_states}: retrain it on sessions of this task"
             )
         drawings: list[list[tuple[Any, ...]]] = []
 
