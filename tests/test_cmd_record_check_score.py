@@ -80,8 +80,8 @@ def test_record_a_script_with_pause_and_discard(capsys, tmp_path):
 
 
 def test_record_realtime_paces_at_the_env_rate(capsys, tmp_path, monkeypatch):
-    # the command's clock only moves when it sleeps, so the pacing is checked without waiting
-    from peg_studio.commands import record as record_command
+    # the recording's clock only moves when it sleeps, so the pacing is checked without waiting
+    from peg_studio import recording
 
     now = [0.0]
     sleeps = []
@@ -90,9 +90,7 @@ def test_record_realtime_paces_at_the_env_rate(capsys, tmp_path, monkeypatch):
         sleeps.append(seconds)
         now[0] += seconds
 
-    monkeypatch.setattr(
-        record_command, "time", SimpleNamespace(monotonic=lambda: now[0], sleep=sleep)
-    )
+    monkeypatch.setattr(recording, "time", SimpleNamespace(monotonic=lambda: now[0], sleep=sleep))
     args = ["--task", "car-2d", "--input", "bot:good", "--out", str(tmp_path), "--max-steps", "4"]
     _record(capsys, *args)
     assert sleeps == []
@@ -196,7 +194,7 @@ def test_score_table_csv_graph_and_workers(capsys, folder, tmp_path):
     assert main(["score", str(tmp_path / "empty")]) == 0
     assert "no sessions to score" in capsys.readouterr().err
     assert main(["score", *session_files, "--graph", str(tmp_path / "nope.json")]) == 1
-    assert "cannot read the graph file" in capsys.readouterr().err
+    assert "cannot read graph file" in capsys.readouterr().err
 
 
 def test_score_in_a_subprocess(folder):

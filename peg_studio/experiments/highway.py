@@ -26,7 +26,7 @@ from peg_studio.errors import ConfigError
 from peg_studio.experiments.demonstrations import record_synthetic
 from peg_studio.learn import graph as pg
 from peg_studio.learn import scoring
-from peg_studio.learn.raters import SyntheticRater, rater_panel
+from peg_studio.learn.raters import SyntheticRater, rater
 from peg_studio.learn.ratings import ratings_z
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.worlds.highway import DEFAULT_TIMESTEPS, WORLD
@@ -49,6 +49,10 @@ PAPER_RATERS = 146
 TEST_SEED_OFFSET = 10_000
 """Test episodes start at seed + TEST_SEED_OFFSET, away from the demonstrations' seeds."""
 BATCH_SEED_STRIDE = 100
+RATER_BIAS_STD, RATER_NOISE, ATTENTION_FAIL = 0.4, (0.3, 0.9), 0.05
+"""The panel: biases ~ N(0, 0.4^2), noises uniform in [0.3, 0.9], attention checks failed
+with probability 0.05 (those raters are replaced)."""
+ATTENTION_ANSWER = 4
 
 
 def _weights(Z: Any, task: Task) -> np.ndarray:
@@ -69,18 +73,20 @@ def run_survey(
 ) -> dict[str, Any]:
     """Record, rate and graph the survey's batches; returns the sessions and the comparison."""
     n = len(task.spec_names)
-    scales = [spec.scale for spec in task.specs]
+    scales = np.array([spec.scale for spec in task.specs])
     panel: list[SyntheticRater] = []
-    excluded, draw = 0, 0
+    excluded, draws = 0, np.random.default_rng(seed + 7919)
     while len(panel) < raters:
-        for rater in rater_panel(raters, seed + 7919 * (draw + 1)):
-            if len(panel) == raters:
-                break
-            if rater.passes_attention_check():
-                panel.append(rater)
-            else:
-                excluded += 1
-        draw += 1
+        candidate = rater(
+            seed=int(draws.integers(2**31 - 1)),
+            bias=float(draws.normal(0.0, RATER_BIAS_STD)),
+            noise=float(draws.uniform(*RATER_NOISE)),
+            attention_fail=ATTENTION_FAIL,
+        )
+        if candidate.attention(ATTENTION_ANSWER) == ATTENTION_ANSWER:
+            panel.append(candidate)
+        else:
+            excluded += 1
     env = task.make_env()
     sessions: list[Any] = []
     rater_weights, stl_weights, batch_rows = [], [], []
@@ -95,7 +101,19 @@ def run_survey(
             )
             sessions += recorded
             rho = scoring.robustness_matrix(recorded, task)
-            ratings = np.array([[rater.rate(row, scales) for row in rho] for rater in panel])
+            ratings = np.array(
+                [
+                    [
+                        list(
+                            judge.rate(
+                                dict(zip(task.spec_names, row / scales, strict=True))
+                            ).values()
+                        )
+                        for row in rho
+                    ]
+                    for judge in panel
+                ]
+            )
             mean_ratings = ratings.mean(axis=0)  # demonstrations x specs
             rater_weights.append(_weights(ratings_z(mean_ratings), task))
             stl_weights.append(_weights(pg.z_matrix(rho, scales), task))

@@ -1,83 +1,87 @@
-"""Synthetic raters: how people might rate a demonstration per specification on a Likert scale.
+"""Synthetic raters: Likert ratings of demonstrations from their STL robustness (pilots, tests).
 
-A rater maps each spec's normalized robustness `z = tanh(rho / scale)` in
-[-1, 1] to a rating `round(3 + 2 z + bias + noise * N(0, 1))` clipped to 1..5:
-a demonstration that clearly satisfies a spec gets 5, one that clearly breaks
-it 1. Its bias (a lenient or strict rater) and noise (an attentive or careless
-one) are its own; it fails an attention check with probability
-`attention_fail`, as some survey respondents do, and is then excluded (ours:
-the model behind the highway survey analog, docs/results/highway.md).
+A rater sees how well a demonstration kept each specification (its robustness ``rho``)
+and answers on the 1..5 scale: ``3 + 2 tanh(rho) + bias + noise * N(0, 1)``, rounded and
+clipped. A careless rater (with probability `attention_fail` per question) answers an
+attention check at random instead of reading it. Everything comes from the rater's own
+seeded generator: the same seed, the same answers.
 
->>> rater = SyntheticRater(seed=0, bias=0.0, noise=0.0, attention_fail=0.0)
->>> rater.rate([10.0, 0.0, -10.0])
-[5, 3, 1]
->>> rater.passes_attention_check()
-True
+Example:
+    >>> r = rater(seed=0, bias=0.0, noise=0.0)
+    >>> r.rate({"reach_goal": 5.0, "avoid_obstacles": -5.0})
+    {'reach_goal': 5, 'avoid_obstacles': 1}
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from peg_studio.errors import ConfigError
-from peg_studio.learn.ratings import LIKERT_RANGE
 
-__all__ = ["SyntheticRater", "rater_panel"]
+__all__ = ["SyntheticRater", "rater"]
+
+LIKERT = (1, 5)
+OVERALL = (1, 3)
 
 
+@dataclass
 class SyntheticRater:
-    """One rater: `rate(robustness)` gives a Likert rating per spec; seeded, so reproducible."""
+    """See the module doc; make one with `rater`."""
 
-    def __init__(self, seed: int, bias: float, noise: float, attention_fail: float) -> None:
-        if noise < 0 or not 0 <= attention_fail <= 1:
+    seed: int
+    bias: float = 0.0
+    """Added to every rating: a lenient (> 0) or a strict (< 0) rater."""
+    noise: float = 0.5
+    """Standard deviation of the rating's noise, in Likert points."""
+    attention_fail: float = 0.0
+    """Probability of answering an attention check without reading it."""
+    rng: np.random.Generator = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.attention_fail <= 1.0:
             raise ConfigError(
-                f"a rater needs noise >= 0 and attention_fail in [0, 1], got {noise}, "
-                f"{attention_fail}"
+                f"attention_fail is a probability in [0, 1], got {self.attention_fail}"
             )
-        self.seed = seed
-        self.bias = float(bias)
-        self.noise = float(noise)
-        self.attention_fail = float(attention_fail)
-        self._rng = np.random.default_rng(seed)
+        if self.noise < 0:
+            raise ConfigError(f"noise is a standard deviation >= 0, got {self.noise}")
+        self.rng = np.random.default_rng(self.seed)
 
-    def rate(self, robustness: Sequence[float], scales: Sequence[float] | None = None) -> list[int]:
-        """Likert ratings (1..5) of one demonstration, one per spec, from its robustness."""
-        rho = np.asarray(robustness, dtype=float)
-        scale = np.ones_like(rho) if scales is None else np.asarray(scales, dtype=float)
-        if rho.shape != scale.shape or np.any(scale <= 0):
-            raise ConfigError("give one positive scale per spec's robustness")
-        z = np.tanh(rho / scale)
-        low, high = LIKERT_RANGE
-        middle, half = (low + high) / 2, (high - low) / 2
-        raw = middle + half * z + self.bias + self.noise * self._rng.standard_normal(len(z))
-        return [int(v) for v in np.clip(np.rint(raw), low, high)]
+    def rate(self, robustness: Mapping[str, float]) -> dict[str, int]:
+        """A 1..5 rating per spec of one demonstration from its per-spec robustness."""
+        return {name: self._likert(3 + 2 * math.tanh(rho)) for name, rho in robustness.items()}
 
-    def passes_attention_check(self) -> bool:
-        """Whether the rater answers the survey's attention check correctly."""
-        return bool(self._rng.random() >= self.attention_fail)
+    def overall(self, ratings: Sequence[Mapping[str, int]]) -> int:
+        """The batch's overall rating 1..3 from the ratings the rater gave its demonstrations."""
+        mean = float(np.mean([value for given in ratings for value in given.values()]))
+        low, high = OVERALL
+        return int(np.clip(round(1 + (mean - 1) / 2 + self.noise * self.rng.normal()), low, high))
+
+    def priority(self, ratings: Sequence[Mapping[str, int]]) -> list[str]:
+        """The specs, most important first: the rater puts first what the batch did worst
+        on (what most needs care), ties broken by noise."""
+        names = list(ratings[0])
+        mean = {n: float(np.mean([given[n] for given in ratings])) for n in names}
+        jitter = {n: self.noise * self.rng.normal() * 0.1 for n in names}
+        return sorted(names, key=lambda n: mean[n] + jitter[n])
+
+    def attention(self, answer: int) -> int:
+        """The answer to an attention check whose right answer is `answer`."""
+        if self.rng.random() < self.attention_fail:
+            choices = [value for value in range(LIKERT[0], LIKERT[1] + 1) if value != answer]
+            return int(self.rng.choice(choices))
+        return answer
+
+    def _likert(self, mean: float) -> int:
+        low, high = LIKERT
+        return int(np.clip(round(mean + self.bias + self.noise * self.rng.normal()), low, high))
 
 
-def rater_panel(
-    count: int,
-    seed: int,
-    *,
-    bias_std: float = 0.4,
-    noise_range: tuple[float, float] = (0.3, 0.9),
-    attention_fail: float = 0.05,
-) -> list[SyntheticRater]:
-    """`count` raters with biases ~ N(0, bias_std^2) and noises uniform in `noise_range`;
-    rater i is seeded from `seed` and i."""
-    if count < 0:
-        raise ConfigError(f"the number of raters must be >= 0, got {count}")
-    rng = np.random.default_rng(seed)
-    return [
-        SyntheticRater(
-            seed=int(rng.integers(2**31 - 1)),
-            bias=float(rng.normal(0.0, bias_std)),
-            noise=float(rng.uniform(*noise_range)),
-            attention_fail=attention_fail,
-        )
-        for _ in range(count)
-    ]
+def rater(
+    seed: int, bias: float = 0.0, noise: float = 0.5, attention_fail: float = 0.0
+) -> SyntheticRater:
+    """A synthetic rater (see the module doc)."""
+    return SyntheticRater(seed=seed, bias=bias, noise=noise, attention_fail=attention_fail)

@@ -13,6 +13,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from peg_studio.errors import SessionFormatError
+
 _LEAVES = frozenset({str, int, float, bool, type(None)})
 _COMPACT_JSON = json.JSONEncoder(separators=(",", ":"))
 """One encoder for every step's raw values (`json.dumps` with options builds one per call)."""
@@ -65,7 +67,8 @@ class Session:
 
     Attributes:
         path: the session file.
-        header: the file's header record (read-only mapping), upgraded to the current version.
+        header_record: the file's header record as decoded, upgraded to the current version
+            (not to be changed; `header` is its read-only copy).
         format_version: the version the file was written in (before upgrading).
         observations: shape (N + 1, *observation_space.shape).
         actions: shape (N, *action_space.shape), the normalized env actions.
@@ -81,10 +84,12 @@ class Session:
         episode_over: whether the episode had ended (goal, hard failure, time limit) when
             the take was closed; None when the file does not say (written before it was
             recorded, or recovered).
+        clock_jump_s: how far the wall clock was moved during the take (seconds, the
+            footer's ``clock_jump_s``), or None when it was not.
     """
 
     path: Path
-    header: Mapping[str, Any]
+    header_record: Mapping[str, Any]
     format_version: int
     observations: np.ndarray
     actions: np.ndarray
@@ -98,7 +103,36 @@ class Session:
     duration_s: float | None
     episode_over: bool | None
     raw_source: tuple[Mapping[str, Any], ...] | memoryview = field(repr=False)
+    clock_jump_s: float | None = None
     """The raw values, or their JSON text when read from the cache (decoded on first use)."""
+
+    @cached_property
+    def header(self) -> Mapping[str, Any]:
+        """The header record, read-only (frozen on first use: scoring reads only a few of its
+        fields, and freezing it cost a twentieth of scoring a short cached session)."""
+        header: Mapping[str, Any] = self._frozen(self.header_record)
+        return header
+
+    @cached_property
+    def recorded_map(self) -> Any:
+        """The header's map, read-only (a grid's rows are a tuple of strings)."""
+        return self._frozen(self.header_record["map"])
+
+    def _frozen(self, value: Any) -> Any:
+        """`freeze(value)`; a header nested too deeply for it (only a crafted cache can hold
+        one: the text's header is checked) is this file's error."""
+        try:
+            return freeze(value)
+        except RecursionError:
+            raise SessionFormatError(
+                self.path, "the header nests too deeply: not a session (delete its cache)"
+            ) from None
+
+    @property
+    def env_id(self) -> str | None:
+        """The env the session was recorded in, as its header names it."""
+        env = self.header_record.get("env")
+        return env.get("id") if isinstance(env, Mapping) else None
 
     @cached_property
     def raw(self) -> tuple[Mapping[str, Any], ...]:
@@ -131,7 +165,7 @@ class Session:
 
     @property
     def task_name(self) -> str:
-        name: str = self.header["task"]["name"]
+        name: str = self.header_record["task"]["name"]
         return name
 
     @property
@@ -143,22 +177,22 @@ class Session:
 
     @property
     def operator(self) -> str:
-        operator: str = self.header["operator"]
+        operator: str = self.header_record["operator"]
         return operator
 
     @property
     def input_device(self) -> str:
-        device: str = self.header["input_device"]
+        device: str = self.header_record["input_device"]
         return device
 
     @property
     def seed(self) -> int | None:
-        seed: int | None = self.header["seed"]
+        seed: int | None = self.header_record["seed"]
         return seed
 
     @property
     def dt(self) -> float | None:
-        dt: float | None = self.header["dt"]
+        dt: float | None = self.header_record["dt"]
         return dt
 
 
@@ -186,6 +220,11 @@ class _Column:
     def to_numpy(self) -> np.ndarray:
         """A copy, shape (count, *shape)."""
         return np.array(self.values, dtype=self.dtype).reshape((self.count, *self.shape))
+
+    def hand_over(self) -> np.ndarray:
+        """The values as an array without a copy (a long take's columns are not held twice);
+        the column takes no more rows after it (`array.array` refuses to grow under a view)."""
+        return np.frombuffer(self.values, dtype=self.dtype).reshape((self.count, *self.shape))
 
     def __len__(self) -> int:
         return self.count
@@ -298,30 +337,35 @@ class SessionBuilder:
         truncated: bool,
         duration_s: float | None,
         episode_over: bool | None = None,
+        clock_jump_s: float | None = None,
     ) -> Session:
+        """The finished `Session`; it takes the builder's columns over, so nothing is added
+        after this."""
         if self._raw_json is None:
             raw_source: tuple[Mapping[str, Any], ...] | memoryview = freeze(self.raw)
         else:
-            raw_source = memoryview(bytes(self._raw_json + b"]"))
+            self._raw_json += b"]"
+            raw_source = memoryview(self._raw_json).toreadonly()
         return Session(
             path=Path(path),
-            header=freeze(self.header),
+            header_record=self.header,
             format_version=self.format_version,
-            observations=_read_only(self.observations.to_numpy()),
-            actions=_read_only(self.actions.to_numpy()),
-            rewards=_read_only(self.rewards.to_numpy()),
+            observations=_read_only(self.observations.hand_over()),
+            actions=_read_only(self.actions.hand_over()),
+            rewards=_read_only(self.rewards.hand_over()),
             signals=MappingProxyType(
                 {
-                    name: _read_only(column.to_numpy())
+                    name: _read_only(column.hand_over())
                     for name, column in self.signal_columns.items()
                 }
             ),
-            sim_time=_read_only(self.sim_time.to_numpy()),
-            host_time=_read_only(self.host_time.to_numpy()),
+            sim_time=_read_only(self.sim_time.hand_over()),
+            host_time=_read_only(self.host_time.hand_over()),
             pauses=tuple(self.pauses),
             outcome=outcome,
             truncated=truncated,
             duration_s=duration_s,
             episode_over=episode_over,
             raw_source=raw_source,
+            clock_jump_s=clock_jump_s,
         )

@@ -17,10 +17,11 @@ import logging
 import math
 import os
 import re
+import stat
 import threading
 import time
 from collections.abc import Callable, Mapping
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, SupportsFloat
 
@@ -48,6 +49,9 @@ log = logging.getLogger(__name__)
 
 NAME_PART_MAX = 40
 SYNC_INTERVAL_S = 1.0
+CLOCK_SLACK_S = 2.0
+"""How far the wall clock's span of a take may differ from its monotonic duration before the
+footer notes that the wall clock was moved (``clock_jump_s``)."""
 
 
 def safe_name_part(text: str, fallback: str) -> str:
@@ -175,7 +179,7 @@ class SessionWriter:
             path = folder / f"{stem}-{number}{SESSION_SUFFIX}"
             try:
                 fd = os.open(path, flags, 0o644)
-                _lock(fd)
+                lock_file(fd)
                 break
             except FileExistsError:
                 continue
@@ -195,12 +199,20 @@ class SessionWriter:
             "obs": writer._checked("obs", jsonable(observation), "the reset"),
             "signals": writer._checked_signals(signals, "the reset"),
         }
-        writer._write(header, reset)
+        try:
+            writer._write(header, reset)
+        except PegError:
+            # a full disk, a quota: leave no empty file behind that would read as a damaged take
+            writer._fd = None
+            os.close(fd)
+            with contextlib.suppress(OSError):
+                path.unlink()
+            raise
         writer.builder.add_sample(
             reset["sim_time"], reset["host_time"], reset["obs"], reset["signals"]
         )
         writer._sync()
-        _sync_folder(folder)
+        sync_folder(folder)
         writer._syncer.start()
         return writer
 
@@ -277,15 +289,24 @@ class SessionWriter:
                 f"unknown session outcome {outcome!r}; choose one of {', '.join(OUTCOMES)}"
             )
         duration = self._clock() - self._started
+        # The end time is the start time plus the monotonic duration: a wall clock set back
+        # during the take (NTP, a person) cannot put the end before the start; a move of
+        # the wall clock is noted instead.
+        started = datetime.fromisoformat(self.builder.header["start_time"].replace("Z", "+00:00"))
+        clock_jump: float | None = (datetime.now(UTC) - started).total_seconds() - duration
+        if clock_jump is not None and abs(clock_jump) <= CLOCK_SLACK_S:
+            clock_jump = None
         footer = {
             "type": "footer",
             "outcome": outcome,
             "steps": self.steps,
             "duration_s": duration,
-            "end_time": iso_utc(datetime.now(UTC)),
+            "end_time": iso_utc(started + timedelta(seconds=duration)),
         }
         if episode_over is not None:
             footer["episode_over"] = episode_over
+        if clock_jump is not None:
+            footer["clock_jump_s"] = clock_jump
         self._write(footer)
         self._stop_syncing.set()
         with self._fd_lock:
@@ -304,6 +325,7 @@ class SessionWriter:
             truncated=False,
             duration_s=duration,
             episode_over=episode_over,
+            clock_jump_s=clock_jump,
         )
         try:
             cache.write(session, self._digest.hexdigest())
@@ -370,7 +392,7 @@ class SessionWriter:
                     self._sync()
 
 
-def _lock(fd: int) -> bool:
+def lock_file(fd: int) -> bool:
     """Take the advisory lock a live recorder holds on its file (released when it dies).
 
     Returns False when another process holds it; True where locks are not supported.
@@ -395,12 +417,16 @@ def recover_session(path: str | os.PathLike[str]) -> Session:
     when the file is damaged beyond a torn tail.
     """
     path = Path(path)
+    target = _inside_its_folder(path)
+    flags = os.O_RDWR | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
     try:
-        fd = os.open(path, os.O_RDWR | getattr(os, "O_CLOEXEC", 0))
+        fd = os.open(target, flags)
     except OSError as error:
         raise SessionFormatError(path, f"cannot open for recovery: {error.strerror}") from None
     try:
-        if not _lock(fd):
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise SessionFormatError(path, "is not a regular file, so it is not recovered")
+        if not lock_file(fd):
             raise PegError(f"{path} is being recorded right now; recover it once that stops")
         with open(fd, "rb", closefd=False) as source:
             data = source.read()
@@ -425,7 +451,21 @@ def recover_session(path: str | os.PathLike[str]) -> Session:
     return read_session(path)
 
 
-def _sync_folder(folder: Path) -> None:
+def _inside_its_folder(path: Path) -> str:
+    """The real file that recovering `path` writes: `path` itself, or the file a link there
+    points to when that lies in the link's folder (or below). A link out of its folder is
+    refused: a shared folder's link must not make `check --recover` write elsewhere."""
+    folder = os.path.realpath(path.parent)
+    real = os.path.realpath(path)
+    if os.path.commonpath([folder, real]) != folder:
+        raise PegError(
+            f"{path} links to {real}, outside its folder: not recovered (recover that file "
+            "itself if it is yours)"
+        )
+    return real
+
+
+def sync_folder(folder: Path) -> None:
     """Make the new file's directory entry durable too (a no-op where folders cannot be opened)."""
     try:
         fd = os.open(folder, os.O_RDONLY)
