@@ -68,6 +68,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exit_:
         return int(exit_.code or 0)
+    except PegError as error:  # an argument type that loads its layer (the studio's --size)
+        print(f"peg-studio: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     try:
         status = int(args.handler(args) or EXIT_OK)
         sys.stdout.flush()  # a reader that went away shows here, not as a traceback at exit

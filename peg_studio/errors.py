@@ -57,6 +57,10 @@ class SessionFormatError(FileFormatError):
     """A session file that is damaged or not a session; names the file and line."""
 
 
+class DependencyError(PegError):
+    """A package the command needs that is missing or broken; says what to install."""
+
+
 class DeviceError(PegError):
     """An input device that is missing, unplugged or cannot be read."""
 
