@@ -29,7 +29,8 @@ def _command_modules() -> dict[str, object]:
     found = {}
     for info in pkgutil.iter_modules(commands.__path__):
         if not info.name.startswith("_"):
-            found[info.name.replace("_", "-")] = importlib.import_module(
+            # a trailing _ lets a command be named like a keyword (import_ -> import)
+            found[info.name.rstrip("_").replace("_", "-")] = importlib.import_module(
                 f"{commands.__name__}.{info.name}"
             )
     return dict(sorted(found.items()))

@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from collections.abc import Callable
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
+
+if TYPE_CHECKING:
+    from peg_studio.scaleout import ScaleOut
 
 T = TypeVar("T")
 
@@ -95,3 +99,40 @@ def number_list(item: Callable[[str], T], example: str) -> Callable[[str], tuple
         return tuple(values)
 
     return parse
+
+
+_LOCAL_CLUSTER = re.compile(r"local:([1-9][0-9]*)")
+
+
+def local_cluster_size(text: str) -> int:
+    """An argparse type: "local:N", a Dask LocalCluster of N worker processes."""
+    match = _LOCAL_CLUSTER.fullmatch(text.strip())
+    if match is None:
+        raise argparse.ArgumentTypeError(f"expected local:N such as local:4, got {text!r}")
+    return int(match.group(1))
+
+
+def add_scaleout_arguments(parser: argparse.ArgumentParser) -> None:
+    """Where a command's independent units run (`peg_studio.scaleout`): `--workers N` local
+    processes, or Dask: `--scheduler ADDRESS` (a running cluster), `--cluster local:N`."""
+    group = parser.add_argument_group("scale-out (docs/scale-out.md)")
+    group.add_argument(
+        "--workers", type=whole_number(1), default=1, metavar="N", help="processes (1)"
+    )
+    where = group.add_mutually_exclusive_group()
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run the units on this Dask cluster (tcp://...)"
+    )
+    where.add_argument(
+        "--cluster",
+        type=local_cluster_size,
+        metavar="local:N",
+        help="run the units on a Dask LocalCluster of N workers",
+    )
+
+
+def scaleout_from_args(args: argparse.Namespace) -> ScaleOut:
+    """Where the units of a command run, from its `add_scaleout_arguments` options."""
+    from peg_studio.scaleout import ScaleOut
+
+    return ScaleOut(workers=args.workers, scheduler=args.scheduler, cluster=args.cluster)

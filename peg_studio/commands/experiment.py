@@ -13,7 +13,13 @@ import json
 import sys
 from pathlib import Path
 
-from peg_studio.commands import number_list, real_number, whole_number
+from peg_studio.commands import (
+    add_scaleout_arguments,
+    number_list,
+    real_number,
+    scaleout_from_args,
+    whole_number,
+)
 
 HELP = "run the paper's experiments (grid world, sweep, car) and print their tables"
 
@@ -69,7 +75,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="one or more counts, e.g. 5,20",
     )
     sweep.add_argument("--trials", type=whole_number(1), default=100)
-    sweep.add_argument("--workers", type=whole_number(1), default=1, help="processes (default 1)")
+    add_scaleout_arguments(sweep)
     sweep.add_argument(
         "--out", metavar="DIR", type=Path, required=True, help="writes NAME.md, .png and .json"
     )
@@ -93,7 +99,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     car.add_argument(
         "--episodes", type=whole_number(1), default=100, help="test episodes (default 100)"
     )
+    car.add_argument(
+        "--seeds",
+        type=whole_number(1),
+        default=1,
+        help="run seeds SEED..SEED+N-1, one experiment each (default 1)",
+    )
     car.add_argument("--json", metavar="FILE", type=Path, help="also write the result as JSON")
+    add_scaleout_arguments(car)
     car.set_defaults(experiment_run=_run_car)
 
 
@@ -163,7 +176,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         demonstrator=args.demonstrator or DEMONSTRATOR,
         demos=args.demos,
         trials=args.trials,
-        workers=args.workers,
+        workers=scaleout_from_args(args),
         progress=TerminalProgress(),
     )
     for path in write_sweep_report(results, args.out, name=args.name):
@@ -180,6 +193,7 @@ def _run_car(args: argparse.Namespace) -> int:
     except ImportError as error:
         raise PegError(f"the car experiment is not available in this build: {error}") from None
     from peg_studio.progress import TerminalProgress
+    from peg_studio.scaleout import run_units
 
     if args.bad > args.demos:
         print(
@@ -188,15 +202,30 @@ def _run_car(args: argparse.Namespace) -> int:
         )
         return 2
     options = {"timesteps": args.timesteps} if args.timesteps is not None else {}
+    options.update(demos=args.demos, bad=args.bad, test_episodes=args.episodes)
     use_one_compute_thread()
-    result = run_car_experiment(
-        demos=args.demos,
-        bad=args.bad,
-        seed=args.seed,
-        test_episodes=args.episodes,
-        progress=TerminalProgress(),
-        **options,
-    )
-    print(summarize(result))
-    _write_json(args.json, result)
+    scaleout = scaleout_from_args(args)
+    if args.seeds == 1 and not scaleout.on_dask:
+        results = [run_car_experiment(seed=args.seed, progress=TerminalProgress(), **options)]
+    else:
+        seeds = range(args.seed, args.seed + args.seeds)
+        results = run_units(
+            car_seed,
+            [({**options, "seed": seed},) for seed in seeds],
+            scaleout,
+            progress=TerminalProgress(),
+            describe=lambda unit: f"seed {unit[0]['seed']} done",
+        )
+    for result in results:
+        print(summarize(result))
+    _write_json(args.json, results[0] if args.seeds == 1 else results)
     return 0
+
+
+def car_seed(options: dict) -> dict:
+    """One seed of `experiment car` where the scale-out runs it (a worker process)."""
+    from peg_studio.compute import use_one_compute_thread
+    from peg_studio.experiments.car import run_car_experiment
+
+    use_one_compute_thread()
+    return run_car_experiment(**options)

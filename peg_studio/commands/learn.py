@@ -15,7 +15,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from peg_studio.cli import EXIT_BAD_INPUT, EXIT_USAGE
-from peg_studio.commands import one_line, spreadsheet_safe
+from peg_studio.commands import (
+    add_scaleout_arguments,
+    one_line,
+    scaleout_from_args,
+    spreadsheet_safe,
+)
 
 HELP = "learn the performance graph (PeGLearn) from sessions or ratings; write graph, scores"
 
@@ -50,6 +55,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="learn from incomplete sessions too (stopped before the episode ended)",
     )
     parser.add_argument("--out", metavar="DIR", type=Path, required=True, help="output folder")
+    add_scaleout_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -129,6 +135,7 @@ def _learn_from_sessions(args: argparse.Namespace) -> int:
         aggregate=args.aggregate,
         hard_above_soft=args.hard_above_soft,
         include_incomplete=args.include_incomplete,
+        workers=scaleout_from_args(args),
         progress=TerminalProgress(),
     )
     for error in batch.errors:

@@ -19,7 +19,12 @@ import json
 import sys
 from pathlib import Path
 
-from peg_studio.commands import one_line, spreadsheet_safe, whole_number
+from peg_studio.commands import (
+    add_scaleout_arguments,
+    one_line,
+    scaleout_from_args,
+    spreadsheet_safe,
+)
 
 HELP = "re-score session files and folders against the tasks' STL specs"
 FORMATS = ("table", "json", "csv")
@@ -37,9 +42,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--format", choices=FORMATS, default="table", help="output (table)")
     parser.add_argument(
-        "--workers", type=whole_number(1), default=1, metavar="N", help="processes (1)"
-    )
-    parser.add_argument(
         "--explain",
         action="store_true",
         help="say per spec which comparison and moment decide its robustness",
@@ -52,6 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="score incomplete sessions too (stopped before the episode ended)",
     )
+    add_scaleout_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         args.paths,
         task=args.task,
         graph=graph,
-        workers=args.workers,
+        workers=scaleout_from_args(args),
         include_discarded=args.include_discarded,
         include_incomplete=args.include_incomplete,
         progress=TerminalProgress(sys.stderr),

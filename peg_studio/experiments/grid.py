@@ -28,6 +28,7 @@ from peg_studio.learn.rl.model import TabularModel
 from peg_studio.learn.rl.planning import plan_safe_reach
 from peg_studio.learn.scoring import robustness_matrix
 from peg_studio.progress import ProgressCallback, report
+from peg_studio.scaleout import ScaleOut, run_units
 from peg_studio.worlds.grid.recipe import GRID_AGGREGATE, demo_states, train_grid_policy
 
 if TYPE_CHECKING:
@@ -337,13 +338,13 @@ def run_grid_sweep(
     trials: int = 100,
     methods: Iterable[str] = METHODS,
     demonstrator: str = DEMONSTRATOR,
-    workers: int = 1,
+    workers: int | ScaleOut = 1,
     progress: ProgressCallback | None = None,
 ) -> list[GridExperimentResult]:
     """`run_grid_experiment` for every size x slip x demonstrations count x seed, in that order.
 
-    `workers > 1` runs them in a process pool; every run is seeded on its own,
-    so the results do not depend on the number of workers.
+    `workers > 1` runs them in a process pool, a `ScaleOut` as Dask tasks on a cluster;
+    every run is seeded on its own, so the results do not depend on where they ran.
     """
     methods = tuple(methods)
     counts = (demos,) if isinstance(demos, int) else tuple(demos)
@@ -355,28 +356,15 @@ def run_grid_sweep(
         for count in counts
         for seed in seeds
     ]
-    if workers < 1:
-        raise ConfigError(f"workers must be at least 1, got {workers}")
+    scaleout = workers if isinstance(workers, ScaleOut) else ScaleOut(workers=workers)
     report(progress, 0, len(runs), "grid sweep")
-    if workers == 1:
-        results = []
-        for done, options in enumerate(runs, start=1):
-            results.append(_sweep_run(options))
-            report(
-                progress,
-                done,
-                len(runs),
-                f"{options['size']}x{options['size']} slip {options['slip']}",
-            )
-        return results
-    from concurrent.futures import ProcessPoolExecutor
-
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        results = []
-        for done, result in enumerate(pool.map(_sweep_run, runs), start=1):
-            results.append(result)
-            report(progress, done, len(runs), f"{result.size}x{result.size} slip {result.slip}")
-    return results
+    return run_units(
+        _sweep_run,
+        [(options,) for options in runs],
+        scaleout,
+        progress=progress,
+        describe=lambda unit: f"{unit[0]['size']}x{unit[0]['size']} slip {unit[0]['slip']}",
+    )
 
 
 def run_record(result: GridExperimentResult) -> dict[str, Any]:

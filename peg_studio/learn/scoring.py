@@ -23,11 +23,8 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import multiprocessing
 import os
-import threading
 from collections.abc import Iterable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,6 +36,7 @@ from peg_studio import stl
 from peg_studio.errors import ConfigError, PegError, SpecError
 from peg_studio.learn.graph import learn_graph, manual_graph, ranking, z_matrix
 from peg_studio.progress import ProgressCallback, report
+from peg_studio.scaleout import ScaleOut, run_units
 from peg_studio.session import Session, iter_session_paths, read_session
 from peg_studio.session.model import thaw
 from peg_studio.tasks import Spec, Task, load_task, session_task_file
@@ -460,13 +458,6 @@ def _score_chunk(
     return [results[index] for index in range(len(paths))]
 
 
-def _pool_context() -> multiprocessing.context.BaseContext:
-    """fork starts workers fastest, but is unsafe once threads exist (the studio): spawn then."""
-    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
-        return multiprocessing.get_context("fork")
-    return multiprocessing.get_context("spawn")
-
-
 def score_paths(
     paths: Iterable[str | os.PathLike[str]],
     *,
@@ -474,7 +465,7 @@ def score_paths(
     graph: nx.DiGraph | str = "manual",
     aggregate: str = "sum",
     hard_above_soft: bool = False,
-    workers: int = 1,
+    workers: int | ScaleOut = 1,
     include_discarded: bool = False,
     include_incomplete: bool = False,
     progress: ProgressCallback | None = None,
@@ -489,7 +480,8 @@ def score_paths(
             graph, "learned" (PeGLearn's, one per task from its sessions) or
             "manual" (each task's DAG, else uniform weights).
         aggregate, hard_above_soft: how PeGLearn learns a graph (see `learn_graph`).
-        workers: processes to use; 1 scores in this process.
+        workers: processes to use (1 scores in this process), or a `ScaleOut` (a Dask
+            cluster); the chunks of files are its units, the results the same everywhere.
         include_discarded: score discarded sessions too.
         include_incomplete: score incomplete ones too (stopped before their episode ended).
         progress: ``progress(done, total, message)``; returning False cancels.
@@ -498,40 +490,30 @@ def score_paths(
         ConfigError: `graph` does not match a task's specs, or `workers` < 1.
         Cancelled: `progress` asked to stop.
     """
-    if workers < 1:
-        raise ConfigError(f"workers must be at least 1, got {workers}")
+    scaleout = workers if isinstance(workers, ScaleOut) else ScaleOut(workers=workers)
     tasks = _BatchTasks()
     task_ref = None
     if task is not None:
         task_ref = task.path.as_posix() if isinstance(task, Task) else str(task)
         tasks(task_ref)
     files = [str(path) for path in iter_session_paths(paths)]
-    chunks = _chunks(files, workers)
+    chunks = _chunks(files, scaleout.parallelism)
     include = _Include(include_discarded, include_incomplete)
-    results: list[_Result | ScoreError | Skipped] = []
     report(progress, 0, len(files), "scoring")
-    if workers == 1 or len(chunks) <= 1:
-        for chunk in chunks:
-            results.extend(_score_chunk(chunk, task_ref, include, tasks))
-            report(progress, len(results), len(files), chunk[-1])
-    else:
+    if scaleout.parallel and len(chunks) > 1:
         _load_first_task(files, task_ref, tasks)
-        with ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=_pool_context(),
-            initializer=_start_worker,
-            initargs=(tasks,),
-        ) as pool:
-            futures = [
-                pool.submit(_score_chunk_in_worker, chunk, task_ref, include) for chunk in chunks
-            ]
-            try:
-                for future, chunk in zip(futures, chunks, strict=True):
-                    results.extend(future.result())
-                    report(progress, len(results), len(files), chunk[-1])
-            except BaseException:
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
+    chunked = run_units(
+        _score_chunk_in_worker,
+        [(chunk, task_ref, include) for chunk in chunks],
+        scaleout,
+        progress=progress,
+        describe=lambda unit: unit[0][-1],
+        done_of=lambda unit: len(unit[0]),
+        total=len(files),
+        initializer=_start_worker,
+        initargs=(tasks,),
+    )
+    results = [result for chunk_results in chunked for result in chunk_results]
     return _rank(results, tasks, graph, aggregate=aggregate, hard_above_soft=hard_above_soft)
 
 

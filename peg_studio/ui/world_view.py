@@ -17,10 +17,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pygame
-from gymnasium import spaces
 
 from peg_studio.recording import spec_limits
 from peg_studio.sim.canvas import DrawCall, RecordingCanvas, world_bounds
+from peg_studio.sim.replay import env_action
 from peg_studio.ui import theme
 from peg_studio.ui.canvas import (
     Camera,
@@ -180,13 +180,6 @@ class BandOverlay:
 
 def _is_edge(call: DrawCall) -> bool:
     return call.kind == "line" or bool(dict(call.options).get("outline"))
-
-
-def env_action(env: Any, recorded: Any) -> Any:
-    """A recorded (JSON-typed) action as the env's action space wants it."""
-    if isinstance(env.action_space, spaces.Discrete):
-        return int(recorded)
-    return np.asarray(recorded, dtype=env.action_space.dtype)
 
 
 class DemoPlayback:
