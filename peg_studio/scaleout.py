@@ -242,17 +242,17 @@ def _dask_client(scaleout: ScaleOut) -> Iterator[Any]:
         yield client
 
 
-def _as_concurrent_future(task: Any) -> Future[Any]:
+def _as_concurrent_future(dask_future: Any) -> Future[Any]:
     """A Dask future as a `concurrent.futures.Future`, so both executors are waited on alike."""
     future: Future[Any] = Future()
 
-    def settle(task: Any) -> None:
+    def settle(finished: Any) -> None:
         if future.cancelled():
             return
         try:
-            future.set_result(task.result())
+            future.set_result(finished.result())
         except BaseException as error:
             future.set_exception(error)
 
-    task.add_done_callback(settle)
+    dask_future.add_done_callback(settle)
     return future

@@ -152,3 +152,30 @@ def test_without_minari_the_command_names_the_extra(monkeypatch, capsys):
     assert error == (
         "peg-studio: error: Minari datasets need the minari extra: pip install 'peg-studio[minari]'"
     )
+
+
+def test_export_with_a_reward_model_writes_its_rewards(tmp_path, capsys):
+    import torch
+
+    from peg_studio.learn.car_reward_model import CarRewardModel, build_network
+
+    torch.manual_seed(0)
+    model = CarRewardModel(
+        features=("x", "y"),
+        low=np.array([0.0, 0.0]),
+        high=np.array([30.0, 25.0]),
+        input_mean=np.array([0.5, 0.4]),
+        input_std=np.array([0.3, 0.2]),
+        hidden=(8,),
+        network=build_network(2, (8,)),
+        fit_info={"seed": 0},
+    )
+    saved = model.save(tmp_path / "car_reward.pt")
+    args = ["export", "minari", *CAR, "--dataset-id", "peg_studio/car-2d/learned-v0"]
+    assert main([*args, "--reward-model", str(saved)]) == 0
+    dataset = minari.load_dataset("peg_studio/car-2d/learned-v0")
+    assert dataset.storage.metadata["peg_studio"]["rewards"] == "learned"
+    episode = dataset[0]
+    signals = read_session(CAR[0]).signals
+    points = np.column_stack([signals["x"][1:], signals["y"][1:]])
+    assert np.allclose(episode.rewards, CarRewardModel.load(saved).predict(points))

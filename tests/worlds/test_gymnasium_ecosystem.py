@@ -3,6 +3,7 @@
 
 import subprocess
 import sys
+import warnings
 
 import gymnasium
 import matplotlib
@@ -19,11 +20,16 @@ ENV_IDS = list(env_ids())
 
 @pytest.fixture
 def play(monkeypatch):
-    """gymnasium's `play`, with matplotlib's backend put back (importing it selects TkAgg)."""
+    """gymnasium's `play`, leaving the process as it was: importing it selects matplotlib's
+    TkAgg backend (put back; it warns where Tk is missing), and it ends with `pygame.quit()`,
+    which would invalidate the fonts other tests have loaded (only the display is closed)."""
     backend = matplotlib.get_backend()
-    from gymnasium.utils.play import play
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        from gymnasium.utils.play import play
 
     matplotlib.use(backend)
+    monkeypatch.setattr(pygame, "quit", pygame.display.quit)
     return play
 
 
