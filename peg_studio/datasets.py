@@ -67,7 +67,8 @@ def minari_module() -> ModuleType:
 
 @dataclass(frozen=True)
 class ExportedDataset:
-    """What `export_minari` wrote: the dataset, its episodes' sessions, what it left out."""
+    """What `export_minari` wrote: the dataset, its episodes' sessions (in episode order),
+    and the sessions it left out."""
 
     dataset_id: str
     path: Path
@@ -187,9 +188,8 @@ def export_minari(
         ]
     )
     skipped = tuple((item.path, item.reason) for item in scored.skipped)
-    return ExportedDataset(
-        dataset_id, Path(dataset.storage.data_path).parent, tuple(files), skipped
-    )
+    exported = tuple(line.path for line in scored.sessions)
+    return ExportedDataset(dataset_id, Path(dataset.storage.data_path).parent, exported, skipped)
 
 
 def import_minari(
@@ -213,7 +213,13 @@ def import_minari(
     the_task = task if isinstance(task, Task) else load_task(task)
     try:
         dataset = minari.load_dataset(dataset_id)
-    except (FileNotFoundError, ValueError) as error:
+    except FileNotFoundError:
+        raise ConfigError(
+            f"no Minari dataset {dataset_id!r} here (minari list local shows those there are): "
+            f"download it first (minari download {dataset_id}), or set MINARI_DATASETS_PATH "
+            "to the folder that holds it"
+        ) from None
+    except ValueError as error:
         raise ConfigError(f"cannot load the Minari dataset {dataset_id!r}: {error}") from None
     env = the_task.make_env()
     for what, theirs, ours in (

@@ -123,12 +123,16 @@ def run_units(
     `total` (default: the number of units) a unit is, `describe(unit)` the message.
     `initializer(*initargs)` runs once in every worker process first (and once here when
     the units run in this process), for state the units share (loaded task files).
-    An exception from a unit is raised here once the other units are stopped.
+    An exception from a unit is raised here once the other units are stopped. A single
+    unit of a local pool runs here; on Dask every unit goes to the cluster (it was asked
+    for: its workers may be where the data and the cores are).
     """
     total = len(units) if total is None else total
     finished: list[Any] = [None] * len(units)
     done = 0
-    if not scaleout.parallel or len(units) <= 1:
+    if not units:
+        return finished
+    if not scaleout.parallel or (len(units) == 1 and not scaleout.on_dask):
         if initializer is not None:
             initializer(*initargs)
         for index, unit in enumerate(units):

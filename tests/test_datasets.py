@@ -137,6 +137,13 @@ def test_an_episode_the_task_env_does_not_reproduce_is_left_out(tmp_path, capsys
     assert len(list(out.glob("*.pegs"))) == 4 - err.count("not imported")
 
 
+def test_a_dataset_that_is_not_here_says_how_to_get_it(capsys):
+    assert main(["import", "minari", "nobody/nothing-v0", "--task", "grid-8x8"]) == 1
+    error = capsys.readouterr().err
+    assert "no Minari dataset 'nobody/nothing-v0' here" in error
+    assert "minari download nobody/nothing-v0" in error and "MINARI_DATASETS_PATH" in error
+
+
 def test_an_existing_dataset_is_not_overwritten(capsys):
     export_minari(GRID_8, "peg_studio/grid-8x8/human-v0")
     assert main(["export", "minari", *GRID_8, "--dataset-id", "peg_studio/grid-8x8/human-v0"]) == 1

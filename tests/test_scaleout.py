@@ -59,6 +59,15 @@ def test_units_on_a_cluster_give_the_local_results_in_order(scheduler, tmp_path)
     assert os.getpid() in pids and len(pids) >= 2  # the cluster's runs were elsewhere
 
 
+def test_one_unit_asked_to_run_on_a_cluster_runs_there(scheduler, tmp_path):
+    assert run_units(square_after_marking, [(5, str(tmp_path))], ScaleOut(scheduler=scheduler)) == [
+        25
+    ]
+    (mark,) = tmp_path.iterdir()
+    assert int(mark.name.split("-")[1]) != os.getpid()
+    assert run_units(square_after_marking, [], ScaleOut(scheduler=scheduler)) == []
+
+
 def test_a_worker_killed_mid_run_has_its_unit_rerun_with_the_same_result(scheduler, tmp_path):
     marker = tmp_path / "killed"
     units = [(value, str(marker)) for value in range(6)]

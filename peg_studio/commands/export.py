@@ -74,6 +74,6 @@ def run(args: argparse.Namespace) -> int:
     )
     for path, reason in exported.skipped:
         print(f"skipped {path}: {reason}", file=sys.stderr)
-    count = len(exported.sessions) - len(exported.skipped)
+    count = len(exported.sessions)
     print(f"wrote {exported.dataset_id} ({count} episodes) to {exported.path}")
     return 0
