@@ -65,7 +65,8 @@ def _command_modules() -> dict[str, object]:
     found = {}
     for info in pkgutil.iter_modules(commands.__path__):
         if not info.name.startswith("_"):
-            found[info.name.replace("_", "-")] = importlib.import_module(
+            # a trailing _ lets a command be named like a keyword (import_ -> import)
+            found[info.name.rstrip("_").replace("_", "-")] = importlib.import_module(
                 f"{commands.__name__}.{info.name}"
             )
     return dict(sorted(found.items()))
@@ -104,6 +105,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exit_:
         return int(exit_.code or 0)
+    except PegError as error:  # an argument type that loads its layer (the studio's --size)
+        print(f"peg-studio: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     try:
         with _stop_signals_interrupt():
             status = int(args.handler(args) or EXIT_OK)

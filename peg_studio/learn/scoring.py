@@ -23,12 +23,8 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import multiprocessing
 import os
-import threading
 from collections.abc import Iterable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,10 +33,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from peg_studio import stl
-from peg_studio.compute import die_with_parent, stop_workers
 from peg_studio.errors import ConfigError, PegError, SpecError
 from peg_studio.learn.graph import learn_graph, manual_graph, ranking, z_matrix
 from peg_studio.progress import ProgressCallback, report
+from peg_studio.scaleout import POOL_ATTEMPTS, ScaleOut, run_units
 from peg_studio.session import Session, iter_session_paths, read_session
 from peg_studio.session.model import thaw
 from peg_studio.tasks import Spec, Task, load_task, session_task_file
@@ -419,7 +415,6 @@ _worker_tasks = _BatchTasks()
 
 def _start_worker(tasks: _BatchTasks) -> None:
     global _worker_tasks
-    die_with_parent()
     _worker_tasks = tasks
 
 
@@ -487,13 +482,6 @@ def _explained(session: Session, task: Task) -> dict[str, stl.Explanation]:
     }
 
 
-def _pool_context() -> multiprocessing.context.BaseContext:
-    """fork starts workers fastest, but is unsafe once threads exist (the studio): spawn then."""
-    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
-        return multiprocessing.get_context("fork")
-    return multiprocessing.get_context("spawn")
-
-
 def score_paths(
     paths: Iterable[str | os.PathLike[str]],
     *,
@@ -501,7 +489,7 @@ def score_paths(
     graph: nx.DiGraph | str = "manual",
     aggregate: str = "sum",
     hard_above_soft: bool = False,
-    workers: int = 1,
+    workers: int | ScaleOut = 1,
     include_discarded: bool = False,
     include_incomplete: bool = False,
     explain: bool = False,
@@ -517,7 +505,8 @@ def score_paths(
             graph, "learned" (PeGLearn's, one per task from its sessions) or
             "manual" (each task's DAG, else uniform weights).
         aggregate, hard_above_soft: how PeGLearn learns a graph (see `learn_graph`).
-        workers: processes to use; 1 scores in this process.
+        workers: processes to use (1 scores in this process), or a `ScaleOut` (a Dask
+            cluster); the chunks of files are its units, the results the same everywhere.
         include_discarded: score discarded sessions too.
         include_incomplete: score incomplete ones too (stopped before their episode ended).
         explain: also explain every spec's robustness (`ScoredSession.explanations`), from
@@ -528,83 +517,38 @@ def score_paths(
         ConfigError: `graph` does not match a task's specs, or `workers` < 1.
         Cancelled: `progress` asked to stop.
     """
-    if workers < 1:
-        raise ConfigError(f"workers must be at least 1, got {workers}")
+    scaleout = workers if isinstance(workers, ScaleOut) else ScaleOut(workers=workers)
     tasks = _BatchTasks()
     task_ref = None
     if task is not None:
         task_ref = task.path.as_posix() if isinstance(task, Task) else str(task)
         tasks(task_ref)
     files = [str(path) for path in iter_session_paths(paths)]
-    order = {file: index for index, file in enumerate(files)}
-    chunks = _chunks(files, workers)
+    chunks = _chunks(files, scaleout.parallelism)
     include = _Include(include_discarded, include_incomplete, explain)
-    results: list[_Result | ScoreError | Skipped] = []
     report(progress, 0, len(files), "scoring")
-    if workers == 1 or len(chunks) <= 1:
-        for chunk in chunks:
-            results.extend(_score_chunk(chunk, task_ref, include, tasks))
-            report(progress, len(results), len(files), chunk[-1])
-    else:
+    if scaleout.parallel and len(chunks) > 1:
         _load_first_task(files, task_ref, tasks)
-        _score_in_pools(chunks, task_ref, include, tasks, workers, results, progress)
-        results.sort(key=lambda result: order[result.path])
+    chunked = run_units(
+        _score_chunk_in_worker,
+        [(chunk, task_ref, include) for chunk in chunks],
+        scaleout,
+        progress=progress,
+        describe=lambda unit: unit[0][-1],
+        done_of=lambda unit: len(unit[0]),
+        total=len(files),
+        initializer=_start_worker,
+        initargs=(tasks,),
+        lost=lambda unit: [ScoreError(path, LOST_WORKER) for path in unit[0]],
+    )
+    results = [result for chunk_results in chunked for result in chunk_results]
     return _rank(results, tasks, graph, aggregate=aggregate, hard_above_soft=hard_above_soft)
 
 
-POOL_ATTEMPTS = 3
-"""Pools a batch may lose before the files still unscored are reported as errors."""
 LOST_WORKER = (
     "the process scoring this file died (killed, or out of memory) in each of "
     f"{POOL_ATTEMPTS} tries; score it alone (--workers 1) to see why"
 )
-
-
-def _score_in_pools(
-    chunks: list[list[str]],
-    task_ref: str | None,
-    include: _Include,
-    tasks: _BatchTasks,
-    workers: int,
-    results: list[_Result | ScoreError | Skipped],
-    progress: ProgressCallback | None,
-) -> None:
-    """Score `chunks` in process pools, adding to `results` as chunks finish.
-
-    A worker that dies (killed, out of memory) breaks its pool: the chunks that did not
-    finish are tried again in a new pool, a file at a time, and a file still unscored
-    after `POOL_ATTEMPTS` pools is reported as an error; the rest of the batch stands.
-    Workers die with this process (`die_with_parent`), and an interrupt stops them.
-    """
-    total = sum(len(chunk) for chunk in chunks)
-    for attempt in range(1, POOL_ATTEMPTS + 1):
-        lost: list[str] = []
-        with ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=_pool_context(),
-            initializer=_start_worker,
-            initargs=(tasks,),
-        ) as pool:
-            futures = [
-                pool.submit(_score_chunk_in_worker, chunk, task_ref, include) for chunk in chunks
-            ]
-            try:
-                for future, chunk in zip(futures, chunks, strict=True):
-                    try:
-                        results.extend(future.result())
-                    except BrokenProcessPool:
-                        lost.extend(chunk)
-                        continue
-                    report(progress, len(results), total, chunk[-1])
-            except BaseException:
-                stop_workers(pool)
-                raise
-        if not lost:
-            return
-        if attempt == POOL_ATTEMPTS:
-            results.extend(ScoreError(path, LOST_WORKER) for path in lost)
-            return
-        chunks = [[path] for path in lost]
 
 
 def _chunks(files: Sequence[str], workers: int) -> list[list[str]]:
