@@ -17,7 +17,7 @@ Example:
     >>> world_of("peg_studio/GridWorld-v0").name
     'grid'
     >>> [world.name for world in all_worlds()]
-    ['grid', 'car']
+    ['grid', 'car', 'robot']
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ __all__ = [
     "world_of",
 ]
 
-WORLD_PACKAGES = ("peg_studio.worlds.grid", "peg_studio.worlds.car")
+WORLD_PACKAGES = ("peg_studio.worlds.grid", "peg_studio.worlds.car", "peg_studio.worlds.robot")
 """Every world, by package, in the order the studio and `peg-studio tasks` list them."""
 
 

@@ -70,7 +70,13 @@ from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
 from peg_studio.sim.signals import Signal
-from peg_studio.worlds.car.layouts import BoxObstacle, CarLayout, CircleObstacle, get_layout
+from peg_studio.worlds.car.layouts import (
+    BoxObstacle,
+    CarLayout,
+    CircleObstacle,
+    get_layout,
+    rounded_box,
+)
 
 __all__ = ["CarConfig", "CarControls", "CarEnv", "CarState"]
 
@@ -208,25 +214,6 @@ class CarState:
 
     def as_array(self) -> np.ndarray:
         return np.array([getattr(self, name) for name in STATE_FIELDS], dtype=np.float64)
-
-
-def _rounded_box(box: BoxObstacle, margin: float, arc_points: int = 8) -> list[tuple[float, float]]:
-    """The points within `margin` of `box`: its rectangle grown by `margin`, corners rounded."""
-    if margin <= 0:
-        return list(box.vertices)
-    hw, hh = box.width / 2, box.height / 2
-    outline = []
-    for corner, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
-        start = corner * math.pi / 2
-        for k in range(arc_points + 1):
-            angle = start + k * (math.pi / 2) / arc_points
-            outline.append(
-                (
-                    box.x + sx * hw + margin * math.cos(angle),
-                    box.y + sy * hh + margin * math.sin(angle),
-                )
-            )
-    return outline
 
 
 def _wrap_angle(angle: float) -> float:
@@ -536,7 +523,7 @@ class CarEnv(gym.Env):
         if signal == "d_obs" and keep_above and level >= 0 and self.layout.obstacles:
             for obstacle in self.layout.obstacles:
                 if isinstance(obstacle, BoxObstacle):
-                    band = _rounded_box(obstacle, level)
+                    band = rounded_box(obstacle, level)
                     canvas.polygon(band, "limit")
                     canvas.polygon(band, "limit", outline=True)
                 else:

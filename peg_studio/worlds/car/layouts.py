@@ -12,7 +12,15 @@ from dataclasses import dataclass
 
 from peg_studio.errors import ConfigError
 
-__all__ = ["LAYOUTS", "BoxObstacle", "CarLayout", "CircleObstacle", "get_layout"]
+__all__ = [
+    "LAYOUTS",
+    "BoxObstacle",
+    "CarLayout",
+    "CircleObstacle",
+    "Obstacle",
+    "get_layout",
+    "rounded_box",
+]
 
 
 @dataclass(frozen=True)
@@ -45,6 +53,25 @@ class CircleObstacle:
 
 
 Obstacle = BoxObstacle | CircleObstacle
+
+
+def rounded_box(box: BoxObstacle, margin: float, arc_points: int = 8) -> list[tuple[float, float]]:
+    """The points within `margin` of `box`: its rectangle grown by `margin`, corners rounded."""
+    if margin <= 0:
+        return list(box.vertices)
+    hw, hh = box.width / 2, box.height / 2
+    outline = []
+    for corner, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
+        start = corner * math.pi / 2
+        for k in range(arc_points + 1):
+            angle = start + k * (math.pi / 2) / arc_points
+            outline.append(
+                (
+                    box.x + sx * hw + margin * math.cos(angle),
+                    box.y + sy * hh + margin * math.sin(angle),
+                )
+            )
+    return outline
 
 
 @dataclass(frozen=True)
