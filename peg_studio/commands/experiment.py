@@ -3,7 +3,8 @@
 `grid` runs PeGLearn, the manual DAG, MaxEnt IRL, MCE IRL and the optimum on
 one generated map and prints one table; `grid-sweep` repeats it over sizes,
 slips and seeds and writes a markdown table and a plot; `car` runs the car
-setting (`peg_studio.experiments.car.run_car_experiment`).
+setting (`peg_studio.experiments.car.run_car_experiment`); `robot` the mobile-robot
+setting (`peg_studio.experiments.robot.run_robot_experiment`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from peg_studio.commands import number_list, real_number, whole_number
 
-HELP = "run the paper's experiments (grid world, sweep, car) and print their tables"
+HELP = "run the paper's experiments (grid world, sweep, car, robot) and print their tables"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -95,6 +96,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     car.add_argument("--json", metavar="FILE", type=Path, help="also write the result as JSON")
     car.set_defaults(experiment_run=_run_car)
+
+    robot = sub.add_parser(
+        "robot", help="the mobile robot: PPO and TQC, each on the PeGLearn and the expert reward"
+    )
+    robot.add_argument("--seed", type=whole_number(0), default=0)
+    robot.add_argument(
+        "--ppo-timesteps", type=whole_number(1), help="PPO timesteps per policy (default 150,000)"
+    )
+    robot.add_argument(
+        "--tqc-timesteps", type=whole_number(1), help="TQC timesteps per policy (default 30,000)"
+    )
+    robot.add_argument(
+        "--episodes", type=whole_number(1), default=100, help="test episodes (default 100)"
+    )
+    robot.add_argument(
+        "--out", metavar="DIR", type=Path, help="keep the sessions, reward and policies here"
+    )
+    robot.add_argument("--json", metavar="FILE", type=Path, help="also write the result as JSON")
+    robot.set_defaults(experiment_run=_run_robot)
 
 
 def _add_demonstrator(parser: argparse.ArgumentParser) -> None:
@@ -196,6 +216,33 @@ def _run_car(args: argparse.Namespace) -> int:
         test_episodes=args.episodes,
         progress=TerminalProgress(),
         **options,
+    )
+    print(summarize(result))
+    _write_json(args.json, result)
+    return 0
+
+
+def _run_robot(args: argparse.Namespace) -> int:
+    from peg_studio.compute import use_one_compute_thread
+    from peg_studio.errors import PegError
+
+    try:
+        from peg_studio.experiments.robot import TIMESTEPS, run_robot_experiment, summarize
+    except ImportError as error:
+        raise PegError(f"the robot experiment is not available in this build: {error}") from None
+    from peg_studio.progress import TerminalProgress
+
+    timesteps = dict(TIMESTEPS)
+    for agent, given in (("ppo", args.ppo_timesteps), ("tqc", args.tqc_timesteps)):
+        if given is not None:
+            timesteps[agent] = given
+    use_one_compute_thread()
+    result = run_robot_experiment(
+        seed=args.seed,
+        timesteps=timesteps,
+        test_episodes=args.episodes,
+        progress=TerminalProgress(),
+        out_dir=args.out,
     )
     print(summarize(result))
     _write_json(args.json, result)

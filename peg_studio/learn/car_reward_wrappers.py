@@ -24,7 +24,10 @@ class _SpecRewardWrapper(gymnasium.Wrapper):
     or on the goal; marks `info["hard_violation"]` and `info["goal_reached"]`.
 
     `step_cost` is taken every step, so that standing still short of the goal
-    costs something and PPO does not settle there (ours)."""
+    costs something and PPO does not settle there (ours). The goal is reached when
+    every soft spec holds (the judge's verdict) or, with `goal_event`, when the env's
+    `info["event"]` says so (a task whose soft specs include a preference besides the
+    goal, as the robot's low power)."""
 
     def __init__(
         self,
@@ -32,6 +35,7 @@ class _SpecRewardWrapper(gymnasium.Wrapper):
         judge: TaskMonitor,
         penalty: float,
         step_cost: float = 0.0,
+        goal_event: str | None = None,
     ) -> None:
         super().__init__(env)
         if penalty < 0 or step_cost < 0:
@@ -41,6 +45,7 @@ class _SpecRewardWrapper(gymnasium.Wrapper):
         self.judge = judge
         self.penalty = float(penalty)
         self.step_cost = float(step_cost)
+        self.goal_event = goal_event
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         observation, info = self.env.reset(**kwargs)
@@ -55,6 +60,8 @@ class _SpecRewardWrapper(gymnasium.Wrapper):
         observation, _, terminated, truncated, info = self.env.step(action)
         signals = info["signals"]
         violated, reached = self.judge.update(signals)
+        if self.goal_event is not None:
+            reached = info.get("event") == self.goal_event
         reward = self._reward(signals, reached) - self.step_cost
         if violated:
             reward += self._violation_reward()
@@ -101,9 +108,10 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
         forfeit: bool = False,
         goal_bonus: float = 50.0,
         step_cost: float = 0.0,
+        goal_event: str | None = None,
     ) -> None:
         judge = judge if judge is not None else TaskMonitor(_need_task(task))
-        super().__init__(env, judge, penalty, step_cost)
+        super().__init__(env, judge, penalty, step_cost, goal_event)
         self.model = model
         self.scale = float(scale)
         self.forfeit = forfeit
@@ -125,10 +133,11 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
 
 
 class ExpertRewardWrapper(_SpecRewardWrapper):
-    """A hand-written car reward, as the paper's expert reward on the MiR100 robot:
+    """A hand-written reward, as the paper's expert reward on the MiR100 robot:
     progress in distance to the goal, a penalty for coming closer to obstacles than
-    `clearance` (beyond the hard margin), a bonus on reaching the goal, and the same
-    `-penalty` and termination on a hard violation as the learned reward.
+    `clearance` (beyond the hard margin), `power_weight` times the `power` signal (the
+    robot's motors; 0 for the car, which has none), a bonus on reaching the goal, and the
+    same `-penalty` and termination on a hard violation as the learned reward.
     """
 
     def __init__(
@@ -143,9 +152,12 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         clearance_weight: float = 0.5,
         goal_bonus: float = 50.0,
         step_cost: float = 0.0,
+        power_weight: float = 0.0,
+        goal_event: str | None = None,
     ) -> None:
         judge = judge if judge is not None else TaskMonitor(_need_task(task))
-        super().__init__(env, judge, penalty, step_cost)
+        super().__init__(env, judge, penalty, step_cost, goal_event)
+        self.power_weight = power_weight
         self.progress_weight = progress_weight
         self.clearance = clearance
         self.clearance_weight = clearance_weight
@@ -160,6 +172,8 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         reward = self.progress_weight * (self._previous - d_goal)
         self._previous = d_goal
         reward -= self.clearance_weight * max(0.0, self.clearance - float(signals["d_obs"]))
+        if self.power_weight:
+            reward -= self.power_weight * float(signals["power"])
         return reward + (self.goal_bonus if reached else 0.0)
 
 

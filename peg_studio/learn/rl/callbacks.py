@@ -15,8 +15,8 @@ __all__ = ["TrainingProgressCallback"]
 
 
 class TrainingProgressCallback(BaseCallback):
-    """Calls `progress(done, total_timesteps, "training PPO")` every `every` steps and at
-    the end; when it returns False, training stops and `cancelled` is set.
+    """Calls `progress(done, total_timesteps, "training <agent>")` every `every` steps and
+    at the end; when it returns False, training stops and `cancelled` is set.
 
     With `on_episode`, it also sums each environment's rewards (those PPO
     learns from, before its time-limit bootstrap) and calls
@@ -30,6 +30,7 @@ class TrainingProgressCallback(BaseCallback):
         *,
         every: int = 1000,
         on_episode: EpisodeCallback | None = None,
+        agent: str = "PPO",
     ) -> None:
         super().__init__()
         if every < 1:
@@ -38,6 +39,7 @@ class TrainingProgressCallback(BaseCallback):
         self.total_timesteps = total_timesteps
         self.every = every
         self.on_episode = on_episode
+        self.agent = agent
         self.cancelled = False
         self._next_report = 0
         self._episodes = 0
@@ -60,7 +62,7 @@ class TrainingProgressCallback(BaseCallback):
 
     def _report_progress(self, progress: ProgressCallback) -> bool:
         done = min(self.num_timesteps, self.total_timesteps)
-        if progress(done, self.total_timesteps, "training PPO") is False:
+        if progress(done, self.total_timesteps, f"training {self.agent}") is False:
             self.cancelled = True
         return not self.cancelled
 

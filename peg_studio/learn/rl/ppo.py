@@ -45,7 +45,9 @@ __all__ = [
     "library_versions",
     "make_car_env",
     "read_metadata",
+    "policy_spaces",
     "rollout_policy",
+    "run_test_episodes",
     "train_car_policy",
     "train_ppo",
     "write_metadata",
@@ -387,7 +389,7 @@ def train_car_policy(
             "trained_timesteps": int(model.num_timesteps),
             "train_seconds": seconds,
             "training": config.to_json(),
-            "spaces": _spaces(model.observation_space, model.action_space),
+            "spaces": policy_spaces(model.observation_space, model.action_space),
             "provenance": dict(provenance or {}),
             "versions": library_versions(),
         },
@@ -410,8 +412,6 @@ def rollout_policy(
     reward the policy was trained on; `frames` keeps a `RecordingCanvas` per step.
     `trust` allows an SB3 zip (which runs code when loaded): only for a file the user made.
     """
-    from peg_studio.sim.canvas import RecordingCanvas
-
     if episodes < 1:
         raise ConfigError(f"episodes must be at least 1, got {episodes}")
     model_path = Path(model_path)
@@ -431,6 +431,27 @@ def rollout_policy(
     config = CarTrainingConfig.from_json(metadata["training"])
     env = make_car_env(task, reward, reward_model=reward_model, config=config)
     policy = _load_policy(model_path, metadata, env, config)
+    try:
+        return run_test_episodes(
+            env, policy, episodes=episodes, seed=seed, frames=frames, progress=progress
+        )
+    finally:
+        env.close()
+
+
+def run_test_episodes(
+    env: Any,
+    policy: Any,
+    *,
+    episodes: int,
+    seed: int,
+    frames: bool = False,
+    progress: ProgressCallback | None = None,
+) -> RolloutReport:
+    """Deterministic episodes of `policy` (an SB3 model) in `env`, a training env whose
+    `info` carries `hard_violation` and `goal_reached`; episode i resets with `seed + i`."""
+    from peg_studio.sim.canvas import RecordingCanvas
+
     success, violations, returns, steps = [], [], [], []
     episode_frames: list[list[Any]] = []
     for episode in range(episodes):
@@ -457,7 +478,6 @@ def rollout_policy(
         if frames:
             episode_frames.append(canvases)
         report(progress, episode + 1, episodes, "test episodes")
-    env.close()
     return RolloutReport(
         success=np.array(success, dtype=bool),
         violations=np.array(violations, dtype=bool),
@@ -480,7 +500,7 @@ def _check_policy_file(path: Path, trust: bool) -> None:
     raise PegError(f"{path}: not a car policy; train one ({POLICY_SUFFIX}, with its .json)")
 
 
-def _spaces(observation_space: Any, action_space: Any) -> dict[str, Any]:
+def policy_spaces(observation_space: Any, action_space: Any) -> dict[str, Any]:
     """The shapes a policy's network was built for (JSON), checked when it is rebuilt."""
     return {
         "observation_shape": list(observation_space.shape),
@@ -497,7 +517,7 @@ def _load_policy(
 
     if path.suffix == SB3_SUFFIX:
         return PPO.load(path, device="cpu")
-    built = _spaces(env.observation_space, env.action_space)
+    built = policy_spaces(env.observation_space, env.action_space)
     if metadata.get("spaces") != built:
         raise PegError(
             f"{path.with_suffix('.json')}: the policy was built for spaces "
