@@ -1,0 +1,108 @@
+"""The robot's rewards, its policy's observation, and a tiny training of each agent."""
+
+import numpy as np
+import pytest
+
+from peg_studio.errors import ConfigError
+from peg_studio.learn.car_reward import fit_car_reward
+from peg_studio.tasks import load_task
+from peg_studio.worlds.car.layouts import BoxObstacle
+from peg_studio.worlds.robot.env import RobotLayout
+from peg_studio.worlds.robot.learning import (
+    REWARD_FIT,
+    RobotTrainingConfig,
+    make_robot_env,
+    rollout_robot_policy,
+    train_robot_policy,
+)
+
+FORWARD = np.array([1.0, 0.0], dtype=np.float32)
+
+
+@pytest.fixture(scope="module")
+def task():
+    return load_task("mobile-robot")
+
+
+def start(env, *obstacles, goal=(15.0, 10.0)):
+    return env.reset(options={"layout": RobotLayout((5.0, 10.0, 0.0), goal, tuple(obstacles))})
+
+
+def test_expert_reward_is_progress_times_50_minus_power(task):
+    env = make_robot_env(task, "expert")
+    start(env)
+    _, reward, terminated, _, info = env.step(FORWARD)
+    # 0.1 m closer at full speed (30 W)
+    assert reward == pytest.approx(50 * 0.1 - 0.01 * 30.0)
+    assert not terminated and not info["hard_violation"]
+    _, reward, *_ = env.step(np.array([0.0, 1.0], dtype=np.float32))  # turning on the spot
+    assert reward == pytest.approx(-0.01 * 3.0)
+
+
+def test_expert_reward_penalizes_a_hard_violation_and_ends_there(task):
+    env = make_robot_env(task, "expert")
+    start(env, BoxObstacle(x=6.5, y=10.0, width=0.6, height=0.6))  # face at 6.2
+    for _ in range(10):
+        _, reward, terminated, _, info = env.step(FORWARD)
+        if terminated:
+            break
+    assert info["hard_violation"] and not info["goal_reached"]
+    assert info["signals"]["d_obs"] < 0.7
+    assert reward == pytest.approx(50 * 0.1 - 0.3 - 200.0)
+
+
+def test_expert_reward_pays_the_terminal_bonus_at_the_goal_whatever_the_power(task):
+    env = make_robot_env(task, "expert")
+    start(env, goal=(5.55, 10.0))
+    rewards = []
+    for _ in range(10):
+        _, reward, terminated, _, info = env.step(FORWARD)
+        rewards.append(reward)
+        if terminated:
+            break
+    assert info["goal_reached"] and info["signals"]["power"] > 25  # low power is soft
+    assert rewards[-1] == pytest.approx(50 * 0.1 - 0.3 + 100.0)
+
+
+def test_the_policy_sees_a_scaled_observation(task):
+    env = make_robot_env(task, "expert")
+    observation, _ = start(env, goal=(5.0, 15.0))
+    assert observation.shape == (21,)
+    assert observation[:3] == pytest.approx([0.5, 0.0, 1.0], abs=1e-6)  # 5 m to the left
+    assert observation[5:].max() <= 1.0
+
+
+def test_the_learned_reward_rises_towards_the_goal(task, tmp_path):
+    from peg_studio.experiments.demonstrations import record_synthetic
+    from peg_studio.learn.scoring import graph_scores
+
+    names = ["good"] * 4 + ["bad-wander"] * 2
+    sessions = record_synthetic(task, task.make_env(), names, seed=0, out_dir=tmp_path)
+    table = graph_scores(sessions, task, "learned")
+    model = fit_car_reward(sessions, table.scores, task, seed=0, config=REWARD_FIT)
+    near, far = (model.predict_signals({"d_goal": d, "d_obs": 3.0}) for d in (0.5, 8.0))
+    assert near > far
+    env = make_robot_env(task, "learned", reward_model=model)
+    start(env)
+    _, reward, *_ = env.step(FORWARD)
+    assert reward > 0
+
+
+@pytest.mark.parametrize("agent", ["ppo", "tqc"])
+def test_each_agent_trains_saves_and_replays(task, tmp_path, agent):
+    config = RobotTrainingConfig()
+    path = train_robot_policy(
+        task, agent, "expert", seed=0, total_timesteps=300, out_dir=tmp_path, config=config
+    )
+    assert path.name == f"{agent}_expert.pt" and path.with_suffix(".json").is_file()
+    first = rollout_robot_policy(path, task, episodes=2, seed=5)
+    again = rollout_robot_policy(path, task, episodes=2, seed=5)
+    assert first.steps.tolist() == again.steps.tolist()
+    assert np.array_equal(first.returns, again.returns)
+
+
+def test_unknown_agent_and_missing_reward_model_are_config_errors(task, tmp_path):
+    with pytest.raises(ConfigError, match="unknown agent 'd4pg'"):
+        train_robot_policy(task, "d4pg", "expert", seed=0, total_timesteps=10, out_dir=tmp_path)
+    with pytest.raises(ConfigError, match="needs a reward model"):
+        train_robot_policy(task, "ppo", "learned", seed=0, total_timesteps=10, out_dir=tmp_path)
