@@ -24,8 +24,8 @@ from peg_studio.learn.rl.ppo import read_metadata
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.worlds.robot.learning import (
     AGENTS,
-    REWARD_FIT,
     REWARD_FILE,
+    REWARD_FIT,
     RobotTrainingConfig,
     rollout_robot_policy,
     train_robot_policy,
@@ -56,7 +56,7 @@ RUNS = tuple((agent, reward) for agent in AGENTS for reward in ("learned", "expe
 def run_robot_experiment(
     *,
     seed: int = 0,
-    demonstrations: Mapping[str, int] = DEMONSTRATIONS,
+    demonstrations: Mapping[str, int] | None = None,
     timesteps: Mapping[str, int] = TIMESTEPS,
     test_episodes: int = 100,
     progress: ProgressCallback | None = None,
@@ -66,7 +66,8 @@ def run_robot_experiment(
 ) -> dict[str, Any]:
     """Run the robot experiment; returns a JSON-ready dict.
 
-    `out_dir` keeps the sessions, graph, reward model and policies (a temporary
+    `demonstrations`: demonstrator name -> count (None: DEMONSTRATIONS). `out_dir` keeps
+    the sessions, graph, reward model and policies (a temporary
     folder otherwise). Keys: one per run, `"<agent>-<reward>"` (each `success_rate`,
     `violation_rate`, `mean_steps`, `mean_return`, `train_seconds`,
     `train_cpu_seconds`, `timesteps`), `reward_inference_seconds` (and `_cpu_`),
@@ -74,6 +75,7 @@ def run_robot_experiment(
     """
     from peg_studio.tasks import load_task
 
+    demonstrations = DEMONSTRATIONS if demonstrations is None else demonstrations
     if sum(demonstrations.values()) < 1 or min(demonstrations.values()) < 0:
         raise ConfigError("need at least one demonstration and no negative counts")
     if min(timesteps[agent] for agent in AGENTS) < 1 or test_episodes < 1:

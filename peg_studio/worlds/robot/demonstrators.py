@@ -190,7 +190,10 @@ class RobotDriver:
         # march out from the centre until the surface is CLIP_M away
         reach = 0.0
         while True:
-            point = (centre[0] + reach * math.cos(direction), centre[1] + reach * math.sin(direction))
+            point = (
+                centre[0] + reach * math.cos(direction),
+                centre[1] + reach * math.sin(direction),
+            )
             if self.env.obstacle_distance(*point) >= CLIP_M or reach > self.env.width:
                 return point
             reach += 0.02
@@ -232,4 +235,3 @@ class RobotDriver:
             "brake": float(brake),
             "gear": int(gear),
         }
-

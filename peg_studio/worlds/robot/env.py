@@ -205,7 +205,7 @@ class RobotEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         low = [0.0, -math.pi, -c.max_linear_m_s, -c.max_angular_rad_s]
         high = [self._diagonal, math.pi, c.max_linear_m_s, c.max_angular_rad_s]
-        self.observation_space = spaces.Box(
+        self.observation_space: spaces.Box = spaces.Box(
             np.array(low + [0.0] * c.laser_observed, np.float32),
             np.array(high + [c.laser_range_m] * c.laser_observed, np.float32),
             dtype=np.float32,
@@ -469,12 +469,19 @@ class RobotEnv(gym.Env):
                 else:
                     for outline in (False, True):
                         canvas.circle(
-                            obstacle.x, obstacle.y, obstacle.radius + level, "limit", outline=outline
+                            obstacle.x,
+                            obstacle.y,
+                            obstacle.radius + level,
+                            "limit",
+                            outline=outline,
                         )
             w, h = self.width, self.height
-            for x, y, bw, bh in ((0, 0, w, level), (0, h - level, w, level)):
-                canvas.rect(x, y, bw, bh, "limit")
-            for x, y, bw, bh in ((0, 0, level, h), (w - level, 0, level, h)):
+            for x, y, bw, bh in (
+                (0.0, 0.0, w, level),
+                (0.0, h - level, w, level),
+                (0.0, 0.0, level, h),
+                (w - level, 0.0, level, h),
+            ):
                 canvas.rect(x, y, bw, bh, "limit")
             inner = [(level, level), (w - level, level), (w - level, h - level), (level, h - level)]
             canvas.polygon(inner, "limit", outline=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -22,6 +22,7 @@ from peg_studio.worlds.training import CurveFactory, Rollouts, TrainedPolicy, Tr
 
 if TYPE_CHECKING:
     from peg_studio.tasks import Task
+    from peg_studio.worlds.robot.env import RobotEnv
 
 __all__ = ["RECIPE", "ROBOT_TEST_EPISODES", "RobotRecipe"]
 
@@ -80,7 +81,7 @@ class RobotRecipe:
                 config=learning.REWARD_FIT,
             )
         env = task.make_env()
-        cap = int(env.unwrapped.max_steps)
+        cap = int(cast("RobotEnv", env.unwrapped).max_steps)
         env.close()
         # Episodes end at the cap or sooner: the cap gives the fewest the run can have.
         on_episode = curve(max(timesteps // cap, 1)) if curve is not None else None
@@ -144,7 +145,7 @@ class RobotRecipe:
         )
         env = task.make_env()
         bounds = world_bounds(env)
-        step_seconds = float(env.unwrapped.step_seconds)
+        step_seconds = float(cast("RobotEnv", env.unwrapped).step_seconds)
         env.close()
         return Rollouts(
             success=tuple(bool(x) for x in report.success),

@@ -1,6 +1,7 @@
 """The robot's synthetic demonstrators, recorded through the recorder: their verdicts
 under the task's specs over seeds, and the planner's path."""
 
+import itertools
 import math
 
 import numpy as np
@@ -54,7 +55,7 @@ def test_bad_clips_an_obstacle_and_bad_wander_never_gets_there(recorded):
     task, by_name = recorded
     for rho in verdicts(task, by_name["bad"]):
         assert rho["avoid_obstacles"] < 0 and rho["reach_goal"] > 0
-    for session, rho in zip(by_name["bad"], verdicts(task, by_name["bad"]), strict=True):
+    for session in by_name["bad"]:
         assert np.min(session.signals["d_obs"]) > 0.4  # clipped, not crashed
     for rho in verdicts(task, by_name["bad-wander"]):
         assert rho["reach_goal"] < 0
@@ -73,8 +74,8 @@ def test_the_planned_path_goes_around_an_obstacle_in_the_way_with_the_clearance(
     env.reset(options={"layout": RobotLayout((5.0, 10.0, 0.0), (15.0, 10.0), (box,))})
     path = plan_path(env, (5.0, 10.0), (15.0, 10.0), clearance_m=PLANNED_CLEARANCE_M)
     assert path[0] == (5.0, 10.0) and path[-1] == (15.0, 10.0) and len(path) == 4
-    for a, b in zip(path, path[1:], strict=False):
+    for a, b in itertools.pairwise(path):
         assert segment_is_clear(env, a, b, PLANNED_CLEARANCE_M)
-    length = sum(math.dist(a, b) for a, b in zip(path, path[1:], strict=False))
+    length = sum(math.dist(a, b) for a, b in itertools.pairwise(path))
     corner = 1.0 + 1.1 * PLANNED_CLEARANCE_M  # the grown corner's offset from the centre
     assert length == pytest.approx(2 * math.hypot(5.0 - corner, corner) + 2 * corner)

@@ -156,9 +156,8 @@ def test_collision_and_goal_end_the_episode():
     results = [env.step(np.array([1.0, 0.0], dtype=np.float32)) for _ in range(9)]
     assert results[-1][2] and results[-1][4]["event"] == "goal"
     env.reset(seed=1)
-    for step in range(500):
-        _, _, terminated, truncated, _ = env.step(np.zeros(2, dtype=np.float32))
-    assert truncated and not terminated and step == 499
+    ends = [env.step(np.zeros(2, dtype=np.float32))[2:4] for _ in range(500)]
+    assert ends[-1] == (False, True) and not any(any(end) for end in ends[:-1])
 
 
 def test_draws_the_area_obstacles_goal_laser_and_robot_and_the_clearance_band():
