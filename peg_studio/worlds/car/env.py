@@ -57,7 +57,7 @@ World drawing coordinates are the workspace's, with y up (`world_y_up`).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -79,7 +79,7 @@ from peg_studio.worlds.car.layouts import (
     rounded_box,
 )
 
-__all__ = ["CarConfig", "CarControls", "CarEnv", "CarState"]
+__all__ = ["CarConfig", "CarControls", "CarEnv", "CarState", "driving_keys_to_action"]
 
 SIGNALS = {
     "d_obs": Signal("m"),
@@ -217,6 +217,21 @@ class CarState:
         return np.array([getattr(self, name) for name in STATE_FIELDS], dtype=np.float64)
 
 
+def driving_keys_to_action(
+    action_from_controls: Callable[[float, float, float], np.ndarray],
+) -> dict[str, np.ndarray]:
+    """W throttle, S brake, A and D steer, alone or a pedal with a direction: the actions of
+    a driving env's `action_from_controls` for `gymnasium.utils.play`."""
+    pedals = {"": (0.0, 0.0), "w": (1.0, 0.0), "s": (0.0, 1.0)}
+    wheel = {"": 0.0, "a": -1.0, "d": 1.0}
+    return {
+        pedal_key + wheel_key: action_from_controls(steering, throttle, brake)
+        for pedal_key, (throttle, brake) in pedals.items()
+        for wheel_key, steering in wheel.items()
+        if pedal_key + wheel_key
+    }
+
+
 def _wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
@@ -340,14 +355,7 @@ class CarEnv(CanvasRendering, gym.Env):
     def get_keys_to_action(cls) -> dict[str, np.ndarray]:
         """W throttle, S brake, A and D steer (alone or with a pedal), for
         `gymnasium.utils.play.play(..., noop=CarEnv.action_from_controls(0, 0, 0))`."""
-        pedals = {"": (0.0, 0.0), "w": (1.0, 0.0), "s": (0.0, 1.0)}
-        wheel = {"": 0.0, "a": -1.0, "d": 1.0}
-        return {
-            pedal_key + wheel_key: cls.action_from_controls(steering, throttle, brake)
-            for pedal_key, (throttle, brake) in pedals.items()
-            for wheel_key, steering in wheel.items()
-            if pedal_key + wheel_key
-        }
+        return driving_keys_to_action(cls.action_from_controls)
 
     # --- dynamics ----------------------------------------------------------------------------
 

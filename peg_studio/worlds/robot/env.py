@@ -56,7 +56,9 @@ from gymnasium import spaces
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
+from peg_studio.sim.render import CanvasRendering, render_metadata
 from peg_studio.sim.signals import Signal
+from peg_studio.worlds.car.env import driving_keys_to_action
 from peg_studio.worlds.car.layouts import BoxObstacle, CircleObstacle, Obstacle, rounded_box
 
 __all__ = ["RobotConfig", "RobotEnv", "RobotLayout", "RobotState"]
@@ -173,10 +175,11 @@ class RobotState:
     omega: float = 0.0
 
 
-class RobotEnv(gym.Env):
+class RobotEnv(CanvasRendering, gym.Env):
     """The mobile robot; keyword arguments are RobotConfig fields (see the module doc)."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 5}  # type: ignore[misc]
+    # gymnasium declares `metadata` on instances, but reads and documents it as a class attribute
+    metadata: ClassVar[dict[str, Any]] = render_metadata(fps=5)  # type: ignore[misc]
     CONFIG = RobotConfig
     SIGNALS = SIGNALS
     PARAMS = PARAMS
@@ -184,11 +187,7 @@ class RobotEnv(gym.Env):
     """Drawing: y grows upward, as in the area."""
 
     def __init__(self, render_mode: str | None = None, **config: Any) -> None:
-        if render_mode is not None:
-            raise ConfigError(
-                f"MobileRobot has no render mode {render_mode!r}; draw it with env.draw(canvas)"
-            )
-        self.render_mode = None
+        self.set_render_mode(render_mode)
         self.config = config_from_mapping(RobotConfig, config, "MobileRobot config")
         c = self.config
         self.width = self.height = float(c.area_m)
@@ -327,6 +326,12 @@ class RobotEnv(gym.Env):
             raise ConfigError(f"gear must be +1 (forward) or -1 (reverse), got {gear}")
         return np.array([gear * (throttle - brake), -steering], dtype=np.float32)
 
+    @classmethod
+    def get_keys_to_action(cls) -> dict[str, np.ndarray]:
+        """W forward, S back, A and D turn (alone or while driving), for
+        `gymnasium.utils.play.play(..., noop=RobotEnv.action_from_controls(0, 0, 0))`."""
+        return driving_keys_to_action(cls.action_from_controls)
+
     # --- gymnasium API -----------------------------------------------------------------------
 
     def signals(self) -> dict[str, float]:
@@ -389,6 +394,7 @@ class RobotEnv(gym.Env):
         self.trail = [(self.state.x, self.state.y)]
         info = self._info()
         info["params"] = self.params()
+        self.show_frame()
         return self._observation(), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -418,6 +424,7 @@ class RobotEnv(gym.Env):
         terminated = self.event is not None
         truncated = not terminated and self.t >= self.max_steps
         reward = before - self.goal_distance(x, y)
+        self.show_frame()
         return self._observation(), float(reward), terminated, truncated, self._info()
 
     # --- drawing -----------------------------------------------------------------------------

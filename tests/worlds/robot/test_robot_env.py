@@ -20,7 +20,7 @@ def layout(*obstacles, start=(5.0, 10.0, 0.0), goal=(15.0, 10.0)):
 
 
 def test_check_env_and_the_task_env():
-    check_env(RobotEnv(), skip_render_check=True)
+    check_env(RobotEnv(render_mode="rgb_array"))
     env = load_task("mobile-robot").make_env()
     assert env.unwrapped.observation_space.shape == (20,)
     assert env.unwrapped.laser_angles.shape == (1022,)
@@ -183,3 +183,14 @@ def test_bad_config_and_layout_are_one_line_errors():
         RobotEnv(area_m=4.0, box_side_m=(3.0, 3.5), cylinder_radius_m=(1.5, 1.9)).reset(seed=0)
     with pytest.raises(ConfigError, match="RobotLayout"):
         RobotEnv().reset(options={"layout": "paper"})
+
+
+def test_rgb_array_frames_show_the_robot_moving():
+    env = gymnasium.make("peg_studio/MobileRobot-v0", render_mode="rgb_array")
+    env.reset(seed=4)
+    first = env.render()
+    for _ in range(10):
+        env.step(np.array([1.0, 0.5], dtype=np.float32))
+    frame = env.render()
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
+    assert not np.array_equal(first, frame)
