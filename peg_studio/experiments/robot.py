@@ -48,7 +48,7 @@ TEST_SEED_OFFSET = 10_000
 """Test episodes start at seed + TEST_SEED_OFFSET, away from the demonstrations' seeds."""
 DEMONSTRATIONS: Mapping[str, int] = {"good": 18, "noisy": 6, "bad": 3, "bad-wander": 3}
 """The 30 demonstrations (the paper's number) by demonstrator."""
-TIMESTEPS: Mapping[str, int] = {"ppo": 150_000, "tqc": 30_000}
+TIMESTEPS: Mapping[str, int] = {"ppo": 120_000, "tqc": 20_000}
 """Training timesteps per agent (each training within 15 minutes on a shared 2-core machine)."""
 RUNS = tuple((agent, reward) for agent in AGENTS for reward in ("learned", "expert"))
 

@@ -106,6 +106,7 @@ class TrainScene(GuiScene):
         self.source = "learned"
         self.budgets = self.world.budget.presets
         self.budget = next(iter(self.budgets), None)
+        self.agent = self.world.agents[0] if self.world.agents else None
         self.which = "all"
         self.complete_only = True
         self.seed = context.seed
@@ -147,12 +148,18 @@ class TrainScene(GuiScene):
         }
 
     @property
+    def learner(self) -> str:
+        """The learner as the screen names it: the chosen agent, else the world's one."""
+        return self.agent.upper() if self.agent is not None else self.world.learner
+
+    @property
     def request(self) -> TrainRequest:
         """The choices as the training pipeline takes them."""
         return TrainRequest(
             source=self.source,
             seed=self.seed,
             budget=self.budgets.get(self.budget),
+            options={"agent": self.agent} if self.agent is not None else {},
             graph_aggregate=self.graph_aggregate,
             hard_above_soft=self.hard_above_soft,
         )
@@ -204,6 +211,18 @@ class TrainScene(GuiScene):
                 ),
             )
             self.labels_at.append(("Training budget", y - 22))
+            y += 62
+        if self.agent is not None:
+            self.add(
+                "train.agent",
+                pygame_gui.elements.UIDropDownMenu(
+                    [agent.upper() for agent in self.world.agents],
+                    self.agent.upper(),
+                    pygame.Rect(x, y, inner, 34),
+                    self.manager,
+                ),
+            )
+            self.labels_at.append(("Agent", y - 22))
             y += 62
         choices = self.session_choices
         if self.which not in choices:
@@ -299,6 +318,8 @@ class TrainScene(GuiScene):
             self.preview()
         elif name == "train.budget" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
             self.budget = event.text
+        elif name == "train.agent" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
+            self.agent = event.text.lower()
         elif name == "train.sessions" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
             self.which = next(k for k, label in self.session_choices.items() if label == event.text)
             self.preview()
@@ -359,7 +380,7 @@ class TrainScene(GuiScene):
         self.last_run = folder
         self.train_job = self.context.jobs.start_process(
             "train",
-            f"training {self.world.learner}",
+            f"training {self.learner}",
             train_job,
             self.task.name,
             self.session_paths,
@@ -440,7 +461,7 @@ class TrainScene(GuiScene):
         draw_header(
             surface,
             f"Train · {self.task.name}",
-            f"{self.world.learner} on rewards inferred from the ranked demonstrations",
+            f"{self.learner} on rewards inferred from the ranked demonstrations",
         )
         height = surface.get_height()
         left = pygame.Rect(

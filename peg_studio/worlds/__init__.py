@@ -84,6 +84,9 @@ class World:
     """The file name pattern of a trained policy in its folder ("policy.npz", "ppo_*.pt")."""
     previews_rewards: bool = False
     """Whether the recipe can show the inferred rewards before training (a heatmap)."""
+    agents: tuple[str, ...] = ()
+    """Learners a person chooses between (the recipe's `agent` option, the first the default);
+    empty when the world has the one `learner`."""
 
     @property
     def recipe(self) -> Any:

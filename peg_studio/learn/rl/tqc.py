@@ -38,7 +38,7 @@ class TQCConfig:
     batch_size: int = 128
     gamma: float = 0.99
     tau: float = 0.02
-    train_freq: int = 2
+    train_freq: int = 4
     gradient_steps: int = 1
     n_quantiles: int = 25
     top_quantiles_to_drop_per_net: int = 2

@@ -16,7 +16,7 @@ WORLD = World(
     envs={"peg_studio/MobileRobot-v0": "peg_studio.worlds.robot.env:RobotEnv"},
     demonstrators=("good", "noisy", "bad", "bad-wander"),
     turn_based=False,
-    learner="PPO or TQC",
+    learner="PPO",
     reward_sources=("learned", "manual", "expert"),
     budget=Budget(
         unit="timesteps",
@@ -29,4 +29,5 @@ WORLD = World(
         },
     ),
     policy_glob="*_*.pt",
+    agents=("ppo", "tqc"),
 )
