@@ -433,8 +433,9 @@ class TrainScene(GuiScene):
             if attribute == "catalog_job":
                 self.catalog = finished.result
                 self._changed()
-            elif attribute == "preview_job" and finished.result is not None:
-                self.heatmap = image_surface(finished.result.data, finished.result.size)
+            elif attribute == "preview_job":
+                if finished.result is not None:  # None: the world cannot map its reward
+                    self.heatmap = image_surface(finished.result.data, finished.result.size)
             elif attribute == "curve_job":
                 self.curve = image_surface(finished.result.data, finished.result.size)
             else:

@@ -1,12 +1,26 @@
 """Driving the robot in the studio with the keyboard, as a person does: Up drives it
 forward, Right turns it clockwise, Down backs it up; the take is recorded and scored."""
 
+import json
+import time
+from pathlib import Path
+
 import numpy as np
 
 from peg_studio.learn.scoring import graph_scores
 from peg_studio.session import read_session
 from peg_studio.session.take import TakeState
 from peg_studio.tasks import load_task
+
+
+def wait_for(driver, busy, timeout_s=600):
+    """Frames until `busy()` is false: a worker process trains or rolls out in real time."""
+    started = time.monotonic()
+    while busy():
+        assert time.monotonic() - started < timeout_s, "the studio's job did not finish"
+        time.sleep(0.2)
+        driver.play([], tail_frames=2)
+    driver.settle()
 
 
 def test_keyboard_teleoperation_is_recorded_and_scored(studio):
@@ -29,3 +43,54 @@ def test_keyboard_teleoperation_is_recorded_and_scored(studio):
     assert np.all(session.signals["power"] <= 33.0 + 1e-9)
     table = graph_scores([session], load_task("mobile-robot"), "manual")
     assert len(table.scores) == 1 and np.isfinite(table.scores[0])
+
+
+def test_review_graph_train_with_tqc_and_replay(studio, tmp_path):
+    from peg_studio.experiments.demonstrations import record_synthetic
+    from peg_studio.ui.graph import GraphScene
+    from peg_studio.ui.review import ReviewScene
+
+    task = load_task("mobile-robot")
+    own = tmp_path / "sessions" / "mobile-robot"
+    names = ["good", "good", "bad"]
+    recorded = record_synthetic(task, task.make_env(), names, seed=3, out_dir=own)
+    driver = studio("mobile-robot")
+    driver.settle()
+    home = driver.scene
+    assert home.task.name == "mobile-robot" and len(home.table.rows) == 3
+    driver.play([{"click": "home.review"}])
+    driver.settle()
+    review = driver.scene
+    assert isinstance(review, ReviewScene)
+    index = next(i for i, r in enumerate(review.table.rows) if r["entry"].path == recorded[2].path)
+    driver.play([{"click": f"review.sessions.row.{index}"}])
+    driver.settle()
+    # the layout drawn from the recorded seed: the drive re-simulates as recorded
+    assert review.playback.steps == recorded[2].steps and review.playback.diverges_at is None
+    driver.play([{"click": "review.graph"}])
+    driver.settle()
+    assert isinstance(driver.scene, GraphScene)
+    assert len(driver.scene.result["rows"]) == 3
+    driver.play([{"key": "escape"}, {"key": "escape"}])
+    driver.settle()
+
+    driver.play([{"key": "t"}, {"wait": "jobs"}])
+    train = driver.scene
+    assert train.named["train.agent"].selected_option[0] == "PPO"
+    driver.play(
+        [{"click": "train.agent"}, {"click": "train.agent.option.TQC", "after": 3}],
+    )
+    assert train.agent == "tqc" and train.request.options == {"agent": "tqc"}
+    train.budgets, train.budget = {"tiny": 300}, "tiny"  # a test's budget, not a preset
+    driver.play([{"key": "s"}])
+    wait_for(driver, lambda: train.train_job is not None)
+    record = json.loads((train.last_run / "run.json").read_text())
+    assert record["configuration"]["options"] == {"agent": "tqc"}
+    assert Path(record["result"]["policy"]).name == "tqc_learned.pt"
+    assert record["result"]["evaluation"]["episodes"] == 10
+
+    driver.play([{"key": "p"}], tail_frames=5)
+    replay = driver.scene
+    wait_for(driver, lambda: len(replay.episodes) < 10)
+    assert replay.current_run.folder == train.last_run
+    assert replay.episodes[0]["frames"]
