@@ -64,6 +64,7 @@ def main() -> int:
         "home",
         "record-grid",
         "record-car",
+        "record-robot",
         "review",
         "graph",
         "train",
@@ -151,6 +152,13 @@ def take_screenshots(sessions: Path) -> None:
         shot("calibrate", 20),
     ]
     play("car-2d", sessions, wheel, input_spec="wheel", backend=FakeBackend(FakeJoystick()))
+    robot = [
+        {"wait": "jobs", "after": 5},
+        {"key": "r"},
+        {"wait": "jobs"},
+        shot("record-robot", 400),  # the planner's drive, its laser and the clearance band
+    ]
+    play("mobile-robot", sessions, robot, input_spec="bot:good")
 
 
 if __name__ == "__main__":
