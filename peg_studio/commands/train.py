@@ -62,6 +62,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=("max", "mean"),
         help="grid: combine demonstrations through a state by max or mean (default max)",
     )
+    choosers = [world for world in all_worlds() if world.agents]
+    parser.add_argument(
+        "--agent",
+        choices=sorted({agent for world in choosers for agent in world.agents}),
+        help="the learner, for "
+        + ", ".join(f"{w.name} tasks (default {w.agents[0]})" for w in choosers),
+    )
     parser.add_argument(
         "--graph-aggregate",
         choices=GRAPH_AGGREGATES,
@@ -118,7 +125,11 @@ def run(args: argparse.Namespace) -> int:
         hard_above_soft=args.hard_above_soft,
         options={
             name: value
-            for name, value in (("reward_mode", args.reward_mode), ("aggregate", args.aggregate))
+            for name, value in (
+                ("reward_mode", args.reward_mode),
+                ("aggregate", args.aggregate),
+                ("agent", args.agent),
+            )
             if value is not None
         },
     )
@@ -129,7 +140,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"graph: {', '.join(f'{a} -> {b}' for a, b in trained.graph_edges) or 'none'}")
     summary = trained.evaluation
     print(
-        f"trained {world.learner} on {len(found.sessions)} session"
+        f"trained {args.agent.upper() if args.agent else world.learner} on "
+        f"{len(found.sessions)} session"
         f"{'' if len(found.sessions) == 1 else 's'}; evaluation: "
         f"success {summary['success_rate']:.0%}, hard violations {summary['violation_rate']:.0%}"
     )
