@@ -42,7 +42,7 @@ def write(tmp_path, text, name="mine.toml"):
 
 def test_bundled_tasks_are_the_documented_ones():
     names = [task.name for task in list_tasks()]
-    assert names == ["car-2d-paper", "car-2d", "grid-15x15", "grid-5x5", "grid-8x8"]
+    assert names == ["car-2d-paper", "car-2d", "grid-15x15", "grid-5x5", "grid-8x8", "mobile-robot"]
     assert DEFAULT_TASK in names
 
 

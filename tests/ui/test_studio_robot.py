@@ -57,7 +57,9 @@ def test_review_graph_train_with_tqc_and_replay(studio, tmp_path):
     driver = studio("mobile-robot")
     driver.settle()
     home = driver.scene
-    assert home.task.name == "mobile-robot" and len(home.table.rows) == 3
+    assert home.task.name == "mobile-robot"
+    own = [row for row in home.table.rows if not row["entry"].example]
+    assert len(own) == 3 and len(home.table.rows) > 3  # and the bundled examples
     driver.play([{"click": "home.review"}])
     driver.settle()
     review = driver.scene
@@ -70,7 +72,7 @@ def test_review_graph_train_with_tqc_and_replay(studio, tmp_path):
     driver.play([{"click": "review.graph"}])
     driver.settle()
     assert isinstance(driver.scene, GraphScene)
-    assert len(driver.scene.result["rows"]) == 3
+    assert len(driver.scene.result["rows"]) >= 3
     driver.play([{"key": "escape"}, {"key": "escape"}])
     driver.settle()
 
