@@ -27,13 +27,19 @@ MAX_FRAMES = 20000
 
 
 def play(
-    task: str, sessions: Path, steps: list, *, input_spec: str = "keyboard", backend=None
+    task: str,
+    sessions: Path,
+    steps: list,
+    *,
+    input_spec: str = "keyboard",
+    backend=None,
+    first_scene=None,
 ) -> None:
     context = StudioContext(
         task_name=task, sessions_dir=sessions, input_spec=input_spec, operator="alice"
     )
     context.joystick_backend = backend
-    app = App(context, HomeScene(), headless=False)
+    app = App(context, first_scene or HomeScene(), headless=False)
     player = ScriptPlayer(load_script(steps))
     app.frame_before.append(player)
     try:
@@ -64,12 +70,16 @@ def main() -> int:
         "home",
         "record-grid",
         "record-car",
+        "record-highway",
         "record-robot",
         "review",
         "graph",
         "train",
         "replay",
         "calibrate",
+        "study-operator",
+        "study-trial",
+        "study-rating",
     ):
         print(OUT / f"{name}.png")
     return 0
@@ -139,6 +149,18 @@ def take_screenshots(sessions: Path) -> None:
         shot("review", 150),
     ]
     play("car-2d", sessions, car)
+    highway = [
+        {"wait": "jobs", "after": 5},
+        {"key": "r", "after": 5},
+        {"hold": "up", "frames": 12, "after": 2},
+        {"wait": "jobs"},
+        {"hold": "up", "frames": 90, "after": 2},
+        {"hold": "right", "frames": 8, "after": 40},
+        shot("record-highway", 30),
+        {"key": "return"},
+        {"wait": "jobs"},
+    ]
+    play("highway", sessions, highway)
     wheel = [
         {"key": "r", "after": 5},
         {"device": "added", "after": 5},
@@ -159,6 +181,38 @@ def take_screenshots(sessions: Path) -> None:
         shot("record-robot", 400),  # the planner's drive, its laser and the clearance band
     ]
     play("mobile-robot", sessions, robot, input_spec="bot:good")
+    take_study_screenshots(sessions)
+
+
+def take_study_screenshots(sessions: Path) -> None:
+    """Study mode: the operator screen, a trial of the grid study (the synthetic demonstrator
+    plays it) and a rating batch of the bundled survey."""
+    from peg_studio.study.protocol import load_study
+    from peg_studio.ui.study import StudyOperatorScene
+
+    grid = load_study("grid")
+    operator = StudyOperatorScene(grid, sessions / "studies" / grid.id, input_override="bot:good")
+    steps = [
+        {"click": "study.participant", "after": 10},
+        {"text": "P01", "after": 2},
+        shot("study-operator", 10),
+        {"click": "study.start"},
+        {"click": "study.continue", "after": 30},
+        shot("study-trial", 120),  # the countdown before the first practice trial
+    ]
+    play("grid-5x5", sessions, steps, first_scene=operator)
+    survey = load_study("survey")
+    operator = StudyOperatorScene(survey, sessions / "studies" / survey.id)
+    steps = [
+        {"click": "study.participant", "after": 10},
+        {"text": "R01", "after": 2},
+        {"click": "study.start"},
+        {"click": "study.continue", "after": 30},
+        {"click": "rating.avoid_obstacles.4", "after": 60},
+        {"click": "rating.stay_in_workspace.5", "after": 2},
+        shot("study-rating", 90),
+    ]
+    play("car-2d-paper", sessions, steps, first_scene=operator)
 
 
 if __name__ == "__main__":

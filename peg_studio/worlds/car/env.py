@@ -57,7 +57,7 @@ World drawing coordinates are the workspace's, with y up (`world_y_up`).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -69,7 +69,7 @@ from gymnasium import spaces
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
-from peg_studio.sim.render import CanvasRendering, render_metadata
+from peg_studio.sim.render import CanvasRendering, driving_keys_to_action, render_metadata
 from peg_studio.sim.signals import Signal
 from peg_studio.worlds.car.batch import CarBatch
 from peg_studio.worlds.car.layouts import (
@@ -81,7 +81,7 @@ from peg_studio.worlds.car.layouts import (
 )
 from peg_studio.worlds.car.paths import GoalPathDistance, goal_path_distance
 
-__all__ = ["CarConfig", "CarControls", "CarEnv", "CarState", "driving_keys_to_action"]
+__all__ = ["CarConfig", "CarControls", "CarEnv", "CarState"]
 
 SIGNALS = {
     "d_obs": Signal("m"),
@@ -217,21 +217,6 @@ class CarState:
 
     def as_array(self) -> np.ndarray:
         return np.array([getattr(self, name) for name in STATE_FIELDS], dtype=np.float64)
-
-
-def driving_keys_to_action(
-    action_from_controls: Callable[[float, float, float], np.ndarray],
-) -> dict[str, np.ndarray]:
-    """W throttle, S brake, A and D steer, alone or a pedal with a direction: the actions of
-    a driving env's `action_from_controls` for `gymnasium.utils.play`."""
-    pedals = {"": (0.0, 0.0), "w": (1.0, 0.0), "s": (0.0, 1.0)}
-    wheel = {"": 0.0, "a": -1.0, "d": 1.0}
-    return {
-        pedal_key + wheel_key: action_from_controls(steering, throttle, brake)
-        for pedal_key, (throttle, brake) in pedals.items()
-        for wheel_key, steering in wheel.items()
-        if pedal_key + wheel_key
-    }
 
 
 def _wrap_angle(angle: float) -> float:

@@ -56,9 +56,8 @@ from gymnasium import spaces
 from peg_studio.errors import ConfigError
 from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
-from peg_studio.sim.render import CanvasRendering, render_metadata
+from peg_studio.sim.render import CanvasRendering, driving_keys_to_action, render_metadata
 from peg_studio.sim.signals import Signal
-from peg_studio.worlds.car.env import driving_keys_to_action
 from peg_studio.worlds.car.layouts import BoxObstacle, CircleObstacle, Obstacle, rounded_box
 
 __all__ = ["RobotConfig", "RobotEnv", "RobotLayout", "RobotState"]
