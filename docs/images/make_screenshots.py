@@ -71,6 +71,7 @@ def main() -> int:
         "record-grid",
         "record-car",
         "record-highway",
+        "record-robot",
         "review",
         "graph",
         "train",
@@ -173,6 +174,13 @@ def take_screenshots(sessions: Path) -> None:
         shot("calibrate", 20),
     ]
     play("car-2d", sessions, wheel, input_spec="wheel", backend=FakeBackend(FakeJoystick()))
+    robot = [
+        {"wait": "jobs", "after": 5},
+        {"key": "r"},
+        {"wait": "jobs"},
+        shot("record-robot", 400),  # the planner's drive, its laser and the clearance band
+    ]
+    play("mobile-robot", sessions, robot, input_spec="bot:good")
     take_study_screenshots(sessions)
 
 

@@ -81,7 +81,9 @@ class ExpertReward:
         clearance_weight: float,
         goal_bonus: float,
         goal_distance: Callable[[Floats, Floats], Floats] | None = None,
+        power_weight: float = 0.0,
     ) -> None:
+        self.power_weight = power_weight
         self.progress_weight = progress_weight
         self.clearance = clearance
         self.clearance_weight = clearance_weight
@@ -103,6 +105,8 @@ class ExpertReward:
         self._previous = distance
         d_obs = np.asarray(signals["d_obs"], dtype=float)
         reward -= self.clearance_weight * np.maximum(0.0, self.clearance - d_obs)
+        if self.power_weight:
+            reward -= self.power_weight * np.asarray(signals["power"], dtype=float)
         return reward + np.where(reached, self.goal_bonus, 0.0)
 
     def violation(self) -> Floats:
@@ -114,6 +118,7 @@ EXPERT_DEFAULTS: dict[str, float] = {
     "progress_weight": 1.0,
     "clearance": 4.0,
     "clearance_weight": 0.5,
+    "power_weight": 0.0,
 }
 """The expert reward's weights unless told otherwise (`ExpertRewardWrapper`'s defaults)."""
 _ONE = np.zeros(1, dtype=np.int64)
@@ -125,7 +130,10 @@ class _SpecRewardWrapper(gymnasium.Wrapper):
     `info["goal_reached"]`.
 
     `step_cost` is taken every step, so that standing still short of the goal
-    costs something and PPO does not settle there (ours)."""
+    costs something and PPO does not settle there (ours). The goal is reached when
+    every soft spec holds (the judge's verdict) or, with `goal_event`, when the env's
+    `info["event"]` says so (a task whose soft specs include a preference besides the
+    goal, as the robot's low power)."""
 
     def __init__(
         self,
@@ -134,6 +142,7 @@ class _SpecRewardWrapper(gymnasium.Wrapper):
         penalty: float,
         step_cost: float,
         terms: RewardTerms,
+        goal_event: str | None = None,
     ) -> None:
         super().__init__(env)
         check_costs(penalty, step_cost)
@@ -141,6 +150,7 @@ class _SpecRewardWrapper(gymnasium.Wrapper):
         self.penalty = float(penalty)
         self.step_cost = float(step_cost)
         self.terms = terms
+        self.goal_event = goal_event
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         observation, info = self.env.reset(**kwargs)
@@ -155,6 +165,8 @@ class _SpecRewardWrapper(gymnasium.Wrapper):
         observation, _, terminated, truncated, info = self.env.step(action)
         signals = info["signals"]
         violated, reached = self.judge.update(signals)
+        if self.goal_event is not None:
+            reached = info.get("event") == self.goal_event
         reward = self.terms.step(_one(signals), np.array([reached]))[0] - self.step_cost
         if violated:
             reward += self.terms.violation()[0] - self.penalty
@@ -203,17 +215,19 @@ class LearnedRewardWrapper(_SpecRewardWrapper):
         forfeit: bool = False,
         goal_bonus: float = 50.0,
         step_cost: float = 0.0,
+        goal_event: str | None = None,
     ) -> None:
         judge = judge if judge is not None else TaskMonitor(_need_task(task))
         terms = LearnedReward(model, 1, scale=scale, forfeit=forfeit, goal_bonus=goal_bonus)
-        super().__init__(env, judge, penalty, step_cost, terms)
+        super().__init__(env, judge, penalty, step_cost, terms, goal_event)
 
 
 class ExpertRewardWrapper(_SpecRewardWrapper):
-    """A hand-written car reward, as the paper's expert reward on the MiR100 robot:
+    """A hand-written reward, as the paper's expert reward on the MiR100 robot:
     progress towards the goal, a penalty for coming closer to obstacles than
-    `clearance` (beyond the hard margin), a bonus on reaching the goal, and the same
-    `-penalty` and termination on a hard violation as the learned reward.
+    `clearance` (beyond the hard margin), `power_weight` times the `power` signal (the
+    robot's motors; 0 for the car, which has none), a bonus on reaching the goal, and
+    the same `-penalty` and termination on a hard violation as the learned reward.
 
     Progress is measured along the straight line to the goal, or with `path=True`
     (ours) along the shortest path that keeps `clearance` from the obstacles
@@ -232,11 +246,12 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
         goal_bonus: float = 50.0,
         step_cost: float = 0.0,
         path: bool = False,
+        goal_event: str | None = None,
         **weights: float,
     ) -> None:
         judge = judge if judge is not None else TaskMonitor(_need_task(task))
         terms = expert_reward(1, env.unwrapped, goal_bonus=goal_bonus, path=path, **weights)
-        super().__init__(env, judge, penalty, step_cost, terms)
+        super().__init__(env, judge, penalty, step_cost, terms, goal_event)
 
 
 def expert_reward(
@@ -244,7 +259,7 @@ def expert_reward(
 ) -> ExpertReward:
     """The expert reward's terms for n cars like `car` (an unwrapped car env, which gives
     `goal_path_distance`); `weights` override `EXPERT_DEFAULTS` (progress_weight,
-    clearance, clearance_weight)."""
+    clearance, clearance_weight, power_weight)."""
     unknown = set(weights) - set(EXPERT_DEFAULTS)
     if unknown:
         raise ConfigError(

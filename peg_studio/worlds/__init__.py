@@ -17,7 +17,7 @@ Example:
     >>> world_of("peg_studio/GridWorld-v0").name
     'grid'
     >>> [world.name for world in all_worlds()]
-    ['grid', 'car', 'highway']
+    ['grid', 'car', 'highway', 'robot']
 """
 
 from __future__ import annotations
@@ -40,7 +40,12 @@ __all__ = [
     "world_of",
 ]
 
-WORLD_PACKAGES = ("peg_studio.worlds.grid", "peg_studio.worlds.car", "peg_studio.worlds.highway")
+WORLD_PACKAGES = (
+    "peg_studio.worlds.grid",
+    "peg_studio.worlds.car",
+    "peg_studio.worlds.highway",
+    "peg_studio.worlds.robot",
+)
 """Every world, by package, in the order the studio and `peg-studio tasks` list them."""
 
 
@@ -84,6 +89,9 @@ class World:
     """The file name pattern of a trained policy in its folder ("policy.npz", "ppo_*.pt")."""
     previews_rewards: bool = False
     """Whether the recipe can show the inferred rewards before training (a heatmap)."""
+    agents: tuple[str, ...] = ()
+    """Learners a person chooses between (the recipe's `agent` option, the first the default);
+    empty when the world has the one `learner`."""
 
     @property
     def recipe(self) -> Any:
