@@ -667,7 +667,9 @@ def ranking(Z: object, graph: nx.DiGraph, spec_names: Sequence[str]) -> Ranking:
     return Ranking(weights, scores, rank(scores))
 
 
-def z_matrix(rho: object, scales: Sequence[float] | None = None) -> NDArray[np.float64]:
+def z_matrix(
+    rho: object, scales: Sequence[float] | NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
     """Bound robustness with ``Z[i, j] = tanh(rho[i, j] / scale_j)`` (docs/method.md §2).
 
     Parameters

@@ -539,7 +539,7 @@ def score_paths(
         total=len(files),
         initializer=_start_worker,
         initargs=(tasks,),
-        lost=lambda unit: [ScoreError(path, LOST_WORKER) for path in unit[0]],
+        lost=_lost_chunk,
     )
     results = [result for chunk_results in chunked for result in chunk_results]
     return _rank(results, tasks, graph, aggregate=aggregate, hard_above_soft=hard_above_soft)
@@ -549,6 +549,12 @@ LOST_WORKER = (
     "the process scoring this file died (killed, or out of memory) in each of "
     f"{POOL_ATTEMPTS} tries; score it alone (--workers 1) to see why"
 )
+
+
+def _lost_chunk(unit: tuple[Any, ...]) -> list[_Result | ScoreError | Skipped]:
+    """A chunk whose worker died in every try: each of its files is an error, the rest of
+    the batch stands."""
+    return [ScoreError(path, LOST_WORKER) for path in unit[0]]
 
 
 def _chunks(files: Sequence[str], workers: int) -> list[list[str]]:
