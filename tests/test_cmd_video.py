@@ -12,8 +12,8 @@ from peg_studio.cli import main
 from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.session import read_session
 
-CAR = EXAMPLES_DIR / "car-2d-paper-synthetic_good-20261216T225746Z-1.pegs"
-GRID = EXAMPLES_DIR / "grid-5x5-synthetic_good-20261212T072824Z-1.pegs"
+CAR = next(EXAMPLES_DIR.glob("car-2d-paper-synthetic_good-*-1.pegs"))
+GRID = next(EXAMPLES_DIR.glob("grid-5x5-synthetic_good-*-1.pegs"))
 
 
 def test_each_session_becomes_an_mp4_with_a_frame_per_state(tmp_path, capsys):
