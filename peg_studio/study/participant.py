@@ -255,7 +255,8 @@ class ParticipantRun:
                     f"{header['condition']!r}, not {condition!r}; resume without --condition"
                 )
             run = cls(study, folder, log)
-            log.append("resumed")
+            if not log.of_type("finished"):  # a finished participant has nothing to resume
+                log.append("resumed")
             return run
         except BaseException:
             log.close()
