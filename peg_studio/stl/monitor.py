@@ -47,6 +47,7 @@ import numpy as np
 
 from peg_studio.errors import SpecError
 from peg_studio.stl import ast, kernels
+from peg_studio.stl.corners import CornerMonitor
 from peg_studio.stl.offline import (
     Evaluation,
     as_formula,
@@ -105,11 +106,8 @@ def _unbounded_future(node: ast.Formula) -> bool:
     return any(isinstance(sub, _FUTURE) and sub.interval is None for sub in ast.walk(node))
 
 
-def _refuse(node: ast.Node, why: str) -> SpecError:
-    return SpecError(
-        f"live monitoring is not supported for {node}: {why}; score the recording with "
-        "robustness() instead"
-    )
+class _BeyondFastPaths(Exception):
+    """The formula needs the corner monitor (`corners.py`): open values under open values."""
 
 
 # --- operators at the top over propositional operands: their value at t = 0 only -------------
@@ -391,7 +389,11 @@ class PrefixMonitor:
         self._leaves: dict[int, _Leaf] = {}  # top-level nodes over propositional operands
         self._nested: dict[int, list[_Nested]] = {}
         """Per G/F at the top over unbounded operators, one fold per piece of its operand."""
-        self._plan(self.formula, top=True)
+        self._corners: CornerMonitor | None = None
+        try:
+            self._plan(self.formula, top=True)
+        except _BeyondFastPaths:
+            self._corners = CornerMonitor(self.formula, self._context)
         self._names = sorted(self.signals)
         self.finals = {id(node): _Stream() for node in self._finite}
         self._running: dict[int, list[float]] = {id(node): [] for node in self._top}
@@ -435,7 +437,7 @@ class PrefixMonitor:
         horizons = [self._plan(child, top=False) for child in operands]
         horizon = max(horizons, default=0.0)
         if math.isinf(horizon) or (unbounded and not top):
-            raise _refuse(node, "an operator without a bound inside another temporal operator")
+            raise _BeyondFastPaths
         if unbounded:
             horizon = INF
         elif isinstance(node, _FUTURE) and window is not None:
@@ -486,15 +488,11 @@ class PrefixMonitor:
         current = piece
         while not (isinstance(current, _UNBOUNDED_INNER) and current.interval is None):
             if not isinstance(current, _LATTICE):
-                raise _refuse(
-                    outer,
-                    f"an operator without a bound inside {type(current).__name__.lower()} "
-                    "inside another temporal operator",
-                )
+                raise _BeyondFastPaths
             operands = _operands(current)
             open_positions = [i for i, child in enumerate(operands) if _unbounded_future(child)]
             if len(open_positions) > 1:
-                raise _refuse(outer, "two operators without a bound under one temporal operator")
+                raise _BeyondFastPaths
             (position,) = open_positions
             for index, child in enumerate(operands):
                 if index != position:
@@ -503,7 +501,7 @@ class PrefixMonitor:
             current = operands[position]
         for operand in _operands(current):
             if _unbounded_future(operand):
-                raise _refuse(outer, "an operator without a bound inside two temporal operators")
+                raise _BeyondFastPaths
             self._plan(operand, top=False)
         return _Nested(self, always, window, path, current)
 
@@ -524,7 +522,10 @@ class PrefixMonitor:
         self._context.signals = {name: float(step_signals[name]) for name in self._names}
         step = self.steps
         self.steps += 1
-        with np.errstate(all="ignore"):  # 0/0 is reported by Evaluation.defined
+        with np.errstate(all="ignore"):
+            if self._corners is not None:
+                self.value = self._corners.update()
+                return self.value  # 0/0 is reported by Evaluation.defined
             for leaf in self._leaves.values():
                 leaf.update(step, self._context)
             for node in self._finite:  # children first: each node's open values once a step
