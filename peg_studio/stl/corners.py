@@ -83,6 +83,15 @@ class _Node:
     tail: np.ndarray = field(default_factory=lambda: np.empty((1, 0)))  # from `first`
     first: int = 0
     parents: list[_Node] = field(default_factory=list)
+    temporal: bool = False
+    before: int = 0  # how far before t its value at t reads its operands
+    ahead: float = 0  # and how far after (inf: to the end)
+    carries: bool = False  # an unbounded past operator: reads its own value before t
+
+    def __post_init__(self) -> None:
+        self.temporal = ast.is_temporal(self.formula)
+        self.before, self.ahead = self.reach()
+        self.carries = isinstance(self.formula, _PAST) and self.window is None
 
     @property
     def pin(self) -> float:
@@ -138,7 +147,7 @@ class CornerMonitor:
         literals = 2 * len(unbounded)
         self.corners = 1 << literals
         corners = np.arange(self.corners)
-        self.bits = [(corners >> i) & 1 == 1 for i in range(literals)]
+        self.bits = ((corners[None, :] >> np.arange(literals)[:, None]) & 1) == 1
         swapped = np.zeros_like(corners)
         for i in range(literals):
             swapped |= ((corners >> (i ^ 1)) & 1) << i
@@ -172,7 +181,7 @@ class CornerMonitor:
         if need in node.needs:
             return
         node.needs.append(need)
-        ahead = node.reach()[1]
+        ahead = node.ahead
         for child in node.children:
             self._need(child, INF if _unbounded(node.formula) else need + ahead)
 
@@ -219,10 +228,8 @@ class CornerMonitor:
     def _set(self, node: _Node, value: float) -> None:
         self.literal_values[2 * node.variable] = value
         self.literal_values[2 * node.variable + 1] = -value
-        weights = np.full(self.corners, INF)
-        for bit, literal in zip(self.bits, self.literal_values, strict=True):
-            weights[bit] = np.minimum(weights[bit], literal)
-        self.weights = weights
+        chosen = np.where(self.bits, self.literal_values[:, None], INF)
+        self.weights = np.min(chosen, axis=0, initial=INF)
 
     # --- one step ----------------------------------------------------------------------------
 
@@ -243,18 +250,18 @@ class CornerMonitor:
     def _advance(self, node: _Node, n: int) -> None:
         """Move the frontier on, storing the corner arrays of the samples it passes."""
         old = node.frontier
-        if not ast.is_temporal(node.formula):
+        if not node.temporal:
             value = float(evaluate(node.formula, self.context))
             node.stored[n - 1] = np.full(self.corners, value)
             node.frontier = n
             return
-        ahead = node.reach()[1]
+        ahead = node.ahead
         reached = min(child.frontier for child in node.children)
         new = reached if math.isinf(ahead) else max(reached - int(ahead), 0)
         if new <= old:
             return
         end = self._variable(node) if node.variable >= 0 else None
-        carry = self._stored(node, old - 1, old) if old and self._carries(node) else None
+        carry = self._stored(node, old - 1, old) if old and node.carries else None
         values = self._apply(node, old, new, self._stored, end, carry)
         if node.variable >= 0:
             self._substitute(node, values[:, 0])
@@ -262,25 +269,21 @@ class CornerMonitor:
             node.stored[t] = values[:, column]
         node.frontier = new
 
-    @staticmethod
-    def _carries(node: _Node) -> bool:
-        """An unbounded past operator: its value before the samples computed is read."""
-        return isinstance(node.formula, _PAST) and node.window is None
 
     def _trim(self, node: _Node) -> None:
         """Forget stored samples no parent reads any more (the top's pinned ones stay)."""
         keep = node.frontier
         for parent in node.parents:
             if not parent.direct:
-                keep = min(keep, parent.frontier - parent.reach()[0])
-        if self._carries(node):
+                keep = min(keep, parent.frontier - parent.before)
+        if node.carries:
             keep = min(keep, node.frontier - 1)  # its own value before its frontier
         pin = node.pin
         for t in [t for t in node.stored if t < keep and t > pin]:
             del node.stored[t]
 
     def _evaluate_tail(self, node: _Node, n: int) -> None:
-        if not ast.is_temporal(node.formula) and not node.direct:
+        if not node.temporal:
             node.first, node.tail = n, np.empty((1, 0))
             return
         if node.direct:
@@ -288,7 +291,7 @@ class CornerMonitor:
         else:
             node.first, last = node.frontier, n
         carry = None
-        if node.first and self._carries(node):
+        if node.first and node.carries:
             carry = self._values(node, node.first - 1, node.first)
         node.tail = self._apply(node, node.first, last, self._values, None, carry)
         if node.variable >= 0:
@@ -329,7 +332,7 @@ class CornerMonitor:
         values); `end` is an unbounded future operator's value after the last sample read
         (its variable), `carry` an unbounded past operator's own value at lo - 1."""
         formula, window = node.formula, node.window
-        before, ahead = node.reach()
+        before, ahead = node.before, node.ahead
         start = max(lo - before, 0)
         stop = self.steps if math.isinf(ahead) else hi + int(ahead)
         operands = [read(child, start, stop) for child in node.children]
@@ -338,18 +341,10 @@ class CornerMonitor:
         rows = max(operand.shape[0] for operand in operands)
         if hi <= lo:
             return np.empty((rows, 0))
-        if rows > 1:
-            operands = [np.broadcast_to(op, (rows, length)).copy() for op in operands]
         if end is not None:  # p = q = y after the last sample: the recursion starts at y
-            operands = [
-                np.concatenate((op, np.broadcast_to(end, (op.shape[0], 1))), axis=1)
-                for op in operands
-            ]
+            operands = [np.concatenate((op, end), axis=1) for op in operands]
         if carry is not None:  # p = q = own value before lo: the recursion carries it on
-            operands = [
-                np.concatenate((np.broadcast_to(carry, (op.shape[0], 1)), op), axis=1)
-                for op in operands
-            ]
+            operands = [np.concatenate((carry, op), axis=1) for op in operands]
         values = self._kernel(formula, window, operands)
         offset = lo - start + (1 if carry is not None else 0)
         return values[:, offset : offset + hi - lo]

@@ -76,19 +76,43 @@ def test_task_spec_with_params_and_units():
     assert monitor.steps == 4
 
 
+def _distance_under_unbounded(formula: ast.Formula) -> bool:
+    """An iff/xor with an unbounded future operator inside, under one: the shape no bounded
+    state can monitor exactly (docs/method.md 1.5)."""
+    return any(
+        isinstance(inner, ast.Iff | ast.Xor) and any(map(_unbounded, ast.walk(inner)))
+        for outer in ast.walk(formula)
+        if _unbounded(outer)
+        for child in ast.children(outer)
+        if isinstance(child, ast.Formula)
+        for inner in ast.walk(child)
+    )
+
+
+def _unbounded(node: ast.Node) -> bool:
+    return isinstance(node, ast.Always | ast.Eventually | ast.Until | ast.Unless) and (
+        node.interval is None
+    )
+
+
 @pytest.mark.parametrize(
-    ("formula", "why"),
-    [
-        ("F[0,5](G[0,2](F x > 0))", "without a bound inside always inside another temporal"),
-        ("once(F x > 0)", "an operator without a bound inside another temporal"),
-        ("G(F x > 0 or F y > 0)", "two operators without a bound under one temporal"),
-        ("G((F x > 0) iff y > 0)", "an operator without a bound inside iff inside another"),
-        ("G(F(G x > 0))", "an operator without a bound inside two temporal operators"),
-    ],
+    "formula",
+    ["G((F x > 0) iff y > 0)", "F(not ((G x > 0) xor y > 0))", "(x > 0) U (y > 0 and (F x > 0) iff y > 1)"],
 )
-def test_open_values_one_clamp_cannot_hold_are_refused(formula, why):
-    with pytest.raises(SpecError, match=f"live monitoring is not supported.*{why}"):
+def test_a_distance_to_an_open_value_under_an_unbounded_operator_is_refused(formula):
+    with pytest.raises(SpecError, match=r"live monitoring is not supported .* iff and xor measure"):
         PrefixMonitor(formula)
+
+
+def test_g_of_xor_with_an_open_value_reads_the_distance_to_every_past_sample():
+    # the lower bound of docs/method.md 1.5: after the prefix below and one sample p = q' = y,
+    # G(xor(F p, q)) is the distance from y to the set of past q values, for any y
+    rng = np.random.default_rng(4)
+    past_q = rng.uniform(0, 1, size=12)
+    for y in rng.uniform(0, 1, size=20):
+        trace = {"p": np.append(np.full(12, -100.0), y), "q": np.append(past_q, 1000.0)}
+        value = robustness("G((F p > 0) xor (q > 0))", trace)[0]
+        assert value == np.min(np.abs(y - past_q))
 
 
 def _prefix_values(formula, trace, params=None, dt=None):
@@ -118,15 +142,13 @@ def test_formulas_of_the_whole_grammar_match_offline_robustness_on_every_prefix_
     for _ in range(400):
         formula = random_formula(rng, int(rng.integers(1, 5)))
         trace = random_signals(rng, int(rng.integers(1, 40)))
-        try:
-            live = _prefix_values(formula, trace)
-        except SpecError as error:
-            assert "live monitoring is not supported" in str(error)
-            assert "without a bound" in str(error)
+        if _distance_under_unbounded(formula):
+            with pytest.raises(SpecError, match="iff and xor measure"):
+                PrefixMonitor(formula)
             continue
         monitored += 1
-        assert live == _expected_on_prefixes(formula, trace), formula
-    assert monitored > 340
+        assert _prefix_values(formula, trace) == _expected_on_prefixes(formula, trace), formula
+    assert monitored >= 396
 
 
 @pytest.mark.parametrize(
@@ -144,6 +166,16 @@ def test_formulas_of_the_whole_grammar_match_offline_robustness_on_every_prefix_
         "F[0,100](not (q > 0 implies (p > -1) unless (q > 1.5)))",
         "F[0,5](p > 1 U q > 1)",
         "G(F p > 1 and (q > 0 -> F q > 1.5) and G[0,3] p > -2)",
+        # two or more open values at once: the corner monitor
+        "once(F p > 0)",
+        "p > 0 since (G q > 0)",
+        "(G p > 0) U q > 0",
+        "G(F(G p > 0))",
+        "G(F p > 0 or F q > 0)",
+        "F[0,5](G[0,2](F p > 1))",
+        "G(historically[0,4](F p > 1) -> prev(G q > -2) or rise(F q > 1))",
+        "F[0,3]((F p > 0) iff q > 0) and G(p > 0 -> F(q > 0 and F[0,20] p > 1))",
+        "G(not (F p > 1 unless (q > 0 U p > 1.5)))",
     ],
 )
 def test_unbounded_operators_inside_g_and_f_match_offline_robustness_on_long_takes(formula):
