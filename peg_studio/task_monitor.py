@@ -47,8 +47,8 @@ class TaskMonitor:
     >>> monitor.values
     [1.0, 1.0, 1.0]
 
-    Raises SpecError at `reset` for a spec whose open values the live monitor
-    cannot hold, such as `once(F p)` (`PrefixMonitor` says why).
+    Every formula a task file can hold is monitored (`load_task` refuses the one shape
+    that cannot be, `check_monitorable`).
     """
 
     def __init__(self, task: Task, *, dt: float | None = None) -> None:

@@ -53,7 +53,14 @@ from peg_studio.errors import ConfigError, PegError
 from peg_studio.paths import TASKS_DIR
 from peg_studio.sim.config import config_from_mapping
 from peg_studio.sim.signals import SIGNAL_TYPES, Signal
-from peg_studio.stl import Formula, check_bounds, param_names, parse, signal_names
+from peg_studio.stl import (
+    Formula,
+    check_bounds,
+    check_monitorable,
+    param_names,
+    parse,
+    signal_names,
+)
 from peg_studio.stl.parser import tokenize
 from peg_studio.worlds import env_ids
 
@@ -425,10 +432,12 @@ def _build_spec(raw: Any, where: str, vocabulary: Vocabulary) -> Spec:
 
 def _check_formula(text: str, written: str, where: str, vocabulary: Vocabulary) -> None:
     """`text` (the `written` formula with its sub-formulas expanded) parses, fits the
-    control period, and names only the vocabulary's signals and params."""
+    control period, can be monitored live, and names only the vocabulary's signals and
+    params."""
     try:
         formula = parse(text)
         check_bounds(formula, vocabulary.step_seconds)
+        check_monitorable(formula)
     except PegError as error:
         raise ConfigError(f"{where}: {error}") from error
     unknown_signals = sorted(signal_names(formula) - {*vocabulary.signals, *vocabulary.params})

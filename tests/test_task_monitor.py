@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import pytest
 
 from peg_studio import stl
-from peg_studio.errors import PegError, SpecError
+from peg_studio.errors import PegError
 from peg_studio.paths import EXAMPLES_DIR
 from peg_studio.session import read_session
 from peg_studio.task_monitor import TaskMonitor, Verdict
@@ -76,9 +76,10 @@ def test_time_bounds_are_in_seconds_with_the_step_period():
     assert monitor.values == [-4.0]
 
 
-def test_an_update_before_an_episode_and_a_nested_temporal_spec_are_refused():
+def test_an_update_before_an_episode_is_refused_and_a_nested_open_spec_is_monitored():
     monitor = TaskMonitor(_specs(Spec("nested", "once(F(x > 0))")))
     with pytest.raises(PegError, match=r"no episode: reset\(params\)"):
         monitor.update({"x": 1.0})
-    with pytest.raises(SpecError, match="without a bound inside another temporal operator"):
-        monitor.reset(None)
+    monitor.reset(None)
+    assert [monitor.update({"x": x}).goal_reached for x in (-1.0, 2.0)] == [False, True]
+    assert monitor.values == [2.0]

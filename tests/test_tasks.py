@@ -129,6 +129,11 @@ def test_same_file_same_hash(tmp_path):
         ),
         ("scale = 2.0", "scale = 0", r"specs\[1\]: scale must be a number > 0"),
         (
+            'formula = "G(d_obs >= 1)"',
+            'formula = "G((F d_obs >= 1) iff d_goal < 1)"',
+            r"specs\[0\]: formula: live monitoring is not supported .* iff and xor measure",
+        ),
+        (
             'name = "reach_goal"',
             'name = "avoid_obstacles"',
             r"duplicate spec name 'avoid_obstacles'",

@@ -6,6 +6,7 @@
 """
 
 from peg_studio.stl.ast import Formula
+from peg_studio.stl.corners import check_monitorable
 from peg_studio.stl.explain import Explanation, explain
 from peg_studio.stl.monitor import PrefixMonitor
 from peg_studio.stl.offline import (
@@ -25,6 +26,7 @@ __all__ = [
     "Formula",
     "PrefixMonitor",
     "check_bounds",
+    "check_monitorable",
     "explain",
     "normalize",
     "param_names",

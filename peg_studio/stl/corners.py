@@ -51,13 +51,15 @@ INF = math.inf
 _FUTURE = (ast.Always, ast.Eventually, ast.Until, ast.Unless)
 _PAST = (ast.Historically, ast.Once, ast.Since)
 _DISTANCES = (ast.Iff, ast.Xor)
+_Binary = Callable[[np.ndarray, np.ndarray], np.ndarray]
+_MIN, _MAX = cast(_Binary, np.minimum), cast(_Binary, np.maximum)
 
 
 def _operands(node: ast.Formula) -> tuple[ast.Formula, ...]:
     return cast(tuple[ast.Formula, ...], ast.children(node))
 
 
-def _unbounded(node: ast.Formula) -> bool:
+def _unbounded(node: ast.Node) -> bool:
     return isinstance(node, _FUTURE) and node.interval is None
 
 
@@ -67,6 +69,24 @@ def _holds_unbounded(node: ast.Formula) -> bool:
 
 def _reverse(values: np.ndarray) -> np.ndarray:
     return values[..., ::-1]
+
+
+def check_monitorable(formula: ast.Formula) -> None:
+    """Raise SpecError for the one shape no live monitor can hold in bounded memory: an iff
+    or xor over an unbounded future operator, under one (docs/method.md 1.5)."""
+    for outer in ast.walk(formula):
+        if not isinstance(outer, _FUTURE) or outer.interval is not None:
+            continue
+        for operand in _operands(outer):
+            for inner in ast.walk(operand):
+                if isinstance(inner, _DISTANCES) and _holds_unbounded(inner):
+                    raise SpecError(
+                        f"live monitoring is not supported for {inner}: iff and xor measure "
+                        f"|a - b|, and under {outer} over every sample that needs the whole "
+                        "take kept (docs/method.md 1.5); write iff as (a -> b) and (b -> a), "
+                        "xor as (a and not b) or (b and not a), or give the outer operator "
+                        "a bound"
+                    )
 
 
 @dataclass(eq=False)
@@ -117,6 +137,7 @@ class CornerMonitor:
     """The prefix's robustness at t = 0 of any formula, one `update` per step (see module)."""
 
     def __init__(self, formula: ast.Formula, context: Evaluation) -> None:
+        check_monitorable(formula)
         self.context = context
         self.nodes: list[_Node] = []  # children before parents
         by_id: dict[int, _Node] = {}
@@ -129,18 +150,6 @@ class CornerMonitor:
                 or _unbounded(node.formula)
             )
             node.constant = not _holds_unbounded(node.formula)
-            if (
-                isinstance(node.formula, _DISTANCES)
-                and not node.constant
-                and math.isinf(max(node.needs))
-            ):
-                raise SpecError(
-                    f"live monitoring is not supported for {node.formula}: iff and xor measure "
-                    "|a - b|, and over every sample under an operator without a bound that "
-                    "needs the whole take kept (docs/method.md 1.5); write iff as "
-                    "(a -> b) and (b -> a), xor as (a and not b) or (b and not a), or give the "
-                    "outer operator a bound"
-                )
         unbounded = [node for node in self.nodes if _unbounded(node.formula)]
         for index, node in enumerate(unbounded):
             node.variable = index
@@ -197,9 +206,8 @@ class CornerMonitor:
     # --- corner arrays -----------------------------------------------------------------------
 
     def _negate(self, values: np.ndarray) -> np.ndarray:
-        if values.shape[0] == 1:
-            return np.negative(values)
-        return np.negative(values[self.negation])
+        negated: np.ndarray = np.negative(values if values.shape[0] == 1 else values[self.negation])
+        return negated
 
     def _variable(self, node: _Node) -> np.ndarray:
         return np.where(self.bits[2 * node.variable], INF, -INF)[:, None]
@@ -223,7 +231,8 @@ class CornerMonitor:
 
     def _interpolate(self, values: np.ndarray) -> np.ndarray:
         """Corner arrays (corners, k) at the variables' current values: (1, k)."""
-        return np.max(np.minimum(values, self.weights[:, None]), axis=0, keepdims=True)
+        best: np.ndarray = np.max(np.minimum(values, self.weights[:, None]), axis=0, keepdims=True)
+        return best
 
     def _set(self, node: _Node, value: float) -> None:
         self.literal_values[2 * node.variable] = value
@@ -268,7 +277,6 @@ class CornerMonitor:
         for column, t in enumerate(range(old, new)):
             node.stored[t] = values[:, column]
         node.frontier = new
-
 
     def _trim(self, node: _Node) -> None:
         """Forget stored samples no parent reads any more (the top's pinned ones stay)."""
@@ -353,15 +361,19 @@ class CornerMonitor:
         self, formula: ast.Formula, window: tuple[int, int] | None, ops: list[np.ndarray]
     ) -> np.ndarray:
         negate = self._negate
+        low, high = (
+            cast(Callable[..., np.ndarray], np.minimum),
+            cast(Callable[..., np.ndarray], np.maximum),
+        )
         match formula:
             case ast.Not():
                 return negate(ops[0])
             case ast.And():
-                return np.minimum(ops[0], ops[1])
+                return _MIN(ops[0], ops[1])
             case ast.Or():
-                return np.maximum(ops[0], ops[1])
+                return _MAX(ops[0], ops[1])
             case ast.Implies():
-                return np.maximum(negate(ops[0]), ops[1])
+                return _MAX(negate(ops[0]), ops[1])
             case ast.Iff() | ast.Xor():  # constant corners, or values
                 return np.asarray(combine(formula, ops[0], ops[1]))
             case ast.Next():
@@ -370,7 +382,7 @@ class CornerMonitor:
                 return kernels.shift(ops[0], -1, INF)
             case ast.Rise() | ast.Fall():
                 now = ops[0] if isinstance(formula, ast.Rise) else negate(ops[0])
-                return np.minimum(negate(kernels.shift(now, -1, -INF)), now)
+                return _MIN(negate(kernels.shift(now, -1, -INF)), now)
             case ast.Always() | ast.Eventually():
                 ufunc = np.minimum if isinstance(formula, ast.Always) else np.maximum
                 if window is None:

@@ -97,7 +97,11 @@ def _unbounded(node: ast.Node) -> bool:
 
 @pytest.mark.parametrize(
     "formula",
-    ["G((F x > 0) iff y > 0)", "F(not ((G x > 0) xor y > 0))", "(x > 0) U (y > 0 and (F x > 0) iff y > 1)"],
+    [
+        "G((F x > 0) iff y > 0)",
+        "F(not ((G x > 0) xor y > 0))",
+        "(x > 0) U (y > 0 and (F x > 0) iff y > 1)",
+    ],
 )
 def test_a_distance_to_an_open_value_under_an_unbounded_operator_is_refused(formula):
     with pytest.raises(SpecError, match=r"live monitoring is not supported .* iff and xor measure"):
