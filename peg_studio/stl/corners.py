@@ -361,10 +361,6 @@ class CornerMonitor:
         self, formula: ast.Formula, window: tuple[int, int] | None, ops: list[np.ndarray]
     ) -> np.ndarray:
         negate = self._negate
-        low, high = (
-            cast(Callable[..., np.ndarray], np.minimum),
-            cast(Callable[..., np.ndarray], np.maximum),
-        )
         match formula:
             case ast.Not():
                 return negate(ops[0])
