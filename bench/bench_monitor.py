@@ -1,14 +1,15 @@
 """Live monitoring: the cost of one step stays flat as the take grows, simple specs stay cheap.
 
-    .venv/bin/python bench/bench_monitor.py [--steps 100000] [--baselines 22a0940 26d9186]
+    .venv/bin/python bench/bench_monitor.py [--steps 100000] [--baselines 22a0940 26d9186 155e30b]
 
 For each formula, a `PrefixMonitor` is fed 1e5 random samples; the table gives
 the median cost of a step over the 1,000 steps ending at step 1e3, 1e4 and 1e5
 (the median: other processes on the machine add spikes) and the CPU time of
 the whole run per step. Side by side, in the same run: the monitors of
 `--baselines` (git revisions; by default the last one before nested formulas
-were monitored, and the one that monitored nested bounded formulas first;
-"-" where it refused the formula) at 1e4 steps, and what
+were monitored, the one that monitored nested bounded formulas first, and the
+last one before open values under open values were; "-" where it refused the
+formula) at 1e4 steps, and what
 recomputing the whole prefix offline costs at 1e4 samples, once a step (the
 way to get a nested formula's live value without the monitor).
 """
@@ -45,6 +46,14 @@ NESTED_UNBOUNDED = (
     "F(G q > -3)",
     "G(p > 0 -> F(q > 1 and next p > 0))",
     "G[0,500](p > 1 -> F[0,20] q > 0 or G q > -4)",
+)
+OPEN_UNDER_OPEN = (
+    "once(F p > 0)",
+    "p > 0 since (G q > 0)",
+    "(G p > 0) U q > 0",
+    "G(F(G p > 0))",
+    "G(F p > 0 or F q > 0)",
+    "F[0,5](G[0,2](F p > 1))",
 )
 CHECKPOINTS = (1_000, 10_000, 100_000)
 WINDOW = 1_000  # steps before each checkpoint
@@ -95,7 +104,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=CHECKPOINTS[-1])
     parser.add_argument(
-        "--baselines", nargs="*", default=["22a0940", "26d9186"], metavar="REVISION"
+        "--baselines", nargs="*", default=["22a0940", "26d9186", "155e30b"], metavar="REVISION"
     )
     args = parser.parse_args()
     rng = np.random.default_rng(0)
@@ -116,6 +125,7 @@ def main() -> None:
         ("simple", SIMPLE),
         ("nested, bounded inside", NESTED_BOUNDED),
         ("nested, unbounded inside", NESTED_UNBOUNDED),
+        ("open values under open values", OPEN_UNDER_OPEN),
     ):
         print(f"| *{group}* |" + " |" * columns)
         for formula in formulas:
