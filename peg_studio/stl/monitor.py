@@ -29,11 +29,12 @@ Three kinds of sub-formula, chosen when the monitor is built:
   float operations a step, then the open samples. `G(a and b)` is monitored as
   `G a and G b`, `F(a or b)` as `F a or F b`, each with one such inner operator.
 
-Cost per step: O(nodes x horizon), whatever the trace's length. Refused with
-a SpecError naming the operator: other unbounded future operators inside a
-temporal operator (`G(F p or F q)`, `G(iff(F p, q))`, `G(F(G p))`,
-`once(F p)`, `F[0,5](G[0,2](F p))`), whose values at every sample stay open
-in ways one clamp of one value cannot hold.
+Cost per step: O(nodes x horizon), whatever the trace's length. Every other
+formula (unbounded future operators under other temporal operators in any
+other way: `once(F p)`, `G(F(G p))`, `G(F p or F q)`, `(G p) U q`), whose
+values at every sample stay open in ways one clamp of one value cannot hold,
+goes to the corner monitor (`corners.py`): every open value a lattice
+expression in one variable per unbounded operator, exact on every prefix too.
 """
 
 from __future__ import annotations
