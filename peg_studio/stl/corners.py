@@ -51,6 +51,7 @@ INF = math.inf
 _FUTURE = (ast.Always, ast.Eventually, ast.Until, ast.Unless)
 _PAST = (ast.Historically, ast.Once, ast.Since)
 _DISTANCES = (ast.Iff, ast.Xor)
+_NEGATING = (ast.Not, ast.Implies, ast.Rise, ast.Fall)
 _Binary = Callable[[np.ndarray, np.ndarray], np.ndarray]
 _MIN, _MAX = cast(_Binary, np.minimum), cast(_Binary, np.maximum)
 
@@ -153,22 +154,32 @@ class CornerMonitor:
         unbounded = [node for node in self.nodes if _unbounded(node.formula)]
         for index, node in enumerate(unbounded):
             node.variable = index
-        literals = 2 * len(unbounded)
-        self.corners = 1 << literals
-        corners = np.arange(self.corners)
-        self.bits = ((corners[None, :] >> np.arange(literals)[:, None]) & 1) == 1
-        swapped = np.zeros_like(corners)
-        for i in range(literals):
-            swapped |= ((corners >> (i ^ 1)) & 1) << i
-        self.negation = (self.corners - 1) ^ swapped  # Q(e_S) = -P(e_perm[S])
-        self.substitute_at = []
-        for node in unbounded:
-            up, down = 1 << (2 * node.variable), 1 << (2 * node.variable + 1)
-            base = corners & ~(up | down)
-            self.substitute_at.append((base, base | up, base | down, base | up | down))
-        self.literal_values = np.zeros(literals)
-        self.weights = np.full(self.corners, INF)
         self.affected = {id(node): self._ancestors(node) for node in unbounded}
+        # y_V's literal, and -y_V's where an expression holding y_V is negated
+        self.literals: list[tuple[int, int]] = []
+        count = 0
+        for node in unbounded:
+            negated = any(isinstance(up.formula, _NEGATING) for up in self.affected[id(node)])
+            self.literals.append((count, count + 1 if negated else -1))
+            count += 2 if negated else 1
+        self.corners = 1 << count
+        corners = np.arange(self.corners)
+        self.bits = ((corners[None, :] >> np.arange(count)[:, None]) & 1) == 1
+        swapped = corners.copy()
+        self.substitute_at = []
+        for up, down in self.literals:
+            base = corners & ~(1 << up)
+            if down < 0:
+                self.substitute_at.append((base, base | 1 << up))
+                continue
+            base &= ~(1 << down)
+            both = 1 << up | 1 << down
+            self.substitute_at.append((base, base | 1 << up, base | 1 << down, base | both))
+            moved = ((corners >> up) & 1) << down | ((corners >> down) & 1) << up
+            swapped = (swapped & ~both) | moved
+        self.negation = (self.corners - 1) ^ swapped  # Q(e_S) = -P(e_negation[S])
+        self.literal_values = np.zeros(count)
+        self.weights = np.full(self.corners, INF)
         self.steps = 0
 
     def _build(self, formula: ast.Formula, by_id: dict[int, _Node]) -> _Node:
@@ -210,22 +221,22 @@ class CornerMonitor:
         return negated
 
     def _variable(self, node: _Node) -> np.ndarray:
-        return np.where(self.bits[2 * node.variable], INF, -INF)[:, None]
+        return np.where(self.bits[self.literals[node.variable][0]], INF, -INF)[:, None]
 
     def _substitute(self, node: _Node, value: np.ndarray) -> None:
         """y_node := value (its corners, in the next variable) in every stored expression."""
-        none, up, down, both = self.substitute_at[node.variable]
+        at = self.substitute_at[node.variable]
         g = value[:, None]
-        h = self._negate(g)
+        h = self._negate(g) if len(at) == 4 else g
         for holder in self.affected[id(node)]:
             if not holder.stored or holder.constant:
                 continue
             times = list(holder.stored)
             p = np.stack([holder.stored[t] for t in times], axis=1)
-            new = np.maximum(
-                np.maximum(p[none], np.minimum(p[up], g)),
-                np.maximum(np.minimum(p[down], h), np.minimum(np.minimum(p[both], g), h)),
-            )
+            new = np.maximum(p[at[0]], np.minimum(p[at[1]], g))
+            if len(at) == 4:
+                np.maximum(new, np.minimum(p[at[2]], h), out=new)
+                np.maximum(new, np.minimum(np.minimum(p[at[3]], g), h), out=new)
             for column, t in enumerate(times):
                 holder.stored[t] = new[:, column]
 
@@ -235,8 +246,10 @@ class CornerMonitor:
         return best
 
     def _set(self, node: _Node, value: float) -> None:
-        self.literal_values[2 * node.variable] = value
-        self.literal_values[2 * node.variable + 1] = -value
+        up, down = self.literals[node.variable]
+        self.literal_values[up] = value
+        if down >= 0:
+            self.literal_values[down] = -value
         chosen = np.where(self.bits, self.literal_values[:, None], INF)
         self.weights = np.min(chosen, axis=0, initial=INF)
 
