@@ -108,16 +108,12 @@ class _Node:
     before: int = 0  # how far before t its value at t reads its operands
     ahead: float = 0  # and how far after (inf: to the end)
     carries: bool = False  # an unbounded past operator: reads its own value before t
+    pin: float = -1  # the last sample the top of the formula reads (-1: none)
 
     def __post_init__(self) -> None:
         self.temporal = ast.is_temporal(self.formula)
         self.before, self.ahead = self.reach()
         self.carries = isinstance(self.formula, _PAST) and self.window is None
-
-    @property
-    def pin(self) -> float:
-        """The last sample the top of the formula reads (-1: none)."""
-        return max((need for need in self.needs if not math.isinf(need)), default=-1)
 
     def reach(self) -> tuple[int, float]:
         """How far before and after t its value at t reads its operands."""
@@ -151,6 +147,7 @@ class CornerMonitor:
                 or _unbounded(node.formula)
             )
             node.constant = not _holds_unbounded(node.formula)
+            node.pin = max((need for need in node.needs if not math.isinf(need)), default=-1)
         unbounded = [node for node in self.nodes if _unbounded(node.formula)]
         for index, node in enumerate(unbounded):
             node.variable = index
@@ -166,7 +163,7 @@ class CornerMonitor:
         corners = np.arange(self.corners)
         self.bits = ((corners[None, :] >> np.arange(count)[:, None]) & 1) == 1
         swapped = corners.copy()
-        self.substitute_at = []
+        self.substitute_at: list[tuple[np.ndarray, ...]] = []
         for up, down in self.literals:
             base = corners & ~(1 << up)
             if down < 0:
@@ -308,7 +305,7 @@ class CornerMonitor:
             node.first, node.tail = n, np.empty((1, 0))
             return
         if node.direct:
-            node.first, last = 0, min(n, int(max(node.needs)) + 1)
+            node.first, last = 0, min(n, int(node.pin) + 1)
         else:
             node.first, last = node.frontier, n
         carry = None
@@ -327,6 +324,8 @@ class CornerMonitor:
         times = range(max(lo, 0), min(hi, node.frontier))
         if not times:
             return np.empty((self.corners, 0))
+        if len(times) == 1:
+            return node.stored[times[0]][:, None]
         return np.stack([node.stored[t] for t in times], axis=1)
 
     def _values(self, node: _Node, lo: int, hi: int) -> np.ndarray:
