@@ -12,8 +12,8 @@ variables is the number of unbounded future operators: a constant of the
 formula.
 
 A lattice polynomial P in literals l_1..l_L (each y_V, and -y_V where an
-expression holding y_V is negated, taken as independent) over the chain [-inf, +inf] is fixed by its values at the 2^L
-corners (every literal +inf or -inf): P(u) = max over S of min(P(e_S), min of
+expression holding y_V is negated, taken as independent) over the chain
+[-inf, +inf] is fixed by its values at the 2^L corners (every literal +inf or -inf): P(u) = max over S of min(P(e_S), min of
 u_i over i in S). So an expression is an array of its 2^L corner values; min
 and max act corner-wise, so the offline kernels run on a batch of corners
 unchanged; negation permutes the corners (-P(u) = Q(u) with
