@@ -13,13 +13,15 @@ formula.
 
 A lattice polynomial P in literals l_1..l_L (each y_V, and -y_V where an
 expression holding y_V is negated, taken as independent) over the chain
-[-inf, +inf] is fixed by its values at the 2^L corners (every literal +inf or -inf): P(u) = max over S of min(P(e_S), min of
-u_i over i in S). So an expression is an array of its 2^L corner values; min
-and max act corner-wise, so the offline kernels run on a batch of corners
-unchanged; negation permutes the corners (-P(u) = Q(u) with
+[-inf, +inf] is fixed by its values at the 2^L corners (every literal +inf or
+-inf): P(u) = max over S of min(P(e_S), min of u_i over i in S). So an
+expression is an array of its 2^L corner values; min and max act
+corner-wise, so the offline kernels run on a batch of corners unchanged;
+negation permutes the corners (-P(u) = Q(u) with
 Q(e_S) = -P(e_complement(swap(S)))); substituting one variable reads four
-corners (two without -y_V); the live value interpolates at the variables' current values. All of
-it selects or negates floats, so the result is the offline one bit for bit.
+corners (two without -y_V); the live value interpolates at the variables'
+current values. All of it selects or negates floats, so the result is the
+offline one bit for bit.
 
 Every node keeps: its frontier m (samples before it are stored as corner
 arrays, only as far back as its parents still read, plus the samples the top
