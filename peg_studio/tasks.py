@@ -12,7 +12,8 @@ A task file (`assets/tasks/NAME.toml`) has these top-level keys:
   formula of its own and be used;
 - `specs` (array of tables): `name`, `formula` (STL text; its `formula` attribute is the
   text with the named sub-formulas written out), `hard` (bool, default false),
-  `scale` (tanh scale > 0, default 1), `description`;
+  `scale` (tanh scale > 0, default 1), `description`, `question` (optional: the spec in
+  plain language, as a rating survey asks it, one line of at most 160 characters);
 - `manual_dag` (array of [from, to] spec-name pairs): the hand-written performance
   graph of the manual baseline; it must be acyclic.
 
@@ -35,9 +36,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import importlib
-import os
 import re
-import stat
 import tomllib
 import types
 from collections.abc import Mapping
@@ -62,6 +61,7 @@ from peg_studio.stl import (
     signal_names,
 )
 from peg_studio.stl.parser import tokenize
+from peg_studio.untrusted import read_regular_file
 from peg_studio.worlds import env_ids
 
 __all__ = [
@@ -76,8 +76,18 @@ __all__ = [
 
 DEFAULT_TASK = "grid-8x8"
 TASK_KEYS = ("description", "env_id", "env_config", "signals", "formulas", "specs", "manual_dag")
-SPEC_KEYS = ("name", "formula", "hard", "scale", "description")
+SPEC_KEYS = ("name", "formula", "hard", "scale", "description", "question")
+QUESTION_MAX = 160
+"""Characters a spec's plain-language question may have: one line a rater reads at a glance."""
 SIGNAL_KEYS = ("unit", "type")
+MAX_TASK_FILE_BYTES = 1 << 20
+"""A task file is a few kB; a larger one is refused unread."""
+MAX_SPECS = 64
+"""Specs of one task at most: every batch scores each, the graph has one node each (and up
+to n^2 edges), and a drawing of more is no longer legible."""
+MAX_FORMULA_CHARS = 2000
+"""A formula's text at most, its named sub-formulas expanded: deep or long formulas (1000
+conjunctions) would exhaust the evaluator's recursion; split such a spec into several."""
 _REQUIRED = object()
 
 
@@ -90,6 +100,9 @@ class Spec:
     hard: bool = False
     scale: float = 1.0
     description: str = ""
+    question: str = ""
+    """The spec asked in plain language ("Did the car keep 3 m from the obstacle?"); a rating
+    survey shows it, or the description when there is none."""
 
     @cached_property
     def parsed(self) -> Formula:
@@ -185,32 +198,12 @@ def load_task(name_or_path: str | Path) -> Task:
     """Load and validate a task by bundled name ("grid-8x8") or by file path (a regular file:
     a FIFO or a device is refused, not read)."""
     path = _resolve(name_or_path)
-    data = _read_regular_file(path)
+    data = read_regular_file(path, "task file", ConfigError, MAX_TASK_FILE_BYTES)
     try:
         table = tomllib.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
         raise ConfigError(f"{path.name}: not valid TOML: {error}") from error
     return _build_task(path, hashlib.sha256(data).hexdigest(), table)
-
-
-def _read_regular_file(path: Path) -> bytes:
-    """`path`'s bytes; opened without blocking, so that a FIFO is refused instead of waited on."""
-    try:
-        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
-    except OSError as error:
-        raise ConfigError(f"cannot read task file {path}: {error.strerror}") from error
-    try:
-        if not stat.S_ISREG(os.fstat(descriptor).st_mode):
-            raise ConfigError(
-                f"task file {path} is not a regular file (a folder, FIFO or device); "
-                "give a .toml file"
-            )
-        with os.fdopen(descriptor, "rb", closefd=False) as file:
-            return file.read()
-    except OSError as error:
-        raise ConfigError(f"cannot read task file {path}: {error.strerror}") from error
-    finally:
-        os.close(descriptor)
 
 
 def _resolve(name_or_path: str | Path) -> Path:
@@ -256,6 +249,11 @@ def _build_task(path: Path, file_hash: str, table: dict[str, Any]) -> Task:
     raw_specs = _require(table, "specs", list, where)
     if not raw_specs:
         raise ConfigError(f"{where}: specs: a task needs at least one [[specs]] table")
+    if len(raw_specs) > MAX_SPECS:
+        raise ConfigError(
+            f"{where}: specs: {len(raw_specs)} specs, more than the {MAX_SPECS} a task may "
+            "have; split the task"
+        )
     specs = tuple(
         _build_spec(raw, f"{where}: specs[{index}]", vocabulary)
         for index, raw in enumerate(raw_specs)
@@ -423,7 +421,13 @@ def _build_spec(raw: Any, where: str, vocabulary: Vocabulary) -> Spec:
         hard=_require(raw, "hard", bool, where, default=False),
         scale=float(scale),
         description=_require(raw, "description", str, where, default=""),
+        question=_require(raw, "question", str, where, default=""),
     )
+    if len(spec.question) > QUESTION_MAX or not spec.question.isprintable():
+        raise ConfigError(
+            f"{where}: question must be one line of at most {QUESTION_MAX} characters; "
+            "shorten it (the description can say more)"
+        )
     if not spec.name.isidentifier():
         raise ConfigError(f"{where}: name {spec.name!r} must be an identifier like reach_goal")
     _check_formula(spec.formula, written, f"{where}: formula", vocabulary)
@@ -434,6 +438,12 @@ def _check_formula(text: str, written: str, where: str, vocabulary: Vocabulary) 
     """`text` (the `written` formula with its sub-formulas expanded) parses, fits the
     control period, can be monitored live, and names only the vocabulary's signals and
     params."""
+    if len(text) > MAX_FORMULA_CHARS:
+        raise ConfigError(
+            f"{where}: the formula {written[:40]!r}... is {len(text):,} characters long "
+            f"(sub-formulas expanded), more than {MAX_FORMULA_CHARS:,}; split it into "
+            "several specs"
+        )
     try:
         formula = parse(text)
         check_bounds(formula, vocabulary.step_seconds)

@@ -1,5 +1,8 @@
 """`peg-studio check`: validate session files and folders, one line per problem.
 
+A folder that is an exported study dataset (`peg-studio study export`) is checked as one
+too: its checksums, every file listed, every listed file present, the manifest's files.
+
 Every file is parsed from its text (the cache is not trusted here). A damaged
 file, or a cache that carries the text's digest but says something else (a read
 would trust it), is a problem (exit 1); a truncated session (recovered after a crash) and a
@@ -42,9 +45,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError, SessionFormatError
     from peg_studio.session import cache, iter_session_paths, read_session, recover_session
+    from peg_studio.study.export import check_dataset, is_dataset
 
-    checked = problems = warnings = 0
+    checked = problems = warnings = broken_datasets = 0
     tasks: dict[Path, Task | PegError] = {}
+    for folder in filter(is_dataset, args.paths):
+        found = check_dataset(folder)
+        broken_datasets += bool(found)
+        for problem in found:
+            print(f"error: {problem}")
+        print(
+            f"checked dataset {folder}: {'whole' if not found else f'{len(found)} problems'}",
+            file=sys.stderr,
+        )
     for path in iter_session_paths(args.paths):
         checked += 1
         try:
@@ -75,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
                 f"truncated: the recording stopped without its footer; {session.steps} steps "
                 "recovered"
             )
+        notes.extend(_value_notes(session))
         notes.extend(_task_notes(session, Path(path), tasks))
         notes.extend(_input_notes(session, Path(path)))
         warnings += len(notes)
@@ -86,7 +100,36 @@ def run(args: argparse.Namespace) -> int:
         f"{warnings} warning{'s' * (warnings != 1)}",
         file=sys.stderr,
     )
-    return 1 if problems else 0
+    return 1 if problems or broken_datasets else 0
+
+
+def _value_notes(session: Session) -> list[str]:
+    """Warnings about recorded values: NaN anywhere (a signal with NaN cannot be scored), and
+    a wall clock that was set during the take (the recorder noted it in the footer)."""
+    import numpy as np
+
+    notes = []
+    columns = {f"signal {name}": values for name, values in session.signals.items()}
+    columns.update(
+        (name, getattr(session, name))
+        for name in ("observations", "actions", "rewards", "sim_time", "host_time")
+    )
+    for name, values in columns.items():
+        if values.dtype.kind == "f" and values.size:
+            flat = values.reshape(len(values), -1)
+            bad = np.flatnonzero(np.isnan(flat).any(axis=1))
+            if bad.size:
+                refused = "; score refuses it" if name.startswith("signal") else ""
+                notes.append(
+                    f"{name} is NaN at {bad.size} sample{'s' * (bad.size != 1)} (first: sample "
+                    f"{int(bad[0])}){refused}"
+                )
+    if session.clock_jump_s is not None:
+        notes.append(
+            f"the wall clock was moved by {session.clock_jump_s:+.0f} s during the take; its "
+            "duration and end time come from a monotonic clock and are right"
+        )
+    return notes
 
 
 def _task_notes(session: Session, path: Path, tasks: dict[Path, Task | PegError]) -> list[str]:

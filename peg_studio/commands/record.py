@@ -15,19 +15,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from peg_studio.commands import whole_number
 
-if TYPE_CHECKING:
-    from peg_studio.recording import Recording
-
 HELP = "record a session headless from bot:NAME, script:FILE or can:FILE input"
 HEADLESS_INPUTS = ("bot", "script", "can")
-MAX_IDLE_FRAMES = 100_000
-"""Frames without an action in a row before the input is taken to be stuck."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -91,7 +84,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         take = recording.start()
         seconds = recording.step_seconds or 1.0 / env.metadata.get("render_fps", 4)
-        _drive(recording, args.max_steps, seconds if args.realtime else None, args.require_input)
+        recording.drive(
+            args.max_steps,
+            seconds if args.realtime else None,
+            require_input=args.require_input,
+            warn=lambda message: print(f"warning: {message}", file=sys.stderr),
+        )
     finally:
         recording.close()  # saves a take still recording (max steps, Ctrl+C)
         player = getattr(source, "player", None)
@@ -99,38 +97,3 @@ def run(args: argparse.Namespace) -> int:
             print(f"warning: {line}", file=sys.stderr)
     print(take.path)
     return 0
-
-
-def _drive(
-    recording: Recording,
-    max_steps: int | None,
-    seconds_per_step: float | None,
-    require_input: bool = False,
-) -> None:
-    """Tick the recording until its take ends, `max_steps` are recorded or the input is stuck.
-
-    A dead input is said once on stderr; with `require_input` it is a DeviceError."""
-    from peg_studio.errors import DeviceError
-
-    started = time.monotonic()
-    idle = 0
-    warned = False
-    while recording.active and (max_steps is None or recording.steps < max_steps):
-        steps = recording.steps
-        recording.tick()
-        dead = recording.source.dead_input
-        if dead and require_input:
-            if recording.active:
-                recording.discard()
-            raise DeviceError(f"{dead} (--require-input: the take is kept, marked discarded)")
-        if dead and not warned:
-            warned = True
-            print(f"warning: {dead}; the take records neutral controls", file=sys.stderr)
-        if recording.steps == steps:
-            idle += 1
-            if idle > MAX_IDLE_FRAMES:
-                return
-            continue
-        idle = 0
-        if seconds_per_step is not None:
-            time.sleep(max(0.0, started + recording.steps * seconds_per_step - time.monotonic()))
