@@ -42,13 +42,13 @@ def test_explanations_come_from_the_reading_that_scored_the_session(capsys, monk
     from peg_studio.session import reader
 
     reads = []
-    read_text = reader._read_text
+    regular_size = reader._regular_size  # once per file read, before its first byte
 
-    def counted(path, size):
+    def counted(path, descriptor):
         reads.append(path)
-        return read_text(path, size)
+        return regular_size(path, descriptor)
 
-    monkeypatch.setattr(reader, "_read_text", counted)
+    monkeypatch.setattr(reader, "_regular_size", counted)
     assert main(["score", str(BAD_CAR), "--format", "json", "--explain"]) == 0
     (line,) = json.loads(capsys.readouterr().out)["sessions"]
     assert all("explanation" in spec for spec in line["specs"].values())
