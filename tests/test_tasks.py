@@ -42,7 +42,7 @@ def write(tmp_path, text, name="mine.toml"):
 
 def test_bundled_tasks_are_the_documented_ones():
     names = [task.name for task in list_tasks()]
-    assert names == ["car-2d-paper", "car-2d", "grid-15x15", "grid-5x5", "grid-8x8"]
+    assert names == ["car-2d-paper", "car-2d", "grid-15x15", "grid-5x5", "grid-8x8", "highway"]
     assert DEFAULT_TASK in names
 
 
@@ -338,3 +338,9 @@ def test_declarations_and_named_formulas_are_checked(tmp_path, old, new, message
     assert old in NAMED
     with pytest.raises(ConfigError, match=rf"mine\.toml: {message}"):
         load_task(write(tmp_path, NAMED.replace(old, new, 1)))
+
+
+def test_the_highway_specs_ask_raters_plain_questions(tmp_path):
+    assert all(spec.question.endswith("?") for spec in load_task("highway").specs)
+    with pytest.raises(ConfigError, match="question"):
+        load_task(write(tmp_path, GOOD.replace("hard = true\n", "hard = true\nquestion = 3\n", 1)))
