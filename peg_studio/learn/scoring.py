@@ -183,7 +183,8 @@ def weighting_name(task: Task, graph: nx.DiGraph | str) -> str:
 
 
 def robustness_matrix(sessions: Sequence[Session], task: Task) -> NDArray[np.float64]:
-    """``rho[i, j]``: session i's robustness at t = 0 for the task's spec j, batched per spec.
+    """``rho[i, j]``: session i's robustness at t = 0 for the task's spec j, all specs in one
+    batched pass over the sessions (each is checked and stacked once).
 
     Each session's params (``T_goal``, ...) come from the task and the session's recorded
     map (`Task.params_for`), not from its header; its own step length is used.
@@ -191,24 +192,25 @@ def robustness_matrix(sessions: Sequence[Session], task: Task) -> NDArray[np.flo
     """
     rho = np.empty((len(sessions), len(task.specs)))
     all_params = task_params(sessions, task)
+    formulas = [spec.parsed for spec in task.specs]
+    # Only the signals the specs read: the engine checks every signal it is given.
+    used = frozenset().union(*(stl.signal_names(formula) for formula in formulas))
     for group in _groups_by_dt(sessions):
         members = [sessions[i] for i in group]
         params = [all_params[i] for i in group]
-        for j, spec in enumerate(task.specs):
-            # Only the signals the spec reads: the engine checks every signal it is given.
-            # A session it cannot score is scored alone below, with all its signals, so
-            # that the error names what the session does have.
-            used = stl.signal_names(spec.parsed)
-            traces = [
-                {name: values for name, values in session.signals.items() if name in used}
-                for session in members
-            ]
-            try:
-                rho[group, j] = stl.robustness_at_start_batch(
-                    spec.parsed, traces, params=params, dt=members[0].dt
-                )
-            except SpecError:
-                for i, session in zip(group, members, strict=True):
+        traces = [
+            {name: values for name, values in session.signals.items() if name in used}
+            for session in members
+        ]
+        try:
+            rho[group, :] = stl.robustness_at_start_matrix(
+                formulas, traces, params=params, dt=members[0].dt
+            )
+        except SpecError:
+            # A session it cannot score is scored alone, with all its signals, so that the
+            # error names what the session does have.
+            for i, session in zip(group, members, strict=True):
+                for j, spec in enumerate(task.specs):
                     rho[i, j] = _session_rho(session, spec, all_params[i])
     return rho
 

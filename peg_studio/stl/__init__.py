@@ -15,6 +15,7 @@ from peg_studio.stl.offline import (
     param_names,
     robustness,
     robustness_at_start_batch,
+    robustness_at_start_matrix,
     robustness_batch,
     signal_names,
 )
@@ -34,6 +35,7 @@ __all__ = [
     "resample_hold",
     "robustness",
     "robustness_at_start_batch",
+    "robustness_at_start_matrix",
     "robustness_batch",
     "signal_names",
 ]

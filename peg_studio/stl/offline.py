@@ -507,7 +507,18 @@ def robustness_batch(
     `params` is one mapping for all traces or a sequence with one per trace.
     Returns one robustness signal per trace, in order.
     """
-    formula = as_formula(formula)
+    (signals,) = _robustness_batches([as_formula(formula)], traces, params, dt)
+    return signals
+
+
+def _robustness_batches(
+    formulas: Sequence[ast.Formula],
+    traces: Sequence[Mapping[str, object]],
+    params: Mapping[str, object] | Sequence[Mapping[str, object]] | None,
+    dt: float | None,
+) -> list[list[np.ndarray]]:
+    """Per formula, its robustness signal for every trace: the traces are checked and
+    stacked once for all the formulas (the signals any of them reads)."""
     if isinstance(params, Mapping) or params is None:
         per_trace = [params] * len(traces)
     else:
@@ -517,7 +528,7 @@ def robustness_batch(
                 f"got {len(per_trace)} params mappings for {len(traces)} traces: give one per trace"
             )
     dt = check_dt(dt)
-    names = signal_names(formula)
+    names = frozenset().union(*(signal_names(formula) for formula in formulas))
     checked = []
     groups: dict[tuple[tuple[str, float], ...], list[int]] = {}
     for index, (trace, trace_params) in enumerate(zip(traces, per_trace, strict=True)):
@@ -529,7 +540,7 @@ def robustness_batch(
         checked.append((arrays, trace_params))
         groups.setdefault(tuple(sorted(trace_params.items())), []).append(index)
     used = sorted(names)
-    results: dict[int, np.ndarray] = {}
+    results: list[dict[int, np.ndarray]] = [{} for _ in formulas]
     for members in groups.values():
         group_params = checked[members[0]][1]
         lengths_all = [next(iter(checked[i][0].values())).shape[0] for i in members]
@@ -552,10 +563,11 @@ def robustness_batch(
                 padding = np.arange(width)[None, :] >= np.asarray(lengths)[:, None]
             labels = [f"trace {index}: " for index in indices]
             shape = (len(indices), width)
-            batch = Evaluation(stacked, group_params, dt, shape, padding, labels)
-            for index, result in zip(indices, _run(formula, batch, lengths), strict=True):
-                results[index] = result
-    return [results[index] for index in range(len(traces))]
+            for formula, formula_results in zip(formulas, results, strict=True):
+                batch = Evaluation(stacked, group_params, dt, shape, padding, labels)
+                for index, result in zip(indices, _run(formula, batch, lengths), strict=True):
+                    formula_results[index] = result
+    return [[found[index] for index in range(len(traces))] for found in results]
 
 
 def robustness_at_start_batch(
@@ -566,5 +578,21 @@ def robustness_at_start_batch(
     dt: float | None = None,
 ) -> np.ndarray:
     """Each trace's robustness at t = 0 (its score), one float64 per trace."""
-    signals = robustness_batch(formula, traces, params=params, dt=dt)
-    return np.array([float(signal[0]) for signal in signals], dtype=np.float64)
+    scores: np.ndarray = robustness_at_start_matrix([formula], traces, params=params, dt=dt)[:, 0]
+    return scores
+
+
+def robustness_at_start_matrix(
+    formulas: Sequence[str | ast.Formula],
+    traces: Sequence[Mapping[str, object]],
+    *,
+    params: Mapping[str, object] | Sequence[Mapping[str, object]] | None = None,
+    dt: float | None = None,
+) -> np.ndarray:
+    """``rho[i, j]``: trace i's robustness at t = 0 for formula j, the traces checked and
+    stacked once for all the formulas (a task's specs over a batch of sessions)."""
+    parsed = [as_formula(formula) for formula in formulas]
+    rho = np.empty((len(traces), len(parsed)))
+    for j, signals in enumerate(_robustness_batches(parsed, traces, params, dt)):
+        rho[:, j] = [float(signal[0]) for signal in signals]
+    return rho
