@@ -160,6 +160,42 @@ class Rollouts:
         }
 
 
+def real_time_rollouts(
+    task: Task,
+    *,
+    success: Sequence[Any],
+    violations: Sequence[Any],
+    steps: Sequence[Any],
+    returns: Sequence[Any],
+    frames: Sequence[Sequence[Any]] | None,
+) -> Rollouts:
+    """Test episodes of a real-time world, drawn as its env draws: the bounds, the y axis
+    and the step length are read from a fresh env of `task`; `frames` are canvases or
+    their calls."""
+    from peg_studio.sim.canvas import world_bounds
+
+    env = task.make_env()
+    try:
+        unwrapped: Any = env.unwrapped  # a real-time world env: world_y_up, step_seconds
+        bounds = world_bounds(env)
+        y_up = bool(unwrapped.world_y_up)
+        step_seconds = float(unwrapped.step_seconds)
+    finally:
+        env.close()
+    return Rollouts(
+        success=tuple(bool(x) for x in success),
+        violations=tuple(bool(x) for x in violations),
+        steps=tuple(int(x) for x in steps),
+        returns=tuple(float(x) for x in returns),
+        frames=None
+        if frames is None
+        else [[tuple(getattr(c, "calls", c)) for c in episode] for episode in frames],
+        bounds=bounds,
+        y_up=y_up,
+        step_seconds=step_seconds,
+    )
+
+
 @dataclass(frozen=True)
 class TrainingSessions:
     """The demonstrations to train on, and one line per file that was left out and why."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,11 +18,16 @@ from peg_studio.errors import PegError
 from peg_studio.progress import PhaseProgress, ProgressCallback
 from peg_studio.sim.canvas import world_bounds
 from peg_studio.worlds.car import DEFAULT_TIMESTEPS
-from peg_studio.worlds.training import CurveFactory, Rollouts, TrainedPolicy, TrainRequest
+from peg_studio.worlds.training import (
+    CurveFactory,
+    Rollouts,
+    TrainedPolicy,
+    TrainRequest,
+    real_time_rollouts,
+)
 
 if TYPE_CHECKING:
     from peg_studio.tasks import Task
-    from peg_studio.worlds.car.env import CarEnv
 
 __all__ = ["CAR_TEST_EPISODES", "RECIPE", "CarRecipe"]
 
@@ -141,21 +146,13 @@ class CarRecipe:
             progress=progress,
             trust=trust,
         )
-        env = task.make_env()
-        bounds = world_bounds(env)
-        step_seconds = float(cast("CarEnv", env.unwrapped).step_seconds)
-        env.close()
-        return Rollouts(
-            success=tuple(bool(x) for x in report.success),
-            violations=tuple(bool(x) for x in report.violations),
-            steps=tuple(int(x) for x in report.steps),
-            returns=tuple(float(x) for x in report.returns),
-            frames=[[tuple(c.calls) for c in episode] for episode in report.frames]
-            if frames
-            else None,
-            bounds=bounds,
-            y_up=True,
-            step_seconds=step_seconds,
+        return real_time_rollouts(
+            task,
+            success=report.success,
+            violations=report.violations,
+            steps=report.steps,
+            returns=report.returns,
+            frames=report.frames if frames else None,
         )
 
     def reward_preview(self, task: Task, sessions: Sequence[Any], request: TrainRequest) -> None:

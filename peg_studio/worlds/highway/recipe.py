@@ -21,7 +21,7 @@ import numpy as np
 
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.progress import PhaseProgress, ProgressCallback, report
-from peg_studio.sim.canvas import RecordingCanvas, world_bounds
+from peg_studio.sim.canvas import RecordingCanvas
 from peg_studio.sim.config import config_from_mapping
 from peg_studio.worlds.highway import DEFAULT_TIMESTEPS
 from peg_studio.worlds.highway.env import HighwayConfig
@@ -30,7 +30,13 @@ from peg_studio.worlds.highway.rewards import (
     ExpertHighwayReward,
     LearnedHighwayReward,
 )
-from peg_studio.worlds.training import CurveFactory, Rollouts, TrainedPolicy, TrainRequest
+from peg_studio.worlds.training import (
+    CurveFactory,
+    Rollouts,
+    TrainedPolicy,
+    TrainRequest,
+    real_time_rollouts,
+)
 
 if TYPE_CHECKING:
     from peg_studio.tasks import Task
@@ -359,19 +365,13 @@ class HighwayRecipe:
             frames=frames,
             progress=progress,
         )
-        env = task.make_env()
-        bounds = world_bounds(env)
-        step_seconds = float(cast("HighwayEnv", env.unwrapped).step_seconds)
-        env.close()
-        return Rollouts(
+        return real_time_rollouts(
+            task,
             success=evaluation.success,
             violations=evaluation.violations,
             steps=evaluation.steps,
             returns=evaluation.returns,
             frames=evaluation.frames,
-            bounds=bounds,
-            y_up=False,
-            step_seconds=step_seconds,
         )
 
     def reward_preview(self, task: Task, sessions: Sequence[Any], request: TrainRequest) -> None:
