@@ -21,11 +21,18 @@ backward on the brake (keyboard Up / Down), the other way round in reverse.
 Laser: `laser_readings` (1022, the MiR100's front and back scanners together)
 ranges over the full circle from the robot's centre, reading i at i x 2 pi /
 1022 from the heading, from pymunk segment queries against obstacles and walls,
-capped at `laser_range_m` (29). The observation keeps every 1022 / 16-th one.
+capped at `laser_range_m` (29). The observation downsamples it to
+`laser_observed` (16) readings by min-pooling: reading k is the laser's
+minimum over the sector of 2 pi / 16 centred k x 2 pi / 16 from the heading,
+so that an obstacle's nearest point between two rays is not missed (picking
+every 64th ray read up to 0.15 m more than the nearest obstacle at the edge of
+the clearance). The minimum is exact and costs 16 rays, not 1022: over a
+convex shape cut by a sector it lies at the shape's nearest point if that
+falls inside the sector, or else on one of the sector's two edge rays.
 
 Observation: Box float32 `[d_goal, angle_goal, v, omega, laser x 16]`: the
 goal in polar coordinates in the robot's frame (m; rad, counter-clockwise from
-the heading, in [-pi, pi]), the twist, the downsampled laser (m).
+the heading, in [-pi, pi]), the twist, the min-pooled laser (m).
 
 Signals: `d_obs`, the distance (m) from the robot's centre to the nearest
 obstacle or wall surface (negative inside an obstacle); `d_goal` (m) to the
@@ -113,7 +120,7 @@ class RobotConfig:
     laser_range_m: float = 29.0
     """Longest laser reading (m)."""
     laser_observed: int = 16
-    """Readings kept for the observation (evenly picked from laser_readings)."""
+    """Readings of the observation, each the laser's minimum over its sector of the circle."""
     linear_power_w: float = 30.0
     """Motor power at full linear speed (W)."""
     angular_power_w: float = 3.0
@@ -196,10 +203,8 @@ class RobotEnv(CanvasRendering, gym.Env):
         self._obstacle_filter = pymunk.ShapeFilter(mask=OBSTACLE_CATEGORY | WALL_CATEGORY)
         self.laser_angles = np.arange(c.laser_readings) * (2 * math.pi / c.laser_readings)
         """Directions of the laser readings relative to the heading (rad)."""
-        self.observed_readings = np.floor(
-            np.arange(c.laser_observed) * c.laser_readings / c.laser_observed
-        ).astype(int)
-        """Indices of the readings the observation keeps."""
+        self.sector_width = 2 * math.pi / c.laser_observed
+        """Angle (rad) of each sector the observation's laser readings pool over."""
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         low = [0.0, -math.pi, -c.max_linear_m_s, -c.max_angular_rad_s]
         high = [self._diagonal, math.pi, c.max_linear_m_s, c.max_angular_rad_s]
@@ -290,8 +295,11 @@ class RobotEnv(CanvasRendering, gym.Env):
     def laser(self, readings: np.ndarray | None = None) -> np.ndarray:
         """Laser ranges (m) from the robot's centre, capped at laser_range_m: every reading,
         or those at the given indices of `laser_angles`."""
+        return self._cast(self.laser_angles if readings is None else self.laser_angles[readings])
+
+    def _cast(self, angles: np.ndarray) -> np.ndarray:
+        """Ranges (m) of rays at `angles` (rad from the heading), capped at laser_range_m."""
         s, reach = self.state, self.config.laser_range_m
-        angles = self.laser_angles if readings is None else self.laser_angles[readings]
         ranges = np.full(len(angles), reach)
         for i, angle in enumerate(angles):
             direction = s.theta + float(angle)
@@ -300,6 +308,26 @@ class RobotEnv(CanvasRendering, gym.Env):
             if hit is not None:
                 ranges[i] = hit.alpha * reach
         return ranges
+
+    def pooled_laser(self) -> tuple[np.ndarray, np.ndarray]:
+        """The laser's minimum (m) over each of the `laser_observed` sectors, sector k centred
+        k x sector_width from the heading, and the direction (rad from the heading) where
+        it lies: a shape's nearest point inside the sector or a hit on one of its edge rays
+        (see the module doc)."""
+        s, width, count = self.state, self.sector_width, self.config.laser_observed
+        edges = (np.arange(count) + 0.5) * width  # edge k lies between sectors k and k + 1
+        edge_ranges = self._cast(edges)
+        previous_ranges, previous_edges = np.roll(edge_ranges, 1), np.roll(edges, 1)
+        ranges = np.minimum(edge_ranges, previous_ranges)
+        directions = np.where(edge_ranges <= previous_ranges, edges, previous_edges)
+        reach = self.config.laser_range_m
+        for hit in self.space.point_query((s.x, s.y), reach, self._obstacle_filter):
+            distance = max(float(hit.distance), 0.0)
+            bearing = (math.atan2(hit.point.y - s.y, hit.point.x - s.x) - s.theta) % (2 * math.pi)
+            sector = int((bearing + width / 2) // width) % count
+            if distance < ranges[sector]:
+                ranges[sector], directions[sector] = distance, bearing
+        return ranges, directions
 
     def power(self, v: float, omega: float) -> float:
         """The motors' power (W) for a twist (see the module doc)."""
@@ -363,7 +391,7 @@ class RobotEnv(CanvasRendering, gym.Env):
         values = np.concatenate(
             [
                 [self.goal_distance(s.x, s.y), math.remainder(bearing, 2 * math.pi), s.v, s.omega],
-                self.laser(self.observed_readings),
+                self.pooled_laser()[0],
             ]
         )
         space = self.observation_space
@@ -433,7 +461,7 @@ class RobotEnv(CanvasRendering, gym.Env):
         return (0.0, 0.0, float(self.width), float(self.height))
 
     def draw(self, canvas: Canvas) -> None:
-        """Area, obstacles, goal, start, trail, the laser's observed rays and the robot (y up)."""
+        """Area, obstacles, goal, start, trail, the observed laser minima and the robot (y up)."""
         canvas.rect(0.0, 0.0, self.width, self.height, "free")
         for obstacle in self.layout.obstacles:
             if isinstance(obstacle, BoxObstacle):
@@ -445,9 +473,9 @@ class RobotEnv(CanvasRendering, gym.Env):
         if len(self.trail) > 1:
             canvas.line(self.trail, "trail", width=0.08)
         s = self.state
-        ranges = self.laser(self.observed_readings)
-        for index, reach in zip(self.observed_readings, ranges, strict=True):
-            direction = s.theta + float(self.laser_angles[index])
+        ranges, directions = self.pooled_laser()
+        for angle, reach in zip(directions, ranges, strict=True):
+            direction = s.theta + float(angle)
             end = (s.x + reach * math.cos(direction), s.y + reach * math.sin(direction))
             canvas.line([(s.x, s.y), end], "sensor", width=0.03)
         canvas.polygon(self.outline(), "agent")

@@ -6,7 +6,10 @@ drawn per seed) through `LearnedRewardWrapper`, or the paper-style expert reward
 through `ExpertRewardWrapper`: -50 x the change of distance to the goal, the
 motors' power (the paper's 0.30 and 0.03 per unit of linear and angular action:
 `power` / 100 W), -200 and the episode's end on a hard violation (an obstacle, a
-wall or the area's edge), +100 on reaching the goal.
+wall or the area's edge), +100 on reaching the goal. Both rewards take the same
+caution cost (`ClearanceCaution`, ours): a step that ends within `caution_m` of an
+obstacle or wall costs `caution_cost` per metre inside that band, so that coming
+close costs before the hard 0.7 m clearance breaks.
 
 A policy is saved as its network's weights, ``<agent>_<reward>.pt`` (tensors
 only, loaded with ``weights_only=True``), beside a JSON that says what it was
@@ -51,6 +54,7 @@ __all__ = [
     "AGENTS",
     "REWARDS",
     "REWARD_FIT",
+    "ClearanceCaution",
     "RobotObservation",
     "RobotTrainingConfig",
     "make_robot_env",
@@ -76,7 +80,8 @@ class RobotTrainingConfig:
     The learned reward: `learned_scale` x its progress, `goal_bonus` on the goal,
     `-penalty` on a hard violation. The expert reward: `expert_progress` x the
     metres of progress, `expert_power` x the power (W), `expert_goal_bonus`,
-    `-expert_penalty`.
+    `-expert_penalty`. Both: `-caution_cost` x (`caution_m` - d_obs) per step
+    within `caution_m` of an obstacle or wall.
     """
 
     ppo: PPOConfig = field(default_factory=lambda: PPOConfig(n_envs=4, n_steps=256))
@@ -89,6 +94,8 @@ class RobotTrainingConfig:
     expert_power: float = 0.01
     expert_goal_bonus: float = 100.0
     expert_penalty: float = 200.0
+    caution_m: float = 1.2
+    caution_cost: float = 10.0
 
     def to_json(self) -> dict[str, Any]:
         document = asdict(self)
@@ -129,6 +136,27 @@ class RobotObservation(gymnasium.ObservationWrapper):
         laser = np.minimum(observation[4:] / LASER_SCALE_M, 1.0)
         scaled: NDArray[np.float32] = np.concatenate([values, laser]).astype(np.float32)
         return scaled
+
+
+class ClearanceCaution(gymnasium.Wrapper):
+    """Takes `cost` per metre that a step ends inside the band of `caution_m` around the
+    obstacles and walls: `reward - cost x max(0, caution_m - d_obs)` (ours). The hard
+    clearance ends an episode only once broken; at full speed the robot covers 0.1 m a
+    step, and the policies trained without this cost drove along the clearance's edge
+    and broke it (docs/results/robot.md)."""
+
+    def __init__(self, env: gymnasium.Env[Any, Any], caution_m: float, cost: float) -> None:
+        super().__init__(env)
+        if caution_m < 0 or cost < 0:
+            raise ConfigError(
+                f"caution_m and caution_cost must be >= 0, got {caution_m} and {cost}"
+            )
+        self.caution_m, self.cost = float(caution_m), float(cost)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        inside = max(0.0, self.caution_m - float(info["signals"]["d_obs"]))
+        return observation, float(reward) - self.cost * inside, terminated, truncated, info
 
 
 def _check(agent: str, reward: str, reward_model: object) -> None:
@@ -180,7 +208,7 @@ def make_robot_env(
             power_weight=config.expert_power,
             goal_event="goal",
         )
-    return RobotObservation(wrapped)
+    return RobotObservation(ClearanceCaution(wrapped, config.caution_m, config.caution_cost))
 
 
 def train_robot_policy(

@@ -92,19 +92,44 @@ def test_laser_readings_match_ray_box_and_ray_circle_distances():
         assert scan[i] == pytest.approx(min(expected), abs=1e-6), f"reading {i}"
 
 
-def test_the_observation_keeps_16_readings_and_the_goal_in_the_robots_frame():
+def test_the_observation_min_pools_16_sectors_and_has_the_goal_in_the_robots_frame():
     env = RobotEnv()
-    box = BoxObstacle(x=9.0, y=10.0, width=2.0, height=4.0)
+    box = BoxObstacle(x=9.0, y=10.0, width=2.0, height=4.0)  # its face 3 m to the right
     observation, info = env.reset(
         options={"layout": layout(box, start=(5.0, 10.0, math.pi / 2), goal=(5.0, 5.0))}
     )
     d_goal, bearing, v, omega = observation[:4]
     assert d_goal == pytest.approx(5.0) and abs(bearing) == pytest.approx(math.pi)
     assert (v, omega) == (0.0, 0.0)
-    full = env.laser()
-    assert np.allclose(observation[4:], full[env.observed_readings].astype(np.float32))
-    assert len(observation[4:]) == 16 and list(env.observed_readings[:3]) == [0, 63, 127]
-    assert info["signals"]["d_obs"] == pytest.approx(min(3.0, 5.0))
+    laser = observation[4:]
+    assert len(laser) == 16 and info["signals"]["d_obs"] == pytest.approx(min(3.0, 5.0))
+    # sector k is centred k x 22.5 degrees counter-clockwise of the heading (north here)
+    assert laser[12] == pytest.approx(3.0)  # east: the box's face, its nearest point
+    assert laser[0] == pytest.approx(10.0)  # north: the wall straight ahead
+    assert laser[4] == pytest.approx(5.0)  # west: the wall
+    # sectors without a shape's nearest point: the least is on an edge ray, 11.25 degrees
+    # from the east (sector 13's, on the box's face) or from the north-east (sector 14's,
+    # on the wall at y = 20; its other edge passes just above the box's corner at (8, 12))
+    assert laser[13] == pytest.approx(3.0 / math.cos(math.radians(11.25)), rel=1e-5)
+    assert laser[14] == pytest.approx(10.0 / math.cos(math.radians(33.75)), rel=1e-5)
+
+
+def test_each_pooled_reading_is_the_least_laser_reading_of_its_sector():
+    env = RobotEnv()
+    rng = np.random.default_rng(3)
+    sector = np.floor((env.laser_angles + env.sector_width / 2) / env.sector_width) % 16
+    for seed in range(20):
+        env.reset(seed=seed)
+        for _ in range(int(rng.integers(0, 40))):
+            env.step(rng.uniform(-1, 1, size=2).astype(np.float32))
+        scan, (pooled, _) = env.laser(), env.pooled_laser()
+        least = np.array([scan[sector == k].min() for k in range(16)])
+        # the exact minimum: never above the discrete readings', the nearest obstacle's too
+        assert np.all(pooled <= least + 1e-9)
+        assert pooled.min() == pytest.approx(env.signals()["d_obs"])
+        # and close to the readings' where the sector's minimum is near (a thin gap)
+        near = least < 3.0
+        assert np.all(least[near] - pooled[near] < 0.05)
 
 
 def test_power_is_drawn_for_the_linear_and_the_angular_velocity():

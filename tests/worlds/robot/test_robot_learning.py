@@ -24,6 +24,18 @@ def task():
     return load_task("mobile-robot")
 
 
+@pytest.fixture(scope="module")
+def reward_model(task, tmp_path_factory):
+    from peg_studio.experiments.demonstrations import record_synthetic
+    from peg_studio.learn.scoring import graph_scores
+
+    names = ["good"] * 4 + ["bad-wander"] * 2
+    out = tmp_path_factory.mktemp("demonstrations")
+    sessions = record_synthetic(task, task.make_env(), names, seed=0, out_dir=out)
+    table = graph_scores(sessions, task, "learned")
+    return fit_car_reward(sessions, table.scores, task, seed=0, config=REWARD_FIT)
+
+
 def start(env, *obstacles, goal=(15.0, 10.0)):
     return env.reset(options={"layout": RobotLayout((5.0, 10.0, 0.0), goal, tuple(obstacles))})
 
@@ -47,8 +59,25 @@ def test_expert_reward_penalizes_a_hard_violation_and_ends_there(task):
         if terminated:
             break
     assert info["hard_violation"] and not info["goal_reached"]
-    assert info["signals"]["d_obs"] < 0.7
-    assert reward == pytest.approx(50 * 0.1 - 0.3 - 200.0)
+    d_obs = info["signals"]["d_obs"]
+    assert d_obs < 0.7
+    assert reward == pytest.approx(50 * 0.1 - 0.3 - 200.0 - 10.0 * (1.2 - d_obs))
+
+
+def test_both_rewards_take_the_same_caution_cost_near_an_obstacle(task, reward_model):
+    box = BoxObstacle(x=6.5, y=10.0, width=0.6, height=0.6)  # face at 6.2: d_obs 1.2 at start
+    free = RobotTrainingConfig(caution_cost=0.0)
+    for reward in ("expert", "learned"):
+        steps = []
+        for config in (RobotTrainingConfig(), free):
+            env = make_robot_env(task, reward, reward_model=reward_model, config=config)
+            start(env, box)
+            _, paid, *_, info = env.step(FORWARD)
+            steps.append(paid)
+        assert info["signals"]["d_obs"] == pytest.approx(1.1)
+        assert steps[1] - steps[0] == pytest.approx(10.0 * (1.2 - 1.1))
+    with pytest.raises(ConfigError, match="caution_m and caution_cost must be >= 0"):
+        make_robot_env(task, "expert", config=RobotTrainingConfig(caution_cost=-1.0))
 
 
 def test_expert_reward_pays_the_terminal_bonus_at_the_goal_whatever_the_power(task):
@@ -72,17 +101,10 @@ def test_the_policy_sees_a_scaled_observation(task):
     assert observation[5:].max() <= 1.0
 
 
-def test_the_learned_reward_rises_towards_the_goal(task, tmp_path):
-    from peg_studio.experiments.demonstrations import record_synthetic
-    from peg_studio.learn.scoring import graph_scores
-
-    names = ["good"] * 4 + ["bad-wander"] * 2
-    sessions = record_synthetic(task, task.make_env(), names, seed=0, out_dir=tmp_path)
-    table = graph_scores(sessions, task, "learned")
-    model = fit_car_reward(sessions, table.scores, task, seed=0, config=REWARD_FIT)
-    near, far = (model.predict_signals({"d_goal": d, "d_obs": 3.0}) for d in (0.5, 8.0))
+def test_the_learned_reward_rises_towards_the_goal(task, reward_model):
+    near, far = (reward_model.predict_signals({"d_goal": d, "d_obs": 3.0}) for d in (0.5, 8.0))
     assert near > far
-    env = make_robot_env(task, "learned", reward_model=model)
+    env = make_robot_env(task, "learned", reward_model=reward_model)
     start(env)
     _, reward, *_ = env.step(FORWARD)
     assert reward > 0
