@@ -141,7 +141,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     robot.add_argument("--seed", type=whole_number(0), default=0)
     robot.add_argument(
-        "--ppo-timesteps", type=whole_number(1), help="PPO timesteps per policy (default 120,000)"
+        "--ppo-timesteps", type=whole_number(1), help="PPO timesteps per policy (default 300,000)"
     )
     robot.add_argument(
         "--tqc-timesteps", type=whole_number(1), help="TQC timesteps per policy (default 20,000)"

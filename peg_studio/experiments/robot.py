@@ -48,8 +48,8 @@ TEST_SEED_OFFSET = 10_000
 """Test episodes start at seed + TEST_SEED_OFFSET, away from the demonstrations' seeds."""
 DEMONSTRATIONS: Mapping[str, int] = {"good": 18, "noisy": 6, "bad": 3, "bad-wander": 3}
 """The 30 demonstrations (the paper's number) by demonstrator."""
-TIMESTEPS: Mapping[str, int] = {"ppo": 120_000, "tqc": 20_000}
-"""Training timesteps per agent (each training within 15 minutes on a shared 2-core machine)."""
+TIMESTEPS: Mapping[str, int] = {"ppo": 300_000, "tqc": 20_000}
+"""Training timesteps per agent (each training within 15 minutes of one core's CPU)."""
 RUNS = tuple((agent, reward) for agent in AGENTS for reward in ("learned", "expert"))
 
 
