@@ -122,6 +122,7 @@ def take_screenshots(sessions: Path) -> None:
         {"wait": "jobs"},
         {"key": "s", "after": 10},
         {"wait": "jobs"},
+        {"mouse": [1000, 760], "after": 2},  # away from the buttons, so no tooltip covers the map
         shot("train", 60),
         {"key": "p", "after": 5},
         {"wait": "jobs"},
