@@ -257,3 +257,32 @@ def test_a_trusted_sb3_zip_of_ones_own_replays_as_the_weights_do(
     trusted = ppo.rollout_policy(own, car_task, episodes=2, seed=3, trust=True)
     rebuilt = ppo.rollout_policy(weights, car_task, episodes=2, seed=3)
     np.testing.assert_array_equal(trusted.returns, rebuilt.returns)
+
+
+def test_rollout_names_a_policy_built_for_other_spaces(tiny_car_policies, car_task, tmp_path):
+    """A policy whose JSON says it was built for other shapes is refused before its weights load."""
+    import json
+
+    from peg_studio.learn.rl.ppo import rollout_policy
+
+    policy = _beside(tiny_car_policies["learned"], tmp_path, "ppo_learned.pt")
+    (tmp_path / "ppo_learned.pt").write_bytes(tiny_car_policies["learned"].read_bytes())
+    description = json.loads(policy.with_suffix(".json").read_text())
+    description["spaces"]["observation_shape"] = [3]
+    policy.with_suffix(".json").write_text(json.dumps(description))
+    with pytest.raises(PegError, match=r"built for spaces .*\[3\].*train it again"):
+        rollout_policy(policy, car_task, episodes=1, seed=0)
+
+
+def test_rollout_names_weights_that_are_not_the_described_policy(
+    tiny_car_policies, car_task, tmp_path
+):
+    """Tensors of another network under a policy's name get one line, not a torch traceback."""
+    import torch
+
+    from peg_studio.learn.rl.ppo import rollout_policy
+
+    policy = _beside(tiny_car_policies["learned"], tmp_path, "ppo_learned.pt")
+    torch.save({"layer.weight": torch.zeros(2, 2)}, policy)
+    with pytest.raises(PegError, match="not the weights of the policy its JSON describes"):
+        rollout_policy(policy, car_task, episodes=1, seed=0)

@@ -34,7 +34,12 @@ from peg_studio.learn.car_reward_wrappers import (
 )
 from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.learn.rl.car_wrappers import CarObservation, ForwardGear
-from peg_studio.learn.tensors import load_tensors
+from peg_studio.learn.rl.saved_policy import (
+    check_policy_task,
+    policy_spaces,
+    rebuild_policy,
+    saved_reward_model,
+)
 from peg_studio.progress import ProgressCallback, report
 
 if TYPE_CHECKING:
@@ -52,7 +57,6 @@ __all__ = [
     "library_versions",
     "make_car_env",
     "make_car_vec_env",
-    "policy_spaces",
     "read_metadata",
     "rollout_policy",
     "run_test_episodes",
@@ -504,19 +508,14 @@ def rollout_policy(
     model_path = Path(model_path)
     _check_policy_file(model_path, trust)
     metadata = read_metadata(model_path)
-    if metadata.get("task") != task.name:
-        raise PegError(
-            f"{model_path} was trained on task {metadata.get('task')!r}, not {task.name!r}; "
-            f"pass --task {metadata.get('task')}"
-        )
+    check_policy_task(model_path, metadata, task)
     if not model_path.exists():
         raise PegError(f"{model_path}: no such policy file")
     reward = metadata["reward"]
-    reward_model = None
-    if reward == "learned":
-        reward_model = CarRewardModel.load(model_path.parent / metadata["reward_model"])
     config = CarTrainingConfig.from_json(metadata["training"])
-    env = make_car_env(task, reward, reward_model=reward_model, config=config)
+    env = make_car_env(
+        task, reward, reward_model=saved_reward_model(model_path, metadata), config=config
+    )
     policy = _load_policy(model_path, metadata, env, config)
     try:
         return run_test_episodes(
@@ -587,39 +586,15 @@ def _check_policy_file(path: Path, trust: bool) -> None:
     raise PegError(f"{path}: not a car policy; train one ({POLICY_SUFFIX}, with its .json)")
 
 
-def policy_spaces(observation_space: Any, action_space: Any) -> dict[str, Any]:
-    """The shapes a policy's network was built for (JSON), checked when it is rebuilt."""
-    return {
-        "observation_shape": list(observation_space.shape),
-        "action_shape": list(action_space.shape),
-    }
-
-
 def _load_policy(
     path: Path, metadata: Mapping[str, Any], env: Any, config: CarTrainingConfig
 ) -> PPO:
-    """A PPO with the saved network: a trusted SB3 zip as SB3 loads it; else the model rebuilt
-    from the JSON (same policy settings, the env's spaces) and the weights loaded as tensors."""
+    """A trusted SB3 zip as SB3 loads it; else the PPO rebuilt from the JSON with its weights."""
     from stable_baselines3 import PPO
 
     if path.suffix == SB3_SUFFIX:
         return PPO.load(path, device="cpu")
-    built = policy_spaces(env.observation_space, env.action_space)
-    if metadata.get("spaces") != built:
-        raise PegError(
-            f"{path.with_suffix('.json')}: the policy was built for spaces "
-            f"{metadata.get('spaces')}, but the task's env has {built}; train it again"
-        )
-    kwargs = config.ppo.sb3_kwargs()
-    kwargs["n_steps"], kwargs["batch_size"] = 2, 2  # no rollouts here: a small buffer
-    model = PPO("MlpPolicy", env, device="cpu", verbose=0, **kwargs)
-    weights = load_tensors(path, "policy's weights")
-    try:
-        model.policy.load_state_dict(weights)
-    except (RuntimeError, TypeError, AttributeError) as error:
-        raise PegError(
-            f"{path}: not the weights of the policy its JSON describes; train it again"
-        ) from error
+    model: PPO = rebuild_policy(path, metadata, env, PPO, config.ppo.sb3_kwargs())
     return model
 
 

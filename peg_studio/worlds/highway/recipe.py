@@ -201,6 +201,8 @@ def train_highway_policy(
     _, _, ppo = _learners()
     import torch
 
+    from peg_studio.learn.rl.saved_policy import policy_spaces
+
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     config = ppo.PPOConfig()
@@ -227,6 +229,7 @@ def train_highway_policy(
             "trained_timesteps": int(trained.num_timesteps),
             "train_seconds": round(time.perf_counter() - started, 3),
             "ppo": {**config.__dict__, "net_arch": list(config.net_arch)},
+            "spaces": policy_spaces(trained.observation_space, trained.action_space),
             "provenance": dict(provenance or {}),
             "versions": ppo.library_versions(),
         },
@@ -237,35 +240,29 @@ def train_highway_policy(
 def load_highway_policy(path: str | Path, task: Task) -> tuple[Any, str, Any]:
     """A saved highway policy (rebuilt from its JSON, weights loaded as tensors), its reward
     source and its reward model (None for the expert reward)."""
-    _, car_reward_model, ppo = _learners()
+    _, _, ppo = _learners()
     from stable_baselines3 import PPO
 
-    from peg_studio.learn.tensors import load_tensors
+    from peg_studio.learn.rl.saved_policy import (
+        check_policy_task,
+        rebuild_policy,
+        saved_reward_model,
+    )
 
     path = Path(path)
     if path.suffix != ".pt":
         raise PegError(f"{path}: not a highway policy; train one (.pt, with its .json)")
     metadata = ppo.read_metadata(path)
-    if metadata.get("task") != task.name:
-        raise PegError(
-            f"{path} was trained on task {metadata.get('task')!r}, not {task.name!r}; "
-            f"pass --task {metadata.get('task')}"
-        )
+    check_policy_task(path, metadata, task)
     reward = str(metadata["reward"])
-    model = None
-    if metadata.get("reward_model"):
-        model = car_reward_model.CarRewardModel.load(path.parent / metadata["reward_model"])
+    model = saved_reward_model(path, metadata)
     settings = dict(metadata["ppo"])
     settings["net_arch"] = tuple(settings["net_arch"])
-    kwargs = ppo.PPOConfig(**settings).sb3_kwargs()
-    kwargs["n_steps"], kwargs["batch_size"] = 2, 2  # no rollouts here: a small buffer
     env = make_training_env(task, reward, model)
-    policy = PPO("MlpPolicy", env, device="cpu", verbose=0, **kwargs)
     try:
-        policy.policy.load_state_dict(load_tensors(path, "policy's weights"))
-    except (RuntimeError, TypeError, AttributeError) as error:
-        raise PegError(f"{path}: not the weights of the policy its JSON describes") from error
-    env.close()
+        policy = rebuild_policy(path, metadata, env, PPO, ppo.PPOConfig(**settings).sb3_kwargs())
+    finally:
+        env.close()
     return policy, reward, model
 
 

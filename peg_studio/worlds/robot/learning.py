@@ -34,14 +34,18 @@ from peg_studio.learn.rl.ppo import (
     PPOConfig,
     RolloutReport,
     library_versions,
-    policy_spaces,
     read_metadata,
     run_test_episodes,
     train_ppo,
     write_metadata,
 )
+from peg_studio.learn.rl.saved_policy import (
+    check_policy_task,
+    policy_spaces,
+    rebuild_policy,
+    saved_reward_model,
+)
 from peg_studio.learn.rl.tqc import TQCConfig, train_tqc
-from peg_studio.learn.tensors import load_tensors
 from peg_studio.progress import ProgressCallback
 
 if TYPE_CHECKING:
@@ -261,34 +265,15 @@ def train_robot_policy(
 
 
 def _load_policy(path: Path, metadata: Mapping[str, Any], env: Any) -> Any:
-    """The saved network in a model rebuilt from its JSON for the env's spaces."""
+    """The saved network in a PPO or TQC rebuilt from its JSON for the env's spaces."""
     config = RobotTrainingConfig.from_json(metadata["training"])
-    built = policy_spaces(env.observation_space, env.action_space)
-    if metadata.get("spaces") != built:
-        raise PegError(
-            f"{path.with_suffix('.json')}: the policy was built for spaces "
-            f"{metadata.get('spaces')}, but the task's env has {built}; train it again"
-        )
-    model: Any
     if metadata.get("agent") == "tqc":
         from sb3_contrib import TQC
 
-        kwargs = config.tqc.sb3_kwargs()
-        kwargs["buffer_size"] = 1  # no replay here
-        model = TQC("MlpPolicy", env, device="cpu", verbose=0, **kwargs)
-    else:
-        from stable_baselines3 import PPO
+        return rebuild_policy(path, metadata, env, TQC, config.tqc.sb3_kwargs())
+    from stable_baselines3 import PPO
 
-        kwargs = config.ppo.sb3_kwargs()
-        kwargs["n_steps"], kwargs["batch_size"] = 2, 2  # no rollouts here: a small buffer
-        model = PPO("MlpPolicy", env, device="cpu", verbose=0, **kwargs)
-    try:
-        model.policy.load_state_dict(load_tensors(path, "policy's weights"))
-    except (RuntimeError, TypeError, AttributeError) as error:
-        raise PegError(
-            f"{path}: not the weights of the policy its JSON describes; train it again"
-        ) from error
-    return model
+    return rebuild_policy(path, metadata, env, PPO, config.ppo.sb3_kwargs())
 
 
 def rollout_robot_policy(
@@ -308,17 +293,14 @@ def rollout_robot_policy(
     if model_path.suffix != ".pt":
         raise PegError(f"{model_path}: not a robot policy; train one (.pt, with its .json)")
     metadata = read_metadata(model_path)
-    if metadata.get("task") != task.name:
-        raise PegError(
-            f"{model_path} was trained on task {metadata.get('task')!r}, not {task.name!r}; "
-            f"pass --task {metadata.get('task')}"
-        )
-    reward = metadata.get("reward")
-    reward_model = None
-    if reward == "learned":
-        reward_model = CarRewardModel.load(model_path.parent / metadata["reward_model"])
+    check_policy_task(model_path, metadata, task)
     config = RobotTrainingConfig.from_json(metadata["training"])
-    env = make_robot_env(task, str(reward), reward_model=reward_model, config=config)
+    env = make_robot_env(
+        task,
+        str(metadata.get("reward")),
+        reward_model=saved_reward_model(model_path, metadata),
+        config=config,
+    )
     try:
         policy = _load_policy(model_path, metadata, env)
         return run_test_episodes(
