@@ -76,8 +76,9 @@ from peg_studio.worlds.car.layouts import (
     BoxObstacle,
     CarLayout,
     CircleObstacle,
+    draw_clearance,
+    draw_obstacles,
     get_layout,
-    rounded_box,
 )
 from peg_studio.worlds.car.paths import GoalPathDistance, goal_path_distance
 
@@ -501,11 +502,7 @@ class CarEnv(CanvasRendering, gym.Env):
     def draw(self, canvas: Canvas) -> None:
         """Workspace, obstacles, goal, start, trail, sensor rays and the car (y up)."""
         canvas.rect(0.0, 0.0, self.width, self.height, "free")
-        for obstacle in self.layout.obstacles:
-            if isinstance(obstacle, BoxObstacle):
-                canvas.polygon(obstacle.vertices, "obstacle")
-            else:
-                canvas.circle(obstacle.x, obstacle.y, obstacle.radius, "obstacle")
+        draw_obstacles(canvas, self.layout.obstacles)
         canvas.circle(*self.goal, self.config.goal_tolerance_m, "goal")
         canvas.circle(*self.layout.start[:2], 0.5, "start", outline=True)
         if len(self.trail) > 1:
@@ -536,16 +533,7 @@ class CarEnv(CanvasRendering, gym.Env):
         None (nothing drawn) for another signal or bound.
         """
         if signal == "d_obs" and keep_above and level >= 0 and self.layout.obstacles:
-            for obstacle in self.layout.obstacles:
-                if isinstance(obstacle, BoxObstacle):
-                    band = rounded_box(obstacle, level)
-                    canvas.polygon(band, "limit")
-                    canvas.polygon(band, "limit", outline=True)
-                else:
-                    canvas.circle(obstacle.x, obstacle.y, obstacle.radius + level, "limit")
-                    canvas.circle(
-                        obstacle.x, obstacle.y, obstacle.radius + level, "limit", outline=True
-                    )
+            draw_clearance(canvas, self.layout.obstacles, level)
             return f"within {level:g} m of an obstacle"
         extent = {"x": self.width, "y": self.height}.get(signal)
         if extent is None or not 0 <= level <= extent:

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 from peg_studio.errors import ConfigError
+from peg_studio.sim.canvas import Canvas
 
 __all__ = [
     "LAYOUTS",
@@ -18,6 +19,8 @@ __all__ = [
     "CarLayout",
     "CircleObstacle",
     "Obstacle",
+    "draw_clearance",
+    "draw_obstacles",
     "get_layout",
     "rounded_box",
 ]
@@ -72,6 +75,27 @@ def rounded_box(box: BoxObstacle, margin: float, arc_points: int = 8) -> list[tu
                 )
             )
     return outline
+
+
+def draw_obstacles(canvas: Canvas, obstacles: tuple[Obstacle, ...]) -> None:
+    """The obstacles, role "obstacle" (the car and the mobile robot draw them alike)."""
+    for obstacle in obstacles:
+        if isinstance(obstacle, BoxObstacle):
+            canvas.polygon(obstacle.vertices, "obstacle")
+        else:
+            canvas.circle(obstacle.x, obstacle.y, obstacle.radius, "obstacle")
+
+
+def draw_clearance(canvas: Canvas, obstacles: tuple[Obstacle, ...], margin: float) -> None:
+    """The band within `margin` of every obstacle, filled and edged, role "limit"."""
+    for obstacle in obstacles:
+        for outline in (False, True):
+            if isinstance(obstacle, BoxObstacle):
+                canvas.polygon(rounded_box(obstacle, margin), "limit", outline=outline)
+            else:
+                canvas.circle(
+                    obstacle.x, obstacle.y, obstacle.radius + margin, "limit", outline=outline
+                )
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,13 @@ from peg_studio.sim.canvas import Canvas
 from peg_studio.sim.config import config_from_mapping
 from peg_studio.sim.render import CanvasRendering, driving_keys_to_action, render_metadata
 from peg_studio.sim.signals import Signal
-from peg_studio.worlds.car.layouts import BoxObstacle, CircleObstacle, Obstacle, rounded_box
+from peg_studio.worlds.car.layouts import (
+    BoxObstacle,
+    CircleObstacle,
+    Obstacle,
+    draw_clearance,
+    draw_obstacles,
+)
 
 __all__ = ["RobotConfig", "RobotEnv", "RobotLayout", "RobotState"]
 
@@ -435,11 +441,7 @@ class RobotEnv(CanvasRendering, gym.Env):
     def draw(self, canvas: Canvas) -> None:
         """Area, obstacles, goal, start, trail, the laser's observed rays and the robot (y up)."""
         canvas.rect(0.0, 0.0, self.width, self.height, "free")
-        for obstacle in self.layout.obstacles:
-            if isinstance(obstacle, BoxObstacle):
-                canvas.polygon(obstacle.vertices, "obstacle")
-            else:
-                canvas.circle(obstacle.x, obstacle.y, obstacle.radius, "obstacle")
+        draw_obstacles(canvas, self.layout.obstacles)
         canvas.circle(*self.goal, max(self.config.goal_tolerance_m, 0.3), "goal")
         canvas.circle(*self.layout.start[:2], 0.3, "start", outline=True)
         if len(self.trail) > 1:
@@ -467,20 +469,7 @@ class RobotEnv(CanvasRendering, gym.Env):
         for another signal or bound.
         """
         if signal == "d_obs" and keep_above and level > 0:
-            for obstacle in self.layout.obstacles:
-                if isinstance(obstacle, BoxObstacle):
-                    band = rounded_box(obstacle, level)
-                    canvas.polygon(band, "limit")
-                    canvas.polygon(band, "limit", outline=True)
-                else:
-                    for outline in (False, True):
-                        canvas.circle(
-                            obstacle.x,
-                            obstacle.y,
-                            obstacle.radius + level,
-                            "limit",
-                            outline=outline,
-                        )
+            draw_clearance(canvas, self.layout.obstacles, level)
             w, h = self.width, self.height
             for x, y, bw, bh in (
                 (0.0, 0.0, w, level),
