@@ -19,14 +19,13 @@ from peg_studio.errors import ConfigError
 from peg_studio.experiments.demonstrations import record_synthetic
 from peg_studio.learn import graph as pg
 from peg_studio.learn import scoring
-from peg_studio.learn.car_reward import fit_car_reward
 from peg_studio.learn.rl.ppo import read_metadata
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.worlds.robot.learning import (
     AGENTS,
     REWARD_FILE,
-    REWARD_FIT,
     RobotTrainingConfig,
+    fit_robot_reward,
     rollout_robot_policy,
     train_robot_policy,
 )
@@ -99,7 +98,7 @@ def run_robot_experiment(
 
         started, cpu = time.perf_counter(), time.process_time()
         table = scoring.graph_scores(sessions, task, "learned")
-        reward_model = fit_car_reward(sessions, table.scores, task, seed=seed, config=REWARD_FIT)
+        reward_model = fit_robot_reward(sessions, table.scores, task, seed=seed)
         inference_seconds = time.perf_counter() - started
         inference_cpu_seconds = time.process_time() - cpu
         pg.save_graph(table.graph, root / "graph.json")

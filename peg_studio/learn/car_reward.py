@@ -201,6 +201,7 @@ def fit_car_reward(
     progress: ProgressCallback | None = None,
     config: RewardFitConfig | None = None,
     ranges: Mapping[str, tuple[float, float]] | None = None,
+    top_states: Mapping[str, NDArray[np.float64]] | None = None,
 ) -> CarRewardModel:
     """Fit the car reward model to ranked demonstrations.
 
@@ -213,6 +214,11 @@ def fit_car_reward(
     progress : `progress(done, total, message)`, one call per epoch; False cancels.
     config : sampling and training settings (`RewardFitConfig`).
     ranges : overrides `feature_ranges` for normalization.
+    top_states : extra states (signal name -> one float per state) whose reward is the
+        highest ramp reward (the best score), sampled like the demonstrations' states
+        (ours; None adds none). The robot passes its goal-reaching drives' final states:
+        the ramps alone rated the goal below a ridge 0.5-1 m short of it, where the
+        Gaussian samples of the goal's few states thin out (docs/results/robot.md).
 
     Raises
     ------
@@ -250,6 +256,17 @@ def fit_car_reward(
     state_rewards = np.concatenate(
         [ramp(float(score), len(raw)) for score, raw in zip(ramp_scores, raw_states, strict=True)]
     )
+    top_count = 0
+    if top_states is not None:
+        missing = [name for name in config.features if name not in top_states]
+        if missing:
+            raise PegError(
+                f"top_states has no signal {missing[0]!r}; give one array per reward feature"
+            )
+        top = np.column_stack([np.asarray(top_states[n], dtype=float) for n in config.features])
+        top_count = len(top)
+        states = np.concatenate([states, (top - low) / (high - low)])
+        state_rewards = np.concatenate([state_rewards, np.full(top_count, np.max(ramp_scores))])
     inputs, targets = gaussian_reward_samples(
         states,
         state_rewards,
@@ -308,6 +325,8 @@ def fit_car_reward(
         "final_mse": loss_value,
         "seconds": time.perf_counter() - started,
     }
+    if top_states is not None:
+        fit_info["top_states"] = top_count
     return CarRewardModel(
         features=tuple(config.features),
         low=low,

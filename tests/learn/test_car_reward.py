@@ -76,6 +76,20 @@ def test_learned_reward_ramps_along_good_and_is_negative_on_bad():
     assert model.fit_info["demos"] == 3 and model.fit_info["states"] == 180
 
 
+def test_top_states_are_rated_as_the_best_drive_and_nothing_else_changes():
+    demos, scores = straight_demos()
+    top = {"x": np.full(30, 15.0), "y": np.full(30, 12.5)}  # away from every drive
+    plain = fit_car_reward(demos, scores, None, seed=0, ranges=RANGES, config=SMALL)
+    topped = fit_car_reward(
+        demos, scores, None, seed=0, ranges=RANGES, config=SMALL, top_states=top
+    )
+    # the best ramp reward is 0.8, spread by the same decaying Gaussian samples
+    assert topped.predict([[15.0, 12.5]])[0] > plain.predict([[15.0, 12.5]])[0] + 0.2
+    assert topped.fit_info["top_states"] == 30 and "top_states" not in plain.fit_info
+    with pytest.raises(PegError, match="top_states has no signal 'y'"):
+        fit_car_reward(demos, scores, None, seed=0, ranges=RANGES, top_states={"x": top["x"]})
+
+
 def test_fit_is_deterministic_in_its_seed():
     demos, scores = straight_demos()
     points = np.array([[5.0, 5.0], [20.0, 6.0], [10.0, 19.0]])

@@ -29,14 +29,16 @@ class TQCConfig:
     """TQC hyperparameters; the defaults are the ones the robot experiment uses.
 
     A gradient step every `train_freq` environment steps (`gradient_steps` of them)
-    keeps a training run within the robot's time budget on a shared CPU.
+    keeps a training run within the robot's time budget on a shared CPU. `gamma` 0.995
+    looks about 200 steps ahead, as far as the robot's longer drives take to the goal:
+    with 0.99 the TQC policies stopped short of it (docs/results/robot.md).
     """
 
     learning_rate: float = 1e-3
     buffer_size: int = 200_000
     learning_starts: int = 1_000
     batch_size: int = 128
-    gamma: float = 0.99
+    gamma: float = 0.995
     tau: float = 0.02
     train_freq: int = 4
     gradient_steps: int = 1

@@ -19,7 +19,7 @@ trained on and how to rebuild it (the car's format, `learn.rl.ppo`).
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError, PegError
-from peg_studio.learn.car_reward import RewardFitConfig
+from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
 from peg_studio.learn.car_reward_model import CarRewardModel
 from peg_studio.learn.car_reward_wrappers import ExpertRewardWrapper, LearnedRewardWrapper
 from peg_studio.learn.curve import EpisodeCallback
@@ -52,6 +52,7 @@ from peg_studio.learn.rl.tqc import TQCConfig, train_tqc
 from peg_studio.progress import ProgressCallback
 
 if TYPE_CHECKING:
+    from peg_studio.session import Session
     from peg_studio.tasks import Task
 
 __all__ = [
@@ -61,6 +62,7 @@ __all__ = [
     "ClearanceCaution",
     "RobotObservation",
     "RobotTrainingConfig",
+    "fit_robot_reward",
     "make_robot_env",
     "rollout_robot_policy",
     "train_robot_policy",
@@ -71,6 +73,10 @@ REWARDS = ("learned", "expert")
 REWARD_FIT = RewardFitConfig(features=("d_goal", "d_obs"), epochs=5)
 """The learned reward's fit: on the distance to the goal and to the nearest obstacle, which
 mean the same on every layout (x and y do not, with obstacles and goal drawn per seed)."""
+GOAL_STATE_COPIES = 40
+"""How many times each goal-reaching drive's final state enters the fit at the best score
+(`fit_robot_reward`): 12 left the fitted reward flat over the last metre, 40 made it rise
+to the goal at every distance from the obstacles (docs/results/robot.md)."""
 GOAL_SCALE_M = 10.0
 LASER_SCALE_M = 5.0
 """Readings beyond this look alike to the policy: it steers by what is near."""
@@ -113,6 +119,36 @@ class RobotTrainingConfig:
         ppo, tqc = dict(values.pop("ppo")), dict(values.pop("tqc"))
         ppo["net_arch"], tqc["net_arch"] = tuple(ppo["net_arch"]), tuple(tqc["net_arch"])
         return cls(ppo=PPOConfig(**ppo), tqc=TQCConfig(**tqc), **values)
+
+
+def fit_robot_reward(
+    sessions: Sequence[Session],
+    scores: Sequence[float] | NDArray[np.float64],
+    task: Task,
+    *,
+    seed: int,
+    progress: ProgressCallback | None = None,
+) -> CarRewardModel:
+    """The learned reward: the car's fit (`REWARD_FIT`) with the final state of every drive
+    that reached its goal (`GOAL_STATE_COPIES` times) rated as the best demonstration.
+
+    The ramps rate a drive's last state at its score, but on the distance to the goal the
+    goal's few states lie at the edge of the samples, and the fit alone peaked 0.5-1 m
+    short of the goal, where the TQC policies stood still (docs/results/robot.md)."""
+    finals = [s for s in sessions if s.outcome == "goal_reached"]
+    top_states = {
+        name: np.repeat([float(s.signals[name][-1]) for s in finals], GOAL_STATE_COPIES)
+        for name in REWARD_FIT.features
+    }
+    return fit_car_reward(
+        sessions,
+        scores,
+        task,
+        seed=seed,
+        progress=progress,
+        config=REWARD_FIT,
+        top_states=top_states if finals else None,
+    )
 
 
 class RobotObservation(gymnasium.ObservationWrapper):

@@ -1,9 +1,10 @@
 """The mobile robot's learning recipe: a reward model fitted to the scored drives, PPO or TQC
 on it (option `agent`), seeded test episodes.
 
-Rewards come from the PeGLearn-scored demonstrations (`fit_car_reward` on the
-distances to the goal and to the nearest obstacle, `learning.REWARD_FIT`; from the
-learned graph or the task's manual DAG) or from the paper-style expert reward.
+Rewards come from the PeGLearn-scored demonstrations (`learning.fit_robot_reward`: the
+car's fit on the distances to the goal and to the nearest obstacle, the goal rated as the
+best demonstration; from the learned graph or the task's manual DAG) or from the
+paper-style expert reward.
 """
 
 from __future__ import annotations
@@ -39,11 +40,10 @@ AGENT_OPTION = "agent"
 def _learning() -> Any:
     """The robot's learners: torch, stable-baselines3 and sb3-contrib come with them."""
     try:
-        from peg_studio.learn import car_reward
         from peg_studio.worlds.robot import learning
     except ImportError as error:
         raise PegError(f"robot training is not available in this build: {error}") from None
-    return car_reward, learning
+    return learning
 
 
 class RobotRecipe:
@@ -65,7 +65,7 @@ class RobotRecipe:
         progress: ProgressCallback | None = None,
         curve: CurveFactory | None = None,
     ) -> TrainedPolicy:
-        car_reward, learning = _learning()
+        learning = _learning()
         agent = str(request.options.get(AGENT_OPTION, learning.AGENTS[0]))
         if agent not in learning.AGENTS:
             raise ConfigError(
@@ -77,13 +77,12 @@ class RobotRecipe:
             table = request.scores(sessions, task)
             edges = tuple(table.graph.edges)
             reward = "learned"
-            model = car_reward.fit_car_reward(
+            model = learning.fit_robot_reward(
                 sessions,
                 table.scores,
                 task,
                 seed=request.seed,
                 progress=PhaseProgress(progress, 0.0, 0.1, "reward fit"),
-                config=learning.REWARD_FIT,
             )
         env = task.make_env()
         cap = int(cast("RobotEnv", env.unwrapped).max_steps)
@@ -144,7 +143,7 @@ class RobotRecipe:
     ) -> Rollouts:
         """Deterministic episodes of a saved robot policy; episode i from seed + i (a robot
         policy is always weights and JSON, so `trust` changes nothing)."""
-        _, learning = _learning()
+        learning = _learning()
         report = learning.rollout_robot_policy(
             policy_path, task, episodes=episodes, seed=seed, frames=frames, progress=progress
         )

@@ -4,13 +4,12 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import ConfigError
-from peg_studio.learn.car_reward import fit_car_reward
 from peg_studio.tasks import load_task
 from peg_studio.worlds.car.layouts import BoxObstacle
 from peg_studio.worlds.robot.env import RobotLayout
 from peg_studio.worlds.robot.learning import (
-    REWARD_FIT,
     RobotTrainingConfig,
+    fit_robot_reward,
     make_robot_env,
     rollout_robot_policy,
     train_robot_policy,
@@ -33,7 +32,16 @@ def reward_model(task, tmp_path_factory):
     out = tmp_path_factory.mktemp("demonstrations")
     sessions = record_synthetic(task, task.make_env(), names, seed=0, out_dir=out)
     table = graph_scores(sessions, task, "learned")
-    return fit_car_reward(sessions, table.scores, task, seed=0, config=REWARD_FIT)
+    return fit_robot_reward(sessions, table.scores, task, seed=0)
+
+
+def test_the_learned_reward_rises_all_the_way_to_the_goal(reward_model):
+    """The goal's final states enter the fit at the best score: no ridge short of the goal."""
+    d_goal = np.linspace(0.15, 3.0, 20)
+    for d_obs in (1.0, 2.0, 3.0):
+        profile = reward_model.predict(np.column_stack([d_goal, np.full_like(d_goal, d_obs)]))
+        assert profile.argmax() == 0, f"peak {d_goal[profile.argmax()]:.2f} m short at {d_obs} m"
+    assert reward_model.fit_info["top_states"] == 4 * 40
 
 
 def start(env, *obstacles, goal=(15.0, 10.0)):
