@@ -50,7 +50,7 @@ def test_train_warns_when_no_demonstration_is_worth_following(tmp_path, capsys):
     out = tmp_path / "model"
     argv = ["train", str(tmp_path), "--task", "grid-5x5", "--out", str(out), "--episodes", "50"]
     assert main(argv) == 0
-    assert "warning: no demonstration scores above 0" in capsys.readouterr().err
+    assert "warning: no demonstration reaches the goal" in capsys.readouterr().err
     assert (out / "policy.npz").is_file()
 
 

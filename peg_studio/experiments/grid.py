@@ -291,7 +291,13 @@ def run_grid_experiment(
             fit_steps = fitted.iterations
             policy = clock.run(
                 "training",
-                lambda r=fitted.rewards, g=rng: train_double_q(model, r, rng=g, config=irl_config),
+                lambda r=fitted.rewards, g=rng: train_double_q(
+                    model,
+                    r,
+                    rng=g,
+                    config=irl_config,
+                    start_states=np.concatenate(states).tolist(),
+                ),
             )
             actions = policy.actions
         else:

@@ -149,7 +149,7 @@ def test_a_saved_grid_policy_records_what_it_was_trained_on(tmp_path):
     training = train_grid_policy(
         task, sessions, env=env, graph="learned", config=DoubleQConfig(episodes=50)
     )
-    preview = grid_rewards(task, sessions, env.unwrapped.n_states, graph="learned")
+    preview = grid_rewards(task, sessions, env.unwrapped, graph="learned")
     assert np.array_equal(preview.rewards, training.rewards)
     assert np.array_equal(preview.scores, training.scores)
     path = save_grid_policy(

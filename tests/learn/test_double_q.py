@@ -1,4 +1,4 @@
-"""Modified Double Q-learning: termination, penalty, first-visit payment, determinism, files."""
+"""Modified Double Q-learning: termination, penalty, payments, starts, determinism, files."""
 
 import numpy as np
 import pytest
@@ -36,10 +36,19 @@ def test_learns_to_walk_to_the_rewarded_goal():
 
 def test_first_visit_payment_stops_farming_a_rewarded_pair():
     """Rewards rise towards the goal (4). Paid on every visit, bouncing between 2 and 3 is worth
-    0.6 or 0.7 per step, more than the goal's 1.0 once; paid once, or as progress, the goal wins."""
+    0.6 or 0.7 per step, more than the goal's 1.0 once; paid once, or as progress, the goal wins.
+    The paper's learner: gamma 0.8, a constant learning rate 0.1, steps free."""
     model = corridor()
     rewards = np.array([0.0, 0.5, 0.6, 0.7, 1.0])
-    config = {"episodes": 2000, "max_steps": 30, "reward_scale": None}
+    config = {
+        "episodes": 2000,
+        "max_steps": 30,
+        "reward_scale": None,
+        "gamma": 0.8,
+        "alpha": 0.1,
+        "alpha_power": 0.0,
+        "step_cost": 0.0,
+    }
     every = train_double_q(
         model,
         rewards,
@@ -74,6 +83,35 @@ def test_the_penalty_teaches_to_avoid_an_obstacle_and_ends_episodes():
     assert policy.actions[2] == RIGHT  # never step onto the obstacle at 1
     assert policy.q[2, LEFT] < -10
     assert policy.episode_lengths.max() <= 20
+
+
+def test_a_violation_takes_back_the_progress_made_and_every_step_costs():
+    """Paid as progress, an episode returns the reward of the state it ends in less the start's
+    (an obstacle worth `penalty` below the worst state), less `step_cost` per step; with
+    `demo_start_fraction` 1 every episode starts from a given demonstration state."""
+    t = corridor(5, obstacle=0).transitions
+    model = TabularModel(t, 2, 4, frozenset({0}))
+    rewards = np.array([0.0, 0.5, 0.2, 0.6, 1.0])
+    config = DoubleQConfig(episodes=300, max_steps=500, reward_scale=None, penalty=10.0)
+    plain = train_double_q(model, rewards, rng=np.random.default_rng(3), config=config)
+    ends = plain.episode_returns + config.step_cost * plain.episode_lengths
+    np.testing.assert_allclose(np.unique(ends.round(9)), [-10.2, 0.8])
+    from_demo = train_double_q(
+        model,
+        rewards,
+        rng=np.random.default_rng(3),
+        config=DoubleQConfig(
+            episodes=300, max_steps=500, reward_scale=None, penalty=10.0, demo_start_fraction=1.0
+        ),
+        start_states=[3, 4],  # the goal is terminal: never a start
+    )
+    ends = from_demo.episode_returns + config.step_cost * from_demo.episode_lengths
+    np.testing.assert_allclose(np.unique(ends.round(9)), [-10.6, 0.4])
+
+
+def test_start_states_outside_the_model_are_refused():
+    with pytest.raises(ConfigError, match=r"start_states must lie in 0\.\.4"):
+        train_double_q(corridor(), np.zeros(5), rng=np.random.default_rng(0), start_states=[1, 9])
 
 
 def test_same_seed_same_tables_and_another_seed_differs():
@@ -139,6 +177,9 @@ def test_progress_can_cancel():
         ({"episodes": 0}, "episodes"),
         ({"gamma": 1.5}, "gamma"),
         ({"penalty": -5}, "positive"),
+        ({"step_cost": -1}, "step_cost"),
+        ({"alpha_power": -0.5}, "alpha_power"),
+        ({"demo_start_fraction": 1.5}, "demo_start_fraction"),
         ({"reward_scale": 0.0}, "reward_scale"),
     ],
 )

@@ -64,7 +64,7 @@ def test_failed_demonstrations_only_say_why_the_policy_will_not_go(studio, tmp_p
     driver.play([{"key": "t"}, {"wait": "jobs"}, {"key": "s"}, {"wait": "jobs"}], tail_frames=4)
     train = driver.scene
     assert train.name == "train" and train.result is not None
-    assert train.result["warning"].startswith("no demonstration scores above 0")
+    assert train.result["warning"].startswith("no demonstration reaches the goal")
     assert train.status.startswith("Done: success")
 
 

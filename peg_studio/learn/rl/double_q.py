@@ -8,7 +8,11 @@ farm demonstration rewards by circling. How the state rewards R are paid:
 - `"progress"` (default, *ours*): `R(s') - R(s)` on every step, the progress
   in demonstration reward, as the car's PPO reward does. Circling earns
   nothing (with discounting, less than nothing), and the steps along a
-  demonstration pay their ramp increments.
+  demonstration pay their ramp increments. An obstacle is worth `penalty`
+  less than the worst state, so a violation also takes back the progress
+  made: the return of an episode is (nearly, with gamma close to 1) the
+  reward of the state it ends in, and the learner weighs the risk of an
+  obstacle against the whole reward of the goal, not against one step's.
 - `"first_visit"` (the paper's learner): `R(s')` on the first visit of s'
   in an episode, 0 after. The Q table cannot see which states were visited,
   so bootstrapped values around the goal inflate and the greedy policy can
@@ -19,12 +23,20 @@ farm demonstration rewards by circling. How the state rewards R are paid:
 Potential-based shaping with the same rewards (`gamma * R(s') - R(s)`, Ng et
 al. 1999) was measured too and dropped: being policy-invariant, it leaves
 "never touch an obstacle" as the only objective, and the learner hovers.
+
+Three changes to how it learns, *ours, measured* on grids up to 15x15 and
+slips up to 0.4 (docs/results/grid.md): a learning rate per state-action
+pair that falls with its visits, each episode's steps replayed backwards
+once it ends (the reward at its end reaches its first steps in one
+episode), and episodes that start from a state a demonstration visited
+(`start_states`) as often as from the start.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -62,11 +74,18 @@ def default_episodes(n_states: int) -> int:
 
 @dataclass(frozen=True)
 class DoubleQConfig:
-    """Hyperparameters; the defaults are the paper's (gamma, alpha, epsilon) and ours.
+    """Hyperparameters; the defaults are the paper's (epsilon) and ours, measured.
 
     `episodes` (None: `default_episodes`) and `max_steps` (None:
     `default_max_steps`; the experiments pass the env's own cap) were tuned on the
-    8x8 grid at slip 0.2 (see docs/results/grid.md). `reward_scale` rescales
+    8x8 grid at slip 0.2 (see docs/results/grid.md). The learning rate of a
+    state-action pair updated n times is `max(alpha, n ** -alpha_power)`
+    (`alpha_power=0`: the constant `alpha`, the paper's 0.1). `gamma` 0.99
+    (the paper's 0.8), that learning rate, a `step_cost` per step and
+    `demo_start_fraction` of the episodes starting from a demonstrated state
+    were measured on 5x5-15x15 grids at slips 0.1-0.4 (docs/results/grid.md):
+    with gamma 0.8 the risk of an obstacle is weighed against a few steps'
+    progress only. `reward_scale` rescales
     the state rewards so that the largest one is that value (the largest
     magnitude when none is positive; None: use them as given): demonstration
     scores lie in [-1, 1], and against a penalty of 50 such small rewards make
@@ -77,14 +96,17 @@ class DoubleQConfig:
 
     episodes: int | None = None
     max_steps: int | None = None
-    gamma: float = 0.8
-    alpha: float = 0.1
+    gamma: float = 0.99
+    alpha: float = 0.01
+    alpha_power: float = 0.8
     epsilon_start: float = 1.0
     epsilon_end: float = 0.05
     epsilon_decay_fraction: float = 0.8
     penalty: float = 50.0
     reward_scale: float | None = 400.0
     reward_mode: RewardMode = "progress"
+    step_cost: float = 1.0
+    demo_start_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         if self.reward_mode not in REWARD_MODES:
@@ -95,16 +117,27 @@ class DoubleQConfig:
             raise ConfigError(f"episodes must be at least 1, got {self.episodes}")
         if self.max_steps is not None and self.max_steps < 1:
             raise ConfigError(f"max_steps must be at least 1, got {self.max_steps}")
-        for name in ("gamma", "alpha", "epsilon_start", "epsilon_end", "epsilon_decay_fraction"):
+        unit_fields = (
+            "gamma",
+            "alpha",
+            "epsilon_start",
+            "epsilon_end",
+            "epsilon_decay_fraction",
+            "demo_start_fraction",
+        )
+        for name in unit_fields:
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ConfigError(f"{name} must lie in [0, 1], got {value}")
         if self.reward_scale is not None and self.reward_scale <= 0:
             raise ConfigError(f"reward_scale must be positive or None, got {self.reward_scale}")
-        if self.penalty < 0:
-            raise ConfigError(
-                f"penalty is subtracted, give it as a positive number, got {self.penalty}"
-            )
+        for name in ("penalty", "step_cost"):
+            if getattr(self, name) < 0:
+                raise ConfigError(
+                    f"{name} is subtracted, give it as a positive number, got {getattr(self, name)}"
+                )
+        if self.alpha_power < 0:
+            raise ConfigError(f"alpha_power must be at least 0, got {self.alpha_power}")
 
     def resolved(self, n_states: int) -> DoubleQConfig:
         """This config with `episodes` and `max_steps` filled in for a model of `n_states`."""
@@ -191,6 +224,7 @@ def train_double_q(
     config: DoubleQConfig | None = None,
     progress: ProgressCallback | None = None,
     on_episode: EpisodeCallback | None = None,
+    start_states: Sequence[int] | None = None,
 ) -> QPolicy:
     """Learn a policy for `model` from per-state rewards with modified Double Q-learning.
 
@@ -209,12 +243,18 @@ def train_double_q(
         `on_episode(episode, episode_return)` after every episode, for a live
         learning curve (e.g. a `peg_studio.learn.curve.LearningCurve`); the
         values are those kept in `QPolicy.episode_returns`.
+    start_states : sequence of int, optional
+        States the demonstrations visited: `config.demo_start_fraction` of the
+        episodes start from one of them (uniformly; terminal ones are skipped),
+        the others from the model's start state.
 
     Notes
     -----
     O(episodes * max_steps) time, O(n_states * n_actions) memory. Rewards are
     paid on entering a state; the start state's own reward is never paid. A
-    violation costs `-penalty` instead of the obstacle's reward in every mode.
+    violation costs `-penalty` instead of the obstacle's reward in the visit
+    modes; in `"progress"` the obstacle is worth `min(0, min R) - penalty`.
+    Every step costs `step_cost` more.
 
     References
     ----------
@@ -236,15 +276,42 @@ def train_double_q(
             state_rewards = state_rewards * (config.reward_scale / largest)
     episodes, max_steps = config.episodes, config.max_steps
     assert episodes is not None and max_steps is not None  # filled in by resolved()
+    starts = sorted({int(s) for s in start_states or ()} - set(np.flatnonzero(model.terminal)))
+    if starts and not 0 <= min(starts) <= max(starts) < model.n_states:
+        raise ConfigError(f"start_states must lie in 0..{model.n_states - 1}, got {starts}")
+    obstacle_worth = min(0.0, float(np.min(state_rewards))) - config.penalty
     n_actions = model.n_actions
     outcomes = model.outcomes()
     rewards = state_rewards.tolist()
     obstacles = model.obstacle_states
     goal = model.goal_state
-    gamma, alpha, penalty = config.gamma, config.alpha, config.penalty
+    gamma, penalty, step_cost = config.gamma, config.penalty, config.step_cost
+    alpha_floor, alpha_power = config.alpha, config.alpha_power
     mode = config.reward_mode
     q_a = [[0.0] * n_actions for _ in range(model.n_states)]
     q_b = [[0.0] * n_actions for _ in range(model.n_states)]
+    n_a = [[0] * n_actions for _ in range(model.n_states)]
+    n_b = [[0] * n_actions for _ in range(model.n_states)]
+
+    def learn(
+        state: int, action: int, reward: float, nxt: int, done: bool, first: bool, *, count: bool
+    ) -> None:
+        """One Double-Q update of table A (`first`) or B at the pair's learning rate; `count`
+        the update as a visit (the backward replay of an episode's steps does not)."""
+        if first:
+            update, select, evaluate, counts = q_a[state], q_a[nxt], q_b[nxt], n_a[state]
+        else:
+            update, select, evaluate, counts = q_b[state], q_b[nxt], q_a[nxt], n_b[state]
+        if count:
+            counts[action] += 1
+        rate = max(alpha_floor, counts[action] ** -alpha_power)
+        if done:
+            target = reward
+        else:
+            best_next = max(range(n_actions), key=select.__getitem__)
+            target = reward + gamma * evaluate[best_next]
+        update[action] += rate * (target - update[action])
+
     returns = np.zeros(episodes)
     lengths = np.zeros(episodes, dtype=np.int64)
     report_every = max(1, episodes // 100)
@@ -254,9 +321,12 @@ def train_double_q(
         # Four uniforms per step: explore?, which action/tie, slip outcome, which table.
         uniforms = rng.random((max_steps, 4)).tolist()
         state = model.start_state
+        if starts and rng.random() < config.demo_start_fraction:
+            state = starts[int(rng.integers(len(starts)))]
         visited = {state}
         total = 0.0
         steps = 0
+        trace: list[tuple[int, int, float, int, bool, bool]] = []
         for u_explore, u_action, u_next, u_table in uniforms:
             qa, qb = q_a[state], q_b[state]
             if u_explore < epsilon:
@@ -276,28 +346,24 @@ def train_double_q(
             violated = nxt in obstacles
             done = violated or nxt == goal
             if violated:
-                reward = -penalty
+                reward = obstacle_worth - rewards[state] if mode == "progress" else -penalty
             elif mode == "progress":
                 reward = rewards[nxt] - rewards[state]
             elif mode == "first_visit":
                 reward = 0.0 if nxt in visited else rewards[nxt]
             else:
                 reward = rewards[nxt]
+            reward -= step_cost
             visited.add(nxt)
             total += reward
-            if u_table < 0.5:
-                update, select, evaluate = qa, q_a[nxt], q_b[nxt]
-            else:
-                update, select, evaluate = qb, q_b[nxt], q_a[nxt]
-            if done:
-                target = reward
-            else:
-                best_next = max(range(n_actions), key=select.__getitem__)
-                target = reward + gamma * evaluate[best_next]
-            update[action] += alpha * (target - update[action])
+            step = (state, action, reward, nxt, done, u_table < 0.5)
+            learn(*step, count=True)
+            trace.append(step)
             state = nxt
             if done:
                 break
+        for step in reversed(trace):
+            learn(*step, count=False)
         returns[episode] = total
         lengths[episode] = steps
         if on_episode is not None:

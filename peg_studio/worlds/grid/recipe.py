@@ -45,7 +45,9 @@ __all__ = [
     "demo_states",
     "grid_env_for_sessions",
     "grid_rewards",
+    "relative_scores",
     "save_grid_policy",
+    "spread_to_unvisited",
     "train_grid_policy",
 ]
 
@@ -109,27 +111,38 @@ def _map_name(rows: Sequence[str]) -> str:
 
 @dataclass(frozen=True, eq=False)
 class GridTraining:
-    """A trained policy and everything that went into it."""
+    """A trained policy and everything that went into it.
+
+    `demos_at_goal`: how many of the demonstrations ended on the goal.
+    """
 
     policy: QPolicy
     graph: nx.DiGraph
     scores: np.ndarray
     rewards: np.ndarray
     phases: dict[str, float]
+    demos_at_goal: int
 
     @property
     def warning(self) -> str | None:
-        """Why this policy cannot have learned to reach the goal, when the rewards say so.
+        """What the policy could not learn from, when no demonstration reached the goal.
 
-        Ramp rewards end at each demonstration's score; when no score is above 0
-        (e.g. every demonstration hit an obstacle) no state is worth going to, and
-        Double-Q learns only to stay clear of obstacles (docs/results/grid.md).
+        The goal is then worth only what the best failure earned, and where the
+        failures all score the same no state is worth going to: Double-Q learns
+        from how the failures rank, or only to stay clear of obstacles
+        (docs/results/grid.md).
         """
-        if self.rewards.size and float(np.max(self.rewards)) > 0:
+        if self.demos_at_goal:
             return None
+        if self.rewards.size and float(np.max(self.rewards)) > 0:
+            return (
+                "no demonstration reaches the goal, so the policy learns only from how the "
+                "failed ones rank; record a demonstration that reaches it"
+            )
         return (
-            "no demonstration scores above 0, so no state is rewarded and the policy will not "
-            "seek the goal; record a demonstration that reaches it"
+            "no demonstration reaches the goal or scores above another, so no state is "
+            "rewarded and the policy will not seek the goal; record a demonstration that "
+            "reaches it"
         )
 
 
@@ -141,17 +154,63 @@ def _timed(phases: dict[str, float], name: str, work: Callable[[], Any]) -> Any:
 
 
 class GridRewards(NamedTuple):
-    """The performance graph, the demonstrations' scores and the ramp reward of every state."""
+    """The performance graph, the demonstrations' scores and the ramp reward of every state.
+
+    `scores` are the graph's; the ramps are built on `relative_scores(scores)`.
+    """
 
     graph: nx.DiGraph
     scores: np.ndarray
     rewards: np.ndarray
 
 
+def relative_scores(scores: Sequence[float] | np.ndarray) -> np.ndarray:
+    """The scores shifted so that the worst is 0 when some are negative; unchanged otherwise.
+
+    *Ours, measured* (docs/results/grid.md): a demonstration that slipped into
+    an obstacle scores below 0, and its ramp then falls along the whole way
+    it went (rescaled against a weaker success, down to -3360 where the goal
+    is worth 400), so the learner flees cells that every demonstration had to
+    cross. Shifted, the ranking is the same and a failure's ramp is merely
+    lower than a success's; a failure's obstacle ends the episode anyway.
+    """
+    values = np.asarray(scores, dtype=np.float64)
+    return values - min(0.0, float(values.min())) if values.size else values
+
+
+def spread_to_unvisited(
+    rewards: np.ndarray, visited: Sequence[int] | np.ndarray, nrow: int, ncol: int
+) -> np.ndarray:
+    """Every cell no demonstration visited takes the reward of the nearest visited cell.
+
+    Nearest in steps between 4-neighbours (obstacles included: theirs is never
+    paid), the best of several equally near. *Ours, measured*
+    (docs/results/grid.md): at 0, a slip off the demonstrated cells costs the
+    whole reward made so far, and a goal no demonstration reached lies beyond
+    a valley of unvisited cells that the learner seldom crosses.
+    """
+    value = np.asarray(rewards, dtype=np.float64).reshape(nrow, ncol).copy()
+    known = np.zeros((nrow, ncol), dtype=bool)
+    known.flat[np.asarray(visited, dtype=np.int64)] = True
+    if not known.any():
+        return value.ravel()
+    while not known.all():
+        reach = np.full((nrow, ncol), -np.inf)
+        known_value = np.where(known, value, -np.inf)
+        reach[1:] = np.maximum(reach[1:], known_value[:-1])
+        reach[:-1] = np.maximum(reach[:-1], known_value[1:])
+        reach[:, 1:] = np.maximum(reach[:, 1:], known_value[:, :-1])
+        reach[:, :-1] = np.maximum(reach[:, :-1], known_value[:, 1:])
+        new = ~known & np.isfinite(reach)
+        value[new] = reach[new]
+        known |= new
+    return value.ravel()
+
+
 def grid_rewards(
     task: Task,
     sessions: Sequence[Any],
-    n_states: int,
+    grid: Any,
     *,
     graph: nx.DiGraph | str = "learned",
     rho: np.ndarray | None = None,
@@ -159,8 +218,14 @@ def grid_rewards(
     graph_learning: Mapping[str, Any] | None = None,
     phases: dict[str, float] | None = None,
 ) -> GridRewards:
-    """Score, weigh and reward; the parameters are those of `train_grid_policy`.
+    """Score, weigh and reward the cells of `grid` (the unwrapped env the sessions are on).
 
+    The other parameters are those of `train_grid_policy`. The ramps are
+    built on `relative_scores`; the goal is worth at least the best cell's
+    reward *(ours, measured)*: where no demonstration reached it (every one
+    slipped into an obstacle), no ramp ends there and the learner would never
+    go for it (docs/results/grid.md); where one did, the best ramp ends there
+    anyway. Then `spread_to_unvisited` gives the other cells their reward.
     `phases`, when given, collects the wall time of each step.
     """
     phases = {} if phases is None else phases
@@ -169,11 +234,22 @@ def grid_rewards(
     table = _timed(
         phases, "graph", lambda: graph_scores(rho, task, graph, **(graph_learning or {}))
     )
-    states = demo_states(sessions)
     rewards = _timed(
-        phases, "rewards", lambda: ramp_rewards(states, table.scores, n_states, aggregate=aggregate)
+        phases, "rewards", lambda: _cell_rewards(grid, sessions, table.scores, aggregate)
     )
     return GridRewards(table.graph, table.scores, rewards)
+
+
+def _cell_rewards(
+    grid: Any, sessions: Sequence[Any], scores: np.ndarray, aggregate: str
+) -> np.ndarray:
+    """The ramps on the relative scores, the goal raised to the best, spread to the rest."""
+    states = demo_states(sessions)
+    goal = grid.goal_state
+    rewards = ramp_rewards(states, relative_scores(scores), grid.n_states, aggregate=aggregate)
+    rewards[goal] = max(rewards[goal], float(rewards.max()))
+    visited = np.union1d(np.concatenate(states), [goal])
+    return spread_to_unvisited(rewards, visited, grid.nrow, grid.ncol)
 
 
 def train_grid_policy(
@@ -227,7 +303,7 @@ def train_grid_policy(
     graph, scores, rewards = grid_rewards(
         task,
         sessions,
-        model.n_states,
+        grid,
         graph=graph,
         rho=rho,
         aggregate=aggregate,
@@ -238,10 +314,17 @@ def train_grid_policy(
         phases,
         "training",
         lambda: train_double_q(
-            model, rewards, rng=rng, config=config, progress=progress, on_episode=on_episode
+            model,
+            rewards,
+            rng=rng,
+            config=config,
+            progress=progress,
+            on_episode=on_episode,
+            start_states=np.concatenate(demo_states(sessions)).tolist(),
         ),
     )
-    return GridTraining(policy, graph, scores, rewards, phases)
+    at_goal = sum(int(states[-1]) == model.goal_state for states in demo_states(sessions))
+    return GridTraining(policy, graph, scores, rewards, phases, at_goal)
 
 
 def save_grid_policy(
@@ -438,7 +521,7 @@ class GridRecipe:
         rewards = grid_rewards(
             task,
             sessions,
-            grid.n_states,
+            grid,
             graph=request.graph,
             aggregate=request.options.get("aggregate") or GRID_AGGREGATE,
             graph_learning=request.graph_learning,
