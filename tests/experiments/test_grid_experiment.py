@@ -27,7 +27,7 @@ from peg_studio.worlds.grid.recipe import (
     train_grid_policy,
 )
 
-SMALL = {"size": 5, "slip": 0.1, "demos": 3, "trials": 10, "config": DoubleQConfig(episodes=300)}
+SMALL = {"size": 5, "slip": 0.1, "demos": 3, "trials": 10, "config": DoubleQConfig(episodes=600)}
 
 
 @pytest.fixture(scope="module")
