@@ -246,7 +246,8 @@ def _cell_rewards(
     """The ramps on the relative scores, the goal raised to the best, spread to the rest."""
     states = demo_states(sessions)
     goal = grid.goal_state
-    rewards = ramp_rewards(states, relative_scores(scores), grid.n_states, aggregate=aggregate)
+    shifted = relative_scores(scores).tolist()
+    rewards = ramp_rewards(states, shifted, grid.n_states, aggregate=aggregate)
     rewards[goal] = max(rewards[goal], float(rewards.max()))
     visited = np.union1d(np.concatenate(states), [goal])
     return spread_to_unvisited(rewards, visited, grid.nrow, grid.ncol)
