@@ -39,26 +39,37 @@ import numpy as np
 
 from peg_studio.experiments.car import CAR_TASK, TEST_SEED_OFFSET
 from peg_studio.learn.rl.ppo import (
+    CAR_PPO,
     CarTrainingConfig,
     PPOConfig,
     make_car_env,
     make_car_vec_env,
 )
+from peg_studio.worlds.car import DEFAULT_TIMESTEPS, QUICK_PRESET, WORLD
 
+PREVIOUS = CarTrainingConfig(ppo=PPOConfig(), penalty=50.0)
+"""The defaults before issue 19's second pass: 8 cars x 128 steps, batch 256, 10 epochs, P = 50."""
 SETTINGS: dict[str, CarTrainingConfig] = {
-    "old": CarTrainingConfig(batched=False),
-    "batched": CarTrainingConfig(),
-    "32x64-5ep": CarTrainingConfig(
-        ppo=PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=5)
+    "old": replace(PREVIOUS, batched=False),
+    "batched": PREVIOUS,
+    "32x64-5ep-p50": replace(PREVIOUS, ppo=CAR_PPO),
+    "32x64-lr1e-3-p50": replace(PREVIOUS, ppo=replace(CAR_PPO, n_epochs=10, learning_rate=1e-3)),
+    "32x64-lr1e-3-b512-p50": replace(
+        PREVIOUS, ppo=replace(CAR_PPO, batch_size=512, n_epochs=10, learning_rate=1e-3)
     ),
-    "32x64-lr1e-3": CarTrainingConfig(
-        ppo=PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=10, learning_rate=1e-3)
-    ),
+    "32x64-5ep-p10": replace(PREVIOUS, ppo=CAR_PPO, penalty=10.0),
+    "default": CarTrainingConfig(),
 }
-"""old: today's settings (8 wrapped envs x 128 steps, batch 256, 10 epochs); batched: the same
-PPO on `CarVecEnv` (the same episodes, the same policy); 32x64-*: 32 batched cars x 64 steps,
-batch 1024 (a gradient step costs about the same at 1024 as at 256), 5 epochs at 3e-4 or 10
-epochs at 1e-3."""
+"""old: the previous settings (8 wrapped envs x 128 steps, batch 256, 10 epochs, P = 50) on
+the per-env path; batched: the same PPO on `CarVecEnv` (the same episodes, the same policy);
+32x64-*: 32 batched cars x 64 steps, batch 1024 (a gradient step costs about the same at 1024
+as at 256; `CAR_PPO`), 5 epochs at 3e-4 or 10 epochs at 1e-3, the hard-violation penalty P
+at 50 or 10; default: `CarTrainingConfig()` (`CAR_PPO`, P = 0: a violation only ends the
+episode)."""
+
+
+STUDIO_DRIVES = ["good"] * 4 + ["bad"]
+"""A few drives, as a person records them before the first training: four good, one bad."""
 
 
 def _cpu_per_step(env: Any, steps: int, n: int) -> float:
@@ -78,7 +89,7 @@ def profile(task: Any, reward_model: Any) -> dict[str, float]:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     out: dict[str, float] = {}
-    config = CarTrainingConfig()
+    config = PREVIOUS
     for reward in ("learned", "expert"):
         wrapped = make_vec_env(
             lambda r=reward: make_car_env(task, r, reward_model=reward_model, config=config),
@@ -106,7 +117,7 @@ def profile(task: Any, reward_model: Any) -> dict[str, float]:
         out[f"learned reward call, {label} (us)"] = 1e6 * (time.process_time() - start) / 500
     for threads in (1, 2):
         torch.set_num_threads(threads)
-        for ppo in (PPOConfig(), PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=5)):
+        for ppo in (PREVIOUS.ppo, CAR_PPO):
             env = make_car_vec_env(
                 task, "expert", config=replace(config, ppo=ppo), reward_model=None
             )
@@ -132,7 +143,7 @@ def same_settings(task: Any, reward_model: Any, steps: int = 16 * 1024) -> dict[
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    config = CarTrainingConfig()
+    config = PREVIOUS
     weights, out = [], {}
     for name in ("old", "batched"):
         if name == "old":
@@ -156,10 +167,44 @@ def same_settings(task: Any, reward_model: Any, steps: int = 16 * 1024) -> dict[
     return out
 
 
+def _training_outcomes() -> Any:
+    """An SB3 callback that counts the training episodes that reached the goal or violated a
+    hard spec (the training curve, which settings are chosen by; the tests only report)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Outcomes(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.episodes = self.goals = self.violations = 0
+
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if done:
+                    self.episodes += 1
+                    self.goals += info["goal_reached"]
+                    self.violations += info["hard_violation"]
+            return True
+
+        def take(self) -> dict[str, float]:
+            n = max(1, self.episodes)
+            rates = {"train_goal": self.goals / n, "train_violations": self.violations / n}
+            self.episodes = self.goals = self.violations = 0
+            return rates
+
+    return Outcomes()
+
+
 def curve(
-    task: Any, reward_model: Any, reward: str, config: CarTrainingConfig, seed: int, budget: float
+    task: Any,
+    reward_model: Any,
+    reward: str,
+    config: CarTrainingConfig,
+    seed: int,
+    budget: float,
+    max_steps: int,
 ) -> list[dict[str, float]]:
-    """Success on the 100 test episodes after each chunk, until `budget` s of training."""
+    """Success on the 100 test episodes after each chunk of 25 rollouts, until `budget` s of
+    training CPU or `max_steps` steps; with the training episodes' goal and violation rates."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -186,9 +231,10 @@ def curve(
     seeds = [seed + TEST_SEED_OFFSET + i for i in range(100)]
     chunk = 25 * ppo.n_envs * ppo.n_steps
     rows, wall, cpu = [], 0.0, 0.0
-    while wall < budget:
+    outcomes = _training_outcomes()
+    while cpu < budget and model.num_timesteps < max_steps:
         started = time.perf_counter(), time.process_time()
-        model.learn(chunk, reset_num_timesteps=False)
+        model.learn(chunk, reset_num_timesteps=False, callback=outcomes)
         wall += time.perf_counter() - started[0]
         cpu += time.process_time() - started[1]
         success, violated, _, steps = run_episodes(
@@ -202,6 +248,7 @@ def curve(
                 "success": float(success.mean()),
                 "violations": float(violated.mean()),
                 "mean_steps": float(steps.mean()),
+                **outcomes.take(),
             }
         )
         print(json.dumps({"seed": seed, "reward": reward, **rows[-1]}), flush=True)
@@ -222,6 +269,55 @@ def fitted_reward(task: Any, seed: int) -> Any:
         return fit_car_reward(sessions, table.scores, task, seed=seed)
 
 
+def _studio_job(task_name: str, paths: list[str], seed: int, budget: int, out: str) -> dict:
+    """The studio's training job as its worker runs it (a fresh process: imports counted)."""
+    import torch
+
+    from peg_studio.ui.training import train_job
+    from peg_studio.worlds.training import TrainRequest
+
+    torch.set_num_threads(1)
+    started = time.perf_counter(), time.process_time()
+    result = train_job(task_name, paths, TrainRequest(seed=seed, budget=budget), out)
+    return {
+        "job wall": time.perf_counter() - started[0],
+        "job cpu": time.process_time() - started[1],
+        "evaluation": result["evaluation"],
+        "replay episodes": len(result["replay"][1]) if result["replay"] else 0,
+    }
+
+
+def studio(task_name: str, seeds: list[int], drives: list[str], budget: int) -> list[dict]:
+    """The studio's quick training from a worker's start to its result, per seed: a spawned
+    process (as the studio's jobs are) records nothing; it trains on `drives` recorded first."""
+    import multiprocessing
+    import resource
+
+    from peg_studio.experiments.demonstrations import record_synthetic
+    from peg_studio.tasks import load_task
+
+    task = load_task(task_name)
+    rows = []
+    context = multiprocessing.get_context("spawn")
+    for seed in seeds:
+        with tempfile.TemporaryDirectory() as folder:
+            recorded = record_synthetic(task, task.make_env(), drives, seed=seed, out_dir=folder)
+            paths = [str(session.path) for session in recorded]
+            children = resource.getrusage(resource.RUSAGE_CHILDREN)
+            started = time.perf_counter()
+            with context.Pool(1) as pool:
+                row = pool.apply(_studio_job, (task_name, paths, seed, budget, folder + "/run"))
+            row["worker wall"] = time.perf_counter() - started
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            row["worker cpu"] = (after.ru_utime + after.ru_stime) - (
+                children.ru_utime + children.ru_stime
+            )
+        row.update(seed=seed, task=task_name, budget=budget, drives=drives)
+        print(json.dumps(row), flush=True)
+        rows.append(row)
+    return rows
+
+
 def main() -> None:
     import torch
 
@@ -229,24 +325,40 @@ def main() -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
-    parser.add_argument("--budget", type=float, default=120.0, help="training seconds (wall)")
+    parser.add_argument("--budget", type=float, default=120.0, help="training seconds (CPU)")
+    parser.add_argument("--max-steps", type=int, default=DEFAULT_TIMESTEPS, help="per curve")
     parser.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
     parser.add_argument("--rewards", nargs="+", default=["learned", "expert"])
     parser.add_argument("--profile-only", action="store_true")
+    parser.add_argument("--no-profile", action="store_true", help="curves only")
     parser.add_argument("--json", help="write every number here")
+    parser.add_argument(
+        "--studio", metavar="TASK", help="time the studio's quick training of TASK instead"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
+    results: dict[str, Any] = {}
+    if args.studio:
+        budget = WORLD.budget.presets[QUICK_PRESET]
+        results["studio"] = studio(args.studio, args.seeds, STUDIO_DRIVES, budget)
+        if args.json:
+            with open(args.json, "w", encoding="utf-8") as handle:
+                json.dump(results, handle, indent=2)
+        return
     task = load_task(CAR_TASK)
-    results: dict[str, Any] = {"profile": profile(task, fitted_reward(task, 0))}
-    for key, value in results["profile"].items():
-        print(f"{key:55s} {value:10.1f}")
+    if not args.no_profile:
+        results["profile"] = profile(task, fitted_reward(task, 0))
+        for key, value in results["profile"].items():
+            print(f"{key:55s} {value:10.1f}")
     if not args.profile_only:
         results["curves"] = {}
         for seed in args.seeds:
             model = fitted_reward(task, seed)
             for name in args.settings:
                 for reward in args.rewards:
-                    rows = curve(task, model, reward, SETTINGS[name], seed, args.budget)
+                    rows = curve(
+                        task, model, reward, SETTINGS[name], seed, args.budget, args.max_steps
+                    )
                     results["curves"][f"{name}/{reward}/{seed}"] = rows
         print("| setting | reward | seed | first >= 90 % (steps, wall s, cpu s) | last |")
         print("| --- | --- | --- | --- | --- |")
@@ -256,7 +368,8 @@ def main() -> None:
             last = rows[-1]
             print(
                 f"| {key.replace('/', ' | ')} | {reached} | "
-                f"{last['success']:.0%} at {last['wall']} s |"
+                f"{last['success']:.0%} at {last['steps']} steps, {last['cpu']} s cpu, "
+                f"{last['wall']} s wall |"
             )
     if args.json:
         with open(args.json, "w", encoding="utf-8") as handle:

@@ -1,5 +1,7 @@
 """The batched car envs give PPO exactly what the per-env wrapper stack gives it."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from stable_baselines3.common.env_util import make_vec_env
@@ -69,7 +71,7 @@ def test_batched_envs_step_as_the_wrapped_envs(car_task, car_model, reward):
 
 
 def test_run_episodes_counts_each_cars_first_episode(car_task):
-    env = make_car_vec_env(car_task, "expert", config=CONFIG)
+    env = make_car_vec_env(car_task, "expert", config=replace(CONFIG, penalty=50.0))
     success, violated, returns, steps = run_episodes(
         env, lambda o: np.tile([[1.0, 0.0]], (len(o), 1)), [5, 6, 7, 8]
     )

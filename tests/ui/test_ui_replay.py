@@ -136,3 +136,34 @@ def test_a_car_run_hands_its_test_episodes_to_replay(tmp_path):
     again = policy_rollouts("car-2d-paper", result["policy"], 2, 4)["episodes"]
     for handed, rerun in zip(episodes, again, strict=False):
         assert handed["frames"] == rerun["frames"] and handed["success"] == rerun["success"]
+
+
+def test_replay_after_a_car_training_shows_its_episodes_without_a_worker(studio, tmp_path):
+    """From the user's side: Train (S), then Replay (P) the moment training ends: the first
+    test episode is on screen in the frame Replay opens, with no rollouts job started."""
+    import time
+
+    from peg_studio.experiments.demonstrations import record_synthetic
+    from peg_studio.tasks import load_task
+
+    task = load_task("car-2d")
+    own = tmp_path / "sessions" / "car-2d"
+    record_synthetic(task, task.make_env(), ["good", "bad"], seed=0, out_dir=own)
+    driver = studio("car-2d")
+    driver.settle()
+    driver.play([{"key": "t"}, {"wait": "jobs"}])
+    train = driver.scene
+    train.budgets, train.budget = {"tiny": 256}, "tiny"  # a test's budget, not a preset
+    driver.play([{"key": "s"}], tail_frames=2)
+    started = time.monotonic()
+    while train.train_job is not None:
+        assert time.monotonic() - started < 300, "training did not finish"
+        time.sleep(0.1)
+        driver.play([], tail_frames=1)
+    assert train.result is not None and train.result["replay"] is not None
+    driver.play([{"key": "p"}], tail_frames=1)
+    replay = driver.scene
+    assert replay.name == "replay" and replay.current_run.folder == train.last_run
+    assert "rollouts" not in replay.jobs and len(replay.episodes) == replay_module.EPISODES
+    driver.play([], tail_frames=5)
+    assert replay.episode == 0 and replay.position > 0  # the first episode is playing

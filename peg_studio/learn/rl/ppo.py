@@ -70,7 +70,8 @@ SB3_SUFFIX = ".zip"
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """PPO hyperparameters; the defaults are the ones the car experiment uses.
+    """PPO hyperparameters. The defaults are stable-baselines3's usual on-policy settings at
+    8 envs (the highway world's); the car trains with `CAR_PPO`.
 
     `n_steps` is per environment (a rollout is `n_envs * n_steps` steps);
     `net_arch` sizes the hidden layers of both the policy and the value network.
@@ -114,6 +115,12 @@ class PPOConfig:
             "sde_sample_freq": self.sde_sample_freq,
             "policy_kwargs": {"net_arch": list(self.net_arch), "log_std_init": self.log_std_init},
         }
+
+
+CAR_PPO = PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=5)
+"""The car's PPO: 32 cars stepped together x 64 steps, batch 1024, 5 epochs at 3e-4. A
+gradient step costs about the same at batch 1024 as at 256, so a step of experience costs
+about a third of the CPU of 8 x 128, batch 256, 10 epochs (docs/results/car.md)."""
 
 
 def train_ppo(
@@ -261,16 +268,20 @@ class CarTrainingConfig:
     `max_episode_steps` caps an episode (the demonstrations take about half
     of it); `learned_scale` multiplies the learned reward's progress and
     `forfeit` takes it back on a violation (see `LearnedRewardWrapper`);
-    `penalty` is the hard-violation penalty P; `forward_only` keeps the gear
+    `penalty` is the hard-violation penalty P, 0 by default (ours): a violation
+    still ends the episode, which costs the rest of the route and the goal bonus,
+    but at P = 50 the early exploration, whose straight drive from the start meets
+    the obstacle's 3 m margin, learned that moving at all risks -50 and PPO braked
+    to a stop (parked) on most seeds at `CAR_PPO`, on either reward; `forward_only` keeps the gear
     forward (see `ForwardGear`); `batched` steps the `ppo.n_envs` cars together
     (`CarVecEnv`) instead of one wrapped env each, the same episodes faster;
     `expert_path` measures the expert reward's progress along a path round the
     obstacles (see `ExpertRewardWrapper`; off: not yet shown to help, docs/results/car.md).
     """
 
-    ppo: PPOConfig = field(default_factory=PPOConfig)
+    ppo: PPOConfig = CAR_PPO
     forward_only: bool = True
-    penalty: float = 50.0
+    penalty: float = 0.0
     learned_scale: float = 300.0
     goal_bonus: float = 50.0
     step_cost: float = 0.0

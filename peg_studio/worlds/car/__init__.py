@@ -7,8 +7,12 @@ Its recipe: a reward model regressed on the PeGLearn-scored demonstrations
 
 from peg_studio.worlds import Budget, World
 
-DEFAULT_TIMESTEPS = 1_200_000
-"""PPO timesteps of a car policy unless told otherwise (the car experiment's budget)."""
+DEFAULT_TIMESTEPS = 614_400
+"""PPO timesteps of a car policy unless told otherwise (the car experiment's budget): 300
+rollouts of 32 cars x 64 steps, about 60 s of one core; the training episodes' goal rate
+has reached about 90 % on every seed measured by then (docs/results/car.md)."""
+QUICK_PRESET = "quick (200k steps)"
+"""The studio's first budget: a policy that reaches the goal within about 30 s."""
 
 WORLD = World(
     name="car",
@@ -23,9 +27,9 @@ WORLD = World(
         default=DEFAULT_TIMESTEPS,
         default_text=f"{DEFAULT_TIMESTEPS:,}",
         presets={
-            "quick (10k steps)": 10_000,
-            "standard (50k steps)": 50_000,
-            "long (200k steps)": 200_000,
+            QUICK_PRESET: 204_800,
+            "standard (600k steps)": DEFAULT_TIMESTEPS,
+            "long (1.2M steps)": 2 * DEFAULT_TIMESTEPS,
         },
     ),
     policy_glob="ppo_*.pt",
