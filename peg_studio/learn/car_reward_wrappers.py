@@ -231,9 +231,10 @@ class ExpertRewardWrapper(_SpecRewardWrapper):
 
     Progress is measured along the straight line to the goal, or with `path=True`
     (ours) along the shortest path that keeps `clearance` from the obstacles
-    (`GoalPathDistance`): paid for straight-line progress, PPO parked in front of
-    the obstacle on 2 of 5 seeds; the path did not stop it parking on seed 2 in the
-    one run measured (docs/results/car.md), so it is not the default.
+    (`GoalPathDistance`). With a penalty of 50, PPO paid for straight-line progress
+    parked in front of the obstacle on 2 of 5 seeds, and the path did not stop it
+    parking on seed 2; with the car's penalty of 0 (`CarTrainingConfig`) the straight
+    line reached the goal on 5 of 5 (docs/results/car.md), so it stays the default.
     """
 
     def __init__(
