@@ -1,10 +1,11 @@
 """Car PPO training: where the time goes, and success against training time, old vs new.
 
     .venv/bin/python bench/bench_train_car.py [--seeds 0 1 2 3 4] [--budget 120]
-        [--settings old batched ...] [--profile-only] [--json FILE]
+        [--max-steps N] [--settings old batched default ...] [--rewards learned expert]
+        [--profile-only | --no-profile] [--studio TASK] [--json FILE]
 
 1. Profile (same run, same machine, both paths): CPU time per environment
-   step of the per-env wrapper stack in a `DummyVecEnv` (today's path:
+   step of the per-env wrapper stack in a `DummyVecEnv` (the earlier path:
    gymnasium wrappers, pymunk, a `TaskMonitor` and the reward model per env)
    against the batched `CarVecEnv` (`CarBatch` + `BatchTaskMonitor` + the
    reward for the whole batch), per learned-reward call (one row against a
@@ -12,11 +13,16 @@
    torch threads.
 2. Curves: for each setting, each seed's demonstrations are recorded, scored
    and the reward fitted as the car experiment does (`run_car_experiment`'s
-   first phases), then PPO trains in chunks; after each chunk the policy is
-   tested on the experiment's 100 seeded test episodes (deterministic, seeds
-   seed + 10000 ...; the tests are not counted as training time). Printed: a
-   table of success against training wall and CPU time per setting and seed,
-   and the first time each reached >= 90 %.
+   first phases), then PPO trains in chunks of 25 rollouts until `--budget`
+   CPU seconds or `--max-steps`; after each chunk the policy is tested on the
+   experiment's 100 seeded test episodes (deterministic, seeds seed + 10000
+   ...; the tests are not counted as training time), and the chunk's training
+   episodes' goal and violation rates are kept (settings are chosen on those,
+   not on the tests). Printed: one JSON line per chunk, then a table of the
+   first time each reached >= 90 %.
+3. `--studio TASK`: the studio's quick training (the car world's quick preset)
+   as its worker runs it, in a spawned process, on a few drives recorded
+   first: the worker's CPU and wall time and its 10 test episodes' success.
 
 The machine may be shared: CPU time is printed beside wall time.
 """

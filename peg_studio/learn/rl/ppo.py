@@ -74,8 +74,8 @@ SB3_SUFFIX = ".zip"
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """PPO hyperparameters. The defaults are stable-baselines3's usual on-policy settings at
-    8 envs (the highway world's); the car trains with `CAR_PPO`.
+    """PPO hyperparameters. The defaults are the car's earlier settings (8 envs x 128 steps,
+    batch 256, 10 epochs), which the highway world trains with; the car trains with `CAR_PPO`.
 
     `n_steps` is per environment (a rollout is `n_envs * n_steps` steps);
     `net_arch` sizes the hidden layers of both the policy and the value network.
