@@ -126,6 +126,9 @@ def test_the_studio_replays_a_can_log_into_record(tmp_path):
             messages.append(frame)
     log = write_log(tmp_path / "drive.blf", messages)
     rig = rig_file(tmp_path, channel="not-used")
+    # The replay's frames must map to the take's steps even when a loaded machine delays the
+    # replay thread past the 200 ms staleness (the stale-neutral rule has tests of its own).
+    rig.write_text(rig.read_text().replace("staleness_ms = 200 ", "staleness_ms = 5000 "))
     app = record_app(tmp_path, f"can:{rig}", can_replay=log)
     try:
         scene = app.stack.top
