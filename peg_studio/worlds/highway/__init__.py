@@ -1,9 +1,9 @@
 """The highway: a multi-lane road with IDM/MOBIL traffic on highway-env, driven by keys,
 a wheel or CAN (the paper's CARLA driving study).
 
-Its recipe: a reward made of the task's specs weighted by the performance graph
-learned from the scored demonstrations (or the hand-written expert reward),
-PPO on it, seeded test episodes (`peg_studio.worlds.highway.recipe`).
+Its recipe: a reward regressed from the demonstrations scored under the
+performance graph (the car's recipe; or the hand-written expert reward), PPO
+on it, seeded test episodes (`peg_studio.worlds.highway.recipe`).
 """
 
 from peg_studio.worlds import Budget, World

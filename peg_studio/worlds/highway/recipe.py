@@ -2,11 +2,12 @@
 
 The learned reward is the car's recipe on the highway's signals: each
 demonstration state carries its drive's PeGLearn score (as a ramp), spread by
-Gaussian sampling and regressed by a small MLP over `d_lane`, `v` and `d_lead`
-(`peg_studio.learn.car_reward.fit_car_reward`); PPO (stable-baselines3, the
-learners' `train_ppo`) maximizes it per step (`LearnedHighwayReward`), or the
-hand-written `ExpertHighwayReward`. A test episode succeeds when no spec is
-violated and the car drove at least `MIN_DISTANCE_M`.
+Gaussian sampling and regressed by a small MLP over `REWARD_FEATURES` (the
+specs' signals and the time; `peg_studio.learn.car_reward.fit_car_reward`);
+PPO (stable-baselines3, the learners' `train_ppo`) maximizes it per step
+(`LearnedHighwayReward`), or the hand-written `ExpertHighwayReward`. A test
+episode succeeds when no spec is violated and the car drove at least
+`MIN_DISTANCE_M`.
 """
 
 from __future__ import annotations

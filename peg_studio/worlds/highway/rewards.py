@@ -29,8 +29,10 @@ __all__ = ["REWARD_FEATURES", "ExpertHighwayReward", "LearnedHighwayReward"]
 
 FAILURES = ("collision", "left_road")
 """The env's events that cost the penalty too: ending the episode early must not pay."""
-REWARD_FEATURES = ("d_lane", "v", "d_lead")
-"""The signals the learned reward model is a function of."""
+REWARD_FEATURES = ("d_lane", "v", "safety_flag", "t")
+"""The signals the learned reward model is a function of: the ones the task's specs read, and
+the time, along which the ramp targets grow (without it a late state of a middling drive
+outweighs a typical one of a good drive; see docs/method.md, section 4.4)."""
 
 
 class _JudgedReward(gymnasium.Wrapper):
