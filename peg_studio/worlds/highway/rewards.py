@@ -32,7 +32,7 @@ FAILURES = ("collision", "left_road")
 REWARD_FEATURES = ("d_lane", "v", "safety_flag", "t")
 """The signals the learned reward model is a function of: the ones the task's specs read, and
 the time, along which the ramp targets grow (without it a late state of a middling drive
-outweighs a typical one of a good drive; see docs/method.md, section 4.4)."""
+outweighs a typical one of a good drive; docs/method.md §4.4)."""
 
 
 class _JudgedReward(gymnasium.Wrapper):
