@@ -315,7 +315,7 @@ class TrainScene(GuiScene):
     def on_widget(self, name: str, event: Any) -> Transition | None:
         if name == "train.source" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
             self.source = next(key for key, label in SOURCES.items() if label == event.text)
-            self.preview()
+            self._changed()  # the graph's buttons apply to the learned graph only
         elif name == "train.budget" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:
             self.budget = event.text
         elif name == "train.agent" and event.type == pygame_gui.UI_DROP_DOWN_MENU_CHANGED:

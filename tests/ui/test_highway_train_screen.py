@@ -7,8 +7,8 @@ from pathlib import Path
 
 from peg_studio.ui.jobs import JobState
 
-TEST_BUDGET = {"test (256 steps)": 256}
-"""A test's budget, not a preset: one PPO rollout, then the screen's ten test episodes."""
+TEST_BUDGETS = {"test (512 steps)": 512, "test (256 steps)": 256}
+"""A test's budgets, not presets: one PPO rollout either way, then the ten test episodes."""
 
 
 def wait_for(driver, busy, timeout_s=600):
@@ -40,7 +40,7 @@ def test_the_train_screens_buttons_train_cancel_and_replay_a_highway_policy(stud
     )
     assert train.source == "expert"
     assert not train.named["train.aggregate"].is_enabled  # graph settings: learned only
-    train.budgets = TEST_BUDGET
+    train.budgets, train.budget = TEST_BUDGETS, next(iter(TEST_BUDGETS))
     train.resize(driver.app.context.window_size)  # the budget drop-down lists it
     driver.play(
         [
@@ -62,8 +62,9 @@ def test_the_train_screens_buttons_train_cancel_and_replay_a_highway_policy(stud
     assert train.named["train.start"].is_enabled
 
     driver.play([{"click": "train.start", "after": 2}], tail_frames=2)
-    wait_for(driver, lambda: train.train_job.running)
-    assert train.train_job.state is JobState.DONE, train.train_job.failure
+    job = train.train_job
+    wait_for(driver, lambda: job.running)
+    assert job.state is JobState.DONE, job.failure
     assert train.last_run != cancelled_run and train.status.startswith("Done: success")
     record = json.loads((train.last_run / "run.json").read_text())
     configuration = record["configuration"]
