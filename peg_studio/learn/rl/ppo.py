@@ -34,7 +34,12 @@ from peg_studio.learn.car_reward_wrappers import (
 )
 from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.learn.rl.car_wrappers import CarObservation, ForwardGear
-from peg_studio.learn.tensors import load_tensors
+from peg_studio.learn.rl.saved_policy import (
+    check_policy_task,
+    policy_spaces,
+    rebuild_policy,
+    saved_reward_model,
+)
 from peg_studio.progress import ProgressCallback, report
 
 if TYPE_CHECKING:
@@ -52,7 +57,6 @@ __all__ = [
     "library_versions",
     "make_car_env",
     "make_car_vec_env",
-    "policy_spaces",
     "read_metadata",
     "rollout_policy",
     "run_test_episodes",
@@ -70,7 +74,8 @@ SB3_SUFFIX = ".zip"
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """PPO hyperparameters; the defaults are the ones the car experiment uses.
+    """PPO hyperparameters. The defaults are the car's earlier settings (8 envs x 128 steps,
+    batch 256, 10 epochs), which the highway world trains with; the car trains with `CAR_PPO`.
 
     `n_steps` is per environment (a rollout is `n_envs * n_steps` steps);
     `net_arch` sizes the hidden layers of both the policy and the value network.
@@ -114,6 +119,12 @@ class PPOConfig:
             "sde_sample_freq": self.sde_sample_freq,
             "policy_kwargs": {"net_arch": list(self.net_arch), "log_std_init": self.log_std_init},
         }
+
+
+CAR_PPO = PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=5)
+"""The car's PPO: 32 cars stepped together x 64 steps, batch 1024, 5 epochs at 3e-4. A
+gradient step costs about the same at batch 1024 as at 256, so a step of experience costs
+about a third of the CPU of 8 x 128, batch 256, 10 epochs (docs/results/car.md)."""
 
 
 def train_ppo(
@@ -261,16 +272,20 @@ class CarTrainingConfig:
     `max_episode_steps` caps an episode (the demonstrations take about half
     of it); `learned_scale` multiplies the learned reward's progress and
     `forfeit` takes it back on a violation (see `LearnedRewardWrapper`);
-    `penalty` is the hard-violation penalty P; `forward_only` keeps the gear
+    `penalty` is the hard-violation penalty P, 0 by default (ours): a violation
+    still ends the episode, which costs the rest of the route and the goal bonus,
+    but at P = 50 the early exploration, whose straight drive from the start meets
+    the obstacle's 3 m margin, learned that moving at all risks -50 and PPO braked
+    to a stop (parked) on most seeds at `CAR_PPO`, on either reward; `forward_only` keeps the gear
     forward (see `ForwardGear`); `batched` steps the `ppo.n_envs` cars together
     (`CarVecEnv`) instead of one wrapped env each, the same episodes faster;
     `expert_path` measures the expert reward's progress along a path round the
     obstacles (see `ExpertRewardWrapper`; off: not yet shown to help, docs/results/car.md).
     """
 
-    ppo: PPOConfig = field(default_factory=PPOConfig)
+    ppo: PPOConfig = CAR_PPO
     forward_only: bool = True
-    penalty: float = 50.0
+    penalty: float = 0.0
     learned_scale: float = 300.0
     goal_bonus: float = 50.0
     step_cost: float = 0.0
@@ -504,19 +519,14 @@ def rollout_policy(
     model_path = Path(model_path)
     _check_policy_file(model_path, trust)
     metadata = read_metadata(model_path)
-    if metadata.get("task") != task.name:
-        raise PegError(
-            f"{model_path} was trained on task {metadata.get('task')!r}, not {task.name!r}; "
-            f"pass --task {metadata.get('task')}"
-        )
+    check_policy_task(model_path, metadata, task)
     if not model_path.exists():
         raise PegError(f"{model_path}: no such policy file")
     reward = metadata["reward"]
-    reward_model = None
-    if reward == "learned":
-        reward_model = CarRewardModel.load(model_path.parent / metadata["reward_model"])
     config = CarTrainingConfig.from_json(metadata["training"])
-    env = make_car_env(task, reward, reward_model=reward_model, config=config)
+    env = make_car_env(
+        task, reward, reward_model=saved_reward_model(model_path, metadata), config=config
+    )
     policy = _load_policy(model_path, metadata, env, config)
     try:
         return run_test_episodes(
@@ -587,39 +597,15 @@ def _check_policy_file(path: Path, trust: bool) -> None:
     raise PegError(f"{path}: not a car policy; train one ({POLICY_SUFFIX}, with its .json)")
 
 
-def policy_spaces(observation_space: Any, action_space: Any) -> dict[str, Any]:
-    """The shapes a policy's network was built for (JSON), checked when it is rebuilt."""
-    return {
-        "observation_shape": list(observation_space.shape),
-        "action_shape": list(action_space.shape),
-    }
-
-
 def _load_policy(
     path: Path, metadata: Mapping[str, Any], env: Any, config: CarTrainingConfig
 ) -> PPO:
-    """A PPO with the saved network: a trusted SB3 zip as SB3 loads it; else the model rebuilt
-    from the JSON (same policy settings, the env's spaces) and the weights loaded as tensors."""
+    """A trusted SB3 zip as SB3 loads it; else the PPO rebuilt from the JSON with its weights."""
     from stable_baselines3 import PPO
 
     if path.suffix == SB3_SUFFIX:
         return PPO.load(path, device="cpu")
-    built = policy_spaces(env.observation_space, env.action_space)
-    if metadata.get("spaces") != built:
-        raise PegError(
-            f"{path.with_suffix('.json')}: the policy was built for spaces "
-            f"{metadata.get('spaces')}, but the task's env has {built}; train it again"
-        )
-    kwargs = config.ppo.sb3_kwargs()
-    kwargs["n_steps"], kwargs["batch_size"] = 2, 2  # no rollouts here: a small buffer
-    model = PPO("MlpPolicy", env, device="cpu", verbose=0, **kwargs)
-    weights = load_tensors(path, "policy's weights")
-    try:
-        model.policy.load_state_dict(weights)
-    except (RuntimeError, TypeError, AttributeError) as error:
-        raise PegError(
-            f"{path}: not the weights of the policy its JSON describes; train it again"
-        ) from error
+    model: PPO = rebuild_policy(path, metadata, env, PPO, config.ppo.sb3_kwargs())
     return model
 
 
