@@ -67,7 +67,10 @@ class _JudgedReward(gymnasium.Wrapper):
 
 
 class LearnedHighwayReward(_JudgedReward):
-    """`scale * R(s')` per step, R the fitted reward model, `-penalty` on a hard violation."""
+    """`scale * R(s')` per step, R the fitted reward model, `-penalty` on a hard violation.
+
+    Scale 10 (ours): R moves by only 0.03-0.08 over a foot of lane offset; at scale 1 PPO
+    kept the hard specs but not the lane (docs/results/highway.md)."""
 
     def __init__(
         self,
@@ -76,7 +79,7 @@ class LearnedHighwayReward(_JudgedReward):
         task: Task,
         *,
         penalty: float = 100.0,
-        scale: float = 1.0,
+        scale: float = 10.0,
     ) -> None:
         super().__init__(env, task, penalty)
         self.model = model

@@ -41,5 +41,5 @@ def test_coming_closer_than_d_safe_ends_the_episode_with_the_penalty(task, model
         if terminated or truncated:
             break
     assert terminated and info["hard_violation"] and not info["all_satisfied"]
-    assert info["signals"]["safety_flag"] == 1.0 and value < -env.penalty + 2.0
+    assert info["signals"]["safety_flag"] == 1.0 and value < -env.penalty / 2
     env.close()
