@@ -29,8 +29,10 @@ __all__ = ["REWARD_FEATURES", "ExpertHighwayReward", "LearnedHighwayReward"]
 
 FAILURES = ("collision", "left_road")
 """The env's events that cost the penalty too: ending the episode early must not pay."""
-REWARD_FEATURES = ("d_lane", "v", "d_lead")
-"""The signals the learned reward model is a function of."""
+REWARD_FEATURES = ("d_lane", "v", "safety_flag", "t")
+"""The signals the learned reward model is a function of: the ones the task's specs read, and
+the time, along which the ramp targets grow (without it a late state of a middling drive
+outweighs a typical one of a good drive; docs/method.md §4.4)."""
 
 
 class _JudgedReward(gymnasium.Wrapper):
@@ -65,7 +67,10 @@ class _JudgedReward(gymnasium.Wrapper):
 
 
 class LearnedHighwayReward(_JudgedReward):
-    """`scale * R(s')` per step, R the fitted reward model, `-penalty` on a hard violation."""
+    """`scale * R(s')` per step, R the fitted reward model, `-penalty` on a hard violation.
+
+    Scale 10 (ours): R moves by only 0.03-0.08 over a foot of lane offset; at scale 1 PPO
+    kept the hard specs but not the lane (docs/results/highway.md)."""
 
     def __init__(
         self,
@@ -74,7 +79,7 @@ class LearnedHighwayReward(_JudgedReward):
         task: Task,
         *,
         penalty: float = 100.0,
-        scale: float = 1.0,
+        scale: float = 10.0,
     ) -> None:
         super().__init__(env, task, penalty)
         self.model = model
