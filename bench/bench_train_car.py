@@ -65,13 +65,15 @@ SETTINGS: dict[str, CarTrainingConfig] = {
     ),
     "32x64-5ep-p10": replace(PREVIOUS, ppo=CAR_PPO, penalty=10.0),
     "32x64-5ep-lr1e-3": CarTrainingConfig(ppo=replace(CAR_PPO, learning_rate=1e-3)),
+    "128x16-5ep": CarTrainingConfig(ppo=replace(CAR_PPO, n_envs=128, n_steps=16)),
     "default": CarTrainingConfig(),
 }
 """old: the previous settings (8 wrapped envs x 128 steps, batch 256, 10 epochs, P = 50) on
 the per-env path; batched: the same PPO on `CarVecEnv` (the same episodes, the same policy);
 32x64-*: 32 batched cars x 64 steps, batch 1024 (a gradient step costs about the same at 1024
 as at 256; `CAR_PPO`), 5 epochs at 3e-4 or 10 epochs at 1e-3, the hard-violation penalty P
-at 50 or 10, or P = 0 at 1e-3 (tried for the studio's quick training, not kept); default:
+at 50 or 10, or P = 0 at 1e-3; 128x16-5ep: 128 cars x 16 steps (the last two tried for the
+studio's quick training, not kept); default:
 `CarTrainingConfig()` (`CAR_PPO`, P = 0: a violation only ends the episode)."""
 
 
