@@ -12,7 +12,6 @@ pickled objects, which can; it is refused unless the caller trusts the file.
 
 from __future__ import annotations
 
-import json
 import platform
 import time
 from collections.abc import Callable, Mapping
@@ -34,6 +33,7 @@ from peg_studio.learn.car_reward_wrappers import (
 )
 from peg_studio.learn.curve import EpisodeCallback
 from peg_studio.learn.rl.car_wrappers import CarObservation, ForwardGear
+from peg_studio.learn.rl.policy_metadata import read_metadata, write_metadata
 from peg_studio.learn.rl.saved_policy import (
     check_policy_task,
     policy_spaces,
@@ -66,8 +66,6 @@ __all__ = [
 ]
 
 REWARD_SOURCES = ("learned", "expert")
-METADATA_FORMAT = "peg-studio-policy"
-METADATA_VERSION = 1
 POLICY_SUFFIX = ".pt"
 SB3_SUFFIX = ".zip"
 
@@ -235,30 +233,6 @@ def library_versions() -> dict[str, str]:
         "numpy": np.__version__,
         "python": platform.python_version(),
     }
-
-
-def write_metadata(model_path: Path, metadata: Mapping[str, Any]) -> Path:
-    """Write the JSON that sits beside a policy (`ppo_learned.pt` -> `ppo_learned.json`)."""
-    path = model_path.with_suffix(".json")
-    document = {"format": METADATA_FORMAT, "version": METADATA_VERSION, **metadata}
-    path.write_text(json.dumps(document, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    return path
-
-
-def read_metadata(model_path: str | Path) -> dict[str, Any]:
-    """The JSON beside a policy; names the file when it is missing or not ours."""
-    path = Path(model_path).with_suffix(".json")
-    try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise PegError(
-            f"{path}: missing; a policy needs the JSON written beside it by training"
-        ) from None
-    except json.JSONDecodeError as error:
-        raise PegError(f"{path}: not valid JSON ({error.msg} at line {error.lineno})") from None
-    if not isinstance(document, dict) or document.get("format") != METADATA_FORMAT:
-        raise PegError(f"{path}: not a PeG Studio policy description")
-    return document
 
 
 def _elapsed(started: float) -> float:

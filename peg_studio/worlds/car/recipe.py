@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from peg_studio.errors import PegError
+from peg_studio.learn.rl.policy_metadata import trained_task_hash
 from peg_studio.progress import PhaseProgress, ProgressCallback
 from peg_studio.sim.canvas import world_bounds
 from peg_studio.worlds.car import DEFAULT_TIMESTEPS
@@ -119,9 +120,7 @@ class CarRecipe:
 
     def trained_task_hash(self, policy_path: str | Path) -> str | None:
         """The task file hash a saved policy was trained on (None if it records none)."""
-        *_, ppo = _learners()
-        trained: str | None = ppo.read_metadata(policy_path).get("task_file_hash")
-        return trained
+        return trained_task_hash(policy_path)
 
     def rollouts(
         self,

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from peg_studio.errors import ConfigError, PegError
+from peg_studio.learn.rl.policy_metadata import trained_task_hash
 from peg_studio.progress import PhaseProgress, ProgressCallback, report
 from peg_studio.sim.canvas import RecordingCanvas
 from peg_studio.sim.config import config_from_mapping
@@ -336,9 +337,8 @@ class HighwayRecipe:
         )
 
     def trained_task_hash(self, policy_path: str | Path) -> str | None:
-        *_, ppo = _learners()
-        trained: str | None = ppo.read_metadata(policy_path).get("task_file_hash")
-        return trained
+        """The task file hash a saved policy was trained on (None if it records none)."""
+        return trained_task_hash(policy_path)
 
     def rollouts(
         self,

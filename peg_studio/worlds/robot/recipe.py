@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from peg_studio.errors import ConfigError, PegError
+from peg_studio.learn.rl.policy_metadata import trained_task_hash
 from peg_studio.progress import PhaseProgress, ProgressCallback
 from peg_studio.worlds.robot import DEFAULT_TIMESTEPS
 from peg_studio.worlds.training import (
@@ -125,10 +126,7 @@ class RobotRecipe:
 
     def trained_task_hash(self, policy_path: str | Path) -> str | None:
         """The task file hash a saved policy was trained on (None if it records none)."""
-        from peg_studio.learn.rl.ppo import read_metadata
-
-        trained: str | None = read_metadata(policy_path).get("task_file_hash")
-        return trained
+        return trained_task_hash(policy_path)
 
     def rollouts(
         self,
