@@ -4,7 +4,12 @@ import numpy as np
 import pytest
 
 from peg_studio.errors import Cancelled, ConfigError, PegError
-from peg_studio.learn.rl.double_q import DoubleQConfig, QPolicy, train_double_q
+from peg_studio.learn.rl.double_q import (
+    DoubleQConfig,
+    QPolicy,
+    plan_on_experience,
+    train_double_q,
+)
 from peg_studio.learn.rl.model import TabularModel
 
 LEFT, RIGHT = 0, 1
@@ -109,6 +114,65 @@ def test_a_violation_takes_back_the_progress_made_and_every_step_costs():
     np.testing.assert_allclose(np.unique(ends.round(9)), [-10.6, 0.4])
 
 
+def experience(*steps, n_states=5, n_actions=2):
+    """Encoded transitions and their rewards from (state, action, next, reward, times)."""
+    transitions, rewards = [], []
+    for state, action, nxt, reward, times in steps:
+        transitions += [(state * n_actions + action) * n_states + nxt] * times
+        rewards += [reward] * times
+    return np.array(transitions, dtype=np.int64), np.array(rewards)
+
+
+def test_planning_on_experience_removes_a_stale_loop():
+    """Corridor 0-1-2-3-4 (goal 4), every step experienced 40 times, each costing 1 and the goal
+    paying 10; learned values that loop 1 <-> 2 (left at 2, right at 1, both stale at 50) give
+    way to the values of the experienced model: right everywhere."""
+    steps = [(s, RIGHT, s + 1, 10.0 - 1.0 if s == 3 else -1.0, 40) for s in range(4)]
+    steps += [(s, LEFT, max(s - 1, 0), -1.0, 40) for s in range(4)]
+    stale = np.zeros((5, 2))
+    stale[1, RIGHT] = stale[2, LEFT] = 50.0
+    assert stale.argmax(axis=1)[2] == LEFT
+    terminal = np.array([False] * 4 + [True])
+    planned = plan_on_experience(*experience(*steps), stale, terminal, 0.9)
+    assert planned.argmax(axis=1)[:4].tolist() == [RIGHT] * 4
+    assert planned[3, RIGHT] == pytest.approx(9.0)  # the goal ends it: nothing after
+    assert planned[2, RIGHT] == pytest.approx(-1.0 + 0.9 * 9.0)
+
+
+def test_planning_averages_the_experienced_outcomes_and_trusts_only_known_pairs():
+    """State 0's RIGHT went to 1 three times and slipped into the obstacle 0 ... (here: state 4,
+    terminal, paying -20) once: its value is the mean over what happened. A pair tried fewer
+    than `min_visits` times keeps its learned value."""
+    steps = [(0, RIGHT, 1, 2.0, 3), (0, RIGHT, 4, -20.0, 1), (1, RIGHT, 4, 7.0, 1)]
+    learned = np.full((5, 2), -3.0)
+    terminal = np.array([False] * 4 + [True])
+    planned = plan_on_experience(*experience(*steps), learned, terminal, 0.5)
+    assert planned[1, RIGHT] == pytest.approx(7.0)
+    assert planned[0, RIGHT] == pytest.approx((3 * (2.0 + 0.5 * 7.0) - 20.0) / 4)
+    assert planned[2, LEFT] == -3.0  # never tried: as learned
+    known = plan_on_experience(*experience(*steps), learned, terminal, 0.5, min_visits=2)
+    assert known[1, RIGHT] == -3.0  # tried once: not trusted
+    assert known[0, RIGHT] == pytest.approx((3 * (2.0 + 0.5 * -3.0) - 20.0) / 4)
+
+
+def test_training_ends_with_both_tables_planned_unless_switched_off():
+    model = corridor(slip=0.2)
+    rewards = np.linspace(0, 1, 5)
+    planned = train_double_q(
+        model, rewards, rng=np.random.default_rng(4), config=DoubleQConfig(episodes=200)
+    )
+    plain = train_double_q(
+        model,
+        rewards,
+        rng=np.random.default_rng(4),
+        config=DoubleQConfig(episodes=200, plan_min_visits=None),
+    )
+    np.testing.assert_array_equal(planned.q_a, planned.q_b)
+    assert not np.array_equal(plain.q_a, plain.q_b)
+    assert planned.actions[:4].tolist() == [RIGHT] * 4
+    np.testing.assert_array_equal(planned.episode_returns, plain.episode_returns)
+
+
 def test_start_states_outside_the_model_are_refused():
     with pytest.raises(ConfigError, match=r"start_states must lie in 0\.\.4"):
         train_double_q(corridor(), np.zeros(5), rng=np.random.default_rng(0), start_states=[1, 9])
@@ -181,6 +245,8 @@ def test_progress_can_cancel():
         ({"alpha_power": -0.5}, "alpha_power"),
         ({"demo_start_fraction": 1.5}, "demo_start_fraction"),
         ({"reward_scale": 0.0}, "reward_scale"),
+        ({"plan_min_visits": 0}, "plan_min_visits"),
+        ({"exploration_bonus": -1.0}, "exploration_bonus"),
     ],
 )
 def test_bad_config_is_a_clear_error(settings, message):

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import json
 import math
+from array import array
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -107,6 +108,8 @@ class DoubleQConfig:
     reward_mode: RewardMode = "progress"
     step_cost: float = 1.0
     demo_start_fraction: float = 0.5
+    plan_min_visits: int | None = 30
+    exploration_bonus: float = 0.0
 
     def __post_init__(self) -> None:
         if self.reward_mode not in REWARD_MODES:
@@ -138,6 +141,14 @@ class DoubleQConfig:
                 )
         if self.alpha_power < 0:
             raise ConfigError(f"alpha_power must be at least 0, got {self.alpha_power}")
+        if self.plan_min_visits is not None and self.plan_min_visits < 1:
+            raise ConfigError(
+                f"plan_min_visits must be at least 1 (None: no planning), got {self.plan_min_visits}"
+            )
+        if self.exploration_bonus < 0:
+            raise ConfigError(
+                f"exploration_bonus must be at least 0, got {self.exploration_bonus}"
+            )
 
     def resolved(self, n_states: int) -> DoubleQConfig:
         """This config with `episodes` and `max_steps` filled in for a model of `n_states`."""
@@ -287,6 +298,7 @@ def train_double_q(
     goal = model.goal_state
     gamma, penalty, step_cost = config.gamma, config.penalty, config.step_cost
     alpha_floor, alpha_power = config.alpha, config.alpha_power
+    bonus = config.exploration_bonus
     mode = config.reward_mode
     q_a = [[0.0] * n_actions for _ in range(model.n_states)]
     q_b = [[0.0] * n_actions for _ in range(model.n_states)]
@@ -305,6 +317,8 @@ def train_double_q(
         if count:
             counts[action] += 1
         rate = max(alpha_floor, counts[action] ** -alpha_power)
+        if bonus:
+            reward += bonus / math.sqrt(max(1, counts[action]))
         if done:
             target = reward
         else:
@@ -312,6 +326,9 @@ def train_double_q(
             target = reward + gamma * evaluate[best_next]
         update[action] += rate * (target - update[action])
 
+    # Every experienced transition (s * n_actions + a) * n_states + s' and its reward.
+    experienced: array[int] = array("q")
+    experienced_rewards: array[float] = array("d")
     returns = np.zeros(episodes)
     lengths = np.zeros(episodes, dtype=np.int64)
     report_every = max(1, episodes // 100)
@@ -358,6 +375,8 @@ def train_double_q(
             total += reward
             step = (state, action, reward, nxt, done, u_table < 0.5)
             learn(*step, count=True)
+            experienced.append((state * n_actions + action) * model.n_states + nxt)
+            experienced_rewards.append(reward)
             trace.append(step)
             state = nxt
             if done:
@@ -371,10 +390,68 @@ def train_double_q(
         if episode % report_every == 0 or episode == episodes - 1:
             report(progress, episode + 1, episodes, "Double-Q episodes")
 
+    tables = np.array(q_a), np.array(q_b)
+    if config.plan_min_visits is not None and mode != "first_visit":
+        planned = plan_on_experience(
+            np.frombuffer(experienced, dtype=np.int64),
+            np.frombuffer(experienced_rewards, dtype=np.float64),
+            (tables[0] + tables[1]) / 2,
+            model.terminal,
+            gamma,
+            min_visits=config.plan_min_visits,
+        )
+        tables = planned, planned.copy()
     return QPolicy(
-        q_a=np.array(q_a),
-        q_b=np.array(q_b),
+        q_a=tables[0],
+        q_b=tables[1],
         config=config,
         episode_returns=returns,
         episode_lengths=lengths,
     )
+
+
+def plan_on_experience(
+    transitions: NDArray[np.int64],
+    rewards: NDArray[np.float64],
+    q: NDArray[np.float64],
+    terminal: NDArray[np.bool_],
+    gamma: float,
+    *,
+    min_visits: int = 1,
+    tolerance: float = 1e-6,
+    max_iterations: int = 100_000,
+) -> NDArray[np.float64]:
+    """Value iteration on the model the learner's own episodes estimate (certainty equivalence).
+
+    `transitions` are the experienced `(s * n_actions + a) * n_states + s'` and
+    `rewards` what each paid; `q` (n_states, n_actions) the learned values.
+    Every pair tried at least `min_visits` times gets `mean reward + gamma *
+    sum_s' P^(s' | s, a) max Q(s')` over its observed next states (terminal
+    ones count 0), iterated to a fixed point; the other pairs keep their
+    learned value: a pair seen a few times whose slips happened to land well
+    looks safer than it is, and the planner would route through it. *Ours, measured*
+    (docs/results/grid.md): at the learning rate's floor Double-Q leaves
+    stale values in two-cell loops that its greedy policy then follows; the
+    estimated model has no memory of how the values were reached, so planning
+    on it removes them. It uses nothing the learner did not see: not the true
+    model, only counts of what happened in training.
+    """
+    n_states, n_actions = q.shape
+    pairs = n_states * n_actions
+    counts = np.bincount(transitions, minlength=pairs * n_states).reshape(pairs, n_states)
+    tried_counts = counts.sum(axis=1)
+    tried = tried_counts >= max(1, min_visits)
+    model = counts[tried] / tried_counts[tried, None]
+    mean_reward = np.bincount(transitions // n_states, weights=rewards, minlength=pairs)[tried]
+    mean_reward /= tried_counts[tried]
+    alive = ~terminal
+    values = q.reshape(pairs).copy()
+    for _ in range(max_iterations):
+        best = values.reshape(n_states, n_actions).max(axis=1) * alive
+        new = mean_reward + gamma * (model @ best)
+        change = float(np.max(np.abs(new - values[tried]))) if new.size else 0.0
+        values[tried] = new
+        if change < tolerance:
+            break
+    planned: NDArray[np.float64] = values.reshape(n_states, n_actions)
+    return planned

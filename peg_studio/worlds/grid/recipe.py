@@ -38,6 +38,7 @@ if TYPE_CHECKING:
 __all__ = [
     "GRID_AGGREGATE",
     "GRID_TRIALS",
+    "SCORE_TIE",
     "RECIPE",
     "GridRecipe",
     "GridRewards",
@@ -63,6 +64,9 @@ grid rewards (train, the experiment, the studio) defaults to this one value.
 
 GRID_TRIALS = 100
 """Greedy evaluation trials after training (trial i from seed + i)."""
+
+SCORE_TIE = 1e-6
+"""Demonstration scores (in [-1, 1]) closer than this are the same score."""
 
 
 def demo_states(sessions: Sequence[Any]) -> list[np.ndarray]:
@@ -173,9 +177,16 @@ def relative_scores(scores: Sequence[float] | np.ndarray) -> np.ndarray:
     is worth 400), so the learner flees cells that every demonstration had to
     cross. Shifted, the ranking is the same and a failure's ramp is merely
     lower than a success's; a failure's obstacle ends the episode anyway.
+    Scores within `SCORE_TIE` of the worst are the worst: five failures that
+    score the same up to rounding would otherwise be ranked by the rounding,
+    rescaled to hundreds.
     """
     values = np.asarray(scores, dtype=np.float64)
-    return values - min(0.0, float(values.min())) if values.size else values
+    if not values.size:
+        return values
+    worst = float(values.min())
+    values = np.where(values - worst < SCORE_TIE, worst, values)
+    return values - min(0.0, worst)
 
 
 def spread_to_unvisited(
@@ -243,12 +254,20 @@ def grid_rewards(
 def _cell_rewards(
     grid: Any, sessions: Sequence[Any], scores: np.ndarray, aggregate: str
 ) -> np.ndarray:
-    """The ramps on the relative scores, the goal raised to the best, spread to the rest."""
+    """The ramps on the relative scores, the goal raised to the best, spread to the rest.
+
+    Where no demonstration ends on the goal, the goal is worth at least what a
+    perfect demonstration would score (1 on the scores' scale, shifted as they
+    are) *(ours, measured)*: otherwise it is worth the best failure's end, and
+    where the failures score the same, nothing.
+    """
     states = demo_states(sessions)
     goal = grid.goal_state
-    shifted = relative_scores(scores).tolist()
-    rewards = ramp_rewards(states, shifted, grid.n_states, aggregate=aggregate)
+    shifted = relative_scores(scores)
+    rewards = ramp_rewards(states, shifted.tolist(), grid.n_states, aggregate=aggregate)
     rewards[goal] = max(rewards[goal], float(rewards.max()))
+    if not any(int(demo[-1]) == goal for demo in states):
+        rewards[goal] = max(rewards[goal], 1.0 - min(0.0, float(np.min(scores))))
     visited = np.union1d(np.concatenate(states), [goal])
     return spread_to_unvisited(rewards, visited, grid.nrow, grid.ncol)
 
