@@ -1,5 +1,7 @@
 """Modified Double Q-learning: termination, penalty, payments, starts, determinism, files."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -118,7 +120,7 @@ def experience(*steps, n_states=5, n_actions=2):
     """Encoded transitions and their rewards from (state, action, next, reward, times)."""
     transitions, rewards = [], []
     for state, action, nxt, reward, times in steps:
-        transitions += [(state * n_actions + action) * n_states + nxt] * times
+        transitions += [(state * n_actions + action) * (n_states + 1) + nxt] * times
         rewards += [reward] * times
     return np.array(transitions, dtype=np.int64), np.array(rewards)
 
@@ -171,6 +173,25 @@ def test_training_ends_with_both_tables_planned_unless_switched_off():
     assert not np.array_equal(plain.q_a, plain.q_b)
     assert planned.actions[:4].tolist() == [RIGHT] * 4
     np.testing.assert_array_equal(planned.episode_returns, plain.episode_returns)
+
+
+def test_an_episode_cut_off_at_the_step_cap_plans_as_a_violation():
+    """One step per episode from 0: every step is cut off. Planned, it is worth what a violation
+    is (the obstacle at `min(0, min R) - penalty`, less the start's 0, less the step cost);
+    without `cap_fails`, its progress (0.25 for RIGHT) less the step cost."""
+    config = DoubleQConfig(
+        episodes=50, max_steps=1, reward_scale=None, demo_start_fraction=0.0, plan_min_visits=1
+    )
+    rewards = np.linspace(0, 1, 5)
+    cut = train_double_q(corridor(), rewards, rng=np.random.default_rng(5), config=config)
+    np.testing.assert_allclose(cut.q_a[0], [-51.0, -51.0])
+    kept = train_double_q(
+        corridor(),
+        rewards,
+        rng=np.random.default_rng(5),
+        config=replace(config, cap_fails=False),
+    )
+    assert kept.q_a[0, RIGHT] == pytest.approx(0.25 - 1.0)  # state 1 never acted from: 0
 
 
 def test_start_states_outside_the_model_are_refused():

@@ -30,6 +30,16 @@ pair that falls with its visits, each episode's steps replayed backwards
 once it ends (the reward at its end reaches its first steps in one
 episode), and episodes that start from a state a demonstration visited
 (`start_states`) as often as from the start.
+
+And one change to what it returns, *ours, measured*: the tables are planned
+at the end on the model the learner's own episodes estimate
+(`plan_on_experience`, certainty equivalence as in Dyna, Sutton 1990). The
+learner still reads nothing of the true model: it counts the transitions it
+experienced and what they paid, and runs value iteration over those counts.
+That removes what the learning rate's floor leaves behind, stale values in
+two-cell loops that the greedy policy then follows; an episode cut off at the
+step cap counts there as a violation at its last step, since the task was not
+done (a policy that hovers beside the goal fails it).
 """
 
 from __future__ import annotations
@@ -93,6 +103,12 @@ class DoubleQConfig:
     hovering far from every obstacle the best policy. 400 was measured best on
     the 15x15 grid and as good as 50..200 on the 8x8 one *(ours, measured)*.
     It also puts every reward source (ramp, IRL) on one scale.
+    `plan_min_visits`: after training, plan on the experienced model, trusting
+    the pairs tried at least that often (None: return the Double-Q tables as
+    learned; never for `"first_visit"`, whose reward depends on the episode's
+    past). `cap_fails`: in that model an episode cut off at the step cap ends
+    as a violation would, at its last step. Both measured on 5x5-15x15 grids at slips
+    0.1-0.4 (docs/results/grid.md).
     """
 
     episodes: int | None = None
@@ -110,6 +126,7 @@ class DoubleQConfig:
     demo_start_fraction: float = 0.5
     plan_min_visits: int | None = 30
     exploration_bonus: float = 0.0
+    cap_fails: bool = True
 
     def __post_init__(self) -> None:
         if self.reward_mode not in REWARD_MODES:
@@ -146,9 +163,7 @@ class DoubleQConfig:
                 f"plan_min_visits must be at least 1 (None: no planning), got {self.plan_min_visits}"
             )
         if self.exploration_bonus < 0:
-            raise ConfigError(
-                f"exploration_bonus must be at least 0, got {self.exploration_bonus}"
-            )
+            raise ConfigError(f"exploration_bonus must be at least 0, got {self.exploration_bonus}")
 
     def resolved(self, n_states: int) -> DoubleQConfig:
         """This config with `episodes` and `max_steps` filled in for a model of `n_states`."""
@@ -326,7 +341,9 @@ def train_double_q(
             target = reward + gamma * evaluate[best_next]
         update[action] += rate * (target - update[action])
 
-    # Every experienced transition (s * n_actions + a) * n_states + s' and its reward.
+    # Every experienced transition (s * n_actions + a) * (n_states + 1) + s' and its reward;
+    # s' = n_states: the step cap ended the episode there.
+    outcomes_per_pair = model.n_states + 1
     experienced: array[int] = array("q")
     experienced_rewards: array[float] = array("d")
     returns = np.zeros(episodes)
@@ -375,7 +392,7 @@ def train_double_q(
             total += reward
             step = (state, action, reward, nxt, done, u_table < 0.5)
             learn(*step, count=True)
-            experienced.append((state * n_actions + action) * model.n_states + nxt)
+            experienced.append((state * n_actions + action) * outcomes_per_pair + nxt)
             experienced_rewards.append(reward)
             trace.append(step)
             state = nxt
@@ -383,6 +400,14 @@ def train_double_q(
                 break
         for step in reversed(trace):
             learn(*step, count=False)
+        if config.cap_fails and trace and not trace[-1][4]:
+            last_state, last_action = trace[-1][0], trace[-1][1]
+            experienced[-1] = (
+                last_state * n_actions + last_action
+            ) * outcomes_per_pair + model.n_states
+            experienced_rewards[-1] = (
+                obstacle_worth - rewards[last_state] if mode == "progress" else -penalty
+            ) - step_cost
         returns[episode] = total
         lengths[episode] = steps
         if on_episode is not None:
@@ -423,7 +448,8 @@ def plan_on_experience(
 ) -> NDArray[np.float64]:
     """Value iteration on the model the learner's own episodes estimate (certainty equivalence).
 
-    `transitions` are the experienced `(s * n_actions + a) * n_states + s'` and
+    `transitions` are the experienced `(s * n_actions + a) * (n_states + 1) + s'`
+    (s' = n_states: the episode ended at the step cap, a terminal outcome) and
     `rewards` what each paid; `q` (n_states, n_actions) the learned values.
     Every pair tried at least `min_visits` times gets `mean reward + gamma *
     sum_s' P^(s' | s, a) max Q(s')` over its observed next states (terminal
@@ -438,16 +464,19 @@ def plan_on_experience(
     """
     n_states, n_actions = q.shape
     pairs = n_states * n_actions
-    counts = np.bincount(transitions, minlength=pairs * n_states).reshape(pairs, n_states)
+    outcomes = n_states + 1
+    counts = np.bincount(transitions, minlength=pairs * outcomes).reshape(pairs, outcomes)
     tried_counts = counts.sum(axis=1)
     tried = tried_counts >= max(1, min_visits)
     model = counts[tried] / tried_counts[tried, None]
-    mean_reward = np.bincount(transitions // n_states, weights=rewards, minlength=pairs)[tried]
+    mean_reward = np.bincount(transitions // outcomes, weights=rewards, minlength=pairs)[tried]
     mean_reward /= tried_counts[tried]
-    alive = ~terminal
+    alive = np.append(~terminal, False)
     values = q.reshape(pairs).copy()
+    best = np.zeros(outcomes)
     for _ in range(max_iterations):
-        best = values.reshape(n_states, n_actions).max(axis=1) * alive
+        best[:n_states] = values.reshape(n_states, n_actions).max(axis=1)
+        best *= alive
         new = mean_reward + gamma * (model @ best)
         change = float(np.max(np.abs(new - values[tried]))) if new.size else 0.0
         values[tried] = new

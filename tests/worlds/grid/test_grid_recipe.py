@@ -1,6 +1,7 @@
 """The grid recipe's rewards: scores relative to the worst failure, the goal never worth less."""
 
 import numpy as np
+import pytest
 
 from peg_studio.experiments.grid import grid_task, record_grid_demonstrations
 from peg_studio.learn.rl.double_q import DoubleQConfig
@@ -18,7 +19,14 @@ def test_scores_are_shifted_so_that_the_worst_failure_is_zero():
     np.testing.assert_allclose(relative_scores([0.2, 0.5]), [0.2, 0.5])  # no failure: as given
 
 
-def test_without_a_demonstration_at_the_goal_the_goal_is_worth_the_best_state(tmp_path):
+def test_scores_tied_up_to_rounding_are_one_score():
+    """Five failures scoring the same but for 1e-9 rank nothing (rescaled, 1e-9 became 400)."""
+    tied = [-0.86265037, -0.86265037 + 1.7e-9, -0.86265037 + 4e-10]
+    np.testing.assert_array_equal(relative_scores(tied), [0.0, 0.0, 0.0])
+    np.testing.assert_allclose(relative_scores([-0.5, -0.5 + 1e-3]), [0.0, 1e-3])
+
+
+def test_without_a_demonstration_at_the_goal_the_goal_is_worth_a_perfect_score(tmp_path):
     task = grid_task(5)
     env = task.make_env()
     sessions = record_grid_demonstrations(
@@ -26,8 +34,11 @@ def test_without_a_demonstration_at_the_goal_the_goal_is_worth_the_best_state(tm
     )
     grid = env.unwrapped
     assert all(int(states[-1]) in grid.obstacle_states for states in demo_states(sessions))
-    rewards = grid_rewards(task, sessions, grid).rewards
+    scored = grid_rewards(task, sessions, grid)
+    rewards = scored.rewards
     assert rewards[grid.goal_state] == rewards.max()
+    # a perfect score, 1, on the scores' shifted scale: above every failure's ramp
+    assert rewards[grid.goal_state] == pytest.approx(1.0 - min(0.0, scored.scores.min()))
     assert rewards.min() >= 0.0  # the failures' ramps rise along them, from the worst one's 0
     training = train_grid_policy(task, sessions, env=env, config=DoubleQConfig(episodes=50))
     assert training.demos_at_goal == 0
