@@ -160,7 +160,8 @@ class DoubleQConfig:
             raise ConfigError(f"alpha_power must be at least 0, got {self.alpha_power}")
         if self.plan_min_visits is not None and self.plan_min_visits < 1:
             raise ConfigError(
-                f"plan_min_visits must be at least 1 (None: no planning), got {self.plan_min_visits}"
+                "plan_min_visits must be at least 1 (None: no planning), "
+                f"got {self.plan_min_visits}"
             )
         if self.exploration_bonus < 0:
             raise ConfigError(f"exploration_bonus must be at least 0, got {self.exploration_bonus}")

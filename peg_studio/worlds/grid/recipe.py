@@ -38,8 +38,8 @@ if TYPE_CHECKING:
 __all__ = [
     "GRID_AGGREGATE",
     "GRID_TRIALS",
-    "SCORE_TIE",
     "RECIPE",
+    "SCORE_TIE",
     "GridRecipe",
     "GridRewards",
     "GridTraining",
