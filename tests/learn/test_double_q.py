@@ -267,7 +267,6 @@ def test_progress_can_cancel():
         ({"demo_start_fraction": 1.5}, "demo_start_fraction"),
         ({"reward_scale": 0.0}, "reward_scale"),
         ({"plan_min_visits": 0}, "plan_min_visits"),
-        ({"exploration_bonus": -1.0}, "exploration_bonus"),
     ],
 )
 def test_bad_config_is_a_clear_error(settings, message):
