@@ -44,7 +44,8 @@ def test_learns_to_walk_to_the_rewarded_goal():
 def test_first_visit_payment_stops_farming_a_rewarded_pair():
     """Rewards rise towards the goal (4). Paid on every visit, bouncing between 2 and 3 is worth
     0.6 or 0.7 per step, more than the goal's 1.0 once; paid once, or as progress, the goal wins.
-    The paper's learner: gamma 0.8, a constant learning rate 0.1, steps free."""
+    The paper's learner: gamma 0.8, a constant learning rate 0.1, steps free, no planning at the
+    end (planned with the cut-off rule, farming until the step cap is a failure)."""
     model = corridor()
     rewards = np.array([0.0, 0.5, 0.6, 0.7, 1.0])
     config = {
@@ -55,6 +56,7 @@ def test_first_visit_payment_stops_farming_a_rewarded_pair():
         "alpha": 0.1,
         "alpha_power": 0.0,
         "step_cost": 0.0,
+        "plan_min_visits": None,
     }
     every = train_double_q(
         model,

@@ -162,6 +162,68 @@ class DoubleQConfig:
                 "plan_min_visits must be at least 1 (None: no planning), "
                 f"got {self.plan_min_visits}"
             )
+
+    def resolved(self, n_states: int) -> DoubleQConfig:
+        """This config with `episodes` and `max_steps` filled in for a model of `n_states`."""
+        return replace(
+            self,
+            episodes=self.episodes or default_episodes(n_states),
+            max_steps=self.max_steps or default_max_steps(n_states),
+        )
+
+    def epsilon(self, episode: int) -> float:
+        """Linear decay from `epsilon_start` to `epsilon_end` over the decay fraction."""
+        if self.episodes is None:
+            raise ConfigError("epsilon needs a resolved config: call resolved(n_states) first")
+        decay_episodes = max(1, round(self.epsilon_decay_fraction * self.episodes))
+        progress = min(1.0, episode / decay_episodes)
+        return self.epsilon_start + (self.epsilon_end - self.epsilon_start) * progress
+
+
+@dataclass(frozen=True, eq=False)
+class QPolicy:
+    """A trained tabular policy: both Q tables, the greedy actions and what it was trained on."""
+
+    q_a: NDArray[np.float64]
+    q_b: NDArray[np.float64]
+    config: DoubleQConfig
+    episode_returns: NDArray[np.float64]
+    episode_lengths: NDArray[np.int64]
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def q(self) -> NDArray[np.float64]:
+        return self.q_a + self.q_b
+
+    @property
+    def actions(self) -> NDArray[np.intp]:
+        """The greedy action of every state (lowest index on ties)."""
+        greedy: NDArray[np.intp] = np.argmax(self.q, axis=1)
+        return greedy
+
+    def save(self, path: str | Path) -> Path:
+        """Write `<path>.npz` (tables) and `<path>.json` (config and metadata); return the npz."""
+        npz = Path(path).with_suffix(".npz")
+        npz.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(
+            npz,
+            q_a=self.q_a,
+            q_b=self.q_b,
+            episode_returns=self.episode_returns,
+            episode_lengths=self.episode_lengths,
+        )
+        about = {"kind": "double_q", "config": asdict(self.config), "metadata": self.metadata}
+        npz.with_suffix(".json").write_text(json.dumps(about, indent=2, sort_keys=True) + "\n")
+        return npz
+
+    @classmethod
+    def load(cls, path: str | Path) -> QPolicy:
+        npz = Path(path).with_suffix(".npz")
+        about_path = npz.with_suffix(".json")
+        if not npz.is_file() or not about_path.is_file():
+            raise PegError(
+                f"{npz} or {about_path.name} beside it not found; train one with peg-studio train"
+            )
         try:
             about = json.loads(about_path.read_text())
             with np.load(npz, allow_pickle=False) as tables:
