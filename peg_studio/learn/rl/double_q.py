@@ -255,7 +255,8 @@ def train_double_q(
     Parameters
     ----------
     model : TabularModel
-        Sampled for transitions only (the learner is model-free).
+        Sampled for transitions only, as a simulator; the end of training plans on
+        counts of what was sampled (`plan_on_experience`), never on its probabilities.
     state_rewards : ndarray, shape (n_states,)
         The reward of entering a state, e.g. `ramp_rewards(...)` or an IRL reward.
     rng : numpy.random.Generator
@@ -274,7 +275,8 @@ def train_double_q(
 
     Notes
     -----
-    O(episodes * max_steps) time, O(n_states * n_actions) memory. Rewards are
+    O(episodes * max_steps) time; memory O(n_states ** 2 * n_actions) for the
+    planning's counts and two numbers per step trained. Rewards are
     paid on entering a state; the start state's own reward is never paid. A
     violation costs `-penalty` instead of the obstacle's reward in the visit
     modes; in `"progress"` the obstacle is worth `min(0, min R) - penalty`.
@@ -283,7 +285,9 @@ def train_double_q(
     References
     ----------
     H. van Hasselt, "Double Q-learning", NeurIPS 2010; A. G. Puranic et al.,
-    "Learning from demonstrations using signal temporal logic", CoRL 2020.
+    "Learning from demonstrations using signal temporal logic", CoRL 2020;
+    R. S. Sutton, "Integrated architectures for learning, planning, and reacting
+    based on approximating dynamic programming" (Dyna), ICML 1990.
     """
     config = (config or DoubleQConfig()).resolved(model.n_states)
     state_rewards = np.asarray(state_rewards, dtype=np.float64)

@@ -131,21 +131,15 @@ class GridTraining:
     def warning(self) -> str | None:
         """What the policy could not learn from, when no demonstration reached the goal.
 
-        The goal is then worth only what the best failure earned, and where the
-        failures all score the same no state is worth going to: Double-Q learns
-        from how the failures rank, or only to stay clear of obstacles
-        (docs/results/grid.md).
+        The goal is then worth a perfect score and the cells the failures'
+        ramps: Double-Q learns how the failures rank and that the goal is
+        wanted, not a way there anyone showed (docs/results/grid.md).
         """
         if self.demos_at_goal:
             return None
-        if self.rewards.size and float(np.max(self.rewards)) > 0:
-            return (
-                "no demonstration reaches the goal, so the policy learns only from how the "
-                "failed ones rank; record a demonstration that reaches it"
-            )
         return (
-            "no demonstration reaches the goal or scores above another, so no state is "
-            "rewarded and the policy will not seek the goal; record a demonstration that "
+            "no demonstration reaches the goal, so the policy learns only from how the "
+            "failed ones rank and that the goal is wanted; record a demonstration that "
             "reaches it"
         )
 
@@ -263,8 +257,8 @@ def _cell_rewards(
     """
     states = demo_states(sessions)
     goal = grid.goal_state
-    shifted = relative_scores(scores)
-    rewards = ramp_rewards(states, shifted.tolist(), grid.n_states, aggregate=aggregate)
+    shifted = relative_scores(scores).tolist()
+    rewards = ramp_rewards(states, shifted, grid.n_states, aggregate=aggregate)
     rewards[goal] = max(rewards[goal], float(rewards.max()))
     if not any(int(demo[-1]) == goal for demo in states):
         rewards[goal] = max(rewards[goal], 1.0 - min(0.0, float(np.min(scores))))
