@@ -48,33 +48,42 @@ from peg_studio.learn.rl.ppo import (
     CAR_PPO,
     CarTrainingConfig,
     PPOConfig,
+    demonstration_starts,
+    learning_env,
     make_car_env,
     make_car_vec_env,
 )
 from peg_studio.worlds.car import DEFAULT_TIMESTEPS, QUICK_PRESET, WORLD
 
-PREVIOUS = CarTrainingConfig(ppo=PPOConfig(), penalty=50.0)
+PREVIOUS = CarTrainingConfig(ppo=PPOConfig(), penalty=50.0, demo_start_share=0.0)
 """The defaults before issue 19's second pass: 8 cars x 128 steps, batch 256, 10 epochs, P = 50."""
+THIRD_PASS = CarTrainingConfig(ppo=replace(CAR_PPO, normalize_reward=False), demo_start_share=0.0)
+"""The defaults of issue 19's second and third passes: `CAR_PPO` without normalized rewards,
+every episode from the task's start."""
 SETTINGS: dict[str, CarTrainingConfig] = {
     "old": replace(PREVIOUS, batched=False),
     "batched": PREVIOUS,
-    "32x64-5ep-p50": replace(PREVIOUS, ppo=CAR_PPO),
-    "32x64-lr1e-3-p50": replace(PREVIOUS, ppo=replace(CAR_PPO, n_epochs=10, learning_rate=1e-3)),
-    "32x64-lr1e-3-b512-p50": replace(
-        PREVIOUS, ppo=replace(CAR_PPO, batch_size=512, n_epochs=10, learning_rate=1e-3)
+    "32x64-5ep-p50": replace(PREVIOUS, ppo=THIRD_PASS.ppo),
+    "32x64-lr1e-3-p50": replace(
+        PREVIOUS, ppo=replace(THIRD_PASS.ppo, n_epochs=10, learning_rate=1e-3)
     ),
-    "32x64-5ep-p10": replace(PREVIOUS, ppo=CAR_PPO, penalty=10.0),
-    "32x64-5ep-lr1e-3": CarTrainingConfig(ppo=replace(CAR_PPO, learning_rate=1e-3)),
-    "128x16-5ep": CarTrainingConfig(ppo=replace(CAR_PPO, n_envs=128, n_steps=16)),
+    "32x64-lr1e-3-b512-p50": replace(
+        PREVIOUS, ppo=replace(THIRD_PASS.ppo, batch_size=512, n_epochs=10, learning_rate=1e-3)
+    ),
+    "32x64-5ep-p10": replace(PREVIOUS, ppo=THIRD_PASS.ppo, penalty=10.0),
+    "32x64-5ep": THIRD_PASS,
+    "32x64-5ep-lr1e-3": replace(THIRD_PASS, ppo=replace(THIRD_PASS.ppo, learning_rate=1e-3)),
+    "128x16-5ep": replace(THIRD_PASS, ppo=replace(THIRD_PASS.ppo, n_envs=128, n_steps=16)),
     "default": CarTrainingConfig(),
 }
 """old: the previous settings (8 wrapped envs x 128 steps, batch 256, 10 epochs, P = 50) on
 the per-env path; batched: the same PPO on `CarVecEnv` (the same episodes, the same policy);
 32x64-*: 32 batched cars x 64 steps, batch 1024 (a gradient step costs about the same at 1024
-as at 256; `CAR_PPO`), 5 epochs at 3e-4 or 10 epochs at 1e-3, the hard-violation penalty P
-at 50 or 10, or P = 0 at 1e-3; 128x16-5ep: 128 cars x 16 steps (the last two tried for the
-studio's quick training, not kept); default:
-`CarTrainingConfig()` (`CAR_PPO`, P = 0: a violation only ends the episode)."""
+as at 256), 5 epochs at 3e-4 or 10 epochs at 1e-3, the hard-violation penalty P at 50 or 10,
+or P = 0 (32x64-5ep: the second and third passes' default) at 3e-4 or 1e-3; 128x16-5ep: 128
+cars x 16 steps (the last two tried for the studio's quick training, not kept); default:
+`CarTrainingConfig()` (`CAR_PPO` with normalized rewards, P = 0, half the training episodes
+from the demonstrations' states)."""
 
 
 STUDIO_DRIVES = ["good"] * 4 + ["bad"]
@@ -211,9 +220,12 @@ def curve(
     seed: int,
     budget: float,
     max_steps: int,
+    starts: Any = None,
 ) -> list[dict[str, float]]:
     """Success on the 100 test episodes after each chunk of 25 rollouts, until `budget` s of
-    training CPU or `max_steps` steps; with the training episodes' goal and violation rates."""
+    training CPU or `max_steps` steps; with the training episodes' goal and violation rates.
+    `starts`: the demonstrations' states, where `config.demo_start_share` of the batched
+    training episodes begin (the test episodes begin at the task's start)."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -222,7 +234,9 @@ def curve(
 
     ppo = config.ppo
     if config.batched:
-        env = make_car_vec_env(task, reward, reward_model=reward_model, config=config)
+        env = make_car_vec_env(
+            task, reward, reward_model=reward_model, config=config, starts=starts
+        )
     else:
         env = make_vec_env(
             lambda: make_car_env(task, reward, reward_model=reward_model, config=config),
@@ -230,7 +244,9 @@ def curve(
             seed=seed,
             vec_env_cls=DummyVecEnv,
         )
-    model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **ppo.sb3_kwargs())
+    model = PPO(
+        "MlpPolicy", learning_env(env, ppo), seed=seed, device="cpu", verbose=0, **ppo.sb3_kwargs()
+    )
     tests = make_car_vec_env(
         task,
         reward,
@@ -264,18 +280,22 @@ def curve(
     return rows
 
 
-def fitted_reward(task: Any, seed: int) -> Any:
-    """The car experiment's reward model for `seed` (demonstrations, scores, fit)."""
+def fitted_reward(task: Any, seed: int) -> tuple[Any, Any]:
+    """The car experiment's reward model for `seed` (demonstrations, scores, fit), and the
+    states its demonstrations drove through (`demonstration_starts`)."""
     from peg_studio.experiments.car import record_car_demonstrations
     from peg_studio.learn import scoring
-    from peg_studio.learn.car_reward import fit_car_reward
+    from peg_studio.learn.car_reward import fit_car_reward, goal_states
 
     with tempfile.TemporaryDirectory() as folder:
         sessions = record_car_demonstrations(
             task, ["good"] * 6 + ["bad"] * 2, seed=seed, out_dir=folder
         )
         table = scoring.graph_scores(sessions, task, "learned")
-        return fit_car_reward(sessions, table.scores, task, seed=seed)
+        model = fit_car_reward(
+            sessions, table.scores, task, seed=seed, top_states=goal_states(sessions)
+        )
+        return model, demonstration_starts(sessions)
 
 
 def _studio_job(task_name: str, paths: list[str], seed: int, budget: int, out: str) -> dict:
@@ -356,17 +376,24 @@ def main() -> None:
         return
     task = load_task(CAR_TASK)
     if not args.no_profile:
-        results["profile"] = profile(task, fitted_reward(task, 0))
+        results["profile"] = profile(task, fitted_reward(task, 0)[0])
         for key, value in results["profile"].items():
             print(f"{key:55s} {value:10.1f}")
     if not args.profile_only:
         results["curves"] = {}
         for seed in args.seeds:
-            model = fitted_reward(task, seed)
+            model, starts = fitted_reward(task, seed)
             for name in args.settings:
                 for reward in args.rewards:
                     rows = curve(
-                        task, model, reward, SETTINGS[name], seed, args.budget, args.max_steps
+                        task,
+                        model,
+                        reward,
+                        SETTINGS[name],
+                        seed,
+                        args.budget,
+                        args.max_steps,
+                        starts=starts,
                     )
                     results["curves"][f"{name}/{reward}/{seed}"] = rows
         print("| setting | reward | seed | first >= 90 % (steps, wall s, cpu s) | last |")

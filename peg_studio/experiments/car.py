@@ -19,8 +19,13 @@ from peg_studio.errors import ConfigError
 from peg_studio.experiments.demonstrations import record_synthetic
 from peg_studio.learn import graph as pg
 from peg_studio.learn import scoring
-from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
-from peg_studio.learn.rl.ppo import CarTrainingConfig, rollout_policy, train_car_policy
+from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward, goal_states
+from peg_studio.learn.rl.ppo import (
+    CarTrainingConfig,
+    demonstration_starts,
+    rollout_policy,
+    train_car_policy,
+)
 from peg_studio.progress import ProgressCallback, report
 from peg_studio.worlds.car import DEFAULT_TIMESTEPS
 
@@ -82,6 +87,7 @@ def run_car_experiment(
         raise ConfigError("timesteps and test_episodes must be at least 1")
     task = task if task is not None else load_task(CAR_TASK)
     training = training or CarTrainingConfig()
+    reward_config = reward_config or RewardFitConfig()
     steps = _PhaseProgress(progress, demos + 1 + 2 * timesteps + 2 * test_episodes)
     with tempfile.TemporaryDirectory(prefix="peg-car-") as scratch:
         root = Path(out_dir) if out_dir is not None else Path(scratch)
@@ -98,7 +104,14 @@ def run_car_experiment(
         pg.save_graph(graph, root / "graph.json")
 
         started = time.perf_counter()
-        reward_model = fit_car_reward(sessions, scores, task, seed=seed, config=reward_config)
+        reward_model = fit_car_reward(
+            sessions,
+            scores,
+            task,
+            seed=seed,
+            config=reward_config,
+            top_states=goal_states(sessions, reward_config.features),
+        )
         inference_seconds = time.perf_counter() - started
         reward_model.save(root / "car_reward.pt")
         steps.advance(1, "reward inferred")
@@ -123,6 +136,7 @@ def run_car_experiment(
                 progress=steps.child(timesteps, f"PPO on the {reward} reward"),
                 config=training,
                 provenance=provenance,
+                starts=demonstration_starts(sessions),
             )
             train_seconds = time.perf_counter() - started
             started = time.perf_counter()

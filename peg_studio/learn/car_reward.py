@@ -34,11 +34,13 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_FEATURES",
+    "GOAL_STATE_COPIES",
     "RewardFitConfig",
     "demo_signals",
     "feature_ranges",
     "fit_car_reward",
     "gaussian_reward_samples",
+    "goal_states",
     "scale_scores",
 ]
 
@@ -190,6 +192,28 @@ def scale_scores(scores: NDArray[np.float64], scaling: str) -> NDArray[np.float6
     if scaling == "none" or spread <= 1e-12:
         return scores
     return 2.0 * (scores - np.min(scores)) / spread - 1.0
+
+
+GOAL_STATE_COPIES = 20
+"""How many times the car's fit (`goal_states`) adds each goal-reaching drive's final state
+at the best score: without them the fitted reward peaked 2-3 m short of the goal, where
+PPO's policy on the rolling car came to a stop (docs/results/car.md)."""
+
+
+def goal_states(
+    sessions: Sequence[Session],
+    features: Sequence[str] = DEFAULT_FEATURES,
+    copies: int = GOAL_STATE_COPIES,
+) -> dict[str, NDArray[np.float64]] | None:
+    """`fit_car_reward`'s `top_states` from the drives: the final state of every drive that
+    reached its goal, `copies` times each; None when none did."""
+    finals = [session for session in sessions if session.outcome == "goal_reached"]
+    if not finals:
+        return None
+    return {
+        name: np.repeat([float(session.signals[name][-1]) for session in finals], copies)
+        for name in features
+    }
 
 
 def fit_car_reward(

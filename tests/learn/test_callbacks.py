@@ -53,3 +53,21 @@ def test_training_to_the_end_reports_the_total_once_more_and_is_not_cancelled():
 def test_a_stride_below_one_step_is_refused():
     with pytest.raises(ConfigError, match="every >= 1 steps, got 0"):
         TrainingProgressCallback(None, 100, every=0)
+
+
+def test_the_learning_curve_hears_the_envs_rewards_not_the_normalized_ones():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    returns = []
+    env = VecNormalize(
+        make_vec_env("Pendulum-v1", n_envs=1, seed=0), norm_obs=False, norm_reward=True
+    )
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    callback = TrainingProgressCallback(
+        None, 400, on_episode=lambda episode, value: returns.append(value)
+    )
+    model.learn(total_timesteps=400, callback=callback)
+    # Pendulum's episodes are 200 steps of rewards in [-16.3, 0]; normalized they are far smaller
+    assert len(returns) == 2 and all(-3300 < value < -400 for value in returns)

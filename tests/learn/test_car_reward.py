@@ -10,6 +10,7 @@ from peg_studio.learn.car_reward import (
     RewardFitConfig,
     fit_car_reward,
     gaussian_reward_samples,
+    goal_states,
     scale_scores,
 )
 
@@ -88,6 +89,21 @@ def test_top_states_are_rated_as_the_best_drive_and_nothing_else_changes():
     assert topped.fit_info["top_states"] == 30 and "top_states" not in plain.fit_info
     with pytest.raises(PegError, match="top_states has no signal 'y'"):
         fit_car_reward(demos, scores, None, seed=0, ranges=RANGES, top_states={"x": top["x"]})
+
+
+def test_goal_states_are_the_goal_reaching_drives_last_states():
+    from types import SimpleNamespace
+
+    demos, _ = straight_demos()
+    sessions = [
+        SimpleNamespace(signals=demo, outcome=outcome)
+        for demo, outcome in zip(demos, ["goal_reached", "goal_reached", "hard_violation"])
+    ]
+    top = goal_states(sessions, copies=3)
+    assert top is not None
+    np.testing.assert_array_equal(top["x"], [28.0] * 6)
+    np.testing.assert_array_equal(top["y"], [5.0] * 3 + [5.5] * 3)
+    assert goal_states(sessions[2:]) is None, "no drive reached the goal"
 
 
 def test_fit_is_deterministic_in_its_seed():

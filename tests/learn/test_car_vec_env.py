@@ -77,3 +77,38 @@ def test_run_episodes_counts_each_cars_first_episode(car_task):
     )
     assert not success.any() and violated.all(), "full throttle ahead hits the obstacle's margin"
     assert np.all(steps < CONFIG.max_episode_steps) and np.all(returns < -40.0)
+
+
+def test_a_share_of_the_episodes_starts_from_the_demonstrations(car_task):
+    from peg_studio.learn.rl.ppo import demonstration_starts
+    from peg_studio.sim.demonstrators import run_demonstrator
+    from peg_studio.worlds import world_of
+
+    env = car_task.make_env()
+    drive = run_demonstrator(env, world_of(env).make_demonstrator("good", env, 0), seed=0)
+    starts = demonstration_starts([drive])
+    assert len(starts) == len(drive.observations) - 1, "the drive's last state is left out"
+    config = replace(CONFIG, ppo=replace(CONFIG.ppo, n_envs=200), demo_start_share=0.5)
+    batched = make_car_vec_env(car_task, "expert", config=config, starts=starts)
+    batched.seed(0)
+    batched.reset()
+    placed = (np.abs(batched.cars.state[:, None, :] - starts[None]).max(axis=2) == 0).any(axis=1)
+    assert 60 < placed.sum() < 140, "about half the cars begin at a demonstrated state"
+    at_start = ~placed
+    start_x, start_y, _ = car_task.make_env().unwrapped.layout.start
+    assert np.all(np.abs(batched.cars.state[at_start, 0] - start_x) < 1.0)
+    assert np.all(np.abs(batched.cars.state[at_start, 1] - start_y) < 1.0)
+    again = make_car_vec_env(car_task, "expert", config=config, starts=starts)
+    again.seed(0)
+    np.testing.assert_array_equal(again.reset(), batched.scale(batched.cars.observations()))
+    no_starts = make_car_vec_env(car_task, "expert", config=config)
+    no_starts.seed(0)
+    no_starts.reset()
+    assert np.all(np.abs(no_starts.cars.state[:, 0] - start_x) < 1.0), "no starts, no share"
+
+
+def test_a_share_outside_0_to_1_is_refused():
+    from peg_studio.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="demo_start_share must be in"):
+        CarTrainingConfig(demo_start_share=1.5)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecNormalize
 
 from peg_studio.errors import ConfigError
 from peg_studio.learn.curve import EpisodeCallback
@@ -18,8 +19,8 @@ class TrainingProgressCallback(BaseCallback):
     """Calls `progress(done, total_timesteps, "training <agent>")` every `every` steps and
     at the end; when it returns False, training stops and `cancelled` is set.
 
-    With `on_episode`, it also sums each environment's rewards (those PPO
-    learns from, before its time-limit bootstrap) and calls
+    With `on_episode`, it also sums each environment's rewards (the env's own, before
+    a `VecNormalize` scales them for PPO and before PPO's time-limit bootstrap) and calls
     `on_episode(episode, episode_return)` for every training episode that ends.
     """
 
@@ -50,7 +51,10 @@ class TrainingProgressCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         if self.on_episode is not None:
-            self._report_episodes(self.on_episode, self.locals["rewards"], self.locals["dones"])
+            rewards = self.locals["rewards"]
+            if isinstance(self.training_env, VecNormalize):
+                rewards = self.training_env.get_original_reward()
+            self._report_episodes(self.on_episode, rewards, self.locals["dones"])
         if self.progress is None or self.num_timesteps < self._next_report:
             return True
         self._next_report = self.num_timesteps + self.every

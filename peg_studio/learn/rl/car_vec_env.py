@@ -7,7 +7,11 @@ or expert) is evaluated for the whole batch at once; the per-env wrapper stack
 gymnasium wrappers, the STL monitors and the reward model. Episode i of env k
 is the episode `make_car_env`'s env would drive with the same seed and actions
 (tests/learn/test_car_vec_env.py). Finished envs reset at once, with SB3's
-`terminal_observation` and `TimeLimit.truncated` in their infos.
+`terminal_observation` and `TimeLimit.truncated` in their infos. With `starts` (states
+the demonstrations drove through) a `start_share` of the episodes begin at one of them
+instead of at the task's start, so the later parts of the route are trained from the
+first rollouts on (a reverse curriculum, as the grid's learner starts half its episodes
+from demonstrated cells).
 """
 
 from __future__ import annotations
@@ -46,8 +50,22 @@ class CarVecEnv(VecEnv):
         penalty: float,
         step_cost: float,
         forward_only: bool,
+        starts: NDArray[np.float64] | None = None,
+        start_share: float = 0.0,
     ) -> None:
         check_costs(penalty, step_cost)
+        if not 0.0 <= start_share <= 1.0:
+            raise ConfigError(
+                f"the share of demonstration starts must be in [0, 1], got {start_share}"
+            )
+        if starts is not None and (starts.ndim != 2 or starts.shape[1] != cars.state.shape[1]):
+            raise ConfigError(
+                f"demonstration starts must be car states, rows of {cars.state.shape[1]}; "
+                f"got shape {starts.shape}"
+            )
+        self.starts = starts if starts is not None and len(starts) else None
+        self.start_share = float(start_share)
+        self._start_rng = np.random.default_rng()
         self.cars = cars
         n = cars.n
         self.terms = terms
@@ -64,12 +82,19 @@ class CarVecEnv(VecEnv):
 
     def _start(self, rows: NDArray[np.int64], seeds: Sequence[int | None]) -> None:
         self.cars.reset(rows.tolist(), seeds)
+        if self.starts is not None and self.start_share > 0:
+            placed = rows[self._start_rng.random(len(rows)) < self.start_share]
+            if len(placed):
+                chosen = self._start_rng.integers(len(self.starts), size=len(placed))
+                self.cars.place(placed.tolist(), self.starts[chosen])
         self.judge.reset(rows.tolist())
         signals = self.cars.signals()
         self.judge.update(signals, rows)
         self.terms.start(signals, rows)
 
     def reset(self) -> NDArray[np.float32]:
+        if self._seeds[0] is not None:
+            self._start_rng = np.random.default_rng(self._seeds[0])
         self._start(np.arange(self.num_envs), self._seeds)
         self._reset_seeds()
         self._reset_options()

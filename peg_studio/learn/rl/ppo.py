@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import platform
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -54,6 +54,8 @@ __all__ = [
     "CarTrainingConfig",
     "PPOConfig",
     "RolloutReport",
+    "demonstration_starts",
+    "learning_env",
     "library_versions",
     "make_car_env",
     "make_car_vec_env",
@@ -76,7 +78,11 @@ class PPOConfig:
     batch 256, 10 epochs), which the highway world trains with; the car trains with `CAR_PPO`.
 
     `n_steps` is per environment (a rollout is `n_envs * n_steps` steps);
-    `net_arch` sizes the hidden layers of both the policy and the value network.
+    `net_arch` sizes the hidden layers of both the policy and the value network;
+    `normalize_reward` has PPO learn from the rewards divided by a running estimate of
+    the discounted return's standard deviation (SB3's `VecNormalize`, observations left
+    as they are), so that the value network fits returns of about 1 rather than of
+    the rewards' own size (the car's reach 100-200).
     """
 
     n_envs: int = 8
@@ -92,6 +98,7 @@ class PPOConfig:
     use_sde: bool = False
     sde_sample_freq: int = -1
     net_arch: tuple[int, ...] = (64, 64)
+    normalize_reward: bool = False
 
     def __post_init__(self) -> None:
         for name in ("n_envs", "n_steps", "batch_size", "n_epochs"):
@@ -119,10 +126,11 @@ class PPOConfig:
         }
 
 
-CAR_PPO = PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=5)
-"""The car's PPO: 32 cars stepped together x 64 steps, batch 1024, 5 epochs at 3e-4. A
-gradient step costs about the same at batch 1024 as at 256, so a step of experience costs
-about a third of the CPU of 8 x 128, batch 256, 10 epochs (docs/results/car.md)."""
+CAR_PPO = PPOConfig(n_envs=32, n_steps=64, batch_size=1024, n_epochs=5, normalize_reward=True)
+"""The car's PPO: 32 cars stepped together x 64 steps, batch 1024, 5 epochs at 3e-4, rewards
+normalized. A gradient step costs about the same at batch 1024 as at 256, so a step of
+experience costs about a third of the CPU of 8 x 128, batch 256, 10 epochs; with the
+rewards normalized the policy reaches the goal in about half the steps (docs/results/car.md)."""
 
 
 def train_ppo(
@@ -150,6 +158,16 @@ def train_ppo(
     return _learn(env, seed, total_timesteps, config, progress, on_episode)
 
 
+def learning_env(env: VecEnv, config: PPOConfig) -> VecEnv:
+    """The env PPO learns from: `env`, inside a `VecNormalize` of its rewards only when
+    `config.normalize_reward` (the policy sees the env's own observations either way)."""
+    if not config.normalize_reward:
+        return env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    return VecNormalize(env, norm_obs=False, norm_reward=True, gamma=config.gamma)
+
+
 def _check_timesteps(total_timesteps: int) -> None:
     if total_timesteps < 1:
         raise ConfigError(f"total_timesteps must be >= 1, got {total_timesteps}")
@@ -168,6 +186,7 @@ def _learn(
 
     from peg_studio.learn.rl.callbacks import TrainingProgressCallback
 
+    env = learning_env(env, config)
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **config.sb3_kwargs())
     callback = TrainingProgressCallback(progress, total_timesteps, on_episode=on_episode)
     model.learn(total_timesteps=total_timesteps, callback=callback)
@@ -254,7 +273,10 @@ class CarTrainingConfig:
     forward (see `ForwardGear`); `batched` steps the `ppo.n_envs` cars together
     (`CarVecEnv`) instead of one wrapped env each, the same episodes faster;
     `expert_path` measures the expert reward's progress along a path round the
-    obstacles (see `ExpertRewardWrapper`; off: not yet shown to help, docs/results/car.md).
+    obstacles (see `ExpertRewardWrapper`; off: not yet shown to help, docs/results/car.md);
+    `demo_start_share` of the batched training episodes begin at a state the demonstrations
+    drove through, when training is given them (`demonstration_starts`; the test episodes
+    begin at the task's start).
     """
 
     ppo: PPOConfig = CAR_PPO
@@ -267,10 +289,13 @@ class CarTrainingConfig:
     max_episode_steps: int = 200
     batched: bool = True
     expert_path: bool = False
+    demo_start_share: float = 0.5
 
     def __post_init__(self) -> None:
         if self.max_episode_steps < 1:
             raise ConfigError(f"max_episode_steps must be >= 1, got {self.max_episode_steps}")
+        if not 0.0 <= self.demo_start_share <= 1.0:
+            raise ConfigError(f"demo_start_share must be in [0, 1], got {self.demo_start_share}")
 
     def to_json(self) -> dict[str, Any]:
         document = asdict(self)
@@ -292,6 +317,7 @@ class CarTrainingConfig:
             step_cost=float(document.get("step_cost", 0.0)),
             batched=bool(document.get("batched", False)),
             expert_path=bool(document.get("expert_path", False)),
+            demo_start_share=float(document.get("demo_start_share", 0.0)),
         )
 
 
@@ -340,8 +366,11 @@ def make_car_vec_env(
     *,
     reward_model: Any = None,
     config: CarTrainingConfig | None = None,
+    starts: NDArray[np.float64] | None = None,
 ) -> VecEnv:
-    """`config.ppo.n_envs` of `make_car_env`'s envs as one `CarVecEnv` (stepped together)."""
+    """`config.ppo.n_envs` of `make_car_env`'s envs as one `CarVecEnv` (stepped together);
+    with `starts` (`demonstration_starts`), `config.demo_start_share` of its episodes begin
+    at one of them."""
     from peg_studio.learn.rl.car_vec_env import CarVecEnv
 
     config = config or CarTrainingConfig()
@@ -372,7 +401,16 @@ def make_car_vec_env(
         penalty=config.penalty,
         step_cost=config.step_cost,
         forward_only=config.forward_only,
+        starts=starts,
+        start_share=config.demo_start_share,
     )
+
+
+def demonstration_starts(sessions: Sequence[Any]) -> NDArray[np.float64]:
+    """The car states (rows of the env's observation) the recorded drives passed through,
+    each drive's last state (where it ended: the goal or a violation) left out."""
+    rows = [np.asarray(session.observations, dtype=np.float64)[:-1] for session in sessions]
+    return np.concatenate(rows) if rows else np.zeros((0, 0))
 
 
 def _driving_env(
@@ -407,6 +445,7 @@ def train_car_policy(
     config: CarTrainingConfig | None = None,
     provenance: Mapping[str, Any] | None = None,
     on_episode: EpisodeCallback | None = None,
+    starts: NDArray[np.float64] | None = None,
 ) -> Path:
     """Train PPO on the car task with the learned or the expert reward; returns the policy.
 
@@ -423,6 +462,8 @@ def train_car_policy(
     progress : `progress(done, total, message)`; False cancels (raises `Cancelled`).
     config : `CarTrainingConfig` (PPO hyperparameters, penalty, episode cap).
     on_episode : `on_episode(episode, episode_return)` per finished training episode.
+    starts : states the demonstrations drove through (`demonstration_starts`), where
+        `config.demo_start_share` of the batched training episodes begin.
     """
     config = config or CarTrainingConfig()
     _check_reward_source(reward, reward_model)
@@ -436,7 +477,9 @@ def train_car_policy(
     started = time.perf_counter()
     if config.batched:
         _check_timesteps(total_timesteps)
-        vec_env = make_car_vec_env(task, reward, reward_model=reward_model, config=config)
+        vec_env = make_car_vec_env(
+            task, reward, reward_model=reward_model, config=config, starts=starts
+        )
         model = _learn(vec_env, seed, total_timesteps, config.ppo, progress, on_episode)
     else:
         model = train_ppo(

@@ -96,6 +96,11 @@ class CarBatch:
             self.state[index, 2] = _wrap(np.array([theta + float(jitter[2])]))[0]
         self.t[list(indices)] = 0
 
+    def place(self, indices: Sequence[int], states: Floats) -> None:
+        """Put the listed cars (just reset) at `states` (one row of `STATE_FIELDS` each), as
+        if their episodes had begun there; their generators go on as they were."""
+        self.state[list(indices)] = states
+
     def signals(self) -> dict[str, Floats]:
         """The STL signals of every car (arrays of n; `CarEnv.signals` per car)."""
         x, y = self.state[:, 0], self.state[:, 1]

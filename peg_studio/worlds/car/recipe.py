@@ -79,6 +79,7 @@ class CarRecipe:
                 task,
                 seed=request.seed,
                 progress=PhaseProgress(progress, 0.0, 0.15, "reward fit"),
+                top_states=car_reward.goal_states(sessions),
             )
         # Episodes end at the cap or sooner: the cap gives the fewest the run can have.
         episodes = timesteps // ppo.CarTrainingConfig().max_episode_steps
@@ -96,6 +97,7 @@ class CarRecipe:
                 "sessions": [str(Path(s.path).resolve()) for s in sessions],
             },
             on_episode=on_episode,
+            starts=ppo.demonstration_starts(sessions),
         )
         if on_episode is not None and hasattr(on_episode, "flush"):
             on_episode.flush()
