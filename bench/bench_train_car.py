@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/bench_train_car.py [--seeds 0 1 2 3 4] [--budget 120]
         [--max-steps N] [--settings old batched default ...] [--rewards learned expert]
-        [--profile-only | --no-profile] [--studio TASK] [--json FILE]
+        [--profile-only | --no-profile] [--studio TASK [--source S]] [--json FILE]
 
 1. Profile (same run, same machine, both paths): CPU time per environment
    step of the per-env wrapper stack in a `DummyVecEnv` (the earlier path:
@@ -20,9 +20,9 @@
    episodes' goal and violation rates are kept (settings are chosen on those,
    not on the tests). Printed: one JSON line per chunk, then a table of the
    first time each reached >= 90 %.
-3. `--studio TASK`: the studio's quick training (the car world's quick preset)
-   as its worker runs it, in a spawned process, on a few drives recorded
-   first: the worker's CPU and wall time and its 10 test episodes' success.
+3. `--studio TASK [--source expert]`: the studio's quick training (the car world's
+   quick preset) as its worker runs it, in a spawned process, on a few drives
+   recorded first: the worker's CPU and wall time and its 10 test episodes' success.
 
 The machine may be shared: CPU time is printed beside wall time.
 """
@@ -298,7 +298,9 @@ def fitted_reward(task: Any, seed: int) -> tuple[Any, Any]:
         return model, demonstration_starts(sessions)
 
 
-def _studio_job(task_name: str, paths: list[str], seed: int, budget: int, out: str) -> dict:
+def _studio_job(
+    task_name: str, paths: list[str], seed: int, budget: int, out: str, source: str
+) -> dict:
     """The studio's training job as its worker runs it (a fresh process: imports counted)."""
     import torch
 
@@ -307,7 +309,8 @@ def _studio_job(task_name: str, paths: list[str], seed: int, budget: int, out: s
 
     torch.set_num_threads(1)
     started = time.perf_counter(), time.process_time()
-    result = train_job(task_name, paths, TrainRequest(seed=seed, budget=budget), out)
+    request = TrainRequest(source=source, seed=seed, budget=budget)
+    result = train_job(task_name, paths, request, out)
     return {
         "job wall": time.perf_counter() - started[0],
         "job cpu": time.process_time() - started[1],
@@ -316,7 +319,9 @@ def _studio_job(task_name: str, paths: list[str], seed: int, budget: int, out: s
     }
 
 
-def studio(task_name: str, seeds: list[int], drives: list[str], budget: int) -> list[dict]:
+def studio(
+    task_name: str, seeds: list[int], drives: list[str], budget: int, source: str = "learned"
+) -> list[dict]:
     """The studio's quick training from a worker's start to its result, per seed: a spawned
     process (as the studio's jobs are) records nothing; it trains on `drives` recorded first."""
     import multiprocessing
@@ -335,13 +340,14 @@ def studio(task_name: str, seeds: list[int], drives: list[str], budget: int) -> 
             children = resource.getrusage(resource.RUSAGE_CHILDREN)
             started = time.perf_counter()
             with context.Pool(1) as pool:
-                row = pool.apply(_studio_job, (task_name, paths, seed, budget, folder + "/run"))
+                job = (task_name, paths, seed, budget, folder + "/run", source)
+                row = pool.apply(_studio_job, job)
             row["worker wall"] = time.perf_counter() - started
             after = resource.getrusage(resource.RUSAGE_CHILDREN)
             row["worker cpu"] = (after.ru_utime + after.ru_stime) - (
                 children.ru_utime + children.ru_stime
             )
-        row.update(seed=seed, task=task_name, budget=budget, drives=drives)
+        row.update(seed=seed, task=task_name, source=source, budget=budget, drives=drives)
         print(json.dumps(row), flush=True)
         rows.append(row)
     return rows
@@ -364,12 +370,15 @@ def main() -> None:
     parser.add_argument(
         "--studio", metavar="TASK", help="time the studio's quick training of TASK instead"
     )
+    parser.add_argument(
+        "--source", default="learned", help="--studio's reward source (learned, expert, ...)"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
     results: dict[str, Any] = {}
     if args.studio:
         budget = WORLD.budget.presets[QUICK_PRESET]
-        results["studio"] = studio(args.studio, args.seeds, STUDIO_DRIVES, budget)
+        results["studio"] = studio(args.studio, args.seeds, STUDIO_DRIVES, budget, args.source)
         if args.json:
             with open(args.json, "w", encoding="utf-8") as handle:
                 json.dump(results, handle, indent=2)
