@@ -242,7 +242,8 @@ def fit_car_reward(
         highest ramp reward (the best score), sampled like the demonstrations' states
         (ours; None adds none). The robot passes its goal-reaching drives' final states:
         the ramps alone rated the goal below a ridge 0.5-1 m short of it, where the
-        Gaussian samples of the goal's few states thin out (docs/results/robot.md).
+        Gaussian samples of the goal's few states thin out (docs/results/robot.md); the
+        car's recipe and experiment pass `goal_states` (docs/results/car.md).
 
     Raises
     ------

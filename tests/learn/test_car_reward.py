@@ -97,7 +97,9 @@ def test_goal_states_are_the_goal_reaching_drives_last_states():
     demos, _ = straight_demos()
     sessions = [
         SimpleNamespace(signals=demo, outcome=outcome)
-        for demo, outcome in zip(demos, ["goal_reached", "goal_reached", "hard_violation"])
+        for demo, outcome in zip(
+            demos, ["goal_reached", "goal_reached", "hard_violation"], strict=True
+        )
     ]
     top = goal_states(sessions, copies=3)
     assert top is not None

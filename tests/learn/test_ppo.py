@@ -1,5 +1,7 @@
 """PPO plumbing: progress callback, cancellation, policy metadata, car training and rollouts."""
 
+from dataclasses import replace
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -86,7 +88,11 @@ def car_task():
 def tiny_car_policies(car_task, tmp_path_factory):
     """One tiny policy per reward source, trained for a few hundred steps."""
     from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
-    from peg_studio.learn.rl.ppo import CarTrainingConfig, train_car_policy
+    from peg_studio.learn.rl.ppo import (
+        CarTrainingConfig,
+        demonstration_starts,
+        train_car_policy,
+    )
     from peg_studio.sim.demonstrators import run_demonstrator
     from peg_studio.worlds import world_of
 
@@ -99,7 +105,7 @@ def tiny_car_policies(car_task, tmp_path_factory):
         drives, [0.9, 0.2], car_task, seed=0, config=RewardFitConfig(hidden=(16,), epochs=2)
     )
     out = tmp_path_factory.mktemp("policies")
-    config = CarTrainingConfig(ppo=TINY, max_episode_steps=50)
+    config = CarTrainingConfig(ppo=replace(TINY, normalize_reward=True), max_episode_steps=50)
     return {
         reward: train_car_policy(
             car_task,
@@ -110,6 +116,7 @@ def tiny_car_policies(car_task, tmp_path_factory):
             out_dir=out,
             config=config,
             provenance={"graph_weights": {"reach_goal": 1.0}},
+            starts=demonstration_starts(drives),
         )
         for reward in ("learned", "expert")
     }
@@ -124,6 +131,8 @@ def test_car_policy_is_saved_beside_what_it_was_trained_on(tiny_car_policies, ca
     assert metadata["reward"] == "learned" and metadata["reward_model"] == "car_reward.pt"
     assert metadata["seed"] == 1 and metadata["trained_timesteps"] >= 200
     assert metadata["training"]["max_episode_steps"] == 50
+    assert metadata["training"]["demo_start_share"] == 0.5
+    assert metadata["training"]["ppo"]["normalize_reward"] is True
     assert metadata["provenance"]["graph_weights"] == {"reach_goal": 1.0}
     assert set(metadata["versions"]) >= {"stable_baselines3", "torch", "gymnasium"}
     assert read_metadata(tiny_car_policies["expert"])["reward_model"] is None
