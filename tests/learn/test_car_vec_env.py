@@ -105,6 +105,10 @@ def test_a_share_of_the_episodes_starts_from_the_demonstrations(car_task):
     no_starts.seed(0)
     no_starts.reset()
     assert np.all(np.abs(no_starts.cars.state[:, 0] - start_x) < 1.0), "no starts, no share"
+    assert (
+        make_car_vec_env(car_task, "expert", config=config, starts=demonstration_starts([])).starts
+        is None
+    ), "no drives, no starts"
 
 
 def test_a_share_outside_0_to_1_is_refused():

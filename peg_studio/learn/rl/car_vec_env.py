@@ -58,12 +58,14 @@ class CarVecEnv(VecEnv):
             raise ConfigError(
                 f"the share of demonstration starts must be in [0, 1], got {start_share}"
             )
+        if starts is not None and not len(starts):
+            starts = None  # no drives given: every episode from the task's start
         if starts is not None and (starts.ndim != 2 or starts.shape[1] != cars.state.shape[1]):
             raise ConfigError(
                 f"demonstration starts must be car states, rows of {cars.state.shape[1]}; "
                 f"got shape {starts.shape}"
             )
-        self.starts = starts if starts is not None and len(starts) else None
+        self.starts = starts
         self.start_share = float(start_share)
         self._start_rng = np.random.default_rng()
         self.cars = cars
