@@ -136,3 +136,20 @@ def test_unknown_agent_and_missing_reward_model_are_config_errors(task, tmp_path
         train_robot_policy(task, "d4pg", "expert", seed=0, total_timesteps=10, out_dir=tmp_path)
     with pytest.raises(ConfigError, match="needs a reward model"):
         train_robot_policy(task, "ppo", "learned", seed=0, total_timesteps=10, out_dir=tmp_path)
+
+
+def test_tqc_keeps_the_best_policy_it_tested(task):
+    from sb3_contrib import TQC
+
+    from peg_studio.learn.rl.callbacks import TrainingProgressCallback
+    from peg_studio.learn.rl.ppo import run_test_episodes
+    from peg_studio.learn.rl.tqc import TQCConfig, select_policy
+
+    config = TQCConfig(learning_starts=100, batch_size=16, select_every=100, select_episodes=1)
+    env = make_robot_env(task, "expert")
+    model = TQC("MlpPolicy", env, seed=0, device="cpu", **config.sb3_kwargs())
+    callback = TrainingProgressCallback(None, 300)
+    best = select_policy(model, make_robot_env(task, "expert"), 300, callback, config)
+    again = run_test_episodes(env, model, episodes=1, seed=config.select_seed)
+    assert model.num_timesteps == 300
+    assert best == (again.success_rate, float(again.returns.mean()))
