@@ -26,6 +26,8 @@ if TYPE_CHECKING:
     import gymnasium
     from sb3_contrib import TQC
 
+    from peg_studio.learn.rl.callbacks import TrainingProgressCallback
+
 __all__ = ["TQCConfig", "select_policy", "train_tqc"]
 
 
@@ -140,7 +142,7 @@ def select_policy(
     model: TQC,
     eval_env: gymnasium.Env[Any, Any],
     total_timesteps: int,
-    callback: Any,
+    callback: TrainingProgressCallback,
     config: TQCConfig,
 ) -> tuple[float, float]:
     """Train `model` in stretches of `config.select_every` steps, test each stretch's policy
