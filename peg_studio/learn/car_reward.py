@@ -34,11 +34,13 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DEFAULT_FEATURES",
+    "GOAL_STATE_COPIES",
     "RewardFitConfig",
     "demo_signals",
     "feature_ranges",
     "fit_car_reward",
     "gaussian_reward_samples",
+    "goal_states",
     "scale_scores",
 ]
 
@@ -192,6 +194,28 @@ def scale_scores(scores: NDArray[np.float64], scaling: str) -> NDArray[np.float6
     return 2.0 * (scores - np.min(scores)) / spread - 1.0
 
 
+GOAL_STATE_COPIES = 20
+"""How many times the car's fit (`goal_states`) adds each goal-reaching drive's final state
+at the best score: without them the fitted reward peaked 2-3 m short of the goal, where
+PPO's policy on the rolling car came to a stop (docs/results/car.md)."""
+
+
+def goal_states(
+    sessions: Sequence[Session],
+    features: Sequence[str] = DEFAULT_FEATURES,
+    copies: int = GOAL_STATE_COPIES,
+) -> dict[str, NDArray[np.float64]] | None:
+    """`fit_car_reward`'s `top_states` from the drives: the final state of every drive that
+    reached its goal, `copies` times each; None when none did."""
+    finals = [session for session in sessions if session.outcome == "goal_reached"]
+    if not finals:
+        return None
+    return {
+        name: np.repeat([float(session.signals[name][-1]) for session in finals], copies)
+        for name in features
+    }
+
+
 def fit_car_reward(
     demos: Sequence[Demonstration],
     scores: Sequence[float] | NDArray[np.float64],
@@ -218,7 +242,8 @@ def fit_car_reward(
         highest ramp reward (the best score), sampled like the demonstrations' states
         (ours; None adds none). The robot passes its goal-reaching drives' final states:
         the ramps alone rated the goal below a ridge 0.5-1 m short of it, where the
-        Gaussian samples of the goal's few states thin out (docs/results/robot.md).
+        Gaussian samples of the goal's few states thin out (docs/results/robot.md); the
+        car's recipe and experiment pass `goal_states` (docs/results/car.md).
 
     Raises
     ------
