@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from peg_studio.errors import ConfigError, PegError
-from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward
+from peg_studio.learn.car_reward import RewardFitConfig, fit_car_reward, goal_states
 from peg_studio.learn.car_reward_model import CarRewardModel
 from peg_studio.learn.car_reward_wrappers import ExpertRewardWrapper, LearnedRewardWrapper
 from peg_studio.learn.curve import EpisodeCallback
@@ -135,11 +135,6 @@ def fit_robot_reward(
     The ramps rate a drive's last state at its score, but on the distance to the goal the
     goal's few states lie at the edge of the samples, and the fit alone peaked 0.5-1 m
     short of the goal, where the TQC policies stood still (docs/results/robot.md)."""
-    finals = [s for s in sessions if s.outcome == "goal_reached"]
-    top_states = {
-        name: np.repeat([float(s.signals[name][-1]) for s in finals], GOAL_STATE_COPIES)
-        for name in REWARD_FIT.features
-    }
     return fit_car_reward(
         sessions,
         scores,
@@ -147,7 +142,7 @@ def fit_robot_reward(
         seed=seed,
         progress=progress,
         config=REWARD_FIT,
-        top_states=top_states if finals else None,
+        top_states=goal_states(sessions, REWARD_FIT.features, GOAL_STATE_COPIES),
     )
 
 
