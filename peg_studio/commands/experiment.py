@@ -28,6 +28,7 @@ HELP = "run the paper's experiments (grid world, sweep, car, highway, robot) and
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from peg_studio.worlds.car import DEFAULT_TIMESTEPS
+    from peg_studio.worlds.robot import AGENT_TIMESTEPS
 
     sub = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
 
@@ -140,12 +141,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "robot", help="the mobile robot: PPO and TQC, each on the PeGLearn and the expert reward"
     )
     robot.add_argument("--seed", type=whole_number(0), default=0)
-    robot.add_argument(
-        "--ppo-timesteps", type=whole_number(1), help="PPO timesteps per policy (default 300,000)"
-    )
-    robot.add_argument(
-        "--tqc-timesteps", type=whole_number(1), help="TQC timesteps per policy (default 20,000)"
-    )
+    for agent, steps in AGENT_TIMESTEPS.items():
+        robot.add_argument(
+            f"--{agent}-timesteps",
+            type=whole_number(1),
+            help=f"{agent.upper()} timesteps per policy (default {steps:,})",
+        )
     robot.add_argument(
         "--episodes", type=whole_number(1), default=100, help="test episodes (default 100)"
     )
@@ -318,15 +319,16 @@ def _run_robot(args: argparse.Namespace) -> int:
     from peg_studio.errors import PegError
 
     try:
-        from peg_studio.experiments.robot import TIMESTEPS, run_robot_experiment, summarize
+        from peg_studio.experiments.robot import run_robot_experiment, summarize
     except ImportError as error:
         raise PegError(f"the robot experiment is not available in this build: {error}") from None
     from peg_studio.progress import TerminalProgress
+    from peg_studio.worlds.robot import AGENT_TIMESTEPS
 
-    timesteps = dict(TIMESTEPS)
-    for agent, given in (("ppo", args.ppo_timesteps), ("tqc", args.tqc_timesteps)):
-        if given is not None:
-            timesteps[agent] = given
+    timesteps = {
+        agent: getattr(args, f"{agent}_timesteps") or steps
+        for agent, steps in AGENT_TIMESTEPS.items()
+    }
     use_one_compute_thread()
     result = run_robot_experiment(
         seed=args.seed,

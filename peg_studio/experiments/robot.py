@@ -21,6 +21,7 @@ from peg_studio.learn import graph as pg
 from peg_studio.learn import scoring
 from peg_studio.learn.rl.ppo import read_metadata
 from peg_studio.progress import ProgressCallback, report
+from peg_studio.worlds.robot import AGENT_TIMESTEPS
 from peg_studio.worlds.robot.learning import (
     AGENTS,
     REWARD_FILE,
@@ -37,7 +38,6 @@ __all__ = [
     "DEMONSTRATIONS",
     "ROBOT_TASK",
     "TEST_SEED_OFFSET",
-    "TIMESTEPS",
     "run_robot_experiment",
     "summarize",
 ]
@@ -47,8 +47,6 @@ TEST_SEED_OFFSET = 10_000
 """Test episodes start at seed + TEST_SEED_OFFSET, away from the demonstrations' seeds."""
 DEMONSTRATIONS: Mapping[str, int] = {"good": 18, "noisy": 6, "bad": 3, "bad-wander": 3}
 """The 30 demonstrations (the paper's number) by demonstrator."""
-TIMESTEPS: Mapping[str, int] = {"ppo": 300_000, "tqc": 20_000}
-"""Training timesteps per agent (each training within 15 minutes of one core's CPU)."""
 RUNS = tuple((agent, reward) for agent in AGENTS for reward in ("learned", "expert"))
 
 
@@ -56,7 +54,7 @@ def run_robot_experiment(
     *,
     seed: int = 0,
     demonstrations: Mapping[str, int] | None = None,
-    timesteps: Mapping[str, int] = TIMESTEPS,
+    timesteps: Mapping[str, int] = AGENT_TIMESTEPS,
     test_episodes: int = 100,
     progress: ProgressCallback | None = None,
     out_dir: str | Path | None = None,

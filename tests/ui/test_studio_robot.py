@@ -83,6 +83,8 @@ def test_review_graph_train_with_tqc_and_replay(studio, tmp_path):
         [{"click": "train.agent"}, {"click": "train.agent.option.TQC", "after": 3}],
     )
     assert train.agent == "tqc" and train.request.options == {"agent": "tqc"}
+    # no budget to choose: each agent trains the robot experiment's budget
+    assert "train.budget" not in train.named and train.request.budget is None
     train.budgets, train.budget = {"tiny": 300}, "tiny"  # a test's budget, not a preset
     driver.play([{"key": "s"}])
     wait_for(driver, lambda: train.train_job is not None)

@@ -5,10 +5,15 @@ Its recipe: a reward model regressed on the PeGLearn-scored demonstrations
 (`peg_studio.worlds.robot.recipe`).
 """
 
+from collections.abc import Mapping
+
 from peg_studio.worlds import Budget, World
 
-DEFAULT_TIMESTEPS = 150_000
-"""Training timesteps of a robot policy unless told otherwise (the robot experiment's budget)."""
+AGENT_TIMESTEPS: Mapping[str, int] = {"ppo": 300_000, "tqc": 20_000}
+"""Training timesteps per agent unless told otherwise: the robot experiment's budgets, chosen
+on validation seeds (PPO still gained at 250,000; TQC did worse past 20,000), each within
+15 minutes of one core's CPU. The studio trains with these (no presets): one amount for
+both agents would be too short for PPO or too long for TQC."""
 
 WORLD = World(
     name="robot",
@@ -20,14 +25,11 @@ WORLD = World(
     reward_sources=("learned", "manual", "expert"),
     budget=Budget(
         unit="timesteps",
-        default=DEFAULT_TIMESTEPS,
-        default_text=f"{DEFAULT_TIMESTEPS:,}",
-        presets={
-            "quick (10k steps)": 10_000,
-            "standard (50k steps)": 50_000,
-            "long (150k steps)": 150_000,
-        },
+        default=None,
+        default_text=", ".join(
+            f"{steps:,} for {agent.upper()}" for agent, steps in AGENT_TIMESTEPS.items()
+        ),
     ),
     policy_glob="*_*.pt",
-    agents=("ppo", "tqc"),
+    agents=tuple(AGENT_TIMESTEPS),
 )

@@ -18,7 +18,7 @@ import numpy as np
 from peg_studio.errors import ConfigError, PegError
 from peg_studio.learn.rl.policy_metadata import trained_task_hash
 from peg_studio.progress import PhaseProgress, ProgressCallback
-from peg_studio.worlds.robot import DEFAULT_TIMESTEPS
+from peg_studio.worlds.robot import AGENT_TIMESTEPS
 from peg_studio.worlds.training import (
     CurveFactory,
     Rollouts,
@@ -72,7 +72,7 @@ class RobotRecipe:
             raise ConfigError(
                 f"unknown robot agent {agent!r}; valid agents: {', '.join(learning.AGENTS)}"
             )
-        timesteps = request.budget or DEFAULT_TIMESTEPS
+        timesteps = request.budget or AGENT_TIMESTEPS[agent]
         reward, model, edges = "expert", None, None
         if request.source != "expert":
             table = request.scores(sessions, task)
