@@ -28,8 +28,7 @@ def _budget_help() -> dict[str, str]:
     for world in all_worlds():
         learner = "/".join(agent.upper() for agent in world.agents) or world.learner
         texts.setdefault(world.budget.unit, []).append(
-            f"{world.name}: {learner} {world.budget.unit} "
-            f"(default {world.budget.default_text})"
+            f"{world.name}: {learner} {world.budget.unit} (default {world.budget.default_text})"
         )
     return {unit: "; ".join(lines) for unit, lines in texts.items()}
 
