@@ -131,8 +131,8 @@ class GridTraining:
     def warning(self) -> str | None:
         """What the policy could not learn from, when no demonstration reached the goal.
 
-        The goal is then worth a perfect score and the cells the failures'
-        ramps: Double-Q learns how the failures rank and that the goal is
+        The cells then carry only the failures' ramps and the goal its perfect
+        score: Double-Q learns how the failures rank and that the goal is
         wanted, not a way there anyone showed (docs/results/grid.md).
         """
         if self.demos_at_goal:
@@ -226,12 +226,9 @@ def grid_rewards(
     """Score, weigh and reward the cells of `grid` (the unwrapped env the sessions are on).
 
     The other parameters are those of `train_grid_policy`. The ramps are
-    built on `relative_scores`; the goal is worth at least the best cell's
-    reward *(ours, measured)*: where no demonstration reached it (every one
-    slipped into an obstacle), no ramp ends there and the learner would never
-    go for it (docs/results/grid.md); where one did, the best ramp ends there
-    anyway. Then `spread_to_unvisited` gives the other cells their reward.
-    `phases`, when given, collects the wall time of each step.
+    built on `relative_scores`; the goal is worth a perfect score *(ours,
+    measured)*, above every cell; then `spread_to_unvisited` gives the other
+    cells their reward. `phases`, when given, collects the wall time of each step.
     """
     phases = {} if phases is None else phases
     if rho is None:
@@ -248,20 +245,23 @@ def grid_rewards(
 def _cell_rewards(
     grid: Any, sessions: Sequence[Any], scores: np.ndarray, aggregate: str
 ) -> np.ndarray:
-    """The ramps on the relative scores, the goal raised to the best, spread to the rest.
+    """The ramps on the relative scores, the goal worth a perfect score, spread to the rest.
 
-    Where no demonstration ends on the goal, the goal is worth at least what a
-    perfect demonstration would score (1 on the scores' scale, shifted as they
-    are) *(ours, measured)*: otherwise it is worth the best failure's end, and
-    where the failures score the same, nothing.
+    The goal is worth what a perfect demonstration would score (1 on the
+    scores' scale, shifted as they are; scores are at most 1, so no cell is
+    worth more) *(ours, measured, docs/results/grid.md)*. Where no
+    demonstration ends on the goal it would otherwise be worth the best
+    failure's end, and where the failures score the same, nothing. Where one
+    does, its score also counts everything its route did badly (slow, beside
+    an obstacle): on a 15x15 map at slip 0.4 a success scored 0.10 against
+    the failures' -0.84, the cells before the goal were worth 93-98 % of it,
+    and so, spread, were safe cells far from it, where the learner stayed.
     """
     states = demo_states(sessions)
     goal = grid.goal_state
     shifted = relative_scores(scores).tolist()
     rewards = ramp_rewards(states, shifted, grid.n_states, aggregate=aggregate)
-    rewards[goal] = max(rewards[goal], float(rewards.max()))
-    if not any(int(demo[-1]) == goal for demo in states):
-        rewards[goal] = max(rewards[goal], 1.0 - min(0.0, float(np.min(scores))))
+    rewards[goal] = 1.0 - min(0.0, float(np.min(scores)))
     visited = np.union1d(np.concatenate(states), [goal])
     return spread_to_unvisited(rewards, visited, grid.nrow, grid.ncol)
 

@@ -56,6 +56,22 @@ def test_a_demonstration_at_the_goal_leaves_no_warning(tmp_path):
     assert training.rewards[env.unwrapped.goal_state] == training.rewards.max()
 
 
+def test_the_goal_is_worth_a_perfect_score_above_a_weak_success(tmp_path):
+    """A success that scores low (slow, beside obstacles) does not set what the goal is worth."""
+    task = grid_task(5)
+    env = task.make_env(slip=0.4, map_seed=3)
+    sessions = record_grid_demonstrations(task, env, 5, seed=0, out_dir=tmp_path)
+    grid = env.unwrapped
+    scored = grid_rewards(task, sessions, grid)
+    at_goal = [int(states[-1]) == grid.goal_state for states in demo_states(sessions)]
+    assert any(at_goal) and scored.scores.max() < 1.0
+    perfect = 1.0 - min(0.0, scored.scores.min())
+    assert scored.rewards[grid.goal_state] == pytest.approx(perfect)
+    demonstrated = np.setdiff1d(np.concatenate(demo_states(sessions)), [grid.goal_state])
+    best_cell = scored.rewards[demonstrated].max()  # the best success's cell before the goal
+    assert best_cell < max(relative_scores(scored.scores)) < perfect
+
+
 def test_unvisited_cells_take_the_reward_of_the_nearest_visited_one():
     rewards = np.array([0.0, 0.0, 0.0, 4.0, 0.0, 0.0, 1.0, 0.0, 2.0])
     spread = spread_to_unvisited(rewards, [3, 6, 8], nrow=3, ncol=3)
