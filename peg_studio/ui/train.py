@@ -404,7 +404,7 @@ class TrainScene(GuiScene):
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
         self.since_curve += elapsed
-        job = self.train_job
+        job = self.curve_source  # kept after the job ends: its last points are drawn too
         if (
             job is not None
             and len(job.points) != self.curve_points

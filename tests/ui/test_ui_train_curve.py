@@ -84,3 +84,17 @@ def test_sessions_on_two_maps_are_refused_on_the_train_screen(studio, tmp_path, 
     assert dialog.name == "failure", "the Train scene trained on part of the sessions"
     text = " ".join(dialog.body())
     assert "recorded on 2 different maps" in text and "train on the sessions of one map" in text
+
+
+def test_the_curve_shown_after_training_holds_every_episode(studio):
+    # The 8x8 training's last points arrive with its end: they must still be drawn.
+    driver = studio("grid-8x8")
+    driver.settle()
+    driver.play([{"key": "t"}, {"wait": "jobs"}, {"key": "s"}, {"wait": "jobs"}])
+    driver.play([{"after": 40, "wait": "jobs"}], tail_frames=4)
+    train = driver.scene
+    assert train.result is not None and train.status.startswith("Done")
+    job = train.curve_source
+    assert job is not None and len(job.points) >= 2
+    assert train.curve is not None
+    assert train.curve_points == len(job.points), "the curve stops before training's end"
