@@ -1,5 +1,7 @@
 """A studio driven headless by scripts, for the end-to-end and screenshot tests."""
 
+import time
+
 import pytest
 
 from peg_studio.ui.app import App, StudioContext
@@ -73,6 +75,15 @@ class StudioDriver:
     def settle(self):
         """Let background jobs finish and their results reach the scene."""
         self.play([{"wait": "jobs"}], tail_frames=3)
+
+    def wait_while(self, busy, timeout_s=600):
+        """Frames until `busy()` is false: a worker process trains or rolls out in real time."""
+        started = time.monotonic()
+        while busy():
+            assert time.monotonic() - started < timeout_s, "the studio's job did not finish"
+            time.sleep(0.2)
+            self.play([], tail_frames=2)
+        self.settle()
 
     def close(self):
         self.app.close()

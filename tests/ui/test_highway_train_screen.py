@@ -2,23 +2,12 @@
 chosen from the widgets, a run started and cancelled, one trained and kept, then replayed."""
 
 import json
-import time
 from pathlib import Path
 
 from peg_studio.ui.jobs import JobState
 
 TEST_BUDGETS = {"test (512 steps)": 512, "test (256 steps)": 256}
 """A test's budgets, not presets: one PPO rollout either way, then the ten test episodes."""
-
-
-def wait_for(driver, busy, timeout_s=600):
-    """Frames until `busy()` is false: training and rollouts run in a worker process."""
-    started = time.monotonic()
-    while busy():
-        assert time.monotonic() - started < timeout_s, "the studio's job did not finish"
-        time.sleep(0.2)
-        driver.play([], tail_frames=2)
-    driver.settle()
 
 
 def test_the_train_screens_buttons_train_cancel_and_replay_a_highway_policy(studio):
@@ -63,7 +52,7 @@ def test_the_train_screens_buttons_train_cancel_and_replay_a_highway_policy(stud
 
     driver.play([{"click": "train.start", "after": 2}], tail_frames=2)
     job = train.train_job
-    wait_for(driver, lambda: job.running)
+    driver.wait_while(lambda: job.running)
     assert job.state is JobState.DONE, job.failure
     assert train.last_run != cancelled_run and train.status.startswith("Done: success")
     record = json.loads((train.last_run / "run.json").read_text())
@@ -76,5 +65,5 @@ def test_the_train_screens_buttons_train_cancel_and_replay_a_highway_policy(stud
     driver.play([{"click": "train.replay"}], tail_frames=5)
     replay = driver.scene
     assert replay.name == "replay" and replay.current_run.folder == train.last_run
-    wait_for(driver, lambda: not replay.episodes)
+    driver.wait_while(lambda: not replay.episodes)
     assert replay.episodes[0]["frames"]

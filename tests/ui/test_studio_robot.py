@@ -2,7 +2,6 @@
 forward, Right turns it clockwise, Down backs it up; the take is recorded and scored."""
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -11,16 +10,6 @@ from peg_studio.learn.scoring import graph_scores
 from peg_studio.session import read_session
 from peg_studio.session.take import TakeState
 from peg_studio.tasks import load_task
-
-
-def wait_for(driver, busy, timeout_s=600):
-    """Frames until `busy()` is false: a worker process trains or rolls out in real time."""
-    started = time.monotonic()
-    while busy():
-        assert time.monotonic() - started < timeout_s, "the studio's job did not finish"
-        time.sleep(0.2)
-        driver.play([], tail_frames=2)
-    driver.settle()
 
 
 def test_keyboard_teleoperation_is_recorded_and_scored(studio):
@@ -87,7 +76,7 @@ def test_review_graph_train_with_tqc_and_replay(studio, tmp_path):
     assert "train.budget" not in train.named and train.request.budget is None
     train.budgets, train.budget = {"tiny": 300}, "tiny"  # a test's budget, not a preset
     driver.play([{"key": "s"}])
-    wait_for(driver, lambda: train.train_job is not None)
+    driver.wait_while(lambda: train.train_job is not None)
     record = json.loads((train.last_run / "run.json").read_text())
     assert record["configuration"]["options"] == {"agent": "tqc"}
     assert Path(record["result"]["policy"]).name == "tqc_learned.pt"
@@ -95,6 +84,6 @@ def test_review_graph_train_with_tqc_and_replay(studio, tmp_path):
 
     driver.play([{"key": "p"}], tail_frames=5)
     replay = driver.scene
-    wait_for(driver, lambda: len(replay.episodes) < 10)
+    driver.wait_while(lambda: len(replay.episodes) < 10)
     assert replay.current_run.folder == train.last_run
     assert replay.episodes[0]["frames"]
