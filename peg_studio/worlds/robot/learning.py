@@ -9,10 +9,7 @@ motors' power (the paper's 0.30 and 0.03 per unit of linear and angular action:
 wall or the area's edge), +100 on reaching the goal. Both rewards take the same
 caution cost (`ClearanceCaution`, ours): a step that ends within `caution_m` of an
 obstacle or wall costs `caution_cost` per metre inside that band, so that coming
-close costs before the hard 0.7 m clearance breaks. TQC's policy reverses at half
-the robot's top speed (`ReverseLimit`, its action -1 is -0.25 m/s), PPO's at all of
-it: TQC's critic did not see a full-speed reverse step into the clearance coming
-(docs/results/robot.md).
+close costs before the hard 0.7 m clearance breaks.
 
 A policy is saved as its network's weights, ``<agent>_<reward>.pt`` (tensors
 only, loaded with ``weights_only=True``), beside a JSON that says what it was
@@ -63,7 +60,6 @@ __all__ = [
     "REWARDS",
     "REWARD_FIT",
     "ClearanceCaution",
-    "ReverseLimit",
     "RobotObservation",
     "RobotTrainingConfig",
     "fit_robot_reward",
@@ -95,8 +91,7 @@ class RobotTrainingConfig:
     `-penalty` on a hard violation. The expert reward: `expert_progress` x the
     metres of progress, `expert_power` x the power (W), `expert_goal_bonus`,
     `-expert_penalty`. Both: `-caution_cost` x (`caution_m` - d_obs) per step
-    within `caution_m` of an obstacle or wall. `tqc_reverse`: the fraction of the robot's
-    top speed that TQC's full reverse action drives at (`ReverseLimit`; PPO: all of it).
+    within `caution_m` of an obstacle or wall.
     """
 
     ppo: PPOConfig = field(default_factory=lambda: PPOConfig(n_envs=4, n_steps=256))
@@ -111,7 +106,6 @@ class RobotTrainingConfig:
     expert_penalty: float = 200.0
     caution_m: float = 1.2
     caution_cost: float = 10.0
-    tqc_reverse: float = 0.5
 
     def to_json(self) -> dict[str, Any]:
         document = asdict(self)
@@ -200,26 +194,6 @@ class ClearanceCaution(gymnasium.Wrapper):
         return observation, float(reward) - self.cost * inside, terminated, truncated, info
 
 
-class ReverseLimit(gymnasium.ActionWrapper):
-    """Scales the policy's reverse (a linear action below 0) by `fraction`, forward unchanged
-    (ours, for TQC). At full reverse the robot covers 0.1 m a step, and TQC's critic rated
-    that step at the clearance's edge within a few points of stopping although it ends the
-    episode with the violation's penalty: its policies broke the clearance backing into
-    obstacles behind them, the goal behind too (docs/results/robot.md)."""
-
-    def __init__(self, env: gymnasium.Env[Any, Any], fraction: float) -> None:
-        super().__init__(env)
-        if not 0 < fraction <= 1:
-            raise ConfigError(f"tqc_reverse must be in (0, 1], got {fraction}")
-        self.fraction = float(fraction)
-
-    def action(self, action: Any) -> NDArray[np.float32]:
-        scaled = np.array(action, dtype=np.float32)
-        if scaled[0] < 0:
-            scaled[0] *= self.fraction
-        return scaled
-
-
 def _check(agent: str, reward: str, reward_model: object) -> None:
     if agent not in AGENTS:
         raise ConfigError(f"unknown agent {agent!r}; valid agents: {', '.join(AGENTS)}")
@@ -233,14 +207,12 @@ def make_robot_env(
     task: Task,
     reward: str,
     *,
-    agent: str,
     reward_model: CarRewardModel | None = None,
     config: RobotTrainingConfig | None = None,
 ) -> RobotObservation:
-    """The robot env as `agent` sees it: the task's env inside the chosen reward wrapper,
-    for TQC `ReverseLimit`, `RobotObservation` outermost; `info` carries `hard_violation`
-    and `goal_reached` (the env's goal event: the soft low-power spec weighs in the reward,
-    not in success)."""
+    """The robot env as a learner sees it: the task's env inside the chosen reward wrapper,
+    `RobotObservation` outermost; `info` carries `hard_violation` and `goal_reached` (the
+    env's goal event: the soft low-power spec weighs in the reward, not in success)."""
     config = config or RobotTrainingConfig()
     env = task.make_env()
     if not hasattr(env.unwrapped, "laser"):
@@ -271,10 +243,7 @@ def make_robot_env(
             power_weight=config.expert_power,
             goal_event="goal",
         )
-    wrapped = ClearanceCaution(wrapped, config.caution_m, config.caution_cost)
-    if agent == "tqc":
-        wrapped = ReverseLimit(wrapped, config.tqc_reverse)
-    return RobotObservation(wrapped)
+    return RobotObservation(ClearanceCaution(wrapped, config.caution_m, config.caution_cost))
 
 
 def train_robot_policy(
@@ -303,7 +272,7 @@ def train_robot_policy(
         reward_file = reward_model.save(out_dir / REWARD_FILE).name
 
     def make_env(env_seed: int) -> gymnasium.Env[Any, Any]:
-        return make_robot_env(task, reward, agent=agent, reward_model=reward_model, config=config)
+        return make_robot_env(task, reward, reward_model=reward_model, config=config)
 
     started = time.perf_counter()
     cpu_started = time.process_time()
@@ -388,7 +357,6 @@ def rollout_robot_policy(
     env = make_robot_env(
         task,
         str(metadata.get("reward")),
-        agent=str(metadata.get("agent")),
         reward_model=saved_reward_model(model_path, metadata),
         config=config,
     )

@@ -49,7 +49,7 @@ def start(env, *obstacles, goal=(15.0, 10.0)):
 
 
 def test_expert_reward_is_progress_times_50_minus_power(task):
-    env = make_robot_env(task, "expert", agent="ppo")
+    env = make_robot_env(task, "expert")
     start(env)
     _, reward, terminated, _, info = env.step(FORWARD)
     # 0.1 m closer at full speed (30 W)
@@ -60,7 +60,7 @@ def test_expert_reward_is_progress_times_50_minus_power(task):
 
 
 def test_expert_reward_penalizes_a_hard_violation_and_ends_there(task):
-    env = make_robot_env(task, "expert", agent="ppo")
+    env = make_robot_env(task, "expert")
     start(env, BoxObstacle(x=6.5, y=10.0, width=0.6, height=0.6))  # face at 6.2
     for _ in range(10):
         _, reward, terminated, _, info = env.step(FORWARD)
@@ -78,35 +78,18 @@ def test_both_rewards_take_the_same_caution_cost_near_an_obstacle(task, reward_m
     for reward in ("expert", "learned"):
         steps = []
         for config in (RobotTrainingConfig(), free):
-            env = make_robot_env(
-                task, reward, agent="ppo", reward_model=reward_model, config=config
-            )
+            env = make_robot_env(task, reward, reward_model=reward_model, config=config)
             start(env, box)
             _, paid, *_, info = env.step(FORWARD)
             steps.append(paid)
         assert info["signals"]["d_obs"] == pytest.approx(1.1)
         assert steps[1] - steps[0] == pytest.approx(10.0 * (1.2 - 1.1))
     with pytest.raises(ConfigError, match="caution_m and caution_cost must be >= 0"):
-        make_robot_env(task, "expert", agent="ppo", config=RobotTrainingConfig(caution_cost=-1.0))
-
-
-def test_tqc_reverses_at_its_fraction_of_the_top_speed_and_ppo_at_all_of_it(task):
-    back = np.array([-1.0, 0.0], dtype=np.float32)
-    speeds = {}
-    for agent in ("ppo", "tqc"):
-        env = make_robot_env(task, "expert", agent=agent)
-        start(env)
-        *_, info = env.step(back)
-        speeds[agent] = info["signals"]["v"]
-        *_, info = env.step(FORWARD)
-        assert info["signals"]["v"] == pytest.approx(0.5)
-    assert speeds == pytest.approx({"ppo": -0.5, "tqc": -0.5 * RobotTrainingConfig().tqc_reverse})
-    with pytest.raises(ConfigError, match="tqc_reverse must be in"):
-        make_robot_env(task, "expert", agent="tqc", config=RobotTrainingConfig(tqc_reverse=0.0))
+        make_robot_env(task, "expert", config=RobotTrainingConfig(caution_cost=-1.0))
 
 
 def test_expert_reward_pays_the_terminal_bonus_at_the_goal_whatever_the_power(task):
-    env = make_robot_env(task, "expert", agent="ppo")
+    env = make_robot_env(task, "expert")
     start(env, goal=(5.55, 10.0))
     rewards = []
     for _ in range(10):
@@ -119,7 +102,7 @@ def test_expert_reward_pays_the_terminal_bonus_at_the_goal_whatever_the_power(ta
 
 
 def test_the_policy_sees_a_scaled_observation(task):
-    env = make_robot_env(task, "expert", agent="ppo")
+    env = make_robot_env(task, "expert")
     observation, _ = start(env, goal=(5.0, 15.0))
     assert observation.shape == (21,)
     assert observation[:3] == pytest.approx([0.5, 0.0, 1.0], abs=1e-6)  # 5 m to the left
@@ -129,7 +112,7 @@ def test_the_policy_sees_a_scaled_observation(task):
 def test_the_learned_reward_rises_towards_the_goal(task, reward_model):
     near, far = (reward_model.predict_signals({"d_goal": d, "d_obs": 3.0}) for d in (0.5, 8.0))
     assert near > far
-    env = make_robot_env(task, "learned", agent="ppo", reward_model=reward_model)
+    env = make_robot_env(task, "learned", reward_model=reward_model)
     start(env)
     _, reward, *_ = env.step(FORWARD)
     assert reward > 0
@@ -163,10 +146,10 @@ def test_tqc_keeps_the_best_policy_it_tested(task):
     from peg_studio.learn.rl.tqc import TQCConfig, select_policy
 
     config = TQCConfig(learning_starts=100, batch_size=16, select_every=100, select_episodes=1)
-    env = make_robot_env(task, "expert", agent="tqc")
+    env = make_robot_env(task, "expert")
     model = TQC("MlpPolicy", env, seed=0, device="cpu", **config.sb3_kwargs())
     callback = TrainingProgressCallback(None, 300)
-    best = select_policy(model, make_robot_env(task, "expert", agent="tqc"), 300, callback, config)
+    best = select_policy(model, make_robot_env(task, "expert"), 300, callback, config)
     again = run_test_episodes(env, model, episodes=1, seed=config.select_seed)
     assert model.num_timesteps == 300
     assert best == (again.success_rate, float(again.returns.mean()))
