@@ -2,7 +2,9 @@
 
 `JobRunner.start_thread` runs scoring and learning in a thread; `start_process`
 runs training in a spawned worker process (torch and stable-baselines3 stay out
-of the UI process and off its core). Either way the job function receives a
+of the UI process and off its core), one process per job; `keep_worker_warm`
+has the next job's process started and its imports done before the job is
+asked for (Train: while the person chooses). Either way the job function receives a
 `progress(done, total, message)` callable; it returns False once Cancel was
 pressed, so the learn layer raises `Cancelled` and the job ends cleanly. The
 scene reads `job.fraction`, `job.message`, `job.points` (a live curve),
@@ -13,6 +15,7 @@ every frame; nothing ever blocks the loop.
 from __future__ import annotations
 
 import enum
+import importlib
 import logging
 import multiprocessing
 import queue
@@ -22,7 +25,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
-from peg_studio.compute import use_one_compute_thread
+from peg_studio.compute import die_with_parent, use_one_compute_thread
 from peg_studio.errors import Cancelled, PegError
 from peg_studio.ui.failures import Failure, describe_failure
 
@@ -192,52 +195,112 @@ class _ThreadJob(Job):
         self._ended.wait(THREAD_JOIN_S)
 
 
-def _worker_main(fn, args, kwargs, outbox, cancel_event) -> None:
-    """Entry point of a worker process: one compute thread (the UI needs the other core)."""
+def _worker_main(imports, inbox, outbox, cancel_event, ready) -> None:
+    """Entry point of a worker process: one compute thread (the UI needs the other core),
+    `imports` loaded, then the one job it is sent run (None: the worker is not needed)."""
+    die_with_parent()
     use_one_compute_thread()
+    for module in imports:
+        try:
+            importlib.import_module(module)
+        except Exception:  # the job imports it again and reports what is missing
+            _log.debug("worker: could not import %s ahead of its job", module, exc_info=True)
+    use_one_compute_thread()  # torch, if just imported, takes the one thread too
+    ready.set()
+    job = inbox.get()
+    if job is None:
+        return
+    fn, args, kwargs = job
     progress = JobProgress(outbox.put, cancel_event.is_set)
     outbox.put(_outcome(fn, args, kwargs, progress))
 
 
-class _ProcessJob(Job):
-    def __init__(self, name: str, doing: str, fn: Callable[..., Any], args: tuple, kwargs: dict):
-        super().__init__(name, doing)
+class WorkerProcess:
+    """A spawned process that runs one job, started before the job when the studio can.
+
+    Started ahead (`JobRunner.keep_worker_warm`), it spawns and imports what the job will
+    need (torch and stable-baselines3 for PPO, seconds of CPU) while the person is still
+    choosing; the job sent to it then starts at once. Each job gets a fresh process, so
+    nothing one job leaves behind (memory, threads, module state) reaches the next.
+    """
+
+    def __init__(self, imports: tuple[str, ...] = ()) -> None:
         context = multiprocessing.get_context("spawn")
-        self._outbox = context.Queue()
-        self._process_cancel = context.Event()
-        self._cancelled_at: float | None = None
-        self._process = context.Process(
+        self.imports = imports
+        self._inbox = context.Queue()
+        self.outbox = context.Queue()
+        self.cancel_event = context.Event()
+        self._ready = context.Event()
+        self.process = context.Process(
             target=_worker_main,
-            args=(fn, args, kwargs, self._outbox, self._process_cancel),
-            name=f"peg-studio-{name}",
+            args=(imports, self._inbox, self.outbox, self.cancel_event, self._ready),
+            name="peg-studio-worker",
             daemon=True,
         )
-        self._process.start()
+        self.process.start()
+
+    @property
+    def pid(self) -> int | None:
+        return self.process.pid
+
+    @property
+    def alive(self) -> bool:
+        return self.process.is_alive()
+
+    @property
+    def warm(self) -> bool:
+        """Started and its imports done: a job sent now starts at once."""
+        return self._ready.is_set() and self.alive
+
+    def run(self, fn: Callable[..., Any], args: tuple, kwargs: dict) -> None:
+        """Send the worker its job (picklable: a module-level function, paths, numbers)."""
+        self._inbox.put((fn, args, kwargs))
+
+    def stop(self) -> None:
+        """End the worker now."""
+        if self.process.is_alive():
+            self.process.terminate()
+            self.process.join(1.0)
+
+
+class _ProcessJob(Job):
+    def __init__(
+        self,
+        name: str,
+        doing: str,
+        worker: WorkerProcess,
+        fn: Callable[..., Any],
+        args: tuple,
+        kwargs: dict,
+    ):
+        super().__init__(name, doing)
+        self.worker = worker
+        self._cancelled_at: float | None = None
+        worker.run(fn, args, kwargs)
 
     def cancel(self) -> None:
         super().cancel()
-        self._process_cancel.set()
+        self.worker.cancel_event.set()
         self._cancelled_at = time.monotonic()
 
     def poll(self) -> None:
+        outbox, process = self.worker.outbox, self.worker.process
         while True:
             try:
-                self._inbox.put(self._outbox.get_nowait())
+                self._inbox.put(outbox.get_nowait())
             except queue.Empty:
                 break
         super().poll()
-        if self.running and not self._process.is_alive():
-            self._process.join(0.1)
+        if self.running and not process.is_alive():
+            process.join(0.1)
             try:  # a message may still be in the pipe after the process ended
-                self._inbox.put(self._outbox.get(timeout=0.5))
+                self._inbox.put(outbox.get(timeout=0.5))
                 super().poll()
             except queue.Empty:
                 self._apply(
                     (
                         "error",
-                        RuntimeError(
-                            f"the worker process stopped (exit code {self._process.exitcode})"
-                        ),
+                        RuntimeError(f"the worker process stopped (exit code {process.exitcode})"),
                         "",
                     )
                 )
@@ -249,15 +312,12 @@ class _ProcessJob(Job):
             _log.warning(
                 "job %s ignored Cancel for %.0f s; terminating it", self.name, CANCEL_GRACE_S
             )
-            self._process.terminate()
-            self._process.join(1.0)
+            self.worker.stop()
             self._apply(("cancelled",))
 
     def stop(self) -> None:
         """End the worker now (the studio is closing)."""
-        if self._process.is_alive():
-            self._process.terminate()
-            self._process.join(1.0)
+        self.worker.stop()
 
 
 class JobRunner:
@@ -265,17 +325,50 @@ class JobRunner:
 
     def __init__(self) -> None:
         self.jobs: list[Job] = []
+        self.spare: WorkerProcess | None = None
+        """The worker started ahead for the next process job (`keep_worker_warm`)."""
+        self._warm_imports: tuple[str, ...] | None = None
 
     def start_thread(self, name: str, doing: str, fn: Callable[..., Any], *args, **kwargs) -> Job:
         """Run `fn(*args, progress=..., **kwargs)` in a daemon thread."""
         return self._track(_ThreadJob(name, doing, fn, args, kwargs))
 
     def start_process(self, name: str, doing: str, fn: Callable[..., Any], *args, **kwargs) -> Job:
-        """Run `fn(*args, progress=..., **kwargs)` in a spawned worker process.
+        """Run `fn(*args, progress=..., **kwargs)` in a worker process: the spare one if
+        there is one (`keep_worker_warm`), else one spawned now.
 
         `fn` and its arguments must be picklable (a module-level function, paths, numbers).
         """
-        return self._track(_ProcessJob(name, doing, fn, args, kwargs))
+        worker, self.spare = self.spare, None
+        if worker is None or not worker.alive:
+            worker = WorkerProcess()
+        return self._track(_ProcessJob(name, doing, worker, fn, args, kwargs))
+
+    def keep_worker_warm(self, imports: tuple[str, ...] | None) -> None:
+        """Keep one worker process started, with `imports` imported, for the next process
+        job, and start another once that job has ended; None: no more (the spare ends).
+
+        A spare is started only while no process job runs (the job keeps its core)."""
+        if self.spare is not None and imports != self.spare.imports:
+            self.spare.stop()
+            self.spare = None
+        self._warm_imports = imports
+        self._start_spare()
+
+    def _start_spare(self) -> None:
+        if self.spare is not None and not self.spare.alive:
+            _log.warning(
+                "the spare worker process ended (exit code %s)", self.spare.process.exitcode
+            )
+            self.spare = None
+            self._warm_imports = None  # jobs spawn their own workers, which report why
+        if (
+            self._warm_imports is None
+            or self.spare is not None
+            or any(isinstance(job, _ProcessJob) for job in self.jobs)
+        ):
+            return
+        self.spare = WorkerProcess(self._warm_imports)
 
     def _track(self, job: Job) -> Job:
         self.jobs.append(job)
@@ -289,11 +382,13 @@ class JobRunner:
         for job in self.jobs:
             job.poll()
         self.jobs = [job for job in self.jobs if job.running]
+        self._start_spare()
 
     def shutdown(self) -> None:
-        """Cancel everything still running; stop worker processes."""
+        """Cancel everything still running; stop worker processes, the spare one too."""
         for job in self.jobs:
             job.cancel()
         for job in self.jobs:
             job.stop()
         self.jobs.clear()
+        self.keep_worker_warm(None)

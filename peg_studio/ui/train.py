@@ -7,6 +7,7 @@ Every run is kept in a folder of its own with its configuration and result.
 Training runs the one training pipeline (the world's recipe: Double-Q for the
 grid, PPO for the car) in a worker process, so the window keeps drawing at full
 rate; the progress bar, the learning curve and the result come back through the job.
+The worker is started, and has imported the learners, while the person is still choosing.
 """
 
 from __future__ import annotations
@@ -52,6 +53,8 @@ SESSION_CHOICES = {
 }
 """Which sessions to train on; each operator of the own sessions is a choice too."""
 CONTROL_GAP = 44
+JOB_IMPORTS = ("peg_studio.tasks", "peg_studio.worlds.training", "peg_studio.ui.training")
+"""What every training job imports, before its world's recipe and learners."""
 
 
 def draw_curve(points: list, size_px: tuple[int, int], x_label: str, *, progress: Any = None):
@@ -124,11 +127,19 @@ class TrainScene(GuiScene):
         self.since_curve = 0.0
         self.result: dict | None = None
         self.status = ""
+        # The worker starts and imports the learners while the person chooses: S trains at once.
+        context.jobs.keep_worker_warm(
+            (*JOB_IMPORTS, f"{self.world.package}.recipe", *self.world.training_imports)
+        )
         super().enter(context)
         if self.catalog is None:
             self.catalog_job = start_loading(context, self.task)
         else:
             self.preview()
+
+    def exit(self) -> None:
+        self.context.jobs.keep_worker_warm(None)  # its memory back once Train is left
+        super().exit()
 
     @property
     def session_paths(self) -> list[str]:

@@ -92,6 +92,9 @@ class World:
     agents: tuple[str, ...] = ()
     """Learners a person chooses between (the recipe's `agent` option, the first the default);
     empty when the world has the one `learner`."""
+    training_imports: tuple[str, ...] = ()
+    """Modules its recipe imports to train, on first use (torch and stable-baselines3 come
+    with them): the studio's worker process imports them while the person is on Train."""
 
     @property
     def recipe(self) -> Any:

@@ -103,3 +103,56 @@ def test_a_finished_jobs_thread_runs_the_next_job_and_busy_ones_are_not_waited_f
     blocked.wait(10)
     assert blocked.result != free.result
     runner.shutdown()
+
+
+def worker_pid(*, progress):
+    import os
+
+    return os.getpid()
+
+
+def _until(condition, timeout_s=60.0):
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.02)
+
+
+def test_a_warm_worker_takes_the_next_process_job_and_another_is_warmed_after_it():
+    runner = JobRunner()
+    runner.keep_worker_warm(("json",))
+    spare = runner.spare
+    _until(lambda: spare.warm)
+    job = runner.start_process("pid", "testing", worker_pid)
+    assert job.worker is spare and runner.spare is None
+    runner.poll()
+    assert runner.spare is None  # no second process beside a running job
+    job.wait(60)
+    assert job.state is JobState.DONE and job.result == spare.pid
+    runner.poll()
+    assert runner.spare is not None and runner.spare is not spare
+    _until(lambda: not spare.alive)  # one job per process
+    slow = runner.start_process("count", "counting", counting, 10**9)
+    second = slow.worker
+    while slow.running and slow.done == 0:
+        slow.wait(0.05)
+    slow.cancel()
+    slow.wait(30)
+    assert slow.state is JobState.CANCELLED
+    _until(lambda: not second.alive)  # Cancel ends the worker
+    runner.poll()
+    third = runner.spare
+    assert third is not None and third is not second
+    _until(lambda: third.warm)
+    runner.keep_worker_warm(None)  # the screen that trains was left
+    assert runner.spare is None and not third.alive
+    runner.poll()
+    assert runner.spare is None
+
+
+def test_shutdown_ends_the_spare_worker():
+    runner = JobRunner()
+    runner.keep_worker_warm(())
+    spare = runner.spare
+    runner.shutdown()
+    assert not spare.alive and runner.spare is None

@@ -33,4 +33,11 @@ WORLD = World(
         },
     ),
     policy_glob="ppo_*.pt",
+    training_imports=(
+        "stable_baselines3",
+        "peg_studio.learn.car_reward",
+        "peg_studio.learn.rl.callbacks",
+        "peg_studio.learn.rl.car_vec_env",
+        "peg_studio.learn.rl.ppo",
+    ),
 )

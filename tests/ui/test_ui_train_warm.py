@@ -1,0 +1,49 @@
+"""Train from the person's side: the training worker is up before S, and S trains in it."""
+
+import time
+
+from peg_studio.ui.jobs import JobState
+
+
+def _frames_until(driver, condition, timeout_s=120):
+    started = time.monotonic()
+    while not condition():
+        assert time.monotonic() - started < timeout_s, "timed out"
+        time.sleep(0.05)
+        driver.play([], tail_frames=1)
+
+
+def test_the_worker_is_warm_before_s_and_cancel_then_s_trains_in_a_fresh_one(studio, tmp_path):
+    from peg_studio.experiments.demonstrations import record_synthetic
+    from peg_studio.tasks import load_task
+
+    task = load_task("car-2d")
+    record_synthetic(
+        task, task.make_env(), ["good", "bad"], seed=0, out_dir=tmp_path / "sessions" / "car-2d"
+    )
+    driver = studio("car-2d")
+    driver.settle()
+    jobs = driver.app.context.jobs
+    assert jobs.spare is None  # nothing is started for a person who only records
+    driver.play([{"key": "t"}, {"wait": "jobs"}])
+    train = driver.scene
+    first = jobs.spare
+    assert first is not None and "stable_baselines3" in first.imports
+    _frames_until(driver, lambda: first.warm)  # torch and SB3 imported while choosing
+    train.budgets, train.budget = {"tiny": 256}, "tiny"  # a test's budget, not a preset
+    driver.play([{"key": "s"}, {"key": "escape"}], tail_frames=2)  # start, then cancel
+    cancelled = train.train_job
+    assert cancelled.worker is first
+    _frames_until(driver, lambda: not cancelled.running)
+    assert cancelled.state is JobState.CANCELLED and train.status == "Training cancelled."
+    _frames_until(driver, lambda: not first.alive)  # Cancel ended that worker
+    second = jobs.spare
+    assert second is not None and second is not first
+    _frames_until(driver, lambda: second.warm)
+    driver.play([{"key": "s"}], tail_frames=2)
+    job = train.train_job
+    assert job.worker is second
+    _frames_until(driver, lambda: train.result is not None, timeout_s=300)
+    assert train.status.startswith("Done: success")
+    driver.play([{"key": "escape"}], tail_frames=2)  # back to Home: the spare is ended
+    assert driver.scene.name == "home" and jobs.spare is None
