@@ -21,8 +21,9 @@
    not on the tests). Printed: one JSON line per chunk, then a table of the
    first time each reached >= 90 %.
 3. `--studio TASK [--source expert]`: the studio's quick training (the car world's
-   quick preset) as its worker runs it, in a spawned process, on a few drives
-   recorded first: the worker's CPU and wall time and its 10 test episodes' success.
+   quick preset) as Train runs it, on a few drives recorded first: the worker started
+   and warmed as the screen opens, then S to the result; per run the wall and CPU s of
+   the warm-up, of S to result and of spawn to result, and the 10 test episodes' success.
 
 The machine may be shared: CPU time is printed beside wall time.
 """
@@ -299,21 +300,17 @@ def fitted_reward(task: Any, seed: int) -> tuple[Any, Any]:
 
 
 def _studio_job(
-    task_name: str, paths: list[str], seed: int, budget: int, out: str, source: str
+    task_name: str, paths: list[str], request: Any, out: str, *, progress: Any = None
 ) -> dict:
-    """The studio's training job as its worker runs it (a fresh process: imports counted)."""
-    import torch
-
+    """The studio's training job (`train_job`, with the job's progress) in its worker, the
+    worker's CPU clock read as the job starts (its warm-up: spawn and imports) and ends."""
     from peg_studio.ui.training import train_job
-    from peg_studio.worlds.training import TrainRequest
 
-    torch.set_num_threads(1)
-    started = time.perf_counter(), time.process_time()
-    request = TrainRequest(source=source, seed=seed, budget=budget)
-    result = train_job(task_name, paths, request, out)
+    started = time.process_time()
+    result = train_job(task_name, paths, request, out, progress=progress)
     return {
-        "job wall": time.perf_counter() - started[0],
-        "job cpu": time.process_time() - started[1],
+        "warm-up cpu": started,
+        "job cpu": time.process_time() - started,
         "evaluation": result["evaluation"],
         "replay episodes": len(result["replay"][1]) if result["replay"] else 0,
     }
@@ -322,34 +319,72 @@ def _studio_job(
 def studio(
     task_name: str, seeds: list[int], drives: list[str], budget: int, source: str = "learned"
 ) -> list[dict]:
-    """The studio's quick training from a worker's start to its result, per seed: a spawned
-    process (as the studio's jobs are) records nothing; it trains on `drives` recorded first."""
-    import multiprocessing
+    """The studio's quick training as Train runs it, per seed, on `drives` recorded first:
+    the worker started and warmed as Train's screen opens (`keep_worker_warm` with Train's
+    imports), then S (the job sent to it) to its result. Per run: the warm-up's wall and
+    CPU s, S to result (wall) and the job's CPU s in the worker; spawn to result (warm-up +
+    S to result) is what a person waited before, when the worker was spawned at S."""
     import resource
 
     from peg_studio.experiments.demonstrations import record_synthetic
     from peg_studio.tasks import load_task
+    from peg_studio.ui.jobs import JobRunner, JobState
+    from peg_studio.ui.train import worker_imports
+    from peg_studio.worlds import world_of
+    from peg_studio.worlds.training import TrainRequest
 
     task = load_task(task_name)
+    imports = worker_imports(world_of(task))
+    runner = JobRunner()
     rows = []
-    context = multiprocessing.get_context("spawn")
     for seed in seeds:
         with tempfile.TemporaryDirectory() as folder:
             recorded = record_synthetic(task, task.make_env(), drives, seed=seed, out_dir=folder)
             paths = [str(session.path) for session in recorded]
             children = resource.getrusage(resource.RUSAGE_CHILDREN)
-            started = time.perf_counter()
-            with context.Pool(1) as pool:
-                job = (task_name, paths, seed, budget, folder + "/run", source)
-                row = pool.apply(_studio_job, job)
-            row["worker wall"] = time.perf_counter() - started
+            spawned = time.perf_counter()
+            runner.keep_worker_warm(imports)
+            worker = runner.spare
+            while not worker.warm:
+                time.sleep(0.005)
+            pressed = time.perf_counter()
+            request = TrainRequest(source=source, seed=seed, budget=budget)
+            job = runner.start_process(
+                "train", "training", _studio_job, task_name, paths, request, folder + "/run"
+            )
+            job.wait(3600)
+            ended = time.perf_counter()
+            runner.keep_worker_warm(None)
+            worker.process.join(10)
             after = resource.getrusage(resource.RUSAGE_CHILDREN)
-            row["worker cpu"] = (after.ru_utime + after.ru_stime) - (
-                children.ru_utime + children.ru_stime
+            if job.state is not JobState.DONE:
+                raise SystemExit(f"seed {seed}: the job ended {job.state.value}: {job.failure}")
+            row = dict(job.result)
+            row.update(
+                {
+                    "warm-up wall": pressed - spawned,
+                    "S to result wall": ended - pressed,
+                    "spawn to result wall": ended - spawned,
+                    "worker cpu": (after.ru_utime + after.ru_stime)
+                    - (children.ru_utime + children.ru_stime),
+                }
             )
         row.update(seed=seed, task=task_name, source=source, budget=budget, drives=drives)
         print(json.dumps(row), flush=True)
         rows.append(row)
+    print(
+        f"| {task_name}, {source} | success (viol.) | S to result: wall / job cpu s | "
+        "warm-up: wall / cpu s | spawn to result: wall / worker cpu s |"
+    )
+    print("| --- | --- | --- | --- | --- |")
+    for row in rows:
+        evaluation = row["evaluation"]
+        print(
+            f"| seed {row['seed']} | {evaluation['success_rate']:.0%} "
+            f"({evaluation['violation_rate']:.0%}) | {row['S to result wall']:.1f} / "
+            f"{row['job cpu']:.1f} | {row['warm-up wall']:.1f} / {row['warm-up cpu']:.1f} | "
+            f"{row['spawn to result wall']:.1f} / {row['worker cpu']:.1f} |"
+        )
     return rows
 
 

@@ -33,7 +33,7 @@ from peg_studio.ui.widgets import (
     fit_text,
     image_surface,
 )
-from peg_studio.worlds import world_of
+from peg_studio.worlds import World, world_of
 from peg_studio.worlds.training import GRAPH_AGGREGATES, TrainRequest
 
 if TYPE_CHECKING:
@@ -53,8 +53,19 @@ SESSION_CHOICES = {
 }
 """Which sessions to train on; each operator of the own sessions is a choice too."""
 CONTROL_GAP = 44
-JOB_IMPORTS = ("peg_studio.tasks", "peg_studio.worlds.training", "peg_studio.ui.training")
+JOB_IMPORTS = (
+    "peg_studio.tasks",
+    "peg_studio.learn.scoring",
+    "peg_studio.worlds.training",
+    "peg_studio.ui.training",
+)
 """What every training job imports, before its world's recipe and learners."""
+
+
+def worker_imports(world: World) -> tuple[str, ...]:
+    """What the training worker imports before S is pressed: the job's modules, the world's
+    recipe and its learners (torch and stable-baselines3 for PPO)."""
+    return (*JOB_IMPORTS, f"{world.package}.recipe", *world.training_imports)
 
 
 def draw_curve(points: list, size_px: tuple[int, int], x_label: str, *, progress: Any = None):
@@ -128,9 +139,7 @@ class TrainScene(GuiScene):
         self.result: dict | None = None
         self.status = ""
         # The worker starts and imports the learners while the person chooses: S trains at once.
-        context.jobs.keep_worker_warm(
-            (*JOB_IMPORTS, f"{self.world.package}.recipe", *self.world.training_imports)
-        )
+        context.jobs.keep_worker_warm(worker_imports(self.world))
         super().enter(context)
         if self.catalog is None:
             self.catalog_job = start_loading(context, self.task)

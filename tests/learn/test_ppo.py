@@ -1,5 +1,6 @@
 """PPO plumbing: progress callback, cancellation, policy metadata, car training and rollouts."""
 
+import contextlib
 from dataclasses import replace
 
 import gymnasium as gym
@@ -53,6 +54,28 @@ def test_training_is_deterministic_in_its_seed():
     ]
     np.testing.assert_array_equal(actions[0], actions[1])
     assert not np.array_equal(actions[0], actions[2])
+
+
+def test_learning_without_distribution_checks_changes_no_weight_and_puts_them_back(monkeypatch):
+    """PPO learns with torch's distribution argument checks off (a cost per step, no number
+    changed) and turns them back on after; with them forced on, the same weights."""
+    import torch
+    from torch.distributions import Distribution
+
+    from peg_studio.learn.rl import ppo
+
+    assert Distribution._validate_args  # torch's default, outside training
+    unchecked = train_ppo(pendulum, seed=3, total_timesteps=128, config=TINY)
+    assert Distribution._validate_args
+    monkeypatch.setattr(ppo, "_unchecked_distributions", _checks_left_on)
+    checked = train_ppo(pendulum, seed=3, total_timesteps=128, config=TINY)
+    for a, b in zip(unchecked.policy.parameters(), checked.policy.parameters(), strict=True):
+        assert torch.equal(a, b)
+
+
+@contextlib.contextmanager
+def _checks_left_on():
+    yield
 
 
 def test_config_rejects_nonsense():

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import platform
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -173,6 +174,24 @@ def _check_timesteps(total_timesteps: int) -> None:
         raise ConfigError(f"total_timesteps must be >= 1, got {total_timesteps}")
 
 
+@contextmanager
+def _unchecked_distributions() -> Iterator[None]:
+    """torch's distributions without their argument checks, while PPO learns.
+
+    SB3 builds a Gaussian and takes its log-probability at every rollout step and
+    minibatch; the checks (finite means, positive scales) cost about a sixth of a rollout
+    step's policy call, and change no number: the trained weights are the same to the bit
+    (docs/results/car.md)."""
+    from torch.distributions import Distribution
+
+    checked = Distribution._validate_args
+    Distribution.set_default_validate_args(False)
+    try:
+        yield
+    finally:
+        Distribution.set_default_validate_args(checked)
+
+
 def _learn(
     env: VecEnv,
     seed: int,
@@ -189,7 +208,8 @@ def _learn(
     env = learning_env(env, config)
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **config.sb3_kwargs())
     callback = TrainingProgressCallback(progress, total_timesteps, on_episode=on_episode)
-    model.learn(total_timesteps=total_timesteps, callback=callback)
+    with _unchecked_distributions():
+        model.learn(total_timesteps=total_timesteps, callback=callback)
     env.close()
     if callback.cancelled:
         raise Cancelled(f"PPO training cancelled at {model.num_timesteps}/{total_timesteps} steps")

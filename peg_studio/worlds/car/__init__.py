@@ -35,6 +35,7 @@ WORLD = World(
     policy_glob="ppo_*.pt",
     training_imports=(
         "stable_baselines3",
+        "torch._dynamo",  # torch imports it at the first optimizer: about 2 s of CPU
         "peg_studio.learn.car_reward",
         "peg_studio.learn.rl.callbacks",
         "peg_studio.learn.rl.car_vec_env",

@@ -30,6 +30,9 @@ __all__ = ["EVENTS", "CarBatch", "obstacle_distances"]
 Floats = NDArray[np.float64]
 EVENTS = ("left_workspace", "collision", "goal")
 """The events that end a car's episode, in the order they are checked (the first wins)."""
+NORMALS_BLOCK = 256
+"""Standard normals drawn at once from a car's generator (a call per car per block, not per
+physics step); they are the values successive draws would give, taken in the same order."""
 
 
 def obstacle_distances(layout: CarLayout, x: Floats, y: Floats) -> Floats:
@@ -78,6 +81,8 @@ class CarBatch:
         self.state = np.zeros((n, 9))
         self.t = np.zeros(n, dtype=np.int64)
         self._rngs = [np.random.default_rng() for _ in range(n)]
+        self._normals = np.zeros((n, NORMALS_BLOCK))
+        self._next_normal = np.full(n, NORMALS_BLOCK)
 
     def reset(self, indices: Sequence[int], seeds: Sequence[int | None]) -> None:
         c = self.config
@@ -85,7 +90,8 @@ class CarBatch:
         for index, seed in zip(indices, seeds, strict=True):
             if seed is not None:
                 self._rngs[index] = np.random.Generator(np.random.PCG64(seed))
-            jitter = self._rngs[index].normal(0.0, 1.0, 3) * (
+                self._next_normal[index] = NORMALS_BLOCK  # the old generator's are dropped
+            jitter = self._standard_normals(np.array([index]), 3)[0] * (
                 c.start_jitter_m,
                 c.start_jitter_m,
                 c.start_jitter_rad,
@@ -165,8 +171,7 @@ class CarBatch:
         )
         noise = np.zeros((len(s), 2))
         if c.noise_std_m_s > 0:
-            for row, index in enumerate(np.flatnonzero(moving)):
-                noise[row] = self._rngs[index].normal(0.0, c.noise_std_m_s, 2)
+            noise = c.noise_std_m_s * self._standard_normals(np.flatnonzero(moving), 2)
         dx = forward_x / dt + noise[:, 0]
         dy = forward_y / dt + noise[:, 1]
         self.state[moving] = np.column_stack(
@@ -182,6 +187,18 @@ class CarBatch:
                 psi,
             ]
         )
+
+    def _standard_normals(self, rows: NDArray[np.int64], count: int) -> Floats:
+        """The next `count` standard normals of each listed car's generator, (len(rows),
+        count): `normal(0, 1, count)` on each, from blocks drawn ahead (`NORMALS_BLOCK`)."""
+        for index in rows[self._next_normal[rows] + count > NORMALS_BLOCK]:
+            left = self._normals[index, self._next_normal[index] :]
+            fresh = self._rngs[index].standard_normal(NORMALS_BLOCK - len(left))
+            self._normals[index] = np.concatenate([left, fresh])
+            self._next_normal[index] = 0
+        taken = self._normals[rows[:, None], self._next_normal[rows, None] + np.arange(count)]
+        self._next_normal[rows] += count
+        return taken
 
     def _events(self, moving: NDArray[np.bool_]) -> NDArray[np.int64]:
         """`CarEnv._check_event` for the moving cars, as codes (0: none)."""
