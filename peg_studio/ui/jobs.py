@@ -365,7 +365,7 @@ class JobRunner:
         if (
             self._warm_imports is None
             or self.spare is not None
-            or any(isinstance(job, _ProcessJob) for job in self.jobs)
+            or any(isinstance(job, _ProcessJob) and job.running for job in self.jobs)
         ):
             return
         self.spare = WorkerProcess(self._warm_imports)

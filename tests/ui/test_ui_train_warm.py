@@ -1,8 +1,13 @@
 """Train from the person's side: the training worker is up before S, and S trains in it."""
 
+import importlib.util
 import time
 
+import pytest
+
 from peg_studio.ui.jobs import JobState
+from peg_studio.ui.train import worker_imports
+from peg_studio.worlds import all_worlds
 
 
 def _frames_until(driver, condition, timeout_s=120):
@@ -47,3 +52,10 @@ def test_the_worker_is_warm_before_s_and_cancel_then_s_trains_in_a_fresh_one(stu
     assert train.status.startswith("Done: success")
     driver.play([{"key": "escape"}], tail_frames=2)  # back to Home: the spare is ended
     assert driver.scene.name == "home" and jobs.spare is None
+
+
+@pytest.mark.parametrize("world", all_worlds(), ids=lambda world: world.name)
+def test_every_module_the_worker_imports_ahead_exists(world):
+    """A misspelt name would only make the worker slower (it skips what fails): named here."""
+    for module in worker_imports(world):
+        assert importlib.util.find_spec(module) is not None, module
