@@ -197,20 +197,16 @@ class _ThreadJob(Job):
 
 def _worker_main(imports, inbox, outbox, cancel_event, ready) -> None:
     """Entry point of a worker process: one compute thread (the UI needs the other core),
-    `imports` loaded, then the one job it is sent run (None: the worker is not needed)."""
+    `imports` loaded, then the one job it is sent run; it ends with the studio."""
     die_with_parent()
-    use_one_compute_thread()
+    use_one_compute_thread()  # before torch is imported: it reads the variables then
     for module in imports:
         try:
             importlib.import_module(module)
         except Exception:  # the job imports it again and reports what is missing
             _log.debug("worker: could not import %s ahead of its job", module, exc_info=True)
-    use_one_compute_thread()  # torch, if just imported, takes the one thread too
     ready.set()
-    job = inbox.get()
-    if job is None:
-        return
-    fn, args, kwargs = job
+    fn, args, kwargs = inbox.get()
     progress = JobProgress(outbox.put, cancel_event.is_set)
     outbox.put(_outcome(fn, args, kwargs, progress))
 
