@@ -346,6 +346,8 @@ def studio(
             runner.keep_worker_warm(imports)
             worker = runner.spare
             while not worker.warm:
+                if not worker.alive:
+                    raise SystemExit(f"the worker process ended ({worker.process.exitcode})")
                 time.sleep(0.005)
             pressed = time.perf_counter()
             request = TrainRequest(source=source, seed=seed, budget=budget)
