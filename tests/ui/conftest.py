@@ -76,14 +76,17 @@ class StudioDriver:
         """Let background jobs finish and their results reach the scene."""
         self.play([{"wait": "jobs"}], tail_frames=3)
 
-    def wait_while(self, busy, timeout_s=600):
-        """Frames until `busy()` is false: a worker process trains or rolls out in real time."""
+    def wait_while(self, busy, timeout_s=600, *, settle=True):
+        """Frames until `busy()` is false: a worker process trains or rolls out in real time;
+        then, with `settle`, until every job has ended (not for Replay's first episode: its
+        job goes on to the last one)."""
         started = time.monotonic()
         while busy():
             assert time.monotonic() - started < timeout_s, "the studio's job did not finish"
             time.sleep(0.2)
             self.play([], tail_frames=2)
-        self.settle()
+        if settle:
+            self.settle()
 
     def close(self):
         self.app.close()

@@ -65,5 +65,5 @@ def test_the_train_screens_buttons_train_cancel_and_replay_a_highway_policy(stud
     driver.play([{"click": "train.replay"}], tail_frames=5)
     replay = driver.scene
     assert replay.name == "replay" and replay.current_run.folder == train.last_run
-    driver.wait_while(lambda: not replay.episodes)
+    driver.wait_while(lambda: not replay.episodes, settle=False)
     assert replay.episodes[0]["frames"]
