@@ -1,17 +1,16 @@
 """The highway in the studio, headless: a keyboard drive recorded with its HUD, scored,
-reviewed and graphed; a policy trained on the bundled examples and replayed."""
+reviewed and graphed. Training a highway policy on the learned reward is
+tests/worlds/test_registry.py's, training one from the Train screen and replaying it
+tests/ui/test_highway_train_screen.py's."""
 
-import time
-
-from peg_studio.paths import EXAMPLES_DIR
-from peg_studio.session import iter_session_paths, read_session
+from peg_studio.session import read_session
 from peg_studio.session.take import TakeState
 from peg_studio.ui.graph import GraphScene
 from peg_studio.ui.home import HomeScene
 from peg_studio.ui.review import ReviewScene
 
 
-def test_a_keyboard_drive_is_recorded_scored_reviewed_graphed_trained_and_replayed(studio):
+def test_a_keyboard_drive_is_recorded_scored_reviewed_and_graphed(studio):
     driver = studio("highway")
     driver.settle()
     home = driver.scene
@@ -52,21 +51,3 @@ def test_a_keyboard_drive_is_recorded_scored_reviewed_graphed_trained_and_replay
     driver.play([{"click": "review.graph"}])
     driver.settle()
     assert isinstance(driver.scene, GraphScene)
-
-    from peg_studio.ui.training import new_run_folder, train_job
-    from peg_studio.worlds.training import TrainRequest
-
-    examples = [str(p) for p in iter_session_paths([EXAMPLES_DIR]) if p.name.startswith("highway-")]
-    folder = new_run_folder(driver.scene.context.sessions_dir, "highway")
-    train_job("highway", examples, TrainRequest(budget=128), str(folder))  # the learned reward
-    driver.play([{"key": "escape"}, {"key": "escape"}])  # Graph, then Review
-    driver.settle()
-    assert isinstance(driver.scene, HomeScene)
-    driver.play([{"key": "y"}], tail_frames=5)
-    replay = driver.scene
-    assert replay.name == "replay"
-    deadline = time.monotonic() + 600  # episodes arrive one at a time, from a job
-    while not replay.episodes and time.monotonic() < deadline:
-        driver.play([], tail_frames=30)
-    assert replay.current_run.folder == folder
-    assert replay.episodes and replay.episodes[0]["frames"]

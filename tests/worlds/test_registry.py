@@ -10,7 +10,6 @@ from gymnasium.utils.env_checker import check_env
 
 from peg_studio.errors import ConfigError
 from peg_studio.experiments.demonstrations import record_synthetic
-from peg_studio.sim.demonstrators import run_demonstrator
 from peg_studio.tasks import list_tasks
 from peg_studio.worlds import all_worlds, env_ids, register_envs, world_of
 from peg_studio.worlds.training import TrainRequest, train_policy
@@ -65,14 +64,14 @@ def test_it_has_task_files_and_they_load(world):
     assert all(task.env_id in world.envs for task in tasks)
 
 
-def test_every_demonstrator_plays_an_episode(world):
-    task = tasks_of(world)[0]
+def test_every_demonstrator_plays_an_episode(world, sessions):
+    """The module's recorded sessions are the episodes: one whole one per demonstrator."""
+    task, recorded = sessions
     env = task.make_env()
-    for name in world.demonstrators:
+    for name, session in zip(world.demonstrators, recorded, strict=True):
         demonstrator = world.make_demonstrator(name, env, seed=0)
-        assert demonstrator.label == f"synthetic:{name}"
-        rollout = run_demonstrator(env, demonstrator, seed=0, max_steps=400)
-        assert rollout.steps >= 1 and set(rollout.signals) == set(env.unwrapped.SIGNALS)
+        assert demonstrator.label == f"synthetic:{name}" == session.operator
+        assert session.steps >= 1 and set(session.signals) == set(env.unwrapped.SIGNALS)
     with pytest.raises(ConfigError, match="valid names"):
         world.make_demonstrator("no-such-demonstrator", env, seed=0)
     env.close()
