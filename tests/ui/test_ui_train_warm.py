@@ -1,21 +1,12 @@
 """Train from the person's side: the training worker is up before S, and S trains in it."""
 
 import importlib.util
-import time
 
 import pytest
 
 from peg_studio.ui.jobs import JobState
 from peg_studio.ui.train import worker_imports
 from peg_studio.worlds import all_worlds
-
-
-def _frames_until(driver, condition, timeout_s=120):
-    started = time.monotonic()
-    while not condition():
-        assert time.monotonic() - started < timeout_s, "timed out"
-        time.sleep(0.05)
-        driver.play([], tail_frames=1)
 
 
 def test_the_worker_is_warm_before_s_and_cancel_then_s_trains_in_a_fresh_one(studio, tmp_path):
@@ -34,21 +25,21 @@ def test_the_worker_is_warm_before_s_and_cancel_then_s_trains_in_a_fresh_one(stu
     train = driver.scene
     first = jobs.spare
     assert first is not None and "stable_baselines3" in first.imports
-    _frames_until(driver, lambda: first.warm)  # torch and SB3 imported while choosing
+    driver.wait_while(lambda: not first.warm, settle=False)  # torch and SB3 imported while choosing
     train.budgets, train.budget = {"tiny": 256}, "tiny"  # a test's budget, not a preset
     driver.play([{"key": "s"}, {"key": "escape"}], tail_frames=2)  # start, then cancel
     cancelled = train.train_job
     assert cancelled.worker is first
-    _frames_until(driver, lambda: not cancelled.running)
+    driver.wait_while(lambda: cancelled.running, settle=False)
     assert cancelled.state is JobState.CANCELLED and train.status == "Training cancelled."
-    _frames_until(driver, lambda: not first.alive)  # Cancel ended that worker
+    driver.wait_while(lambda: first.alive, settle=False)  # Cancel ended that worker
     second = jobs.spare
     assert second is not None and second is not first
-    _frames_until(driver, lambda: second.warm)
+    driver.wait_while(lambda: not second.warm, settle=False)
     driver.play([{"key": "s"}], tail_frames=2)
     job = train.train_job
     assert job.worker is second
-    _frames_until(driver, lambda: train.result is not None, timeout_s=300)
+    driver.wait_while(lambda: train.result is None, timeout_s=300, settle=False)
     assert train.status.startswith("Done: success")
     driver.play([{"key": "escape"}], tail_frames=2)  # back to Home: the spare is ended
     assert driver.scene.name == "home" and jobs.spare is None
