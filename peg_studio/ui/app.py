@@ -107,8 +107,14 @@ class App:
             self.frame(elapsed)
             frames += 1
             if not self.headless:
-                self._ticker.tick(self.fps)
+                self._ticker.tick(self.frame_rate)
         return 0
+
+    @property
+    def frame_rate(self) -> int:
+        """Frames a second the loop waits for: the top scene's rate, at most the app's."""
+        scene = self.stack.top
+        return min(self.fps, scene.frame_rate) if scene is not None else self.fps
 
     def frame(self, elapsed: float) -> None:
         """One displayed frame: events, fixed simulation steps, drawing."""

@@ -28,6 +28,13 @@ class Scene:
     waits_for_answer = False
     """A question is on screen: closing the window waits for its answer."""
 
+    @property
+    def frame_rate(self) -> int:
+        """How many frames a second the window is redrawn at while this scene is on top (at
+        most the app's): a screen without animation asks for fewer, since each redraw and
+        flip takes CPU that a training worker beside the studio could use."""
+        return 60
+
     def enter(self, context: Any) -> None:
         """Called once when pushed; `context` is the app's shared `StudioContext`."""
         self.context = context

@@ -12,6 +12,8 @@ The worker is started, and has imported the learners, while the person is still 
 
 from __future__ import annotations
 
+import math
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -46,6 +48,10 @@ SOURCES = {
     "expert": "Expert reward (hand-written)",
 }
 CURVE_REDRAW_S = 0.5
+CURVE_DRAW_SHARE = 0.1
+"""The learning curve is redrawn at most every CURVE_REDRAW_S, and no more often than keeps
+its drawing (matplotlib, on a thread of the studio's process) within this share of a core:
+redrawn every 0.5 s it took 40 % of a core during a car training, beside the worker."""
 SESSION_CHOICES = {
     "all": "Own sessions and examples",
     "own": "Own sessions only",
@@ -136,6 +142,8 @@ class TrainScene(GuiScene):
         self.curve_source: Job | None = None
         self.curve_points = 0
         self.since_curve = 0.0
+        self.curve_wait = CURVE_REDRAW_S
+        self.curve_started = 0.0
         self.result: dict | None = None
         self.status = ""
         # The worker starts and imports the learners while the person chooses: S trains at once.
@@ -206,7 +214,7 @@ class TrainScene(GuiScene):
             self.preview()
         if self.curve is not None and self.curve.get_size() != self.curve_rect.size:
             self.curve_points = -1  # drawn again at the new size on the next frame
-            self.since_curve = CURVE_REDRAW_S
+            self.since_curve = math.inf
 
     def build(self, size: tuple[int, int]) -> None:
         width, height = size
@@ -421,6 +429,13 @@ class TrainScene(GuiScene):
             self.train_job.cancel()
             self.status = "Cancelling…"
 
+    @property
+    def frame_rate(self) -> int:
+        """30, and 10 while a training runs (a progress bar and a curve): at 60 the studio's
+        redraws took most of a core beside the worker and slowed its training
+        (docs/results/car.md)."""
+        return 10 if self.train_job is not None else 30
+
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)
         self.since_curve += elapsed
@@ -428,10 +443,11 @@ class TrainScene(GuiScene):
         if (
             job is not None
             and len(job.points) != self.curve_points
-            and self.since_curve >= CURVE_REDRAW_S
+            and self.since_curve >= self.curve_wait
             and self.curve_job is None
         ):
             self.since_curve = 0.0
+            self.curve_started = time.perf_counter()
             self.curve_points = len(job.points)
             self.curve_job = self.context.jobs.start_thread(
                 "curve",
@@ -446,6 +462,7 @@ class TrainScene(GuiScene):
         ):
             if finished.state is JobState.CANCELLED:
                 self.status = "Training cancelled."
+                self.since_curve = math.inf  # the points that came before the cancel
                 self.resize(self.context.window_size)
                 continue
             if finished.state is JobState.FAILED:
@@ -459,6 +476,8 @@ class TrainScene(GuiScene):
                     self.heatmap = image_surface(finished.result.data, finished.result.size)
             elif attribute == "curve_job":
                 self.curve = image_surface(finished.result.data, finished.result.size)
+                drawing_s = time.perf_counter() - self.curve_started
+                self.curve_wait = max(CURVE_REDRAW_S, drawing_s / CURVE_DRAW_SHARE)
             else:
                 self.result = finished.result
                 summary = self.result["evaluation"]
@@ -466,7 +485,7 @@ class TrainScene(GuiScene):
                     f"Done: success {summary['success_rate']:.0%}, "
                     f"violations {summary['violation_rate']:.0%}. Run kept in {self.last_run}"
                 )
-                self.since_curve = CURVE_REDRAW_S
+                self.since_curve = math.inf
                 if not self.world.previews_rewards and self.source != "expert":
                     self.preview_job = self.context.jobs.start_thread(
                         "preview",
