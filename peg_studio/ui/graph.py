@@ -198,6 +198,7 @@ def export_graphs(
 
 class GraphScene(GuiScene):
     name = "graph"
+    still = True
     hints = (("A", "sum / votes"), ("E", "export PNG"), ("Left/Right", "group"), ("Esc", "back"))
 
     def __init__(self, catalog: Any = None, *, highlight: Any = None) -> None:

@@ -63,6 +63,7 @@ def input_choices(task: Task) -> list[tuple[str, str]]:
 
 class HomeScene(GuiScene):
     name = "home"
+    still = True
     hints = (
         ("R", "record"),
         ("V", "review"),

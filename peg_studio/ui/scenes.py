@@ -24,6 +24,8 @@ class Scene:
 
     name = "scene"
     step_dt = 1 / 60
+    still = False
+    """Nothing on the screen moves by itself (menus, tables, plots): see `frame_rate`."""
     opaque = True
     waits_for_answer = False
     """A question is on screen: closing the window waits for its answer."""
@@ -31,9 +33,10 @@ class Scene:
     @property
     def frame_rate(self) -> int:
         """How many frames a second the window is redrawn at while this scene is on top (at
-        most the app's): a screen without animation asks for fewer, since each redraw and
-        flip takes CPU that a training worker beside the studio could use."""
-        return 60
+        most the app's): 60, and 30 for a `still` screen. Each redraw and flip of the
+        window takes CPU that the studio's jobs and a training worker could use: at 60 the
+        studio idle at Home took 95 % of a core."""
+        return 30 if self.still else 60
 
     def enter(self, context: Any) -> None:
         """Called once when pushed; `context` is the app's shared `StudioContext`."""

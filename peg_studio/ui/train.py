@@ -429,12 +429,14 @@ class TrainScene(GuiScene):
             self.train_job.cancel()
             self.status = "Cancelling…"
 
+    still = True
+
     @property
     def frame_rate(self) -> int:
-        """30, and 10 while a training runs (a progress bar and a curve): at 60 the studio's
-        redraws took most of a core beside the worker and slowed its training
+        """A still screen's, and 10 while a training runs (a progress bar and a curve): at 60
+        the studio's redraws took most of a core beside the worker and slowed its training
         (docs/results/car.md)."""
-        return 10 if self.train_job is not None else 30
+        return 10 if self.train_job is not None else super().frame_rate
 
     def frame_update(self, elapsed: float) -> Transition | None:
         super().frame_update(elapsed)

@@ -8,13 +8,15 @@ from peg_studio.ui import train as train_screen
 def test_train_redraws_at_10_frames_a_second_while_training_and_30_otherwise(studio):
     driver = studio("grid-15x15", size=(960, 640))  # trains for seconds: long enough to look
     driver.settle()
-    assert driver.app.frame_rate == 60  # Home
+    assert driver.app.frame_rate == 30  # Home: nothing moves by itself
     driver.play([{"key": "t"}, {"wait": "jobs"}], tail_frames=2)
     assert driver.scene.name == "train" and driver.app.frame_rate == 30
     driver.play([{"key": "s"}], tail_frames=1)
     assert driver.scene.train_job.running and driver.app.frame_rate == 10
     driver.wait_while(lambda: driver.scene.train_job is not None)
     assert driver.scene.status.startswith("Done") and driver.app.frame_rate == 30
+    driver.play([{"key": "escape"}, {"key": "r"}], tail_frames=2)
+    assert driver.scene.name == "record" and driver.app.frame_rate == 60  # the world moves
 
 
 def test_the_curve_waits_ten_times_its_drawing_time_before_it_is_drawn_again(studio, monkeypatch):
