@@ -106,6 +106,7 @@ def trained_reward_heatmap(
 
 class TrainScene(GuiScene):
     name = "train"
+    still = True
     hints = (
         ("S", "start"),
         ("Tab", "reward source"),
@@ -428,8 +429,6 @@ class TrainScene(GuiScene):
         if self.train_job is not None and self.train_job.running:
             self.train_job.cancel()
             self.status = "Cancelling…"
-
-    still = True
 
     @property
     def frame_rate(self) -> int:
