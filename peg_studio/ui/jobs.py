@@ -236,10 +236,6 @@ class WorkerProcess:
         self.process.start()
 
     @property
-    def pid(self) -> int | None:
-        return self.process.pid
-
-    @property
     def alive(self) -> bool:
         return self.process.is_alive()
 

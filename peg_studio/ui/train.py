@@ -144,7 +144,6 @@ class TrainScene(GuiScene):
         self.curve_points = 0
         self.since_curve = 0.0
         self.curve_wait = CURVE_REDRAW_S
-        self.curve_started = 0.0
         self.result: dict | None = None
         self.status = ""
         # The worker starts and imports the learners while the person chooses: S trains at once.
@@ -448,7 +447,6 @@ class TrainScene(GuiScene):
             and self.curve_job is None
         ):
             self.since_curve = 0.0
-            self.curve_started = time.perf_counter()
             self.curve_points = len(job.points)
             self.curve_job = self.context.jobs.start_thread(
                 "curve",
@@ -477,7 +475,7 @@ class TrainScene(GuiScene):
                     self.heatmap = image_surface(finished.result.data, finished.result.size)
             elif attribute == "curve_job":
                 self.curve = image_surface(finished.result.data, finished.result.size)
-                drawing_s = time.perf_counter() - self.curve_started
+                drawing_s = time.monotonic() - finished.started
                 self.curve_wait = max(CURVE_REDRAW_S, drawing_s / CURVE_DRAW_SHARE)
             else:
                 self.result = finished.result

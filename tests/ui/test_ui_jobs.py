@@ -128,7 +128,7 @@ def test_a_warm_worker_takes_the_next_process_job_and_another_is_warmed_after_it
     runner.poll()
     assert runner.spare is None  # no second process beside a running job
     job.wait(60)
-    assert job.state is JobState.DONE and job.result == spare.pid
+    assert job.state is JobState.DONE and job.result == spare.process.pid
     runner.poll()
     assert runner.spare is not None and runner.spare is not spare
     _until(lambda: not spare.alive)  # one job per process
